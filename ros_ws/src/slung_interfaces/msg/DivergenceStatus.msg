@@ -1,0 +1,54 @@
+# The divergence monitor's verdict on one angle source, over a sliding window.
+#
+# header.stamp: the time of the newest sample in the window (the source's time base,
+#   so a replayed run is judged on bag time).
+# header.frame_id: the source's frame, copied from its messages.
+#
+# Sentinels: NaN means "not estimated" (too few samples or cycles in the window);
+# time_to_threshold_s is +inf when the amplitude is not growing.
+
+uint8 STATE_INSUFFICIENT_DATA=0
+uint8 STATE_STABLE=1
+uint8 STATE_GROWING=2
+uint8 STATE_DIVERGED=3
+
+uint8 TRIGGER_NONE=0
+uint8 TRIGGER_AMPLITUDE=1
+uint8 TRIGGER_GROWTH_RATE=2
+
+std_msgs/Header header
+
+# The verdict (one of the STATE_* constants).
+uint8 state
+# The trigger that set the state (one of the TRIGGER_* constants).
+uint8 trigger
+
+# Peak-envelope amplitude of the swing angle at the newest sample [rad].
+float64 amplitude_rad
+# Exponential growth rate of the envelope; negative when decaying [1/s].
+float64 growth_rate_per_s
+# Growth of the envelope over one cycle, A(t + T) / A(t) [-].
+float64 growth_factor_per_cycle
+# Damping ratio from the logarithmic decrement; negative when growing [-].
+float64 damping_ratio
+# Dominant swing frequency [rad/s].
+float64 frequency_rad_s
+# Predicted time until the amplitude reaches amplitude_threshold_rad [s].
+float64 time_to_threshold_s
+
+# Thresholds in force.
+# Hard amplitude threshold [rad].
+float64 amplitude_threshold_rad
+# Growth-rate threshold that sets GROWING [1/s].
+float64 growth_rate_threshold_per_s
+# Growth rate below which GROWING clears back to STABLE (hysteresis) [1/s].
+float64 growth_rate_clear_per_s
+# Cycles the window must hold before a growth verdict is given [-].
+float64 min_cycles
+
+# Topic the monitor is watching.
+string source_topic
+# Samples in the window [-].
+uint32 window_sample_count
+# NaN samples skipped since the monitor started [-].
+uint64 nan_sample_count

@@ -1,0 +1,39 @@
+# The state of the slung load at one instant, from any angle source: the simulator,
+# the vision tracker, a gimbal encoder or a bag being played back. Every consumer
+# (wall_aero, monitor, recorder, slung-compare) takes this one message, so sources
+# are interchangeable in the graph.
+#
+# header.stamp: the instant the state describes (simulation time for the simulator,
+#   the frame's capture time for vision, the sample time for an encoder).
+# header.frame_id: the tunnel frame, origin at the sling pivot, x downstream,
+#   y lateral toward the port (left-hand) wall, z up (REP 103).
+#
+# The swing (roll) angle theta is measured from the vertical, positive when the load
+# swings toward +y, so that the load centre is at y = l sin(theta).
+# Sentinel: NaN means "not measured" in any float field.
+
+uint8 SOURCE_SIM=0
+uint8 SOURCE_VISION=1
+uint8 SOURCE_ENCODER=2
+uint8 SOURCE_PLAYBACK=3
+
+std_msgs/Header header
+
+# Which kind of source produced this state (one of the SOURCE_* constants).
+uint8 source
+# Integration step (simulator) or video frame (vision) index [-].
+uint64 step_index
+
+# Swing (roll) angle about the pivot, about the x axis [rad].
+float64 swing_angle_rad
+# Swing (roll) rate [rad/s]; NaN when not measured.
+float64 swing_rate_rad_s
+# Yaw angle of the box about the sling (z) axis [rad]; NaN when not measured.
+float64 yaw_angle_rad
+# Yaw rate [rad/s]; NaN when not measured.
+float64 yaw_rate_rad_s
+
+# Position of the load centre relative to the pivot [m]; y is the lateral offset.
+geometry_msgs/Point centre_position_m
+# Velocity of the load centre [m/s]; NaN components when not measured.
+geometry_msgs/Vector3 centre_velocity_m_s

@@ -1,0 +1,38 @@
+"""ament_python package definition for slung_sim."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = 'slung_sim'
+
+setup(
+    name=PACKAGE_NAME,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
+        ('share/' + PACKAGE_NAME, ['package.xml']),
+        ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='slung-load tunnel lab maintainers',
+    maintainer_email='maintainers@slung-load-tunnel-lab.org',
+    description='Slung-load physics, wall aerodynamics, divergence monitor, nodes and bags.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            # nodes
+            'simulator = slung_sim.nodes.simulator_node:main',
+            'wall_aero = slung_sim.nodes.wall_aero_node:main',
+            'monitor = slung_sim.nodes.monitor_node:main',
+            'recorder = slung_sim.nodes.recorder_node:main',
+            'player = slung_sim.nodes.player_node:main',
+            # offline tools
+            'slung-cases = slung_sim.tools.cases_cli:main',
+            'slung-closed-loop = slung_sim.tools.closed_loop:main',
+            'slung-compare = slung_sim.tools.compare_cli:main',
+            'slung-bag-recover = slung_sim.tools.recover_cli:main',
+        ],
+    },
+)

@@ -1,0 +1,50 @@
+"""Shared pytest fixtures: the process harness (tests/ros_harness.py) as ``ros_graph``."""
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+from ros_harness import RosGraph, leftover_processes
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.hookimpl(tryfirst=True, hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    # Let fixtures see whether the test failed, to print the processes' output.
+    outcome = yield
+    report = outcome.get_result()
+    setattr(item, f'report_{report.when}', report)
+
+
+@pytest.fixture
+def ros_graph(request, tmp_path: Path) -> Iterator[RosGraph]:
+    """A private ROS 2 domain with started processes and a probe node; always torn down."""
+    graph = RosGraph(tmp_path / 'process-logs')
+    graph.log_dir.mkdir()
+    try:
+        yield graph
+    finally:
+        graph.close()
+        report = getattr(request.node, 'report_call', None)
+        if report is not None and report.failed:
+            for process in graph.processes:
+                print(f'\n----- output of {process.name} ({" ".join(process.argv)}) -----')
+                print(process.output() if process.log_path.exists() else '(no output)')
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run if any process the harness started is still alive."""
+    alive = leftover_processes()
+    if alive:
+        for pid in alive:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        print(f'\nharness: processes left running after the tests (killed now): {alive}')
+        session.exitstatus = 1
