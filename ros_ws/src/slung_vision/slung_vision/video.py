@@ -1,0 +1,343 @@
+"""Reading and writing tunnel video with checks at the boundary.
+
+Pure OpenCV; no rclpy. A video that is missing, not a video, corrupt or empty raises
+:class:`~slung_vision.errors.SlungVisionError` naming the file, before any frame is
+analysed, so that a run never starts on a file it cannot read.
+"""
+from __future__ import annotations
+
+import math
+import queue
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator, Optional
+
+import cv2
+import numpy as np
+
+from slung_vision.errors import SlungVisionError
+
+#: Containers the tracker accepts (the issue names avi, mp4 and mkv).
+VIDEO_SUFFIXES: tuple[str, ...] = ('.avi', '.mp4', '.mkv')
+
+#: Codec written for each container. FFV1 (in .mkv) is lossless; MJPG (in .avi) is
+#: written by OpenCV's own MJPEG encoder, whose quality can be set; mp4v is what the
+#: OpenCV wheel can put in .mp4 (it has no avc1 encoder).
+CODEC_FOR_SUFFIX: dict[str, str] = {'.mkv': 'FFV1', '.avi': 'MJPG', '.mp4': 'mp4v'}
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    """What a video file declares about itself.
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    width_px, height_px : int
+        Frame size [px].
+    fps : float
+        Declared frame rate [1/s]; NaN when the container declares none.
+    frame_count : int
+        Declared number of frames [-]; -1 when the container does not say.
+    fourcc : str
+        The codec's four-character code.
+    """
+
+    path: Path
+    width_px: int
+    height_px: int
+    fps: float
+    frame_count: int
+    fourcc: str
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One decoded frame.
+
+    Attributes
+    ----------
+    index : int
+        Index of the frame in the video, from 0 [-].
+    time_s : float
+        Frame time: the video's own presentation time when it has one, else index / fps,
+        plus the start time [s].
+    image : numpy.ndarray
+        BGR image, shape (height, width, 3), uint8.
+    """
+
+    index: int
+    time_s: float
+    image: np.ndarray
+
+
+def _fourcc_text(code: float) -> str:
+    value = int(code)
+    return ''.join(chr((value >> (8 * k)) & 0xFF) for k in range(4)).strip('\x00')
+
+
+def check_video_path(path: str | Path) -> Path:
+    """Check that ``path`` names an existing, non-empty file with a video suffix.
+
+    Parameters
+    ----------
+    path : str or Path
+        The video file.
+
+    Returns
+    -------
+    Path
+        The path.
+
+    Raises
+    ------
+    SlungVisionError
+        If the file is missing, a directory, empty, or has an unsupported suffix.
+    """
+    video_path = Path(path)
+    if not video_path.exists():
+        raise SlungVisionError(f'video file {str(video_path)!r} does not exist')
+    if not video_path.is_file():
+        raise SlungVisionError(f'video path {str(video_path)!r} is not a file')
+    if video_path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise SlungVisionError(
+            f'video file {str(video_path)!r} has suffix {video_path.suffix!r}; '
+            f'expected one of {", ".join(VIDEO_SUFFIXES)}')
+    if video_path.stat().st_size == 0:
+        raise SlungVisionError(f'video file {str(video_path)!r} is empty (0 bytes)')
+    return video_path
+
+
+def open_video(path: str | Path) -> tuple[cv2.VideoCapture, VideoInfo]:
+    """Open a video file for reading and check that it holds at least one frame.
+
+    Parameters
+    ----------
+    path : str or Path
+        An .avi, .mp4 or .mkv file.
+
+    Returns
+    -------
+    capture : cv2.VideoCapture
+        Positioned at the first frame.
+    info : VideoInfo
+        What the file declares.
+
+    Raises
+    ------
+    SlungVisionError
+        Missing, empty, not a video or corrupt, or no decodable frame.
+    """
+    video_path = check_video_path(path)
+    capture = cv2.VideoCapture(str(video_path))
+    if not capture.isOpened():
+        raise SlungVisionError(
+            f'video file {str(video_path)!r} cannot be opened: not a video or corrupt')
+    ok, first = capture.read()
+    if not ok or first is None or first.size == 0:
+        capture.release()
+        raise SlungVisionError(
+            f'video file {str(video_path)!r} has no decodable frame (zero frames or corrupt)')
+    fps = float(capture.get(cv2.CAP_PROP_FPS))
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    info = VideoInfo(
+        path=video_path,
+        width_px=int(first.shape[1]),
+        height_px=int(first.shape[0]),
+        fps=fps if math.isfinite(fps) and fps > 0.0 else math.nan,
+        frame_count=count if count > 0 else -1,
+        fourcc=_fourcc_text(capture.get(cv2.CAP_PROP_FOURCC)),
+    )
+    # Reopen rather than seek: seeking back to 0 is not exact for every codec.
+    capture.release()
+    capture = cv2.VideoCapture(str(video_path))
+    return capture, info
+
+
+def probe_video(path: str | Path) -> VideoInfo:
+    """Check a video file and return what it declares (see :func:`open_video`)."""
+    capture, info = open_video(path)
+    capture.release()
+    return info
+
+
+class FrameTimer:
+    """Frame times from the video's own presentation times, falling back to index / fps.
+
+    A container that gives no time (or a time that does not increase) gets
+    ``previous + 1 / fps`` for that frame, so the times stay strictly increasing.
+
+    Parameters
+    ----------
+    fps : float
+        Frame rate used for the fallback [1/s]; must be finite and > 0.
+    start_time_s : float
+        Added to every frame time [s].
+    """
+
+    def __init__(self, fps: float, start_time_s: float = 0.0) -> None:
+        if not (math.isfinite(fps) and fps > 0.0):
+            raise SlungVisionError(f'frame rate fps={fps!r} must be finite and > 0')
+        if not math.isfinite(start_time_s):
+            raise SlungVisionError(f'start_time_s={start_time_s!r} must be finite')
+        self.fps = float(fps)
+        self.start_time_s = float(start_time_s)
+        self._previous_s: Optional[float] = None
+
+    def time_s(self, index: int, position_ms: float) -> float:
+        """Return the time of frame ``index`` whose decoder position is ``position_ms``."""
+        own_s = position_ms / 1000.0
+        if self._previous_s is None:
+            media_s = own_s if math.isfinite(own_s) and own_s >= 0.0 else index / self.fps
+        elif math.isfinite(own_s) and own_s > self._previous_s:
+            media_s = own_s
+        else:
+            media_s = self._previous_s + 1.0 / self.fps
+        self._previous_s = media_s
+        return media_s + self.start_time_s
+
+
+def iter_frames(path: str | Path, start_time_s: float = 0.0,
+                fps_fallback: float = math.nan, prefetch: int = 0) -> Iterator[Frame]:
+    """Decode a video frame by frame.
+
+    Parameters
+    ----------
+    path : str or Path
+        The video file (checked as in :func:`open_video`).
+    start_time_s : float
+        Added to every frame time [s].
+    fps_fallback : float
+        Frame rate used when the file declares none [1/s]; NaN to require one.
+    prefetch : int
+        When > 0, decode in a background thread into a queue of this many frames, so
+        decoding overlaps the analysis (OpenCV releases the GIL while decoding).
+
+    Yields
+    ------
+    Frame
+        Index, time and image of each frame, in order.
+
+    Raises
+    ------
+    SlungVisionError
+        For a bad file, or a video with no frame rate and no ``fps_fallback``.
+    """
+    capture, info = open_video(path)
+    fps = info.fps if math.isfinite(info.fps) else fps_fallback
+    if not (math.isfinite(fps) and fps > 0.0):
+        capture.release()
+        raise SlungVisionError(
+            f'video file {str(info.path)!r} declares no frame rate; give fps_fallback > 0')
+    timer = FrameTimer(fps, start_time_s)
+    if prefetch > 0:
+        yield from _iter_prefetched(capture, timer, prefetch)
+        return
+    try:
+        index = 0
+        while True:
+            ok, image = capture.read()
+            if not ok:
+                break
+            yield Frame(index, timer.time_s(index, capture.get(cv2.CAP_PROP_POS_MSEC)), image)
+            index += 1
+    finally:
+        capture.release()
+
+
+_END = object()
+
+
+def _iter_prefetched(capture: cv2.VideoCapture, timer: FrameTimer,
+                     depth: int) -> Iterator[Frame]:
+    frames: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def decode() -> None:
+        index = 0
+        try:
+            while not stop.is_set():
+                ok, image = capture.read()
+                if not ok:
+                    break
+                frames.put(Frame(index, timer.time_s(index, capture.get(cv2.CAP_PROP_POS_MSEC)),
+                                 image))
+                index += 1
+        finally:
+            frames.put(_END)
+
+    reader = threading.Thread(target=decode, name='video-decode', daemon=True)
+    reader.start()
+    try:
+        while True:
+            item = frames.get()
+            if item is _END:
+                break
+            yield item
+    finally:
+        stop.set()
+        # Drain so that a reader blocked on a full queue sees the stop flag.
+        while reader.is_alive():
+            try:
+                frames.get(timeout=0.05)
+            except queue.Empty:
+                pass
+        reader.join()
+        capture.release()
+
+
+def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
+                quality: int = 95) -> cv2.VideoWriter:
+    """Open a colour video writer with the codec for the file's suffix.
+
+    Parameters
+    ----------
+    path : str or Path
+        .mkv (FFV1, lossless), .avi (MJPG at ``quality``) or .mp4 (mp4v).
+    fps : float
+        Frame rate [1/s], > 0.
+    width_px, height_px : int
+        Frame size [px], > 0.
+    quality : int
+        MJPG quality, 1..100 (ignored for the other codecs).
+
+    Returns
+    -------
+    cv2.VideoWriter
+        An opened writer; the caller releases it.
+
+    Raises
+    ------
+    SlungVisionError
+        Unsupported suffix, bad size or rate, or a writer that will not open.
+    """
+    out_path = Path(path)
+    suffix = out_path.suffix.lower()
+    if suffix not in CODEC_FOR_SUFFIX:
+        raise SlungVisionError(
+            f'output video {str(out_path)!r} has suffix {out_path.suffix!r}; '
+            f'expected one of {", ".join(CODEC_FOR_SUFFIX)}')
+    if not (math.isfinite(fps) and fps > 0.0):
+        raise SlungVisionError(f'output frame rate fps={fps!r} must be finite and > 0')
+    if width_px <= 0 or height_px <= 0:
+        raise SlungVisionError(f'output frame size {width_px}x{height_px} must be positive')
+    if not 1 <= quality <= 100:
+        raise SlungVisionError(f'MJPG quality={quality} must be in 1..100')
+    if not out_path.parent.is_dir():
+        raise SlungVisionError(f'output folder {str(out_path.parent)!r} does not exist')
+    fourcc = cv2.VideoWriter_fourcc(*CODEC_FOR_SUFFIX[suffix])
+    if suffix == '.avi':
+        # OpenCV's own MJPEG writer honours VIDEOWRITER_PROP_QUALITY; FFmpeg's does not.
+        writer = cv2.VideoWriter(str(out_path), cv2.CAP_OPENCV_MJPEG, fourcc, float(fps),
+                                 (int(width_px), int(height_px)))
+        if writer.isOpened():
+            writer.set(cv2.VIDEOWRITER_PROP_QUALITY, float(quality))
+    else:
+        writer = cv2.VideoWriter(str(out_path), fourcc, float(fps),
+                                 (int(width_px), int(height_px)))
+    if not writer.isOpened():
+        raise SlungVisionError(
+            f'cannot open output video {str(out_path)!r} with codec {CODEC_FOR_SUFFIX[suffix]}')
+    return writer
