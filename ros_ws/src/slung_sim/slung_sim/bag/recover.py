@@ -1,0 +1,283 @@
+"""Make a bag left by a killed recorder readable again (``slung-bag-recover BAG``).
+
+What a SIGKILL leaves (see ``writer.py`` for the layout): the closed split files and a
+``metadata.yaml`` for them, plus the split being written, still in its staging
+directory ``<bag>/<bag>_<k>/``:
+
+- mcap: a file without summary or footer, whose complete chunks hold everything up to
+  the last flush (the writer closes a chunk every ``flush_interval_s``). rosbags'
+  reader refuses a file without footer; ``mcap``'s stream reader reads it record by
+  record, and recovery re-writes every message of every complete chunk, byte for
+  byte with its log time, into a new complete file. The torn last chunk (what was not
+  yet flushed) is all that is lost. The original is kept beside it as ``*.killed``.
+- sqlite3: a database whose last transaction was open. The writer commits every
+  ``flush_interval_s``, so everything up to the last commit is in the database; on
+  the first read-write open SQLite rolls the hot ``-journal`` back, which is what
+  recovery does before it moves the file up. (rosbags' own sqlite3 writer commits only
+  at close, so without that periodic commit a killed sqlite3 bag keeps nothing.)
+
+Finally ``metadata.yaml`` is rebuilt from the content of every complete file.
+"""
+from __future__ import annotations
+
+import os
+import re
+import sqlite3
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+from rosbags.rosbag2.metadata import parse_qos
+
+from slung_sim.bag.reader import unfinished_storage_files
+from slung_sim.bag.typestore import project_typestore, register_message_definition
+from slung_sim.bag.writer import (BAG_VERSION, METADATA_FILE, promote_staged_file,
+                                  write_combined_metadata)
+from slung_sim.errors import SlungSimError
+
+ZSTD_MAGIC: bytes = b'\x28\xb5\x2f\xfd'
+KILLED_SUFFIX: str = '.killed'
+
+
+@dataclass(frozen=True)
+class RecoveredFile:
+    """What recovery did to one unclosed file.
+
+    Attributes
+    ----------
+    original
+        The unclosed file as the recorder left it.
+    recovered
+        The complete file now listed in ``metadata.yaml``.
+    message_count
+        Messages recovered [-].
+    discarded_bytes
+        Bytes of the torn tail that held no complete chunk (mcap) [bytes].
+    """
+
+    original: Path
+    recovered: Path
+    message_count: int
+    discarded_bytes: int
+
+
+@dataclass(frozen=True)
+class _McapContent:
+    schemas: dict[int, Schema]
+    channels: dict[int, Channel]
+    messages: list[Message]
+    compression: str
+    complete_bytes: int
+
+
+def read_complete_chunks(path: Path) -> _McapContent:
+    """Read every record of every complete chunk of a possibly torn mcap file.
+
+    Returns
+    -------
+    _McapContent
+        Schemas, channels and messages in file order, the chunk compression seen and
+        the offset just after the last complete record.
+    """
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    messages: list[Message] = []
+    compression = ''
+    complete_bytes = 0
+    with path.open('rb') as stream:
+        reader = StreamReader(stream, emit_chunks=True, record_size_limit=None)
+        records = reader.records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                break
+            except Exception:  # the torn tail: a truncated record or chunk
+                break
+            complete_bytes = stream.tell()
+            inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
+            if isinstance(record, Chunk) and record.compression:
+                compression = record.compression
+            for item in inner:
+                if isinstance(item, Schema):
+                    schemas[item.id] = item
+                elif isinstance(item, Channel):
+                    channels[item.id] = item
+                elif isinstance(item, Message):
+                    messages.append(item)
+    return _McapContent(schemas, channels, messages, compression, complete_bytes)
+
+
+def _qos_of(channel: Channel) -> list[Any]:
+    text = channel.metadata.get('offered_qos_profiles', '')
+    try:
+        return parse_qos(text) if text else []
+    except Exception:
+        return []  # unparsable QoS metadata should not cost the messages
+
+
+def _rewrite_mcap(original: Path, staging_dir: Path) -> int:
+    """Write the complete chunks of ``original`` as a new one-file bag in ``staging_dir``."""
+    content = read_complete_chunks(original)
+    store = project_typestore()
+    writer = Writer(staging_dir, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+    if content.compression == 'zstd':
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    writer.open()
+    try:
+        connections = {}
+        for channel_id, channel in content.channels.items():
+            schema = content.schemas.get(channel.schema_id)
+            if schema is None:
+                raise SlungSimError(
+                    f'recovery of {str(original)!r}: channel {channel.topic!r} names schema '
+                    f'{channel.schema_id}, which the file does not hold')
+            msgtype = schema.name
+            msgdef = schema.data.decode('utf-8')
+            register_message_definition(store, msgtype, msgdef)
+            connections[channel_id] = writer.add_connection(
+                channel.topic, msgtype, msgdef=msgdef, rihs01=store.hash_rihs01(msgtype),
+                offered_qos_profiles=_qos_of(channel))
+        for message in content.messages:
+            if message.channel_id in connections:
+                writer.write(connections[message.channel_id], message.log_time, message.data)
+        count = sum(writer.counts.values())
+        writer.close()
+    except BaseException:
+        writer.abort()
+        raise
+    return count
+
+
+def _rollback_sqlite(path: Path) -> int:
+    """Roll back the open transaction of a killed sqlite3 file; return its message count."""
+    try:
+        connection = sqlite3.connect(str(path))
+        try:
+            (check,) = connection.execute('PRAGMA integrity_check').fetchone()
+            if check != 'ok':
+                raise SlungSimError(
+                    f'recovery of {str(path)!r}: the sqlite3 database fails its integrity '
+                    f'check: {check}')
+            (count,) = connection.execute('SELECT COUNT(*) FROM messages').fetchone()
+        finally:
+            connection.close()
+    except sqlite3.DatabaseError as exc:
+        raise SlungSimError(f'recovery of {str(path)!r}: not a readable sqlite3 database: '
+                            f'{exc}') from exc
+    return int(count)
+
+
+def file_metadata(bag_dir: Path, file: Path) -> dict[str, Any]:
+    """Describe one complete storage file as a one-file ``rosbag2_bagfile_information``."""
+    reader = Reader(file)
+    try:
+        reader.open()
+    except Exception as exc:
+        raise SlungSimError(f'recovery of {str(bag_dir)!r}: {file.name} is unreadable even '
+                            f'after recovery: {exc}') from exc
+    try:
+        compressed = False
+        if file.suffix == '.db3':
+            first = next(reader.messages(), None)
+            compressed = first is not None and bytes(first[2][:4]) == ZSTD_MAGIC
+        count = reader.message_count
+        start = reader.start_time if count else 0
+        duration = reader.end_time - reader.start_time - 1 if count else 0
+        topics = [{
+            'topic_metadata': {
+                'name': c.topic, 'type': c.msgtype,
+                'serialization_format': c.ext.serialization_format,
+                'offered_qos_profiles': _dump_qos(c.ext.offered_qos_profiles),
+                'type_description_hash': c.digest,
+            },
+            'message_count': c.msgcount,
+        } for c in reader.connections]
+    finally:
+        reader.close()
+    return {
+        'version': BAG_VERSION,
+        'storage_identifier': 'mcap' if file.suffix == '.mcap' else 'sqlite3',
+        'relative_file_paths': [file.name],
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': topics,
+        'compression_format': 'zstd' if compressed else '',
+        'compression_mode': 'message' if compressed else '',
+        'files': [{'path': file.name, 'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': duration}, 'message_count': count}],
+        'custom_data': None,
+        'ros_distro': 'rosbags',
+    }
+
+
+def _dump_qos(profiles: list[Any]) -> Any:
+    from rosbags.rosbag2.metadata import dump_qos_v9
+    return dump_qos_v9(list(profiles))
+
+
+def _split_order(file: Path) -> tuple[int, str]:
+    match = re.search(r'_(\d+)$', file.stem)
+    return (int(match.group(1)) if match else -1, file.name)
+
+
+def recover_bag(path: Path | str) -> list[RecoveredFile]:
+    """Make the bag at ``path`` readable again after its recorder was killed.
+
+    Parameters
+    ----------
+    path
+        The bag directory the recorder was writing.
+
+    Returns
+    -------
+    list of RecoveredFile
+        One entry per unclosed file; empty when the bag was complete already (it is
+        then left untouched).
+
+    Raises
+    ------
+    SlungSimError
+        When the path is missing, not a bag directory, or a file is beyond repair.
+    """
+    bag_dir = Path(path)
+    if not bag_dir.exists():
+        raise SlungSimError(f'bag {str(bag_dir)!r}: no such file or directory')
+    if not bag_dir.is_dir():
+        raise SlungSimError(f'bag {str(bag_dir)!r}: recovery takes the bag directory the '
+                            'recorder wrote, not a single file')
+    unfinished = unfinished_storage_files(bag_dir)
+    if not unfinished and (bag_dir / METADATA_FILE).is_file():
+        return []
+    results: list[RecoveredFile] = []
+    for file in unfinished:
+        target = bag_dir / file.name
+        size = file.stat().st_size
+        if file.suffix == '.mcap':
+            backup = bag_dir / (file.name + KILLED_SUFFIX)
+            os.replace(file, backup)
+            staging = bag_dir / file.stem
+            if staging.is_dir() and not any(staging.iterdir()):
+                staging.rmdir()
+            count = _rewrite_mcap(backup, staging)
+            promote_staged_file(bag_dir, staging)
+            discarded = size - read_complete_chunks(backup).complete_bytes
+        else:
+            count = _rollback_sqlite(file)
+            if file != target:
+                os.replace(file, target)
+                if file.parent != bag_dir and not any(file.parent.iterdir()):
+                    file.parent.rmdir()
+            discarded = 0
+        results.append(RecoveredFile(file, target, count, discarded))
+    complete = sorted((p for p in bag_dir.iterdir() if p.suffix in ('.mcap', '.db3')),
+                      key=_split_order)
+    if not complete:
+        raise SlungSimError(f'bag {str(bag_dir)!r}: holds no mcap or db3 file to recover')
+    write_combined_metadata(bag_dir, [file_metadata(bag_dir, f) for f in complete])
+    return results
