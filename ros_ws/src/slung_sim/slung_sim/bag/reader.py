@@ -66,10 +66,17 @@ class RawMessage:
     data: bytes
 
 
+def one_line(exc: BaseException) -> str:
+    """An exception's text on one line (CLI errors are one line)."""
+    return ' '.join(str(exc).split())
+
+
 def unfinished_storage_files(path: Path) -> list[Path]:
     """Return the mcap/sqlite3 files of a bag that a killed recorder left unclosed.
 
-    An unclosed mcap file has no footer magic at its end; an unclosed sqlite3 file is
+    An unclosed mcap file starts with the mcap magic but has no footer magic at its
+    end (a file without the starting magic is not mcap at all, and is reported as
+    corrupt when opened, not as unclosed); an unclosed sqlite3 file is
     one that ``metadata.yaml`` does not list (the recorder lists a file when it closes
     it), or any storage file of a bag that has no ``metadata.yaml`` at all.
 
@@ -83,32 +90,36 @@ def unfinished_storage_files(path: Path) -> list[Path]:
         return [path] if path.suffix == '.mcap' and not _mcap_has_footer(path) else []
     storage = sorted(p for p in path.rglob('*') if p.suffix in ('.mcap', '.db3')
                      and p.is_file())
-    listed: set[str] = set()
+    listed: set[str] | None = set()
     if (path / METADATA_FILE).is_file():
         try:
             listed = {Path(x).name
                       for x in load_metadata(path / METADATA_FILE)['relative_file_paths']}
-        except Exception:  # a torn metadata file: treat every file as unlisted
-            listed = set()
+        except Exception:  # unreadable metadata: the reader reports it as corrupt
+            listed = None
     unfinished = []
     for file in storage:
-        if file.suffix == '.mcap' and not _mcap_has_footer(file):
-            unfinished.append(file)
-        elif file.parent != path or file.name not in listed:
+        if file.suffix == '.mcap':
+            if not _mcap_has_footer(file):
+                unfinished.append(file)
+        elif file.parent != path or (listed is not None and file.name not in listed):
             unfinished.append(file)
     return unfinished
 
 
 def _mcap_has_footer(path: Path) -> bool:
+    """False only for a file that starts as mcap and lacks the closing magic."""
     try:
         with path.open('rb') as stream:
+            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                return True  # not mcap: let the reader call it corrupt
             size = stream.seek(0, 2)
             if size < 2 * len(MCAP_MAGIC):
                 return False
             stream.seek(-len(MCAP_MAGIC), 2)
             return stream.read(len(MCAP_MAGIC)) == MCAP_MAGIC
     except OSError:
-        return False
+        return True
 
 
 class BagReader:
@@ -147,7 +158,10 @@ class BagReader:
         try:
             self._reader.open()
         except Exception as exc:
-            raise SlungSimError(f'bag {str(self.path)!r}: corrupt or unreadable: {exc}') from exc
+            hint = (f' (if only metadata.yaml is damaged, `{RECOVER_COMMAND} {self.path}` '
+                    'rebuilds it from the storage files)' if self.path.is_dir() else '')
+            raise SlungSimError(
+                f'bag {str(self.path)!r}: corrupt or unreadable: {one_line(exc)}{hint}') from exc
         try:
             for connection in self._reader.connections:
                 self._ensure_type(connection)
@@ -234,7 +248,8 @@ class BagReader:
             raise
         except Exception as exc:
             raise SlungSimError(
-                f'bag {str(self.path)!r}: corrupt data while reading messages: {exc}') from exc
+                f'bag {str(self.path)!r}: corrupt data while reading messages: {one_line(exc)}') \
+                from exc
 
     def deserialize(self, message: RawMessage) -> Any:
         """Decode a raw message into a rosbags message object."""

@@ -35,8 +35,7 @@ from rosbags.rosbag2.metadata import parse_qos
 
 from slung_sim.bag.reader import unfinished_storage_files
 from slung_sim.bag.typestore import project_typestore, register_message_definition
-from slung_sim.bag.writer import (BAG_VERSION, METADATA_FILE, promote_staged_file,
-                                  write_combined_metadata)
+from slung_sim.bag.writer import BAG_VERSION, promote_staged_file, write_combined_metadata
 from slung_sim.errors import SlungSimError
 
 ZSTD_MAGIC: bytes = b'\x28\xb5\x2f\xfd'
@@ -120,8 +119,14 @@ def _qos_of(channel: Channel) -> list[Any]:
         return []  # unparsable QoS metadata should not cost the messages
 
 
-def _rewrite_mcap(original: Path, staging_dir: Path) -> int:
-    """Write the complete chunks of ``original`` as a new one-file bag in ``staging_dir``."""
+def _rewrite_mcap(original: Path, staging_dir: Path) -> tuple[int, int]:
+    """Write the complete chunks of ``original`` as a new one-file bag in ``staging_dir``.
+
+    Returns
+    -------
+    (int, int)
+        Messages written, and bytes of ``original`` after its last complete record.
+    """
     content = read_complete_chunks(original)
     store = project_typestore()
     writer = Writer(staging_dir, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
@@ -150,7 +155,7 @@ def _rewrite_mcap(original: Path, staging_dir: Path) -> int:
     except BaseException:
         writer.abort()
         raise
-    return count
+    return count, original.stat().st_size - content.complete_bytes
 
 
 def _rollback_sqlite(path: Path) -> int:
@@ -226,6 +231,34 @@ def _split_order(file: Path) -> tuple[int, str]:
     return (int(match.group(1)) if match else -1, file.name)
 
 
+def _metadata_is_readable(bag_dir: Path) -> bool:
+    try:
+        reader = Reader(bag_dir)
+        reader.open()
+    except Exception:
+        return False
+    reader.close()
+    return True
+
+
+def _recover_single_mcap(file: Path) -> list[RecoveredFile]:
+    """Repair one unclosed ``.mcap`` file in place (the original kept as ``*.killed``)."""
+    if file.suffix != '.mcap':
+        raise SlungSimError(f'bag {str(file)!r}: only a bag directory or an .mcap file can '
+                            'be recovered')
+    if not unfinished_storage_files(file):
+        return []
+    staging = file.parent / file.stem
+    if staging.exists():
+        raise SlungSimError(f'recovery of {str(file)!r}: {str(staging)!r} exists and is '
+                            'needed as a scratch directory; move it away')
+    backup = file.parent / (file.name + KILLED_SUFFIX)
+    os.replace(file, backup)
+    count, discarded = _rewrite_mcap(backup, staging)
+    promote_staged_file(file.parent, staging)
+    return [RecoveredFile(backup, file, count, discarded)]
+
+
 def recover_bag(path: Path | str) -> list[RecoveredFile]:
     """Make the bag at ``path`` readable again after its recorder was killed.
 
@@ -248,25 +281,23 @@ def recover_bag(path: Path | str) -> list[RecoveredFile]:
     bag_dir = Path(path)
     if not bag_dir.exists():
         raise SlungSimError(f'bag {str(bag_dir)!r}: no such file or directory')
-    if not bag_dir.is_dir():
-        raise SlungSimError(f'bag {str(bag_dir)!r}: recovery takes the bag directory the '
-                            'recorder wrote, not a single file')
+    if bag_dir.is_file():
+        return _recover_single_mcap(bag_dir)
     unfinished = unfinished_storage_files(bag_dir)
-    if not unfinished and (bag_dir / METADATA_FILE).is_file():
+    if not unfinished and _metadata_is_readable(bag_dir):
         return []
     results: list[RecoveredFile] = []
     for file in unfinished:
         target = bag_dir / file.name
-        size = file.stat().st_size
         if file.suffix == '.mcap':
             backup = bag_dir / (file.name + KILLED_SUFFIX)
             os.replace(file, backup)
             staging = bag_dir / file.stem
             if staging.is_dir() and not any(staging.iterdir()):
                 staging.rmdir()
-            count = _rewrite_mcap(backup, staging)
+            count, discarded = _rewrite_mcap(backup, staging)
             promote_staged_file(bag_dir, staging)
-            discarded = size - read_complete_chunks(backup).complete_bytes
+            original = backup
         else:
             count = _rollback_sqlite(file)
             if file != target:
@@ -274,7 +305,8 @@ def recover_bag(path: Path | str) -> list[RecoveredFile]:
                 if file.parent != bag_dir and not any(file.parent.iterdir()):
                     file.parent.rmdir()
             discarded = 0
-        results.append(RecoveredFile(file, target, count, discarded))
+            original = file
+        results.append(RecoveredFile(original, target, count, discarded))
     complete = sorted((p for p in bag_dir.iterdir() if p.suffix in ('.mcap', '.db3')),
                       key=_split_order)
     if not complete:

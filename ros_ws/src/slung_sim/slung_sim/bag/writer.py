@@ -374,8 +374,22 @@ class BagWriter:
         split.writer.write(connection, timestamp_ns, data)
         split.bytes_since_flush += len(data)
         self.message_counts[topic] += 1
-        if time.monotonic() - split.last_flush_monotonic_s >= self.options.flush_interval_s:
-            self.flush()
+        self.flush_if_due()
+
+    def flush_if_due(self) -> bool:
+        """Flush when ``flush_interval_s`` has passed since the last flush.
+
+        Returns
+        -------
+        bool
+            Whether it flushed.
+        """
+        split = self._split
+        if split is None or (time.monotonic() - split.last_flush_monotonic_s
+                             < self.options.flush_interval_s):
+            return False
+        self.flush()
+        return True
 
     def flush(self) -> None:
         """Move everything written so far into the file (mcap chunk / sqlite3 commit).

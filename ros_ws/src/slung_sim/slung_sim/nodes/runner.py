@@ -25,6 +25,7 @@ from typing import Callable, Optional, Sequence
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy._rclpy_pybind11 import RCLError
 
 from slung_sim.errors import SlungSimError
 
@@ -69,6 +70,10 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
     except SlungSimError as exc:
         # One readable line; the node never got to log it itself.
         print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
+        status = EXIT_BAD_CONFIGURATION
+    except RCLError as exc:
+        # rcl refused the command line (a malformed -p or --params-file, say).
+        print(f'[ERROR] bad ROS arguments: {exc}', file=sys.stderr, flush=True)
         status = EXIT_BAD_CONFIGURATION
     finally:
         # A second signal during teardown must not print a traceback either.

@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""Lockstep steps per second against the raw rclpy ping-pong rate, side by side.
+
+    source env.sh && python bench/bench_lockstep.py [--steps 20000] [--rounds 3]
+
+Two measurements, alternated ``--rounds`` times in one run on one machine, each on a
+private ROS_DOMAIN_ID:
+
+1. **raw ping-pong**: two bare rclpy processes (this file with ``--role ping`` and
+   ``--role pong``), SingleThreadedExecutor, callback-driven: ``ping`` publishes a
+   LoadState, ``pong`` answers each with a WallForce copying its header, ``ping``
+   publishes the next one from its callback. Same message types, topics and QoS as
+   the graph, no physics, no /clock. Round trips per second.
+2. **lockstep**: the real ``simulator`` and ``wall_aero`` executables (found as
+   ``ros2 run`` finds them) in lockstep on the Case-4 configuration, as fast as the
+   loop allows, /clock on. Steps per second, as the simulator reports it at the end
+   of the run (start-up and discovery excluded, like the ping-pong's warm-up).
+
+The ratio lockstep / ping-pong is the figure of merit; the target is >= 0.8. Exit
+status 0 when the median ratio meets ``--target``, 1 otherwise.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO_ROOT / 'tools'))
+
+_FINISHED = re.compile(r'(\d+) steps in ([0-9.]+) s')
+_PINGPONG = re.compile(r'round trips: (\d+) in ([0-9.]+) s')
+
+
+class _Done(Exception):
+    """Raised from the ping callback to leave spin() when the count is reached."""
+
+
+def _role_main(role: str, count: int) -> int:
+    """One side of the raw ping-pong (runs in its own process)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from slung_interfaces.msg import LoadState, WallForce
+    from slung_sim import qos
+
+    rclpy.init()
+    node = Node(f'bench_{role}')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        if role == 'pong':
+            publisher = node.create_publisher(WallForce, qos.WALL_FORCE_TOPIC, qos.STATE_QOS)
+
+            def answer(message: LoadState) -> None:
+                reply = WallForce()
+                reply.header = message.header
+                reply.step_index = message.step_index
+                reply.lateral_force_n = message.swing_angle_rad
+                publisher.publish(reply)
+
+            node.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, answer, qos.STATE_QOS)
+            print('pong ready', flush=True)
+            executor.spin()
+            return 0
+        publisher = node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS)
+        state = {'k': 0, 'start': 0.0}
+        warmup = 200
+
+        def send(k: int) -> None:
+            message = LoadState()
+            message.step_index = k
+            message.header.stamp.sec = k // 1000
+            message.header.stamp.nanosec = (k % 1000) * 1_000_000
+            message.swing_angle_rad = 0.1
+            publisher.publish(message)
+
+        def on_reply(reply) -> None:
+            if reply.step_index != state['k']:
+                return
+            state['k'] += 1
+            if state['k'] == warmup:
+                state['start'] = time.perf_counter()
+            if state['k'] >= warmup + count:
+                elapsed = time.perf_counter() - state['start']
+                print(f'round trips: {count} in {elapsed:.6f} s', flush=True)
+                raise _Done
+            send(state['k'])
+
+        subscription = node.create_subscription(WallForce, qos.WALL_FORCE_TOPIC, on_reply,
+                                                qos.STATE_QOS)
+        while publisher.get_subscription_count() == 0 \
+                or subscription.get_publisher_count() == 0:
+            executor.spin_once(timeout_sec=0.05)
+        time.sleep(0.5)
+        send(0)
+        # The first message may be lost while discovery settles: re-send it until the
+        # loop is going, then spin() exactly as the nodes do.
+        while state['k'] == 0:
+            executor.spin_once(timeout_sec=0.5)
+            if state['k'] == 0:
+                send(0)
+        executor.spin()
+        return 0
+    except _Done:
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+class _Domain:
+    """A private ROS_DOMAIN_ID for one measurement (the test harness' leases)."""
+
+    def __init__(self) -> None:
+        sys.path.insert(0, str(REPO_ROOT / 'tests'))
+        from ros_harness import DomainLease
+        self.lease = DomainLease()
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.lease.domain_id),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+
+    def close(self) -> None:
+        self.lease.release()
+
+
+def _stop(processes: list[subprocess.Popen]) -> None:
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    for process in processes:
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+
+
+def _wait_for(process: subprocess.Popen, log: Path, pattern: re.Pattern, timeout_s: float
+              ) -> re.Match:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        match = pattern.search(log.read_text(errors='replace'))
+        if match:
+            return match
+        if process.poll() is not None:
+            break
+        time.sleep(0.05)
+    raise RuntimeError(f'no {pattern.pattern!r} within {timeout_s} s; output:\n'
+                       f'{log.read_text(errors="replace")}')
+
+
+def measure_pingpong(count: int, work: Path) -> float:
+    """Raw rclpy round trips per second between two processes."""
+    domain = _Domain()
+    processes = []
+    try:
+        logs = {}
+        for role in ('pong', 'ping'):
+            logs[role] = work / f'{role}.log'
+            processes.append(subprocess.Popen(
+                [sys.executable, __file__, '--role', role, '--steps', str(count)],
+                env=domain.env, stdout=open(logs[role], 'w'), stderr=subprocess.STDOUT,
+                start_new_session=True))
+        match = _wait_for(processes[1], logs['ping'], _PINGPONG, 120.0)
+        return int(match.group(1)) / float(match.group(2))
+    finally:
+        _stop(processes)
+        domain.close()
+
+
+def measure_lockstep(count: int, work: Path) -> float:
+    """Lockstep steps per second between the simulator and wall_aero processes."""
+    from ros2_run import find_executable
+    domain = _Domain()
+    processes = []
+    try:
+        case = ['-p', 'preset:=case4_42in'] if _has_preset('case4_42in') \
+            else ['-p', 'preset:=none', '-p', 'forcing:=wall_derivative']
+        dt_s = 0.001
+        common = ['--ros-args', *case, '-p', f'dt_s:={dt_s}',
+                  '-p', f'duration_s:={count * dt_s}']
+        wall_log, sim_log = work / 'wall_aero.log', work / 'simulator.log'
+        processes.append(subprocess.Popen(
+            [str(find_executable('slung_sim', 'wall_aero')), *common], env=domain.env,
+            stdout=open(wall_log, 'w'), stderr=subprocess.STDOUT, start_new_session=True))
+        processes.append(subprocess.Popen(
+            [str(find_executable('slung_sim', 'simulator')), *common], env=domain.env,
+            stdout=open(sim_log, 'w'), stderr=subprocess.STDOUT, start_new_session=True))
+        match = _wait_for(processes[1], sim_log, _FINISHED, 300.0)
+        return int(match.group(1)) / float(match.group(2))
+    finally:
+        _stop(processes)
+        domain.close()
+
+
+def _has_preset(name: str) -> bool:
+    from slung_sim.errors import SlungSimError
+    from slung_sim.physics.presets import preset_path
+    try:
+        preset_path(name)
+    except SlungSimError:
+        return False
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--steps', type=int, default=20000,
+                        help='round trips / steps per measurement (default 20000)')
+    parser.add_argument('--rounds', type=int, default=3,
+                        help='alternated measurements of each kind (default 3)')
+    parser.add_argument('--target', type=float, default=0.8,
+                        help='ratio lockstep / ping-pong to meet (default 0.8)')
+    parser.add_argument('--role', choices=('ping', 'pong'), help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.role:
+        return _role_main(args.role, args.steps)
+    pingpong, lockstep = [], []
+    with tempfile.TemporaryDirectory(prefix='bench-lockstep-') as tmp:
+        for round_index in range(args.rounds):
+            work = Path(tmp) / f'round{round_index}'
+            work.mkdir()
+            pingpong.append(measure_pingpong(args.steps, work))
+            lockstep.append(measure_lockstep(args.steps, work))
+            print(f'round {round_index + 1}: ping-pong {pingpong[-1]:8.0f} round trips/s, '
+                  f'lockstep {lockstep[-1]:8.0f} steps/s, ratio '
+                  f'{lockstep[-1] / pingpong[-1]:.3f}', flush=True)
+    ratios = [s / p for s, p in zip(lockstep, pingpong)]
+    median_ratio = statistics.median(ratios)
+    print(f'median: ping-pong {statistics.median(pingpong):.0f} round trips/s, lockstep '
+          f'{statistics.median(lockstep):.0f} steps/s, ratio {median_ratio:.3f} '
+          f'(target >= {args.target})')
+    return 0 if median_ratio >= args.target else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""Benchmark: a Case 5 sweep with the batch stepper against a solve_ivp loop.
+
+Run from the repository root:
+
+    PYTHONPATH=ros_ws/src/slung_sim .venv/bin/python bench/bench_sweep.py
+
+What it measures, in one run:
+
+1. The sweep: ``--configs`` (1000) Case 5 configurations (random tunnel width between
+   the 42-inch and the 9-ft tunnel, box width 0.5..1.25 x the CONEX's, flatness
+   0.05..1), 50 s at dt = 1 ms, one fixed wall_derivative gain, run by
+   :func:`simulate_batch` with forces held over the step (the stepper's scheme) and
+   with forces at every RK4 stage.
+2. Accuracy: on a subset of ``--subset`` configurations, the final state at 50 s
+   against a DOP853 reference at rtol = atol = 1e-12 of the continuous equation. The
+   error is ``sqrt(dtheta^2 + (dtheta' / omega_0)^2)`` [rad], the largest over the subset.
+3. solve_ivp at the same accuracy: for each scheme, the loosest rtol (RK45 or DOP853,
+   whichever is faster) whose subset error is no larger than the batch's, timed on the
+   subset; the per-configuration time times ``--configs`` gives the loop's time. (The
+   loop is timed on the subset only, and scaled; this is said in the report.)
+4. Memory: tracemalloc peak of the batch for 100 vs 1000 configurations without
+   keeping steps, and for 100 configurations with and without keep_steps.
+
+The target is a batch at least 30 times faster than the loop at the same accuracy.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+import tracemalloc
+
+import numpy as np
+import scipy.integrate
+
+from slung_sim.physics.integrate import simulate_batch
+from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.walls import make_wall_model
+
+
+def sweep_configs(count: int, seed: int, wall_model: str, duration_s: float):
+    """Random Case 5 configurations around the 42-inch preset."""
+    base = ExperimentConfig.from_parameters({}).replace(
+        wall_model=wall_model, forcing="wall_derivative", duration_s=duration_s)
+    rng = np.random.default_rng(seed)
+    widths = rng.uniform(1.0668, 2.7432, count)
+    boxes = rng.uniform(0.5, 1.25, count) * base.box_width_m
+    flatness = rng.uniform(0.05, 1.0, count)
+    return [base.replace(tunnel_width_m=float(w), box_width_m=float(b),
+                         box_height_m=float(f * b))
+            for w, b, f in zip(widths, boxes, flatness)]
+
+
+def solve_one(config, rtol: float, method: str):
+    """The continuous equation with solve_ivp; returns the state at the end."""
+    walls = make_wall_model(config.wall_model, config)
+    pendulum = config.pendulum
+    length = pendulum.centre_distance_m
+    gain = config.forcing_gain_s
+
+    def rhs(_t, state):
+        angle, rate = state
+        force, stiffness = walls.force_and_stiffness(length * math.sin(angle))
+        force = force + gain * stiffness * length * math.cos(angle) * rate
+        return (rate, pendulum.angular_acceleration(angle, rate, force))
+
+    end = config.step_count * config.dt_s
+    solution = scipy.integrate.solve_ivp(
+        rhs, (0.0, end), (config.initial_angle_rad, config.initial_rate_rad_s),
+        method=method, rtol=rtol, atol=rtol * 1e-2)
+    return solution.y[:, -1]
+
+
+def state_error(angle, rate, reference, omega):
+    return float(np.max(np.hypot(angle - reference[:, 0], (rate - reference[:, 1]) / omega)))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--configs", type=int, default=1000)
+    parser.add_argument("--subset", type=int, default=10)
+    parser.add_argument("--duration", type=float, default=50.0)
+    parser.add_argument("--wall-model", default="paper")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+
+    configs = sweep_configs(args.configs, args.seed, args.wall_model, args.duration)
+    subset = configs[:args.subset]
+    omega = np.array([c.small_angle_frequency_rad_s for c in subset])
+    print(f"Case 5 sweep: {args.configs} configurations, {args.duration} s at dt = "
+          f"{configs[0].dt_s * 1e3:g} ms ({configs[0].step_count} steps), wall model "
+          f"{args.wall_model}, gain {configs[0].forcing_gain_s:.6g} s")
+
+    reference = np.array([solve_one(c, 1e-12, "DOP853") for c in subset])
+
+    rows = []
+    for staged in (False, True):
+        start = time.perf_counter()
+        batch = simulate_batch(configs, staged_forces=staged)
+        batch_s = time.perf_counter() - start
+        contact = int(np.count_nonzero(batch.status))
+        error = state_error(batch.final_angle_rad[:args.subset],
+                            batch.final_rate_rad_s[:args.subset], reference, omega)
+        rows.append((staged, batch_s, error, contact))
+
+    candidates = []
+    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
+        for method in ("RK45", "DOP853"):
+            start = time.perf_counter()
+            finals = np.array([solve_one(c, rtol, method) for c in subset])
+            per_config = (time.perf_counter() - start) / len(subset)
+            candidates.append((rtol, method, per_config,
+                               state_error(finals[:, 0], finals[:, 1], reference, omega)))
+    print("\nsolve_ivp on the subset (per configuration):")
+    for rtol, method, per_config, error in candidates:
+        print(f"  {method:6s} rtol {rtol:.0e}: {per_config * 1e3:8.1f} ms, error {error:.2e} rad")
+
+    print("\nscheme                 batch [s]  error [rad]  solve_ivp match            "
+          "loop [s] (scaled)  ratio")
+    for staged, batch_s, error, contact in rows:
+        matching = [c for c in candidates if c[3] <= error]
+        name = "forces at RK4 stages" if staged else "forces held (stepper)"
+        if not matching:
+            print(f"{name:22s} {batch_s:9.2f}  {error:.2e}   no solve_ivp tolerance tried "
+                  f"reaches it")
+            continue
+        rtol, method, per_config, ivp_error = min(matching, key=lambda c: c[2])
+        loop_s = per_config * args.configs
+        print(f"{name:22s} {batch_s:9.2f}  {error:.2e}   {method} rtol {rtol:.0e} "
+              f"({ivp_error:.1e})  {loop_s:10.1f}        {loop_s / batch_s:6.1f}x")
+    print(f"(wall contacts in the sweep: {rows[0][3]}; the solve_ivp loop was timed on "
+          f"{args.subset} configurations and scaled to {args.configs})")
+
+    print("\nmemory (tracemalloc peak):")
+    for count, keep in ((100, False), (1000, False), (100, True)):
+        chosen = sweep_configs(count, args.seed, args.wall_model, args.duration)
+        tracemalloc.start()
+        simulate_batch(chosen, keep_steps=keep)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        print(f"  {count:5d} configurations, keep_steps={keep!s:5s}: {peak / 1e6:8.2f} MB")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,208 @@
+"""Messages to plain numbers and back, for every node of the graph.
+
+Reusable by any node that publishes or consumes the project's messages (the simulator,
+wall_aero, the monitor, the recorder and player, the vision node):
+
+- :func:`stamp_from_seconds`, :func:`seconds_from_stamp`: ``builtin_interfaces/Time``
+  and float seconds (integer nanoseconds, so a stamp made twice from the same time is
+  the same stamp and a copied stamp matches exactly).
+- :func:`load_state_message`: a LoadState from an angle, a rate and the pivot-to-centre
+  distance (centre position and velocity follow; NaN inputs give NaN fields).
+- :func:`wall_force_message`, :func:`nan_wall_force_message`: a WallForce from a
+  ``physics.walls.WallForceResult``, or the documented "no force for this sample".
+- :func:`wall_force_floats`: the two floats the stepper integrates, checked finite.
+- :func:`angle_sample`: ``(time_s, swing_angle_rad)`` from a LoadState or TrackedAngle.
+- :func:`diagnostic_status`: a diagnostic_msgs/DiagnosticStatus from key/values.
+
+Nothing here does physics: the numbers come from the physics modules or the source.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Optional, Union
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from std_msgs.msg import Header
+
+from slung_interfaces.msg import LoadState, TrackedAngle, WallForce
+
+#: Default frame of the tunnel (origin at the pivot, REP 103), as in LoadState.msg.
+TUNNEL_FRAME_ID: str = 'tunnel'
+
+_NANOSECONDS_PER_SECOND: int = 1_000_000_000
+
+
+def stamp_from_seconds(time_s: float) -> Time:
+    """A ``builtin_interfaces/Time`` for ``time_s`` seconds (>= 0), rounded to 1 ns."""
+    if not (math.isfinite(time_s) and time_s >= 0.0):
+        raise ValueError(f'time_s={time_s!r}: a stamp needs a finite time >= 0 s')
+    total_ns = int(round(time_s * _NANOSECONDS_PER_SECOND))
+    seconds, nanoseconds = divmod(total_ns, _NANOSECONDS_PER_SECOND)
+    return Time(sec=seconds, nanosec=nanoseconds)
+
+
+def seconds_from_stamp(stamp: Time) -> float:
+    """The time of a stamp in seconds [s]."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_nanoseconds(stamp: Time) -> int:
+    """The time of a stamp in integer nanoseconds (exact, for matching)."""
+    return stamp.sec * _NANOSECONDS_PER_SECOND + stamp.nanosec
+
+
+def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,
+                       swing_rate_rad_s: float, centre_distance_m: float,
+                       source: int = LoadState.SOURCE_SIM,
+                       frame_id: str = TUNNEL_FRAME_ID,
+                       yaw_angle_rad: float = math.nan,
+                       yaw_rate_rad_s: float = math.nan,
+                       stamp: Optional[Time] = None) -> LoadState:
+    """A LoadState at one instant.
+
+    Parameters
+    ----------
+    step_index : int
+        Integration step or video frame index [-].
+    time_s : float
+        The instant the state describes [s] (ignored when ``stamp`` is given).
+    swing_angle_rad, swing_rate_rad_s : float
+        theta [rad] and theta' [rad/s]; NaN when not measured.
+    centre_distance_m : float
+        Pivot to box centre, l [m]; the centre is at ``(0, l sin theta, -l cos theta)``
+        and moves at ``(0, l cos theta theta', l sin theta theta')``. NaN gives NaN.
+    source : int
+        One of the ``LoadState.SOURCE_*`` constants.
+    frame_id : str
+        The tunnel frame.
+    yaw_angle_rad, yaw_rate_rad_s : float
+        Box yaw and its rate; NaN (the default) when not measured.
+    stamp : Time, optional
+        Use this stamp instead of one made from ``time_s``.
+
+    Returns
+    -------
+    LoadState
+    """
+    message = LoadState()
+    message.header.stamp = stamp if stamp is not None else stamp_from_seconds(time_s)
+    message.header.frame_id = frame_id
+    message.source = source
+    message.step_index = int(step_index)
+    angle = float(swing_angle_rad)
+    rate = float(swing_rate_rad_s)
+    message.swing_angle_rad = angle
+    message.swing_rate_rad_s = rate
+    message.yaw_angle_rad = float(yaw_angle_rad)
+    message.yaw_rate_rad_s = float(yaw_rate_rad_s)
+    sin_angle, cos_angle = math.sin(angle), math.cos(angle)
+    message.centre_position_m.x = 0.0
+    message.centre_position_m.y = centre_distance_m * sin_angle
+    message.centre_position_m.z = -centre_distance_m * cos_angle
+    message.centre_velocity_m_s.x = 0.0
+    message.centre_velocity_m_s.y = centre_distance_m * cos_angle * rate
+    message.centre_velocity_m_s.z = centre_distance_m * sin_angle * rate
+    return message
+
+
+def wall_force_message(result: Any, header: Header, step_index: int) -> WallForce:
+    """A WallForce answering the LoadState with ``header`` and ``step_index``.
+
+    Parameters
+    ----------
+    result : physics.walls.WallForceResult
+        What ``WallModel.evaluate`` returned (the fields map 1:1).
+    header : std_msgs/Header
+        The LoadState's header; copied, so a lockstep simulator can match the stamp.
+    step_index : int
+        The LoadState's step_index.
+    """
+    message = WallForce()
+    message.header = header
+    message.step_index = int(step_index)
+    message.model = int(result.model_code)
+    message.model_name = str(result.model_name)
+    message.image_count = int(result.image_count)
+    message.lateral_force_n = float(result.lateral_force_n)
+    message.pivot_moment_n_m = float(result.pivot_moment_n_m)
+    message.positive_wall_force_n = float(result.positive_wall_force_n)
+    message.negative_wall_force_n = float(result.negative_wall_force_n)
+    message.image_positions_m = [float(y) for y in result.image_positions_m]
+    message.blockage_velocity_ratio = float(result.blockage_velocity_ratio)
+    message.stiffness_n_per_m = float(result.stiffness_n_per_m)
+    return message
+
+
+def nan_wall_force_message(header: Header, step_index: int, model_code: int,
+                           model_name: str, image_count: int) -> WallForce:
+    """The WallForce for a state with no valid force: every float NaN, no images.
+
+    wall_aero answers a LoadState whose angle is NaN (vision lost the load) or outside
+    the tunnel with this, so a recorder keeps the sample and a lockstep simulator sees
+    at once that this step has no usable force (it rejects it with a warning).
+    """
+    message = WallForce()
+    message.header = header
+    message.step_index = int(step_index)
+    message.model = int(model_code)
+    message.model_name = str(model_name)
+    message.image_count = int(image_count)
+    message.lateral_force_n = math.nan
+    message.pivot_moment_n_m = math.nan
+    message.positive_wall_force_n = math.nan
+    message.negative_wall_force_n = math.nan
+    message.image_positions_m = []
+    message.blockage_velocity_ratio = math.nan
+    message.stiffness_n_per_m = math.nan
+    return message
+
+
+def wall_force_floats(message: WallForce) -> Optional[tuple[float, float]]:
+    """``(lateral_force_n, stiffness_n_per_m)`` to integrate, or None if not finite."""
+    force = message.lateral_force_n
+    stiffness = message.stiffness_n_per_m
+    if math.isfinite(force) and math.isfinite(stiffness):
+        return force, stiffness
+    return None
+
+
+def angle_sample(message: Union[LoadState, TrackedAngle]) -> tuple[float, float]:
+    """``(time_s, swing_angle_rad)`` of a LoadState or TrackedAngle (angle may be NaN)."""
+    return seconds_from_stamp(message.header.stamp), float(message.swing_angle_rad)
+
+
+def diagnostic_status(name: str, level: bytes, message: str,
+                      values: Mapping[str, Any], hardware_id: str = '') -> DiagnosticStatus:
+    """A DiagnosticStatus whose values are ``str(value)`` (floats with repr precision).
+
+    Parameters
+    ----------
+    name : str
+        ``'<node name>: <what>'``, as diagnostic aggregators expect.
+    level : bytes
+        ``DiagnosticStatus.OK``, ``WARN``, ``ERROR`` or ``STALE``.
+    message : str
+        One human-readable line.
+    values : mapping
+        Key/values to attach.
+    """
+    status = DiagnosticStatus(name=name, level=level, message=message,
+                              hardware_id=hardware_id)
+    status.values = [KeyValue(key=str(key), value=_diagnostic_value(value))
+                     for key, value in values.items()]
+    return status
+
+
+def _diagnostic_value(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return ', '.join(_diagnostic_value(v) for v in value)
+    return str(value)
+
+
+def diagnostic_values(status: DiagnosticStatus) -> dict[str, str]:
+    """The key/values of a DiagnosticStatus as a dict (for tests and tools)."""
+    return {pair.key: pair.value for pair in status.values}
+

@@ -1,0 +1,264 @@
+"""``player``: replay a bag into the graph, with its timing, a rate, loop and remapping.
+
+What is played when is decided by ``slung_sim.bag.playback`` (pure); this node opens
+the bag, makes one publisher per played topic (QoS from ``slung_sim.qos`` by the
+recorded topic name), sleeps until each message's time and publishes its recorded
+bytes unchanged. With ``clock_rate_hz > 0`` it publishes ``/clock`` in bag (log) time,
+so nodes with ``use_sim_time`` run on the bag's clock; a ``/clock`` recorded in the bag
+is then not replayed (two clocks would fight).
+
+Run: ``ros2 run slung_sim player --ros-args -p bag:=/data/run1 -p rate:=2.0``.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+
+from slung_sim.bag.playback import (CLOCK_TOPIC, PlaybackOptions, ScheduledMessage,
+                                    parse_remaps, pass_duration_s, playback_window_ns,
+                                    played_topics, schedule_pass)
+from slung_sim.bag.reader import BagReader
+from slung_sim.errors import SlungSimError
+from slung_sim.nodes.recorder_node import message_class, string_array_parameter
+from slung_sim.nodes.runner import node_main
+from slung_sim.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
+                           STATUS_QOS)
+
+#: Messages published as fast as possible between two waits for every acknowledgement,
+#: well under the publishers' history depth so that a slow reliable subscriber is
+#: never overrun.
+ACK_BATCH: int = 200
+ACK_TIMEOUT_S: float = 5.0
+
+
+def qos_for_topic(recorded_topic: str) -> QoSProfile:
+    """The project's QoS for a recorded topic (status topics are transient-local)."""
+    if recorded_topic in (DIVERGENCE_TOPIC, DRAG_TOPIC):
+        return STATUS_QOS
+    if recorded_topic == CLOCK_TOPIC:
+        return CLOCK_QOS
+    return STATE_QOS
+
+
+def _time_msg(nanoseconds: int) -> Time:
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+class PlayerNode(Node):
+    """Publish a bag's messages on their recorded schedule."""
+
+    def __init__(self) -> None:
+        super().__init__('player')
+        read_only = {'read_only': True}
+        non_negative = [FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]
+        self.declare_parameter('bag', '', ParameterDescriptor(
+            description='Bag directory (or .mcap/.db3 file) to play.', **read_only))
+        self.declare_parameter('rate', 1.0, ParameterDescriptor(
+            description='Speed factor on the recorded timing [-]; 2 = twice as fast.',
+            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=1e3,
+                                                     step=0.0)], **read_only))
+        self.declare_parameter('as_fast_as_possible', False, ParameterDescriptor(
+            description='Publish back to back, ignoring the recorded timing.', **read_only))
+        self.declare_parameter('start_offset_s', 0.0, ParameterDescriptor(
+            description='Skip this much bag time from the first message [s].',
+            floating_point_range=non_negative, **read_only))
+        self.declare_parameter('duration_s', 0.0, ParameterDescriptor(
+            description='Play this much bag time after the offset [s]; 0 = to the end.',
+            floating_point_range=non_negative, **read_only))
+        self.declare_parameter('loop', False, ParameterDescriptor(
+            description='Start again after the end, until stopped.', **read_only))
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='Recorded topics to play; unset or empty = all.', **read_only))
+        self.declare_parameter('remap', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description="Topic remappings '/recorded:=/published'.", **read_only))
+        self.declare_parameter('clock_rate_hz', 100.0, ParameterDescriptor(
+            description='Rate of /clock in bag time [Hz]; 0 = no /clock.',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e4,
+                                                     step=0.0)], **read_only))
+        self.declare_parameter('start_delay_s', 0.5, ParameterDescriptor(
+            description='Wait this long before the first message, for discovery [s].',
+            floating_point_range=non_negative, **read_only))
+        self.declare_parameter('wait_for_subscribers', Parameter.Type.STRING_ARRAY,
+                               ParameterDescriptor(
+            description='Published topics that must each have a subscriber before '
+                        'playing starts.', **read_only))
+        self.declare_parameter('wait_timeout_s', 30.0, ParameterDescriptor(
+            description='Longest wait for wait_for_subscribers [s]; then an error.',
+            floating_point_range=non_negative, **read_only))
+        # Every parameter is structural; the callback states why a change is refused.
+        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
+            successful=False, reason='player parameters are fixed for one playback; '
+                                     'start a new player'))
+
+        remap = parse_remaps(string_array_parameter(self, 'remap'))
+        self.options = PlaybackOptions(
+            rate=float(self.get_parameter('rate').value),
+            as_fast_as_possible=bool(self.get_parameter('as_fast_as_possible').value),
+            start_offset_s=float(self.get_parameter('start_offset_s').value),
+            duration_s=float(self.get_parameter('duration_s').value),
+            loop=bool(self.get_parameter('loop').value),
+            topics=tuple(string_array_parameter(self, 'topics')),
+            remap=remap)
+        self.clock_rate_hz = float(self.get_parameter('clock_rate_hz').value)
+        path = self.get_parameter('bag').value
+        if not path:
+            raise SlungSimError("bag: no bag given; set -p bag:=<bag directory>")
+        self.bag = BagReader(path)
+        topics = played_topics(self.bag.topics, self.options)
+        if self.clock_rate_hz > 0.0 and CLOCK_TOPIC in topics:
+            if CLOCK_TOPIC in self.options.topics:
+                raise SlungSimError('topics: /clock is both recorded and published by the '
+                                    'player; set clock_rate_hz:=0.0 to replay the recorded one')
+            del topics[CLOCK_TOPIC]
+        self.topics = topics
+        self.publishers_by_topic: dict[str, Any] = {}
+        for name, info in topics.items():
+            target = self.options.remap.get(name, name)
+            self.publishers_by_topic[target] = self.create_publisher(
+                message_class(info.msgtype), target, qos_for_topic(name))
+        self.clock_publisher = (self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+                                if self.clock_rate_hz > 0.0 else None)
+        self.window_ns = playback_window_ns(self.bag.start_time_ns, self.bag.end_time_ns,
+                                            self.options)
+        self.get_logger().info(
+            f'playing {path}: {sorted(topics)} at rate {self.options.rate}'
+            f'{" (as fast as possible)" if self.options.as_fast_as_possible else ""}, '
+            f'window {(self.window_ns[1] - self.window_ns[0]) * 1e-9:.3f} s'
+            f'{", looping" if self.options.loop else ""}')
+        self.timing_errors_s: list[float] = []
+        self.published_count = 0
+        self._last_clock_wall_s = -np.inf
+        self._last_clock_ns = -1
+        self._wait_topics = string_array_parameter(self, 'wait_for_subscribers')
+        # Playback runs in one callback, so the executor (and rclpy's signal handling)
+        # stays in charge: a signal shuts the context down and the loop sees it.
+        self._start_timer = self.create_timer(0.0, self._run_once)
+
+    def _run_once(self) -> None:
+        self._start_timer.cancel()
+        self.wait_for_subscribers(self._wait_topics,
+                                  float(self.get_parameter('wait_timeout_s').value))
+        delay_s = float(self.get_parameter('start_delay_s').value)
+        deadline = time.monotonic() + delay_s
+        while self.context.ok() and time.monotonic() < deadline:
+            time.sleep(min(0.05, max(deadline - time.monotonic(), 0.0)))
+        if self.context.ok():
+            self.play()
+        if self.context.ok():
+            self.get_logger().info(self.report())
+            self.context.shutdown()  # done: let the spin end, exit status 0
+        else:
+            print(f'[player] {self.report()}', file=sys.stderr, flush=True)
+
+    def destroy_node(self) -> None:
+        """Close the bag too: ``runner.run_node`` calls this on every way out."""
+        self.bag.close()
+        super().destroy_node()
+
+    # -- playback ---------------------------------------------------------------------
+    def wait_for_subscribers(self, topics: list[str], timeout_s: float) -> None:
+        """Block until each topic has a subscriber, or raise after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        for topic in topics:
+            while self.count_subscribers(topic) == 0:
+                if time.monotonic() > deadline:
+                    raise SlungSimError(f'wait_for_subscribers: no subscriber on {topic} '
+                                        f'within {timeout_s} s')
+                if not self.context.ok():
+                    return
+                time.sleep(0.02)
+
+    def play(self) -> None:
+        """Play the window once, or forever with ``loop``; return when done or stopped."""
+        start_ns, stop_ns = self.window_ns
+        recorded = list(self.topics)
+        pass_offset_s = 0.0
+        origin_s = time.monotonic()
+        while self.context.ok():
+            messages = self.bag.messages(recorded, start_ns, stop_ns)
+            for item in schedule_pass(messages, start_ns, self.options, pass_offset_s):
+                if not self._wait_until(origin_s, item, pass_offset_s):
+                    return
+                self._publish(item, origin_s)
+            if not self.options.loop:
+                break
+            pass_offset_s = (time.monotonic() - origin_s if self.options.as_fast_as_possible
+                             else pass_offset_s + pass_duration_s(self.window_ns,
+                                                                  self.options))
+        self._wait_for_acks()
+
+    def _wait_until(self, origin_s: float, item: ScheduledMessage,
+                    pass_offset_s: float) -> bool:
+        """Sleep until ``item`` is due, ticking /clock meanwhile; False if stopped."""
+        target_s = origin_s + item.wall_offset_s
+        if self.options.as_fast_as_possible:
+            if self.published_count and self.published_count % ACK_BATCH == 0:
+                self._wait_for_acks()
+            self._tick_clock(item.log_time_ns, time.monotonic())
+            return self.context.ok()
+        period_s = 1.0 / self.clock_rate_hz if self.clock_publisher is not None else np.inf
+        while True:
+            now = time.monotonic()
+            if not self.context.ok():
+                return False
+            next_tick_s = self._last_clock_wall_s + period_s
+            if next_tick_s <= min(now, target_s):
+                bag_ns = self.window_ns[0] + round(
+                    (now - origin_s - pass_offset_s) * self.options.rate * 1e9)
+                self._tick_clock(min(bag_ns, item.log_time_ns), now, force=True)
+                continue
+            wake_s = min(target_s, next_tick_s)
+            if wake_s <= now:
+                return True
+            time.sleep(min(wake_s - now, 0.1))
+
+    def _tick_clock(self, bag_ns: int, now_s: float, force: bool = False) -> None:
+        if self.clock_publisher is None:
+            return
+        period_ns = 1e9 / self.clock_rate_hz
+        if force or bag_ns - self._last_clock_ns >= period_ns:
+            self.clock_publisher.publish(Clock(clock=_time_msg(max(bag_ns, 0))))
+            self._last_clock_ns = bag_ns
+            self._last_clock_wall_s = now_s
+
+    def _publish(self, item: ScheduledMessage, origin_s: float) -> None:
+        self.publishers_by_topic[item.topic].publish(item.data)
+        if not self.options.as_fast_as_possible:
+            self.timing_errors_s.append(time.monotonic() - (origin_s + item.wall_offset_s))
+        self.published_count += 1
+
+    def _wait_for_acks(self) -> None:
+        for publisher in self.publishers_by_topic.values():
+            if not publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.get_logger().warning(
+                    f'{publisher.topic_name}: not every subscriber acknowledged within '
+                    f'{ACK_TIMEOUT_S} s')
+
+    def report(self) -> str:
+        """One line: messages played and the timing error percentiles."""
+        line = f'played {self.published_count} messages'
+        if self.timing_errors_s:
+            errors_ms = np.asarray(self.timing_errors_s) * 1e3
+            p50, p99 = np.percentile(errors_ms, [50.0, 99.0])
+            line += (f'; timing error p50 {p50:.3f} ms, p99 {p99:.3f} ms, '
+                     f'max {errors_ms.max():.3f} ms')
+        return line
+
+
+#: Console script ``player``: exits 0 when the playback is done or stopped by
+#: SIGINT/SIGTERM, 2 on a missing or corrupt bag or a bad parameter (see ``runner``).
+main = node_main(PlayerNode)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,234 @@
+"""``recorder``: record topics of the graph into a rosbag2 bag, as they arrive.
+
+Message types come from the graph, polled every ``discovery_period_s`` so topics that
+appear later are picked up. Subscriptions are raw: the CDR bytes DDS delivers are
+written unchanged (no deserialize/serialize round trip). All bag logic is in
+``slung_sim.bag.writer``; this node holds parameters and wires subscriptions.
+
+SIGINT and SIGTERM end the spin (``slung_sim.nodes.runner``) and the bag is closed in
+``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
+readable, losing at most the last ``flush_interval_s`` of data.
+
+Run: ``ros2 run slung_sim recorder --ros-args -p output:=/data/run1``.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from slung_sim.bag.writer import BagWriter, BagWriterOptions, refuse_existing
+from slung_sim.errors import SlungSimError
+from slung_sim.nodes.runner import node_main
+from slung_sim.qos import STATE_QOS
+
+#: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
+DEFAULT_PREFIX: str = '/slung/'
+DEFAULT_EXTRA_TOPICS: tuple[str, ...] = ('/clock', '/diagnostics')
+
+
+def message_class(msgtype: str) -> type:
+    """Import the Python class of ``pkg/msg/Name``.
+
+    Raises
+    ------
+    SlungSimError
+        When the package or the message is not installed.
+    """
+    try:
+        package, kind, name = msgtype.split('/')
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError) as exc:
+        raise SlungSimError(f'message type {msgtype!r}: no Python class is installed for it '
+                            f'({exc})') from exc
+
+
+def string_array_parameter(node: Node, name: str) -> list[str]:
+    """Value of a STRING_ARRAY parameter declared without default; [] when unset."""
+    try:
+        return list(node.get_parameter(name).value or [])
+    except ParameterUninitializedException:
+        return []
+
+
+def is_default_topic(name: str) -> bool:
+    """Whether the default selection records ``name``."""
+    return name.startswith(DEFAULT_PREFIX) or name in DEFAULT_EXTRA_TOPICS
+
+
+def default_output_path() -> Path:
+    """``rosbag2_YYYY_MM_DD-HH_MM_SS`` in the working directory, as ``ros2 bag`` names it."""
+    return Path(time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S'))
+
+
+class RecorderNode(Node):
+    """Subscribe raw to the selected topics and write every message to a bag."""
+
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        read_only = {'read_only': True}
+        self.declare_parameter('output', '', ParameterDescriptor(
+            description='Bag directory to create; it must not exist. Empty: '
+                        'rosbag2_<date>-<time> in the working directory.', **read_only))
+        self.declare_parameter('storage', 'mcap', ParameterDescriptor(
+            description="Storage plugin: 'mcap' (default) or 'sqlite3'.", **read_only))
+        self.declare_parameter('compression', 'none', ParameterDescriptor(
+            description="'none' or 'zstd' (mcap: per chunk; sqlite3: per message).",
+            **read_only))
+        self.declare_parameter('split_size_bytes', 0, ParameterDescriptor(
+            description='Start a new file at this size [bytes]; 0 = never split by size.',
+            integer_range=[IntegerRange(from_value=0, to_value=2**62, step=0)], **read_only))
+        self.declare_parameter('split_duration_s', 0.0, ParameterDescriptor(
+            description='Start a new file after this much log time [s]; 0 = never.',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)],
+            **read_only))
+        self.declare_parameter('flush_interval_s', 1.0, ParameterDescriptor(
+            description='Longest time data stays in memory before reaching the file [s]; '
+                        'what a SIGKILL can lose.',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)],
+            **read_only))
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='Topics to record; empty or unset: every /slung/* topic plus '
+                        '/clock and /diagnostics.', **read_only))
+        self.declare_parameter('discovery_period_s', 0.5, ParameterDescriptor(
+            description='How often the graph is polled for new topics [s].',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        output = self.get_parameter('output').value or str(default_output_path())
+        topics = string_array_parameter(self, 'topics')
+        self._wanted: tuple[str, ...] = tuple(topics) if topics else ()
+        for name in self._wanted:
+            if not name.startswith('/'):
+                raise SlungSimError(f'topics: {name!r} must be an absolute topic name')
+        options = BagWriterOptions(
+            storage=self.get_parameter('storage').value,
+            compression=self.get_parameter('compression').value,
+            split_size_bytes=int(self.get_parameter('split_size_bytes').value),
+            split_duration_s=float(self.get_parameter('split_duration_s').value),
+            flush_interval_s=float(self.get_parameter('flush_interval_s').value))
+        refuse_existing(Path(output))
+        self.writer: BagWriter | None = BagWriter(output, options)
+        self.writer.open()
+        try:
+            self._start(output, options)
+        except BaseException:
+            self.close()  # what was opened is closed, and stays a readable (empty) bag
+            raise
+
+    def _start(self, output: str, options: BagWriterOptions) -> None:
+        self._raw_subscriptions: dict[str, Any] = {}
+        self._refused: set[str] = set()
+        self.get_logger().info(
+            f'recording to {output} ({options.storage}, compression {options.compression}, '
+            f'flush every {options.flush_interval_s} s); topics: '
+            f'{list(self._wanted) or "every /slung/* plus /clock, /diagnostics"}')
+        self._discovery_timer = self.create_timer(
+            self.get_parameter('discovery_period_s').value, self._discover)
+        # Flush from a timer too, so data does not wait in memory while nothing arrives.
+        self._flush_timer = self.create_timer(options.flush_interval_s / 2.0,
+                                              self.writer.flush_if_due)
+        self._discover()
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'discovery_period_s':
+                value = parameter.value
+                if not isinstance(value, float) or not 0.01 <= value <= 60.0:
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f'discovery_period_s: {value!r} must be in [0.01, 60] s')
+                self._discovery_timer.cancel()
+                self.destroy_timer(self._discovery_timer)
+                self._discovery_timer = self.create_timer(value, self._discover)
+        return SetParametersResult(successful=True)
+
+    def _wants(self, name: str) -> bool:
+        return name in self._wanted if self._wanted else is_default_topic(name)
+
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self._raw_subscriptions or name in self._refused or not self._wants(name):
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                continue  # only subscribers so far: the type may still change
+            msgtype = types[0]
+            if len(types) > 1:
+                self.get_logger().warning(
+                    f'topic {name} carries several types {types}; recording {msgtype}')
+            try:
+                cls = message_class(msgtype)
+                self.writer.add_topic(name, msgtype)
+            except SlungSimError as exc:
+                self._refused.add(name)
+                self.get_logger().error(f'not recording {name}: {exc}')
+                continue
+            qos = self._subscription_qos(publishers)
+            self._raw_subscriptions[name] = self.create_subscription(
+                cls, name, self._make_callback(name), qos, raw=True)
+            self.get_logger().info(f'subscribed to {name} ({msgtype})')
+
+    @staticmethod
+    def _subscription_qos(publishers: list[Any]) -> QoSProfile:
+        """The project's stream QoS, adapted to what every publisher offers.
+
+        Transient-local when every publisher is (so latched status messages are
+        recorded too); best effort when any publisher is (a reliable subscription
+        would not match it).
+        """
+        qos = QoSProfile(history=STATE_QOS.history, depth=STATE_QOS.depth,
+                         reliability=STATE_QOS.reliability, durability=STATE_QOS.durability)
+        if all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+               for p in publishers):
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        if any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+               for p in publishers):
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        return qos
+
+    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
+        writer = self.writer
+        assert writer is not None
+        clock = self.get_clock()
+
+        def on_message(data: bytes) -> None:
+            writer.write(topic, clock.now().nanoseconds, data)
+
+        return on_message
+
+    def destroy_node(self) -> None:
+        """Close the bag first: ``runner.run_node`` calls this on every way out."""
+        self.close()
+        super().destroy_node()
+
+    def close(self) -> None:
+        """Close the bag (idempotent) and report what it holds."""
+        if self.writer is None:
+            return
+        self.writer.close()
+        counts = dict(self.writer.message_counts)
+        report = f'closed bag {self.writer.path}: {sum(counts.values())} messages {counts}'
+        if self.context.ok():
+            self.get_logger().info(report)
+        else:  # after a signal the context is gone and /rosout with it
+            print(f'[recorder] {report}', file=sys.stderr, flush=True)
+        self.writer = None
+
+
+#: Console script ``recorder``: spin until SIGINT/SIGTERM, the bag closed in
+#: ``destroy_node``; a rejected parameter exits with status 2 (see ``runner``).
+main = node_main(RecorderNode)
+
+
+if __name__ == '__main__':
+    main()

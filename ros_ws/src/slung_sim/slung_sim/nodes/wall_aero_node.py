@@ -1,0 +1,122 @@
+"""The wall_aero node: image-doublet wall forces for every LoadState it hears.
+
+It subscribes to LoadState on /slung/load_state from any source (the simulator, the
+vision tracker, an encoder, a bag being played back) and answers each with a
+WallForce on /slung/wall_force carrying the same header (stamp and frame) and
+step_index, computed by ``physics.walls.make_wall_model(wall_model, config)`` at the
+state's swing angle. The configuration (geometry, flow, ``wall_model``) comes from the
+same physics parameters as the simulator's, normally the same preset file.
+
+A state it cannot evaluate (a NaN angle, e.g. vision lost the load, or an angle that
+puts the load outside the tunnel) never stops the node. With ``nan_policy``
+
+- ``publish_nan`` (default): it answers with a WallForce whose floats are all NaN and
+  whose image list is empty, so a recording keeps the sample and a lockstep simulator
+  knows at once that the step has no usable force (it rejects it with a warning);
+- ``skip``: it publishes nothing for that sample.
+
+Either way it logs a warning (throttled to one a second) and counts the samples in
+/diagnostics.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from slung_interfaces.msg import LoadState, WallForce
+from slung_sim import qos
+from slung_sim.errors import SlungSimError
+from slung_sim.nodes.conversions import (diagnostic_status, nan_wall_force_message,
+                                         wall_force_message)
+from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
+                                        declare_physics_parameters)
+from slung_sim.nodes.runner import node_main
+from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.walls import make_wall_model
+
+WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('nan_policy', 'publish_nan', read_only=True,
+                  choices=('publish_nan', 'skip'),
+                  description='For a state with no valid force (NaN angle, outside the '
+                              'tunnel): publish_nan answers with an all-NaN WallForce, '
+                              'skip publishes nothing.'),
+    ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
+                  description='Period of the /diagnostics status, on the steady clock [s].'),
+)
+
+
+class WallAeroNode(Node):
+    """wall_aero; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__('wall_aero')
+        physics_values = declare_physics_parameters(self)
+        options = declare_parameters(self, WALL_AERO_SPECS)
+        # Every physics parameter wall_aero uses is structural (read-only); the runtime
+        # ones (forcing, damping, duration) do not enter the wall force.
+        self._config = ExperimentConfig.from_parameters(physics_values)
+        self._model = make_wall_model(self._config.wall_model, self._config)
+        self._publish_nan = options['nan_policy'] == 'publish_nan'
+        self._answered_count = 0
+        self._invalid_count = 0
+        self._last_problem = ''
+        self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
+                                                qos.STATE_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                  qos.STATUS_QOS)
+        self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
+                                 qos.STATE_QOS)
+        self.create_timer(options['status_period_s'], self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f'wall_aero ready: wall_model={self._model.name}, tunnel '
+            f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
+            f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
+
+    def _on_state(self, message: LoadState) -> None:
+        angle = message.swing_angle_rad
+        if math.isfinite(angle):
+            try:
+                result = self._model.evaluate(angle)
+            except SlungSimError as exc:
+                self._invalid(message, str(exc))
+                return
+            self._publisher.publish(wall_force_message(result, message.header,
+                                                       message.step_index))
+            self._answered_count += 1
+            return
+        self._invalid(message, f'swing_angle_rad={angle!r} is not a number '
+                               '(the source lost the load)')
+
+    def _invalid(self, message: LoadState, problem: str) -> None:
+        self._invalid_count += 1
+        self._last_problem = problem
+        action = 'answered with a NaN force' if self._publish_nan else 'skipped'
+        self.get_logger().warning(
+            f'state {message.step_index} has no wall force: {problem}; {action} '
+            f'({self._invalid_count} so far)', throttle_duration_sec=1.0)
+        if self._publish_nan:
+            self._publisher.publish(nan_wall_force_message(
+                message.header, message.step_index, self._model.code, self._model.name,
+                self._model.image_count))
+
+    def _publish_diagnostics(self) -> None:
+        values: dict[str, Any] = {
+            'wall_model': self._model.name, 'answered': self._answered_count,
+            'invalid_states': self._invalid_count, 'last_problem': self._last_problem,
+            'nan_policy': 'publish_nan' if self._publish_nan else 'skip'}
+        level = DiagnosticStatus.WARN if self._invalid_count else DiagnosticStatus.OK
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(
+            f'{self.get_name()}: walls', level,
+            f'{self._invalid_count} state(s) without a force' if self._invalid_count
+            else 'ok', values)]
+        self._diagnostics.publish(array)
+
+
+main = node_main(WallAeroNode)

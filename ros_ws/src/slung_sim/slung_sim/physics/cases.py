@@ -1,0 +1,271 @@
+"""The paper's demonstration sequence, Cases 1 to 5, on any base configuration.
+
+======  ===========================================================  =================
+Case    What is added                                                 Wall model
+======  ===========================================================  =================
+1       The compound pendulum alone (doublet + freestream, no walls)  none
+2       Mirror images of the doublet (the walls)                      the base's*
+3       A sine yaw stand-in at the free-swing frequency, no walls     none
+4       Walls + the wall-derivative yaw stand-in                      the base's*
+5       Case 4 over tunnel width, box width and flatness, one gain    the base's*
+======  ===========================================================  =================
+
+(*) ``paper`` when the base configuration has ``wall_model: none``.
+
+Case 3's sine is ``forcing_amplitude_n sin(omega t + pi/2)`` with omega found by FFT
+of Case 1. Case 4's gain is matched: it makes the yaw force's peak over the first
+swing, ``gain * max |dF_wall/dt|``, equal Case 3's amplitude
+(:func:`matched_wall_derivative_gain_s`). Case 5 keeps that gain fixed while the
+tunnel and box change (the yaw mechanism belongs to the box, not the tunnel), starts
+every run at the same angle and compares the amplitude at the end of the run (50 s
+in the presets). In the box-width sweep the length, height and mass stay; in the
+flatness sweep (flatness = A_ref / planform = H / w) the height changes and the
+planform and mass stay.
+
+Every run is summarised by its dominant frequency, its amplitude at the end, its
+growth factor (amplitude at the end over the first half-cycle's peak) and a verdict:
+``blew up``, ``wall contact``, ``amplifying`` (growth factor above
+:data:`AMPLIFYING_GROWTH_FACTOR`) or ``stable``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Dict, Optional, Sequence, Tuple
+
+import numpy as np
+
+from slung_sim.errors import SlungSimError
+from slung_sim.physics import analysis
+from slung_sim.physics.integrate import (BatchResult, StepStatus, Trajectory, simulate,
+                                         simulate_batch)
+
+#: A run whose amplitude grows by more than 1% over its duration is amplifying.
+AMPLIFYING_GROWTH_FACTOR: float = 1.01
+
+CASE_TITLES: Dict[int, str] = {
+    1: "pendulum, no walls",
+    2: "pendulum + walls",
+    3: "pendulum + sine yaw force, no walls",
+    4: "walls + wall-derivative yaw force",
+}
+
+#: Case 5 sweeps: tunnel widths [m] from the 42-inch to the 9-ft tunnel.
+DEFAULT_TUNNEL_WIDTHS_M: Tuple[float, ...] = (1.0668, 1.25, 1.5, 2.0, 2.7432)
+#: Case 5 box widths, as multiples of the base box width [-].
+DEFAULT_BOX_WIDTH_SCALES: Tuple[float, ...] = (0.5, 0.75, 1.0, 1.25)
+#: Case 5 flatness values H / w [-]: a flat plate up to a tall box.
+DEFAULT_FLATNESS_VALUES: Tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 1.0)
+
+
+def _walled(base: Any, wall_model: Optional[str]) -> str:
+    if wall_model is not None:
+        return wall_model
+    return base.wall_model if base.wall_model != "none" else "paper"
+
+
+def matched_wall_derivative_gain_s(config: Any, target_peak_force_n: float) -> float:
+    """The wall_derivative gain [s] whose peak force over the first swing is the target.
+
+    The first swing is one period of the walls-only run (``config`` without forcing),
+    from the configuration's start; its peak ``|dF_wall/dt| = |dF/dy * l cos(theta) theta'|``
+    [N/s] sets ``gain = target / peak``.
+
+    Raises
+    ------
+    SlungSimError
+        If the walls exert no force (no walls, or no flow), so no gain can match.
+    """
+    walls_only = config.replace(forcing="none")
+    period = 1.2 * walls_only.pendulum.exact_period_s(abs(walls_only.initial_angle_rad))
+    steps = int(math.ceil(period / walls_only.dt_s))
+    run = simulate(walls_only.replace(duration_s=steps * walls_only.dt_s))
+    rate_of_force = np.abs(run.wall_stiffness_n_per_m * walls_only.centre_distance_m
+                           * np.cos(run.swing_angle_rad) * run.swing_rate_rad_s)
+    peak = float(np.nanmax(rate_of_force))
+    if not peak > 0.0:
+        raise SlungSimError(f"wall_model={config.wall_model!r} exerts no force on this load "
+                            f"(freestream_speed_m_s={config.freestream_speed_m_s!r}), so no "
+                            f"wall_derivative gain can give a {target_peak_force_n!r} N peak")
+    return float(target_peak_force_n) / peak
+
+
+def case_config(case: int, base: Any, *, wall_model: Optional[str] = None,
+                gain_s: Optional[float] = None) -> Any:
+    """The configuration of Case 1, 2, 3 or 4 built on ``base``.
+
+    Parameters
+    ----------
+    case : int
+        1 to 4.
+    base : ExperimentConfig
+        Geometry, flow, start, dt and duration (and Case 3's amplitude).
+    wall_model : str, optional
+        For Cases 2 and 4; default the base's (``paper`` if it has none).
+    gain_s : float, optional
+        Case 4's gain [s]; default :func:`matched_wall_derivative_gain_s` to Case 3's
+        amplitude.
+    """
+    walls = _walled(base, wall_model)
+    if case == 1:
+        return base.replace(wall_model="none", forcing="none")
+    if case == 2:
+        return base.replace(wall_model=walls, forcing="none")
+    if case == 3:
+        return base.replace(wall_model="none", forcing="sine")
+    if case == 4:
+        walled = base.replace(wall_model=walls)
+        gain = gain_s if gain_s is not None else matched_wall_derivative_gain_s(
+            walled, base.forcing_amplitude_n)
+        return walled.replace(forcing="wall_derivative", forcing_gain_s=gain)
+    raise SlungSimError(f"case={case!r} must be 1, 2, 3 or 4 (Case 5 is run_case5)")
+
+
+def verdict(status: int, growth_factor: float) -> str:
+    """``blew up``, ``wall contact``, ``amplifying`` or ``stable``."""
+    if status == StepStatus.BLEW_UP:
+        return "blew up"
+    if status == StepStatus.WALL_CONTACT:
+        return "wall contact"
+    return "amplifying" if growth_factor > AMPLIFYING_GROWTH_FACTOR else "stable"
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One table row.
+
+    Attributes
+    ----------
+    label : str
+        Case and what varies (e.g. ``"5 tunnel_width_m=1.0668"``).
+    wall_model : str
+        The wall model used.
+    frequency_rad_s : float
+        Dominant frequency [rad/s].
+    amplitude_at_end_rad : float
+        Amplitude at the end of the run [rad] (NaN if it stopped early).
+    growth_factor : float
+        ``amplitude_at_end / first peak`` [-].
+    verdict : str
+        See :func:`verdict`.
+    status : int
+        StepStatus.
+    """
+
+    label: str
+    wall_model: str
+    frequency_rad_s: float
+    amplitude_at_end_rad: float
+    growth_factor: float
+    verdict: str
+    status: int
+
+
+def summarize(label: str, trajectory: Trajectory) -> RunSummary:
+    """The table row of one trajectory."""
+    t, angle = trajectory.time_s, trajectory.swing_angle_rad
+    status = int(trajectory.status)
+    if trajectory.ok:
+        peaks_t, peaks = analysis.peak_envelope(t, angle)
+        end = analysis.amplitude_at(t, angle, trajectory.end_time_s)
+        growth = end / peaks[0] if peaks.size else math.nan
+    else:
+        end, growth = math.nan, math.nan
+    frequency = analysis.dominant_frequency_rad_s(t, angle) if t.size >= 16 else math.nan
+    return RunSummary(label, trajectory.config.wall_model, frequency, end, growth,
+                      verdict(status, growth), status)
+
+
+@dataclass
+class CaseRun:
+    """A case's configuration, trajectory and table row."""
+
+    case: int
+    config: Any
+    trajectory: Trajectory
+    summary: RunSummary
+
+
+def run_case(case: int, base: Any, *, wall_model: Optional[str] = None,
+             gain_s: Optional[float] = None) -> CaseRun:
+    """Run Case 1, 2, 3 or 4 (see :func:`case_config`)."""
+    config = case_config(case, base, wall_model=wall_model, gain_s=gain_s)
+    trajectory = simulate(config)
+    return CaseRun(case, config, trajectory, summarize(str(case), trajectory))
+
+
+@dataclass
+class SweepResult:
+    """One Case 5 sweep.
+
+    Attributes
+    ----------
+    parameter : str
+        ``tunnel_width_m``, ``box_width_m`` or ``flatness``.
+    values : ndarray, shape (n,)
+        The swept values.
+    configs : list of ExperimentConfig
+        The runs.
+    batch : BatchResult
+        Their results (amplitude_at_end_rad, status, ...).
+    """
+
+    parameter: str
+    values: np.ndarray
+    configs: list
+    batch: BatchResult
+
+    def summaries(self) -> list:
+        """Table rows, one per swept value."""
+        rows = []
+        for i, value in enumerate(self.values):
+            end = float(self.batch.amplitude_at_end_rad[i])
+            growth = end / float(self.batch.first_peak_rad[i])
+            status = int(self.batch.status[i])
+            rows.append(RunSummary(f"5 {self.parameter}={value:.4g}", self.configs[i].wall_model,
+                                   float(self.batch.frequency_rad_s[i]), end, growth,
+                                   verdict(status, growth), status))
+        return rows
+
+
+def case5_configs(base: Any, gain_s: float, *, wall_model: Optional[str] = None,
+                  tunnel_widths_m: Sequence[float] = DEFAULT_TUNNEL_WIDTHS_M,
+                  box_width_scales: Sequence[float] = DEFAULT_BOX_WIDTH_SCALES,
+                  flatness_values: Sequence[float] = DEFAULT_FLATNESS_VALUES
+                  ) -> Dict[str, Tuple[np.ndarray, list]]:
+    """Case 4 configurations over tunnel width, box width and flatness, one gain."""
+    case4 = base.replace(wall_model=_walled(base, wall_model), forcing="wall_derivative",
+                         forcing_gain_s=float(gain_s))
+    widths = np.asarray(tunnel_widths_m, dtype=float)
+    boxes = np.asarray(box_width_scales, dtype=float) * base.box_width_m
+    flatness = np.asarray(flatness_values, dtype=float)
+    return {
+        "tunnel_width_m": (widths, [case4.replace(tunnel_width_m=float(w)) for w in widths]),
+        "box_width_m": (boxes, [case4.replace(box_width_m=float(w)) for w in boxes]),
+        "flatness": (flatness, [case4.replace(box_height_m=float(f) * base.box_width_m)
+                                for f in flatness]),
+    }
+
+
+def run_case5(base: Any, gain_s: Optional[float] = None, *, wall_model: Optional[str] = None,
+              **sweeps: Any) -> Dict[str, SweepResult]:
+    """Run the three Case 5 sweeps with the batch stepper.
+
+    Parameters
+    ----------
+    base : ExperimentConfig
+        The 42-inch preset, typically.
+    gain_s : float, optional
+        The fixed gain [s]; default Case 4's matched gain on ``base``.
+    wall_model : str, optional
+        Default the base's (``paper`` if none).
+    **sweeps
+        ``tunnel_widths_m``, ``box_width_scales``, ``flatness_values`` overrides.
+    """
+    if gain_s is None:
+        gain_s = case_config(4, base, wall_model=wall_model).forcing_gain_s
+    results = {}
+    for name, (values, configs) in case5_configs(base, gain_s, wall_model=wall_model,
+                                                 **sweeps).items():
+        results[name] = SweepResult(name, values, configs, simulate_batch(configs))
+    return results

@@ -1,0 +1,584 @@
+"""Integration: a fixed-step RK4 stepper (shared with the simulator node) and a batch stepper.
+
+The stepper
+-----------
+:class:`PendulumStepper` advances the equation of motion of
+:mod:`slung_sim.physics.load` by one classical RK4 step of ``dt_s``. The lateral
+force on the box is *held over the step*: the wall force (from a WallForce message or
+:meth:`WallModel.evaluate` at the step's starting angle) plus the yaw stand-in,
+computed once at the start of the step from
+
+* ``sine``: the time ``t_n = step_index * dt_s`` (never an accumulated sum);
+* ``wall_derivative``: ``gain * stiffness * l cos(theta_n) theta'_n``, i.e. only the
+  WallForce message's ``stiffness_n_per_m`` and the stepper's own state.
+
+The moment arm ``l cos(theta)`` is evaluated at each RK4 stage. Holding the force
+makes the wall coupling first order in dt; for the presets that is an apparent damping
+``(dF/dy) dt / 2`` [N s/m], 0.1% of amplitude over 50 s at dt = 1 ms (the tests
+show the drift halving with dt).
+
+:func:`simulate` is literally that stepper in a loop fed by
+``wall_model.evaluate(stepper.swing_angle_rad)``, so a node graph that passes the
+float64 values through LoadState and WallForce messages reproduces it bit for bit.
+
+Stops
+-----
+A step that brings the box to a wall (``|l sin(theta)| + w/2 >= h/2``) ends the run
+with status ``wall_contact`` (the touching state is kept). A step whose inputs or
+result are not finite ends it with ``blew_up`` and keeps the last finite state, so no
+NaN or inf is ever returned as a state. :meth:`PendulumStepper.step` never raises;
+after a stop it returns the same outcome without advancing.
+
+The batch stepper
+-----------------
+:func:`simulate_batch` runs the same scheme over many configurations at once with
+numpy arrays (for sweeps). By default it keeps only running summaries (memory flat in
+the number of steps); ``keep_steps=True`` keeps every step's angle.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from slung_sim.errors import SlungSimError
+from slung_sim.physics.forcing import YawForcing, make_forcing
+from slung_sim.physics.walls import WallModel, make_batch_wall_model, make_wall_model
+
+
+class StepStatus(enum.IntEnum):
+    """How a step or a run ended."""
+
+    OK = 0
+    WALL_CONTACT = 1
+    BLEW_UP = 2
+
+    @property
+    def label(self) -> str:
+        """``ok``, ``wall_contact`` or ``blew_up``."""
+        return self.name.lower()
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """The result of one :meth:`PendulumStepper.step`.
+
+    Attributes
+    ----------
+    status : StepStatus
+        OK, WALL_CONTACT or BLEW_UP.
+    step_index : int
+        Index of the state after the step [-].
+    time_s : float
+        ``step_index * dt_s`` [s].
+    swing_angle_rad, swing_rate_rad_s : float
+        State after the step (the last finite one after a blow-up).
+    wall_force_n, yaw_force_n : float
+        The forces held over the step [N].
+    message : str
+        Why the run stopped; empty while OK.
+    """
+
+    status: StepStatus
+    step_index: int
+    time_s: float
+    swing_angle_rad: float
+    swing_rate_rad_s: float
+    wall_force_n: float
+    yaw_force_n: float
+    message: str = ""
+
+
+class PendulumStepper:
+    """Fixed-step RK4 for the compound pendulum, forces held over the step.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment.
+    forcing : YawForcing, optional
+        An already resolved yaw stand-in; by default :func:`make_forcing` (which finds
+        the free-swing frequency by FFT when ``forcing_frequency_rad_s`` is 0).
+    """
+
+    def __init__(self, config: Any, forcing: Optional[YawForcing] = None) -> None:
+        self.config = config
+        self.forcing = forcing if forcing is not None else make_forcing(config)
+        pendulum = config.pendulum
+        self._length = float(pendulum.centre_distance_m)
+        self._gravity_moment = float(pendulum.mass_kg * pendulum.gravity_m_s2
+                                     * pendulum.centre_distance_m)
+        self._damping = float(pendulum.damping_n_m_s_per_rad)
+        self._inverse_inertia = 1.0 / float(pendulum.inertia_about_pivot_kg_m2)
+        self._dt = float(config.dt_s)
+        self._max_offset = float(config.max_lateral_offset_m)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial state, step 0, status OK."""
+        self._step_index = 0
+        self._angle = float(self.config.initial_angle_rad)
+        self._rate = float(self.config.initial_rate_rad_s)
+        self._status = StepStatus.OK
+        self._message = ""
+        self._last: Optional[StepOutcome] = None
+
+    # -- state -------------------------------------------------------------------------
+    @property
+    def step_index(self) -> int:
+        """Steps taken since the start [-]."""
+        return self._step_index
+
+    @property
+    def time_s(self) -> float:
+        """``step_index * dt_s`` [s]."""
+        return self._step_index * self._dt
+
+    @property
+    def swing_angle_rad(self) -> float:
+        """theta [rad]."""
+        return self._angle
+
+    @property
+    def swing_rate_rad_s(self) -> float:
+        """theta' [rad/s]."""
+        return self._rate
+
+    @property
+    def status(self) -> StepStatus:
+        """OK until the run stops."""
+        return self._status
+
+    @property
+    def lateral_offset_m(self) -> float:
+        """Box-centre offset ``y = l sin(theta)`` [m]."""
+        return self._length * math.sin(self._angle)
+
+    @property
+    def lateral_velocity_m_s(self) -> float:
+        """``dy/dt = l cos(theta) theta'`` [m/s]."""
+        return self._length * math.cos(self._angle) * self._rate
+
+    def yaw_force_n(self, stiffness_n_per_m: float) -> float:
+        """The yaw stand-in the next step would hold [N]."""
+        return self.forcing.force_n(self.time_s, stiffness_n_per_m, self.lateral_velocity_m_s)
+
+    # -- stepping ----------------------------------------------------------------------
+    def _acceleration(self, angle: float, rate: float, force: float) -> float:
+        return (-self._gravity_moment * math.sin(angle) - self._damping * rate
+                + self._length * math.cos(angle) * force) * self._inverse_inertia
+
+    def step(self, lateral_force_n: float, stiffness_n_per_m: float = 0.0) -> StepOutcome:
+        """Advance one RK4 step with the wall force (and the yaw stand-in) held.
+
+        Parameters
+        ----------
+        lateral_force_n : float
+            Wall force on the load along +y at the current state [N].
+        stiffness_n_per_m : float
+            dF_wall/dy at the current state [N/m] (used by ``wall_derivative``).
+
+        Returns
+        -------
+        StepOutcome
+            Never raises: a non-finite input or result gives ``BLEW_UP``.
+        """
+        if self._status is not StepStatus.OK:
+            return self._last
+        wall = float(lateral_force_n)
+        stiffness = float(stiffness_n_per_m)
+        if not (math.isfinite(wall) and math.isfinite(stiffness)):
+            return self._stop(StepStatus.BLEW_UP, wall, math.nan,
+                              f"non-finite wall input at step {self._step_index}: "
+                              f"lateral_force_n={wall!r}, stiffness_n_per_m={stiffness!r}")
+        yaw = self.yaw_force_n(stiffness)
+        force = wall + yaw
+        dt = self._dt
+        half = 0.5 * dt
+        angle, rate = self._angle, self._rate
+        k1a, k1r = rate, self._acceleration(angle, rate, force)
+        k2a = rate + half * k1r
+        k2r = self._acceleration(angle + half * k1a, k2a, force)
+        k3a = rate + half * k2r
+        k3r = self._acceleration(angle + half * k2a, k3a, force)
+        k4a = rate + dt * k3r
+        k4r = self._acceleration(angle + dt * k3a, k4a, force)
+        new_angle = angle + dt / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+        new_rate = rate + dt / 6.0 * (k1r + 2.0 * k2r + 2.0 * k3r + k4r)
+        if not (math.isfinite(new_angle) and math.isfinite(new_rate) and math.isfinite(yaw)):
+            return self._stop(StepStatus.BLEW_UP, wall, yaw,
+                              f"the state became non-finite at step {self._step_index + 1} "
+                              f"(t = {(self._step_index + 1) * dt:.6g} s): the run blew up")
+        self._angle, self._rate = new_angle, new_rate
+        self._step_index += 1
+        offset = self._length * math.sin(new_angle)
+        if abs(offset) >= self._max_offset:
+            return self._stop(StepStatus.WALL_CONTACT, wall, yaw,
+                              f"wall contact at t = {self.time_s:.6g} s: |y| = {abs(offset):.6g} m "
+                              f"plus half the box width reaches half the tunnel width")
+        self._last = StepOutcome(StepStatus.OK, self._step_index, self.time_s, new_angle,
+                                 new_rate, wall, yaw)
+        return self._last
+
+    def _stop(self, status: StepStatus, wall: float, yaw: float, message: str) -> StepOutcome:
+        self._status = status
+        self._message = message
+        self._last = StepOutcome(status, self._step_index, self.time_s, self._angle, self._rate,
+                                 wall, yaw, message)
+        return self._last
+
+
+@dataclass
+class Trajectory:
+    """One run, sampled at every step.
+
+    Attributes
+    ----------
+    time_s, swing_angle_rad, swing_rate_rad_s : ndarray, shape (n,)
+        States 0 .. n-1 (n - 1 steps were taken).
+    wall_force_n, wall_stiffness_n_per_m, yaw_force_n : ndarray, shape (n,)
+        Forces evaluated at each state (held over the step that starts there); NaN at
+        the last state of a run that stopped.
+    status : StepStatus
+        How the run ended.
+    message : str
+        Why it stopped (empty for OK).
+    config : ExperimentConfig
+        The experiment.
+    forcing : YawForcing
+        The resolved yaw stand-in (the sine's frequency).
+    """
+
+    time_s: np.ndarray
+    swing_angle_rad: np.ndarray
+    swing_rate_rad_s: np.ndarray
+    wall_force_n: np.ndarray
+    wall_stiffness_n_per_m: np.ndarray
+    yaw_force_n: np.ndarray
+    status: StepStatus
+    message: str
+    config: Any
+    forcing: YawForcing
+
+    @property
+    def ok(self) -> bool:
+        """True when the run reached its duration."""
+        return self.status is StepStatus.OK
+
+    @property
+    def lateral_offset_m(self) -> np.ndarray:
+        """``l sin(theta)`` [m]."""
+        return self.config.centre_distance_m * np.sin(self.swing_angle_rad)
+
+    @property
+    def end_time_s(self) -> float:
+        """Time of the last state [s]."""
+        return float(self.time_s[-1])
+
+
+def simulate(config: Any, *, wall_model: Optional[WallModel] = None,
+             forcing: Optional[YawForcing] = None) -> Trajectory:
+    """Run one experiment offline: the stepper fed by ``wall_model.evaluate``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment (``step_count`` steps of ``dt_s``).
+    wall_model : WallModel, optional
+        Default ``make_wall_model(config.wall_model, config)``.
+    forcing : YawForcing, optional
+        Default :func:`make_forcing` of the config.
+
+    Returns
+    -------
+    Trajectory
+        Check ``status``: a wall contact or blow-up ends the arrays early.
+    """
+    walls = wall_model if wall_model is not None else make_wall_model(config.wall_model, config)
+    stepper = PendulumStepper(config, forcing)
+    count = config.step_count + 1
+    angle = np.empty(count)
+    rate = np.empty(count)
+    wall_force = np.full(count, np.nan)
+    stiffness = np.full(count, np.nan)
+    yaw = np.full(count, np.nan)
+    angle[0], rate[0] = stepper.swing_angle_rad, stepper.swing_rate_rad_s
+    last = 0
+    for index in range(config.step_count):
+        result = walls.evaluate(stepper.swing_angle_rad)
+        outcome = stepper.step(result.lateral_force_n, result.stiffness_n_per_m)
+        wall_force[index] = result.lateral_force_n
+        stiffness[index] = result.stiffness_n_per_m
+        yaw[index] = outcome.yaw_force_n
+        if outcome.step_index == index + 1:
+            angle[index + 1], rate[index + 1] = outcome.swing_angle_rad, outcome.swing_rate_rad_s
+            last = index + 1
+        if outcome.status is not StepStatus.OK:
+            break
+    if stepper.status is StepStatus.OK:
+        result = walls.evaluate(stepper.swing_angle_rad)
+        wall_force[last] = result.lateral_force_n
+        stiffness[last] = result.stiffness_n_per_m
+        yaw[last] = stepper.yaw_force_n(result.stiffness_n_per_m)
+    n = last + 1
+    return Trajectory(
+        time_s=np.arange(n) * float(config.dt_s), swing_angle_rad=angle[:n],
+        swing_rate_rad_s=rate[:n], wall_force_n=wall_force[:n],
+        wall_stiffness_n_per_m=stiffness[:n], yaw_force_n=yaw[:n], status=stepper.status,
+        message=stepper._message, config=config, forcing=stepper.forcing)
+
+
+def total_energy_j(config: Any, swing_angle_rad, swing_rate_rad_s,
+                   wall_model: Optional[WallModel] = None) -> np.ndarray:
+    """Kinetic + gravitational + the walls' potential energy [J]; arrays of one shape.
+
+    The walls' potential ``V(y) = -int_0^y F dy`` is the model's own
+    (:meth:`WallModel.potential_energy_j`); it is conserved only without damping or
+    forcing.
+    """
+    walls = wall_model if wall_model is not None else make_wall_model(config.wall_model, config)
+    angle = np.asarray(swing_angle_rad, dtype=float)
+    offsets = config.centre_distance_m * np.sin(angle)
+    potential = np.array([walls.potential_energy_j(y) for y in offsets.ravel()]).reshape(
+        offsets.shape)
+    return config.pendulum.mechanical_energy_j(angle, swing_rate_rad_s) + potential
+
+
+# -- batch -------------------------------------------------------------------------------
+@dataclass
+class BatchResult:
+    """Many runs at once.
+
+    Attributes
+    ----------
+    status : ndarray of int, shape (n_configs,)
+        StepStatus per configuration.
+    stop_step : ndarray of int, shape (n_configs,)
+        Index of the last state reached.
+    final_angle_rad, final_rate_rad_s : ndarray, shape (n_configs,)
+        The last (finite) state.
+    amplitude_at_end_rad : ndarray, shape (n_configs,)
+        Peak |theta| of the last complete half-cycle (between two zero crossings) before
+        the end; NaN for runs that stopped or had fewer than two crossings.
+    first_peak_rad : ndarray, shape (n_configs,)
+        Peak |theta| of the first complete half-cycle (NaN before two crossings).
+    frequency_rad_s : ndarray, shape (n_configs,)
+        ``pi (n_crossings - 1) / (t_last - t_first)`` from the zero crossings
+        (linearly interpolated); NaN with fewer than three crossings.
+    max_abs_angle_rad : ndarray, shape (n_configs,)
+        Largest |theta| reached.
+    time_s : ndarray, shape (n_steps + 1,) or None
+        Only with ``keep_steps``.
+    swing_angle_rad : ndarray, shape (n_steps + 1, n_configs) or None
+        Every step, only with ``keep_steps``.
+    """
+
+    status: np.ndarray
+    stop_step: np.ndarray
+    final_angle_rad: np.ndarray
+    final_rate_rad_s: np.ndarray
+    amplitude_at_end_rad: np.ndarray
+    first_peak_rad: np.ndarray
+    frequency_rad_s: np.ndarray
+    max_abs_angle_rad: np.ndarray
+    time_s: Optional[np.ndarray] = None
+    swing_angle_rad: Optional[np.ndarray] = None
+    messages: List[str] = field(default_factory=list)
+
+
+def _stacked(configs: Sequence[Any], getter) -> np.ndarray:
+    return np.array([float(getter(config)) for config in configs])
+
+
+def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
+                   staged_forces: bool = False) -> BatchResult:
+    """Run many configurations at once with the stepper's scheme, vectorized.
+
+    Parameters
+    ----------
+    configs : sequence of ExperimentConfig
+        All with the same ``dt_s`` and ``step_count``; wall models and forcings may differ.
+    keep_steps : bool
+        Keep every step's angle (memory n_steps x n_configs); otherwise only running
+        summaries, so memory does not grow with the number of steps.
+    staged_forces : bool
+        False (default): hold the forces over each step, exactly the scheme of
+        :class:`PendulumStepper` (results agree with :func:`simulate` to rounding).
+        True: evaluate the wall force and the yaw stand-in at every RK4 stage, the
+        classical fourth-order scheme for the continuous equation (no node graph can
+        do this; it is for accurate sweeps).
+
+    Returns
+    -------
+    BatchResult
+
+    Raises
+    ------
+    SlungSimError
+        If the configurations disagree on dt_s or the number of steps, or are empty.
+    """
+    configs = list(configs)
+    if not configs:
+        raise SlungSimError("simulate_batch needs at least one configuration")
+    dt = float(configs[0].dt_s)
+    steps = configs[0].step_count
+    for index, config in enumerate(configs):
+        if config.dt_s != dt or config.step_count != steps:
+            raise SlungSimError(f"configuration {index} has dt_s={config.dt_s!r}, "
+                                f"{config.step_count} steps; the batch needs dt_s={dt!r}, "
+                                f"{steps} steps for all")
+    n = len(configs)
+    length = _stacked(configs, lambda c: c.centre_distance_m)
+    inverse_inertia = 1.0 / _stacked(configs, lambda c: c.resolved_inertia_about_pivot_kg_m2)
+    # Per unit inertia, so that each stage is theta'' = lever F cos - gravity sin - damping r.
+    gravity = _stacked(configs, lambda c: c.mass_kg * c.gravity_m_s2 * c.centre_distance_m) \
+        * inverse_inertia
+    damping = _stacked(configs, lambda c: c.damping_n_m_s_per_rad) * inverse_inertia
+    lever = length * inverse_inertia
+    any_damping = bool(np.any(damping))
+    max_offset = _stacked(configs, lambda c: c.max_lateral_offset_m)
+    forcings = [make_forcing(config) for config in configs]
+    sine = np.array([f.kind == "sine" for f in forcings])
+    derivative = np.array([f.kind == "wall_derivative" for f in forcings])
+    amplitude = np.where(sine, [f.amplitude_n for f in forcings], 0.0)
+    frequency = np.array([f.frequency_rad_s for f in forcings])
+    phase = np.array([f.phase_rad for f in forcings])
+    gain = np.where(derivative, [f.gain_s for f in forcings], 0.0)
+    any_sine, any_derivative = bool(sine.any()), bool(derivative.any())
+    groups: Dict[str, List[int]] = {}
+    for index, config in enumerate(configs):
+        groups.setdefault(config.wall_model, []).append(index)
+    wall_groups = [(np.array(indices), make_batch_wall_model(name, [configs[i] for i in indices]))
+                   for name, indices in groups.items() if name != "none"]
+    single_group = len(wall_groups) == 1 and len(wall_groups[0][0]) == n
+
+    def lateral_force(sin_angle, cos_angle, rate, time_s):
+        """Wall force + yaw stand-in [N] at one state, as the stepper computes it."""
+        offset = length * sin_angle
+        if single_group:
+            force, stiffness = wall_groups[0][1].force_and_stiffness(offset)
+        else:
+            force, stiffness = np.zeros(n), np.zeros(n)
+            for indices, model in wall_groups:
+                force[indices], stiffness[indices] = model.force_and_stiffness(offset[indices])
+        if any_sine:
+            force = force + amplitude * np.sin(frequency * time_s + phase)
+        if any_derivative:
+            force = force + gain * stiffness * (length * cos_angle * rate)
+        return force
+
+    def acceleration(sin_angle, cos_angle, rate, force):
+        value = lever * force * cos_angle - gravity * sin_angle
+        return value - damping * rate if any_damping else value
+
+    angle = _stacked(configs, lambda c: c.initial_angle_rad)
+    rate = _stacked(configs, lambda c: c.initial_rate_rad_s)
+    status = np.zeros(n, dtype=np.int64)
+    stop_step = np.full(n, steps, dtype=np.int64)
+    messages = [""] * n
+    segment_peak = np.abs(angle)
+    last_peak = np.full(n, np.nan)
+    first_peak = np.full(n, np.nan)
+    first_crossing_s = np.full(n, np.nan)
+    last_crossing_s = np.full(n, np.nan)
+    crossings = np.zeros(n, dtype=np.int64)
+    max_abs = np.abs(angle)
+    history = np.empty((steps + 1, n)) if keep_steps else None
+    if keep_steps:
+        history[0] = angle
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    active = np.ones(n, dtype=bool)
+    all_active = True
+    stopped_rate = np.full(n, np.nan)
+    sin_angle, cos_angle = np.sin(angle), np.cos(angle)
+    with np.errstate(all="ignore"):
+        for index in range(steps):
+            time_s = index * dt
+            force = lateral_force(sin_angle, cos_angle, rate, time_s)
+            k1r = acceleration(sin_angle, cos_angle, rate, force)
+            angle2 = angle + half * rate
+            rate2 = rate + half * k1r
+            sin2, cos2 = np.sin(angle2), np.cos(angle2)
+            if staged_forces:
+                force = lateral_force(sin2, cos2, rate2, time_s + half)
+            k2r = acceleration(sin2, cos2, rate2, force)
+            angle3 = angle + half * rate2
+            rate3 = rate + half * k2r
+            sin3, cos3 = np.sin(angle3), np.cos(angle3)
+            if staged_forces:
+                force = lateral_force(sin3, cos3, rate3, time_s + half)
+            k3r = acceleration(sin3, cos3, rate3, force)
+            angle4 = angle + dt * rate3
+            rate4 = rate + dt * k3r
+            sin4, cos4 = np.sin(angle4), np.cos(angle4)
+            if staged_forces:
+                force = lateral_force(sin4, cos4, rate4, time_s + dt)
+            k4r = acceleration(sin4, cos4, rate4, force)
+            new_angle = angle + sixth * (rate + 2.0 * rate2 + 2.0 * rate3 + rate4)
+            new_rate = rate + sixth * (k1r + 2.0 * k2r + 2.0 * k3r + k4r)
+            finite = np.isfinite(new_angle) & np.isfinite(new_rate)
+            if all_active and finite.all():
+                advance = active
+                crossed = new_angle * angle < 0.0
+                blew = None
+            else:
+                advance = active & finite
+                blew = active & ~finite
+                crossed = advance & (new_angle * angle < 0.0)
+                new_angle = np.where(advance, new_angle, angle)
+                new_rate = np.where(advance, new_rate, rate)
+            if crossed.any():
+                when = (index + angle / (angle - new_angle)) * dt
+                first_crossing_s = np.where(crossed & (crossings == 0), when, first_crossing_s)
+                last_crossing_s = np.where(crossed, when, last_crossing_s)
+                last_peak = np.where(crossed & (crossings >= 1), segment_peak, last_peak)
+                first_peak = np.where(crossed & (crossings == 1), segment_peak, first_peak)
+                crossings += crossed
+                segment_peak = np.where(crossed, 0.0, segment_peak)
+            angle, rate = new_angle, new_rate
+            sin_angle, cos_angle = np.sin(angle), np.cos(angle)
+            abs_angle = np.abs(angle)
+            np.maximum(segment_peak, abs_angle, out=segment_peak)
+            np.maximum(max_abs, abs_angle, out=max_abs)
+            contact = advance & (np.abs(length * sin_angle) >= max_offset)
+            if blew is not None or contact.any():
+                stopped = contact if blew is None else (contact | blew)
+                if blew is not None:
+                    for i in np.flatnonzero(blew):
+                        messages[i] = (f"the state became non-finite at step {index + 1}: "
+                                       f"the run blew up")
+                    status[blew] = int(StepStatus.BLEW_UP)
+                    stop_step[blew] = index
+                for i in np.flatnonzero(contact):
+                    messages[i] = f"wall contact at t = {(index + 1) * dt:.6g} s"
+                status[contact] = int(StepStatus.WALL_CONTACT)
+                stop_step[contact] = index + 1
+                active = active & ~stopped
+                all_active = False
+                # A stopped configuration keeps its state: with no acceleration and no
+                # rate it stays where it stopped (its real rate is kept aside).
+                stopped_rate[stopped] = rate[stopped]
+                gravity = np.where(active, gravity, 0.0)
+                lever = np.where(active, lever, 0.0)
+                damping = np.where(active, damping, 0.0)
+                rate = np.where(active, rate, 0.0)
+                if not active.any():
+                    if keep_steps:
+                        history[index + 1:] = angle
+                    break
+            if keep_steps:
+                history[index + 1] = angle
+    final_rate = np.where(status == StepStatus.OK, rate, stopped_rate)
+    amplitude_at_end = np.where(status == StepStatus.OK, last_peak, np.nan)
+    frequency_rad_s = np.where(crossings >= 3, np.pi * (crossings - 1)
+                               / (last_crossing_s - first_crossing_s), np.nan)
+    return BatchResult(
+        status=status, stop_step=stop_step, final_angle_rad=angle, final_rate_rad_s=final_rate,
+        amplitude_at_end_rad=amplitude_at_end, first_peak_rad=first_peak,
+        frequency_rad_s=frequency_rad_s, max_abs_angle_rad=max_abs,
+        time_s=np.arange(steps + 1) * dt if keep_steps else None, swing_angle_rad=history,
+        messages=messages)

@@ -1,0 +1,113 @@
+"""``slung-compare``: two traces side by side, aligned, with errors and a PNG overlay.
+
+Examples::
+
+    # vision against encoder, two topics of one bag
+    slung-compare run1 --topic-a /encoder/load_state --topic-b /slung/tracked_angle
+    # a simulation against an experiment, two bags
+    slung-compare sim_bag tunnel_bag --output sim_vs_tunnel.png
+
+Trace ``b`` is aligned on ``a`` by cross-correlation lag and both are resampled onto
+one time base (see ``slung_sim.bag.compare``). The report gives RMS and maximum error,
+amplitude ratio, each trace's dominant frequency and the phase lag; the PNG overlays
+the two traces like the paper's Fig. 2, with their difference below.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from slung_sim.bag.compare import Comparison, compare_traces, trace_from_bag
+from slung_sim.errors import SlungSimError
+
+
+def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
+    """Write the overlay (top) and the difference ``b - a`` (bottom) as a PNG."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    time_s = comparison.time_s - comparison.time_s[0]
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(9.0, 6.0),
+                                         gridspec_kw={'height_ratios': [3, 1]})
+    top.plot(time_s, comparison.a_value, label=f'a: {comparison.a_name}', linewidth=1.2)
+    top.plot(time_s, comparison.b_value, '--',
+             label=f'b: {comparison.b_name} (shifted by {comparison.lag_s * 1e3:.1f} ms)',
+             linewidth=1.2)
+    top.set_ylabel(ylabel)
+    top.legend(loc='upper right', fontsize='small')
+    top.set_title(
+        f'RMS error {comparison.rms_error:.4g}, max {comparison.max_error:.4g}, '
+        f'amplitude ratio {comparison.amplitude_ratio:.3f}\n'
+        f'frequency a {comparison.frequency_a_rad_s:.3f} rad/s, '
+        f'b {comparison.frequency_b_rad_s:.3f} rad/s, '
+        f'phase lag {math.degrees(comparison.phase_lag_rad):.1f} deg', fontsize='medium')
+    top.grid(True, alpha=0.3)
+    bottom.plot(time_s, comparison.b_value - comparison.a_value, color='k', linewidth=0.8)
+    bottom.set_ylabel('b - a')
+    bottom.set_xlabel('time from the start of the common interval [s]')
+    bottom.grid(True, alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script; returns the exit code (0 done, 2 error)."""
+    parser = argparse.ArgumentParser(
+        prog='slung-compare',
+        description='Align two recorded traces by cross-correlation and compare them.')
+    parser.add_argument('bag_a', metavar='BAG_A', help='bag of trace a (the reference)')
+    parser.add_argument('bag_b', metavar='BAG_B', nargs='?',
+                        help='bag of trace b (default: BAG_A, for two topics of one bag)')
+    parser.add_argument('--topic-a', default='/slung/load_state', help='topic of a')
+    parser.add_argument('--topic-b', help='topic of b (default: --topic-a)')
+    parser.add_argument('--field-a', default='swing_angle_rad',
+                        help='flattened field of a, e.g. swing_angle_rad, centre_position_m.y')
+    parser.add_argument('--field-b', help='field of b (default: --field-a)')
+    parser.add_argument('--time', choices=['stamp', 'log'], default='stamp',
+                        help='time base: header stamps (the sources\' own time, default) '
+                             'or the recorder\'s receive time')
+    parser.add_argument('--step-s', type=float, help='common sample step [s] (default: '
+                        'the finer median step of the two)')
+    parser.add_argument('--max-lag-s', type=float,
+                        help='largest lag searched [s]; keep it under half a period for '
+                             'periodic traces')
+    parser.add_argument('--output', '-o', default='compare.png', help='PNG overlay to write')
+    parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    args = parser.parse_args(argv)
+    bag_b = args.bag_b or args.bag_a
+    topic_b = args.topic_b or args.topic_a
+    field_b = args.field_b or args.field_a
+    if bag_b == args.bag_a and topic_b == args.topic_a and field_b == args.field_a:
+        print('error: a and b are the same trace; give a second bag, --topic-b or --field-b',
+              file=sys.stderr)
+        return 2
+    time_field = 'stamp_s' if args.time == 'stamp' else 'log_s'
+    try:
+        a = trace_from_bag(args.bag_a, args.topic_a, args.field_a, time_field)
+        b = trace_from_bag(bag_b, topic_b, field_b, time_field)
+        comparison = compare_traces(a, b, step_s=args.step_s, max_lag_s=args.max_lag_s)
+        output = Path(args.output)
+        plot_overlay(comparison, output, args.field_a)
+    except SlungSimError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'error: output {args.output!r}: {exc.strerror}', file=sys.stderr)
+        return 2
+    summary = comparison.summary()
+    summary['png'] = str(output)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            print(f'{key}: {value:.6g}' if isinstance(value, float) else f'{key}: {value}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

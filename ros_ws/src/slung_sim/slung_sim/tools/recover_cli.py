@@ -1,0 +1,41 @@
+"""``slung-bag-recover BAG [BAG ...]``: make bags left by a killed recorder readable.
+
+Each unclosed mcap file is rebuilt from its complete chunks (the original is kept as
+``*.killed``), each unclosed sqlite3 file has its open transaction rolled back, and the
+bag's ``metadata.yaml`` is rebuilt. A complete bag is left untouched. What was not yet
+flushed when the recorder died (at most its ``flush_interval_s``) is lost.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from slung_sim.bag.recover import recover_bag
+from slung_sim.errors import SlungSimError
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script; returns the exit code (0 done, 2 error)."""
+    parser = argparse.ArgumentParser(
+        prog='slung-bag-recover',
+        description='Make a bag left by a killed recorder readable again.')
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='bag directory the recorder wrote (or one .mcap file)')
+    args = parser.parse_args(argv)
+    try:
+        for bag in args.bags:
+            recovered = recover_bag(bag)
+            if not recovered:
+                print(f'{bag}: complete, nothing to recover')
+            for item in recovered:
+                print(f'{bag}: recovered {item.message_count} messages from {item.original} '
+                      f'into {item.recovered} ({item.discarded_bytes} bytes of torn tail '
+                      'discarded)')
+    except SlungSimError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,143 @@
+"""Find the pivot pixel: the centre of the arc the load's centroid sweeps.
+
+Pure numpy/scipy; no rclpy. On a rigid sling the centroid moves on a circle about the
+pivot, so a least-squares circle fit of the centroids over a swing gives the pivot
+(and the radius in pixels). The algebraic (Kasa) fit gives the start; a geometric fit
+(scipy.optimize.least_squares on the radial residuals) refines it, since the algebraic
+fit is biased on a short arc.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+import scipy.optimize
+
+from slung_vision.errors import SlungVisionError
+from slung_vision.tracking import FrameTracker, TrackerConfig
+from slung_vision.video import iter_frames
+
+#: Least arc, seen from the fitted pivot, that gives a usable pivot [deg].
+MIN_ARC_DEG: float = 8.0
+
+
+@dataclass(frozen=True)
+class PivotFit:
+    """A pivot found from centroids.
+
+    Attributes
+    ----------
+    pivot_u_px, pivot_v_px : float
+        The pivot pixel [px].
+    radius_px : float
+        Pivot-to-centroid distance [px].
+    residual_rms_px : float
+        RMS radial residual of the centroids about the circle [px].
+    arc_deg : float
+        Angle the centroids span, seen from the pivot [deg].
+    sample_count : int
+        Centroids used [-].
+    """
+
+    pivot_u_px: float
+    pivot_v_px: float
+    radius_px: float
+    residual_rms_px: float
+    arc_deg: float
+    sample_count: int
+
+
+def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
+              min_arc_deg: float = MIN_ARC_DEG) -> PivotFit:
+    """Least-squares circle through centroids; its centre is the pivot.
+
+    Parameters
+    ----------
+    u_px, v_px : array_like
+        Centroids, shape (n,) each [px]; NaN entries (lost frames) are skipped.
+    min_arc_deg : float
+        Least arc the centroids must span about the fitted centre [deg]; shorter arcs
+        leave the centre ill-determined along the sling.
+
+    Returns
+    -------
+    PivotFit
+        The pivot, the radius and the quality of the fit.
+
+    Raises
+    ------
+    SlungVisionError
+        Too few finite centroids, collinear centroids, or an arc shorter than
+        ``min_arc_deg``.
+    """
+    u = np.asarray(list(u_px), dtype=float)
+    v = np.asarray(list(v_px), dtype=float)
+    if u.shape != v.shape or u.ndim != 1:
+        raise SlungVisionError(f'centroid arrays u {u.shape} and v {v.shape} must be 1-D and equal')
+    keep = np.isfinite(u) & np.isfinite(v)
+    u, v = u[keep], v[keep]
+    if u.size < 5:
+        raise SlungVisionError(f'pivot fit needs at least 5 tracked centroids, got {u.size}')
+    # Kasa: u^2 + v^2 + D u + E v + F = 0, linear in (D, E, F); centred for conditioning.
+    u_mean, v_mean = u.mean(), v.mean()
+    du, dv = u - u_mean, v - v_mean
+    design = np.column_stack([du, dv, np.ones_like(du)])
+    rhs = -(du ** 2 + dv ** 2)
+    solution, _, rank, _ = np.linalg.lstsq(design, rhs, rcond=None)
+    if rank < 3:
+        raise SlungVisionError('pivot fit: the centroids are collinear or coincide')
+    centre = np.array([-0.5 * solution[0], -0.5 * solution[1]])
+    radius_sq = centre @ centre - solution[2]
+    if not (np.all(np.isfinite(centre)) and radius_sq > 0.0):
+        raise SlungVisionError('pivot fit: the centroids do not lie on an arc')
+
+    def residuals(params: np.ndarray) -> np.ndarray:
+        return np.hypot(du - params[0], dv - params[1]) - params[2]
+
+    result = scipy.optimize.least_squares(residuals, np.array([*centre, math.sqrt(radius_sq)]))
+    cu, cv, radius = result.x
+    angles = np.arctan2(du - cu, dv - cv)
+    # The load hangs below the pivot, so the angles stay well inside (-pi, pi).
+    arc = math.degrees(float(np.ptp(angles)))
+    if arc < min_arc_deg:
+        raise SlungVisionError(
+            f'pivot fit: the centroids span {arc:.1f} deg about the fitted pivot, less than '
+            f'{min_arc_deg} deg; use a larger swing or give the pivot pixel')
+    return PivotFit(pivot_u_px=float(cu + u_mean), pivot_v_px=float(cv + v_mean),
+                    radius_px=float(abs(radius)),
+                    residual_rms_px=float(np.sqrt(np.mean(residuals(result.x) ** 2))),
+                    arc_deg=arc, sample_count=int(u.size))
+
+
+def calibrate_pivot(video_path: str | Path, config: TrackerConfig, max_frames: int = 0,
+                    min_arc_deg: float = MIN_ARC_DEG) -> PivotFit:
+    """Track a video with the pivot unknown and fit the pivot to the centroids' arc.
+
+    Parameters
+    ----------
+    video_path : str or Path
+        A video of the load swinging (a rigid sling, at least ``min_arc_deg`` of arc).
+    config : TrackerConfig
+        Detection settings; its pivot is ignored.
+    max_frames : int
+        Frames to use from the start; 0 for all.
+    min_arc_deg : float
+        See :func:`fit_pivot`.
+
+    Returns
+    -------
+    PivotFit
+        The fitted pivot.
+    """
+    tracker = FrameTracker(config.with_pivot(math.nan, math.nan))
+    u_values, v_values = [], []
+    for frame in iter_frames(video_path):
+        if max_frames and frame.index >= max_frames:
+            break
+        measurement = tracker.analyse(frame.image, frame.index, frame.time_s)
+        u_values.append(measurement.centroid_u_px)
+        v_values.append(measurement.centroid_v_px)
+    return fit_pivot(u_values, v_values, min_arc_deg)

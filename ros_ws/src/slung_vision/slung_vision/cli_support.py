@@ -1,0 +1,36 @@
+"""What the three command-line tools share: a one-line error and exit status 2."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable, NoReturn, Optional, Sequence
+
+from slung_vision.errors import SlungVisionError
+
+#: Exit status for bad input (argparse's convention).
+EXIT_BAD_INPUT = 2
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one ``error: ...`` line on stderr, status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f'error: {message} (see {self.prog} --help)', file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def run_cli(body: Callable[[Optional[Sequence[str]]], int],
+            argv: Optional[Sequence[str]]) -> int:
+    """Run a tool's body; bad input is reported as one line and status 2, no traceback.
+
+    SlungVisionError and SlungSimError (both ValueError) and OSError (an unwritable
+    output) count as bad input.
+    """
+    try:
+        return body(argv)
+    except (SlungVisionError, ValueError, OSError) as error:
+        print(f'error: {error}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print('error: interrupted', file=sys.stderr)
+        return 130

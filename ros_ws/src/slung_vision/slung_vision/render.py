@@ -1,0 +1,677 @@
+"""Render the slung box on its sling as a tunnel camera sees it, with exact ground truth.
+
+Pure numpy/OpenCV/scipy; no rclpy.
+
+Camera model
+------------
+The load swings in a plane normal to the camera axis (the y-z plane for a camera looking
+along the tunnel axis, the x-z plane for a side view), so a pinhole camera maps that plane
+to the image by one scale, ``pixels_per_metre``, and the load's silhouette is its cross
+section (width x height for the axial view) rotated by the angle. With ``u`` right and
+``v`` down from the pivot pixel, the box centre is drawn at
+
+    u = pivot_u + s * k * l * sin(theta),   v = pivot_v + k * l * cos(theta),
+
+where ``k = pixels_per_metre``, ``l`` is the pivot-to-centre distance and ``s = +1``
+for a camera looking upstream (tunnel +y is image-right), ``-1`` looking downstream.
+
+Exact sub-pixel drawing
+-----------------------
+Every pixel holds the fraction of its area the box (or the sling) covers: each pixel
+row is cut into ``supersample`` sub-rows, each sub-row meets the convex polygon in one
+interval, and that interval's overlap with each pixel column is exact. Pixel centres
+are at integer coordinates: pixel ``i`` covers ``[i - 1/2, i + 1/2]``. The
+ground-truth centroid written beside the video is the geometric centre of the box;
+the coverage centroid of the drawn box matches it to about 0.001 px and its area to
+0.01% (checked in the tests).
+
+Effects (all off by default): sensor noise, motion blur (the frame integrates the
+motion over ``exposure_fraction`` of the frame interval, centred on the frame time),
+lighting flicker, static background clutter, a distractor that crosses the view, and
+the load leaving the frame (whenever the swing carries the box past the frame edge;
+``in_view`` in the truth says so).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator, Optional
+
+import cv2
+import numpy as np
+import scipy.interpolate
+
+from slung_vision.errors import SlungVisionError
+from slung_vision.video import open_writer
+
+#: Columns of the ground-truth CSV, in order.
+TRUTH_COLUMNS: tuple[str, ...] = (
+    'frame_index', 'time_s', 'swing_angle_rad', 'centroid_u_px', 'centroid_v_px',
+    'in_view', 'distractor_near')
+
+
+
+@dataclass(frozen=True)
+class SceneGeometry:
+    """Where the load is drawn and how big.
+
+    Attributes
+    ----------
+    width_px, height_px : int
+        Frame size [px].
+    pivot_u_px, pivot_v_px : float
+        The sling pivot in the image [px] (may lie outside the frame).
+    pixels_per_metre : float
+        Image scale in the plane of the swing [px/m].
+    centre_distance_m : float
+        Pivot to box centre, l [m].
+    box_width_m, box_height_m : float
+        Size of the silhouette: across the swing plane's horizontal axis and vertically [m].
+    sling_width_px : float
+        Drawn width of the sling line [px]; 0 draws no sling.
+    image_sign : int
+        +1 when the positive angle is image-right (camera looking upstream), -1 otherwise.
+    """
+
+    width_px: int = 320
+    height_px: int = 240
+    pivot_u_px: float = 160.0
+    pivot_v_px: float = 16.0
+    pixels_per_metre: float = 300.0
+    centre_distance_m: float = 0.5
+    box_width_m: float = 0.12
+    box_height_m: float = 0.08
+    sling_width_px: float = 1.5
+    image_sign: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ('width_px', 'height_px'):
+            value = getattr(self, name)
+            if int(value) != value or not 16 <= value <= 8192:
+                raise SlungVisionError(f'{name}={value!r} must be an integer in [16, 8192]')
+        for name in ('pivot_u_px', 'pivot_v_px'):
+            if not math.isfinite(getattr(self, name)):
+                raise SlungVisionError(f'{name}={getattr(self, name)!r} must be finite')
+        for name in ('pixels_per_metre', 'centre_distance_m', 'box_width_m', 'box_height_m'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SlungVisionError(f'{name}={value!r} must be finite and > 0')
+        if not (math.isfinite(self.sling_width_px) and self.sling_width_px >= 0.0):
+            raise SlungVisionError(f'sling_width_px={self.sling_width_px!r} must be >= 0')
+        if self.centre_distance_m <= 0.5 * self.box_height_m:
+            raise SlungVisionError(
+                f'centre_distance_m={self.centre_distance_m!r} must exceed half the box height '
+                f'({0.5 * self.box_height_m} m): the pivot would be inside the box')
+        if self.image_sign not in (1, -1):
+            raise SlungVisionError(f'image_sign={self.image_sign!r} must be +1 or -1')
+
+    @property
+    def box_size_px(self) -> tuple[float, float]:
+        """Box width and height in the image [px]."""
+        return self.box_width_m * self.pixels_per_metre, self.box_height_m * self.pixels_per_metre
+
+    def centre_px(self, angle_rad):
+        """Box centre (u, v) in the image for angle(s) theta [px]; works on arrays."""
+        radius = self.centre_distance_m * self.pixels_per_metre
+        return (self.pivot_u_px + self.image_sign * radius * np.sin(angle_rad),
+                self.pivot_v_px + radius * np.cos(angle_rad))
+
+    def box_corners_px(self, angle_rad: float) -> np.ndarray:
+        """The four corners of the box silhouette, shape (4, 2), (u, v) [px]."""
+        half_w, half_h = 0.5 * self.box_width_m, 0.5 * self.box_height_m
+        local = np.array([[-half_w, -half_h], [half_w, -half_h], [half_w, half_h], [-half_w, half_h]])
+        return self._to_image(local, angle_rad)
+
+    def sling_quad_px(self, angle_rad: float) -> np.ndarray:
+        """The sling as a thin quadrilateral from the pivot to the top face, (4, 2) [px]."""
+        half = 0.5 * self.sling_width_px / self.pixels_per_metre
+        top = self.centre_distance_m - 0.5 * self.box_height_m
+        local = np.array([[-half, -self.centre_distance_m], [half, -self.centre_distance_m],
+                          [half, -self.centre_distance_m + top], [-half, -self.centre_distance_m + top]])
+        return self._to_image(local, angle_rad)
+
+    def _to_image(self, local_m: np.ndarray, angle_rad: float) -> np.ndarray:
+        # Local frame: x along the box width, y down from the box centre, in metres; the
+        # box hangs at (0, l) below the pivot before rotating by theta about the pivot.
+        sign = self.image_sign
+        cos_a, sin_a = math.cos(angle_rad), math.sin(angle_rad)
+        x = local_m[:, 0]
+        y = local_m[:, 1] + self.centre_distance_m
+        u = sign * (x * cos_a + y * sin_a)
+        v = -x * sin_a + y * cos_a
+        return np.column_stack([self.pivot_u_px + self.pixels_per_metre * u,
+                                self.pivot_v_px + self.pixels_per_metre * v])
+
+    def in_view(self, angle_rad: float) -> bool:
+        """True when the whole box lies inside the frame."""
+        corners = self.box_corners_px(angle_rad)
+        return bool(np.all(corners[:, 0] >= -0.5) and np.all(corners[:, 0] <= self.width_px - 0.5)
+                    and np.all(corners[:, 1] >= -0.5) and np.all(corners[:, 1] <= self.height_px - 0.5))
+
+
+@dataclass(frozen=True)
+class RenderEffects:
+    """Imaging effects; the defaults give a clean video.
+
+    Attributes
+    ----------
+    background_grey : float
+        Grey level of the empty view [0..255].
+    load_bgr : tuple of float
+        Colour of the box (B, G, R).
+    sling_bgr : tuple of float
+        Colour of the sling.
+    noise_std : float
+        Standard deviation of the Gaussian sensor noise [grey levels].
+    exposure_fraction : float
+        Shutter-open part of the frame interval for motion blur, in [0, 1]; 0 = no blur.
+    blur_substeps : int
+        Sub-frames averaged over the exposure (>= 1).
+    flicker_amplitude : float
+        Relative amplitude of the lighting flicker, in [0, 0.5].
+    flicker_hz : float
+        Flicker frequency (mains lighting flickers at twice the mains frequency) [Hz].
+    clutter_count : int
+        Number of static shapes in the background.
+    distractor : bool
+        A dark blob (a hand, a tool) crosses the view once.
+    distractor_start_s, distractor_duration_s : float
+        When it enters (from the left) and how long it takes to cross [s].
+    distractor_size_px : float
+        Its diameter [px].
+    supersample : int
+        Sub-rows per pixel row of the sub-pixel drawing (>= 1); coverage is exact along
+        each sub-row.
+    seed : int
+        Seed of the noise, clutter and flicker phase.
+    """
+
+    background_grey: float = 200.0
+    load_bgr: tuple[float, float, float] = (40.0, 40.0, 40.0)
+    sling_bgr: tuple[float, float, float] = (60.0, 60.0, 60.0)
+    noise_std: float = 0.0
+    exposure_fraction: float = 0.0
+    blur_substeps: int = 7
+    flicker_amplitude: float = 0.0
+    flicker_hz: float = 100.0
+    clutter_count: int = 0
+    distractor: bool = False
+    distractor_start_s: float = 1.0
+    distractor_duration_s: float = 1.5
+    distractor_size_px: float = 30.0
+    supersample: int = 16
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        checks = (('background_grey', 0.0, 255.0), ('noise_std', 0.0, 100.0),
+                  ('exposure_fraction', 0.0, 1.0), ('flicker_amplitude', 0.0, 0.5),
+                  ('flicker_hz', 0.0, 1e4), ('distractor_duration_s', 1e-3, 1e6),
+                  ('distractor_size_px', 1.0, 1e4))
+        for name, low, high in checks:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and low <= value <= high):
+                raise SlungVisionError(f'{name}={value!r} must be finite and in [{low}, {high}]')
+        for name, low, high in (('blur_substeps', 1, 64), ('clutter_count', 0, 1000),
+                                ('supersample', 1, 64)):
+            value = getattr(self, name)
+            if int(value) != value or not low <= value <= high:
+                raise SlungVisionError(f'{name}={value!r} must be an integer in [{low}, {high}]')
+        for name in ('load_bgr', 'sling_bgr'):
+            colour = getattr(self, name)
+            if len(colour) != 3 or not all(math.isfinite(c) and 0 <= c <= 255 for c in colour):
+                raise SlungVisionError(f'{name}={colour!r} must be 3 values in [0, 255]')
+        if not math.isfinite(self.distractor_start_s):
+            raise SlungVisionError(f'distractor_start_s={self.distractor_start_s!r} must be finite')
+
+
+@dataclass(frozen=True)
+class TruthRow:
+    """Ground truth of one rendered frame (one row of the truth CSV)."""
+
+    frame_index: int
+    time_s: float
+    swing_angle_rad: float
+    centroid_u_px: float
+    centroid_v_px: float
+    in_view: bool
+    distractor_near: bool
+
+
+def truth_path_for(video_path: str | Path) -> Path:
+    """The ground-truth CSV written beside a rendered video: ``<stem>_truth.csv``."""
+    path = Path(video_path)
+    return path.with_name(path.stem + '_truth.csv')
+
+
+def check_trace(time_s: np.ndarray, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Check a swing-angle trace: 1-D, same length >= 4, finite, strictly increasing time.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The trace as float arrays, shape (n,) each.
+    """
+    time_s = np.asarray(time_s, dtype=float)
+    angle_rad = np.asarray(angle_rad, dtype=float)
+    if time_s.ndim != 1 or angle_rad.shape != time_s.shape:
+        raise SlungVisionError(
+            f'trace time_s {time_s.shape} and swing_angle_rad {angle_rad.shape} must be 1-D '
+            'and of the same length')
+    if time_s.size < 4:
+        raise SlungVisionError(f'trace has {time_s.size} samples; at least 4 are needed')
+    if not (np.all(np.isfinite(time_s)) and np.all(np.isfinite(angle_rad))):
+        raise SlungVisionError('trace time_s and swing_angle_rad must be finite (no NaN or inf)')
+    if np.any(np.diff(time_s) <= 0.0):
+        raise SlungVisionError('trace time_s must be strictly increasing')
+    if np.any(np.abs(angle_rad) >= 0.5 * math.pi):
+        raise SlungVisionError(
+            f'trace swing angle reaches {math.degrees(np.max(np.abs(angle_rad))):.1f} deg; '
+            'the renderer draws |theta| < 90 deg')
+    return time_s, angle_rad
+
+
+def read_trace_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a trace CSV with columns ``time_s`` and ``swing_angle_rad`` (others ignored)."""
+    trace_path = Path(path)
+    if not trace_path.is_file():
+        raise SlungVisionError(f'trace file {str(trace_path)!r} does not exist')
+    with trace_path.open(newline='') as stream:
+        reader = csv.DictReader(stream)
+        fields = reader.fieldnames or []
+        for column in ('time_s', 'swing_angle_rad'):
+            if column not in fields:
+                raise SlungVisionError(
+                    f'trace file {str(trace_path)!r} has no column {column!r} (has {fields})')
+        try:
+            rows = [(float(row['time_s']), float(row['swing_angle_rad'])) for row in reader]
+        except (TypeError, ValueError) as error:
+            raise SlungVisionError(f'trace file {str(trace_path)!r}: bad number ({error})') from None
+    if not rows:
+        raise SlungVisionError(f'trace file {str(trace_path)!r} has no rows')
+    data = np.array(rows)
+    return check_trace(data[:, 0], data[:, 1])
+
+
+class SceneRenderer:
+    """Draws frames of the scene; one instance per video (the clutter is fixed).
+
+    Parameters
+    ----------
+    geometry : SceneGeometry
+        Where and how big.
+    effects : RenderEffects
+        Imaging effects.
+    """
+
+    def __init__(self, geometry: SceneGeometry, effects: RenderEffects = RenderEffects()) -> None:
+        self.geometry = geometry
+        self.effects = effects
+        self._rng = np.random.default_rng(effects.seed)
+        self._flicker_phase = float(self._rng.uniform(0.0, 2.0 * math.pi))
+        self.background = self._make_background()
+
+    def _make_background(self) -> np.ndarray:
+        """Static background, float32 BGR: the grey view plus clutter shapes."""
+        geometry, effects = self.geometry, self.effects
+        height, width = geometry.height_px, geometry.width_px
+        background = np.full((height, width, 3), effects.background_grey, np.float32)
+        if effects.clutter_count == 0:
+            return background
+        rng = np.random.default_rng(effects.seed + 1)
+        # A gentle illumination gradient and a fine texture, as on a real tunnel wall.
+        gradient = np.linspace(-12.0, 12.0, width, dtype=np.float32)[None, :, None]
+        texture = cv2.GaussianBlur(rng.normal(0.0, 12.0, (height, width)).astype(np.float32),
+                                   (0, 0), 2.0)[:, :, None]
+        background += gradient + texture
+        lowest = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0
+        for _ in range(effects.clutter_count):
+            grey = float(rng.uniform(lowest, 250.0))
+            colour = (grey, grey, grey)
+            kind = rng.integers(0, 3)
+            centre = (int(rng.integers(0, width)), int(rng.integers(0, height)))
+            size = int(rng.integers(4, max(5, min(width, height) // 6)))
+            if kind == 0:
+                cv2.rectangle(background, (centre[0] - size, centre[1] - size // 2),
+                              (centre[0] + size, centre[1] + size // 2), colour, -1, cv2.LINE_AA)
+            elif kind == 1:
+                cv2.circle(background, centre, size // 2, colour, -1, cv2.LINE_AA)
+            else:
+                end = (int(rng.integers(0, width)), int(rng.integers(0, height)))
+                cv2.line(background, centre, end, colour, int(rng.integers(1, 3)), cv2.LINE_AA)
+        return np.clip(background, 0.0, 255.0)
+
+    # -- coverage -----------------------------------------------------------------
+
+    def _coverage(self, polygons: list[np.ndarray], box: tuple[int, int, int, int]) -> np.ndarray:
+        """Area coverage in [0, 1] of each pixel of an integer pixel box by convex polygons.
+
+        Exact across each row: every one of ``supersample`` sub-rows of a pixel row cuts
+        a convex polygon in one interval, whose overlap with each pixel column is exact;
+        the sub-rows are averaged (the midpoint rule in v). Polygons are summed (they do
+        not overlap here).
+        """
+        x0, y0, x1, y1 = box
+        rows = self.effects.supersample
+        # Sub-row centres; pixel row i covers [i - 1/2, i + 1/2].
+        y = y0 - 0.5 + (np.arange((y1 - y0) * rows) + 0.5) / rows
+        left_edges = np.arange(x0, x1) - 0.5
+        total = np.zeros((y1 - y0, x1 - x0), np.float64)
+        for polygon in polygons:
+            start = polygon
+            end = np.roll(polygon, -1, axis=0)
+            dy = end[:, 1] - start[:, 1]
+            with np.errstate(divide='ignore', invalid='ignore'):
+                fraction = (y[:, None] - start[None, :, 1]) / dy[None, :]
+            # Half-open [0, 1) so a vertex on a sub-row is counted once.
+            crosses = (fraction >= 0.0) & (fraction < 1.0) & (dy[None, :] != 0.0)
+            x = start[None, :, 0] + fraction * (end - start)[None, :, 0]
+            span_left = np.where(crosses, x, np.inf).min(axis=1)
+            span_right = np.where(crosses, x, -np.inf).max(axis=1)
+            empty = ~np.isfinite(span_left)
+            span_left[empty] = 0.0
+            span_right[empty] = 0.0
+            overlap = (np.minimum(span_right[:, None], left_edges[None, :] + 1.0)
+                       - np.maximum(span_left[:, None], left_edges[None, :]))
+            np.clip(overlap, 0.0, 1.0, out=overlap)
+            total += overlap.reshape(y1 - y0, rows, x1 - x0).mean(axis=1)
+        return np.minimum(total, 1.0).astype(np.float32)
+
+    def _pixel_box(self, polygons: list[np.ndarray]) -> Optional[tuple[int, int, int, int]]:
+        points = np.vstack(polygons)
+        x0 = max(0, int(math.floor(points[:, 0].min())) - 1)
+        y0 = max(0, int(math.floor(points[:, 1].min())) - 1)
+        x1 = min(self.geometry.width_px, int(math.ceil(points[:, 0].max())) + 2)
+        y1 = min(self.geometry.height_px, int(math.ceil(points[:, 1].max())) + 2)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return x0, y0, x1, y1
+
+    def box_coverage(self, angle_rad: float) -> tuple[np.ndarray, tuple[int, int, int, int]] | None:
+        """Coverage of the box alone at one angle, and its pixel box (x0, y0, x1, y1)."""
+        corners = self.geometry.box_corners_px(angle_rad)
+        box = self._pixel_box([corners])
+        return None if box is None else (self._coverage([corners], box), box)
+
+    # -- frames -------------------------------------------------------------------
+
+    def distractor_centre_px(self, time_s: float) -> Optional[tuple[float, float]]:
+        """Where the distractor is at ``time_s``, or None when it is not in the scene."""
+        effects = self.effects
+        if not effects.distractor:
+            return None
+        progress = (time_s - effects.distractor_start_s) / effects.distractor_duration_s
+        if not 0.0 <= progress <= 1.0:
+            return None
+        geometry = self.geometry
+        radius = 0.5 * effects.distractor_size_px
+        u = -radius + progress * (geometry.width_px + 2.0 * radius)
+        # It crosses at the height of the box hanging at rest, on a slight slope.
+        _, v_rest = geometry.centre_px(0.0)
+        return u, v_rest + 0.15 * geometry.height_px * (progress - 0.5)
+
+    def _distractor_polygon(self, time_s: float) -> Optional[np.ndarray]:
+        centre = self.distractor_centre_px(time_s)
+        if centre is None:
+            return None
+        radius = 0.5 * self.effects.distractor_size_px
+        angles = np.linspace(0.0, 2.0 * math.pi, 48, endpoint=False)
+        # An ellipse, taller than wide, like a hand seen edge-on.
+        return np.column_stack([centre[0] + 0.7 * radius * np.cos(angles),
+                                centre[1] + 1.2 * radius * np.sin(angles)])
+
+    def render(self, angle_at, time_s: float, frame_interval_s: float) -> np.ndarray:
+        """Draw one frame.
+
+        Parameters
+        ----------
+        angle_at : callable
+            ``angle_at(t) -> theta`` [rad] for t in seconds (a vectorised interpolant).
+        time_s : float
+            Frame time (the middle of the exposure) [s].
+        frame_interval_s : float
+            1 / fps [s], for the exposure.
+
+        Returns
+        -------
+        numpy.ndarray
+            BGR uint8 frame, shape (height, width, 3).
+        """
+        effects, geometry = self.effects, self.geometry
+        frame = self.background.copy()
+        substeps = effects.blur_substeps if effects.exposure_fraction > 0.0 else 1
+        offsets = (np.arange(substeps) + 0.5) / substeps - 0.5
+        times = time_s + offsets * effects.exposure_fraction * frame_interval_s
+        angles = np.asarray(angle_at(times), dtype=float)
+        shapes = []
+        for angle in angles:
+            shapes.append((geometry.box_corners_px(float(angle)),
+                           geometry.sling_quad_px(float(angle)) if geometry.sling_width_px > 0 else None))
+        everything = [corners for corners, _ in shapes] + [q for _, q in shapes if q is not None]
+        box = self._pixel_box(everything)
+        if box is not None:
+            x0, y0, x1, y1 = box
+            box_cover = np.zeros((y1 - y0, x1 - x0), np.float32)
+            sling_cover = np.zeros_like(box_cover)
+            for corners, quad in shapes:
+                box_cover += self._coverage([corners], box)
+                if quad is not None:
+                    sling_cover += self._coverage([quad], box)
+            box_cover /= len(shapes)
+            sling_cover /= len(shapes)
+            sling_cover *= 1.0 - box_cover   # the sling ends under the box's top face
+            patch = frame[y0:y1, x0:x1]
+            rest = (1.0 - box_cover - sling_cover)[:, :, None]
+            patch[:] = (patch * rest + box_cover[:, :, None] * np.float32(effects.load_bgr)
+                        + sling_cover[:, :, None] * np.float32(effects.sling_bgr))
+        hand = self._distractor_polygon(time_s)
+        if hand is not None:
+            hand_box = self._pixel_box([hand])
+            if hand_box is not None:
+                x0, y0, x1, y1 = hand_box
+                cover = self._coverage([hand], hand_box)[:, :, None]
+                patch = frame[y0:y1, x0:x1]
+                patch[:] = patch * (1.0 - cover) + cover * np.float32((30.0, 35.0, 45.0))
+        if effects.flicker_amplitude > 0.0:
+            gain = 1.0 + effects.flicker_amplitude * math.sin(
+                2.0 * math.pi * effects.flicker_hz * time_s + self._flicker_phase)
+            frame *= np.float32(gain)
+        if effects.noise_std > 0.0:
+            frame += self._rng.normal(0.0, effects.noise_std, frame.shape).astype(np.float32)
+        return np.clip(frame + 0.5, 0.0, 255.0).astype(np.uint8)
+
+    def truth(self, frame_index: int, time_s: float, angle_rad: float) -> TruthRow:
+        """Ground truth of a frame drawn at ``time_s`` with the box at ``angle_rad``."""
+        geometry = self.geometry
+        u, v = geometry.centre_px(angle_rad)
+        near = False
+        hand = self._distractor_polygon(time_s)
+        if hand is not None:
+            corners = geometry.box_corners_px(angle_rad)
+            gap = 3.0 * max(1, self.effects.blur_substeps if self.effects.exposure_fraction else 1)
+            near = bool(hand[:, 0].min() - gap < corners[:, 0].max()
+                        and corners[:, 0].min() < hand[:, 0].max() + gap
+                        and hand[:, 1].min() - gap < corners[:, 1].max()
+                        and corners[:, 1].min() < hand[:, 1].max() + gap)
+        return TruthRow(frame_index, float(time_s), float(angle_rad), float(u), float(v),
+                        geometry.in_view(angle_rad), near)
+
+
+def frame_times_s(time_s: np.ndarray, fps: float) -> np.ndarray:
+    """Frame times k / fps from the trace's start to its end [s], shape (n_frames,)."""
+    if not (math.isfinite(fps) and 0.0 < fps <= 10000.0):
+        raise SlungVisionError(f'fps={fps!r} must be finite and in (0, 10000]')
+    count = int(math.floor((time_s[-1] - time_s[0]) * fps + 1e-9)) + 1
+    return time_s[0] + np.arange(count) / fps
+
+
+def render_frames(time_s: np.ndarray, angle_rad: np.ndarray, geometry: SceneGeometry,
+                  effects: RenderEffects, fps: float) -> Iterator[tuple[np.ndarray, TruthRow]]:
+    """Render a swing-angle trace frame by frame.
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        Trace times, shape (n,), strictly increasing [s].
+    angle_rad : numpy.ndarray
+        Swing angle at those times, shape (n,) [rad].
+    geometry : SceneGeometry
+        The scene.
+    effects : RenderEffects
+        Imaging effects.
+    fps : float
+        Frame rate [1/s]; frame k is at ``time_s[0] + k / fps``, relative times in the video
+        start at 0.
+
+    Yields
+    ------
+    tuple
+        (BGR uint8 frame, TruthRow) per frame; the truth's time is relative to the
+        first frame, as the video's own frame times are.
+    """
+    time_s, angle_rad = check_trace(time_s, angle_rad)
+    times = frame_times_s(time_s, fps)
+    # A cubic spline of the trace gives the angle inside the exposure between samples.
+    spline = scipy.interpolate.CubicSpline(time_s, angle_rad)
+
+    def angle_at(t: np.ndarray) -> np.ndarray:
+        return spline(np.clip(t, time_s[0], time_s[-1]))
+
+    renderer = SceneRenderer(geometry, effects)
+    for index, t in enumerate(times):
+        frame = renderer.render(angle_at, float(t), 1.0 / fps)
+        yield frame, renderer.truth(index, float(t - times[0]), float(angle_at(np.array([t]))[0]))
+
+
+def write_truth_csv(path: str | Path, rows: list[TruthRow]) -> None:
+    """Write the ground truth, one row per frame, columns :data:`TRUTH_COLUMNS`."""
+    with Path(path).open('w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(TRUTH_COLUMNS)
+        for row in rows:
+            writer.writerow([row.frame_index, repr(row.time_s), repr(row.swing_angle_rad),
+                             repr(row.centroid_u_px), repr(row.centroid_v_px),
+                             int(row.in_view), int(row.distractor_near)])
+
+
+def read_truth_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a truth CSV into arrays by column (ints for the index and flags)."""
+    truth_path = Path(path)
+    if not truth_path.is_file():
+        raise SlungVisionError(f'truth file {str(truth_path)!r} does not exist')
+    with truth_path.open(newline='') as stream:
+        rows = list(csv.DictReader(stream))
+    if not rows:
+        raise SlungVisionError(f'truth file {str(truth_path)!r} has no rows')
+    out: dict[str, np.ndarray] = {}
+    for column in TRUTH_COLUMNS:
+        kind = int if column in ('frame_index', 'in_view', 'distractor_near') else float
+        out[column] = np.array([kind(row[column]) for row in rows])
+    return out
+
+
+def render_video(video_path: str | Path, time_s: np.ndarray, angle_rad: np.ndarray,
+                 geometry: SceneGeometry, effects: RenderEffects = RenderEffects(),
+                 fps: float = 30.0, quality: int = 95) -> Path:
+    """Render a trace to a video file and write its ground truth beside it.
+
+    Parameters
+    ----------
+    video_path : str or Path
+        Output .mkv (FFV1, lossless), .avi (MJPG at ``quality``) or .mp4 (mp4v).
+    time_s, angle_rad : numpy.ndarray
+        The swing-angle trace, shape (n,) each [s], [rad].
+    geometry, effects : SceneGeometry, RenderEffects
+        The scene and the imaging effects.
+    fps : float
+        Frame rate [1/s].
+    quality : int
+        MJPG quality 1..100.
+
+    Returns
+    -------
+    Path
+        The truth CSV (see :func:`truth_path_for`).
+    """
+    writer = open_writer(video_path, fps, geometry.width_px, geometry.height_px, quality)
+    rows: list[TruthRow] = []
+    try:
+        for frame, truth in render_frames(time_s, angle_rad, geometry, effects, fps):
+            writer.write(frame)
+            rows.append(truth)
+    finally:
+        writer.release()
+    truth_path = truth_path_for(video_path)
+    write_truth_csv(truth_path, rows)
+    return truth_path
+
+
+def _extent_m(centre_distance_m: float, box_width_m: float, box_height_m: float,
+              angle_rad: float) -> tuple[float, float]:
+    """Largest |u| and v of the box corners about the pivot at ``angle_rad``, at 1 px/m [m]."""
+    unit = SceneGeometry(width_px=16, height_px=16, pivot_u_px=0.0, pivot_v_px=0.0,
+                         pixels_per_metre=1.0, centre_distance_m=centre_distance_m,
+                         box_width_m=box_width_m, box_height_m=box_height_m, sling_width_px=0.0)
+    corners = unit.box_corners_px(angle_rad)
+    return float(np.max(np.abs(corners[:, 0]))), float(np.max(corners[:, 1]))
+
+
+def scene_geometry_for(width_px: int, height_px: int, centre_distance_m: float,
+                       box_width_m: float, box_height_m: float, max_angle_rad: float,
+                       image_sign: int = 1, pivot_u_px: Optional[float] = None,
+                       pivot_v_px: Optional[float] = None,
+                       pixels_per_metre: Optional[float] = None,
+                       leave_frame_rad: Optional[float] = None,
+                       sling_width_px: float = 1.5) -> SceneGeometry:
+    """A scene that frames the swing: the whole swing in view, or cut at ``leave_frame_rad``.
+
+    Parameters
+    ----------
+    width_px, height_px : int
+        Frame size [px].
+    centre_distance_m, box_width_m, box_height_m : float
+        The load [m].
+    max_angle_rad : float
+        Largest |theta| of the trace [rad]; the default scale keeps it in view.
+    image_sign : int
+        See :class:`SceneGeometry`.
+    pivot_u_px, pivot_v_px : float, optional
+        The pivot (default: the frame's centre column, 8% of the height down) [px].
+    pixels_per_metre : float, optional
+        The scale (default: from the framing rule).
+    leave_frame_rad : float, optional
+        When given, the scale puts the frame's side edges where the box's outer corner is
+        at |theta| = this angle, so the box is cut by the frame beyond it [rad].
+    sling_width_px : float
+        Drawn sling width [px].
+
+    Returns
+    -------
+    SceneGeometry
+        The scene; the pivot moves up (possibly above the frame) if the hanging box
+        would not otherwise fit the height.
+    """
+    pivot_u = 0.5 * (width_px - 1) if pivot_u_px is None else float(pivot_u_px)
+    pivot_v = 0.08 * height_px if pivot_v_px is None else float(pivot_v_px)
+    bottom_m = centre_distance_m + 0.5 * math.hypot(box_width_m, box_height_m)
+    if pixels_per_metre is None:
+        room_u = min(pivot_u, width_px - 1 - pivot_u)
+        if leave_frame_rad is not None:
+            if not (math.isfinite(leave_frame_rad) and 0.0 < leave_frame_rad < 0.5 * math.pi):
+                raise SlungVisionError(f'leave-frame angle {leave_frame_rad!r} rad must be in (0, pi/2)')
+            pixels_per_metre = (room_u + 0.5) / _extent_m(
+                centre_distance_m, box_width_m, box_height_m, leave_frame_rad)[0]
+        else:
+            side_m = _extent_m(centre_distance_m, box_width_m, box_height_m,
+                               min(abs(max_angle_rad), 0.5 * math.pi - 1e-6))[0]
+            pixels_per_metre = min(0.92 * room_u / side_m,
+                                   (0.92 * height_px - pivot_v) / bottom_m)
+    if pivot_v_px is None:
+        # Keep the hanging box inside the frame; the pivot may then sit above it.
+        pivot_v = min(pivot_v, 0.96 * height_px - pixels_per_metre * bottom_m)
+    return SceneGeometry(width_px=int(width_px), height_px=int(height_px), pivot_u_px=pivot_u,
+                         pivot_v_px=pivot_v, pixels_per_metre=float(pixels_per_metre),
+                         centre_distance_m=centre_distance_m, box_width_m=box_width_m,
+                         box_height_m=box_height_m, sling_width_px=sling_width_px,
+                         image_sign=image_sign)

@@ -1,0 +1,199 @@
+"""One video tracked from parameters: what the node and ``slung-track`` share.
+
+Pure numpy/OpenCV; no rclpy. :class:`TrackingSession` checks the video, resolves the
+pivot (given or calibrated), runs :class:`~slung_vision.tracking.FrameTracker` on each
+frame and writes the optional annotated video. :class:`SwingRates` turns the per-frame
+angles into ``LoadState`` fields with finite-difference rates.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator, Mapping, Optional
+
+import numpy as np
+
+from slung_vision.calibration import PivotFit, calibrate_pivot
+from slung_vision.errors import SlungVisionError
+from slung_vision.params import require_pivot, tracker_config
+from slung_vision.tracking import (MEASUREMENT_COLUMNS, FrameMeasurement, FrameTracker,
+                                   TrackerConfig, annotate)
+from slung_vision.video import Frame, VideoInfo, iter_frames, open_writer, probe_video
+
+
+class TrackingSession:
+    """Track one video with the given parameter values.
+
+    Parameters
+    ----------
+    video_path : str or Path
+        The video (.avi, .mp4 or .mkv); checked at once.
+    values : mapping
+        Parameter values by name (see :mod:`slung_vision.params`); missing ones take
+        their defaults.
+
+    Attributes
+    ----------
+    info : VideoInfo
+        What the video declares.
+    config : TrackerConfig
+        The tracker's configuration, with the pivot resolved.
+    pivot_fit : PivotFit or None
+        The calibration, when the pivot was calibrated.
+    """
+
+    def __init__(self, video_path: str | Path, values: Mapping[str, Any]) -> None:
+        self.video_path = Path(video_path)
+        self.values = dict(values)
+        self.info: VideoInfo = probe_video(self.video_path)
+        require_pivot(self.values)
+        config: TrackerConfig = tracker_config(self.values)
+        self.pivot_fit: Optional[PivotFit] = None
+        if self.values.get('calibrate_pivot', False):
+            self.pivot_fit = calibrate_pivot(self.video_path, config,
+                                             int(self.values.get('calibration_frames', 0)))
+            config = config.with_pivot(self.pivot_fit.pivot_u_px, self.pivot_fit.pivot_v_px)
+        self.config = config
+        self.tracker = FrameTracker(config)
+        fps = self.info.fps if math.isfinite(self.info.fps) \
+            else float(self.values.get('fps_fallback', 0.0))
+        if not (math.isfinite(fps) and fps > 0.0):
+            raise SlungVisionError(
+                f'video file {str(self.video_path)!r} declares no frame rate; set fps_fallback')
+        self.fps = fps
+        self._writer = None
+        annotate_path = str(self.values.get('annotate_path', ''))
+        if annotate_path:
+            self._writer = open_writer(annotate_path, fps, self.info.width_px, self.info.height_px)
+
+    def frames(self, prefetch: int = 0) -> Iterator[Frame]:
+        """The video's frames with their times (start time added)."""
+        return iter_frames(self.video_path, float(self.values.get('start_time_s', 0.0)),
+                           self.fps, prefetch)
+
+    def process(self, frame: Frame) -> FrameMeasurement:
+        """Measure one frame (and write its annotated copy when asked)."""
+        measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s)
+        if self._writer is not None:
+            self._writer.write(annotate(frame.image, measurement, self.config))
+        return measurement
+
+    def run(self, prefetch: int = 4) -> list[FrameMeasurement]:
+        """Measure every frame; returns the measurements in frame order."""
+        try:
+            return [self.process(frame) for frame in self.frames(prefetch)]
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Finish the annotated video."""
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+
+
+def write_measurements_csv(path: str | Path, measurements: list[FrameMeasurement]) -> None:
+    """Write measurements, one row per frame, columns :data:`MEASUREMENT_COLUMNS` (NaN as 'nan')."""
+    with Path(path).open('w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(MEASUREMENT_COLUMNS)
+        for m in measurements:
+            writer.writerow([m.frame_index] + [repr(float(getattr(m, c)))
+                                               for c in MEASUREMENT_COLUMNS[1:]])
+
+
+def read_measurements_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a ``slung-track`` CSV into float arrays by column."""
+    file_path = Path(path)
+    if not file_path.is_file():
+        raise SlungVisionError(f'tracked-angle file {str(file_path)!r} does not exist')
+    with file_path.open(newline='') as stream:
+        reader = csv.DictReader(stream)
+        missing = [c for c in MEASUREMENT_COLUMNS if c not in (reader.fieldnames or [])]
+        if missing:
+            raise SlungVisionError(f'tracked-angle file {str(file_path)!r} lacks columns {missing}')
+        rows = list(reader)
+    return {c: np.array([float(row[c]) for row in rows]) for c in MEASUREMENT_COLUMNS}
+
+
+@dataclass(frozen=True)
+class SwingState:
+    """``LoadState`` fields of one frame (NaN where not measured).
+
+    Attributes
+    ----------
+    frame_index : int
+        The frame [-].
+    time_s : float
+        Its time [s].
+    swing_angle_rad, swing_rate_rad_s : float
+        theta [rad] and its central-difference rate [rad/s].
+    centre_y_m, centre_z_m : float
+        Load centre ``(l sin theta, -l cos theta)`` [m]; NaN when l is not given.
+    centre_velocity_y_m_s, centre_velocity_z_m_s : float
+        Its velocity ``l theta' (cos theta, sin theta)`` [m/s].
+    """
+
+    frame_index: int
+    time_s: float
+    swing_angle_rad: float
+    swing_rate_rad_s: float
+    centre_y_m: float
+    centre_z_m: float
+    centre_velocity_y_m_s: float
+    centre_velocity_z_m_s: float
+
+
+class SwingRates:
+    """Per-frame swing angles to ``LoadState`` fields, rates by finite differences.
+
+    The rate of frame k is the central difference over frames k-1 and k+1 when both
+    are tracked, the one-sided difference when only one neighbour is, and NaN when
+    neither is (a lost frame never lends its neighbour a rate). So a frame's state is
+    ready when the next frame arrives: :meth:`push` returns the previous frame's state,
+    :meth:`flush` the last one.
+
+    Parameters
+    ----------
+    centre_distance_m : float
+        Pivot to load centre l [m]; 0 or NaN leaves the positions NaN.
+    """
+
+    def __init__(self, centre_distance_m: float = math.nan) -> None:
+        self.centre_distance_m = centre_distance_m if centre_distance_m and \
+            math.isfinite(centre_distance_m) and centre_distance_m > 0.0 else math.nan
+        self._window: list[tuple[int, float, float]] = []   # (index, t, theta), at most 3
+
+    def push(self, frame_index: int, time_s: float, swing_angle_rad: float) -> Optional[SwingState]:
+        """Add a frame (NaN angle when lost); return the state of the frame before, if any."""
+        self._window = (self._window + [(frame_index, time_s, swing_angle_rad)])[-3:]
+        if len(self._window) < 2:
+            return None
+        before = self._window[-3] if len(self._window) == 3 else None
+        return self._state(before, self._window[-2], self._window[-1])
+
+    def flush(self) -> Optional[SwingState]:
+        """The state of the last frame pushed (its rate from the frame before)."""
+        if not self._window:
+            return None
+        before = self._window[-2] if len(self._window) >= 2 else None
+        state = self._state(before, self._window[-1], None)
+        self._window = []
+        return state
+
+    def _state(self, before, current, after) -> SwingState:
+        index, time_s, angle = current
+        before_ok = before is not None and math.isfinite(before[2])
+        after_ok = after is not None and math.isfinite(after[2])
+        rate = math.nan
+        if math.isfinite(angle) and (before_ok or after_ok):
+            first = before if before_ok else current
+            last = after if after_ok else current
+            dt = last[1] - first[1]
+            rate = (last[2] - first[2]) / dt if dt > 0.0 else math.nan
+        length = self.centre_distance_m
+        sin_a, cos_a = math.sin(angle), math.cos(angle)
+        return SwingState(index, time_s, angle, rate, length * sin_a, -length * cos_a,
+                          length * rate * cos_a, length * rate * sin_a)

@@ -1,0 +1,67 @@
+"""slung-track: swing angles from a recorded video to CSV, the vision node's analysis offline.
+
+Example::
+
+    slung-track run.mkv --pivot-u-px 160 --pivot-v-px 16 -o run_tracked.csv
+    slung-track run.mkv --params config/vision_axial.yaml --calibrate-pivot
+
+The options are the vision node's parameters (``--threshold-method`` is
+``threshold_method``); ``--params`` reads the node's YAML file, options override it.
+The CSV has one row per frame: frame_index, time_s, swing_angle_rad,
+trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost).
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+from slung_vision.cli_support import OneLineParser, run_cli
+from slung_vision.params import add_arguments, values_from_arguments
+from slung_vision.session import TrackingSession, write_measurements_csv
+
+
+def build_parser() -> OneLineParser:
+    """The argument parser of slung-track."""
+    parser = OneLineParser(prog='slung-track', description=__doc__.split('\n\n')[0])
+    parser.add_argument('video', help='recorded video (.avi, .mp4 or .mkv)')
+    parser.add_argument('-o', '--output', metavar='OUT.csv',
+                        help='output CSV (default: <video>_tracked.csv beside the video)')
+    parser.add_argument('--quiet', action='store_true', help='no summary on stdout')
+    add_arguments(parser, ('track',))
+    return parser
+
+
+def _main(argv: Optional[Sequence[str]]) -> int:
+    arguments = build_parser().parse_args(argv)
+    values = values_from_arguments(arguments, ('track',))
+    video = Path(arguments.video)
+    output = Path(arguments.output) if arguments.output \
+        else video.with_name(video.stem + '_tracked.csv')
+    started = time.perf_counter()
+    session = TrackingSession(video, values)
+    measurements = session.run()
+    write_measurements_csv(output, measurements)
+    elapsed = time.perf_counter() - started
+    if not arguments.quiet:
+        lost = sum(1 for m in measurements if m.lost)
+        pivot = session.config
+        fit = session.pivot_fit
+        pivot_text = f'pivot ({pivot.pivot_u_px:.2f}, {pivot.pivot_v_px:.2f}) px' + (
+            f' calibrated, radius {fit.radius_px:.2f} px, residual {fit.residual_rms_px:.3f} px'
+            if fit is not None else '')
+        rate = len(measurements) / elapsed if elapsed > 0 else math.inf
+        print(f'{output}: {len(measurements)} frames, {lost} lost, {pivot_text}, '
+              f'{rate:.0f} frames/s')
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of ``slung-track``."""
+    return run_cli(_main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

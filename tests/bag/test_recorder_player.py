@@ -1,0 +1,221 @@
+"""The recorder and player as processes on a private ROS domain (tests/ros_harness.py).
+
+A test-owned publisher (stream_publisher.py) stands in for the simulator; bags for the
+player are written with the pure BagWriter, so their exact content is known.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
+from bag_samples import LOAD_STATE, serialized_load_state  # noqa: E402
+from message_samples import (PROJECT_MESSAGES, message_class, message_differences,  # noqa: E402
+                             sample_message)
+from ros2_run import find_executable  # noqa: E402
+from stream_publisher import SAMPLE_TOPIC_PREFIX, stream_values  # noqa: E402
+
+from slung_sim.bag.reader import BagReader, read_topic_arrays  # noqa: E402
+from slung_sim.bag.writer import BagWriter  # noqa: E402
+from slung_sim.errors import SlungSimError  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+PUBLISHER = str(HERE / 'stream_publisher.py')
+
+
+def start_recorder(ros_graph, output: Path, **parameters):
+    recorder = ros_graph.start('slung_sim', 'recorder',
+                               parameters={'output': str(output), **parameters})
+    recorder.wait_for_output(r'recording to ')
+    return recorder
+
+
+def start_publisher(ros_graph, *args: str):
+    return ros_graph.start_argv([sys.executable, PUBLISHER, *args], 'publisher')
+
+
+def test_recorded_samples_decode_identically_in_mcap_ros2(ros_graph, tmp_path):
+    """Every project message, with NaN/inf/-0.0 and non-ASCII strings, recorded by the
+    default topic selection, decodes in mcap-ros2-support (an independent reader) with
+    the field values that were published."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    bag = tmp_path / 'samples'
+    recorder = start_recorder(ros_graph, bag)
+    publisher = start_publisher(ros_graph, 'samples', '--count', '3', '--seed', 'rec',
+                                '--subscribers', '1')
+    publisher.wait_for_output('all acknowledged', timeout_s=60)
+    assert recorder.stop(signal.SIGINT) == 0
+    received = defaultdict(list)
+    for file in sorted(bag.glob('*.mcap')):
+        for message in read_ros2_messages(str(file)):
+            received[message.channel.topic].append(message.ros_msg)
+    assert sorted(received) == sorted(SAMPLE_TOPIC_PREFIX + n for n in PROJECT_MESSAGES)
+    for name in PROJECT_MESSAGES:
+        decoded = received[SAMPLE_TOPIC_PREFIX + name]
+        assert len(decoded) == 3
+        for k, actual in enumerate(decoded):
+            expected = sample_message(message_class(name), f'rec/{k}')
+            assert message_differences(expected, actual) == [], (name, k)
+    with BagReader(bag) as reader:
+        assert {t: i.message_count for t, i in reader.topics.items()} == {
+            SAMPLE_TOPIC_PREFIX + n: 3 for n in PROJECT_MESSAGES}
+
+
+def test_sqlite3_zstd_split_keeps_every_message_and_closes_on_sigterm(ros_graph, tmp_path):
+    bag = tmp_path / 'stream'
+    rate_hz, count = 500.0, 1500
+    recorder = start_recorder(ros_graph, bag, storage='sqlite3', compression='zstd',
+                              split_duration_s=1.0,
+                              topics=['/slung/load_state', '/slung/wall_force'])
+    publisher = start_publisher(ros_graph, 'stream', '--rate-hz', str(rate_hz), '--count',
+                                str(count))
+    publisher.wait_for_output('all acknowledged', timeout_s=60)
+    assert recorder.stop(signal.SIGTERM) == 0
+    assert 'closed bag' in recorder.output()
+    assert len(list(bag.glob('*.db3'))) >= 3  # 3 s of log time in 1 s files
+    state = read_topic_arrays(bag, '/slung/load_state')
+    force = read_topic_arrays(bag, '/slung/wall_force')
+    np.testing.assert_array_equal(state['step_index'], np.arange(count))
+    np.testing.assert_array_equal(force['step_index'], np.arange(count))
+    expected = [stream_values(k, rate_hz) for k in range(count)]
+    np.testing.assert_array_equal(state['swing_angle_rad'],
+                                  [v['swing_angle_rad'] for v in expected])
+    np.testing.assert_array_equal(force['lateral_force_n'],
+                                  [v['lateral_force_n'] for v in expected])
+
+
+def test_sigkilled_recorder_bag_is_made_readable_by_the_recovery_command(ros_graph, tmp_path):
+    bag = tmp_path / 'killed'
+    recorder = start_recorder(ros_graph, bag, flush_interval_s=0.2)
+    publisher = start_publisher(ros_graph, 'stream', '--rate-hz', '500', '--count', '5000')
+    publisher.wait_for_output('stream_publisher', timeout_s=30)  # its first log line
+    staging = bag / 'killed_0' / 'killed_0.mcap'
+    deadline = time.monotonic() + 30.0
+    # Wait until a few flushes have put data in the file (never a fixed sleep).
+    while not (staging.exists() and staging.stat().st_size > 20_000):
+        assert time.monotonic() < deadline, 'the recorder never flushed'
+        time.sleep(0.05)
+    recorder.popen.send_signal(signal.SIGKILL)
+    recorder.popen.wait(timeout=10)
+    with pytest.raises(SlungSimError, match=f'run `slung-bag-recover {bag}`'):
+        BagReader(bag)
+    result = subprocess.run([str(find_executable('slung_sim', 'slung-bag-recover')), str(bag)],
+                            capture_output=True, text=True, env=ros_graph.env, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert 'recovered' in result.stdout
+    steps = read_topic_arrays(bag, '/slung/load_state')['step_index']
+    assert 0 < steps.size < 5000
+    np.testing.assert_array_equal(steps, np.arange(steps.size))
+
+
+def test_recorder_refuses_an_existing_output_path(ros_graph, tmp_path):
+    existing = tmp_path / 'existing'
+    existing.mkdir()
+    (existing / 'keep.txt').write_text('mine')
+    recorder = ros_graph.start('slung_sim', 'recorder', parameters={'output': str(existing)})
+    assert recorder.wait_for_exit(timeout_s=30) == 2
+    # One line, the project's node convention (slung_sim.nodes.runner), no traceback.
+    assert f"[ERROR] bag output path: '{existing}' already exists" in recorder.output()
+    assert 'Traceback' not in recorder.output()
+    assert [p.name for p in existing.iterdir()] == ['keep.txt']
+
+
+def _write_unknown_type_bag(path: Path) -> None:
+    with BagWriter(path) as bag:
+        bag.add_topic('/slung/thing', 'fake_msgs/msg/Thing', msgdef='float64 x',
+                      rihs01='RIHS01_' + '1' * 64)
+        bag.write('/slung/thing', 1, b'\x00\x01\x00\x00' + bytes(8))
+
+
+@pytest.mark.parametrize('case, match', [
+    ('missing', 'no such file or directory'),
+    ('corrupt', 'corrupt or unreadable'),
+    ('unknown_type', "'fake_msgs/msg/Thing': no Python class is installed")])
+def test_player_errors_are_clear(ros_graph, tmp_path, case, match):
+    path = tmp_path / case
+    if case == 'corrupt':
+        path.mkdir()
+        (path / 'corrupt_0.mcap').write_bytes(os.urandom(2048))
+        (path / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+    elif case == 'unknown_type':
+        _write_unknown_type_bag(path)
+    player = ros_graph.start('slung_sim', 'player', parameters={'bag': str(path)})
+    assert player.wait_for_exit(timeout_s=30) == 2
+    output = player.output()
+    assert '[ERROR] ' in output and match in output, output
+    assert 'Traceback' not in output
+
+
+def _write_timed_bag(path: Path, count: int, topics=('/slung/load_state',)) -> list[int]:
+    """Log times 5 ms apart with a repeating irregularity, stamps equal to them."""
+    times = [10**9 + 5_000_000 * k + (1_500_000 if k % 3 == 1 else 0) for k in range(count)]
+    with BagWriter(path) as bag:
+        for topic in topics:
+            bag.add_topic(topic, LOAD_STATE)
+        for k, t in enumerate(times):
+            for topic in topics:
+                bag.write(topic, t, serialized_load_state(k, t))
+    return times
+
+
+@pytest.mark.parametrize('rate', [1.0, 2.0])
+def test_playback_keeps_the_recorded_spacing_times_the_rate(ros_graph, tmp_path, rate):
+    original = tmp_path / 'original'
+    times = np.array(_write_timed_bag(original, 400))
+    replay = tmp_path / 'replay'
+    recorder = start_recorder(ros_graph, replay)
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(original), 'rate': rate, 'wait_for_subscribers': ['/slung/load_state']})
+    assert player.wait_for_exit(timeout_s=60) == 0, player.output()
+    recorder.stop(signal.SIGINT)
+    with BagReader(original) as bag:
+        sent = [m.data for m in bag.messages()]
+    with BagReader(replay) as bag:
+        assert [m.data for m in bag.messages(['/slung/load_state'])] == sent
+    replayed = read_topic_arrays(replay, '/slung/load_state')['log_time_ns']
+    recorded_offsets_s = (times - times[0]) * 1e-9
+    replay_offsets_s = (replayed - replayed[0]) * 1e-9
+    # The replay's clock runs `rate` times faster: a straight-line fit of replay time on
+    # recorded time has slope 1 / rate; a 2 s recording spans 2 s / rate.
+    slope = np.polyfit(recorded_offsets_s, replay_offsets_s, 1)[0]
+    assert slope == pytest.approx(1.0 / rate, rel=5e-3)
+    # Each message keeps its place: the player publishes within a fraction of a
+    # millisecond (see bench/bench_bag.py); DDS and the recorder add their latency.
+    deviation_s = np.abs(replay_offsets_s - recorded_offsets_s / rate)
+    assert np.median(deviation_s) < 2e-3
+    clock = read_topic_arrays(replay, '/clock')['clock']
+    assert clock.size > 0
+    assert np.all(np.diff(clock) >= 0)
+    assert times[0] <= clock.min() and clock.max() <= times[-1]
+
+
+def test_playback_filters_remaps_and_windows_topics(ros_graph, tmp_path):
+    original = tmp_path / 'original'
+    times = np.array(_write_timed_bag(original, 400, ('/slung/load_state', '/slung/other')))
+    replay = tmp_path / 'replay'
+    recorder = start_recorder(ros_graph, replay)
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(original), 'topics': ['/slung/load_state'],
+        # Quoted, since rcl would read the ':=' inside the value as the override's own.
+        'remap': "['/slung/load_state:=/slung/replayed']", 'start_offset_s': 0.5,
+        'duration_s': 0.75, 'as_fast_as_possible': True, 'clock_rate_hz': 0.0,
+        'wait_for_subscribers': ['/slung/replayed']})
+    assert player.wait_for_exit(timeout_s=60) == 0, player.output()
+    recorder.stop(signal.SIGINT)
+    with BagReader(replay) as bag:
+        assert list(bag.topics) == ['/slung/replayed']
+        played = [m.data for m in bag.messages()]
+    window = (times >= times[0] + 500_000_000) & (times < times[0] + 1_250_000_000)
+    expected = [serialized_load_state(k, int(t)) for k, t in enumerate(times) if window[k]]
+    assert played == expected
