@@ -11,7 +11,7 @@ WallForce on /slung/wall_force at ``rate_hz``, step_index = 0, 1, ..., with stam
 rebuild what was sent). ``samples`` publishes ``count`` samples of every project
 message (``message_samples.sample_message`` with seed ``<seed>/<k>``) on
 /slung/sample/<Name>. Both wait until every topic has ``--subscribers`` subscribers,
-print ``published <n>`` when done, wait for every acknowledgement and spin until SIGINT.
+log ``publishing ...`` when they have, ``published <n>`` when done, wait for every acknowledgement and spin until SIGINT.
 """
 from __future__ import annotations
 
@@ -60,6 +60,7 @@ def run_stream(node, rate_hz: float, count: int, subscribers: int) -> None:
     state, force = LoadState(), WallForce()
     state.header.frame_id = force.header.frame_id = 'tunnel'
     force.model_name = 'images'
+    node.get_logger().info(f'publishing {count} at {rate_hz} Hz')
     origin = time.monotonic()
     for step in range(count):
         due = origin + step / rate_hz

@@ -144,15 +144,9 @@ def test_reader_refuses_a_type_without_definition(tmp_path):
 
 
 # -- recovery after a SIGKILL -------------------------------------------------------------
-@pytest.mark.parametrize('storage, compression, unflushed', [
-    ('mcap', 'none', 50), ('mcap', 'zstd', 50),
-    # 20000 unflushed sqlite3 rows overflow SQLite's page cache into the file, so the
-    # rollback of the hot journal is exercised.
-    ('sqlite3', 'none', 50), ('sqlite3', 'zstd', 20000)])
-def test_killed_writer_recovers_exactly_what_was_flushed(tmp_path, storage, compression,
-                                                        unflushed):
-    flushed = 400
-    bag_dir = tmp_path / 'bag'
+def kill_writer_after_flush(bag_dir: Path, storage: str, compression: str, flushed: int,
+                            unflushed: int) -> None:
+    """Run kill_writer.py until it has written everything, then SIGKILL it."""
     process = subprocess.Popen(
         [sys.executable, str(HERE / 'kill_writer.py'), str(bag_dir), storage, compression,
          str(flushed), str(unflushed)], stdout=subprocess.PIPE, text=True)
@@ -162,6 +156,19 @@ def test_killed_writer_recovers_exactly_what_was_flushed(tmp_path, storage, comp
     finally:
         process.send_signal(signal.SIGKILL)
         process.wait(timeout=30)
+        process.stdout.close()
+
+
+@pytest.mark.parametrize('storage, compression, unflushed', [
+    ('mcap', 'none', 50), ('mcap', 'zstd', 50),
+    # 20000 unflushed sqlite3 rows overflow SQLite's page cache into the file, so the
+    # rollback of the hot journal is exercised.
+    ('sqlite3', 'none', 50), ('sqlite3', 'zstd', 20000)])
+def test_killed_writer_recovers_exactly_what_was_flushed(tmp_path, storage, compression,
+                                                        unflushed):
+    flushed = 400
+    bag_dir = tmp_path / 'bag'
+    kill_writer_after_flush(bag_dir, storage, compression, flushed, unflushed)
     with pytest.raises(SlungSimError, match=f'slung-bag-recover {bag_dir}'):
         BagReader(bag_dir)
     assert recover_cli.main([str(bag_dir)]) == 0
@@ -177,15 +184,7 @@ def test_killed_mcap_writer_past_a_chunk_keeps_every_complete_chunk(tmp_path):
     # more than the flushed part survives, always as an unbroken prefix.
     flushed, unflushed = 400, 20000
     bag_dir = tmp_path / 'bag'
-    process = subprocess.Popen(
-        [sys.executable, str(HERE / 'kill_writer.py'), str(bag_dir), 'mcap', 'none',
-         str(flushed), str(unflushed)], stdout=subprocess.PIPE, text=True)
-    try:
-        assert process.stdout.readline().strip() == f'flushed {flushed}'
-        assert process.stdout.readline().strip() == 'waiting'
-    finally:
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=30)
+    kill_writer_after_flush(bag_dir, 'mcap', 'none', flushed, unflushed)
     (result,) = recover_bag(bag_dir)
     steps = read_topic_arrays(bag_dir, TOPIC)['step_index']
     assert flushed < steps.size < flushed + unflushed

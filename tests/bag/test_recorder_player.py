@@ -99,7 +99,7 @@ def test_sigkilled_recorder_bag_is_made_readable_by_the_recovery_command(ros_gra
     bag = tmp_path / 'killed'
     recorder = start_recorder(ros_graph, bag, flush_interval_s=0.2)
     publisher = start_publisher(ros_graph, 'stream', '--rate-hz', '500', '--count', '5000')
-    publisher.wait_for_output('stream_publisher', timeout_s=30)  # its first log line
+    publisher.wait_for_output('publishing 5000', timeout_s=30)
     staging = bag / 'killed_0' / 'killed_0.mcap'
     deadline = time.monotonic() + 30.0
     # Wait until a few flushes have put data in the file (never a fixed sleep).
@@ -108,6 +108,7 @@ def test_sigkilled_recorder_bag_is_made_readable_by_the_recovery_command(ros_gra
         time.sleep(0.05)
     recorder.popen.send_signal(signal.SIGKILL)
     recorder.popen.wait(timeout=10)
+    assert 'published 5000' not in publisher.output(), 'killed too late to lose anything'
     with pytest.raises(SlungSimError, match=f'run `slung-bag-recover {bag}`'):
         BagReader(bag)
     result = subprocess.run([str(find_executable('slung_sim', 'slung-bag-recover')), str(bag)],
@@ -157,9 +158,14 @@ def test_player_errors_are_clear(ros_graph, tmp_path, case, match):
     assert 'Traceback' not in output
 
 
+#: Every third message of the timed bag is this much late [ns].
+IRREGULARITY_NS: int = 1_500_000
+
+
 def _write_timed_bag(path: Path, count: int, topics=('/slung/load_state',)) -> list[int]:
     """Log times 5 ms apart with a repeating irregularity, stamps equal to them."""
-    times = [10**9 + 5_000_000 * k + (1_500_000 if k % 3 == 1 else 0) for k in range(count)]
+    times = [10**9 + 5_000_000 * k + (IRREGULARITY_NS if k % 3 == 1 else 0)
+             for k in range(count)]
     with BagWriter(path) as bag:
         for topic in topics:
             bag.add_topic(topic, LOAD_STATE)
@@ -190,10 +196,12 @@ def test_playback_keeps_the_recorded_spacing_times_the_rate(ros_graph, tmp_path,
     # recorded time has slope 1 / rate; a 2 s recording spans 2 s / rate.
     slope = np.polyfit(recorded_offsets_s, replay_offsets_s, 1)[0]
     assert slope == pytest.approx(1.0 / rate, rel=5e-3)
-    # Each message keeps its place: the player publishes within a fraction of a
-    # millisecond (see bench/bench_bag.py); DDS and the recorder add their latency.
-    deviation_s = np.abs(replay_offsets_s - recorded_offsets_s / rate)
-    assert np.median(deviation_s) < 2e-3
+    # The spacing itself is kept, irregularity included: the typical error on a spacing
+    # is under half the 1.5 ms irregularity of the recording (scaled by the rate), so
+    # the replay cannot be a uniform stream. Single spacings can be late by a few ms
+    # (scheduling on a shared machine; bench/bench_bag.py measures the player's p99).
+    spacing_error_s = np.abs(np.diff(replay_offsets_s) - np.diff(recorded_offsets_s) / rate)
+    assert np.median(spacing_error_s) < 0.5 * IRREGULARITY_NS * 1e-9 / rate
     clock = read_topic_arrays(replay, '/clock')['clock']
     assert clock.size > 0
     assert np.all(np.diff(clock) >= 0)

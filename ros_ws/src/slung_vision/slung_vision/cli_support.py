@@ -28,6 +28,9 @@ def run_cli(body: Callable[[Optional[Sequence[str]]], int],
     """
     try:
         return body(argv)
+    except SystemExit as done:
+        # argparse's --help (0) and usage errors (2): returned, so main() always returns.
+        return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
     except (SlungVisionError, ValueError, OSError) as error:
         print(f'error: {error}', file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -74,15 +74,12 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               low=0.0, high=255.0, read_only=False),
     ParamSpec('hsv_lower', (5, 120, 80), 'HSV range lower bound (H 0..179, S, V 0..255) [-].'),
     ParamSpec('hsv_upper', (25, 255, 255), 'HSV range upper bound (H 0..179, S, V 0..255) [-].'),
-    ParamSpec('background_path', '', 'Image of the empty view; empty = learn it (MOG2).'),
-    ParamSpec('background_difference', 30.0, 'Difference from the given background that is '
-              'foreground [grey levels].', low=1.0, high=255.0),
-    ParamSpec('background_history', 300, 'Frames the learned (MOG2) background remembers [-].',
-              low=1, high=100000),
-    ParamSpec('background_var_threshold', 25.0, 'MOG2 squared Mahalanobis threshold [-].',
-              low=0.0, high=1e6),
-    ParamSpec('background_learning_rate', -1.0, 'MOG2 learning rate, -1 = automatic [-].',
-              low=-1.0, high=1.0),
+    ParamSpec('background_path', '', 'Image of the empty view; empty = learn it as the median '
+              'of background_frames frames spread over the video.'),
+    ParamSpec('background_difference', 30.0, 'Difference from the background that is the load '
+              '[grey levels].', low=1.0, high=255.0),
+    ParamSpec('background_frames', 60, 'Frames sampled to learn the background [-].',
+              low=3, high=100000),
     ParamSpec('template_path', '', 'Image of the load, centred on it (template detector).'),
     ParamSpec('template_min_score', 0.6, 'Least normalised correlation accepted [-].',
               low=1e-6, high=1.0, read_only=False),
@@ -249,8 +246,9 @@ def load_parameter_file(path: str | Path, scopes: tuple[str, ...] = SCOPES) -> d
 def tracker_config(values: Mapping[str, Any]) -> TrackerConfig:
     """Build the tracker's configuration from parameter values (missing ones: defaults).
 
-    The pivot is taken as given; calibration (``calibrate_pivot``) is done by the caller,
-    which then replaces it (:meth:`TrackerConfig.with_pivot`).
+    The pivot is taken as given and a background detector without ``background_path``
+    has no image yet: :class:`~slung_vision.session.TrackingSession` calibrates the
+    pivot and learns the background from the video when asked.
     """
     merged = defaults(('track',))
     merged.update({k: v for k, v in values.items() if k in merged})
@@ -262,10 +260,8 @@ def tracker_config(values: Mapping[str, Any]) -> TrackerConfig:
     elif detector == 'hsv':
         detection = HsvDetection(lower=p['hsv_lower'], upper=p['hsv_upper'])
     elif detector == 'background':
-        detection = BackgroundDetection(
-            background_path=p['background_path'], difference_threshold=p['background_difference'],
-            history=p['background_history'], var_threshold=p['background_var_threshold'],
-            learning_rate=p['background_learning_rate'])
+        detection = BackgroundDetection(background_path=p['background_path'],
+                                        difference_threshold=p['background_difference'])
     else:
         detection = TemplateDetection(template_path=p['template_path'],
                                       min_score=p['template_min_score'])

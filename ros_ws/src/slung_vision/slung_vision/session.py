@@ -2,14 +2,15 @@
 
 Pure numpy/OpenCV; no rclpy. :class:`TrackingSession` checks the video, resolves the
 pivot (given or calibrated), runs :class:`~slung_vision.tracking.FrameTracker` on each
-frame and writes the optional annotated video. :class:`SwingRates` turns the per-frame
+frame and writes the optional annotated video; a background detector without an
+image of the empty view learns one from the video first. :class:`SwingRates` turns the per-frame
 angles into ``LoadState`` fields with finite-difference rates.
 """
 from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Optional
 
@@ -18,9 +19,10 @@ import numpy as np
 from slung_vision.calibration import PivotFit, calibrate_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import require_pivot, tracker_config
-from slung_vision.tracking import (MEASUREMENT_COLUMNS, FrameMeasurement, FrameTracker,
-                                   TrackerConfig, annotate)
-from slung_vision.video import Frame, VideoInfo, iter_frames, open_writer, probe_video
+from slung_vision.tracking import (MEASUREMENT_COLUMNS, BackgroundDetection, FrameMeasurement,
+                                   FrameTracker, TrackerConfig, annotate)
+from slung_vision.video import (Frame, VideoInfo, iter_frames, learn_background, open_writer,
+                                probe_video)
 
 
 class TrackingSession:
@@ -50,6 +52,9 @@ class TrackingSession:
         self.info: VideoInfo = probe_video(self.video_path)
         require_pivot(self.values)
         config: TrackerConfig = tracker_config(self.values)
+        if isinstance(config.detection, BackgroundDetection) and not config.detection.background_path:
+            learned = learn_background(self.video_path, int(self.values.get('background_frames', 60)))
+            config = replace(config, detection=replace(config.detection, background_image=learned))
         self.pivot_fit: Optional[PivotFit] = None
         if self.values.get('calibrate_pivot', False):
             self.pivot_fit = calibrate_pivot(self.video_path, config,

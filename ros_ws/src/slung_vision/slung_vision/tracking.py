@@ -7,12 +7,15 @@ Method
 ------
 1. *Detection* turns the frame (or a search window of it) into a foreground mask and a
    "signal" image that is high on the load: a dark or bright threshold (Otsu by
-   default), an HSV colour range, background subtraction, or a template match.
+   default), an HSV colour range, the difference from an empty-view background
+   (given, or learned as the median of frames spread over the video), or a template
+   match.
 2. A morphological *opening* of ``opening_px`` removes the sling line (and any other
    structure thinner than that) before the connected components are taken, so the
    thin sling cannot bias the centroid or join the load to a cable.
-3. Each component is *gated*: area within ``[min_area_px, max_area_px]``, not touching
-   the edge of the frame or region of interest (a cut-off blob has a biased centroid),
+3. Each component is *gated*: area within ``[min_area_px, max_area_px]``, at least
+   ``edge_margin_px + 1`` from the edge of the frame or region of interest (a blob cut
+   by the edge would have a biased centroid),
    and, once the load has been seen, area and rectangularity consistent with the
    reference, distance from the pivot consistent with the sling, and near the position
    predicted from the last two frames. A hand or a distractor fails these gates.
@@ -102,37 +105,36 @@ class HsvDetection:
 
 @dataclass(frozen=True)
 class BackgroundDetection:
-    """Moving load against a learned (MOG2) or given background.
+    """The load as what differs from an image of the empty view.
 
     Attributes
     ----------
     background_path : str
-        An image of the empty view; when given, the signal is ``|frame - background|``
-        and the mask is where it exceeds ``difference_threshold``. When empty, OpenCV's
-        MOG2 model learns the background as the video plays.
+        An image file of the empty view (same size as the video).
+    background_image : numpy.ndarray or None
+        The empty view as a grey (height, width) uint8 array, instead of a file; see
+        :func:`slung_vision.video.learn_background` for one learned from the video.
     difference_threshold : float
-        Grey-level difference that counts as foreground (given background) [0..255].
-    history : int
-        Frames the MOG2 model remembers.
-    var_threshold : float
-        MOG2's squared Mahalanobis threshold.
-    learning_rate : float
-        MOG2 learning rate, 0..1, or -1 for its automatic rate.
+        Grey-level difference from the background that counts as the load [1..255].
+
+    Notes
+    -----
+    The signal is ``|frame - background|`` (graded, so the centroid is edge-aware as for
+    a threshold). A model that learns the background while the video plays (MOG2) is not
+    offered: a swinging load covers the same pixels again and again and soon becomes
+    background itself.
     """
 
     background_path: str = ''
+    background_image: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
     difference_threshold: float = 30.0
-    history: int = 300
-    var_threshold: float = 25.0
-    learning_rate: float = -1.0
 
     def __post_init__(self) -> None:
         _check_range('difference_threshold', self.difference_threshold, 1.0, 255.0)
-        _check_range('background history', self.history, 1, 100000)
-        _check_range('background var_threshold', self.var_threshold, 0.0, 1e6)
-        if not (self.learning_rate == -1.0 or 0.0 <= self.learning_rate <= 1.0):
-            raise SlungVisionError(
-                f'background learning_rate={self.learning_rate!r} must be -1 or in [0, 1]')
+        image = self.background_image
+        if image is not None and (not isinstance(image, np.ndarray) or image.dtype != np.uint8
+                                  or image.ndim != 2):
+            raise SlungVisionError('background_image must be a grey (height, width) uint8 array')
 
 
 @dataclass(frozen=True)
@@ -353,8 +355,6 @@ class _Blob:
 class _SignalDetector:
     """Base of the detectors that give a mask and a signal (threshold, HSV, background)."""
 
-    #: True when the detector must see the whole region every frame (a learned model).
-    needs_full_region = False
     #: True when the signal is graded (edge-aware centroid); False for a 0/255 mask.
     graded_signal = True
 
@@ -398,34 +398,46 @@ class _HsvDetector(_SignalDetector):
         return mask, mask, 1.0
 
 
+#: Least load-to-surroundings contrast of a coverage signal (0..1) [-].
+_COVERAGE_CONTRAST = 0.25
+
+
 class _BackgroundDetector(_SignalDetector):
     def __init__(self, spec: BackgroundDetection) -> None:
         self.spec = spec
-        self.background: Optional[np.ndarray] = None
-        self.model = None
-        if spec.background_path:
+        if spec.background_image is not None:
+            self.background = spec.background_image
+            self.source = 'the learned background'
+        elif spec.background_path:
             self.background = _read_gray_image(spec.background_path, 'background')
+            self.source = f'background image {spec.background_path!r}'
         else:
-            self.needs_full_region = True
-            self.graded_signal = False
-            self.model = cv2.createBackgroundSubtractorMOG2(
-                history=int(spec.history), varThreshold=float(spec.var_threshold),
-                detectShadows=False)
+            raise SlungVisionError(
+                'background detection needs background_path (an image of the empty view) '
+                'or a learned background image')
 
     def signal_and_mask(self, bgr, x0, y0):
-        if self.model is not None:
-            mask = self.model.apply(bgr, learningRate=float(self.spec.learning_rate))
-            return mask, mask, 1.0
         gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
         height, width = gray.shape
         background = self.background[y0:y0 + height, x0:x0 + width]
         if background.shape != gray.shape:
             raise SlungVisionError(
-                f'background image {self.spec.background_path!r} is '
-                f'{self.background.shape[1]}x{self.background.shape[0]} px, smaller than the video')
-        signal = cv2.absdiff(gray, background)
-        _, mask = cv2.threshold(signal, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
-        return signal, mask, self.spec.difference_threshold
+                f'{self.source} is {self.background.shape[1]}x{self.background.shape[0]} px, '
+                'smaller than the video')
+        difference = cv2.absdiff(gray, background)
+        _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
+        if not np.any(mask):
+            return np.zeros(gray.shape, np.float32), mask, _COVERAGE_CONTRAST
+        # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L
+        # the median over the mask: c = (B - I) / (B - L), exact whatever the background
+        # behind the load (the difference |I - B| alone would weigh the load by it).
+        load = float(np.median(gray[mask > 0]))
+        span = background.astype(np.float32) - load
+        usable = np.abs(span) >= self.spec.difference_threshold
+        coverage = np.zeros(gray.shape, np.float32)
+        np.divide(background.astype(np.float32) - gray, span, out=coverage, where=usable)
+        np.clip(coverage, 0.0, 1.0, out=coverage)
+        return coverage, mask, _COVERAGE_CONTRAST
 
 
 class FrameTracker:
@@ -547,8 +559,7 @@ class FrameTracker:
     def _search_window(self) -> tuple[int, int, int, int]:
         """The window to search first: around the prediction when tracking, else the region."""
         x0, y0, x1, y1 = self._region
-        if not self._history or not math.isfinite(self.reference_area_px) \
-                or (self._detector is not None and self._detector.needs_full_region):
+        if not self._history or not math.isfinite(self.reference_area_px):
             return self._region
         u, v = self._predict()
         size = math.sqrt(self.reference_area_px)
@@ -597,10 +608,13 @@ class FrameTracker:
             left, top, width, height, area = (int(v) for v in stats[label])
             if not self._area_possible(area):
                 continue
-            if left == 0 or top == 0 or left + width == x1 - x0 or top + height == y1 - y0:
+            # The edge-aware centroid needs the blob and its margin inside the window.
+            edge = self.config.edge_margin_px + 1
+            if left < edge or top < edge or left + width > x1 - x0 - edge \
+                    or top + height > y1 - y0 - edge:
                 if is_subwindow:
-                    return None, 0.0   # cut by the search window: look at the whole region
-                continue               # cut by the frame or region edge: not measurable
+                    return None, 0.0   # at the search window's edge: look at the whole region
+                continue               # at the frame's or region's edge: maybe cut, not measurable
             blob = self._measure(signal, labels, label, (left, top, width, height), x0, y0, thin)
             if blob is None:
                 continue

@@ -341,3 +341,33 @@ def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
         raise SlungVisionError(
             f'cannot open output video {str(out_path)!r} with codec {CODEC_FOR_SUFFIX[suffix]}')
     return writer
+
+
+def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
+    """The empty view, learned as the per-pixel median of frames spread over a video.
+
+    A pixel gets the background's grey level as long as the load covers it in fewer
+    than half of the sampled frames (true for a swing wider than the load).
+
+    Parameters
+    ----------
+    path : str or Path
+        The video.
+    sample_count : int
+        Frames sampled evenly over the video, >= 3.
+
+    Returns
+    -------
+    numpy.ndarray
+        Grey (height, width) uint8 image.
+    """
+    if int(sample_count) != sample_count or sample_count < 3:
+        raise SlungVisionError(f'background_frames={sample_count!r} must be an integer >= 3')
+    info = probe_video(path)
+    total = info.frame_count if info.frame_count > 0 else None
+    if total is None:
+        total = sum(1 for _ in iter_frames(path, fps_fallback=1.0))
+    wanted = set(np.linspace(0, total - 1, min(int(sample_count), total)).round().astype(int).tolist())
+    samples = [cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+               for frame in iter_frames(path, fps_fallback=1.0) if frame.index in wanted]
+    return np.median(np.stack(samples), axis=0).round().astype(np.uint8)

@@ -96,6 +96,10 @@ class DetectorConfig:
         Cycles the window must hold before any growth verdict [-].
     min_amplitude_rad : float
         Amplitude below which no growth verdict is given (noise floor) [rad].
+    growth_significance : float
+        GROWING also needs the growth rate to be this many standard errors above 0,
+        the standard error of the envelope's log-linear fit; it keeps the scatter of a
+        noisy envelope from passing for growth [-].
     hysteresis_fraction : float
         Zero-crossing band of the envelope, as a fraction of the window's largest
         |angle| (``analysis.peak_envelope``) [-].
@@ -108,17 +112,18 @@ class DetectorConfig:
         DIVERGED stays until the window is cleared (a reset of the source).
     """
 
-    window_s: float = 10.0
+    window_s: float = 20.0
     evaluation_period_s: float = 0.25
     min_sample_interval_s: float = 0.005
-    amplitude_threshold_rad: float = 0.9
+    amplitude_threshold_rad: float = 0.7
     amplitude_confirm_samples: int = 3
-    growth_rate_threshold_per_s: float = 0.01
-    growth_rate_clear_per_s: float = 0.004
-    min_cycles: float = 3.0
+    growth_rate_threshold_per_s: float = 0.004
+    growth_rate_clear_per_s: float = 0.002
+    min_cycles: float = 5.0
     min_amplitude_rad: float = 0.05
+    growth_significance: float = 3.0
     hysteresis_fraction: float = analysis.DEFAULT_HYSTERESIS_FRACTION
-    smoothing_cutoff_ratio: float = 4.0
+    smoothing_cutoff_ratio: float = 2.5
     time_jump_s: float = 1e-6
     latch_diverged: bool = True
 
@@ -135,7 +140,8 @@ class DetectorConfig:
             if number(name) <= 0.0:
                 raise SlungSimError(f'{name}={getattr(self, name)!r} must be > 0')
         for name in ('min_sample_interval_s', 'min_cycles', 'min_amplitude_rad',
-                     'hysteresis_fraction', 'smoothing_cutoff_ratio'):
+                     'hysteresis_fraction', 'smoothing_cutoff_ratio',
+                     'growth_significance'):
             if number(name) < 0.0:
                 raise SlungSimError(f'{name}={getattr(self, name)!r} must be >= 0')
         number('growth_rate_threshold_per_s')
@@ -329,12 +335,21 @@ class DivergenceDetector:
         x = np.fromiter(self._angles, dtype=float, count=len(self._angles))
         fraction = self.config.hysteresis_fraction
         frequency = analysis.dominant_frequency_rad_s(t, x)
+        if not math.isfinite(frequency):
+            # Fewer than two cycles: no frequency, so no smoothing and no trustworthy
+            # envelope (noise near zero would make spurious half-cycles).
+            return {}
         t, x = smoothed_window(t, x, frequency, self.config.smoothing_cutoff_ratio)
         peak_times, amplitudes = analysis.peak_envelope(t, x, fraction)
+        # Cycles the envelope spans, never more than the window's length holds at the
+        # dominant frequency (extra "peaks" would be noise).
+        cycles = min(0.5 * max(peak_times.size - 1, 0),
+                     (t[-1] - t[0]) * frequency / (2.0 * math.pi))
         estimates = {'amplitude_rad': float(amplitudes[-1]) if amplitudes.size else math.nan,
-                     'cycles_in_window': 0.5 * max(peak_times.size - 1, 0),
-                     'frequency_rad_s': frequency}
+                     'cycles_in_window': cycles, 'frequency_rad_s': frequency}
         growth = analysis.growth_rate(t, x, fraction)
+        estimates['growth_rate_standard_error_per_s'] = growth_rate_standard_error_per_s(
+            peak_times, amplitudes)
         estimates['growth_rate_per_s'] = growth.growth_rate_per_s
         estimates['growth_factor_per_cycle'] = growth.growth_factor_per_cycle
         estimates['damping_ratio'] = analysis.damping_ratio(t, x, fraction)
@@ -356,7 +371,8 @@ class DivergenceDetector:
             state, trigger = STATE_INSUFFICIENT_DATA, TRIGGER_NONE
         elif amplitude < config.min_amplitude_rad:
             state, trigger = STATE_STABLE, TRIGGER_NONE
-        elif growth >= config.growth_rate_threshold_per_s or (
+        elif (growth >= config.growth_rate_threshold_per_s and growth >= config.growth_significance
+              * e.get('growth_rate_standard_error_per_s', math.nan)) or (
                 previous.state == STATE_GROWING and growth >= config.growth_rate_clear_per_s):
             state, trigger = STATE_GROWING, TRIGGER_GROWTH_RATE
         else:
@@ -384,7 +400,7 @@ def smoothed_window(t: np.ndarray, x: np.ndarray, frequency_rad_s: float,
     the largest noise sample near each crest, and their scatter makes the growth rate
     wander by as much as a real instability's. A zero-phase 4th-order Butterworth
     (``scipy.signal.sosfiltfilt``) at a few times the swing frequency removes almost
-    all the noise and leaves the swing (attenuated by < 0.1% at ratio 4), so the
+    all the noise and leaves the swing (attenuated by < 0.1% at ratio 2.5), so the
     envelope sees the swing. Non-uniform windows are first put on a uniform grid
     (``analysis.uniform_samples``).
 
@@ -413,6 +429,32 @@ def smoothed_window(t: np.ndarray, x: np.ndarray, frequency_rad_s: float,
     if x.size <= 3 * (2 * len(sos) + 1):
         return t, x
     return t, scipy.signal.sosfiltfilt(sos, x)
+
+
+def growth_rate_standard_error_per_s(peak_times_s: np.ndarray, amplitudes: np.ndarray,
+                                     ) -> float:
+    """Standard error of the envelope's exponential growth rate [1/s].
+
+    ``analysis.growth_rate`` fits ``ln(amplitude)`` against time by least squares; this
+    is the textbook standard error of that slope, ``sqrt(SSR / (n - 2) / Sxx)``, from
+    the same peaks. NaN with fewer than three peaks.
+
+    Parameters
+    ----------
+    peak_times_s, amplitudes : ndarray, shape (n_peaks,)
+        ``analysis.peak_envelope``'s output.
+    """
+    n = peak_times_s.size
+    if n < 3 or np.any(amplitudes <= 0.0):
+        return math.nan
+    centred = peak_times_s - np.mean(peak_times_s)
+    sxx = float(np.dot(centred, centred))
+    if sxx <= 0.0:
+        return math.nan
+    logs = np.log(amplitudes)
+    slope = float(np.dot(centred, logs - np.mean(logs))) / sxx
+    residuals = logs - np.mean(logs) - slope * centred
+    return math.sqrt(float(np.dot(residuals, residuals)) / (n - 2) / sxx)
 
 
 def time_to_threshold_s(amplitude_rad: float, growth_rate_per_s: float,

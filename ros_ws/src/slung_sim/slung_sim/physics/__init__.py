@@ -1,4 +1,25 @@
 """Pure physics of the slung load: pendulum, wall aerodynamics, forcing, integration, analysis, presets.
 
-Nothing here imports rclpy.
+Nothing here imports rclpy. The simulator and wall_aero nodes and the offline tools
+call the same functions.
+
+Modules
+-------
+load
+    Box geometry, moment of inertia, the compound-pendulum equation, the sling length
+    for a given frequency, the exact large-amplitude period.
+walls
+    ``make_wall_model(name, config)`` for ``none``, ``paper``, ``images``, ``images-N``;
+    ``WallModel.evaluate(swing_angle_rad) -> WallForceResult`` (WallForce.msg's fields).
+forcing
+    The yaw stand-ins (``sine``, ``wall_derivative``) and the free-swing frequency.
+integrate
+    ``PendulumStepper`` (the node's stepper), ``simulate``, ``simulate_batch``.
+analysis
+    Dominant frequency, peak envelope, amplitude at a time, growth rate, logarithmic
+    decrement, damping ratio (shared with the divergence monitor).
+presets
+    ``ExperimentConfig``, ROS 2 parameter files, ``preset_path``, Froude scaling.
+cases
+    The paper's Cases 1 to 5.
 """

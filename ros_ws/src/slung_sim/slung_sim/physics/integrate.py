@@ -153,9 +153,26 @@ class PendulumStepper:
         return self._status
 
     @property
+    def message(self) -> str:
+        """Why the run stopped; empty while OK."""
+        return self._message
+
+    @property
     def lateral_offset_m(self) -> float:
         """Box-centre offset ``y = l sin(theta)`` [m]."""
         return self._length * math.sin(self._angle)
+
+    @property
+    def centre_position_m(self) -> tuple:
+        """Box centre ``(x, y, z) = (0, l sin(theta), -l cos(theta))`` from the pivot [m]
+        (LoadState.centre_position_m)."""
+        return (0.0, self._length * math.sin(self._angle), -self._length * math.cos(self._angle))
+
+    @property
+    def centre_velocity_m_s(self) -> tuple:
+        """Box-centre velocity ``(0, l cos(theta) theta', l sin(theta) theta')`` [m/s]."""
+        return (0.0, self._length * math.cos(self._angle) * self._rate,
+                self._length * math.sin(self._angle) * self._rate)
 
     @property
     def lateral_velocity_m_s(self) -> float:
@@ -328,7 +345,7 @@ def simulate(config: Any, *, wall_model: Optional[WallModel] = None,
         time_s=np.arange(n) * float(config.dt_s), swing_angle_rad=angle[:n],
         swing_rate_rad_s=rate[:n], wall_force_n=wall_force[:n],
         wall_stiffness_n_per_m=stiffness[:n], yaw_force_n=yaw[:n], status=stepper.status,
-        message=stepper._message, config=config, forcing=stepper.forcing)
+        message=stepper.message, config=config, forcing=stepper.forcing)
 
 
 def total_energy_j(config: Any, swing_angle_rad, swing_rate_rad_s,
@@ -342,8 +359,7 @@ def total_energy_j(config: Any, swing_angle_rad, swing_rate_rad_s,
     walls = wall_model if wall_model is not None else make_wall_model(config.wall_model, config)
     angle = np.asarray(swing_angle_rad, dtype=float)
     offsets = config.centre_distance_m * np.sin(angle)
-    potential = np.array([walls.potential_energy_j(y) for y in offsets.ravel()]).reshape(
-        offsets.shape)
+    potential = walls.potential_energy_j(offsets)
     return config.pendulum.mechanical_energy_j(angle, swing_rate_rad_s) + potential
 
 
@@ -574,8 +590,10 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
                 history[index + 1] = angle
     final_rate = np.where(status == StepStatus.OK, rate, stopped_rate)
     amplitude_at_end = np.where(status == StepStatus.OK, last_peak, np.nan)
-    frequency_rad_s = np.where(crossings >= 3, np.pi * (crossings - 1)
-                               / (last_crossing_s - first_crossing_s), np.nan)
+    frequency_rad_s = np.full(n, np.nan)
+    counted = crossings >= 3
+    frequency_rad_s[counted] = np.pi * (crossings[counted] - 1) / (
+        last_crossing_s[counted] - first_crossing_s[counted])
     return BatchResult(
         status=status, stop_step=stop_step, final_angle_rad=angle, final_rate_rad_s=final_rate,
         amplitude_at_end_rad=amplitude_at_end, first_peak_rad=first_peak,

@@ -126,7 +126,8 @@ class FroudeScaling:
     }
 
     def __init__(self, scale_factor: float) -> None:
-        if not (isinstance(scale_factor, (int, float)) and math.isfinite(scale_factor)
+        if isinstance(scale_factor, bool) or not (
+                isinstance(scale_factor, (int, float)) and math.isfinite(scale_factor)
                 and scale_factor > 0.0):
             raise SlungSimError(f"scale_factor={scale_factor!r} must be a finite number > 0")
         self.scale_factor = float(scale_factor)

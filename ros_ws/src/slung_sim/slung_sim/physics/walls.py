@@ -125,7 +125,6 @@ from dataclasses import dataclass
 from typing import Any, Tuple
 
 import numpy as np
-import scipy.integrate
 import scipy.special
 
 from slung_sim.errors import SlungSimError
@@ -140,6 +139,7 @@ MODEL_IMAGES_TRUNCATED: int = 3
 MAX_IMAGE_COUNT: int = 100_000
 
 _ZETA_3: float = float(scipy.special.zeta(3.0))
+_GAUSS_LEGENDRE = np.polynomial.legendre.leggauss(64)
 _TRUNCATED_PATTERN = re.compile(r"^images-(\d+)$")
 
 
@@ -359,12 +359,18 @@ class WallModel(abc.ABC):
             lateral_offset_m=offset,
         )
 
-    def potential_energy_j(self, lateral_offset_m: float) -> float:
-        """The walls' potential ``V(y) = -int_0^y F dy`` [J] (by quadrature here)."""
-        value, _ = scipy.integrate.quad(lambda y: float(self.force_and_stiffness(y)[0]),
-                                        0.0, float(lateral_offset_m), epsabs=0.0, epsrel=1e-12,
-                                        limit=200)
-        return -value
+    def potential_energy_j(self, lateral_offset_m):
+        """The walls' potential ``V(y) = -int_0^y F dy`` [J]; broadcasts over y.
+
+        By 64-point Gauss-Legendre quadrature here: F is analytic on [0, y] for any body
+        that does not touch a wall, so the rule is accurate to rounding.
+        """
+        y = np.asarray(lateral_offset_m, dtype=float)
+        nodes, weights = _GAUSS_LEGENDRE
+        points = 0.5 * y[..., None] * (nodes + 1.0)
+        force, _ = self.force_and_stiffness(points)
+        value = -0.5 * y * np.sum(weights * force, axis=-1)
+        return float(value) if value.ndim == 0 else value
 
     def _nearest_images(self, offset: float) -> np.ndarray:
         width = float(self.geometry.tunnel_width_m)
@@ -383,8 +389,9 @@ class NoWalls(WallModel):
     def _details(self, lateral_offset_m):
         return 0.0, 0.0, np.empty(0), 0.0
 
-    def potential_energy_j(self, lateral_offset_m: float) -> float:
-        return 0.0
+    def potential_energy_j(self, lateral_offset_m):
+        zero = np.zeros_like(np.asarray(lateral_offset_m, dtype=float))
+        return zero if zero.ndim else 0.0
 
 
 class PaperWalls(WallModel):
@@ -480,10 +487,11 @@ class ImageSeriesWalls(WallModel):
         return (positive, negative, self._nearest_images(lateral_offset_m),
                 self.blockage_velocity_ratio(lateral_offset_m))
 
-    def potential_energy_j(self, lateral_offset_m: float) -> float:
+    def potential_energy_j(self, lateral_offset_m):
         span_scale, h = self._scale()
-        return -span_scale * math.pi ** 2 * math.tan(math.pi * lateral_offset_m / h) ** 2 \
-            / (4.0 * h ** 2)
+        value = -span_scale * math.pi ** 2 * np.tan(math.pi * np.asarray(lateral_offset_m) / h) \
+            ** 2 / (4.0 * h ** 2)
+        return float(value) if np.ndim(value) == 0 else value
 
 
 def image_positions_m(lateral_offset_m, tunnel_width_m, image_count: int) -> np.ndarray:
