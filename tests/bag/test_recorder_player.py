@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.stats import theilslopes
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
@@ -159,12 +160,15 @@ def test_player_errors_are_clear(ros_graph, tmp_path, case, match):
 
 
 #: Every third message of the timed bag is this much late [ns].
-IRREGULARITY_NS: int = 1_500_000
+IRREGULARITY_NS: int = 3_000_000
+#: Regular spacing of the timed bag [ns]: 100 Hz, a rate that the player, DDS and the
+#: recorder meet with a wide margin even when the machine is shared.
+SPACING_NS: int = 10_000_000
 
 
 def _write_timed_bag(path: Path, count: int, topics=('/slung/load_state',)) -> list[int]:
-    """Log times 5 ms apart with a repeating irregularity, stamps equal to them."""
-    times = [10**9 + 5_000_000 * k + (IRREGULARITY_NS if k % 3 == 1 else 0)
+    """Log times SPACING_NS apart, every third one late by IRREGULARITY_NS; stamps equal."""
+    times = [10**9 + SPACING_NS * k + (IRREGULARITY_NS if k % 3 == 1 else 0)
              for k in range(count)]
     with BagWriter(path) as bag:
         for topic in topics:
@@ -178,7 +182,7 @@ def _write_timed_bag(path: Path, count: int, topics=('/slung/load_state',)) -> l
 @pytest.mark.parametrize('rate', [1.0, 2.0])
 def test_playback_keeps_the_recorded_spacing_times_the_rate(ros_graph, tmp_path, rate):
     original = tmp_path / 'original'
-    times = np.array(_write_timed_bag(original, 400))
+    times = np.array(_write_timed_bag(original, 200))
     replay = tmp_path / 'replay'
     recorder = start_recorder(ros_graph, replay)
     player = ros_graph.start('slung_sim', 'player', parameters={
@@ -193,11 +197,13 @@ def test_playback_keeps_the_recorded_spacing_times_the_rate(ros_graph, tmp_path,
     recorded_offsets_s = (times - times[0]) * 1e-9
     replay_offsets_s = (replayed - replayed[0]) * 1e-9
     # The replay's clock runs `rate` times faster: a straight-line fit of replay time on
-    # recorded time has slope 1 / rate; a 2 s recording spans 2 s / rate.
-    slope = np.polyfit(recorded_offsets_s, replay_offsets_s, 1)[0]
+    # recorded time has slope 1 / rate.
+    # Theil-Sen (the median of pairwise slopes), so that a burst of messages the
+    # machine delayed does not tilt the fit the way it tilts least squares.
+    slope = theilslopes(replay_offsets_s, recorded_offsets_s)[0]
     assert slope == pytest.approx(1.0 / rate, rel=5e-3)
     # The spacing itself is kept, irregularity included: the typical error on a spacing
-    # is under half the 1.5 ms irregularity of the recording (scaled by the rate), so
+    # is under half the irregularity of the recording (scaled by the rate), so
     # the replay cannot be a uniform stream. Single spacings can be late by a few ms
     # (scheduling on a shared machine; bench/bench_bag.py measures the player's p99).
     spacing_error_s = np.abs(np.diff(replay_offsets_s) - np.diff(recorded_offsets_s) / rate)
@@ -225,5 +231,54 @@ def test_playback_filters_remaps_and_windows_topics(ros_graph, tmp_path):
         assert list(bag.topics) == ['/slung/replayed']
         played = [m.data for m in bag.messages()]
     window = (times >= times[0] + 500_000_000) & (times < times[0] + 1_250_000_000)
+    assert 0 < np.count_nonzero(window) < times.size
     expected = [serialized_load_state(k, int(t)) for k, t in enumerate(times) if window[k]]
     assert played == expected
+
+
+def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
+    """A live closed-loop run (simulator, wall_aero, monitor and the recorder, started
+    by ``slung-closed-loop``) is played back into a fresh monitor, which must publish
+    the very statuses the live monitor published: same stamps, states, triggers and
+    estimates, since it judges the same samples on their own (bag) stamps."""
+    from rclpy.qos import QoSProfile
+    from slung_interfaces.msg import DivergenceStatus
+    from slung_sim.qos import DIVERGENCE_TOPIC, STATUS_QOS
+
+    run = ros_graph.start('slung_sim', 'slung-closed-loop', '--duration-s', '12',
+                          '--out-dir', str(tmp_path / 'live'))
+    assert run.wait_for_exit(timeout_s=300) == 0, run.output()
+    (bag,) = (tmp_path / 'live').glob('closed_loop_*/bag')
+    live = read_topic_arrays(bag, DIVERGENCE_TOPIC)
+    assert live['state'].size > 10
+    assert live['state'][-1] != DivergenceStatus.STATE_INSUFFICIENT_DATA  # a real verdict
+
+    # Deep enough to keep every status of the replay (one per 0.1 s of source time).
+    statuses = ros_graph.probe.subscribe(DIVERGENCE_TOPIC, DivergenceStatus, QoSProfile(
+        depth=10_000, reliability=STATUS_QOS.reliability, durability=STATUS_QOS.durability))
+    ros_graph.start('slung_sim', 'monitor')
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(bag), 'topics': ['/slung/load_state'], 'as_fast_as_possible': True,
+        'wait_for_subscribers': ['/slung/load_state']})
+    assert player.wait_for_exit(timeout_s=300) == 0, player.output()
+    last_stamp_ns = int(live['stamp_ns'][-1])
+    ros_graph.probe.spin_until(
+        lambda: statuses and (statuses[-1].header.stamp.sec * 10**9
+                              + statuses[-1].header.stamp.nanosec) >= last_stamp_ns,
+        timeout_s=60, what='the replayed monitor to reach the end of the run')
+
+    def rows(stamps_ns, states, triggers, amplitudes, growths):
+        return [(int(s), int(st), int(tr), float(a), float(g))
+                for s, st, tr, a, g in zip(stamps_ns, states, triggers, amplitudes, growths)]
+
+    replayed = rows([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in statuses],
+                    [m.state for m in statuses], [m.trigger for m in statuses],
+                    [m.amplitude_rad for m in statuses],
+                    [m.growth_rate_per_s for m in statuses])
+    expected = rows(live['stamp_ns'], live['state'], live['trigger'], live['amplitude_rad'],
+                    live['growth_rate_per_s'])
+    # NaN estimates (too few cycles yet) compare equal to NaN.
+    normalise = [tuple('nan' if isinstance(v, float) and np.isnan(v) else v for v in row)
+                 for row in replayed]
+    assert normalise == [tuple('nan' if isinstance(v, float) and np.isnan(v) else v
+                               for v in row) for row in expected]

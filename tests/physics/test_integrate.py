@@ -167,3 +167,23 @@ def test_step_never_raises_on_bad_input_and_stays_stopped(base):
     assert again == outcome and stepper.step_index == 1
     stepper.reset()
     assert stepper.status is StepStatus.OK
+
+
+def test_a_continued_stepper_carries_the_state_into_a_new_config(base):
+    config = base.replace(wall_model="none", duration_s=2.0)
+    first = PendulumStepper(config)
+    for _ in range(300):
+        first.step(0.0, 0.0)
+    second = first.continued(config.replace(damping_n_m_s_per_rad=0.05))
+    reference = PendulumStepper(config)
+    for _ in range(300):
+        reference.step(0.0, 0.0)
+    assert (second.step_index, second.time_s, second.swing_angle_rad) == (
+        300, reference.time_s, reference.swing_angle_rad)
+    assert second.config.damping_n_m_s_per_rad == 0.05
+    energy_before = config.pendulum.mechanical_energy_j(second.swing_angle_rad,
+                                                        second.swing_rate_rad_s)
+    for _ in range(1000):
+        second.step(0.0, 0.0)
+    assert config.pendulum.mechanical_energy_j(second.swing_angle_rad,
+                                               second.swing_rate_rad_s) < energy_before

@@ -41,6 +41,7 @@ float64[] image_positions_m
 # Solid-blockage velocity ratio at the body, (U_local - U) / U [-]; NaN when the
 # model does not define it.
 float64 blockage_velocity_ratio
-# Local lateral stiffness dF/dy at this offset [N/m]; negative means the walls
-# act as a negative spring.
+# Local lateral stiffness dF/dy at this offset [N/m]. Positive near the centre: the
+# walls pull the load toward the nearer wall, a negative spring (restoring constant
+# -dF/dy < 0) that lowers the swing frequency slightly.
 float64 stiffness_n_per_m

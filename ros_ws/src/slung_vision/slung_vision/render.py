@@ -344,16 +344,27 @@ class SceneRenderer:
 
     # -- coverage -----------------------------------------------------------------
 
-    def _coverage(self, polygons: list[np.ndarray], box: tuple[int, int, int, int]) -> np.ndarray:
+    def _add_coverage(self, cover: np.ndarray, box: tuple[int, int, int, int],
+                      polygon: np.ndarray, rows: int) -> None:
+        """Add one polygon's coverage into ``cover`` (the patch of ``box``), over its own box."""
+        own = self._pixel_box([polygon])
+        if own is None:
+            return
+        x0, y0 = box[0], box[1]
+        cover[own[1] - y0:own[3] - y0, own[0] - x0:own[2] - x0] += \
+            self._coverage([polygon], own, rows)
+
+    def _coverage(self, polygons: list[np.ndarray], box: tuple[int, int, int, int],
+                  rows: Optional[int] = None) -> np.ndarray:
         """Area coverage in [0, 1] of each pixel of an integer pixel box by convex polygons.
 
-        Exact across each row: every one of ``supersample`` sub-rows of a pixel row cuts
+        Exact across each row: every one of ``rows`` (default ``supersample``) sub-rows of a pixel row cuts
         a convex polygon in one interval, whose overlap with each pixel column is exact;
         the sub-rows are averaged (the midpoint rule in v). Polygons are summed (they do
         not overlap here).
         """
         x0, y0, x1, y1 = box
-        rows = self.effects.supersample
+        rows = self.effects.supersample if rows is None else rows
         # Sub-row centres; pixel row i covers [i - 1/2, i + 1/2].
         y = y0 - 0.5 + (np.arange((y1 - y0) * rows) + 0.5) / rows
         left_edges = np.arange(x0, x1) - 0.5
@@ -455,9 +466,10 @@ class SceneRenderer:
             box_cover = np.zeros((y1 - y0, x1 - x0), np.float32)
             sling_cover = np.zeros_like(box_cover)
             for corners, quad in shapes:
-                box_cover += self._coverage([corners], box)
+                self._add_coverage(box_cover, box, corners, self.effects.supersample)
                 if quad is not None:
-                    sling_cover += self._coverage([quad], box)
+                    # The sling is removed by the tracker; a coarser sampling will do.
+                    self._add_coverage(sling_cover, box, quad, max(2, self.effects.supersample // 4))
             box_cover /= len(shapes)
             sling_cover /= len(shapes)
             sling_cover *= 1.0 - box_cover   # the sling ends under the box's top face

@@ -335,76 +335,97 @@ def _read_gray_image(path: str, what: str) -> np.ndarray:
 
 
 @dataclass
-class _Candidate:
-    mask: np.ndarray          # uint8 component mask of the sub-window, 0/1
-    x0: int                   # sub-window origin in frame pixels
-    y0: int
-    area_px: float
-    rectangularity: float
-
-
-@dataclass
 class _Blob:
     u_px: float
     v_px: float
     area_px: float
     rectangularity: float
     contrast: float
+    scale: int = 1
 
 
 class _SignalDetector:
-    """Base of the detectors that give a mask and a signal (threshold, HSV, background)."""
+    """Base of the detectors that find the load as a blob (threshold, HSV, background).
 
-    #: True when the signal is graded (edge-aware centroid); False for a 0/255 mask.
-    graded_signal = True
+    ``coarse_mask`` finds candidate blobs on the search window shrunk by the tracker's
+    scale; ``signal`` and ``weights`` measure the chosen blob at full resolution, on its
+    own small sub-window only.
+    """
 
-    def signal_and_mask(self, bgr: np.ndarray, x0: int, y0: int
-                        ) -> tuple[np.ndarray, np.ndarray, float]:
-        """Return (signal uint8, mask uint8 0/255, min_contrast) for a window at (x0, y0)."""
+    min_contrast = 1.0
+
+    def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
+        """Mask (uint8 0/255) of a window at (x0, y0), given shrunk by ``scale``."""
         raise NotImplementedError
+
+    def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
+        """A full-resolution image of a sub-window at (x0, y0) that is high on the load."""
+        raise NotImplementedError
+
+    def weights(self, bgr: np.ndarray, signal: np.ndarray, x0: int, y0: int, region: np.ndarray,
+                ring: np.ndarray, core: np.ndarray) -> Optional[tuple[np.ndarray, float]]:
+        """Coverage weights over ``region`` and the load's contrast, or None.
+
+        ``clip((s - s_ring) / (s_core - s_ring), 0, 1)`` with the medians of the signal on
+        the ring around the blob and in its core.
+        """
+        ring_values = signal[ring > 0]
+        core_values = signal[core > 0]
+        if ring_values.size == 0 or core_values.size == 0:
+            return None
+        background = float(np.median(ring_values))
+        # The core is uniform; a sparse sample gives its median as well.
+        load = float(np.median(core_values[::5] if core_values.size > 500 else core_values))
+        contrast = load - background
+        if contrast <= 0.0:
+            return None
+        weights = signal.astype(np.float32)
+        weights -= np.float32(background)
+        weights *= np.float32(1.0 / contrast)
+        np.clip(weights, 0.0, 1.0, out=weights)
+        weights *= region
+        return weights, contrast
 
 
 class _ThresholdDetector(_SignalDetector):
     def __init__(self, spec: ThresholdDetection) -> None:
         self.spec = spec
-        kind = cv2.THRESH_BINARY
-        self.flags = kind | (cv2.THRESH_OTSU if spec.method == 'otsu' else 0)
-        self.level = spec.level if spec.polarity == 'bright' else 255.0 - spec.level
-
-    def signal_and_mask(self, bgr, x0, y0):
-        gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        self.flags = cv2.THRESH_BINARY | (cv2.THRESH_OTSU if spec.method == 'otsu' else 0)
         # The signal is high on the load for either polarity.
-        signal = gray if self.spec.polarity == 'bright' else cv2.bitwise_not(gray)
-        _, mask = cv2.threshold(signal, self.level, 255, self.flags)
-        return signal, mask, self.spec.min_contrast
+        self.level = spec.level if spec.polarity == 'bright' else 255.0 - spec.level
+        self.min_contrast = spec.min_contrast
+
+    def signal(self, bgr, x0, y0):
+        gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        return gray if self.spec.polarity == 'bright' else cv2.bitwise_not(gray)
+
+    def coarse_mask(self, bgr, x0, y0, scale):
+        _, mask = cv2.threshold(self.signal(bgr, x0, y0), self.level, 255, self.flags)
+        return mask
 
 
 class _HsvDetector(_SignalDetector):
-    graded_signal = False
-
     def __init__(self, spec: HsvDetection) -> None:
         self.spec = spec
         self.wraps = spec.lower[0] > spec.upper[0]
 
-    def signal_and_mask(self, bgr, x0, y0):
+    def signal(self, bgr, x0, y0):
         hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
         lower, upper = self.spec.lower, self.spec.upper
         if self.wraps:
-            mask = cv2.bitwise_or(
+            return cv2.bitwise_or(
                 cv2.inRange(hsv, (0, lower[1], lower[2]), (upper[0], upper[1], upper[2])),
                 cv2.inRange(hsv, (lower[0], lower[1], lower[2]), (179, upper[1], upper[2])))
-        else:
-            mask = cv2.inRange(hsv, tuple(lower), tuple(upper))
-        return mask, mask, 1.0
+        return cv2.inRange(hsv, tuple(lower), tuple(upper))
 
-
-#: Least load-to-surroundings contrast of a coverage signal (0..1) [-].
-_COVERAGE_CONTRAST = 0.25
+    def coarse_mask(self, bgr, x0, y0, scale):
+        return self.signal(bgr, x0, y0)
 
 
 class _BackgroundDetector(_SignalDetector):
     def __init__(self, spec: BackgroundDetection) -> None:
         self.spec = spec
+        self.min_contrast = 0.25   # of a coverage, 0..1
         if spec.background_image is not None:
             self.background = spec.background_image
             self.source = 'the learned background'
@@ -416,28 +437,43 @@ class _BackgroundDetector(_SignalDetector):
                 'background detection needs background_path (an image of the empty view) '
                 'or a learned background image')
 
-    def signal_and_mask(self, bgr, x0, y0):
-        gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
-        height, width = gray.shape
+    def _background(self, x0: int, y0: int, width: int, height: int) -> np.ndarray:
         background = self.background[y0:y0 + height, x0:x0 + width]
-        if background.shape != gray.shape:
+        if background.shape != (height, width):
             raise SlungVisionError(
                 f'{self.source} is {self.background.shape[1]}x{self.background.shape[0]} px, '
                 'smaller than the video')
-        difference = cv2.absdiff(gray, background)
+        return background
+
+    def coarse_mask(self, bgr, x0, y0, scale):
+        height, width = bgr.shape[:2]
+        background = self._background(x0, y0, width * scale, height * scale)
+        if scale > 1:
+            background = cv2.resize(background, (width, height), interpolation=cv2.INTER_AREA)
+        difference = cv2.absdiff(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), background)
         _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
-        if not np.any(mask):
-            return np.zeros(gray.shape, np.float32), mask, _COVERAGE_CONTRAST
+        return mask
+
+    def signal(self, bgr, x0, y0):
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+
+    def weights(self, bgr, signal, x0, y0, region, ring, core):
         # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L
-        # the median over the mask: c = (B - I) / (B - L), exact whatever the background
+        # the median of its core: c = (B - I) / (B - L), right whatever the background
         # behind the load (the difference |I - B| alone would weigh the load by it).
-        load = float(np.median(gray[mask > 0]))
-        span = background.astype(np.float32) - load
+        gray = signal
+        background = self._background(x0, y0, gray.shape[1], gray.shape[0]).astype(np.float32)
+        core_values = gray[core > 0]
+        if core_values.size == 0:
+            return None
+        load = float(np.median(core_values))
+        span = background - np.float32(load)
         usable = np.abs(span) >= self.spec.difference_threshold
-        coverage = np.zeros(gray.shape, np.float32)
-        np.divide(background.astype(np.float32) - gray, span, out=coverage, where=usable)
-        np.clip(coverage, 0.0, 1.0, out=coverage)
-        return coverage, mask, _COVERAGE_CONTRAST
+        weights = np.zeros(gray.shape, np.float32)
+        np.divide(background - gray, span, out=weights, where=usable)
+        np.clip(weights, 0.0, 1.0, out=weights)
+        weights *= region
+        return weights, 1.0
 
 
 class FrameTracker:
@@ -469,13 +505,11 @@ class FrameTracker:
             self._template = _read_gray_image(spec.template_path, 'template')
         else:
             raise SlungVisionError(f'unknown detection {spec!r}')
-        self._opening = _disk(config.opening_px) if config.opening_px > 1 else None
-        self._margin_kernel = _disk(2 * config.edge_margin_px + 1) \
-            if config.edge_margin_px > 0 else None
-        self._ring_kernel = _disk(2 * (config.edge_margin_px + 3) + 1)
+        self._kernels: dict[tuple[str, int], Optional[np.ndarray]] = {}
         self.reference_area_px: float = config.expected_area_px or math.nan
         self.reference_radius_px: float = math.nan
         self.reference_rectangularity: float = math.nan
+        self._reference_scale = 0
         self._history: list[tuple[float, float]] = []   # last good (u, v), consecutive
         self._frame_size: Optional[tuple[int, int]] = None
         self._region: tuple[int, int, int, int] = (0, 0, 0, 0)
@@ -567,7 +601,9 @@ class FrameTracker:
         if len(self._history) == 2:
             motion = math.hypot(self._history[1][0] - self._history[0][0],
                                 self._history[1][1] - self._history[0][1])
-        half = int(math.ceil(1.5 * size + 2.0 * motion + self.config.edge_margin_px + 8))
+        # Half a diagonal holds the blob about its centre; the motion covers the
+        # prediction's error (its acceleration), the margin the edge-aware centroid.
+        half = int(math.ceil(0.75 * size + 2.0 * motion + self.config.edge_margin_px + 8))
         return (max(x0, int(u) - half), max(y0, int(v) - half),
                 min(x1, int(u) + half + 1), min(y1, int(v) + half + 1))
 
@@ -588,37 +624,80 @@ class FrameTracker:
             found = self._find_in(image, self._region, False)
         return found
 
+    def _scale(self) -> int:
+        """Shrink factor of the candidate search: the measurement is always at full size.
+
+        About 24 px of the load's size per coarse pixel, at most 4; before the load has
+        been seen, from the frame size.
+        """
+        if math.isfinite(self.reference_area_px):
+            return int(min(4, max(1, math.sqrt(self.reference_area_px) // 24)))
+        width, height = self._frame_size
+        return int(min(4, max(1, min(width, height) // 240)))
+
+    def _kernel(self, kind: str, scale: int) -> Optional[np.ndarray]:
+        """Structuring elements on the coarse grid of ``scale`` (cached)."""
+        key = (kind, scale)
+        if key not in self._kernels:
+            # The margin in coarse pixels, plus one for the nearest-neighbour upsampling.
+            margin = self.config.edge_margin_px if scale == 1 \
+                else int(math.ceil(self.config.edge_margin_px / scale)) + 1
+            if kind == 'open':
+                opening = self.config.opening_px
+                diameter = 0 if opening <= 1 else max(3, int(round(opening / scale)) | 1)
+                self._kernels[key] = _disk(diameter) if diameter else None
+            elif kind == 'region':
+                self._kernels[key] = _disk(2 * margin + 1)
+            elif kind == 'ring':
+                self._kernels[key] = _disk(2 * (margin + (3 if scale == 1 else 2)) + 1)
+            else:   # 'core' and 'thin'
+                self._kernels[key] = _disk(3)
+        return self._kernels[key]
+
     def _find_in(self, image: np.ndarray, window: tuple[int, int, int, int],
                  is_subwindow: bool) -> tuple[Optional[_Blob], float]:
         if self._template is not None:
             return self._find_template(image, window)
+        scale = self._scale()
         x0, y0, x1, y1 = window
-        signal, mask, min_contrast = self._detector.signal_and_mask(image[y0:y1, x0:x1], x0, y0)
+        # Whole coarse pixels only.
+        x1 = x0 + (x1 - x0) // scale * scale
+        y1 = y0 + (y1 - y0) // scale * scale
+        if x1 - x0 < 4 * scale or y1 - y0 < 4 * scale:
+            return None, 0.0
+        bgr = image[y0:y1, x0:x1]
+        if scale > 1:
+            bgr = cv2.resize(bgr, ((x1 - x0) // scale, (y1 - y0) // scale),
+                             interpolation=cv2.INTER_AREA)
+        mask = self._detector.coarse_mask(bgr, x0, y0, scale)
         thin = None
-        if self._opening is not None:
-            opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._opening)
+        opening = self._kernel('open', scale)
+        if opening is not None:
+            opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
             # What the opening removed: the sling and thin clutter (and a sliver at corners).
             thin = cv2.subtract(mask, opened)
             mask = opened
         count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        height_c, width_c = mask.shape
+        edge = int(math.ceil((self.config.edge_margin_px + 1) / scale)) + (1 if scale > 1 else 0)
         best: Optional[_Blob] = None
         best_confidence = 0.0
         best_cost = math.inf
         for label in range(1, count):
             left, top, width, height, area = (int(v) for v in stats[label])
-            if not self._area_possible(area):
+            if not self._area_possible(area * scale * scale):
                 continue
             # The edge-aware centroid needs the blob and its margin inside the window.
-            edge = self.config.edge_margin_px + 1
-            if left < edge or top < edge or left + width > x1 - x0 - edge \
-                    or top + height > y1 - y0 - edge:
+            if left < edge or top < edge or left + width > width_c - edge \
+                    or top + height > height_c - edge:
                 if is_subwindow:
                     return None, 0.0   # at the search window's edge: look at the whole region
                 continue               # at the frame's or region's edge: maybe cut, not measurable
-            blob = self._measure(signal, labels, label, (left, top, width, height), x0, y0, thin)
+            blob = self._measure(image, labels, label, (left, top, width, height), x0, y0,
+                                 scale, thin)
             if blob is None:
                 continue
-            confidence, cost = self._score(blob, min_contrast)
+            confidence, cost = self._score(blob, self._detector.min_contrast)
             if confidence > 0.0 and cost < best_cost:
                 best, best_confidence, best_cost = blob, confidence, cost
         return best, best_confidence
@@ -636,68 +715,74 @@ class FrameTracker:
                 return False
         return True
 
-    def _measure(self, signal: np.ndarray, labels: np.ndarray, label: int,
-                 box: tuple[int, int, int, int], x0: int, y0: int,
+    def _measure(self, image: np.ndarray, labels: np.ndarray, label: int,
+                 box: tuple[int, int, int, int], x0: int, y0: int, scale: int,
                  thin: Optional[np.ndarray]) -> Optional[_Blob]:
+        """Measure one coarse component at full resolution, on its own sub-window."""
         left, top, width, height = box
-        pad = self.config.edge_margin_px + 4
-        height_px, width_px = signal.shape
-        sx0, sy0 = max(0, left - pad), max(0, top - pad)
-        sx1, sy1 = min(width_px, left + width + pad), min(height_px, top + height + pad)
-        component = (labels[sy0:sy1, sx0:sx1] == label).astype(np.uint8)
-        sub_signal = signal[sy0:sy1, sx0:sx1]
-        contours, _ = cv2.findContours(component, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        pad = int(math.ceil((self.config.edge_margin_px + scale + 4) / scale))
+        height_c, width_c = labels.shape
+        cx0, cy0 = max(0, left - pad), max(0, top - pad)
+        cx1, cy1 = min(width_c, left + width + pad), min(height_c, top + height + pad)
+        component_c = (labels[cy0:cy1, cx0:cx1] == label).astype(np.uint8)
+        contours, _ = cv2.findContours(component_c, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         contour = max(contours, key=cv2.contourArea)
         (_, _), (side_a, side_b), _ = cv2.minAreaRect(contour)
-        binary_area = float(np.count_nonzero(component))
-        rect_area = max(side_a * side_b, 1.0)
-        rectangularity = min(1.0, binary_area / rect_area)
-        if self._detector.graded_signal:
-            region = cv2.dilate(component, self._margin_kernel) if self._margin_kernel is not None \
-                else component
-            if thin is not None:
+        rectangularity = min(1.0, float(np.count_nonzero(component_c)) / max(side_a * side_b, 1.0))
+        # Region (component + margin), ring around it and core, on the coarse grid, then
+        # brought to full size in one nearest-neighbour resize (bits 1, 2, 4).
+        region_c = cv2.dilate(component_c, self._kernel('region', scale))
+        if thin is not None:
+            removed = self._long_thin_pieces(thin[cy0:cy1, cx0:cx1], scale)
+            if removed is not None:
                 # Keep the sling's stub (and its anti-aliased fringe) out of the centroid: it
                 # joins one side of the box only, so it would pull the centroid toward the pivot.
-                # Only long pieces (running out of this sub-window, as the sling does, or
-                # large): the slivers the opening cuts off the corners stay in, since they
-                # are symmetric about the centre.
-                pieces, piece_labels, piece_stats, _ = cv2.connectedComponentsWithStats(
-                    thin[sy0:sy1, sx0:sx1], connectivity=8)
-                sub_h, sub_w = piece_labels.shape
-                long_pieces = [
-                    k for k in range(1, pieces)
-                    if piece_stats[k, cv2.CC_STAT_AREA] > 2 * self.config.opening_px
-                    or piece_stats[k, cv2.CC_STAT_LEFT] == 0 or piece_stats[k, cv2.CC_STAT_TOP] == 0
-                    or piece_stats[k, cv2.CC_STAT_LEFT] + piece_stats[k, cv2.CC_STAT_WIDTH] == sub_w
-                    or piece_stats[k, cv2.CC_STAT_TOP] + piece_stats[k, cv2.CC_STAT_HEIGHT] == sub_h]
-                if long_pieces:
-                    removed = cv2.dilate(np.isin(piece_labels, long_pieces).astype(np.uint8),
-                                         _disk(3))
-                    region = cv2.bitwise_and(region, 1 - removed)
-            ring = cv2.dilate(component, self._ring_kernel)
-            ring_values = sub_signal[(ring > 0) & (region == 0)]
-            core = cv2.erode(component, _disk(3))
-            core_values = sub_signal[core > 0] if np.any(core) else sub_signal[component > 0]
-            if ring_values.size == 0 or core_values.size == 0:
-                return None
-            background = float(np.median(ring_values))
-            load = float(np.median(core_values))
-            contrast = load - background
-            if contrast <= 0.0:
-                return None
-            weights = (sub_signal.astype(np.float32) - background) * (1.0 / contrast)
-            np.clip(weights, 0.0, 1.0, out=weights)
-            weights *= region
-        else:
-            weights = component.astype(np.float32)
-            contrast = math.inf
+                region_c = cv2.bitwise_and(region_c, 1 - removed)
+        ring_c = cv2.subtract(cv2.dilate(component_c, self._kernel('ring', scale)), region_c)
+        core_c = cv2.erode(component_c, self._kernel('core', scale))
+        if not np.any(core_c):
+            core_c = component_c
+        masks = region_c | (ring_c << 1) | (core_c << 2)
+        if scale > 1:
+            masks = cv2.resize(masks, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        region = masks & 1
+        ring = masks & 2
+        core = masks & 4
+        fx0, fy0 = x0 + cx0 * scale, y0 + cy0 * scale
+        sub_height, sub_width = masks.shape
+        bgr = image[fy0:fy0 + sub_height, fx0:fx0 + sub_width]
+        signal = self._detector.signal(bgr, fx0, fy0)
+        result = self._detector.weights(bgr, signal, fx0, fy0, region, ring, core)
+        if result is None:
+            return None
+        weights, contrast = result
         moments = cv2.moments(weights)
         if moments['m00'] <= 0.0:
             return None
-        return _Blob(u_px=x0 + sx0 + moments['m10'] / moments['m00'],
-                     v_px=y0 + sy0 + moments['m01'] / moments['m00'],
+        return _Blob(u_px=fx0 + moments['m10'] / moments['m00'],
+                     v_px=fy0 + moments['m01'] / moments['m00'],
                      area_px=float(moments['m00']), rectangularity=rectangularity,
-                     contrast=contrast)
+                     contrast=contrast, scale=scale)
+
+    def _long_thin_pieces(self, thin_c: np.ndarray, scale: int) -> Optional[np.ndarray]:
+        """Coarse mask (0/1, dilated) of the thin pieces that run out of the sub-window or
+        are large: the sling. The slivers the opening cuts off the corners stay in, since
+        they are symmetric about the centre."""
+        if not np.any(thin_c):
+            return None
+        pieces, piece_labels, piece_stats, _ = cv2.connectedComponentsWithStats(thin_c, connectivity=8)
+        sub_h, sub_w = piece_labels.shape
+        large = 2 * self.config.opening_px / (scale * scale)
+        long_pieces = [
+            k for k in range(1, pieces)
+            if piece_stats[k, cv2.CC_STAT_AREA] > large
+            or piece_stats[k, cv2.CC_STAT_LEFT] == 0 or piece_stats[k, cv2.CC_STAT_TOP] == 0
+            or piece_stats[k, cv2.CC_STAT_LEFT] + piece_stats[k, cv2.CC_STAT_WIDTH] == sub_w
+            or piece_stats[k, cv2.CC_STAT_TOP] + piece_stats[k, cv2.CC_STAT_HEIGHT] == sub_h]
+        if not long_pieces:
+            return None
+        removed = np.isin(piece_labels, long_pieces).astype(np.uint8)
+        return cv2.dilate(removed, self._kernel('thin', scale))
 
     def _find_template(self, image: np.ndarray, window: tuple[int, int, int, int]
                        ) -> tuple[Optional[_Blob], float]:
@@ -761,7 +846,7 @@ class FrameTracker:
             change = abs(math.log(blob.area_px / self.reference_area_px)) \
                 / math.log1p(config.area_tolerance)
             factors.append(1.0 - change ** 2)
-        if math.isfinite(self.reference_rectangularity):
+        if math.isfinite(self.reference_rectangularity) and blob.scale == self._reference_scale:
             change = abs(blob.rectangularity - self.reference_rectangularity) / config.shape_tolerance
             factors.append(1.0 - change ** 2)
         factors.append(min(1.0, (blob.contrast - min_contrast) / max(min_contrast, 1e-9)))
@@ -781,13 +866,14 @@ class FrameTracker:
     def _update_reference(self, blob: _Blob, confidence: float) -> None:
         weight = self.config.reference_update
         radius = self._radius(blob.u_px, blob.v_px)
+        if blob.scale != self._reference_scale:
+            # Rectangularity is measured on the coarse grid: a new grid, a new reference.
+            self.reference_rectangularity = blob.rectangularity
+            self._reference_scale = blob.scale
         if not math.isfinite(self.reference_area_px):
             self.reference_area_px = blob.area_px
-            self.reference_rectangularity = blob.rectangularity
             self.reference_radius_px = radius
             return
-        if not math.isfinite(self.reference_rectangularity):
-            self.reference_rectangularity = blob.rectangularity
         if not math.isfinite(self.reference_radius_px):
             self.reference_radius_px = radius
         if confidence < 0.5:

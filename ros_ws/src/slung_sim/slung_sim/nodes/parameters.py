@@ -295,3 +295,60 @@ def declare_physics_parameters(node: Node) -> dict[str, Any]:
         defaults.update(presets.load_parameter_file(presets.preset_path(preset)))
     values = declare_parameters(node, physics_parameter_specs(defaults))
     return values
+
+
+def numpydoc_attribute_descriptions(cls: type) -> dict[str, str]:
+    """``{name: description}`` from the ``Attributes`` section of a numpydoc docstring.
+
+    Lets a node declare a pure module's dataclass fields as parameters with the
+    descriptions (and units) that module documents, without a second copy.
+    """
+    descriptions: dict[str, str] = {}
+    lines = (cls.__doc__ or '').splitlines()
+    in_section = False
+    names: list[str] = []
+    for index, line in enumerate(lines):
+        stripped = line.strip()
+        if stripped == 'Attributes' and index + 1 < len(lines) \
+                and lines[index + 1].strip().startswith('---'):
+            in_section = True
+            continue
+        if not in_section or stripped.startswith('---'):
+            continue
+        if stripped and not line.startswith(' ' * 8) and ' : ' in stripped:
+            names = [name.strip() for name in stripped.split(' : ')[0].split(',')]
+            for name in names:
+                descriptions[name] = ''
+        elif stripped and names and line.startswith(' ' * 8):
+            for name in names:
+                descriptions[name] = (descriptions[name] + ' ' + stripped).strip()
+        elif stripped and not line.startswith(' ' * 4):
+            break
+    return descriptions
+
+
+def dataclass_parameter_specs(cls: type, defaults: Any, read_only: bool = False,
+                              minimums: Optional[Mapping[str, float]] = None,
+                              ) -> list[ParameterSpec]:
+    """Specs for every field of a (frozen) dataclass of flat, unit-named settings.
+
+    Parameters
+    ----------
+    cls : dataclass type
+        E.g. ``monitor.divergence.DetectorConfig``; its numpydoc ``Attributes`` give
+        the descriptions.
+    defaults : instance of cls
+        Default values.
+    read_only : bool
+        Whether the parameters are structural.
+    minimums : mapping, optional
+        Descriptor minimum of some fields (the dataclass' own validation decides).
+    """
+    from dataclasses import fields
+
+    descriptions = numpydoc_attribute_descriptions(cls)
+    return [ParameterSpec(name=f.name, default=getattr(defaults, f.name),
+                          description=descriptions.get(f.name, f.name),
+                          read_only=read_only,
+                          minimum=(minimums or {}).get(f.name))
+            for f in fields(cls)]

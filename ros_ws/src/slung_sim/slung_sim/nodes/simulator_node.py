@@ -510,6 +510,9 @@ class SimulatorNode(Node):
             'nan_forces_rejected': self._nan_force_count,
             'stale_forces_ignored': self._stale_force_count,
             'waiting_for_force': self._outage_started_s is not None,
+            # Matched subscriptions of the LoadState publisher: a launcher waits for
+            # every listener before it starts a run with autostart false.
+            'load_state_subscribers': self._state_publisher.get_subscription_count(),
         }
         if self._mode == 'realtime':
             values.update(realtime_statistics(

@@ -13,9 +13,11 @@ computed once at the start of the step from
   WallForce message's ``stiffness_n_per_m`` and the stepper's own state.
 
 The moment arm ``l cos(theta)`` is evaluated at each RK4 stage. Holding the force
-makes the wall coupling first order in dt; for the presets that is an apparent damping
-``(dF/dy) dt / 2`` [N s/m], 0.1% of amplitude over 50 s at dt = 1 ms (the tests
-show the drift halving with dt).
+makes the wall coupling first order in dt: an apparent damping ``(dF/dy) dt / 2``
+[N s/m] (the held force lags the walls' negative spring). For the 42-inch preset at
+dt = 1 ms it takes 0.27% (paper walls) or 0.19% (exact series) off the amplitude in
+50 s; the tests show the energy drift halving with dt, and
+``simulate_batch(staged_forces=True)`` shows the continuous equation conserving it.
 
 :func:`simulate` is literally that stepper in a loop fed by
 ``wall_model.evaluate(stepper.swing_angle_rad)``, so a node graph that passes the
@@ -125,6 +127,20 @@ class PendulumStepper:
         self._status = StepStatus.OK
         self._message = ""
         self._last: Optional[StepOutcome] = None
+
+    def continued(self, config: Any, forcing: Optional[YawForcing] = None) -> "PendulumStepper":
+        """A stepper for ``config`` that carries on from this one's state.
+
+        For runtime parameter changes (forcing, damping, duration): the new stepper has
+        the new config's forcing and damper, and this one's step index, angle, rate and
+        status, so a run goes on from where it was.
+        """
+        successor = PendulumStepper(config, forcing)
+        successor._step_index = self._step_index
+        successor._angle, successor._rate = self._angle, self._rate
+        successor._status, successor._message, successor._last = (
+            self._status, self._message, self._last)
+        return successor
 
     # -- state -------------------------------------------------------------------------
     @property

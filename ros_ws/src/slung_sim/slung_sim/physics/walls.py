@@ -107,7 +107,8 @@ A doublet ``k = U a^2`` at the body and one mirror doublet behind each wall, at
 point on its lateral axis (the paper's eqs. 4 and 5 at 90 degrees: ``V_theta``'s
 magnitude ``U + k / r^2`` from the body's doublet, ``k / r^2`` from each image). At the
 two faces that look at the walls, ``y = c +- w/2``, that makes the paper's six
-velocities (three doublets, two faces). With ``q = rho V^2 / 2`` at each face and
+velocities (three doublets, two faces); the body's own doublet is taken at the faces,
+``r = w/2``, and each image at its distance to each face. With ``q = rho V^2 / 2`` at each face and
 Bernoulli's ``p = p_0 - q``, the lateral force on the face area ``A_ref = L H`` is
 
     F = A_ref (q_+ - q_-).
@@ -399,33 +400,40 @@ class PaperWalls(WallModel):
 
     code = MODEL_PAPER
 
+    def __init__(self, geometry: WallGeometry, name: str) -> None:
+        super().__init__(geometry, name)
+        # Constants of the formulas, computed once (arrays of them for a batch).
+        self._k = geometry.doublet_strength_m3_s
+        self._half_box = 0.5 * geometry.box_width_m
+        self._own = geometry.freestream_speed_m_s + self._k / (self._half_box * self._half_box)
+        self._half_rho_area = 0.5 * geometry.air_density_kg_m3 * geometry.box_length_m \
+            * geometry.box_height_m
+
     def _face_terms(self, c):
-        """Own-doublet face speed, and k/d^2 and k/d^3 from each image at each face.
+        """k/d^2 and k/d^3 from each image at each face.
 
         Distances: positive-wall image (at h - c) to the +face ``h - 2c - w/2`` and to
         the -face ``h - 2c + w/2``; negative-wall image (at -h - c) to the +face
         ``h + 2c + w/2`` and to the -face ``h + 2c - w/2``.
         """
-        g = self.geometry
-        k = g.doublet_strength_m3_s
-        h = g.tunnel_width_m
-        half_box = 0.5 * g.box_width_m
-        own = g.freestream_speed_m_s + k / (half_box * half_box)
+        k, half_box = self._k, self._half_box
+        twice = 2.0 * c
+        toward_positive = self.geometry.tunnel_width_m - twice
+        toward_negative = self.geometry.tunnel_width_m + twice
         squares, cubes = [], []
-        for distance in (h - 2.0 * c - half_box, h - 2.0 * c + half_box,
-                         h + 2.0 * c + half_box, h + 2.0 * c - half_box):
+        for distance in (toward_positive - half_box, toward_positive + half_box,
+                         toward_negative + half_box, toward_negative - half_box):
             inverse = 1.0 / distance
             square = k * inverse * inverse
             squares.append(square)
             cubes.append(square * inverse)
-        return own, squares, cubes
+        return squares, cubes
 
     def force_and_stiffness(self, lateral_offset_m):
-        g = self.geometry
-        own, (pp, pm, np_, nm), (pp3, pm3, np3, nm3) = self._face_terms(lateral_offset_m)
-        v_plus = own + pp + np_
-        v_minus = own + pm + nm
-        half_rho_area = 0.5 * g.air_density_kg_m3 * g.box_length_m * g.box_height_m
+        (pp, pm, np_, nm), (pp3, pm3, np3, nm3) = self._face_terms(lateral_offset_m)
+        v_plus = self._own + pp + np_
+        v_minus = self._own + pm + nm
+        half_rho_area = self._half_rho_area
         force = half_rho_area * (v_plus * v_plus - v_minus * v_minus)
         # d(k/d^2)/dc = -2 k/d^3 dd/dc with dd/dc = -2 (positive image), +2 (negative).
         dv_plus = 4.0 * (pp3 - np3)
@@ -434,12 +442,10 @@ class PaperWalls(WallModel):
         return force, stiffness
 
     def _details(self, lateral_offset_m):
-        g = self.geometry
-        own, (pp, pm, np_, nm), _ = self._face_terms(lateral_offset_m)
-        v_sum = 2.0 * own + pp + np_ + pm + nm
-        half_rho_area = 0.5 * g.air_density_kg_m3 * g.box_length_m * g.box_height_m
-        positive = half_rho_area * v_sum * (pp - pm)
-        negative = half_rho_area * v_sum * (np_ - nm)
+        (pp, pm, np_, nm), _ = self._face_terms(lateral_offset_m)
+        v_sum = 2.0 * self._own + pp + np_ + pm + nm
+        positive = self._half_rho_area * v_sum * (pp - pm)
+        negative = self._half_rho_area * v_sum * (np_ - nm)
         return positive, negative, self._nearest_images(lateral_offset_m), math.nan
 
 
@@ -448,19 +454,27 @@ class ImageSeriesWalls(WallModel):
 
     code = MODEL_IMAGES
 
+    def __init__(self, geometry: WallGeometry, name: str) -> None:
+        super().__init__(geometry, name)
+        h = geometry.tunnel_width_m
+        # H pi rho mu^2, and the force and stiffness coefficients, computed once.
+        self._span_scale = geometry.box_height_m * math.pi * geometry.air_density_kg_m3 \
+            * geometry.doublet_strength_m3_s ** 2
+        self._pi_over_h = math.pi / h
+        self._force_coefficient = self._span_scale * math.pi ** 3 / (2.0 * h ** 3)
+        self._stiffness_coefficient = self._span_scale * math.pi ** 4 / (2.0 * h ** 4)
+        self._scalar = isinstance(h, float)
+
     def _scale(self):
-        g = self.geometry
-        mu = g.doublet_strength_m3_s
-        return g.box_height_m * math.pi * g.air_density_kg_m3 * mu ** 2, g.tunnel_width_m
+        return self._span_scale, self.geometry.tunnel_width_m
 
     def force_and_stiffness(self, lateral_offset_m):
-        span_scale, h = self._scale()
         # math for one float (the stepper's hot loop), numpy for arrays (the batch).
-        xp = math if isinstance(lateral_offset_m, float) and isinstance(h, float) else np
-        x = math.pi * lateral_offset_m / h
-        sec_sq = 1.0 / xp.cos(x) ** 2
-        force = span_scale * math.pi ** 3 / (2.0 * h ** 3) * xp.tan(x) * sec_sq
-        stiffness = span_scale * math.pi ** 4 / (2.0 * h ** 4) * sec_sq * (3.0 * sec_sq - 2.0)
+        xp = math if self._scalar and isinstance(lateral_offset_m, float) else np
+        tangent = xp.tan(self._pi_over_h * lateral_offset_m)
+        sec_sq = 1.0 + tangent * tangent
+        force = self._force_coefficient * tangent * sec_sq
+        stiffness = self._stiffness_coefficient * sec_sq * (3.0 * sec_sq - 2.0)
         return force, stiffness
 
     def blockage_velocity_ratio(self, lateral_offset_m):

@@ -1,0 +1,148 @@
+"""Tracking throughput against bare decoding of the same file, side by side in one run.
+
+Usage::
+
+    PYTHONPATH=ros_ws/src/slung_vision:ros_ws/src/slung_sim .venv/bin/python bench/bench_vision.py
+    source env.sh && python bench/bench_vision.py --publish      # with rclpy publishing
+
+For each resolution (640x480 and 1280x720) and codec (MJPG in .avi at quality 95,
+mp4v in .mp4) it renders a noisy swing (sensor noise 4 grey levels, motion blur 0.5,
+20 clutter shapes), then alternates, ``--repeats`` times each:
+
+* bare: ``cv2.VideoCapture.read()`` in a loop over the file, nothing else;
+* tracked: the vision pipeline as fast as possible (``realtime: false``): decoding
+  with prefetch, :meth:`FrameTracker.analyse`, the LoadState fields (SwingRates) and
+  the messages. Without ``--publish`` the messages are built as plain tuples; with it,
+  TrackedAngle and LoadState are built and published by an rclpy node (the node's own
+  publishing code, :mod:`slung_vision.nodes.vision_node`).
+
+It reports frames per second (best of the repeats) and the ratio tracked / bare; the
+target is >= 0.8.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from slung_vision.render import RenderEffects, render_video, scene_geometry_for
+from slung_vision.session import SwingRates, TrackingSession
+
+RESOLUTIONS = ((640, 480), (1280, 720))
+CODECS = (('.avi', 'MJPG q95'), ('.mp4', 'mp4v'))
+TARGET_RATIO = 0.8
+
+
+def make_video(directory: Path, width: int, height: int, suffix: str, frames: int) -> tuple[Path, dict]:
+    """Render a noisy swing; returns the video and the tracker parameters that fit it."""
+    fps = 30.0
+    t = np.arange(0.0, frames / fps + 0.1, 1e-3)
+    theta = math.radians(20.0) * np.cos(4.51 * t) * np.exp(0.01 * t)
+    geometry = scene_geometry_for(width, height, 0.472382, 0.16626, 0.16626,
+                                  float(np.max(np.abs(theta))))
+    video = directory / f'bench_{width}x{height}_{frames}{suffix}'
+    values = {'pivot_u_px': geometry.pivot_u_px, 'pivot_v_px': geometry.pivot_v_px}
+    if video.exists():
+        return video, values
+    effects = RenderEffects(noise_std=4.0, exposure_fraction=0.5, clutter_count=20, seed=1)
+    render_video(video, t[t <= (frames - 1) / fps + 1e-9], theta[t <= (frames - 1) / fps + 1e-9],
+                 geometry, effects, fps, quality=95)
+    return video, values
+
+
+def bare_decode_fps(video: Path) -> float:
+    capture = cv2.VideoCapture(str(video))
+    count = 0
+    start = time.perf_counter()
+    while True:
+        ok, _ = capture.read()
+        if not ok:
+            break
+        count += 1
+    elapsed = time.perf_counter() - start
+    capture.release()
+    return count / elapsed
+
+
+class TuplePublisher:
+    """Stands in for the node's publishing when rclpy is not used: builds the fields."""
+
+    def __init__(self) -> None:
+        self.rates = SwingRates(0.472382)
+        self.sent = 0
+
+    def publish(self, measurement) -> None:
+        tracked = (measurement.frame_index, measurement.time_s, measurement.swing_angle_rad,
+                   measurement.centroid_u_px, measurement.centroid_v_px, measurement.confidence,
+                   measurement.trailing_angle_rad)
+        state = self.rates.push(measurement.frame_index, measurement.time_s,
+                                measurement.swing_angle_rad)
+        self.sent += 1 + (state is not None) + 0 * len(tracked)
+
+    def close(self) -> None:
+        pass
+
+
+def tracked_fps(video: Path, values: dict, publisher_factory) -> float:
+    session = TrackingSession(video, {**values, 'calibrate_pivot': False})
+    publisher = publisher_factory()
+    count = 0
+    start = time.perf_counter()
+    for frame in session.frames(prefetch=8):
+        publisher.publish(session.process(frame))
+        count += 1
+    elapsed = time.perf_counter() - start
+    session.close()
+    publisher.close()
+    return count / elapsed
+
+
+def ros_publisher_factory():
+    """A publisher that uses the vision node's message code and real rclpy publishers."""
+    import rclpy
+
+    from slung_vision.nodes.vision_node import MessagePublisher
+
+    if not rclpy.ok():
+        rclpy.init()
+    return MessagePublisher.standalone('bench_vision')
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--frames', type=int, default=600, help='frames per video')
+    parser.add_argument('--repeats', type=int, default=5, help='alternating runs of each kind')
+    parser.add_argument('--publish', action='store_true', help='publish with rclpy (needs env.sh)')
+    parser.add_argument('--keep', metavar='DIR', help='render into DIR (and reuse videos found there)')
+    arguments = parser.parse_args()
+    factory = ros_publisher_factory if arguments.publish else TuplePublisher
+    directory = Path(arguments.keep) if arguments.keep else Path(tempfile.mkdtemp(prefix='bench_vision_'))
+    directory.mkdir(parents=True, exist_ok=True)
+    print(f'{"video":<28} {"bare fps":>9} {"tracked fps":>12} {"ratio":>6}  (best of {arguments.repeats}; '
+          f'publishing: {"rclpy" if arguments.publish else "fields only"})')
+    worst = math.inf
+    for width, height in RESOLUTIONS:
+        for suffix, label in CODECS:
+            video, values = make_video(directory, width, height, suffix, arguments.frames)
+            bare, tracked = [], []
+            for _ in range(arguments.repeats):
+                bare.append(bare_decode_fps(video))
+                tracked.append(tracked_fps(video, values, factory))
+            ratio = max(tracked) / max(bare)
+            worst = min(worst, ratio)
+            spread = statistics.pstdev(tracked) / statistics.mean(tracked)
+            print(f'{width}x{height} {label:<18} {max(bare):9.0f} {max(tracked):12.0f} {ratio:6.2f}'
+                  f'  (tracked spread {spread:.0%})')
+    print(f'worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {"met" if worst >= TARGET_RATIO else "NOT met"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,236 @@
+"""The monitor node: divergence alerts from any angle source.
+
+It subscribes to ``source_topic`` (default /slung/load_state), of type LoadState or
+TrackedAngle (``source_type``; ``auto`` waits for the topic to appear in the graph and
+takes its type), and feeds every sample's (stamp, swing angle) to the pure
+``monitor.divergence.DivergenceDetector``. It publishes
+
+- DivergenceStatus on /slung/divergence (transient local): at each change of state
+  and every ``status_period_s`` of source time;
+- diagnostic_msgs/DiagnosticArray on /diagnostics: at each change of state and every
+  ``diagnostics_period_s`` of source time;
+
+and logs one line at each change of state (a warning for GROWING, an error for
+DIVERGED). Times are the messages' stamps, never the node's clock, so it works on
+wall time, on sim time (a lockstep simulator's /clock) and on bag time alike; a source
+whose time goes back (a simulator reset, a looping bag) clears the window. NaN
+samples (vision lost the load) are skipped and counted.
+
+The detector's settings (window, thresholds, hysteresis, minimum cycles; see
+``DetectorConfig``) are runtime parameters, checked by ``DetectorConfig`` itself; a
+rejected change says why.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Optional, Union
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus as DiagnosticStatusMsg
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
+from slung_sim import qos
+from slung_sim.errors import SlungSimError
+from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING, DetectorConfig,
+                                          DivergenceDetector, DivergenceVerdict)
+from slung_sim.nodes.conversions import angle_sample, diagnostic_status
+from slung_sim.nodes.parameters import (ParameterSpec, dataclass_parameter_specs,
+                                        declare_parameters, install_validation,
+                                        parameter_values)
+from slung_sim.nodes.runner import node_main
+
+#: Source message types by ``source_type`` name.
+SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}
+#: Their graph type names, for ``source_type: auto``.
+_GRAPH_TYPE_NAMES: dict[str, str] = {'slung_interfaces/msg/LoadState': 'LoadState',
+                                     'slung_interfaces/msg/TrackedAngle': 'TrackedAngle'}
+
+MONITOR_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('source_topic', qos.LOAD_STATE_TOPIC, read_only=True,
+                  description='Topic of the angle source (remappings apply).'),
+    ParameterSpec('source_type', 'auto', read_only=True,
+                  choices=('auto', *SOURCE_TYPES),
+                  description='LoadState, TrackedAngle, or auto: the type the graph '
+                              'advertises on source_topic.'),
+    ParameterSpec('status_period_s', 0.1, minimum=0.0, maximum=3600.0,
+                  description='Source time between DivergenceStatus messages (also sent '
+                              'at each change of state); 0 = every sample [s].'),
+    ParameterSpec('diagnostics_period_s', 1.0, minimum=0.0, maximum=3600.0,
+                  description='Source time between /diagnostics messages (also sent at '
+                              'each change of state) [s].'),
+)
+
+_DETECTOR_MINIMUMS = {'window_s': 0.0, 'evaluation_period_s': 0.0,
+                      'min_sample_interval_s': 0.0, 'amplitude_threshold_rad': 0.0,
+                      'amplitude_confirm_samples': 1, 'min_cycles': 0.0,
+                      'min_amplitude_rad': 0.0, 'growth_significance': 0.0,
+                      'hysteresis_fraction': 0.0, 'smoothing_cutoff_ratio': 0.0,
+                      'time_jump_s': 0.0}
+
+
+class MonitorNode(Node):
+    """The divergence monitor; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__('monitor')
+        options = declare_parameters(self, MONITOR_SPECS)
+        self._detector_specs = dataclass_parameter_specs(
+            DetectorConfig, DetectorConfig(), minimums=_DETECTOR_MINIMUMS)
+        detector_values = declare_parameters(self, self._detector_specs)
+        self._detector = DivergenceDetector(DetectorConfig.from_parameters(detector_values))
+        self._status_period_s: float = options['status_period_s']
+        self._diagnostics_period_s: float = options['diagnostics_period_s']
+        install_validation(self, [*self._detector_specs, *MONITOR_SPECS],
+                           current=self._current_values, check_consistency=self._check,
+                           apply=self._apply)
+        self._source_topic = self.resolve_topic_name(options['source_topic'])
+        self._source_type: str = options['source_type']
+        self._frame_id = ''
+        self._last_status_s = -math.inf
+        self._last_diagnostics_s = -math.inf
+        self._last_time_s = -math.inf
+        self._sample_count = 0
+        self._subscription = None
+        self._status_publisher = self.create_publisher(
+            DivergenceStatus, qos.DIVERGENCE_TOPIC, qos.STATUS_QOS)
+        self._diagnostics_publisher = self.create_publisher(
+            DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
+        self._discovery_timer = None
+        if self._source_type == 'auto':
+            self._discovery_timer = self.create_timer(
+                0.1, self._discover_source, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(f'waiting for a LoadState or TrackedAngle publisher '
+                                   f'on {self._source_topic}')
+        else:
+            self._subscribe(self._source_type)
+        # The latest (initial) verdict, for a late-joining dashboard.
+        self._publish(self._detector.verdict, None)
+
+    # -- parameters ------------------------------------------------------------------
+    def _current_values(self) -> dict[str, Any]:
+        return parameter_values(self, [*(spec.name for spec in self._detector_specs),
+                                       *(spec.name for spec in MONITOR_SPECS)])
+
+    def _detector_values(self, values: dict[str, Any]) -> dict[str, Any]:
+        return {spec.name: values[spec.name] for spec in self._detector_specs}
+
+    def _check(self, values: dict[str, Any]) -> Optional[str]:
+        try:
+            DetectorConfig.from_parameters(self._detector_values(values))
+        except SlungSimError as exc:
+            return str(exc)
+        return None
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        self._status_period_s = values['status_period_s']
+        self._diagnostics_period_s = values['diagnostics_period_s']
+        config = DetectorConfig.from_parameters(self._detector_values(values))
+        if config != self._detector.config:
+            self._detector.reconfigure(config)
+            self.get_logger().info(f'detector reconfigured: {config}')
+
+    # -- source ----------------------------------------------------------------------
+    def _discover_source(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name != self._source_topic:
+                continue
+            known = [_GRAPH_TYPE_NAMES[t] for t in types if t in _GRAPH_TYPE_NAMES]
+            if known:
+                self._discovery_timer.cancel()
+                self._subscribe(known[0])
+                return
+            self.get_logger().error(
+                f'{self._source_topic} carries {types}, not LoadState or TrackedAngle',
+                throttle_duration_sec=10.0)
+
+    def _subscribe(self, source_type: str) -> None:
+        self._source_type = source_type
+        self._subscription = self.create_subscription(
+            SOURCE_TYPES[source_type], self._source_topic, self._on_sample, qos.STATE_QOS)
+        self.get_logger().info(f'monitoring {source_type} on {self._source_topic}')
+
+    def _on_sample(self, message: Union[LoadState, TrackedAngle]) -> None:
+        time_s, angle_rad = angle_sample(message)
+        if time_s < self._last_time_s - self._detector.config.time_jump_s:
+            self.get_logger().info(
+                f'source time went back from {self._last_time_s:.6g} s to {time_s:.6g} s '
+                f'(a reset or a replay): window cleared')
+            self._last_status_s = self._last_diagnostics_s = -math.inf
+        self._last_time_s = time_s
+        self._frame_id = message.header.frame_id
+        self._sample_count += 1
+        verdict = self._detector.update(time_s, angle_rad)
+        if verdict.changed:
+            self._log_change(verdict)
+            self._publish(verdict, message)
+            return
+        if time_s - self._last_status_s >= self._status_period_s:
+            self._publish_status(verdict, message)
+        if time_s - self._last_diagnostics_s >= self._diagnostics_period_s:
+            self._publish_diagnostics(verdict, message)
+
+    # -- output ----------------------------------------------------------------------
+    def _log_change(self, verdict: DivergenceVerdict) -> None:
+        line = f'{self._source_topic}: {verdict.describe()}'
+        if verdict.state == STATE_DIVERGED:
+            self.get_logger().error(line)
+        elif verdict.state == STATE_GROWING:
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
+
+    def _publish(self, verdict: DivergenceVerdict, source: Any) -> None:
+        self._publish_status(verdict, source)
+        self._publish_diagnostics(verdict, source)
+
+    def _publish_status(self, verdict: DivergenceVerdict, source: Any) -> None:
+        config = self._detector.config
+        message = DivergenceStatus()
+        if source is not None:
+            message.header = source.header
+            self._last_status_s = self._last_time_s
+        message.state = verdict.state
+        message.trigger = verdict.trigger
+        message.amplitude_rad = verdict.amplitude_rad
+        message.growth_rate_per_s = verdict.growth_rate_per_s
+        message.growth_factor_per_cycle = verdict.growth_factor_per_cycle
+        message.damping_ratio = verdict.damping_ratio
+        message.frequency_rad_s = verdict.frequency_rad_s
+        message.time_to_threshold_s = verdict.time_to_threshold_s
+        message.amplitude_threshold_rad = config.amplitude_threshold_rad
+        message.growth_rate_threshold_per_s = config.growth_rate_threshold_per_s
+        message.growth_rate_clear_per_s = config.growth_rate_clear_per_s
+        message.min_cycles = float(config.min_cycles)
+        message.source_topic = self._source_topic
+        message.window_sample_count = verdict.window_sample_count
+        message.nan_sample_count = verdict.nan_sample_count
+        self._status_publisher.publish(message)
+
+    def _publish_diagnostics(self, verdict: DivergenceVerdict, source: Any) -> None:
+        level = {STATE_GROWING: DiagnosticStatusMsg.WARN,
+                 STATE_DIVERGED: DiagnosticStatusMsg.ERROR}.get(verdict.state,
+                                                                 DiagnosticStatusMsg.OK)
+        values = {
+            'state': verdict.state_name, 'trigger': verdict.trigger_name,
+            'time_s': verdict.time_s, 'amplitude_rad': verdict.amplitude_rad,
+            'frequency_rad_s': verdict.frequency_rad_s,
+            'growth_rate_per_s': verdict.growth_rate_per_s,
+            'growth_factor_per_cycle': verdict.growth_factor_per_cycle,
+            'damping_ratio': verdict.damping_ratio,
+            'time_to_threshold_s': verdict.time_to_threshold_s,
+            'cycles_in_window': verdict.cycles_in_window,
+            'window_sample_count': verdict.window_sample_count,
+            'samples': self._sample_count, 'nan_samples': verdict.nan_sample_count,
+            'source_topic': self._source_topic, 'source_type': self._source_type}
+        array = DiagnosticArray()
+        if source is not None:
+            array.header.stamp = source.header.stamp
+            self._last_diagnostics_s = self._last_time_s
+        array.status = [diagnostic_status(f'{self.get_name()}: divergence', level,
+                                          verdict.state_name, values,
+                                          hardware_id=self._frame_id)]
+        self._diagnostics_publisher.publish(array)
+
+
+main = node_main(MonitorNode)

@@ -1,0 +1,75 @@
+"""Test helper process: publish one of the paper's cases as an angle source.
+
+    python trace_publisher.py <params.yaml> <LoadState|TrackedAngle> <topic>
+                              <sample_interval_s> <noise_rad> <seed>
+
+Simulates the configuration offline (physics.integrate.simulate), decimates it to one
+sample per ``sample_interval_s`` (a camera), adds Gaussian noise, waits for a
+subscriber and publishes every sample with its simulation-time stamp, paced so that a
+reliable KEEP_LAST(1000) reader never overflows, then prints 'published N samples'
+and stays up until SIGINT (so late joiners still match).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from slung_interfaces.msg import LoadState, TrackedAngle
+from slung_sim import qos
+from slung_sim.nodes.conversions import load_state_message, stamp_from_seconds
+from slung_sim.physics.integrate import simulate
+from slung_sim.physics.presets import ExperimentConfig, load_parameter_file
+
+#: Samples per second published (well within what the monitor takes).
+PUBLISH_RATE_HZ = 2000.0
+
+
+def main() -> int:
+    params_file, kind, topic, interval, noise, seed = sys.argv[1:7]
+    config = ExperimentConfig.from_parameters(load_parameter_file(params_file))
+    trajectory = simulate(config)
+    stride = max(1, int(round(float(interval) / config.dt_s)))
+    t = trajectory.time_s[::stride]
+    angle = trajectory.swing_angle_rad[::stride] + np.random.default_rng(int(seed)).normal(
+        0.0, float(noise), t.size)
+    rclpy.init()
+    node = Node('trace_publisher')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    message_type = LoadState if kind == 'LoadState' else TrackedAngle
+    publisher = node.create_publisher(message_type, topic, qos.STATE_QOS)
+    try:
+        while publisher.get_subscription_count() == 0:
+            executor.spin_once(timeout_sec=0.05)
+        start = time.monotonic()
+        for k in range(t.size):
+            if message_type is LoadState:
+                message = load_state_message(k, float(t[k]), float(angle[k]), float('nan'),
+                                             config.centre_distance_m,
+                                             source=LoadState.SOURCE_VISION)
+            else:
+                message = TrackedAngle(frame_index=k, swing_angle_rad=float(angle[k]),
+                                       confidence=1.0)
+                message.header.stamp = stamp_from_seconds(float(t[k]))
+                message.header.frame_id = 'camera'
+            publisher.publish(message)
+            delay = start + (k + 1) / PUBLISH_RATE_HZ - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        print(f'published {t.size} samples', flush=True)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
