@@ -13,7 +13,8 @@
 2. **Player**: the mcap bag of step 1 (2 x ``--rate-hz`` messages/s) is played at rate
    1 with /clock at 100 Hz; the player reports the lateness of each publish against
    its schedule. Reference: a bare ``time.sleep`` loop on the same schedule in this
-   process, the floor any sleeping player sits on. Reported: p50/p99/max of both.
+   process, the floor any sleeping player sits on. Reported: p50/p99/max of both, and
+   the as-fast-as-possible throughput [messages/s].
 
 Exit status 0 when no setting dropped a message, 1 otherwise.
 """
@@ -40,8 +41,9 @@ from slung_sim.bag.reader import BagReader  # noqa: E402
 PUBLISHER = REPO_ROOT / 'tests' / 'bag' / 'stream_publisher.py'
 TOPICS = ('/slung/load_state', '/slung/wall_force')
 SETTINGS = (('mcap', 'none'), ('mcap', 'zstd'), ('sqlite3', 'none'))
-_PLAYER_REPORT = re.compile(r'played (\d+) messages; timing error p50 ([0-9.]+) ms, '
-                            r'p99 ([0-9.]+) ms, max ([0-9.]+) ms')
+_PLAYER_REPORT = re.compile(r'played (\d+) messages in ([0-9.]+) s; timing error p50 '
+                            r'([0-9.]+) ms, p99 ([0-9.]+) ms, max ([0-9.]+) ms')
+_PLAYER_FAST = re.compile(r'played (\d+) messages in ([0-9.]+) s')
 
 
 def cpu_seconds(pid: int) -> float:
@@ -86,21 +88,28 @@ def measure_recorder(work: Path, storage: str, compression: str, rate_hz: float,
     }
 
 
-def measure_player(work: Path, bag: str) -> dict[str, float]:
-    """Play ``bag`` at rate 1; return the player's reported lateness percentiles [ms]."""
-    graph = RosGraph(work / 'logs-player')
+def measure_player(work: Path, bag: str, as_fast_as_possible: bool = False
+                   ) -> dict[str, float]:
+    """Play ``bag`` at rate 1 (or as fast as possible); return what the player reports:
+    lateness percentiles [ms], or the throughput [messages/s]."""
+    graph = RosGraph(work / f'logs-player-{as_fast_as_possible}')
     graph.log_dir.mkdir(parents=True)
     try:
         player = graph.start('slung_sim', 'player', parameters={
-            'bag': bag, 'rate': 1.0, 'clock_rate_hz': 100.0, 'start_delay_s': 0.0})
+            'bag': bag, 'rate': 1.0, 'clock_rate_hz': 100.0, 'start_delay_s': 0.0,
+            'as_fast_as_possible': as_fast_as_possible})
         code = player.wait_for_exit(timeout_s=600)
-        match = _PLAYER_REPORT.search(player.output())
+        pattern = _PLAYER_FAST if as_fast_as_possible else _PLAYER_REPORT
+        match = pattern.search(player.output())
         if code != 0 or match is None:
             raise RuntimeError(f'player failed ({code}):\n{player.output()}')
     finally:
         graph.close()
-    return {'messages': int(match.group(1)), 'p50_ms': float(match.group(2)),
-            'p99_ms': float(match.group(3)), 'max_ms': float(match.group(4))}
+    result = {'messages': int(match.group(1)), 'seconds': float(match.group(2))}
+    if not as_fast_as_possible:
+        result.update(p50_ms=float(match.group(3)), p99_ms=float(match.group(4)),
+                      max_ms=float(match.group(5)))
+    return result
 
 
 def measure_sleep_floor(bag: str) -> dict[str, float]:
@@ -151,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'bare sleep loop, same schedule:      lateness p50 {floor["p50_ms"]:.3f} ms, '
               f'p99 {floor["p99_ms"]:.3f} ms, max {floor["max_ms"]:.3f} ms')
         print(f'player p99 / sleep-loop p99: {player["p99_ms"] / floor["p99_ms"]:.2f}')
+        fast = measure_player(work, bag, as_fast_as_possible=True)
+        print(f'player as fast as possible (no subscriber): {fast["messages"]} messages in '
+              f'{fast["seconds"]:.3f} s, {fast["messages"] / fast["seconds"]:.0f} messages/s')
     print('drops: none' if not failures else f'drops in {failures} setting(s)')
     return 1 if failures else 0
 

@@ -13,7 +13,8 @@ private ROS_DOMAIN_ID:
    the graph, no physics, no /clock. Round trips per second.
 2. **lockstep**: the real ``simulator`` and ``wall_aero`` executables (found as
    ``ros2 run`` finds them) in lockstep on the Case-4 configuration, as fast as the
-   loop allows, /clock on. Steps per second, as the simulator reports it at the end
+   loop allows, with its defaults (/clock is published while it has a subscriber;
+   here it has none). Steps per second, as the simulator reports it at the end
    of the run (start-up and discovery excluded, like the ping-pong's warm-up).
 
 The ratio lockstep / ping-pong is the figure of merit; the target is >= 0.8. Exit
@@ -184,8 +185,9 @@ def measure_lockstep(count: int, work: Path) -> float:
     domain = _Domain()
     processes = []
     try:
-        case = ['-p', 'preset:=case4_42in'] if _has_preset('case4_42in') \
-            else ['-p', 'preset:=none', '-p', 'forcing:=wall_derivative']
+        # Case 4: the 42-inch preset (paper walls, the matched gain) with the
+        # wall-derivative yaw force.
+        case = ['-p', 'preset:=conex_42in', '-p', 'forcing:=wall_derivative']
         dt_s = 0.001
         common = ['--ros-args', *case, '-p', f'dt_s:={dt_s}',
                   '-p', f'duration_s:={count * dt_s}']
@@ -201,16 +203,6 @@ def measure_lockstep(count: int, work: Path) -> float:
     finally:
         _stop(processes)
         domain.close()
-
-
-def _has_preset(name: str) -> bool:
-    from slung_sim.errors import SlungSimError
-    from slung_sim.physics.presets import preset_path
-    try:
-        preset_path(name)
-    except SlungSimError:
-        return False
-    return True
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -75,7 +75,7 @@ class TuplePublisher:
     """Stands in for the node's publishing when rclpy is not used: builds the fields."""
 
     def __init__(self) -> None:
-        self.rates = SwingRates(0.472382)
+        self.rates = SwingRates()
         self.sent = 0
 
     def publish(self, measurement) -> None:

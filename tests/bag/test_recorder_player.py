@@ -29,7 +29,18 @@ from slung_sim.bag.reader import BagReader, read_topic_arrays  # noqa: E402
 from slung_sim.bag.writer import BagWriter  # noqa: E402
 from slung_sim.errors import SlungSimError  # noqa: E402
 
-pytestmark = pytest.mark.ros
+def _workspace_sourced() -> bool:
+    try:
+        find_executable('slung_sim', 'recorder')
+    except Exception:  # no AMENT_PREFIX_PATH, or the workspace is not built
+        return False
+    return True
+
+
+# The pure command (PYTHONPATH only) runs tests/bag too; these need `source env.sh`,
+# and -ra names them as skipped with that reason. run-tests.sh and CI source it.
+pytestmark = [pytest.mark.ros, pytest.mark.skipif(
+    not _workspace_sourced(), reason='needs the built workspace: source env.sh')]
 
 PUBLISHER = str(HERE / 'stream_publisher.py')
 
@@ -236,6 +247,7 @@ def test_playback_filters_remaps_and_windows_topics(ros_graph, tmp_path):
     assert played == expected
 
 
+@pytest.mark.slow
 def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
     """A live closed-loop run (simulator, wall_aero, monitor and the recorder, started
     by ``slung-closed-loop``) is played back into a fresh monitor, which must publish
@@ -258,7 +270,8 @@ def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
         depth=10_000, reliability=STATUS_QOS.reliability, durability=STATUS_QOS.durability))
     ros_graph.start('slung_sim', 'monitor')
     player = ros_graph.start('slung_sim', 'player', parameters={
-        'bag': str(bag), 'topics': ['/slung/load_state'], 'as_fast_as_possible': True,
+        # At the recorded pace, as on a replayed tunnel run.
+        'bag': str(bag), 'topics': ['/slung/load_state'],
         'wait_for_subscribers': ['/slung/load_state']})
     assert player.wait_for_exit(timeout_s=300) == 0, player.output()
     last_stamp_ns = int(live['stamp_ns'][-1])

@@ -76,8 +76,8 @@ def test_calibrating_a_rendered_swing_finds_the_pivot_and_tracks_as_well(tmp_pat
     render_video(video, t, theta, geometry, effects)
     fit = calibrate_pivot(video, TrackerConfig())
     assert abs(fit.pivot_u_px - geometry.pivot_u_px) < 0.1
-    assert abs(fit.pivot_v_px - geometry.pivot_v_px) < 0.5
-    assert fit.radius_px == pytest.approx(geometry.centre_distance_m * geometry.pixels_per_metre, abs=0.5)
+    assert abs(fit.pivot_v_px - geometry.pivot_v_px) < 0.25
+    assert fit.radius_px == pytest.approx(geometry.centre_distance_m * geometry.pixels_per_metre, abs=0.25)
     run = render_and_track(tmp_path, 'calibrated', t, theta, geometry, effects,
                            pivot_u_px=fit.pivot_u_px, pivot_v_px=fit.pivot_v_px)
     assert run.rms_error_deg() < 0.3

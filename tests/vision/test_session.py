@@ -13,8 +13,8 @@ from slung_vision.session import SwingRates, TrackingSession
 from vision.vision_helpers import pendulum_trace, small_geometry
 
 
-def states_of(angles, times, centre_distance_m=0.5):
-    rates = SwingRates(centre_distance_m)
+def states_of(angles, times):
+    rates = SwingRates()
     states = [rates.push(k, t, a) for k, (t, a) in enumerate(zip(times, angles))]
     assert states[0] is None
     return [s for s in states[1:]] + [rates.flush()]
@@ -35,18 +35,6 @@ def test_central_difference_rate_of_a_sine() -> None:
     assert [s.frame_index for s in states] == list(range(60))
 
 
-def test_positions_and_velocities_follow_the_sling() -> None:
-    times = np.arange(5) * 0.1
-    angles = np.array([0.1, 0.12, 0.14, 0.16, 0.18])
-    states = states_of(angles, times, centre_distance_m=0.5)
-    middle = states[2]
-    assert middle.centre_y_m == pytest.approx(0.5 * math.sin(0.14))
-    assert middle.centre_z_m == pytest.approx(-0.5 * math.cos(0.14))
-    assert middle.swing_rate_rad_s == pytest.approx(0.2)
-    assert middle.centre_velocity_y_m_s == pytest.approx(0.5 * 0.2 * math.cos(0.14))
-    assert middle.centre_velocity_z_m_s == pytest.approx(0.5 * 0.2 * math.sin(0.14))
-
-
 def test_lost_frames_give_nan_and_lend_no_rate() -> None:
     times = np.arange(7) * 0.1
     angles = np.array([0.1, 0.2, math.nan, 0.4, math.nan, math.nan, 0.7])
@@ -55,13 +43,7 @@ def test_lost_frames_give_nan_and_lend_no_rate() -> None:
     assert rates[0] == pytest.approx(1.0) and rates[1] == pytest.approx(1.0)   # one-sided
     assert math.isnan(rates[2]) and math.isnan(rates[4]) and math.isnan(rates[5])
     assert math.isnan(rates[3]) and math.isnan(rates[6])   # no tracked neighbour
-    assert math.isnan(states[2].centre_y_m) and math.isnan(states[2].swing_angle_rad)
-
-
-def test_unknown_sling_length_leaves_positions_nan() -> None:
-    states = states_of([0.1, 0.2, 0.3], [0.0, 0.1, 0.2], centre_distance_m=0.0)
-    assert all(math.isnan(s.centre_y_m) and math.isnan(s.centre_velocity_y_m_s) for s in states)
-    assert states[1].swing_rate_rad_s == pytest.approx(1.0)
+    assert math.isnan(states[2].swing_angle_rad)
 
 
 def test_session_learns_the_background_when_no_image_is_given(tmp_path) -> None:

@@ -70,7 +70,10 @@ def test_sling_does_not_bias_the_centroid(workdir, swing) -> None:
                                               pivot_v_px=geometry.pivot_v_px, opening_px=0))
     biased = np.hypot(unopened['centroid_u_px'] - geometry.pivot_u_px,
                       unopened['centroid_v_px'] - geometry.pivot_v_px)
-    assert np.mean(biased - truth_radius) < -0.3
+    # (Without the opening the blob's area swings with the sling's share, and many
+    # frames fail the area gate; those tracked are pulled toward the pivot.)
+    assert np.count_nonzero(np.isfinite(biased)) > 0
+    assert np.nanmean(biased - truth_radius) < -0.3
 
 
 def test_frames_out_of_view_are_lost_and_the_track_is_reacquired(workdir, swing) -> None:

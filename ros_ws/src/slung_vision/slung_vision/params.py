@@ -118,7 +118,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('min_confidence', 0.3, 'Frames below this confidence are lost [-].',
               low=0.0, high=1.0, read_only=False),
     # -- time --
-    ParamSpec('start_time_s', 0.0, 'Added to every frame time [s].', low=-1e12, high=1e12),
+    ParamSpec('start_time_s', 0.0, 'Added to every frame time (stamps are >= 0) [s].', low=0.0,
+              high=1e12),
     ParamSpec('fps_fallback', 0.0, 'Frame rate when the video declares none, 0 = none [1/s].',
               low=0.0, high=1e5),
     ParamSpec('annotate_path', '', 'Write an annotated copy of the video here (.avi/.mp4/.mkv); '
@@ -148,6 +149,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('centre_distance_m', 0.0, 'Pivot to load centre l, for LoadState positions; '
               '0 = positions NaN [m].', scope='node', low=0.0, high=1e3),
     ParamSpec('exit_when_done', True, 'Shut the node down after the last frame.', scope='node'),
+    ParamSpec('playback_speed', 1.0, 'Playback speed with realtime: true, times real time [-].',
+              scope='node', low=1e-3, high=1e3),
+    ParamSpec('wait_for_subscribers', 0, 'Matched subscriptions on TrackedAngle and LoadState '
+              'together to wait for before the first frame [-].', scope='node',
+              low=0, high=1000),
 )
 
 SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in PARAMETERS}

@@ -4,7 +4,7 @@ Pure numpy/OpenCV; no rclpy. :class:`TrackingSession` checks the video, resolves
 pivot (given or calibrated), runs :class:`~slung_vision.tracking.FrameTracker` on each
 frame and writes the optional annotated video; a background detector without an
 image of the empty view learns one from the video first. :class:`SwingRates` turns the per-frame
-angles into ``LoadState`` fields with finite-difference rates.
+angles into swing rates by finite differences (for ``LoadState``).
 """
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Optional
 
+import cv2
 import numpy as np
 
 from slung_vision.calibration import PivotFit, calibrate_pivot
@@ -47,6 +48,10 @@ class TrackingSession:
     """
 
     def __init__(self, video_path: str | Path, values: Mapping[str, Any]) -> None:
+        # OpenCV's thread pool costs more than it gains on the tracker's small windows
+        # (a 55x55 connected-components call: 16 us on one thread, 59 us on two); the
+        # other core decodes the next frames (iter_frames' prefetch).
+        cv2.setNumThreads(1)
         self.video_path = Path(video_path)
         self.values = dict(values)
         self.info: VideoInfo = probe_video(self.video_path)
@@ -125,7 +130,7 @@ def read_measurements_csv(path: str | Path) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class SwingState:
-    """``LoadState`` fields of one frame (NaN where not measured).
+    """The swing of one frame with its rate (NaN where not measured).
 
     Attributes
     ----------
@@ -134,41 +139,27 @@ class SwingState:
     time_s : float
         Its time [s].
     swing_angle_rad, swing_rate_rad_s : float
-        theta [rad] and its central-difference rate [rad/s].
-    centre_y_m, centre_z_m : float
-        Load centre ``(l sin theta, -l cos theta)`` [m]; NaN when l is not given.
-    centre_velocity_y_m_s, centre_velocity_z_m_s : float
-        Its velocity ``l theta' (cos theta, sin theta)`` [m/s].
+        theta [rad] and its finite-difference rate [rad/s].
     """
 
     frame_index: int
     time_s: float
     swing_angle_rad: float
     swing_rate_rad_s: float
-    centre_y_m: float
-    centre_z_m: float
-    centre_velocity_y_m_s: float
-    centre_velocity_z_m_s: float
 
 
 class SwingRates:
-    """Per-frame swing angles to ``LoadState`` fields, rates by finite differences.
+    """Per-frame swing angles with rates by finite differences, for ``LoadState``.
 
     The rate of frame k is the central difference over frames k-1 and k+1 when both
     are tracked, the one-sided difference when only one neighbour is, and NaN when
     neither is (a lost frame never lends its neighbour a rate). So a frame's state is
     ready when the next frame arrives: :meth:`push` returns the previous frame's state,
-    :meth:`flush` the last one.
-
-    Parameters
-    ----------
-    centre_distance_m : float
-        Pivot to load centre l [m]; 0 or NaN leaves the positions NaN.
+    :meth:`flush` the last one. (The centre's position and velocity follow from the
+    angle, the rate and the sling: ``slung_sim.nodes.conversions.load_state_message``.)
     """
 
-    def __init__(self, centre_distance_m: float = math.nan) -> None:
-        self.centre_distance_m = centre_distance_m if centre_distance_m and \
-            math.isfinite(centre_distance_m) and centre_distance_m > 0.0 else math.nan
+    def __init__(self) -> None:
         self._window: list[tuple[int, float, float]] = []   # (index, t, theta), at most 3
 
     def push(self, frame_index: int, time_s: float, swing_angle_rad: float) -> Optional[SwingState]:
@@ -188,7 +179,8 @@ class SwingRates:
         self._window = []
         return state
 
-    def _state(self, before, current, after) -> SwingState:
+    @staticmethod
+    def _state(before, current, after) -> SwingState:
         index, time_s, angle = current
         before_ok = before is not None and math.isfinite(before[2])
         after_ok = after is not None and math.isfinite(after[2])
@@ -198,7 +190,4 @@ class SwingRates:
             last = after if after_ok else current
             dt = last[1] - first[1]
             rate = (last[2] - first[2]) / dt if dt > 0.0 else math.nan
-        length = self.centre_distance_m
-        sin_a, cos_a = math.sin(angle), math.cos(angle)
-        return SwingState(index, time_s, angle, rate, length * sin_a, -length * cos_a,
-                          length * rate * cos_a, length * rate * sin_a)
+        return SwingState(index, time_s, angle, rate)

@@ -348,8 +348,8 @@ class _SignalDetector:
     """Base of the detectors that find the load as a blob (threshold, HSV, background).
 
     ``coarse_mask`` finds candidate blobs on the search window shrunk by the tracker's
-    scale; ``signal`` and ``weights`` measure the chosen blob at full resolution, on its
-    own small sub-window only.
+    scale; ``signal`` and ``coverage`` measure the chosen blob at full resolution, on
+    its own small sub-window only.
     """
 
     min_contrast = 1.0
@@ -362,9 +362,9 @@ class _SignalDetector:
         """A full-resolution image of a sub-window at (x0, y0) that is high on the load."""
         raise NotImplementedError
 
-    def weights(self, bgr: np.ndarray, signal: np.ndarray, x0: int, y0: int, region: np.ndarray,
-                ring: np.ndarray, core: np.ndarray) -> Optional[tuple[np.ndarray, float]]:
-        """Coverage weights over ``region`` and the load's contrast, or None.
+    def coverage(self, bgr: np.ndarray, signal: np.ndarray, x0: int, y0: int,
+                 ring: np.ndarray, core: np.ndarray) -> Optional[tuple[np.ndarray, float]]:
+        """Per-pixel coverage by the load (float32, 0..1) and the load's contrast, or None.
 
         ``clip((s - s_ring) / (s_core - s_ring), 0, 1)`` with the medians of the signal on
         the ring around the blob and in its core.
@@ -383,7 +383,6 @@ class _SignalDetector:
         weights -= np.float32(background)
         weights *= np.float32(1.0 / contrast)
         np.clip(weights, 0.0, 1.0, out=weights)
-        weights *= region
         return weights, contrast
 
 
@@ -457,7 +456,7 @@ class _BackgroundDetector(_SignalDetector):
     def signal(self, bgr, x0, y0):
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
 
-    def weights(self, bgr, signal, x0, y0, region, ring, core):
+    def coverage(self, bgr, signal, x0, y0, ring, core):
         # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L
         # the median of its core: c = (B - I) / (B - L), right whatever the background
         # behind the load (the difference |I - B| alone would weigh the load by it).
@@ -472,8 +471,20 @@ class _BackgroundDetector(_SignalDetector):
         weights = np.zeros(gray.shape, np.float32)
         np.divide(background - gray, span, out=weights, where=usable)
         np.clip(weights, 0.0, 1.0, out=weights)
-        weights *= region
         return weights, 1.0
+
+
+def _make_detector(spec: Detection) -> tuple[Optional[_SignalDetector], Optional[np.ndarray]]:
+    """The blob detector of a detection spec, or the template image (template matching)."""
+    if isinstance(spec, ThresholdDetection):
+        return _ThresholdDetector(spec), None
+    if isinstance(spec, HsvDetection):
+        return _HsvDetector(spec), None
+    if isinstance(spec, BackgroundDetection):
+        return _BackgroundDetector(spec), None
+    if isinstance(spec, TemplateDetection):
+        return None, _read_gray_image(spec.template_path, 'template')
+    raise SlungVisionError(f'unknown detection {spec!r}')
 
 
 class FrameTracker:
@@ -492,19 +503,7 @@ class FrameTracker:
 
     def __init__(self, config: TrackerConfig) -> None:
         self.config = config
-        spec = config.detection
-        self._template: Optional[np.ndarray] = None
-        self._detector: Optional[_SignalDetector] = None
-        if isinstance(spec, ThresholdDetection):
-            self._detector = _ThresholdDetector(spec)
-        elif isinstance(spec, HsvDetection):
-            self._detector = _HsvDetector(spec)
-        elif isinstance(spec, BackgroundDetection):
-            self._detector = _BackgroundDetector(spec)
-        elif isinstance(spec, TemplateDetection):
-            self._template = _read_gray_image(spec.template_path, 'template')
-        else:
-            raise SlungVisionError(f'unknown detection {spec!r}')
+        self._detector, self._template = _make_detector(config.detection)
         self._kernels: dict[tuple[str, int], Optional[np.ndarray]] = {}
         self.reference_area_px: float = config.expected_area_px or math.nan
         self.reference_radius_px: float = math.nan
@@ -515,6 +514,20 @@ class FrameTracker:
         self._region: tuple[int, int, int, int] = (0, 0, 0, 0)
 
     # -- public -------------------------------------------------------------------
+
+    def reconfigure(self, config: TrackerConfig) -> None:
+        """Change the thresholds and gates while tracking; the track and references stay.
+
+        Structural settings (detector kind, opening, margin, region) must not change.
+        """
+        old = self.config
+        structural = ('opening_px', 'edge_margin_px', 'roi', 'camera_view')
+        if type(config.detection) is not type(old.detection) \
+                or any(getattr(config, name) != getattr(old, name) for name in structural):
+            raise SlungVisionError('only thresholds and gates can change while tracking')
+        if config.detection != old.detection:
+            self._detector, self._template = _make_detector(config.detection)
+        self.config = config
 
     def analyse(self, image: np.ndarray, frame_index: int = 0,
                 time_s: float = math.nan) -> FrameMeasurement:
@@ -670,13 +683,10 @@ class FrameTracker:
             bgr = cv2.resize(bgr, ((x1 - x0) // scale, (y1 - y0) // scale),
                              interpolation=cv2.INTER_AREA)
         mask = self._detector.coarse_mask(bgr, x0, y0, scale)
-        thin = None
         opening = self._kernel('open', scale)
         if opening is not None:
-            opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
-            # What the opening removed: the sling and thin clutter (and a sliver at corners).
-            thin = cv2.subtract(mask, opened)
-            mask = opened
+            # Cut the sling and thin clutter off the blobs before they are told apart.
+            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         height_c, width_c = mask.shape
         edge = int(math.ceil((self.config.edge_margin_px + 1) / scale)) + (1 if scale > 1 else 0)
@@ -693,8 +703,7 @@ class FrameTracker:
                 if is_subwindow:
                     return None, 0.0   # at the search window's edge: look at the whole region
                 continue               # at the frame's or region's edge: maybe cut, not measurable
-            blob = self._measure(image, labels, label, (left, top, width, height), x0, y0,
-                                 scale, thin)
+            blob = self._measure(image, labels, label, (left, top, width, height), x0, y0, scale)
             if blob is None:
                 continue
             confidence, cost = self._score(blob, self._detector.min_contrast)
@@ -716,8 +725,7 @@ class FrameTracker:
         return True
 
     def _measure(self, image: np.ndarray, labels: np.ndarray, label: int,
-                 box: tuple[int, int, int, int], x0: int, y0: int, scale: int,
-                 thin: Optional[np.ndarray]) -> Optional[_Blob]:
+                 box: tuple[int, int, int, int], x0: int, y0: int, scale: int) -> Optional[_Blob]:
         """Measure one coarse component at full resolution, on its own sub-window."""
         left, top, width, height = box
         pad = int(math.ceil((self.config.edge_margin_px + scale + 4) / scale))
@@ -732,12 +740,6 @@ class FrameTracker:
         # Region (component + margin), ring around it and core, on the coarse grid, then
         # brought to full size in one nearest-neighbour resize (bits 1, 2, 4).
         region_c = cv2.dilate(component_c, self._kernel('region', scale))
-        if thin is not None:
-            removed = self._long_thin_pieces(thin[cy0:cy1, cx0:cx1], scale)
-            if removed is not None:
-                # Keep the sling's stub (and its anti-aliased fringe) out of the centroid: it
-                # joins one side of the box only, so it would pull the centroid toward the pivot.
-                region_c = cv2.bitwise_and(region_c, 1 - removed)
         ring_c = cv2.subtract(cv2.dilate(component_c, self._kernel('ring', scale)), region_c)
         core_c = cv2.erode(component_c, self._kernel('core', scale))
         if not np.any(core_c):
@@ -745,17 +747,21 @@ class FrameTracker:
         masks = region_c | (ring_c << 1) | (core_c << 2)
         if scale > 1:
             masks = cv2.resize(masks, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
-        region = masks & 1
-        ring = masks & 2
-        core = masks & 4
         fx0, fy0 = x0 + cx0 * scale, y0 + cy0 * scale
         sub_height, sub_width = masks.shape
         bgr = image[fy0:fy0 + sub_height, fx0:fx0 + sub_width]
         signal = self._detector.signal(bgr, fx0, fy0)
-        result = self._detector.weights(bgr, signal, fx0, fy0, region, ring, core)
+        result = self._detector.coverage(bgr, signal, fx0, fy0, masks & 2, masks & 4)
         if result is None:
             return None
-        weights, contrast = result
+        coverage, contrast = result
+        region = masks & 1
+        removed = self._sling_stub(coverage)
+        if removed is not None:
+            # Keep the sling's stub (and its anti-aliased fringe) out of the centroid: it
+            # joins one side of the box only, so it would pull the centroid toward the pivot.
+            region &= 1 - removed
+        weights = coverage * region
         moments = cv2.moments(weights)
         if moments['m00'] <= 0.0:
             return None
@@ -764,25 +770,30 @@ class FrameTracker:
                      area_px=float(moments['m00']), rectangularity=rectangularity,
                      contrast=contrast, scale=scale)
 
-    def _long_thin_pieces(self, thin_c: np.ndarray, scale: int) -> Optional[np.ndarray]:
-        """Coarse mask (0/1, dilated) of the thin pieces that run out of the sub-window or
-        are large: the sling. The slivers the opening cuts off the corners stay in, since
-        they are symmetric about the centre."""
-        if not np.any(thin_c):
+    def _sling_stub(self, coverage: np.ndarray) -> Optional[np.ndarray]:
+        """Mask (0/1, dilated by the anti-aliased fringe) of what an opening at full size
+        cuts off the half-covered pixels and that runs out of the sub-window or is large:
+        the sling. The slivers the opening cuts off the corners stay in, since they are
+        symmetric about the centre."""
+        opening = self.config.opening_px
+        if opening <= 1:
             return None
-        pieces, piece_labels, piece_stats, _ = cv2.connectedComponentsWithStats(thin_c, connectivity=8)
+        half = (coverage > 0.5).astype(np.uint8)
+        thin = cv2.subtract(half, cv2.morphologyEx(half, cv2.MORPH_OPEN, self._kernel('open', 1)))
+        if not np.any(thin):
+            return None
+        pieces, piece_labels, piece_stats, _ = cv2.connectedComponentsWithStats(thin, connectivity=8)
         sub_h, sub_w = piece_labels.shape
-        large = 2 * self.config.opening_px / (scale * scale)
         long_pieces = [
             k for k in range(1, pieces)
-            if piece_stats[k, cv2.CC_STAT_AREA] > large
+            if piece_stats[k, cv2.CC_STAT_AREA] > 2 * opening
             or piece_stats[k, cv2.CC_STAT_LEFT] == 0 or piece_stats[k, cv2.CC_STAT_TOP] == 0
             or piece_stats[k, cv2.CC_STAT_LEFT] + piece_stats[k, cv2.CC_STAT_WIDTH] == sub_w
             or piece_stats[k, cv2.CC_STAT_TOP] + piece_stats[k, cv2.CC_STAT_HEIGHT] == sub_h]
         if not long_pieces:
             return None
         removed = np.isin(piece_labels, long_pieces).astype(np.uint8)
-        return cv2.dilate(removed, self._kernel('thin', scale))
+        return cv2.dilate(removed, self._kernel('thin', 1))
 
     def _find_template(self, image: np.ndarray, window: tuple[int, int, int, int]
                        ) -> tuple[Optional[_Blob], float]:

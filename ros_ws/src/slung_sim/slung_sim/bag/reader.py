@@ -18,6 +18,7 @@ from rosbags.typesys import get_types_from_idl
 from rosbags.typesys.store import Typestore
 
 from slung_sim.bag.typestore import project_typestore, register_message_definition
+from slung_sim.bag.writer import METADATA_FILE, load_metadata
 from slung_sim.errors import SlungSimError
 
 #: The command that makes a killed recorder's bag readable again.
@@ -85,7 +86,6 @@ def unfinished_storage_files(path: Path) -> list[Path]:
     path
         A bag directory or a single ``.mcap`` / ``.db3`` file.
     """
-    from slung_sim.bag.writer import METADATA_FILE, load_metadata
     if path.is_file():
         return [path] if path.suffix == '.mcap' and not _mcap_has_footer(path) else []
     storage = sorted(p for p in path.rglob('*') if p.suffix in ('.mcap', '.db3')

@@ -49,7 +49,8 @@ class RecoveredFile:
     Attributes
     ----------
     original
-        The unclosed file as the recorder left it.
+        The unclosed file as the recorder left it (for mcap, the copy kept beside the
+        recovered file as ``*.mcap.killed``).
     recovered
         The complete file now listed in ``metadata.yaml``.
     message_count

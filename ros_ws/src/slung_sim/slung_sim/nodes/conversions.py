@@ -96,7 +96,11 @@ def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,
     message.swing_rate_rad_s = rate
     message.yaw_angle_rad = float(yaw_angle_rad)
     message.yaw_rate_rad_s = float(yaw_rate_rad_s)
-    sin_angle, cos_angle = math.sin(angle), math.cos(angle)
+    if math.isfinite(angle):
+        sin_angle, cos_angle = math.sin(angle), math.cos(angle)
+    else:
+        # Not measured (or not a number): the centre is not known either.
+        sin_angle = cos_angle = math.nan
     message.centre_position_m.x = 0.0
     message.centre_position_m.y = centre_distance_m * sin_angle
     message.centre_position_m.z = -centre_distance_m * cos_angle

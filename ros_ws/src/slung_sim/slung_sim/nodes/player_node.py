@@ -17,10 +17,8 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
@@ -29,15 +27,18 @@ from slung_sim.bag.playback import (CLOCK_TOPIC, PlaybackOptions, ScheduledMessa
                                     played_topics, schedule_pass)
 from slung_sim.bag.reader import BagReader
 from slung_sim.errors import SlungSimError
-from slung_sim.nodes.recorder_node import message_class, string_array_parameter
+from slung_sim.nodes.parameters import ParameterSpec, declare_parameters
+from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
+                                           string_array_parameter)
 from slung_sim.nodes.runner import node_main
 from slung_sim.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
                            STATUS_QOS)
 
-#: Messages published as fast as possible between two waits for every acknowledgement,
-#: well under the publishers' history depth so that a slow reliable subscriber is
-#: never overrun.
-ACK_BATCH: int = 200
+#: Longest wait, at the end of the playback, for every subscriber to acknowledge every
+#: message [s]. Fast DDS sends its heartbeat (which acknowledgements answer) every 3 s
+#: when idle, so this is one heartbeat and a margin. (Waiting for acknowledgements
+#: during an as-fast-as-possible playback, as flow control, was measured at one wait
+#: per heartbeat: 64 messages/s. So it is not done.)
 ACK_TIMEOUT_S: float = 5.0
 
 
@@ -54,63 +55,50 @@ def _time_msg(nanoseconds: int) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
+PLAYER_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('bag', '', read_only=True,
+                  description='Bag directory (or one .mcap/.db3 file) to play.'),
+    ParameterSpec('rate', 1.0, read_only=True, minimum=1e-3, maximum=1e3,
+                  description='Speed factor on the recorded timing; 2 = twice as fast [-].'),
+    ParameterSpec('as_fast_as_possible', False, read_only=True,
+                  description='Publish back to back, ignoring the recorded timing.'),
+    ParameterSpec('start_offset_s', 0.0, read_only=True, minimum=0.0, maximum=1e9,
+                  description='Skip this much bag time from the first message [s].'),
+    ParameterSpec('duration_s', 0.0, read_only=True, minimum=0.0, maximum=1e9,
+                  description='Play this much bag time after the offset; 0 = to the end [s].'),
+    ParameterSpec('loop', False, read_only=True,
+                  description='Start again after the end, until stopped.'),
+    ParameterSpec('clock_rate_hz', 100.0, read_only=True, minimum=0.0, maximum=1e4,
+                  description='Rate of /clock in bag time; 0 = no /clock [Hz].'),
+    ParameterSpec('start_delay_s', 0.5, read_only=True, minimum=0.0, maximum=3600.0,
+                  description='Wait this long before the first message, for discovery [s].'),
+    ParameterSpec('wait_timeout_s', 30.0, read_only=True, minimum=0.0, maximum=3600.0,
+                  description='Longest wait for wait_for_subscribers, then an error [s].'),
+)
+
+
 class PlayerNode(Node):
     """Publish a bag's messages on their recorded schedule."""
 
     def __init__(self) -> None:
         super().__init__('player')
-        read_only = {'read_only': True}
-        non_negative = [FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]
-        self.declare_parameter('bag', '', ParameterDescriptor(
-            description='Bag directory (or .mcap/.db3 file) to play.', **read_only))
-        self.declare_parameter('rate', 1.0, ParameterDescriptor(
-            description='Speed factor on the recorded timing [-]; 2 = twice as fast.',
-            floating_point_range=[FloatingPointRange(from_value=1e-3, to_value=1e3,
-                                                     step=0.0)], **read_only))
-        self.declare_parameter('as_fast_as_possible', False, ParameterDescriptor(
-            description='Publish back to back, ignoring the recorded timing.', **read_only))
-        self.declare_parameter('start_offset_s', 0.0, ParameterDescriptor(
-            description='Skip this much bag time from the first message [s].',
-            floating_point_range=non_negative, **read_only))
-        self.declare_parameter('duration_s', 0.0, ParameterDescriptor(
-            description='Play this much bag time after the offset [s]; 0 = to the end.',
-            floating_point_range=non_negative, **read_only))
-        self.declare_parameter('loop', False, ParameterDescriptor(
-            description='Start again after the end, until stopped.', **read_only))
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description='Recorded topics to play; unset or empty = all.', **read_only))
-        self.declare_parameter('remap', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description="Topic remappings '/recorded:=/published'.", **read_only))
-        self.declare_parameter('clock_rate_hz', 100.0, ParameterDescriptor(
-            description='Rate of /clock in bag time [Hz]; 0 = no /clock.',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e4,
-                                                     step=0.0)], **read_only))
-        self.declare_parameter('start_delay_s', 0.5, ParameterDescriptor(
-            description='Wait this long before the first message, for discovery [s].',
-            floating_point_range=non_negative, **read_only))
-        self.declare_parameter('wait_for_subscribers', Parameter.Type.STRING_ARRAY,
-                               ParameterDescriptor(
-            description='Published topics that must each have a subscriber before '
-                        'playing starts.', **read_only))
-        self.declare_parameter('wait_timeout_s', 30.0, ParameterDescriptor(
-            description='Longest wait for wait_for_subscribers [s]; then an error.',
-            floating_point_range=non_negative, **read_only))
-        # Every parameter is structural; the callback states why a change is refused.
-        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
-            successful=False, reason='player parameters are fixed for one playback; '
-                                     'start a new player'))
-
+        # Every parameter is structural (read-only): rclpy refuses a change with the
+        # reason, and a new playback is a new player.
+        values = declare_parameters(self, PLAYER_SPECS)
+        declare_string_array(self, 'topics', 'Recorded topics to play; unset or empty = all.')
+        declare_string_array(self, 'remap', "Topic remappings '/recorded:=/published' "
+                             "(quote the list: -p \"remap:=['/a:=/b']\").")
+        declare_string_array(self, 'wait_for_subscribers', 'Published topics that must each '
+                             'have a subscriber before playing starts.')
+        self._values = values
         remap = parse_remaps(string_array_parameter(self, 'remap'))
         self.options = PlaybackOptions(
-            rate=float(self.get_parameter('rate').value),
-            as_fast_as_possible=bool(self.get_parameter('as_fast_as_possible').value),
-            start_offset_s=float(self.get_parameter('start_offset_s').value),
-            duration_s=float(self.get_parameter('duration_s').value),
-            loop=bool(self.get_parameter('loop').value),
-            topics=tuple(string_array_parameter(self, 'topics')),
+            rate=values['rate'], as_fast_as_possible=values['as_fast_as_possible'],
+            start_offset_s=values['start_offset_s'], duration_s=values['duration_s'],
+            loop=values['loop'], topics=tuple(string_array_parameter(self, 'topics')),
             remap=remap)
-        self.clock_rate_hz = float(self.get_parameter('clock_rate_hz').value)
-        path = self.get_parameter('bag').value
+        self.clock_rate_hz = values['clock_rate_hz']
+        path = values['bag']
         if not path:
             raise SlungSimError("bag: no bag given; set -p bag:=<bag directory>")
         self.bag = BagReader(path)
@@ -139,6 +127,7 @@ class PlayerNode(Node):
         self.published_count = 0
         self._last_clock_wall_s = -np.inf
         self._last_clock_ns = -1
+        self._origin_s: float | None = None
         self._wait_topics = string_array_parameter(self, 'wait_for_subscribers')
         # Playback runs in one callback, so the executor (and rclpy's signal handling)
         # stays in charge: a signal shuts the context down and the loop sees it.
@@ -146,9 +135,8 @@ class PlayerNode(Node):
 
     def _run_once(self) -> None:
         self._start_timer.cancel()
-        self.wait_for_subscribers(self._wait_topics,
-                                  float(self.get_parameter('wait_timeout_s').value))
-        delay_s = float(self.get_parameter('start_delay_s').value)
+        self.wait_for_subscribers(self._wait_topics, self._values['wait_timeout_s'])
+        delay_s = self._values['start_delay_s']
         deadline = time.monotonic() + delay_s
         while self.context.ok() and time.monotonic() < deadline:
             time.sleep(min(0.05, max(deadline - time.monotonic(), 0.0)))
@@ -184,6 +172,7 @@ class PlayerNode(Node):
         recorded = list(self.topics)
         pass_offset_s = 0.0
         origin_s = time.monotonic()
+        self._origin_s = origin_s
         while self.context.ok():
             messages = self.bag.messages(recorded, start_ns, stop_ns)
             for item in schedule_pass(messages, start_ns, self.options, pass_offset_s):
@@ -202,8 +191,8 @@ class PlayerNode(Node):
         """Sleep until ``item`` is due, ticking /clock meanwhile; False if stopped."""
         target_s = origin_s + item.wall_offset_s
         if self.options.as_fast_as_possible:
-            if self.published_count and self.published_count % ACK_BATCH == 0:
-                self._wait_for_acks()
+            if self.published_count and self.published_count % 200 == 0:
+                t=time.monotonic(); self._wait_for_acks(); self._ackt = getattr(self,'_ackt',0.0)+time.monotonic()-t
             self._tick_clock(item.log_time_ns, time.monotonic())
             return self.context.ok()
         period_s = 1.0 / self.clock_rate_hz if self.clock_publisher is not None else np.inf
@@ -246,7 +235,8 @@ class PlayerNode(Node):
 
     def report(self) -> str:
         """One line: messages played and the timing error percentiles."""
-        line = f'played {self.published_count} messages'
+        elapsed_s = time.monotonic() - self._origin_s if self._origin_s is not None else 0.0
+        line = f'played {self.published_count} messages in {elapsed_s:.3f} s ack {getattr(self,"_ackt",0)}'
         if self.timing_errors_s:
             errors_ms = np.asarray(self.timing_errors_s) * 1e3
             p50, p99 = np.percentile(errors_ms, [50.0, 99.0])

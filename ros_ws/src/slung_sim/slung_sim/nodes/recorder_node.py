@@ -19,21 +19,53 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from slung_sim.bag.writer import BagWriter, BagWriterOptions, refuse_existing
+from slung_sim.bag.writer import (COMPRESSIONS, STORAGE_PLUGINS, BagWriter,
+                                  BagWriterOptions, refuse_existing)
 from slung_sim.errors import SlungSimError
+from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
+                                        install_validation, parameter_values)
 from slung_sim.nodes.runner import node_main
 from slung_sim.qos import STATE_QOS
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
 DEFAULT_EXTRA_TOPICS: tuple[str, ...] = ('/clock', '/diagnostics')
+
+
+RECORDER_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('output', '', read_only=True,
+                  description='Bag directory to create; it must not exist. Empty: '
+                              'rosbag2_<date>-<time> in the working directory.'),
+    ParameterSpec('storage', 'mcap', read_only=True, choices=tuple(STORAGE_PLUGINS),
+                  description='Storage plugin: mcap (opens in mcap tools, Foxglove, '
+                              'PlotJuggler) or sqlite3.'),
+    ParameterSpec('compression', 'none', read_only=True, choices=COMPRESSIONS,
+                  description='none or zstd (mcap: per chunk; sqlite3: per message).'),
+    ParameterSpec('split_size_bytes', 0, read_only=True, minimum=0, maximum=2**62,
+                  description='Start a new file at this size; 0 = never [bytes].'),
+    ParameterSpec('split_duration_s', 0.0, read_only=True, minimum=0.0, maximum=1e9,
+                  description='Start a new file after this much log time; 0 = never [s].'),
+    ParameterSpec('flush_interval_s', 1.0, read_only=True, minimum=0.01, maximum=60.0,
+                  description='Longest time data stays in memory before reaching the '
+                              'file, so the most a SIGKILL can lose [s].'),
+    ParameterSpec('discovery_period_s', 0.5, minimum=0.01, maximum=60.0,
+                  description='How often the graph is polled for new topics [s].'),
+)
+#: The parameters that may change while recording.
+RUNTIME_PARAMETERS: tuple[str, ...] = ('discovery_period_s',)
+
+
+def declare_string_array(node: Node, name: str, description: str) -> None:
+    """Declare a read-only STRING_ARRAY parameter without default (ParameterSpec
+    covers scalars only); read it with ``string_array_parameter``."""
+    node.declare_parameter(name, Parameter.Type.STRING_ARRAY,
+                           ParameterDescriptor(description=description, read_only=True))
 
 
 def message_class(msgtype: str) -> type:
@@ -75,82 +107,54 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__('recorder')
-        read_only = {'read_only': True}
-        self.declare_parameter('output', '', ParameterDescriptor(
-            description='Bag directory to create; it must not exist. Empty: '
-                        'rosbag2_<date>-<time> in the working directory.', **read_only))
-        self.declare_parameter('storage', 'mcap', ParameterDescriptor(
-            description="Storage plugin: 'mcap' (default) or 'sqlite3'.", **read_only))
-        self.declare_parameter('compression', 'none', ParameterDescriptor(
-            description="'none' or 'zstd' (mcap: per chunk; sqlite3: per message).",
-            **read_only))
-        self.declare_parameter('split_size_bytes', 0, ParameterDescriptor(
-            description='Start a new file at this size [bytes]; 0 = never split by size.',
-            integer_range=[IntegerRange(from_value=0, to_value=2**62, step=0)], **read_only))
-        self.declare_parameter('split_duration_s', 0.0, ParameterDescriptor(
-            description='Start a new file after this much log time [s]; 0 = never.',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)],
-            **read_only))
-        self.declare_parameter('flush_interval_s', 1.0, ParameterDescriptor(
-            description='Longest time data stays in memory before reaching the file [s]; '
-                        'what a SIGKILL can lose.',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)],
-            **read_only))
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description='Topics to record; empty or unset: every /slung/* topic plus '
-                        '/clock and /diagnostics.', **read_only))
-        self.declare_parameter('discovery_period_s', 0.5, ParameterDescriptor(
-            description='How often the graph is polled for new topics [s].',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        values = declare_parameters(self, RECORDER_SPECS)
+        declare_string_array(self, 'topics', 'Topics to record; unset or empty: every '
+                             '/slung/* topic plus /clock and /diagnostics.')
+        install_validation(self, RECORDER_SPECS,
+                           current=lambda: parameter_values(self, RUNTIME_PARAMETERS),
+                           check_consistency=lambda merged: None,
+                           apply=self._apply_runtime_parameters)
 
-        output = self.get_parameter('output').value or str(default_output_path())
+        output = values['output'] or str(default_output_path())
         topics = string_array_parameter(self, 'topics')
         self._wanted: tuple[str, ...] = tuple(topics) if topics else ()
         for name in self._wanted:
             if not name.startswith('/'):
                 raise SlungSimError(f'topics: {name!r} must be an absolute topic name')
         options = BagWriterOptions(
-            storage=self.get_parameter('storage').value,
-            compression=self.get_parameter('compression').value,
-            split_size_bytes=int(self.get_parameter('split_size_bytes').value),
-            split_duration_s=float(self.get_parameter('split_duration_s').value),
-            flush_interval_s=float(self.get_parameter('flush_interval_s').value))
+            storage=values['storage'], compression=values['compression'],
+            split_size_bytes=values['split_size_bytes'],
+            split_duration_s=values['split_duration_s'],
+            flush_interval_s=values['flush_interval_s'])
         refuse_existing(Path(output))
         self.writer: BagWriter | None = BagWriter(output, options)
         self.writer.open()
         try:
-            self._start(output, options)
+            self._start(output, options, values['discovery_period_s'])
         except BaseException:
             self.close()  # what was opened is closed, and stays a readable (empty) bag
             raise
 
-    def _start(self, output: str, options: BagWriterOptions) -> None:
+    def _start(self, output: str, options: BagWriterOptions,
+               discovery_period_s: float) -> None:
         self._raw_subscriptions: dict[str, Any] = {}
         self._refused: set[str] = set()
         self.get_logger().info(
             f'recording to {output} ({options.storage}, compression {options.compression}, '
             f'flush every {options.flush_interval_s} s); topics: '
             f'{list(self._wanted) or "every /slung/* plus /clock, /diagnostics"}')
-        self._discovery_timer = self.create_timer(
-            self.get_parameter('discovery_period_s').value, self._discover)
+        self._discovery_timer = self.create_timer(discovery_period_s, self._discover)
         # Flush from a timer too, so data does not wait in memory while nothing arrives.
         self._flush_timer = self.create_timer(options.flush_interval_s / 2.0,
                                               self.writer.flush_if_due)
         self._discover()
 
-    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        for parameter in parameters:
-            if parameter.name == 'discovery_period_s':
-                value = parameter.value
-                if not isinstance(value, float) or not 0.01 <= value <= 60.0:
-                    return SetParametersResult(
-                        successful=False,
-                        reason=f'discovery_period_s: {value!r} must be in [0.01, 60] s')
-                self._discovery_timer.cancel()
-                self.destroy_timer(self._discovery_timer)
-                self._discovery_timer = self.create_timer(value, self._discover)
-        return SetParametersResult(successful=True)
+    def _apply_runtime_parameters(self, values: dict[str, Any]) -> None:
+        # Only discovery_period_s may change at run time: restart its timer.
+        self._discovery_timer.cancel()
+        self.destroy_timer(self._discovery_timer)
+        self._discovery_timer = self.create_timer(values['discovery_period_s'],
+                                                  self._discover)
 
     def _wants(self, name: str) -> bool:
         return name in self._wanted if self._wanted else is_default_topic(name)

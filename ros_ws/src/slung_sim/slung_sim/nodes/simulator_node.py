@@ -91,11 +91,16 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('real_time_factor', 0.0, minimum=0.0, maximum=1e6,
                   description='lockstep: at most this many times real time; 0 = as fast '
                               'as the loop allows [-].'),
+    ParameterSpec('max_catch_up_steps', 10, minimum=0, maximum=10_000,
+                  description='realtime: after a late tick, up to this many extra steps '
+                              '(with the same held force) so simulation time keeps up '
+                              'with the wall clock; 0 = never catch up [-].'),
     ParameterSpec('autostart', True, read_only=True,
                   description='Start stepping as soon as wall_aero is connected; if '
                               'false, wait for ~/pause with data=false.'),
     ParameterSpec('publish_clock', True, read_only=True,
-                  description='Publish /clock with the simulation time of each step.'),
+                  description='Publish /clock with the simulation time of each step '
+                              '(while it has a subscriber).'),
     ParameterSpec('frame_id', TUNNEL_FRAME_ID, read_only=True,
                   description='frame_id of the published LoadState (the tunnel frame).'),
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
@@ -118,6 +123,8 @@ _STOPPED = (RUN_FINISHED, RUN_WALL_CONTACT, RUN_BLEW_UP)
 
 #: Period of the lockstep watchdog and of the start-up graph check [s].
 _WATCHDOG_PERIOD_S: float = 0.02
+#: Until the first wall force arrives, the first state is re-sent this often [s].
+_FIRST_STATE_RESEND_S: float = 0.1
 
 
 class SimulatorNode(Node):
@@ -134,6 +141,7 @@ class SimulatorNode(Node):
         self._timeout_s: float = options['timeout_s']
         self._timeout_policy: str = options['timeout_policy']
         self._real_time_factor: float = options['real_time_factor']
+        self._max_catch_up_steps: int = options['max_catch_up_steps']
         self._frame_id: str = options['frame_id']
         self._publish_clock: bool = options['publish_clock']
         self._stepper = PendulumStepper(self._config)
@@ -192,6 +200,7 @@ class SimulatorNode(Node):
     def _apply(self, values: dict[str, Any]) -> None:
         self._timeout_s = values['timeout_s']
         self._timeout_policy = values['timeout_policy']
+        self._max_catch_up_steps = values['max_catch_up_steps']
         if values['real_time_factor'] != self._real_time_factor:
             self._real_time_factor = values['real_time_factor']
             self._anchor_pace()
@@ -229,6 +238,8 @@ class SimulatorNode(Node):
         self._force_ages_s: deque[float] = deque(maxlen=10_000)
         self._tick_intervals_s: deque[float] = deque(maxlen=10_000)
         self._last_tick_s: Optional[float] = None
+        self._tick_origin: Optional[tuple[float, int]] = None   # (wall s, step index)
+        self._catch_up_step_count = 0
         self._rate_window: deque[float] = deque(maxlen=2)
         self._run_started_s = 0.0
         self._anchor_pace()
@@ -271,8 +282,11 @@ class SimulatorNode(Node):
             stepper.swing_rate_rad_s, self._centre_distance_m,
             source=LoadState.SOURCE_SIM, frame_id=self._frame_id)
         self._state_publisher.publish(message)
-        if self._clock_publisher is not None:
-            self._clock_publisher.publish(ClockMessage(clock=message.header.stamp))
+        # Only when someone listens: a /clock nobody reads costs the loop 7-20% of its
+        # rate (measured with the simulator and wall_aero alone).
+        clock = self._clock_publisher
+        if clock is not None and clock.get_subscription_count() > 0:
+            clock.publish(ClockMessage(clock=message.header.stamp))
         return message.step_index, stamp_nanoseconds(message.header.stamp)
 
     def _begin_wait(self) -> None:
@@ -300,7 +314,10 @@ class SimulatorNode(Node):
             return
         if self._run_state != RUN_RUNNING:
             return
-        self._first_force_seen = True
+        if not self._first_force_seen:
+            # The loop is closed from here; the run's rate is counted from here.
+            self._first_force_seen = True
+            self._run_started_s = time.monotonic()
         if self._outage_started_s is not None:
             self._report_recovery()
         self._advance(floats)
@@ -335,9 +352,19 @@ class SimulatorNode(Node):
             self._publish_state()
             elapsed = time.monotonic() - self._run_started_s
             self._stop_reason = 'duration reached'
-            self._set_run_state(
-                RUN_FINISHED, f'{self._stepper.step_index} steps in {elapsed:.3f} s '
-                f'({self._stepper.step_index / max(elapsed, 1e-9):.0f} steps/s)')
+            summary = (f'{self._stepper.step_index} steps in {elapsed:.3f} s '
+                       f'({self._stepper.step_index / max(elapsed, 1e-9):.0f} steps/s)')
+            if self._mode == 'realtime':
+                stats = realtime_statistics(
+                    np.asarray(self._tick_intervals_s), np.asarray(self._force_ages_steps),
+                    np.asarray(self._force_ages_s), self._config.dt_s)
+                summary += (f'; tick rate {stats["tick_rate_hz"]:.2f} Hz, jitter p50 '
+                            f'{stats["jitter_p50_s"] * 1e3:.3f} ms, p99 '
+                            f'{stats["jitter_p99_s"] * 1e3:.3f} ms, max '
+                            f'{stats["jitter_max_s"] * 1e3:.3f} ms; force age mean '
+                            f'{stats["force_age_steps_mean"]:.3f} steps, max '
+                            f'{stats["force_age_s_max"] * 1e3:.3f} ms')
+            self._set_run_state(RUN_FINISHED, summary)
             return False
         return True
 
@@ -371,12 +398,14 @@ class SimulatorNode(Node):
         if self._run_state != RUN_RUNNING or self._awaited is None:
             return
         now_s = time.monotonic()
-        if now_s - self._sent_at_s < self._timeout_s:
-            return
         if not self._first_force_seen:
-            # The first state can be lost while discovery settles: re-send quietly.
-            self._resend_count += 1
-            self._begin_wait()
+            # The first state can be lost while discovery settles: re-send it quietly
+            # and soon (wall_aero answers a repeated state the same way).
+            if now_s - self._sent_at_s >= min(self._timeout_s, _FIRST_STATE_RESEND_S):
+                self._resend_count += 1
+                self._begin_wait()
+            return
+        if now_s - self._sent_at_s < self._timeout_s:
             return
         stepper = self._stepper
         if self._outage_started_s is None:
@@ -408,6 +437,7 @@ class SimulatorNode(Node):
                 and message.step_index == self._awaited[0]:
             # The first state's force: from here the wall clock drives the loop.
             self._first_force_seen = True
+            self._run_started_s = received_s
             self._awaited = None
             if self._run_state == RUN_RUNNING:
                 self._last_tick_s = None
@@ -419,14 +449,25 @@ class SimulatorNode(Node):
         now_s = time.monotonic()
         if self._last_tick_s is not None:
             self._tick_intervals_s.append(now_s - self._last_tick_s)
+        else:
+            self._tick_origin = (now_s, self._stepper.step_index)
         self._last_tick_s = now_s
-        force_n, stiffness_n_per_m, force_step, received_s = self._last_force
-        self._force_ages_steps.append(self._stepper.step_index - force_step)
-        self._force_ages_s.append(now_s - received_s)
-        if not self._integrate((force_n, stiffness_n_per_m)):
-            self._tick_timer.cancel()
-            return
-        self._publish_state()
+        # Steps due by now since the loop (re)started; a late tick (the machine was
+        # busy, the timer skipped a period) takes the missed steps at once, with the
+        # force it holds, so simulation time keeps up with the wall clock.
+        origin_s, origin_step = self._tick_origin
+        due = int((now_s - origin_s) / self._config.dt_s) + 1 \
+            - (self._stepper.step_index - origin_step)
+        steps = max(1, min(due, 1 + self._max_catch_up_steps))
+        self._catch_up_step_count += steps - 1
+        for _ in range(steps):
+            force_n, stiffness_n_per_m, force_step, received_s = self._last_force
+            self._force_ages_steps.append(self._stepper.step_index - force_step)
+            self._force_ages_s.append(now_s - received_s)
+            if not self._integrate((force_n, stiffness_n_per_m)):
+                self._tick_timer.cancel()
+                return
+            self._publish_state()
 
     # -- services ----------------------------------------------------------------------
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response,
@@ -507,6 +548,7 @@ class SimulatorNode(Node):
             'swing_angle_rad': stepper.swing_angle_rad,
             'timeouts': self._timeout_count, 'resends': self._resend_count,
             'held_steps': self._held_step_count,
+            'catch_up_steps': self._catch_up_step_count,
             'nan_forces_rejected': self._nan_force_count,
             'stale_forces_ignored': self._stale_force_count,
             'waiting_for_force': self._outage_started_s is not None,

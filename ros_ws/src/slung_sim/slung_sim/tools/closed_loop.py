@@ -161,6 +161,7 @@ class Graph:
         self.run_dir = run_dir
         self.env = env
         self.processes: list[NodeProcess] = []
+        self.on_start: Optional[Callable[[NodeProcess], None]] = None
         self.context = None
         self.node = None
         self.executor = None
@@ -175,6 +176,8 @@ class Graph:
                                      stdin=subprocess.DEVNULL, start_new_session=True)
         process = NodeProcess(executable, popen, log_path)
         self.processes.append(process)
+        if self.on_start is not None:
+            self.on_start(process)
         return process
 
     def open_node(self, domain_id: int):
@@ -277,6 +280,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'ROS_DOMAIN_ID={domain_id}' + (' (private)' if lease else ' (yours)'))
 
     graph = Graph(run_dir, env)
+    graph.on_start = lambda p: say(f'started {p.name} (pid {p.popen.pid}), log {p.log_path}')
     report = RunReport()
     try:
         node = graph.open_node(domain_id)

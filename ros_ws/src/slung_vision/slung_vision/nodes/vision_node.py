@@ -1,0 +1,388 @@
+"""The vision node: swing angles tracked from a recorded tunnel video, into the graph.
+
+It only wires the pure modules to ROS: :class:`~slung_vision.session.TrackingSession`
+reads and analyses the video (the same code as ``slung-track``), and this node
+
+- declares every parameter of :mod:`slung_vision.params` (node, track and drag
+  scopes) with a ParameterDescriptor (unit, range, read-only for structural ones);
+  thresholds and gates may change while it runs, checked by the tracker's own
+  configuration and rejected with its reason;
+- publishes, per frame, ``TrackedAngle`` on /slung/tracked_angle (camera frame) and,
+  for an axial camera, ``LoadState`` on /slung/load_state (source VISION, tunnel
+  frame; the rate by central differences, one frame later; NaN when lost) so wall_aero
+  and the monitor take it as they take the simulator's;
+- for a side camera with ``mass_kg``, ``freestream_speed_m_s`` and
+  ``reference_area_m2`` set, publishes ``DragEstimate`` on /slung/drag_estimate every
+  half window of video time and at the end;
+- optionally publishes the annotated frame as ``sensor_msgs/Image`` (bgr8) on
+  /slung/camera/image.
+
+Stamps are the video's own frame times plus ``start_time_s``. Playback is real time
+(times ``playback_speed``) or, with ``realtime: false``, as fast as possible. With
+``wait_for_subscribers: N`` it waits until N subscriptions match before the first
+frame. At the end of the video it logs a summary and, with ``exit_when_done``, exits
+with status 0. A missing, corrupt or empty video, or a rejected parameter, stops it at
+start with one ``[ERROR]`` line and status 2.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Iterator, Optional
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import Image
+
+from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
+from slung_sim import qos
+from slung_sim.errors import SlungSimError
+from slung_sim.nodes.conversions import load_state_message, stamp_from_seconds
+from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters, install_validation,
+                                        parameter_values)
+from slung_sim.nodes.runner import node_main
+
+from slung_vision import params as vision_params
+from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
+from slung_vision.errors import SlungVisionError
+from slung_vision.session import SwingRates, SwingState, TrackingSession
+from slung_vision.tracking import FrameMeasurement, annotate
+from slung_vision.video import Frame
+
+#: Annotated frames, when publish_image is set.
+IMAGE_TOPIC: str = '/slung/camera/image'
+#: Images are large: the state profile (reliable, volatile) with a short history, so a
+#: slow viewer holds 10 frames, not a thousand.
+IMAGE_QOS: QoSProfile = QoSProfile(reliability=qos.STATE_QOS.reliability,
+                                   history=qos.STATE_QOS.history, depth=10,
+                                   durability=qos.STATE_QOS.durability)
+
+#: Frames processed per timer callback when playing as fast as possible, so parameter
+#: services still get their turn.
+FAST_BATCH_S: float = 0.02
+
+
+@dataclass(frozen=True)
+class VisionParameterSpec(ParameterSpec):
+    """A slung_sim ParameterSpec whose value check is slung_vision's own (NaN pivot, arrays)."""
+
+    def check(self, value: Any) -> Optional[str]:
+        try:
+            vision_params.check_value(self.name, _plain(value, self.default))
+        except SlungVisionError as error:
+            return str(error)
+        return None
+
+
+def _plain(value: Any, default: Any) -> Any:
+    """A ROS parameter value as slung_vision.params takes it (arrays as int tuples)."""
+    if isinstance(default, list):
+        return tuple(int(v) for v in value)
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def _specs() -> list[VisionParameterSpec]:
+    specs = []
+    for spec in vision_params.PARAMETERS:
+        default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+        specs.append(VisionParameterSpec(
+            name=spec.name, default=default, description=spec.description,
+            read_only=spec.read_only, minimum=spec.low, maximum=spec.high,
+            choices=spec.choices))
+    return specs
+
+
+class MessagePublisher:
+    """Builds and publishes the node's messages from the pure results.
+
+    Parameters
+    ----------
+    node : Node
+        Owner of the publishers.
+    camera_frame_id, tunnel_frame_id : str
+        frame_id of TrackedAngle/Image and of LoadState.
+    centre_distance_m : float
+        Pivot to load centre for LoadState positions; NaN leaves them NaN.
+    load_state : bool
+        Publish LoadState (an axial camera sees the swing; a side camera does not).
+    publish_image : bool
+        Publish the annotated frames.
+    drag_window : DragWindow or None
+        Running drag estimate (side view), published every half window.
+    """
+
+    def __init__(self, node: Node, camera_frame_id: str = 'camera_optical',
+                 tunnel_frame_id: str = 'tunnel', centre_distance_m: float = math.nan,
+                 load_state: bool = True, publish_image: bool = False,
+                 drag_window: Optional[DragWindow] = None) -> None:
+        self.node = node
+        self.camera_frame_id = camera_frame_id
+        self.tunnel_frame_id = tunnel_frame_id
+        self.centre_distance_m = centre_distance_m
+        self.tracked_publisher = node.create_publisher(TrackedAngle, qos.TRACKED_ANGLE_TOPIC,
+                                                       qos.STATE_QOS)
+        self.state_publisher = node.create_publisher(
+            LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS) if load_state else None
+        self.image_publisher = node.create_publisher(Image, IMAGE_TOPIC, IMAGE_QOS) \
+            if publish_image else None
+        self.drag_window = drag_window
+        self.drag_publisher = node.create_publisher(
+            DragEstimate, qos.DRAG_TOPIC, qos.STATUS_QOS) if drag_window is not None else None
+        self.rates = SwingRates()
+        self._last_drag_s = -math.inf
+        self._own_node = False
+        self.frames = 0
+        self.lost = 0
+
+    @classmethod
+    def standalone(cls, name: str) -> 'MessagePublisher':
+        """A publisher on a node of its own (for the benchmark); :meth:`close` destroys it."""
+        publisher = cls(Node(name))
+        publisher._own_node = True
+        return publisher
+
+    def subscription_count(self) -> int:
+        """Matched subscriptions on TrackedAngle and LoadState together (``wait_for_subscribers``)."""
+        count = self.tracked_publisher.get_subscription_count()
+        if self.state_publisher is not None:
+            count += self.state_publisher.get_subscription_count()
+        return count
+
+    def publish(self, measurement: FrameMeasurement, image: Optional[np.ndarray] = None) -> None:
+        """Publish one frame's messages (LoadState of the frame before: its rate needs this one)."""
+        self.frames += 1
+        self.lost += measurement.lost
+        stamp = stamp_from_seconds(measurement.time_s)
+        message = TrackedAngle()
+        message.header.stamp = stamp
+        message.header.frame_id = self.camera_frame_id
+        message.frame_index = int(measurement.frame_index)
+        message.swing_angle_rad = float(measurement.swing_angle_rad)
+        message.centroid_u_px = float(measurement.centroid_u_px)
+        message.centroid_v_px = float(measurement.centroid_v_px)
+        message.confidence = float(measurement.confidence)
+        message.trailing_angle_rad = float(measurement.trailing_angle_rad)
+        self.tracked_publisher.publish(message)
+        if self.state_publisher is not None:
+            self._publish_state(self.rates.push(measurement.frame_index, measurement.time_s,
+                                                measurement.swing_angle_rad))
+        if self.image_publisher is not None and image is not None:
+            self.image_publisher.publish(self._image_message(image, stamp))
+        if self.drag_window is not None:
+            self.drag_window.add(measurement.time_s, measurement.trailing_angle_rad)
+            if measurement.time_s - self._last_drag_s >= 0.5 * self.drag_window.window_s:
+                self._publish_drag(measurement.time_s)
+
+    def finish(self, time_s: float) -> Optional[DragResult]:
+        """Publish the last LoadState and the final drag estimate; return the latter."""
+        if self.state_publisher is not None:
+            self._publish_state(self.rates.flush())
+        if self.drag_window is not None:
+            return self._publish_drag(time_s)
+        return None
+
+    def close(self) -> None:
+        """Destroy the node if it is this publisher's own."""
+        if self._own_node:
+            self.node.destroy_node()
+
+    def _publish_state(self, state: Optional[SwingState]) -> None:
+        if state is None:
+            return
+        self.state_publisher.publish(load_state_message(
+            state.frame_index, state.time_s, state.swing_angle_rad, state.swing_rate_rad_s,
+            self.centre_distance_m, source=LoadState.SOURCE_VISION,
+            frame_id=self.tunnel_frame_id))
+
+    def _image_message(self, image: np.ndarray, stamp) -> Image:
+        message = Image()
+        message.header.stamp = stamp
+        message.header.frame_id = self.camera_frame_id
+        message.height, message.width = int(image.shape[0]), int(image.shape[1])
+        message.encoding = 'bgr8'
+        message.is_bigendian = 0
+        message.step = int(image.shape[1] * 3)
+        message.data = image.tobytes()
+        return message
+
+    def _publish_drag(self, time_s: float) -> Optional[DragResult]:
+        try:
+            result = self.drag_window.estimate()
+        except SlungVisionError as error:
+            # A mean trailing angle out of range (e.g. negative): say so, publish NaN.
+            self.node.get_logger().warning(f'drag estimate: {error}', throttle_duration_sec=5.0)
+            mass, q, area, _ = self.drag_window.constants
+            result = DragResult(math.nan, math.nan, q, area, mass, math.nan, 0)
+        if result is None:
+            return None
+        self._last_drag_s = time_s
+        message = DragEstimate()
+        message.header.stamp = stamp_from_seconds(time_s)
+        message.header.frame_id = self.camera_frame_id
+        message.trailing_angle_rad = result.trailing_angle_rad
+        message.trailing_angle_std_rad = result.trailing_angle_std_rad
+        message.dynamic_pressure_pa = result.dynamic_pressure_pa
+        message.reference_area_m2 = result.reference_area_m2
+        message.mass_kg = result.mass_kg
+        message.drag_coefficient = result.drag_coefficient
+        message.sample_count = result.sample_count
+        self.drag_publisher.publish(message)
+        return result
+
+
+class VisionNode(Node):
+    """The vision node; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__('vision')
+        self._specs = _specs()
+        raw = declare_parameters(self, self._specs)
+        self._values = {spec.name: _plain(raw[spec.name], spec.default) for spec in self._specs}
+        values = self._values
+        if not values['video_path']:
+            raise SlungSimError('vision: rejected parameters: video_path is empty; give the '
+                                'recorded video (.avi, .mp4 or .mkv)')
+        try:
+            self._session = TrackingSession(values['video_path'], values)
+            drag_window = self._drag_window(values)
+        except SlungVisionError as error:
+            raise SlungSimError(f'vision: {error}') from None
+        config = self._session.config
+        if self._session.pivot_fit is not None:
+            fit = self._session.pivot_fit
+            self.get_logger().info(
+                f'pivot calibrated at ({fit.pivot_u_px:.2f}, {fit.pivot_v_px:.2f}) px, radius '
+                f'{fit.radius_px:.2f} px, residual {fit.residual_rms_px:.3f} px over '
+                f'{fit.arc_deg:.1f} deg')
+        centre = values['centre_distance_m']
+        self._publisher = MessagePublisher(
+            self, values['camera_frame_id'], values['tunnel_frame_id'],
+            centre if centre > 0.0 else math.nan, load_state=config.camera_view == 'axial',
+            publish_image=values['publish_image'], drag_window=drag_window)
+        install_validation(self, self._specs, current=self._current_values,
+                           check_consistency=self._check, apply=self._apply)
+        self._frames: Iterator[Frame] = self._session.frames(prefetch=8)
+        self._pending: Optional[Frame] = None
+        self._last_time_s = 0.0
+        self._started_wall_s: Optional[float] = None
+        self._first_media_s = 0.0
+        self._done = False
+        info = self._session.info
+        self.get_logger().info(
+            f'tracking {info.path} ({info.width_px}x{info.height_px} px, {self._session.fps:g} '
+            f'fps, {info.fourcc}) with {type(config.detection).__name__}, '
+            f'{"real time x" + format(values["playback_speed"], "g") if values["realtime"] else "as fast as possible"}')
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        period = 0.25 / (self._session.fps * values['playback_speed']) if values['realtime'] else 0.0
+        self._timer = self.create_timer(max(period, 1e-4) if values['realtime'] else 0.0,
+                                        self._on_timer, clock=steady)
+
+    # -- parameters ------------------------------------------------------------------
+    @staticmethod
+    def _drag_window(values: dict[str, Any]) -> Optional[DragWindow]:
+        if values['camera_view'] != 'side' or values['mass_kg'] <= 0.0:
+            return None
+        if values['freestream_speed_m_s'] <= 0.0 or values['reference_area_m2'] <= 0.0:
+            raise SlungVisionError('a drag estimate (side view, mass_kg > 0) needs '
+                                   'freestream_speed_m_s > 0 and reference_area_m2 > 0')
+        q = dynamic_pressure_pa(values['air_density_kg_m3'], values['freestream_speed_m_s'])
+        return DragWindow(values['drag_window_s'], values['mass_kg'], q,
+                          values['reference_area_m2'], values['gravity_m_s2'])
+
+    def _current_values(self) -> dict[str, Any]:
+        raw = parameter_values(self, [spec.name for spec in self._specs])
+        return {spec.name: _plain(raw[spec.name], spec.default) for spec in self._specs}
+
+    def _new_config(self, values: dict[str, Any]):
+        # The structural settings (pivot, background, template) stay those resolved at start.
+        built = vision_params.tracker_config(values)
+        current = self._session.config
+        detection = built.detection
+        if type(detection) is type(current.detection) and hasattr(detection, 'background_image'):
+            detection = replace(detection, background_image=current.detection.background_image)
+        return replace(built, detection=detection, pivot_u_px=current.pivot_u_px,
+                       pivot_v_px=current.pivot_v_px)
+
+    def _check(self, values: dict[str, Any]) -> Optional[str]:
+        try:
+            config = self._new_config({k: _plain(v, vision_params.SPECS[k].default
+                                                 if k in vision_params.SPECS else v)
+                                       for k, v in values.items()})
+            if type(config.detection) is not type(self._session.config.detection):
+                return 'detector is read-only'
+        except SlungVisionError as error:
+            return str(error)
+        return None
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        config = self._new_config(values)
+        self._session.tracker.reconfigure(config)
+        self._session.config = config
+        self.get_logger().info('tracker thresholds and gates updated')
+
+    # -- playback --------------------------------------------------------------------
+    def _next_frame(self) -> Optional[Frame]:
+        if self._pending is None:
+            self._pending = next(self._frames, None)
+        return self._pending
+
+    def _process(self, frame: Frame) -> None:
+        self._pending = None
+        measurement = self._session.process(frame)
+        image = annotate(frame.image, measurement, self._session.config) \
+            if self._publisher.image_publisher is not None else None
+        self._publisher.publish(measurement, image)
+        self._last_time_s = frame.time_s
+
+    def _on_timer(self) -> None:
+        if self._done:
+            return
+        wanted = self._values['wait_for_subscribers']
+        if self._started_wall_s is None:
+            if self._publisher.subscription_count() < wanted:
+                return
+            self._started_wall_s = time.monotonic()
+            first = self._next_frame()
+            self._first_media_s = first.time_s if first is not None else 0.0
+        if self._values['realtime']:
+            due_s = self._first_media_s + (time.monotonic() - self._started_wall_s) \
+                * self._values['playback_speed']
+            frame = self._next_frame()
+            while frame is not None and frame.time_s <= due_s:
+                self._process(frame)
+                frame = self._next_frame()
+        else:
+            deadline = time.monotonic() + FAST_BATCH_S
+            frame = self._next_frame()
+            while frame is not None:
+                self._process(frame)
+                if time.monotonic() > deadline:
+                    break
+                frame = self._next_frame()
+        if self._next_frame() is None:
+            self._finish()
+
+    def _finish(self) -> None:
+        self._done = True
+        self._timer.cancel()
+        result = self._publisher.finish(self._last_time_s)
+        self._session.close()
+        elapsed = time.monotonic() - (self._started_wall_s or time.monotonic())
+        frames, lost = self._publisher.frames, self._publisher.lost
+        rate = frames / elapsed if elapsed > 0.0 else math.inf
+        line = f'done: {frames} frames, {lost} lost, {rate:.0f} frames/s'
+        if result is not None:
+            line += (f'; drag coefficient {result.drag_coefficient:.4g} from trailing angle '
+                     f'{math.degrees(result.trailing_angle_rad):.3f} deg over '
+                     f'{result.sample_count} frames')
+        self.get_logger().info(line)
+        if self._values['exit_when_done']:
+            self.context.shutdown()   # let the spin end: exit status 0
+
+
+main = node_main(VisionNode)
