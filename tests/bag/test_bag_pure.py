@@ -57,6 +57,25 @@ def test_round_trip_keeps_bytes_and_field_values(tmp_path, storage, compression)
     assert set(arrays['header.frame_id']) == {'tunnel'}
 
 
+@pytest.mark.parametrize('compression', ['none', 'zstd'])
+def test_mcap_ros2_support_decodes_every_split_file(tmp_path, compression):
+    # An independent reader (mcap-ros2-support) on the files alone, without
+    # metadata.yaml: each split is a complete mcap with its schemas.
+    from mcap_ros2.reader import read_ros2_messages
+
+    write_stream(tmp_path / 'bag', 600, options=BagWriterOptions(
+        compression=compression, split_duration_s=0.25))
+    files = sorted((tmp_path / 'bag').glob('*.mcap'), key=lambda p: int(p.stem.split('_')[-1]))
+    assert len(files) == 3
+    decoded = [m.ros_msg for f in files for m in read_ros2_messages(str(f))]
+    expected = expected_columns(600)
+    np.testing.assert_array_equal([m.step_index for m in decoded], expected['step_index'])
+    np.testing.assert_array_equal([m.swing_angle_rad for m in decoded],
+                                  expected['swing_angle_rad'])
+    np.testing.assert_array_equal([m.centre_position_m.y for m in decoded],
+                                  expected['centre_position_m.y'])
+
+
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_split_by_duration_makes_one_file_per_interval(tmp_path, storage):
     # 1000 messages 1 ms apart span 0.999 s; 0.25 s splits give files starting at

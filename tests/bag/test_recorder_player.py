@@ -295,3 +295,23 @@ def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
                  for row in replayed]
     assert normalise == [tuple('nan' if isinstance(v, float) and np.isnan(v) else v
                                for v in row) for row in expected]
+
+
+def test_looping_playback_repeats_the_window_until_stopped(ros_graph, tmp_path):
+    original = tmp_path / 'original'
+    _write_timed_bag(original, 50)
+    with BagReader(original) as bag:
+        sent = [m.data for m in bag.messages()]
+    from slung_interfaces.msg import LoadState
+    from slung_sim.qos import STATE_QOS
+
+    received = ros_graph.probe.subscribe('/slung/load_state', LoadState, STATE_QOS, raw=True)
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(original), 'loop': True, 'rate': 4.0,
+        'wait_for_subscribers': ['/slung/load_state']})
+    ros_graph.probe.wait_for_messages('/slung/load_state', count=2 * len(sent) + 10,
+                                      timeout_s=60)
+    assert player.stop(signal.SIGINT) == 0
+    assert player.is_running() is False
+    # Pass after pass, the same messages in the same order.
+    assert received[:2 * len(sent) + 10] == (sent * 3)[:2 * len(sent) + 10]

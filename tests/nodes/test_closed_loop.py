@@ -2,7 +2,6 @@
 graph, reports the alert and a summary, and leaves nothing behind."""
 from __future__ import annotations
 
-import os
 import re
 import signal
 from pathlib import Path

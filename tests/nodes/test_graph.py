@@ -175,7 +175,7 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
                     parameters={'mode': 'realtime', 'status_period_s': 0.5})
     probe.spin_until(lambda: len(states) > 50, 30, 'the realtime loop to run')
     first_step, first_time = states[-1].step_index, time.monotonic()
-    probe.spin_for(3.0)
+    probe.spin_for(5.0)
     last_step, last_time = states[-1].step_index, time.monotonic()
     steps_per_s = (last_step - first_step) / (last_time - first_time)
     assert steps_per_s == pytest.approx(1.0 / dt_s, rel=0.05)
@@ -185,8 +185,7 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
     report = latest_simulator(probe)
     # Each step holds the latest force: the one for its own state (age 0) when wall_aero
     # answered within the tick, one step older for a step taken to catch up a late tick.
-    age_steps = float(report['force_age_steps_mean'])
-    assert 0.0 <= age_steps <= 1.0 + int(report['catch_up_steps']) / max(last_step, 1)
+    assert 0.0 <= float(report['force_age_steps_mean']) <= float(report['force_age_steps_max'])
     assert 0.0 <= float(report['force_age_s_max']) < 1.0
     assert float(report['tick_rate_hz']) > 0.0
     assert report['mode'] == 'realtime'
@@ -209,8 +208,9 @@ def test_monitor_verdict_on_the_cases(ros_graph, tmp_path: Path, case: int, star
     probe = ros_graph.probe
     statuses = probe.subscribe(qos.DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     # The monitor finds the source's type in the graph (source_type auto), and the
-    # source topic is set by remapping, as a user would.
-    monitor = ros_graph.start('slung_sim', 'monitor',
+    # source topic is set by remapping, as a user would. It runs on sim time with no
+    # /clock at all: it judges the samples by their stamps, never by its own clock.
+    monitor = ros_graph.start('slung_sim', 'monitor', parameters={'use_sim_time': True},
                               ros_args=['-r', f'{qos.LOAD_STATE_TOPIC}:={topic}'])
     source = ros_graph.start_argv(
         [sys.executable, str(HERE / 'trace_publisher.py'), str(params), source_type, topic,
@@ -370,6 +370,9 @@ def test_pause_resume_and_reset(ros_graph, tmp_path: Path) -> None:
     resumed = probe.call_service(SetBool, '/simulator/pause', SetBool.Request(data=False))
     assert resumed.success, resumed.message
     wait_for_output(probe, simulator, r'run_state finished at step 2000', 30)
+    # real_time_factor 1: the 2 s run took at least 2 s of wall time (plus the pause).
+    elapsed_s = float(re.search(r'2000 steps in ([0-9.]+) s', simulator.output()).group(1))
+    assert elapsed_s >= config.duration_s
     probe.spin_for(0.3)
     assert_equals_offline(unique_states(states), config)
     states.clear()

@@ -1,8 +1,8 @@
 """slung-render, slung-track and the parameter files, end to end on small videos."""
 from __future__ import annotations
 
-import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +15,7 @@ from slung_vision.errors import SlungVisionError
 from slung_vision.render import read_truth_csv
 from slung_vision.session import read_measurements_csv
 from slung_vision.tools import render_cli, track_cli
+from slung_vision.video import probe_video
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_vision' / 'config'
 
@@ -66,7 +67,6 @@ def test_track_default_output_and_calibration_and_annotation(tmp_path, capsys) -
     error = np.degrees(table['swing_angle_rad'] - truth['swing_angle_rad'])
     assert np.sqrt(np.mean(error ** 2)) < 0.3
     assert 'calibrated' in capsys.readouterr().out
-    from slung_vision.video import probe_video
     assert probe_video(annotated).frame_count == truth['frame_index'].size
 
 
@@ -180,7 +180,6 @@ def test_track_errors_are_one_line_and_status_2(tmp_path, capsys, argv, message)
     assert track_cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith('error: ') and '\n' not in err and 'Traceback' not in err
-    import re
     assert re.search(message, err), err
 
 

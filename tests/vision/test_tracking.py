@@ -103,7 +103,7 @@ def test_a_distractor_is_never_taken_for_the_load(workdir, swing) -> None:
     assert np.count_nonzero(near) > 0
     # Honest: every angle given is right; frames are lost only where the distractor
     # touches the load.
-    assert np.max(np.abs(run.angle_error_deg[run.tracked])) < 1.0
+    assert np.max(np.abs(run.angle_error_deg[run.tracked])) < 0.3
     assert np.all(run.tracked[~near])
     assert run.rms_error_deg() < 0.3
 

@@ -5,6 +5,7 @@ Videos: 320x240 px, 30 fps, FFV1 in .mkv (lossless), rendered in tmp_path with t
 from __future__ import annotations
 
 import math
+import re
 import signal
 
 import numpy as np
@@ -224,5 +225,4 @@ def test_bad_input_stops_the_node_with_one_line(ros_graph, tmp_path, make, messa
     assert 'Traceback' not in output
     errors = [line for line in output.splitlines() if line.startswith('[ERROR]')]
     assert len(errors) == 1
-    import re
     assert re.search(message, errors[0]), output

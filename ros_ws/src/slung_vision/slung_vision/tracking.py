@@ -30,9 +30,10 @@ Method
 
 Confidence
 ----------
-The product of four factors in [0, 1]: area consistency, rectangularity consistency,
-contrast above ``min_contrast`` and radius consistency (1 when a factor has no
-reference yet). A frame whose confidence is below ``min_confidence`` is lost.
+The product of five factors in [0, 1]: area consistency, rectangularity consistency,
+contrast above ``min_contrast``, radius consistency (1 when a factor has no reference
+yet) and isolation (how little of the ring around the blob, sling aside, is covered
+like the load). A frame whose confidence is below ``min_confidence`` is lost.
 """
 from __future__ import annotations
 
@@ -342,6 +343,12 @@ class _Blob:
     rectangularity: float
     contrast: float
     scale: int = 1
+    isolation: float = 1.0
+
+
+#: Fraction of the ring around a blob covered like the load at which the blob counts
+#: as not isolated at all (confidence factor 0) [-].
+_RING_TOUCH_FRACTION: float = 0.1
 
 
 class _SignalDetector:
@@ -355,7 +362,7 @@ class _SignalDetector:
     min_contrast = 1.0
 
     def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
-        """Mask (uint8 0/255) of a window at (x0, y0), given shrunk by ``scale``."""
+        """Mask (uint8 0/255) of a window at (x0, y0), given as every ``scale``-th pixel."""
         raise NotImplementedError
 
     def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
@@ -448,7 +455,8 @@ class _BackgroundDetector(_SignalDetector):
         height, width = bgr.shape[:2]
         background = self._background(x0, y0, width * scale, height * scale)
         if scale > 1:
-            background = cv2.resize(background, (width, height), interpolation=cv2.INTER_AREA)
+            offset = scale // 2
+            background = np.ascontiguousarray(background[offset::scale, offset::scale])
         difference = cv2.absdiff(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), background)
         _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
         return mask
@@ -678,10 +686,12 @@ class FrameTracker:
         y1 = y0 + (y1 - y0) // scale * scale
         if x1 - x0 < 4 * scale or y1 - y0 < 4 * scale:
             return None, 0.0
-        bgr = image[y0:y1, x0:x1]
-        if scale > 1:
-            bgr = cv2.resize(bgr, ((x1 - x0) // scale, (y1 - y0) // scale),
-                             interpolation=cv2.INTER_AREA)
+        # Every scale-th pixel (at the centre of its block): this grid only tells the
+        # blobs apart; the measurement is at full size. Sampling is 4x cheaper than
+        # area averaging and the load's contrast does not need the averaging.
+        offset = scale // 2
+        bgr = np.ascontiguousarray(image[y0 + offset:y1:scale, x0 + offset:x1:scale]) \
+            if scale > 1 else image[y0:y1, x0:x1]
         mask = self._detector.coarse_mask(bgr, x0, y0, scale)
         opening = self._kernel('open', scale)
         if opening is not None:
@@ -762,13 +772,22 @@ class FrameTracker:
             # joins one side of the box only, so it would pull the centroid toward the pivot.
             region &= 1 - removed
         weights = coverage * region
+        # Isolation: something as dark (bright, coloured) as the load on the ring around
+        # it, beyond the sling's crossing, may also reach into the region and bias the
+        # centroid (a hand closing in): it lowers the confidence.
+        ring = (masks & 2) > 0
+        if removed is not None:
+            ring &= removed == 0
+        ring_count = int(np.count_nonzero(ring))
+        touched = float(np.count_nonzero(coverage[ring] > 0.5)) / ring_count if ring_count else 0.0
+        isolation = max(0.0, 1.0 - touched / _RING_TOUCH_FRACTION)
         moments = cv2.moments(weights)
         if moments['m00'] <= 0.0:
             return None
         return _Blob(u_px=fx0 + moments['m10'] / moments['m00'],
                      v_px=fy0 + moments['m01'] / moments['m00'],
                      area_px=float(moments['m00']), rectangularity=rectangularity,
-                     contrast=contrast, scale=scale)
+                     contrast=contrast, scale=scale, isolation=isolation)
 
     def _sling_stub(self, coverage: np.ndarray) -> Optional[np.ndarray]:
         """Mask (0/1, dilated by the anti-aliased fringe) of what an opening at full size
@@ -792,8 +811,9 @@ class FrameTracker:
             or piece_stats[k, cv2.CC_STAT_TOP] + piece_stats[k, cv2.CC_STAT_HEIGHT] == sub_h]
         if not long_pieces:
             return None
-        removed = np.isin(piece_labels, long_pieces).astype(np.uint8)
-        return cv2.dilate(removed, self._kernel('thin', 1))
+        lookup = np.zeros(pieces, np.uint8)
+        lookup[long_pieces] = 1
+        return cv2.dilate(lookup[piece_labels], self._kernel('thin', 1))
 
     def _find_template(self, image: np.ndarray, window: tuple[int, int, int, int]
                        ) -> tuple[Optional[_Blob], float]:
@@ -862,6 +882,7 @@ class FrameTracker:
             factors.append(1.0 - change ** 2)
         factors.append(min(1.0, (blob.contrast - min_contrast) / max(min_contrast, 1e-9)))
         factors.append(self._radius_factor(blob))
+        factors.append(blob.isolation)
         confidence = float(np.prod(np.clip(factors, 0.0, 1.0)))
         if min(factors) <= 0.0:
             return 0.0, math.inf

@@ -31,13 +31,12 @@ from rclpy.node import Node
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
 from slung_sim import qos
-from slung_sim.errors import SlungSimError
 from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING, DetectorConfig,
                                           DivergenceDetector, DivergenceVerdict)
 from slung_sim.nodes.conversions import angle_sample, diagnostic_status
 from slung_sim.nodes.parameters import (ParameterSpec, dataclass_parameter_specs,
                                         declare_parameters, install_validation,
-                                        parameter_values)
+                                        parameter_values, rejection_reason)
 from slung_sim.nodes.runner import node_main
 
 #: Source message types by ``source_type`` name.
@@ -116,11 +115,7 @@ class MonitorNode(Node):
         return {spec.name: values[spec.name] for spec in self._detector_specs}
 
     def _check(self, values: dict[str, Any]) -> Optional[str]:
-        try:
-            DetectorConfig.from_parameters(self._detector_values(values))
-        except SlungSimError as exc:
-            return str(exc)
-        return None
+        return rejection_reason(DetectorConfig.from_parameters, self._detector_values(values))
 
     def _apply(self, values: dict[str, Any]) -> None:
         self._status_period_s = values['status_period_s']

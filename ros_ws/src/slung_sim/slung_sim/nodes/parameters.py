@@ -80,11 +80,18 @@ class ParameterSpec:
                 step=0.0)]
         return descriptor
 
+    def coerce(self, value: Any) -> Any:
+        """``value``, with an int given for a float parameter (YAML ``dt_s: 1``) made
+        the float it means."""
+        if isinstance(self.default, float) and isinstance(value, int) \
+                and not isinstance(value, bool):
+            return float(value)
+        return value
+
     def check(self, value: Any) -> Optional[str]:
         """Why ``value`` is not acceptable for this parameter, or None if it is."""
         expected = type(self.default)
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
+        value = self.coerce(value)
         if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
             return (f'{self.name}={value!r}: expected a {expected.__name__}, '
                     f'got a {type(value).__name__}')
@@ -123,10 +130,7 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, 
             # rclpy checked the override against the descriptor's range or type.
             problems.append(f'{spec.name}: {exc}')
             continue
-        value = parameter.value
-        if isinstance(spec.default, float) and isinstance(value, int) \
-                and not isinstance(value, bool):
-            value = float(value)
+        value = spec.coerce(parameter.value)
         problem = spec.check(value)
         if problem is not None:
             problems.append(problem)
@@ -164,10 +168,7 @@ def install_validation(node: Node, specs: Sequence[ParameterSpec],
             spec = by_name.get(parameter.name)
             if spec is None:
                 continue
-            value = parameter.value
-            if isinstance(spec.default, float) and isinstance(value, int) \
-                    and not isinstance(value, bool):
-                value = float(value)
+            value = spec.coerce(parameter.value)
             problem = spec.check(value)
             if problem is not None:
                 reasons.append(problem)
@@ -186,6 +187,17 @@ def install_validation(node: Node, specs: Sequence[ParameterSpec],
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+
+
+def rejection_reason(build: Callable[[Mapping[str, Any]], Any],
+                     values: Mapping[str, Any]) -> Optional[str]:
+    """Why ``build(values)`` (a pure module's validating constructor, such as
+    ``ExperimentConfig.from_parameters``) refuses ``values``, or None if it accepts them."""
+    try:
+        build(values)
+    except SlungSimError as exc:
+        return str(exc)
+    return None
 
 
 def parameter_values(node: Node, names: Iterable[str]) -> dict[str, Any]:

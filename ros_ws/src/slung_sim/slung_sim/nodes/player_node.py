@@ -191,8 +191,6 @@ class PlayerNode(Node):
         """Sleep until ``item`` is due, ticking /clock meanwhile; False if stopped."""
         target_s = origin_s + item.wall_offset_s
         if self.options.as_fast_as_possible:
-            if self.published_count and self.published_count % 200 == 0:
-                t=time.monotonic(); self._wait_for_acks(); self._ackt = getattr(self,'_ackt',0.0)+time.monotonic()-t
             self._tick_clock(item.log_time_ns, time.monotonic())
             return self.context.ok()
         period_s = 1.0 / self.clock_rate_hz if self.clock_publisher is not None else np.inf
@@ -236,7 +234,7 @@ class PlayerNode(Node):
     def report(self) -> str:
         """One line: messages played and the timing error percentiles."""
         elapsed_s = time.monotonic() - self._origin_s if self._origin_s is not None else 0.0
-        line = f'played {self.published_count} messages in {elapsed_s:.3f} s ack {getattr(self,"_ackt",0)}'
+        line = f'played {self.published_count} messages in {elapsed_s:.3f} s'
         if self.timing_errors_s:
             errors_ms = np.asarray(self.timing_errors_s) * 1e3
             p50, p99 = np.percentile(errors_ms, [50.0, 99.0])

@@ -64,13 +64,13 @@ from std_srvs.srv import SetBool, Trigger
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim import qos
-from slung_sim.errors import SlungSimError
 from slung_sim.nodes.conversions import (TUNNEL_FRAME_ID, diagnostic_status,
                                          load_state_message, stamp_nanoseconds,
                                          wall_force_floats)
 from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
                                         declare_physics_parameters, install_validation,
-                                        parameter_values, physics_parameter_specs)
+                                        parameter_values, physics_parameter_specs,
+                                        rejection_reason)
 from slung_sim.nodes.runner import node_main
 from slung_sim.physics import presets
 from slung_sim.physics.integrate import PendulumStepper, StepStatus
@@ -91,7 +91,7 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('real_time_factor', 0.0, minimum=0.0, maximum=1e6,
                   description='lockstep: at most this many times real time; 0 = as fast '
                               'as the loop allows [-].'),
-    ParameterSpec('max_catch_up_steps', 10, minimum=0, maximum=10_000,
+    ParameterSpec('max_catch_up_steps', 50, minimum=0, maximum=10_000,
                   description='realtime: after a late tick, up to this many extra steps '
                               '(with the same held force) so simulation time keeps up '
                               'with the wall clock; 0 = never catch up [-].'),
@@ -190,12 +190,8 @@ class SimulatorNode(Node):
                                        *(spec.name for spec in SIMULATOR_SPECS)])
 
     def _check(self, values: dict[str, Any]) -> Optional[str]:
-        try:
-            presets.ExperimentConfig.from_parameters(
-                {name: values[name] for name in self._physics_names})
-        except SlungSimError as exc:
-            return str(exc)
-        return None
+        return rejection_reason(presets.ExperimentConfig.from_parameters,
+                                {name: values[name] for name in self._physics_names})
 
     def _apply(self, values: dict[str, Any]) -> None:
         self._timeout_s = values['timeout_s']

@@ -38,7 +38,7 @@ def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
              label=f'b: {comparison.b_name} (shifted by {comparison.lag_s * 1e3:.1f} ms)',
              linewidth=1.2)
     top.set_ylabel(ylabel)
-    top.legend(loc='upper right', fontsize='small')
+    top.legend(loc='best', fontsize='small')
     top.set_title(
         f'RMS error {comparison.rms_error:.4g}, max {comparison.max_error:.4g}, '
         f'amplitude ratio {comparison.amplitude_ratio:.3f}\n'

@@ -309,12 +309,9 @@ class VisionNode(Node):
                        pivot_v_px=current.pivot_v_px)
 
     def _check(self, values: dict[str, Any]) -> Optional[str]:
+        # The tracker's own configuration checks the thresholds and gates together.
         try:
-            config = self._new_config({k: _plain(v, vision_params.SPECS[k].default
-                                                 if k in vision_params.SPECS else v)
-                                       for k, v in values.items()})
-            if type(config.detection) is not type(self._session.config.detection):
-                return 'detector is read-only'
+            self._new_config(values)
         except SlungVisionError as error:
             return str(error)
         return None

@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
 
 from slung_vision.cli_support import OneLineParser, run_cli
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (RenderEffects, SceneGeometry, read_trace_csv, render_video,
+from slung_vision.render import (RenderEffects, read_trace_csv, render_video,
                                  scene_geometry_for)
 
 #: Box and sling of the renderer when neither a case nor sizes are given: the
