@@ -111,13 +111,18 @@ def test_lockstep_case4_equals_the_offline_computation(ros_graph, tmp_path: Path
     start_when_listening(probe, listeners=2)
     wait_for_output(probe, simulator, r'run_state finished at step 5000', 120)
     probe.wait_for_messages(qos.LOAD_STATE_TOPIC, config.step_count + 1, timeout_s=30)
-    assert len(states) == config.step_count + 1, 'no state is sent twice in a clean run'
-    assert_equals_offline(states, config)
-    # /clock carries the simulation time of the steps.
-    probe.spin_until(lambda: len(clock_box) > 100, 10, '/clock')
+    unique = unique_states(states)
+    assert_equals_offline(unique, config)
+    # A state is only sent twice when its force was late: at most the first one, while
+    # discovery settles, and then the simulator counts it.
+    probe.spin_until(lambda: latest_simulator(probe).get('run_state') == 'finished', 10,
+                     'the final diagnostics')
+    assert len(states) - len(unique) == int(latest_simulator(probe)['resends'])
+    # /clock carries the simulation time of the steps, up to the last one.
+    probe.wait_for_messages('/clock', 1, timeout_s=10, predicate=lambda c: abs(
+        seconds_from_stamp(c.clock) - config.duration_s) <= 1e-9)
     clock_times = np.array([seconds_from_stamp(c.clock) for c in clock_box])
-    assert np.all(np.diff(clock_times) > 0)
-    assert clock_times[-1] == pytest.approx(config.duration_s, abs=1e-9)
+    assert clock_times.size > 100 and np.all(np.diff(clock_times) > 0)
 
 
 def test_wall_aero_restart_mid_run_times_out_then_carries_on_exactly(

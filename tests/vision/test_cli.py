@@ -152,7 +152,6 @@ def test_render_needs_one_trace_source(tmp_path, capsys) -> None:
 
 
 def test_render_case_from_the_simulation(tmp_path, capsys) -> None:
-    pytest.importorskip('slung_sim.physics.cases')
     video = tmp_path / 'case1.mkv'
     assert render_cli.main([str(video), '--case', '1', '--duration-s', '2', '--width', '320',
                             '--height', '240']) == 0

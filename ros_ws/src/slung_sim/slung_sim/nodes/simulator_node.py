@@ -123,8 +123,6 @@ _STOPPED = (RUN_FINISHED, RUN_WALL_CONTACT, RUN_BLEW_UP)
 
 #: Period of the lockstep watchdog and of the start-up graph check [s].
 _WATCHDOG_PERIOD_S: float = 0.02
-#: Until the first wall force arrives, the first state is re-sent this often [s].
-_FIRST_STATE_RESEND_S: float = 0.1
 
 
 class SimulatorNode(Node):
@@ -396,8 +394,8 @@ class SimulatorNode(Node):
         now_s = time.monotonic()
         if not self._first_force_seen:
             # The first state can be lost while discovery settles: re-send it quietly
-            # and soon (wall_aero answers a repeated state the same way).
-            if now_s - self._sent_at_s >= min(self._timeout_s, _FIRST_STATE_RESEND_S):
+            # (wall_aero answers a repeated state the same way).
+            if now_s - self._sent_at_s >= self._timeout_s:
                 self._resend_count += 1
                 self._begin_wait()
             return
