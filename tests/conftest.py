@@ -37,6 +37,22 @@ def ros_graph(request, tmp_path: Path) -> Iterator[RosGraph]:
                 print(process.output() if process.log_path.exists() else '(no output)')
 
 
+def pytest_configure(config):
+    """With env.sh sourced (as run-tests.sh and CI do), the ROS tests must not skip.
+
+    The process tests skip themselves when the workspace is not sourced, so that the
+    pure tests run anywhere; a broken build must fail the run instead of skipping them.
+    """
+    if os.environ.get('SLUNG_LAB_ROOT'):
+        try:
+            import slung_interfaces.msg  # noqa: F401
+            import rclpy  # noqa: F401
+        except ImportError as exc:
+            raise pytest.UsageError(
+                f'env.sh is sourced but the workspace does not import ({exc}); '
+                'run ./setup.sh') from exc
+
+
 def pytest_sessionfinish(session, exitstatus):
     """Fail the run if any process the harness started is still alive."""
     alive = leftover_processes()

@@ -23,7 +23,7 @@ from slung_interfaces.msg import DivergenceStatus, DragEstimate, LoadState, Trac
 from slung_sim import qos
 from slung_sim.nodes.conversions import seconds_from_stamp
 from slung_vision.drag import drag_coefficient, dynamic_pressure_pa, trailing_angle_rad
-from slung_vision.nodes.vision_node import IMAGE_QOS, IMAGE_TOPIC
+from slung_sim.qos import IMAGE_QOS, IMAGE_TOPIC
 from slung_vision.render import RenderEffects, read_truth_csv, render_video
 
 from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry

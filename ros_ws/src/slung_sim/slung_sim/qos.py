@@ -29,6 +29,15 @@ STATUS_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+#: Annotated camera images (sensor_msgs/Image): reliable and volatile like the state, but
+#: images are large, so a slow viewer holds 10 frames, not a thousand.
+IMAGE_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 #: /clock: reliable and shallow; only the newest time matters to a listener.
 CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
@@ -43,3 +52,4 @@ WALL_FORCE_TOPIC: str = '/slung/wall_force'
 TRACKED_ANGLE_TOPIC: str = '/slung/tracked_angle'
 DIVERGENCE_TOPIC: str = '/slung/divergence'
 DRAG_TOPIC: str = '/slung/drag_estimate'
+IMAGE_TOPIC: str = '/slung/camera/image'

@@ -17,6 +17,7 @@ from typing import Any, Mapping, Optional
 
 import yaml
 
+from slung_sim.parameter_files import read_parameter_file
 from slung_vision.errors import SlungVisionError
 from slung_vision.tracking import (BackgroundDetection, HsvDetection, ThresholdDetection,
                                    TemplateDetection, TrackerConfig)
@@ -222,27 +223,8 @@ def load_parameter_file(path: str | Path, scopes: tuple[str, ...] = SCOPES) -> d
         Missing file, not YAML, no ``ros__parameters``, unknown name or bad value.
     """
     file_path = Path(path)
-    try:
-        text = file_path.read_text(encoding='utf-8')
-    except OSError as error:
-        raise SlungVisionError(f'parameter file {str(file_path)!r} cannot be read: {error}') from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise SlungVisionError(f'parameter file {str(file_path)!r} is not valid YAML: {error}') from None
-    if not isinstance(document, dict) or not document:
-        raise SlungVisionError(
-            f"parameter file {str(file_path)!r} must map a node name (e.g. '/**') to ros__parameters")
-    values: dict[str, Any] = {}
-    for node, section in document.items():
-        if not isinstance(section, dict) or not isinstance(section.get('ros__parameters'), dict):
-            raise SlungVisionError(
-                f"parameter file {str(file_path)!r}: section {node!r} has no 'ros__parameters'")
-        values.update(section['ros__parameters'])
     allowed = {spec.name for spec in PARAMETERS if spec.scope in scopes}
-    unknown = sorted(set(values) - allowed)
-    if unknown:
-        raise SlungVisionError(f'parameter file {str(file_path)!r}: unknown parameter(s) {unknown}')
+    values = read_parameter_file(file_path, allowed, SlungVisionError)
     try:
         return {name: check_value(name, value) for name, value in values.items()}
     except SlungVisionError as error:

@@ -24,7 +24,10 @@ from typing import Callable, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile
 from rclpy._rclpy_pybind11 import RCLError
 
 from slung_sim.errors import SlungSimError
@@ -85,6 +88,20 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def side_publisher(node: Node, message_type: type, topic: str,
+                   qos_profile: QoSProfile) -> Publisher:
+    """A publisher for a side channel (/clock, /diagnostics) of a node with a hot loop.
+
+    It has none of rclpy's default QoS-event handlers (incompatible QoS or type
+    warnings): each handler is one more waitable that every executor wait builds and
+    checks, measurably slowing a loop of a few hundred microseconds per step. The
+    topics that carry the loop itself keep theirs.
+    """
+    return node.create_publisher(
+        message_type, topic, qos_profile,
+        event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
 
 def node_main(node_factory: Callable[[], Node]) -> Callable[[Optional[Sequence[str]]], None]:

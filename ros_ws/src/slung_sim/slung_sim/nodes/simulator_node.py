@@ -71,7 +71,7 @@ from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
                                         declare_physics_parameters, install_validation,
                                         parameter_values, physics_parameter_specs,
                                         rejection_reason)
-from slung_sim.nodes.runner import node_main
+from slung_sim.nodes.runner import node_main, side_publisher
 from slung_sim.physics import presets
 from slung_sim.physics.integrate import PendulumStepper, StepStatus
 
@@ -152,10 +152,10 @@ class SimulatorNode(Node):
 
         self._state_publisher = self.create_publisher(
             LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS)
-        self._clock_publisher = self.create_publisher(
-            ClockMessage, '/clock', qos.CLOCK_QOS) if self._publish_clock else None
-        self._diagnostics_publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
+        self._clock_publisher = side_publisher(
+            self, ClockMessage, '/clock', qos.CLOCK_QOS) if self._publish_clock else None
+        self._diagnostics_publisher = side_publisher(
+            self, DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         self._force_subscription = self.create_subscription(
             WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.STATE_QOS)
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
@@ -175,8 +175,9 @@ class SimulatorNode(Node):
         if self._mode == 'realtime':
             self._tick_timer = self.create_timer(self._config.dt_s, self._on_tick,
                                                  clock=self._steady, autostart=False)
-        self.create_timer(options['status_period_s'], self._publish_diagnostics,
-                          clock=self._steady)
+        # The status is sent from the watchdog (one timer fewer in every wait).
+        self._status_period_s: float = options['status_period_s']
+        self._last_status_s = -math.inf
         self.get_logger().info(
             f'{self._mode} simulator ready: wall_model={self._config.wall_model}, '
             f'forcing={self._config.forcing}, dt={self._config.dt_s} s, '
@@ -380,6 +381,8 @@ class SimulatorNode(Node):
         self._anchor_pace()
 
     def _on_watchdog(self) -> None:
+        if time.monotonic() - self._last_status_s >= self._status_period_s:
+            self._publish_diagnostics()
         if self._run_state == RUN_WAITING:
             if self._graph_ready():
                 self._set_run_state(RUN_READY, 'wall_aero connected')
@@ -528,6 +531,7 @@ class SimulatorNode(Node):
     def _publish_diagnostics(self) -> None:
         stepper = self._stepper
         now_s = time.monotonic()
+        self._last_status_s = now_s
         self._rate_window.append((now_s, stepper.step_index))
         steps_per_s = math.nan
         if len(self._rate_window) == 2:

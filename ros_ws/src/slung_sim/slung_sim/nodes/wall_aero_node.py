@@ -34,7 +34,7 @@ from slung_sim.nodes.conversions import (diagnostic_status, nan_wall_force_messa
                                          wall_force_message)
 from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
                                         declare_physics_parameters)
-from slung_sim.nodes.runner import node_main
+from slung_sim.nodes.runner import node_main, side_publisher
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
 
@@ -66,8 +66,8 @@ class WallAeroNode(Node):
         self._last_problem = ''
         self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
                                                 qos.STATE_QOS)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics',
-                                                  qos.STATUS_QOS)
+        self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics',
+                                           qos.STATUS_QOS)
         self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
                                  qos.STATE_QOS)
         self.create_timer(options['status_period_s'], self._publish_diagnostics,

@@ -69,6 +69,7 @@ from typing import Any, Dict, Mapping, Union
 import yaml
 
 from slung_sim.errors import SlungSimError
+from slung_sim.parameter_files import read_parameter_file
 from slung_sim.physics import load as load_module
 from slung_sim.physics.walls import default_equivalent_radius_m, parse_wall_model_name
 
@@ -373,7 +374,7 @@ def _validate(v: Dict[str, Any]) -> None:
 
 # -- parameter files -----------------------------------------------------------------
 def load_parameter_file(path: PathLike) -> Dict[str, Any]:
-    """Read a ROS 2 parameter file and return its flat, checked parameters.
+    """Read a ROS 2 parameter file and return its flat parameters.
 
     The ``<node or /**>: ros__parameters:`` wrapper is stripped; when several node
     sections are present they are merged in file order. Only the names of
@@ -384,28 +385,7 @@ def load_parameter_file(path: PathLike) -> Dict[str, Any]:
     SlungSimError
         If the file is missing, is not YAML, lacks the wrapper, or has an unknown name.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise SlungSimError(f"parameter file {str(path)!r} cannot be read: {error}") from error
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise SlungSimError(f"parameter file {str(path)!r} is not valid YAML: {error}") from error
-    if not isinstance(document, dict) or not document:
-        raise SlungSimError(f"parameter file {str(path)!r} must map a node name (e.g. '/**') "
-                            f"to 'ros__parameters'")
-    params: Dict[str, Any] = {}
-    for node, section in document.items():
-        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
-            raise SlungSimError(f"parameter file {str(path)!r}: section {node!r} has no "
-                                f"'ros__parameters' mapping")
-        params.update(section["ros__parameters"])
-    unknown = sorted(set(params) - set(PARAMETER_NAMES))
-    if unknown:
-        raise SlungSimError(f"parameter file {str(path)!r}: unknown parameter(s) {unknown}")
-    return params
+    return read_parameter_file(path, PARAMETER_NAMES, SlungSimError)
 
 
 def format_parameter_file(params: Mapping[str, Any], header: str = "") -> str:

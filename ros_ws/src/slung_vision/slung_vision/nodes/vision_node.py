@@ -34,7 +34,6 @@ from typing import Any, Iterator, Optional
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image
 
 from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
@@ -52,13 +51,6 @@ from slung_vision.session import SwingRates, SwingState, TrackingSession
 from slung_vision.tracking import FrameMeasurement, annotate
 from slung_vision.video import Frame
 
-#: Annotated frames, when publish_image is set.
-IMAGE_TOPIC: str = '/slung/camera/image'
-#: Images are large: the state profile (reliable, volatile) with a short history, so a
-#: slow viewer holds 10 frames, not a thousand.
-IMAGE_QOS: QoSProfile = QoSProfile(reliability=qos.STATE_QOS.reliability,
-                                   history=qos.STATE_QOS.history, depth=10,
-                                   durability=qos.STATE_QOS.durability)
 
 #: Frames processed per timer callback when playing as fast as possible, so parameter
 #: services still get their turn.
@@ -128,7 +120,7 @@ class MessagePublisher:
                                                        qos.STATE_QOS)
         self.state_publisher = node.create_publisher(
             LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS) if load_state else None
-        self.image_publisher = node.create_publisher(Image, IMAGE_TOPIC, IMAGE_QOS) \
+        self.image_publisher = node.create_publisher(Image, qos.IMAGE_TOPIC, qos.IMAGE_QOS) \
             if publish_image else None
         self.drag_window = drag_window
         self.drag_publisher = node.create_publisher(
