@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
@@ -33,6 +34,11 @@ from slung_sim.physics.presets import format_parameter_file, load_preset
 pytestmark = pytest.mark.ros
 
 HERE = Path(__file__).resolve().parent
+
+#: The probe's LoadState history: deep, so that a test process stalled by a busy machine
+#: never loses a state of a 1 kHz stream (DDS keeps receiving while Python is busy).
+PROBE_STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                             history=HistoryPolicy.KEEP_LAST, depth=100_000)
 
 
 def case_file(tmp_path: Path, case: int, **changes) -> tuple[Path, object]:
@@ -103,7 +109,7 @@ def assert_equals_offline(states: list[LoadState], config) -> None:
 def test_lockstep_case4_equals_the_offline_computation(ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=5.0)
     probe = ros_graph.probe
-    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     clock_box = probe.subscribe('/clock', Clock, qos.CLOCK_QOS)
     ros_graph.start('slung_sim', 'wall_aero', params_file=params)
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
@@ -129,7 +135,7 @@ def test_wall_aero_restart_mid_run_times_out_then_carries_on_exactly(
         ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=4.0)
     probe = ros_graph.probe
-    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     first = ros_graph.start('slung_sim', 'wall_aero', params_file=params, name='wall_aero_1')
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=params, parameters={
         'autostart': False, 'real_time_factor': 1.0, 'timeout_s': 0.3,
@@ -153,7 +159,7 @@ def test_wall_aero_restart_mid_run_times_out_then_carries_on_exactly(
 def test_hold_policy_steps_on_with_the_last_force(ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=30.0)
     probe = ros_graph.probe
-    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     wall_aero = ros_graph.start('slung_sim', 'wall_aero', params_file=params)
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=params, parameters={
         'autostart': False, 'timeout_s': 0.05, 'timeout_policy': 'hold',
@@ -174,7 +180,7 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
     dt_s = 0.005
     params, config = case_file(tmp_path, 4, dt_s=dt_s, duration_s=20.0)
     probe = ros_graph.probe
-    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     ros_graph.start('slung_sim', 'wall_aero', params_file=params)
     ros_graph.start('slung_sim', 'simulator', params_file=params,
                     parameters={'mode': 'realtime', 'status_period_s': 0.5})
@@ -298,7 +304,7 @@ def test_wall_aero_answers_any_source_with_the_same_stamp_and_survives_nan(
 def test_simulator_rejects_a_nan_wall_force(ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=0.01)
     probe = ros_graph.probe
-    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     publisher = probe.node.create_publisher(WallForce, qos.WALL_FORCE_TOPIC, qos.STATE_QOS)
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
                                 parameters={'timeout_s': 5.0})
@@ -360,7 +366,7 @@ def test_invalid_parameters_are_rejected_with_their_reasons(ros_graph, tmp_path:
 def test_pause_resume_and_reset(ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=2.0)
     probe = ros_graph.probe
-    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     ros_graph.start('slung_sim', 'wall_aero', params_file=params)
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
                                 parameters={'real_time_factor': 1.0, 'autostart': False})
