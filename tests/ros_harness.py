@@ -14,13 +14,11 @@ Each test that uses the ``ros_graph`` fixture (see conftest.py) gets
 """
 from __future__ import annotations
 
-import fcntl
 import os
 import re
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -36,9 +34,10 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO_ROOT / 'tools'))
 from ros2_run import find_executable  # noqa: E402
 
-#: Domain ids the harness hands out. 0 is left to users' interactive sessions.
-DOMAIN_IDS = range(101, 232)
-LOCK_DIR = Path(tempfile.gettempdir()) / 'slung-lab-domain-locks'
+# The main job and the harness lease domain ids from one pool of lock files, so a test
+# never shares a domain with another test or with a user's slung-closed-loop.
+from slung_sim.tools.closed_loop import DomainLease  # noqa: E402
+
 
 #: Every process the harness ever started in this pytest run, for the final check.
 STARTED_PIDS: list[int] = []
@@ -46,30 +45,6 @@ STARTED_PIDS: list[int] = []
 
 class HarnessTimeout(AssertionError):
     """A wait in the harness ran out of time; the message says what was awaited."""
-
-
-class DomainLease:
-    """Hold one ROS_DOMAIN_ID exclusively across processes until released."""
-
-    def __init__(self) -> None:
-        LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = os.getpid() % len(DOMAIN_IDS)
-        for k in range(len(DOMAIN_IDS)):
-            domain_id = DOMAIN_IDS[(start + k) % len(DOMAIN_IDS)]
-            handle = open(LOCK_DIR / f'{domain_id}.lock', 'w')
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id = domain_id
-            self._handle = handle
-            return
-        raise RuntimeError(f'all ROS domain ids {DOMAIN_IDS} are in use on this machine')
-
-    def release(self) -> None:
-        fcntl.flock(self._handle, fcntl.LOCK_UN)
-        self._handle.close()
 
 
 class RosProcess:

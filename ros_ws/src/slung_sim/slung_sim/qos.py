@@ -2,15 +2,18 @@
 
 Every topic of the graph is recorded or closes a control loop, so every profile is
 RELIABLE: a lost LoadState or WallForce would stall a lockstep simulator, and a lost
-sample would leave a hole in a recording. KEEP_LAST(10) was measured to lose 2.4% of
-messages at 1 kHz, so the streaming history is deep enough to ride out a second of
-a subscriber falling behind at 1 kHz.
+sample would leave a hole in a recording or in the monitor's window. RELIABLE with
+KEEP_LAST(10) was measured to lose 2.4% of messages at 1 kHz: under KEEP_LAST a
+reliable writer never blocks, so a reader that falls behind by more than its depth
+loses the oldest samples. The streaming depth is therefore ten seconds at 1 kHz, which
+rides out a subscriber (monitor, recorder) stalling for seconds during a lockstep run
+at 1-3 kHz, at a cost of a few MB per reader.
 """
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-#: Depth of the streaming history: one second of samples at 1 kHz.
-STREAM_DEPTH: int = 1000
+#: Depth of the streaming history: ten seconds of samples at 1 kHz.
+STREAM_DEPTH: int = 10000
 
 #: LoadState, WallForce, TrackedAngle: reliable, deep history, volatile.
 STATE_QOS = QoSProfile(

@@ -203,7 +203,7 @@ class SimulatorNode(Node):
             {name: values[name] for name in self._physics_names})
         if config != self._config:
             self._config = config
-            self._stepper = stepper_continuing(self._stepper, config)
+            self._stepper = self._stepper.continued(config)
             self._step_count = config.step_count
             self.get_logger().info(
                 f'physics changed at step {self._stepper.step_index}: forcing '
@@ -608,21 +608,6 @@ def realtime_statistics(tick_intervals_s: np.ndarray, force_ages_steps: np.ndarr
         stats['force_age_s_mean'] = float(np.mean(force_ages_s))
         stats['force_age_s_max'] = float(np.max(force_ages_s))
     return stats
-
-
-def stepper_continuing(stepper: PendulumStepper, config: Any) -> PendulumStepper:
-    """A stepper for ``config`` that carries on from ``stepper``'s state.
-
-    For runtime parameter changes (forcing, damping, duration): the new stepper has the
-    new forcing and damper and the old one's step index, angle and rate, so the run
-    goes on from where it was. ``PendulumStepper`` has no public way to set its state,
-    so this copies its three state attributes; it does no physics of its own.
-    """
-    continued = PendulumStepper(config)
-    continued._step_index = stepper.step_index
-    continued._angle = stepper.swing_angle_rad
-    continued._rate = stepper.swing_rate_rad_s
-    return continued
 
 
 main = node_main(SimulatorNode)
