@@ -102,6 +102,29 @@ def test_publishes_tracked_angle_and_load_state_for_every_frame(ros_graph, tmp_p
     assert np.all(np.isnan(rate[~good])) and np.all(np.isnan(y[~good]))
 
 
+def test_a_recorder_started_first_keeps_every_frame(ros_graph, tmp_path) -> None:
+    """The vision node publishes from its first frame without waiting for anyone (its
+    default); a recorder already running must still get every frame, not only those
+    after its next discovery poll."""
+    from slung_sim.bag.reader import read_topic_arrays
+
+    amplitude = math.radians(20.0)
+    t, theta = pendulum_trace(amplitude, 4.5, 4.0)
+    geometry = small_geometry(amplitude)
+    video, truth = render(tmp_path, 'recorded', t, theta, geometry)
+    frames = truth['frame_index'].size
+    bag = tmp_path / 'bag'
+    recorder = ros_graph.start('slung_sim', 'recorder', parameters={'output': str(bag)})
+    recorder.wait_for_output('subscribed to /slung/tracked_angle')
+    vision = start_vision(ros_graph, video, geometry)
+    assert vision.wait_for_exit(60) == 0
+    assert recorder.stop(signal.SIGINT) == 0
+    for topic in (qos.TRACKED_ANGLE_TOPIC, qos.LOAD_STATE_TOPIC):
+        arrays = read_topic_arrays(bag, topic)
+        assert list(arrays['frame_index' if topic == qos.TRACKED_ANGLE_TOPIC
+                           else 'step_index']) == list(range(frames)), topic
+
+
 def test_closed_chain_case4_video_monitor_verdict_equals_the_simulation(ros_graph, tmp_path) -> None:
     from slung_sim.monitor.divergence import detect_over_trace
     from slung_sim.physics.cases import case_config

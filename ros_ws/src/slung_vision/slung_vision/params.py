@@ -152,6 +152,10 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('exit_when_done', True, 'Shut the node down after the last frame.', scope='node'),
     ParamSpec('playback_speed', 1.0, 'Playback speed with realtime: true, times real time [-].',
               scope='node', low=1e-3, high=1e3),
+    ParamSpec('discovery_wait_s', 5.0, 'With wait_for_subscribers 0: longest wait before '
+              'the first frame for running subscribers to be discovered (typically 0.1 s; '
+              'a missed Fast DDS announcement costs its 3 s period); the node starts as '
+              'soon as the matched count settles [s].', scope='node', low=0.0, high=60.0),
     ParamSpec('wait_for_subscribers', 0, 'Matched subscriptions on TrackedAngle and LoadState '
               'together to wait for before the first frame [-].', scope='node',
               low=0, high=1000),

@@ -328,6 +328,24 @@ class BagWriter:
             When the bag is not open, the topic is already declared with another type,
             or the type is unknown to the typestore and no definition was given.
         """
+        self.check_topic(topic, msgtype, explicit_definition=msgdef is not None and rihs01 is not None)
+        if topic in self._topics:
+            return
+        spec = _TopicSpec(msgtype, msgdef, rihs01, tuple(offered_qos_profiles))
+        self._topics[topic] = spec
+        self.message_counts[topic] = 0
+        assert self._split is not None
+        self._declare(self._split, topic, spec)
+
+    def check_topic(self, topic: str, msgtype: str, *, explicit_definition: bool = False) -> None:
+        """Raise what :meth:`add_topic` would raise for ``topic``, declaring nothing.
+
+        Raises
+        ------
+        SlungSimError
+            When the bag is not open, the topic is already declared with another type,
+            or the type is unknown to the typestore and no definition is given.
+        """
         self._require_open()
         if topic in self._topics:
             if self._topics[topic].msgtype != msgtype:
@@ -335,15 +353,10 @@ class BagWriter:
                     f'topic {topic!r}: already recorded as {self._topics[topic].msgtype}, '
                     f'cannot add it again as {msgtype}')
             return
-        if (msgdef is None or rihs01 is None) and msgtype not in self.typestore.fielddefs:
+        if not explicit_definition and msgtype not in self.typestore.fielddefs:
             raise SlungSimError(
                 f'topic {topic!r}: message type {msgtype!r} is unknown to the typestore '
                 '(ROS 2 Jazzy plus slung_interfaces), so its definition cannot be embedded')
-        spec = _TopicSpec(msgtype, msgdef, rihs01, tuple(offered_qos_profiles))
-        self._topics[topic] = spec
-        self.message_counts[topic] = 0
-        assert self._split is not None
-        self._declare(self._split, topic, spec)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview) -> None:
         """Write one serialized message.

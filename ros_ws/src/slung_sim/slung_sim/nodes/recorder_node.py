@@ -31,11 +31,20 @@ from slung_sim.errors import SlungSimError
 from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
                                         install_validation, parameter_values)
 from slung_sim.nodes.runner import node_main
-from slung_sim.qos import STATE_QOS
+from slung_sim.qos import (LOAD_STATE_TOPIC, STATE_QOS, TRACKED_ANGLE_TOPIC,
+                           WALL_FORCE_TOPIC)
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
 DEFAULT_EXTRA_TOPICS: tuple[str, ...] = ('/clock', '/diagnostics')
+#: The graph's own streams, subscribed at start-up with their known types and QoS, so
+#: that what a source publishes before the next discovery poll is not lost (a vision
+#: node starts publishing frames at once). Every other topic waits for discovery.
+KNOWN_STREAMS: dict[str, str] = {
+    LOAD_STATE_TOPIC: 'slung_interfaces/msg/LoadState',
+    WALL_FORCE_TOPIC: 'slung_interfaces/msg/WallForce',
+    TRACKED_ANGLE_TOPIC: 'slung_interfaces/msg/TrackedAngle',
+}
 
 
 RECORDER_SPECS: tuple[ParameterSpec, ...] = (
@@ -147,6 +156,9 @@ class RecorderNode(Node):
         # Flush from a timer too, so data does not wait in memory while nothing arrives.
         self._flush_timer = self.create_timer(options.flush_interval_s / 2.0,
                                               self.writer.flush_if_due)
+        for name, msgtype in KNOWN_STREAMS.items():
+            if self._wants(name):
+                self._subscribe(name, msgtype, STATE_QOS)
         self._discover()
 
     def _apply_runtime_parameters(self, values: dict[str, Any]) -> None:
@@ -166,21 +178,24 @@ class RecorderNode(Node):
             publishers = self.get_publishers_info_by_topic(name)
             if not publishers:
                 continue  # only subscribers so far: the type may still change
-            msgtype = types[0]
             if len(types) > 1:
                 self.get_logger().warning(
-                    f'topic {name} carries several types {types}; recording {msgtype}')
-            try:
-                cls = message_class(msgtype)
-                self.writer.add_topic(name, msgtype)
-            except SlungSimError as exc:
-                self._refused.add(name)
-                self.get_logger().error(f'not recording {name}: {exc}')
-                continue
-            qos = self._subscription_qos(publishers)
-            self._raw_subscriptions[name] = self.create_subscription(
-                cls, name, self._make_callback(name), qos, raw=True)
-            self.get_logger().info(f'subscribed to {name} ({msgtype})')
+                    f'topic {name} carries several types {types}; recording {types[0]}')
+            self._subscribe(name, types[0], self._subscription_qos(publishers))
+
+    def _subscribe(self, name: str, msgtype: str, qos: QoSProfile) -> None:
+        """Subscribe raw to ``name``; the bag gets the topic with its first message, so
+        a stream subscribed in advance that never comes leaves no empty topic behind."""
+        try:
+            cls = message_class(msgtype)
+            self.writer.check_topic(name, msgtype)
+        except SlungSimError as exc:
+            self._refused.add(name)
+            self.get_logger().error(f'not recording {name}: {exc}')
+            return
+        self._raw_subscriptions[name] = self.create_subscription(
+            cls, name, self._make_callback(name, msgtype), qos, raw=True)
+        self.get_logger().info(f'subscribed to {name} ({msgtype})')
 
     @staticmethod
     def _subscription_qos(publishers: list[Any]) -> QoSProfile:
@@ -200,12 +215,17 @@ class RecorderNode(Node):
             qos.reliability = ReliabilityPolicy.BEST_EFFORT
         return qos
 
-    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
+    def _make_callback(self, topic: str, msgtype: str) -> Callable[[bytes], None]:
         writer = self.writer
         assert writer is not None
         clock = self.get_clock()
+        added = False
 
         def on_message(data: bytes) -> None:
+            nonlocal added
+            if not added:
+                writer.add_topic(topic, msgtype)
+                added = True
             writer.write(topic, clock.now().nanoseconds, data)
 
         return on_message

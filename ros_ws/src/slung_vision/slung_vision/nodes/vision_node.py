@@ -20,7 +20,8 @@ reads and analyses the video (the same code as ``slung-track``), and this node
 Stamps are the video's own frame times plus ``start_time_s``. Playback is real time
 (times ``playback_speed``) or, with ``realtime: false``, as fast as possible. With
 ``wait_for_subscribers: N`` it waits until N subscriptions match before the first
-frame. At the end of the video it logs a summary and, with ``exit_when_done``, exits
+frame; with 0 it still gives discovery up to ``discovery_wait_s`` to match the
+subscribers already running, so that a recorder started first gets every frame. At the end of the video it logs a summary and, with ``exit_when_done``, exits
 with status 0. A missing, corrupt or empty video, or a rejected parameter, stops it at
 start with one ``[ERROR]`` line and status 2.
 """
@@ -51,6 +52,9 @@ from slung_vision.session import SwingRates, SwingState, TrackingSession
 from slung_vision.tracking import FrameMeasurement, annotate
 from slung_vision.video import Frame
 
+
+#: How long the matched-subscription count must hold before the first frame [s].
+DISCOVERY_SETTLE_S: float = 0.25
 
 #: Frames processed per timer callback when playing as fast as possible, so parameter
 #: services still get their turn.
@@ -262,6 +266,10 @@ class VisionNode(Node):
         self._pending: Optional[Frame] = None
         self._last_time_s = 0.0
         self._started_wall_s: Optional[float] = None
+        # Discovery bookkeeping for the start (see _ready_to_start).
+        self._created_wall_s = time.monotonic()
+        self._matched_count = 0
+        self._matched_since_s = self._created_wall_s
         self._first_media_s = 0.0
         self._done = False
         info = self._session.info
@@ -331,10 +339,12 @@ class VisionNode(Node):
     def _on_timer(self) -> None:
         if self._done:
             return
-        wanted = self._values['wait_for_subscribers']
         if self._started_wall_s is None:
-            if self._publisher.subscription_count() < wanted:
+            if not self._ready_to_start():
                 return
+            self.get_logger().info(
+                f'first frame after {time.monotonic() - self._created_wall_s:.2f} s, '
+                f'{self._matched_count} subscription(s) matched')
             self._started_wall_s = time.monotonic()
             first = self._next_frame()
             self._first_media_s = first.time_s if first is not None else 0.0
@@ -355,6 +365,27 @@ class VisionNode(Node):
                 frame = self._next_frame()
         if self._next_frame() is None:
             self._finish()
+
+    def _ready_to_start(self) -> bool:
+        """Whether the first frame may go out.
+
+        A new process takes a few hundred ms to discover the subscribers already in the
+        graph (a recorder, a monitor), and a frame published before they match reaches
+        none of them. So even with ``wait_for_subscribers: 0`` the node waits up to
+        ``discovery_wait_s``, starting as soon as some subscription has matched and the
+        matched count has held for DISCOVERY_SETTLE_S.
+        """
+        now = time.monotonic()
+        matched = self._publisher.subscription_count()
+        if matched != self._matched_count:
+            self._matched_count, self._matched_since_s = matched, now
+        if matched < self._values['wait_for_subscribers']:
+            return False
+        if self._values['wait_for_subscribers'] > 0:
+            return True
+        if now - self._created_wall_s >= self._values['discovery_wait_s']:
+            return True
+        return matched > 0 and now - self._matched_since_s >= DISCOVERY_SETTLE_S
 
     def _finish(self) -> None:
         self._done = True

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
@@ -177,6 +178,8 @@ def _main(argv: Optional[Sequence[str]]) -> int:
         distractor_start_s=arguments.distractor_start_s,
         distractor_duration_s=arguments.distractor_duration_s,
         distractor_size_px=arguments.distractor_size_px or box_px, seed=arguments.seed)
+    # A tool, unlike the library, makes the folder it is asked to write into.
+    Path(arguments.video).parent.mkdir(parents=True, exist_ok=True)
     truth = render_video(arguments.video, time_s, angle_rad, geometry, effects, arguments.fps,
                          arguments.quality)
     print(f'{arguments.video}: {arguments.width}x{arguments.height} px at {arguments.fps:g} fps, '

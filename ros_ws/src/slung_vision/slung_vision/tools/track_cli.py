@@ -43,6 +43,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     started = time.perf_counter()
     session = TrackingSession(video, values)
     measurements = session.run()
+    output.parent.mkdir(parents=True, exist_ok=True)
     write_measurements_csv(output, measurements)
     elapsed = time.perf_counter() - started
     if not arguments.quiet:
