@@ -2,8 +2,9 @@
 
 Usage::
 
-    PYTHONPATH=ros_ws/src/slung_vision:ros_ws/src/slung_sim .venv/bin/python bench/bench_vision.py
-    source env.sh && python bench/bench_vision.py --publish      # with rclpy publishing
+    source env.sh && python bench/bench_vision.py                # with rclpy publishing
+    PYTHONPATH=ros_ws/src/slung_vision:ros_ws/src/slung_sim .venv/bin/python \
+        bench/bench_vision.py --no-publish                      # no ROS: fields only
 
 For each resolution (640x480 and 1280x720) and codec (MJPG in .avi at quality 95,
 mp4v in .mp4) it renders a noisy swing (sensor noise 4 grey levels, motion blur 0.5,
@@ -12,9 +13,9 @@ mp4v in .mp4) it renders a noisy swing (sensor noise 4 grey levels, motion blur 
 * bare: ``cv2.VideoCapture.read()`` in a loop over the file, nothing else;
 * tracked: the vision pipeline as fast as possible (``realtime: false``): decoding
   with prefetch, :meth:`FrameTracker.analyse`, the LoadState fields (SwingRates) and
-  the messages. Without ``--publish`` the messages are built as plain tuples; with it,
-  TrackedAngle and LoadState are built and published by an rclpy node (the node's own
-  publishing code, :mod:`slung_vision.nodes.vision_node`).
+  the messages. By default TrackedAngle and LoadState are built and published by an
+  rclpy node (the node's own publishing code, :mod:`slung_vision.nodes.vision_node`);
+  with ``--no-publish`` they are built as plain tuples.
 
 It reports frames per second (best of the repeats) and the ratio tracked / bare; the
 target is >= 0.8.
@@ -119,7 +120,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--frames', type=int, default=600, help='frames per video')
     parser.add_argument('--repeats', type=int, default=5, help='alternating runs of each kind')
-    parser.add_argument('--publish', action='store_true', help='publish with rclpy (needs env.sh)')
+    parser.add_argument('--no-publish', dest='publish', action='store_false',
+                        help='build the message fields only, without rclpy (default: publish)')
     parser.add_argument('--keep', metavar='DIR', help='render into DIR (and reuse videos found there)')
     arguments = parser.parse_args()
     factory = ros_publisher_factory if arguments.publish else TuplePublisher

@@ -213,7 +213,9 @@ def compare_traces(a: Trace, b: Trace, step_s: float | None = None,
     b
         The trace compared with it (e.g. vision).
     step_s
-        Common sample step [s]; default: the smaller median sample step of the two.
+        Step of the uniform grid the lag is searched on [s]; default: the smaller median
+        sample step of the two. The errors are evaluated at the coarser trace's own
+        sample times, with the finer trace interpolated there.
     max_lag_s
         Largest lag searched [s] (see ``cross_correlation_lag_s``). For periodic
         traces, bound it below half a period to avoid a lag one period off.
@@ -245,8 +247,17 @@ def compare_traces(a: Trace, b: Trace, step_s: float | None = None,
         raise SlungSimError(
             f'traces {a.name!r} and {b.name!r}: after alignment by {lag_s:.6g} s they '
             f'overlap for {max(stop - start, 0.0):.6g} s, less than {MIN_SAMPLES} samples')
-    time_s, a_value = resample_uniform(a, step_s, start, stop)
-    b_value = np.interp(time_s + lag_s, b.time_s, b.value)
+    # The errors are taken where the coarser trace was sampled, the finer one
+    # interpolated there: interpolating between a sparse trace's samples (30 fps video
+    # against a 1 kHz simulation) would otherwise count as measurement error.
+    if np.median(np.diff(b.time_s)) > np.median(np.diff(a.time_s)):
+        inside = (b.time_s - lag_s >= start) & (b.time_s - lag_s <= stop)
+        time_s = b.time_s[inside] - lag_s
+        a_value, b_value = np.interp(time_s, a.time_s, a.value), b.value[inside]
+    else:
+        inside = (a.time_s >= start) & (a.time_s <= stop)
+        time_s, a_value = a.time_s[inside], a.value[inside]
+        b_value = np.interp(time_s + lag_s, b.time_s, b.value)
     error = b_value - a_value
     a_spread = float(np.sqrt(np.mean((a_value - a_value.mean()) ** 2)))
     b_spread = float(np.sqrt(np.mean((b_value - b_value.mean()) ** 2)))

@@ -44,14 +44,21 @@ SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': Tracked
 #: Their graph type names, for ``source_type: auto``.
 _GRAPH_TYPE_NAMES: dict[str, str] = {'slung_interfaces/msg/LoadState': 'LoadState',
                                      'slung_interfaces/msg/TrackedAngle': 'TrackedAngle'}
+#: The graph's own angle topics, whose type ``auto`` knows without asking the graph: a
+#: subscription made at start-up matches a source during discovery, while one made
+#: after the graph shows the topic misses what the source published meanwhile.
+_KNOWN_SOURCE_TOPICS: dict[str, str] = {qos.LOAD_STATE_TOPIC: 'LoadState',
+                                        qos.TRACKED_ANGLE_TOPIC: 'TrackedAngle'}
 
 MONITOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('source_topic', qos.LOAD_STATE_TOPIC, read_only=True,
                   description='Topic of the angle source (remappings apply).'),
     ParameterSpec('source_type', 'auto', read_only=True,
                   choices=('auto', *SOURCE_TYPES),
-                  description='LoadState, TrackedAngle, or auto: the type the graph '
-                              'advertises on source_topic.'),
+                  description='LoadState, TrackedAngle, or auto: the type of the '
+                              "project's topic of that name (/slung/load_state, "
+                              '/slung/tracked_angle), else the type the graph advertises '
+                              'on source_topic.'),
     ParameterSpec('status_period_s', 0.1, minimum=0.0, maximum=3600.0,
                   description='Source time between DivergenceStatus messages (also sent '
                               'at each change of state); 0 = every sample [s].'),
@@ -96,7 +103,9 @@ class MonitorNode(Node):
         self._diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         self._discovery_timer = None
-        if self._source_type == 'auto':
+        if self._source_type == 'auto' and self._source_topic in _KNOWN_SOURCE_TOPICS:
+            self._subscribe(_KNOWN_SOURCE_TOPICS[self._source_topic])
+        elif self._source_type == 'auto':
             self._discovery_timer = self.create_timer(
                 0.1, self._discover_source, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(f'waiting for a LoadState or TrackedAngle publisher '
