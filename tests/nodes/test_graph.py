@@ -411,6 +411,6 @@ def test_simulator_stops_on_wall_contact_and_says_so(ros_graph, tmp_path: Path) 
 def test_every_node_stops_cleanly_on_sigint_and_sigterm(ros_graph, executable: str,
                                                         sig: int) -> None:
     process = ros_graph.start('slung_sim', executable)
-    process.wait_for_output(r'ready|waiting for', timeout_s=30)
+    process.wait_for_output(r'ready|waiting for|monitoring', timeout_s=30)
     assert process.stop(sig, timeout_s=10) == 0, process.output()
     assert 'Traceback' not in process.output()
