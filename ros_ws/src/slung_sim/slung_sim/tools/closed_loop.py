@@ -297,7 +297,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                 say(f'ALERT t={_stamp_s(message.header.stamp):.3f} s (sim time): '
                     f'{_state_name(message.state)} '
                     f'(trigger {"amplitude" if message.trigger == 1 else "growth rate"}): '
-                    f'amplitude {message.amplitude_rad:.4f} rad, growth '
+                    f'amplitude {message.amplitude_rad:.4f} rad '
+                    f'({math.degrees(message.amplitude_rad):.1f} deg), growth '
                     f'{message.growth_rate_per_s:.5f} 1/s, frequency '
                     f'{message.frequency_rad_s:.4f} rad/s, time to threshold '
                     f'{message.time_to_threshold_s:.3g} s')
@@ -372,8 +373,10 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         say(f'  growth:     {status.growth_rate_per_s:.5f} 1/s '
             f'({status.growth_factor_per_cycle:.4f} per cycle, damping ratio '
             f'{status.damping_ratio:.5f})')
-        say(f'  amplitude:  {status.amplitude_rad:.4f} rad at the end '
-            f'(threshold {status.amplitude_threshold_rad:g} rad)')
+        say(f'  amplitude:  {status.amplitude_rad:.4f} rad '
+            f'({math.degrees(status.amplitude_rad):.1f} deg) at the end (threshold '
+            f'{status.amplitude_threshold_rad:g} rad, '
+            f'{math.degrees(status.amplitude_threshold_rad):.1f} deg)')
         say(f'  verdict:    {_state_name(status.state)}')
     if report.alerts:
         first = report.alerts[0]
