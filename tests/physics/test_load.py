@@ -59,3 +59,26 @@ def test_equation_of_motion_signs_and_moment_arm():
     expected = (-1.5 * load.STANDARD_GRAVITY_M_S2 * 0.47 * math.sin(angle)
                 + 0.47 * math.cos(angle) * 2.0) / 0.34
     assert pendulum.angular_acceleration(angle, 0.0, 2.0) == pytest.approx(expected, rel=1e-14)
+
+
+@pytest.mark.parametrize("angle, rate", [(0.0, 1.3), (0.4, -2.0), (-1.1, 0.7), (3.0, 0.0)])
+def test_centre_kinematics_lies_on_the_sling_circle(angle: float, rate: float) -> None:
+    from slung_sim.physics.load import centre_kinematics
+
+    length = 0.47
+    y, z, vy, vz = centre_kinematics(length, angle, rate)
+    assert math.hypot(y, z) == pytest.approx(length, rel=1e-15)
+    assert y * vy + z * vz == pytest.approx(0.0, abs=1e-15)       # tangent to the circle
+    assert math.hypot(vy, vz) == pytest.approx(length * abs(rate), rel=1e-14)
+    # The velocity is the time derivative of the position along theta(t) = angle + rate t.
+    h = 1e-6
+    y_plus, z_plus, _, _ = centre_kinematics(length, angle + rate * h, rate)
+    y_minus, z_minus, _, _ = centre_kinematics(length, angle - rate * h, rate)
+    assert (y_plus - y_minus) / (2 * h) == pytest.approx(vy, abs=1e-8)
+    assert (z_plus - z_minus) / (2 * h) == pytest.approx(vz, abs=1e-8)
+
+
+def test_centre_kinematics_of_an_unmeasured_angle_is_unmeasured() -> None:
+    from slung_sim.physics.load import centre_kinematics
+
+    assert all(math.isnan(v) for v in centre_kinematics(0.47, math.nan, 1.0))

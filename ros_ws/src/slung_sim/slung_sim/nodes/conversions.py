@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
 
 from slung_interfaces.msg import LoadState, TrackedAngle, WallForce
+from slung_sim.physics.load import centre_kinematics
 
 #: Default frame of the tunnel (origin at the pivot, REP 103), as in LoadState.msg.
 TUNNEL_FRAME_ID: str = 'tunnel'
@@ -96,17 +97,13 @@ def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,
     message.swing_rate_rad_s = rate
     message.yaw_angle_rad = float(yaw_angle_rad)
     message.yaw_rate_rad_s = float(yaw_rate_rad_s)
-    if math.isfinite(angle):
-        sin_angle, cos_angle = math.sin(angle), math.cos(angle)
-    else:
-        # Not measured (or not a number): the centre is not known either.
-        sin_angle = cos_angle = math.nan
+    y, z, vy, vz = centre_kinematics(centre_distance_m, angle, rate)
     message.centre_position_m.x = 0.0
-    message.centre_position_m.y = centre_distance_m * sin_angle
-    message.centre_position_m.z = -centre_distance_m * cos_angle
+    message.centre_position_m.y = y
+    message.centre_position_m.z = z
     message.centre_velocity_m_s.x = 0.0
-    message.centre_velocity_m_s.y = centre_distance_m * cos_angle * rate
-    message.centre_velocity_m_s.z = centre_distance_m * sin_angle * rate
+    message.centre_velocity_m_s.y = vy
+    message.centre_velocity_m_s.z = vz
     return message
 
 

@@ -94,6 +94,26 @@ def centre_distance_m(sling_length_m: float, box_height_m: float) -> float:
     return sling_length_m + 0.5 * box_height_m
 
 
+def centre_kinematics(centre_distance_m: float, swing_angle_rad: float,
+                      swing_rate_rad_s: float) -> tuple[float, float, float, float]:
+    """Position and velocity of the box centre in the tunnel frame (REP 103, pivot origin).
+
+    ``y = l sin(theta)``, ``z = -l cos(theta)``, and their time derivatives; the swing
+    has no x component. A non-finite angle gives NaN for all four (not measured).
+
+    Returns
+    -------
+    tuple of float
+        ``(y [m], z [m], dy/dt [m/s], dz/dt [m/s])``.
+    """
+    if not math.isfinite(swing_angle_rad):
+        return (math.nan,) * 4
+    sin_angle, cos_angle = math.sin(swing_angle_rad), math.cos(swing_angle_rad)
+    return (centre_distance_m * sin_angle, -centre_distance_m * cos_angle,
+            centre_distance_m * cos_angle * swing_rate_rad_s,
+            centre_distance_m * sin_angle * swing_rate_rad_s)
+
+
 def inertia_about_pivot_kg_m2(mass_kg: float, box_width_m: float, box_height_m: float,
                               centre_distance: float) -> float:
     """Compound-pendulum moment of inertia about the pivot (parallel-axis theorem) [kg m^2]."""
