@@ -10,7 +10,8 @@ What it measures, in one run:
    the 42-inch and the 9-ft tunnel, box width 0.5..1.25 x the CONEX's, flatness
    0.05..1), 50 s at dt = 1 ms, one fixed wall_derivative gain, run by
    :func:`simulate_batch` with forces held over the step (the stepper's scheme) and
-   with forces at every RK4 stage.
+   with forces at every RK4 stage, on one thread and on every core; the kernel's
+   one-time compilation is timed apart.
 2. Accuracy: on a subset of ``--subset`` configurations, the final state at 50 s
    against a DOP853 reference at rtol = atol = 1e-12 of the continuous equation. The
    error is ``sqrt(dtheta^2 + (dtheta' / omega_0)^2)`` [rad], the largest over the subset.
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 import tracemalloc
 
@@ -93,15 +95,27 @@ def main() -> None:
 
     reference = np.array([solve_one(c, 1e-12, "DOP853") for c in subset])
 
+    # The kernel compiles on first use; time that apart (once per process and model),
+    # with and without a step history (another specialization), so that neither the
+    # timings nor the memory peaks below include compilation.
+    short = [c.replace(duration_s=c.dt_s * 10) for c in configs[:100]]
+    start = time.perf_counter()
+    simulate_batch(short)
+    compile_s = time.perf_counter() - start
+    simulate_batch(short, keep_steps=True)
+    cores = len(os.sched_getaffinity(0))
+    print(f"kernel compilation (first call, once per process): {compile_s:.2f} s")
+
     rows = []
     for staged in (False, True):
-        start = time.perf_counter()
-        batch = simulate_batch(configs, staged_forces=staged)
-        batch_s = time.perf_counter() - start
-        contact = int(np.count_nonzero(batch.status))
-        error = state_error(batch.final_angle_rad[:args.subset],
-                            batch.final_rate_rad_s[:args.subset], reference, omega)
-        rows.append((staged, batch_s, error, contact))
+        for threads in sorted({1, cores}):
+            start = time.perf_counter()
+            batch = simulate_batch(configs, staged_forces=staged, threads=threads)
+            batch_s = time.perf_counter() - start
+            contact = int(np.count_nonzero(batch.status))
+            error = state_error(batch.final_angle_rad[:args.subset],
+                                batch.final_rate_rad_s[:args.subset], reference, omega)
+            rows.append((staged, threads, batch_s, error, contact))
 
     candidates = []
     for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
@@ -115,21 +129,22 @@ def main() -> None:
     for rtol, method, per_config, error in candidates:
         print(f"  {method:6s} rtol {rtol:.0e}: {per_config * 1e3:8.1f} ms, error {error:.2e} rad")
 
-    print("\nscheme                 batch [s]  error [rad]  solve_ivp match            "
-          "loop [s] (scaled)  ratio")
-    for staged, batch_s, error, contact in rows:
+    print("\nscheme                 threads  batch [s]  error [rad]  solve_ivp match          "
+          "  loop [s] (scaled)  ratio")
+    for staged, threads, batch_s, error, contact in rows:
         matching = [c for c in candidates if c[3] <= error]
         name = "forces at RK4 stages" if staged else "forces held (stepper)"
         if not matching:
-            print(f"{name:22s} {batch_s:9.2f}  {error:.2e}   no solve_ivp tolerance tried "
-                  f"reaches it")
+            print(f"{name:22s} {threads:7d}  {batch_s:9.2f}  {error:.2e}   no solve_ivp "
+                  f"tolerance tried reaches it")
             continue
         rtol, method, per_config, ivp_error = min(matching, key=lambda c: c[2])
         loop_s = per_config * args.configs
-        print(f"{name:22s} {batch_s:9.2f}  {error:.2e}   {method} rtol {rtol:.0e} "
+        print(f"{name:22s} {threads:7d}  {batch_s:9.2f}  {error:.2e}   {method} rtol {rtol:.0e} "
               f"({ivp_error:.1e})  {loop_s:10.1f}        {loop_s / batch_s:6.1f}x")
-    print(f"(wall contacts in the sweep: {rows[0][3]}; the solve_ivp loop was timed on "
-          f"{args.subset} configurations and scaled to {args.configs})")
+    print(f"(wall contacts in the sweep: {rows[0][4]}; the solve_ivp loop was timed on "
+          f"{args.subset} configurations and scaled to {args.configs}; the loop is one "
+          f"thread, the batch is shown on one thread and on all {cores} cores)")
 
     print("\nmemory (tracemalloc peak):")
     for count, keep in ((100, False), (1000, False), (100, True)):

@@ -168,11 +168,15 @@ def test_hold_policy_steps_on_with_the_last_force(ros_graph, tmp_path: Path) -> 
     probe.spin_until(lambda: len(states) > 300, 30, 'the run to go')
     wall_aero.stop(signal.SIGINT)
     wait_for_output(probe, simulator, r'timeout: .*holding the last force', 20)
-    before = len(states)
-    probe.spin_until(lambda: len(states) >= before + 5, 10, 'held steps')
-    held = unique_states(states)[before:]
-    assert [m.step_index for m in held] == list(range(held[0].step_index,
-                                                      held[0].step_index + len(held)))
+    # Index by step, not by message count: the simulator re-sends the state it waits on.
+    last_before = max(m.step_index for m in states)
+    probe.spin_until(lambda: max(m.step_index for m in states) >= last_before + 5, 10,
+                     'held steps')
+    held = [m for m in unique_states(states) if m.step_index > last_before]
+    assert [m.step_index for m in held] == list(range(last_before + 1,
+                                                      last_before + 1 + len(held)))
+    probe.spin_until(lambda: int(latest_simulator(probe).get('held_steps', 0)) >= 5, 10,
+                     'the held steps to be reported')
 
 
 # -- realtime ----------------------------------------------------------------------------

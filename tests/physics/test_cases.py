@@ -3,11 +3,13 @@ import math
 
 import numpy as np
 import pytest
+import scipy.integrate
 
 from slung_sim.physics import analysis, cases
 from slung_sim.physics.forcing import YawForcing, free_swing_frequency_rad_s, make_forcing
 from slung_sim.physics.integrate import StepStatus, simulate
 from slung_sim.physics.presets import PRESET_FORCING_GAIN_S
+from slung_sim.physics.walls import make_wall_model
 
 MODELS = ["paper", "images"]
 
@@ -147,12 +149,38 @@ def test_case5_the_42_inch_tunnel_amplifies_more_than_the_9_ft_tunnel(case_runs,
 
 
 @pytest.mark.slow
-def test_sweep_agrees_with_the_scalar_case4(sweeps, case_runs, base):
-    """The batch row for the 42-inch width is Case 4 run by the stepper."""
+def test_held_force_sweep_agrees_with_the_scalar_case4(case_runs, base):
+    """With the nodes' scheme, the batch row for the 42-inch width is Case 4's stepper run."""
+    held = cases.run_case5(base, PRESET_FORCING_GAIN_S, wall_model="paper",
+                           staged_forces=False, tunnel_widths_m=[base.tunnel_width_m],
+                           box_width_scales=[1.0], flatness_values=[1.0])
+    assert held["tunnel_width_m"].batch.amplitude_at_end_rad[0] == pytest.approx(
+        amplitude_at_end(case_runs[(4, "paper")].trajectory), abs=1e-5)
+
+
+@pytest.mark.slow
+def test_the_sweep_integrates_the_continuous_equation(sweeps, case_runs, base):
+    """The default sweep's 42-inch row is the continuous Case 4 (DOP853 at rtol 1e-12),
+    free of the held force's apparent damping, so it amplifies a little more."""
     sweep = sweeps["paper"]["tunnel_width_m"]
     index = int(np.argmin(np.abs(sweep.values - base.tunnel_width_m)))
-    assert sweep.batch.amplitude_at_end_rad[index] == pytest.approx(
-        amplitude_at_end(case_runs[(4, "paper")].trajectory), abs=1e-5)
+    config = sweep.configs[index]
+    walls = make_wall_model(config.wall_model, config)
+    pendulum, length = config.pendulum, config.centre_distance_m
+
+    def rhs(_t, state):
+        angle, rate = state
+        force, stiffness = walls.force_and_stiffness(length * math.sin(angle))
+        force += config.forcing_gain_s * stiffness * length * math.cos(angle) * rate
+        return (rate, pendulum.angular_acceleration(angle, rate, force))
+
+    exact = scipy.integrate.solve_ivp(rhs, (0.0, config.step_count * config.dt_s),
+                                      (config.initial_angle_rad, 0.0), method="DOP853",
+                                      rtol=1e-12, atol=1e-14).y[:, -1]
+    # RK4 at dt = 1 ms: the global error is O(dt^4), about 1e-9 rad here.
+    assert sweep.batch.final_angle_rad[index] == pytest.approx(exact[0], abs=1e-8)
+    held = amplitude_at_end(case_runs[(4, "paper")].trajectory)
+    assert sweep.batch.amplitude_at_end_rad[index] > held
 
 
 def test_verdicts():

@@ -248,8 +248,13 @@ def case5_configs(base: Any, gain_s: float, *, wall_model: Optional[str] = None,
 
 
 def run_case5(base: Any, gain_s: Optional[float] = None, *, wall_model: Optional[str] = None,
-              **sweeps: Any) -> Dict[str, SweepResult]:
+              staged_forces: bool = True, **sweeps: Any) -> Dict[str, SweepResult]:
     """Run the three Case 5 sweeps with the batch stepper.
+
+    The sweeps integrate the continuous equation (forces at every RK4 stage): a sweep
+    never runs through the node graph, so it need not share the nodes' held-force
+    scheme and its 0.27%-in-50-s apparent damping. Cases 1 to 4 use that scheme, so the
+    42-inch point of the tunnel-width sweep is Case 4 without it.
 
     Parameters
     ----------
@@ -259,6 +264,8 @@ def run_case5(base: Any, gain_s: Optional[float] = None, *, wall_model: Optional
         The fixed gain [s]; default Case 4's matched gain on ``base``.
     wall_model : str, optional
         Default the base's (``paper`` if none).
+    staged_forces : bool
+        False runs the sweeps with the nodes' held-force scheme instead.
     **sweeps
         ``tunnel_widths_m``, ``box_width_scales``, ``flatness_values`` overrides.
     """
@@ -267,5 +274,6 @@ def run_case5(base: Any, gain_s: Optional[float] = None, *, wall_model: Optional
     results = {}
     for name, (values, configs) in case5_configs(base, gain_s, wall_model=wall_model,
                                                  **sweeps).items():
-        results[name] = SweepResult(name, values, configs, simulate_batch(configs))
+        results[name] = SweepResult(name, values, configs,
+                                    simulate_batch(configs, staged_forces=staged_forces))
     return results

@@ -33,14 +33,16 @@ after a stop it returns the same outcome without advancing.
 
 The batch stepper
 -----------------
-:func:`simulate_batch` runs the same scheme over many configurations at once with
-numpy arrays (for sweeps). By default it keeps only running summaries (memory flat in
-the number of steps); ``keep_steps=True`` keeps every step's angle.
+:func:`simulate_batch` runs the same scheme over many configurations at once (for
+sweeps), in the compiled loop of :mod:`slung_sim.physics.batch_kernel`. By default it
+keeps only running summaries (memory flat in the number of steps); ``keep_steps=True``
+keeps every step's angle.
 """
 from __future__ import annotations
 
 import enum
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence
 
@@ -426,7 +428,7 @@ def _stacked(configs: Sequence[Any], getter) -> np.ndarray:
 
 
 def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
-                   staged_forces: bool = False) -> BatchResult:
+                   staged_forces: bool = False, threads: Optional[int] = None) -> BatchResult:
     """Run many configurations at once with the stepper's scheme, vectorized.
 
     Parameters
@@ -442,6 +444,9 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
         True: evaluate the wall force and the yaw stand-in at every RK4 stage, the
         classical fourth-order scheme for the continuous equation (no node graph can
         do this; it is for accurate sweeps).
+    threads : int, optional
+        Threads to run chunks of configurations in; by default the cores this process
+        may use. The result does not depend on it.
 
     Returns
     -------
@@ -452,6 +457,9 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
     SlungSimError
         If the configurations disagree on dt_s or the number of steps, or are empty.
     """
+    # numba is imported here, not with the module: the nodes' stepper does not need it.
+    from slung_sim.physics import batch_kernel
+
     configs = list(configs)
     if not configs:
         raise SlungSimError("simulate_batch needs at least one configuration")
@@ -470,149 +478,71 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
         * inverse_inertia
     damping = _stacked(configs, lambda c: c.damping_n_m_s_per_rad) * inverse_inertia
     lever = length * inverse_inertia
-    any_damping = bool(np.any(damping))
     max_offset = _stacked(configs, lambda c: c.max_lateral_offset_m)
     forcings = [make_forcing(config) for config in configs]
     sine = np.array([f.kind == "sine" for f in forcings])
     derivative = np.array([f.kind == "wall_derivative" for f in forcings])
     amplitude = np.where(sine, [f.amplitude_n for f in forcings], 0.0)
-    frequency = np.array([f.frequency_rad_s for f in forcings])
-    phase = np.array([f.phase_rad for f in forcings])
+    frequency = np.where(sine, [f.frequency_rad_s for f in forcings], 0.0)
+    phase = np.where(sine, [f.phase_rad for f in forcings], 0.0)
     gain = np.where(derivative, [f.gain_s for f in forcings], 0.0)
-    any_sine, any_derivative = bool(sine.any()), bool(derivative.any())
-    groups: Dict[str, List[int]] = {}
-    for index, config in enumerate(configs):
-        groups.setdefault(config.wall_model, []).append(index)
-    wall_groups = [(np.array(indices), make_batch_wall_model(name, [configs[i] for i in indices]))
-                   for name, indices in groups.items() if name != "none"]
-    single_group = len(wall_groups) == 1 and len(wall_groups[0][0]) == n
 
-    def lateral_force(sin_angle, cos_angle, rate, time_s):
-        """Wall force + yaw stand-in [N] at one state, as the stepper computes it."""
-        offset = length * sin_angle
-        if single_group:
-            force, stiffness = wall_groups[0][1].force_and_stiffness(offset)
-        else:
-            force, stiffness = np.zeros(n), np.zeros(n)
-            for indices, model in wall_groups:
-                force[indices], stiffness[indices] = model.force_and_stiffness(offset[indices])
-        if any_sine:
-            force = force + amplitude * np.sin(frequency * time_s + phase)
-        if any_derivative:
-            force = force + gain * stiffness * (length * cos_angle * rate)
-        return force
-
-    def acceleration(sin_angle, cos_angle, rate, force):
-        value = lever * force * cos_angle - gravity * sin_angle
-        return value - damping * rate if any_damping else value
-
+    inputs = dict(length=length, lever=lever, gravity=gravity, damping=damping,
+                  max_offset=max_offset, amplitude=amplitude, frequency=frequency,
+                  phase=phase, gain=gain)
     angle = _stacked(configs, lambda c: c.initial_angle_rad)
-    rate = _stacked(configs, lambda c: c.initial_rate_rad_s)
-    status = np.zeros(n, dtype=np.int64)
-    stop_step = np.full(n, steps, dtype=np.int64)
-    messages = [""] * n
-    segment_peak = np.abs(angle)
-    last_peak = np.full(n, np.nan)
-    first_peak = np.full(n, np.nan)
-    first_crossing_s = np.full(n, np.nan)
-    last_crossing_s = np.full(n, np.nan)
-    crossings = np.zeros(n, dtype=np.int64)
-    max_abs = np.abs(angle)
+    # Updated in place by the kernel.
+    running = dict(
+        angle=angle, rate=_stacked(configs, lambda c: c.initial_rate_rad_s),
+        status=np.zeros(n, dtype=np.int64), stop_step=np.full(n, steps, dtype=np.int64),
+        segment_peak=np.abs(angle), last_peak=np.full(n, np.nan),
+        first_peak=np.full(n, np.nan), first_crossing_s=np.full(n, np.nan),
+        last_crossing_s=np.full(n, np.nan), crossings=np.zeros(n, dtype=np.int64),
+        max_abs=np.abs(angle))
     history = np.empty((steps + 1, n)) if keep_steps else None
     if keep_steps:
         history[0] = angle
-    half = 0.5 * dt
-    sixth = dt / 6.0
-    active = np.ones(n, dtype=bool)
-    all_active = True
-    stopped_rate = np.full(n, np.nan)
-    sin_angle, cos_angle = np.sin(angle), np.cos(angle)
-    with np.errstate(all="ignore"):
-        for index in range(steps):
-            time_s = index * dt
-            force = lateral_force(sin_angle, cos_angle, rate, time_s)
-            k1r = acceleration(sin_angle, cos_angle, rate, force)
-            angle2 = angle + half * rate
-            rate2 = rate + half * k1r
-            sin2, cos2 = np.sin(angle2), np.cos(angle2)
-            if staged_forces:
-                force = lateral_force(sin2, cos2, rate2, time_s + half)
-            k2r = acceleration(sin2, cos2, rate2, force)
-            angle3 = angle + half * rate2
-            rate3 = rate + half * k2r
-            sin3, cos3 = np.sin(angle3), np.cos(angle3)
-            if staged_forces:
-                force = lateral_force(sin3, cos3, rate3, time_s + half)
-            k3r = acceleration(sin3, cos3, rate3, force)
-            angle4 = angle + dt * rate3
-            rate4 = rate + dt * k3r
-            sin4, cos4 = np.sin(angle4), np.cos(angle4)
-            if staged_forces:
-                force = lateral_force(sin4, cos4, rate4, time_s + dt)
-            k4r = acceleration(sin4, cos4, rate4, force)
-            new_angle = angle + sixth * (rate + 2.0 * rate2 + 2.0 * rate3 + rate4)
-            new_rate = rate + sixth * (k1r + 2.0 * k2r + 2.0 * k3r + k4r)
-            finite = np.isfinite(new_angle) & np.isfinite(new_rate)
-            if all_active and finite.all():
-                advance = active
-                crossed = new_angle * angle < 0.0
-                blew = None
-            else:
-                advance = active & finite
-                blew = active & ~finite
-                crossed = advance & (new_angle * angle < 0.0)
-                new_angle = np.where(advance, new_angle, angle)
-                new_rate = np.where(advance, new_rate, rate)
-            if crossed.any():
-                when = (index + angle / (angle - new_angle)) * dt
-                first_crossing_s = np.where(crossed & (crossings == 0), when, first_crossing_s)
-                last_crossing_s = np.where(crossed, when, last_crossing_s)
-                last_peak = np.where(crossed & (crossings >= 1), segment_peak, last_peak)
-                first_peak = np.where(crossed & (crossings == 1), segment_peak, first_peak)
-                crossings += crossed
-                segment_peak = np.where(crossed, 0.0, segment_peak)
-            angle, rate = new_angle, new_rate
-            sin_angle, cos_angle = np.sin(angle), np.cos(angle)
-            abs_angle = np.abs(angle)
-            np.maximum(segment_peak, abs_angle, out=segment_peak)
-            np.maximum(max_abs, abs_angle, out=max_abs)
-            contact = advance & (np.abs(length * sin_angle) >= max_offset)
-            if blew is not None or contact.any():
-                stopped = contact if blew is None else (contact | blew)
-                if blew is not None:
-                    for i in np.flatnonzero(blew):
-                        messages[i] = (f"the state became non-finite at step {index + 1}: "
-                                       f"the run blew up")
-                    status[blew] = int(StepStatus.BLEW_UP)
-                    stop_step[blew] = index
-                for i in np.flatnonzero(contact):
-                    messages[i] = f"wall contact at t = {(index + 1) * dt:.6g} s"
-                status[contact] = int(StepStatus.WALL_CONTACT)
-                stop_step[contact] = index + 1
-                active = active & ~stopped
-                all_active = False
-                # A stopped configuration keeps its state: with no acceleration and no
-                # rate it stays where it stopped (its real rate is kept aside).
-                stopped_rate[stopped] = rate[stopped]
-                gravity = np.where(active, gravity, 0.0)
-                lever = np.where(active, lever, 0.0)
-                damping = np.where(active, damping, 0.0)
-                rate = np.where(active, rate, 0.0)
-                if not active.any():
-                    if keep_steps:
-                        history[index + 1:] = angle
-                    break
-            if keep_steps:
-                history[index + 1] = angle
-    final_rate = np.where(status == StepStatus.OK, rate, stopped_rate)
-    amplitude_at_end = np.where(status == StepStatus.OK, last_peak, np.nan)
+    groups: Dict[str, List[int]] = {}
+    for index, config in enumerate(configs):
+        groups.setdefault(config.wall_model, []).append(index)
+    threads = len(os.sched_getaffinity(0)) if threads is None else int(threads)
+    if threads < 1:
+        raise SlungSimError(f"threads={threads} must be at least 1")
+    for name, indices in groups.items():
+        # One kernel call per wall model (the configurations are independent), so that
+        # the model is fixed inside the compiled loop.
+        rows = np.array(indices)
+        model = make_batch_wall_model(name, [configs[i] for i in indices])
+        group = {key: value[rows] for key, value in running.items()}
+        if not keep_steps:
+            group_history = np.empty((0, rows.size))
+        else:
+            group_history = history if rows.size == n else history[:, rows]
+        batch_kernel.run_batch(
+            model.code, model.image_count, bool(staged_forces), steps, dt,
+            min(threads, rows.size), model.kernel_coefficients(), group_history,
+            **{key: value[rows] for key, value in inputs.items()}, **group)
+        for key, value in group.items():
+            running[key][rows] = value
+        if keep_steps and rows.size != n:
+            history[:, rows] = group_history
+    status, stop_step = running["status"], running["stop_step"]
+    crossings = running["crossings"]
+    messages = [""] * n
+    for i in np.flatnonzero(status == StepStatus.BLEW_UP):
+        messages[i] = (f"the state became non-finite at step {stop_step[i] + 1}: "
+                       f"the run blew up")
+    for i in np.flatnonzero(status == StepStatus.WALL_CONTACT):
+        messages[i] = f"wall contact at t = {stop_step[i] * dt:.6g} s"
+    amplitude_at_end = np.where(status == StepStatus.OK, running["last_peak"], np.nan)
     frequency_rad_s = np.full(n, np.nan)
     counted = crossings >= 3
     frequency_rad_s[counted] = np.pi * (crossings[counted] - 1) / (
-        last_crossing_s[counted] - first_crossing_s[counted])
+        running["last_crossing_s"][counted] - running["first_crossing_s"][counted])
     return BatchResult(
-        status=status, stop_step=stop_step, final_angle_rad=angle, final_rate_rad_s=final_rate,
-        amplitude_at_end_rad=amplitude_at_end, first_peak_rad=first_peak,
-        frequency_rad_s=frequency_rad_s, max_abs_angle_rad=max_abs,
+        status=status, stop_step=stop_step, final_angle_rad=running["angle"],
+        final_rate_rad_s=running["rate"], amplitude_at_end_rad=amplitude_at_end,
+        first_peak_rad=running["first_peak"], frequency_rad_s=frequency_rad_s,
+        max_abs_angle_rad=running["max_abs"],
         time_s=np.arange(steps + 1) * dt if keep_steps else None, swing_angle_rad=history,
         messages=messages)

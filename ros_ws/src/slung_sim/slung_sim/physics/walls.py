@@ -144,6 +144,104 @@ _GAUSS_LEGENDRE = np.polynomial.legendre.leggauss(64)
 _TRUNCATED_PATTERN = re.compile(r"^images-(\d+)$")
 
 
+# -- force laws ------------------------------------------------------------------------
+# Plain arithmetic on floats or on arrays of one shape: the models below call these, and
+# the batch kernel (batch_kernel.py) compiles these very functions, so the physics is
+# written once.
+def paper_force_and_stiffness(offset_m, tunnel_width_m, half_box_width_m, strength_m3_s,
+                              own_face_speed_m_s, half_rho_area_kg_m):
+    """The paper model's lateral force F [N] and dF/dy [N/m] at body offset c [m].
+
+    Parameters
+    ----------
+    offset_m : float or ndarray
+        c, the body centre's lateral offset [m].
+    tunnel_width_m : float or ndarray
+        h [m].
+    half_box_width_m : float or ndarray
+        w/2 [m].
+    strength_m3_s : float or ndarray
+        k = U a^2 [m^3/s].
+    own_face_speed_m_s : float or ndarray
+        U + k / (w/2)^2, the body's own doublet at its faces [m/s].
+    half_rho_area_kg_m : float or ndarray
+        rho A_ref / 2 = rho L H / 2 [kg/m].
+
+    Notes
+    -----
+    Distances: positive-wall image (at h - c) to the +face ``h - 2c - w/2`` and to the
+    -face ``h - 2c + w/2``; negative-wall image (at -h - c) to the +face
+    ``h + 2c + w/2`` and to the -face ``h + 2c - w/2``. Each adds ``k / d^2``; its
+    derivative ``d(k/d^2)/dc = -2 k/d^3 dd/dc`` with ``dd/dc = -2`` (positive image)
+    or ``+2`` (negative).
+    """
+    twice = 2.0 * offset_m
+    toward_positive = tunnel_width_m - twice
+    toward_negative = tunnel_width_m + twice
+    inverse_pp = 1.0 / (toward_positive - half_box_width_m)
+    inverse_pm = 1.0 / (toward_positive + half_box_width_m)
+    inverse_np = 1.0 / (toward_negative + half_box_width_m)
+    inverse_nm = 1.0 / (toward_negative - half_box_width_m)
+    pp = strength_m3_s * inverse_pp * inverse_pp
+    pm = strength_m3_s * inverse_pm * inverse_pm
+    np_ = strength_m3_s * inverse_np * inverse_np
+    nm = strength_m3_s * inverse_nm * inverse_nm
+    v_plus = own_face_speed_m_s + pp + np_
+    v_minus = own_face_speed_m_s + pm + nm
+    force = half_rho_area_kg_m * (v_plus * v_plus - v_minus * v_minus)
+    dv_plus = 4.0 * (pp * inverse_pp - np_ * inverse_np)
+    dv_minus = 4.0 * (pm * inverse_pm - nm * inverse_nm)
+    stiffness = 2.0 * half_rho_area_kg_m * (v_plus * dv_plus - v_minus * dv_minus)
+    return force, stiffness
+
+
+def image_series_force_and_stiffness(tangent, force_coefficient_n, stiffness_coefficient_n_per_m):
+    """The infinite series' F [N] and dF/dy [N/m] from ``tangent = tan(pi c / h)``.
+
+    ``F = C_F tan(x) sec^2(x)`` and ``dF/dy = C_S sec^2(x) (3 sec^2(x) - 2)`` with
+    ``C_F = H pi^4 rho mu^2 / (2 h^3)`` [N] and ``C_S = H pi^5 rho mu^2 / (2 h^4)`` [N/m].
+    The tangent is taken by the caller (math.tan for a float, numpy for arrays).
+    """
+    sec_sq = 1.0 + tangent * tangent
+    force = force_coefficient_n * tangent * sec_sq
+    stiffness = stiffness_coefficient_n_per_m * sec_sq * (3.0 * sec_sq - 2.0)
+    return force, stiffness
+
+
+def truncated_images_force_and_stiffness(offset_m, tunnel_width_m, pair_constant_n_m3,
+                                         image_count):
+    """The first ``image_count`` images summed term by term: F [N] and dF/dy [N/m].
+
+    ``pair_constant_n_m3 = 4 pi rho mu^2 H``: one image at signed distance s pulls with
+    ``C / s^3``. The reflected images (odd orders) sit at ``+-j h - c``, so
+    ``s = +-j h - 2c`` and ``d(C/s^3)/dc = 6 C / s^4``; the even orders sit at
+    ``c -+ j h``, equal and opposite, with no net force or stiffness.
+    """
+    force = 0.0 * offset_m
+    stiffness = 0.0 * offset_m
+    # The smallest terms (outermost orders) first, to keep the sum accurate.
+    for order in range(image_count // 2, 0, -1):
+        if order % 2:
+            for distance in (-order * tunnel_width_m - 2.0 * offset_m,
+                             order * tunnel_width_m - 2.0 * offset_m):
+                force = force + pair_constant_n_m3 / distance ** 3
+                stiffness = stiffness + 6.0 * pair_constant_n_m3 / distance ** 4
+    return force, stiffness
+
+
+#: Columns of :meth:`WallModel.kernel_coefficients`.
+KERNEL_COEFFICIENT_COUNT: int = 5
+
+
+def _coefficient_rows(*columns) -> np.ndarray:
+    """Stack per-configuration constants (floats or arrays) into kernel rows."""
+    arrays = np.broadcast_arrays(*[np.atleast_1d(np.asarray(c, dtype=float)) for c in columns])
+    rows = np.zeros((arrays[0].size, KERNEL_COEFFICIENT_COUNT))
+    for index, column in enumerate(arrays):
+        rows[:, index] = column.ravel()
+    return rows
+
+
 def parse_wall_model_name(name: Any) -> Tuple[int, int]:
     """Check a wall-model name and return ``(model_code, image_count)``.
 
@@ -311,6 +409,16 @@ class WallModel(abc.ABC):
     def force_and_stiffness(self, lateral_offset_m):
         """Lateral force F [N] and dF/dy [N/m] at body offset(s) y; broadcasts."""
 
+    def kernel_coefficients(self) -> np.ndarray:
+        """The force law's constants, one row per configuration, for batch_kernel.
+
+        Returns
+        -------
+        ndarray, shape (n_configs, KERNEL_COEFFICIENT_COUNT)
+            The law's arguments after the offset, in order, zero-padded.
+        """
+        return _coefficient_rows(self.geometry.tunnel_width_m)
+
     @abc.abstractmethod
     def _details(self, lateral_offset_m: float):
         """(positive part, negative part, image positions, blockage) at one offset."""
@@ -410,39 +518,25 @@ class PaperWalls(WallModel):
             * geometry.box_height_m
 
     def _face_terms(self, c):
-        """k/d^2 and k/d^3 from each image at each face.
-
-        Distances: positive-wall image (at h - c) to the +face ``h - 2c - w/2`` and to
-        the -face ``h - 2c + w/2``; negative-wall image (at -h - c) to the +face
-        ``h + 2c + w/2`` and to the -face ``h + 2c - w/2``.
-        """
+        """k/d^2 from each image at each face (see :func:`paper_force_and_stiffness`)."""
         k, half_box = self._k, self._half_box
-        twice = 2.0 * c
-        toward_positive = self.geometry.tunnel_width_m - twice
-        toward_negative = self.geometry.tunnel_width_m + twice
-        squares, cubes = [], []
-        for distance in (toward_positive - half_box, toward_positive + half_box,
-                         toward_negative + half_box, toward_negative - half_box):
-            inverse = 1.0 / distance
-            square = k * inverse * inverse
-            squares.append(square)
-            cubes.append(square * inverse)
-        return squares, cubes
+        toward_positive = self.geometry.tunnel_width_m - 2.0 * c
+        toward_negative = self.geometry.tunnel_width_m + 2.0 * c
+        return [k / distance ** 2 for distance in (
+            toward_positive - half_box, toward_positive + half_box,
+            toward_negative + half_box, toward_negative - half_box)]
 
     def force_and_stiffness(self, lateral_offset_m):
-        (pp, pm, np_, nm), (pp3, pm3, np3, nm3) = self._face_terms(lateral_offset_m)
-        v_plus = self._own + pp + np_
-        v_minus = self._own + pm + nm
-        half_rho_area = self._half_rho_area
-        force = half_rho_area * (v_plus * v_plus - v_minus * v_minus)
-        # d(k/d^2)/dc = -2 k/d^3 dd/dc with dd/dc = -2 (positive image), +2 (negative).
-        dv_plus = 4.0 * (pp3 - np3)
-        dv_minus = 4.0 * (pm3 - nm3)
-        stiffness = 2.0 * half_rho_area * (v_plus * dv_plus - v_minus * dv_minus)
-        return force, stiffness
+        return paper_force_and_stiffness(lateral_offset_m, self.geometry.tunnel_width_m,
+                                         self._half_box, self._k, self._own,
+                                         self._half_rho_area)
+
+    def kernel_coefficients(self) -> np.ndarray:
+        return _coefficient_rows(self.geometry.tunnel_width_m, self._half_box, self._k,
+                                 self._own, self._half_rho_area)
 
     def _details(self, lateral_offset_m):
-        (pp, pm, np_, nm), _ = self._face_terms(lateral_offset_m)
+        pp, pm, np_, nm = self._face_terms(lateral_offset_m)
         v_sum = 2.0 * self._own + pp + np_ + pm + nm
         positive = self._half_rho_area * v_sum * (pp - pm)
         negative = self._half_rho_area * v_sum * (np_ - nm)
@@ -471,11 +565,13 @@ class ImageSeriesWalls(WallModel):
     def force_and_stiffness(self, lateral_offset_m):
         # math for one float (the stepper's hot loop), numpy for arrays (the batch).
         xp = math if self._scalar and isinstance(lateral_offset_m, float) else np
-        tangent = xp.tan(self._pi_over_h * lateral_offset_m)
-        sec_sq = 1.0 + tangent * tangent
-        force = self._force_coefficient * tangent * sec_sq
-        stiffness = self._stiffness_coefficient * sec_sq * (3.0 * sec_sq - 2.0)
-        return force, stiffness
+        return image_series_force_and_stiffness(xp.tan(self._pi_over_h * lateral_offset_m),
+                                                self._force_coefficient,
+                                                self._stiffness_coefficient)
+
+    def kernel_coefficients(self) -> np.ndarray:
+        return _coefficient_rows(self._pi_over_h, self._force_coefficient,
+                                 self._stiffness_coefficient)
 
     def blockage_velocity_ratio(self, lateral_offset_m):
         """(pi^2 a^2 / (4 h^2)) (1/3 + sec^2(pi c / h)) [-]; broadcasts."""
@@ -540,20 +636,12 @@ class TruncatedImageWalls(WallModel):
         return 4.0 * math.pi * g.air_density_kg_m3 * g.doublet_strength_m3_s ** 2 * g.box_height_m
 
     def force_and_stiffness(self, lateral_offset_m):
-        c = lateral_offset_m
-        h = self.geometry.tunnel_width_m
-        constant = self._pair_constant()
-        force = 0.0 * c
-        stiffness = 0.0 * c
-        # Sum the smallest terms first (outermost orders) to keep the sum accurate.
-        for order in range(self.image_count // 2, 0, -1):
-            if order % 2:
-                for distance in (-order * h - 2.0 * c, order * h - 2.0 * c):
-                    force = force + constant / distance ** 3
-                    # ds/dc = -2 for the reflected images: d(C/s^3)/dc = 6 C / s^4.
-                    stiffness = stiffness + 6.0 * constant / distance ** 4
-            # Even orders sit at c -+ j h: equal and opposite, no net force or stiffness.
-        return force, stiffness
+        return truncated_images_force_and_stiffness(
+            lateral_offset_m, self.geometry.tunnel_width_m, self._pair_constant(),
+            self.image_count)
+
+    def kernel_coefficients(self) -> np.ndarray:
+        return _coefficient_rows(self.geometry.tunnel_width_m, self._pair_constant())
 
     def _details(self, lateral_offset_m):
         c = float(lateral_offset_m)

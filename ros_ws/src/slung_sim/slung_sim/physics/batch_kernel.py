@@ -1,0 +1,361 @@
+"""The compiled inner loop of :func:`slung_sim.physics.integrate.simulate_batch`.
+
+Why compiled
+------------
+A sweep at dt = 1 ms is 50,000 RK4 steps of a small right-hand side. As numpy calls on
+arrays of 1000 configurations each step costs about a hundred calls, and the call
+overhead, not the arithmetic, sets the time. This kernel (numba) runs the same scheme
+per configuration in machine code, over chunks of configurations in parallel threads,
+with the loop over configurations innermost so that it compiles to SIMD instructions.
+
+What it computes is :func:`simulate_batch`'s scheme, step for step: the wall force from
+the very functions :mod:`slung_sim.physics.walls` evaluates
+(:func:`~slung_sim.physics.walls.paper_force_and_stiffness` and its siblings, compiled
+here), the yaw stand-ins of :mod:`slung_sim.physics.forcing`, and the stops of
+:class:`~slung_sim.physics.integrate.PendulumStepper`.
+
+Trigonometry by rotation
+------------------------
+Each RK4 step needs sin and cos of the angle at four stages, and a ``math.sin`` call
+keeps the loop from vectorizing. The stage angles differ from the step's angle by
+``delta = dt/2 theta'`` and the like, a few milliradians, so the kernel rotates
+``(sin theta, cos theta)`` by ``delta`` with a degree-13/14 Taylor polynomial, exact to
+rounding for ``|delta| <= SMALL_ANGLE_LIMIT_RAD`` (the first omitted term is below
+1e-21 there). A configuration whose delta exceeds that in a step (a huge rate, a coarse
+dt) has that step redone with ``math.sin``/``math.cos``. Every ``REFRESH_STEPS`` steps
+sin and cos are recomputed from the angle itself, so rounding cannot accumulate: the
+result agrees with the numpy formulation to about 1e-14 rad over 50 s. The sine forcing
+``sin(omega t + phi)`` is advanced the same way, by the exact rotation through
+``omega dt / 2``.
+
+Nothing here imports rclpy.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import functools
+import math
+
+import numba
+import numpy as np
+
+from slung_sim.physics import walls
+
+#: Largest stage increment [rad] the rotation polynomial takes; larger ones use math.sin.
+SMALL_ANGLE_LIMIT_RAD: float = 0.25
+#: Steps between exact recomputations of sin and cos from the angle.
+REFRESH_STEPS: int = 64
+
+#: Status codes, as StepStatus (integrate.py) numbers them.
+STATUS_OK: int = 0
+STATUS_WALL_CONTACT: int = 1
+STATUS_BLEW_UP: int = 2
+
+# error_model="numpy": a division by zero gives inf or nan, as in numpy (the stops catch
+# them), instead of a check and a raise that would keep the loop from vectorizing.
+# inline="always": numba inlines these into the loop before LLVM sees it.
+_inline = functools.partial(numba.njit, inline="always", error_model="numpy")
+
+_paper = _inline(walls.paper_force_and_stiffness)
+_image_series = _inline(walls.image_series_force_and_stiffness)
+_truncated = _inline(walls.truncated_images_force_and_stiffness)
+
+
+# The wall laws with one signature, (offset, c0..c4, image_count) -> (F [N], dF/dy [N/m]).
+# _make_chunk_runner closes over one, so numba compiles a loop per model with its law
+# inlined, and no branch on the model inside it.
+@_inline
+def _no_walls_law(offset, c0, c1, c2, c3, c4, image_count):
+    return 0.0 * offset, 0.0 * offset
+
+
+@_inline
+def _paper_law(offset, c0, c1, c2, c3, c4, image_count):
+    return _paper(offset, c0, c1, c2, c3, c4)
+
+
+@_inline
+def _image_series_law(offset, c0, c1, c2, c3, c4, image_count):
+    return _image_series(math.tan(c0 * offset), c1, c2)
+
+
+@_inline
+def _truncated_law(offset, c0, c1, c2, c3, c4, image_count):
+    return _truncated(offset, c0, c1, image_count)
+
+
+#: The compiled law of each wall-model code.
+WALL_LAWS = {walls.MODEL_NONE: _no_walls_law, walls.MODEL_PAPER: _paper_law,
+             walls.MODEL_IMAGES: _image_series_law, walls.MODEL_IMAGES_TRUNCATED: _truncated_law}
+
+
+@_inline
+def _small_sincos(delta):
+    """(sin, cos) of a small angle [rad] by Taylor polynomial (|delta| <= 0.25)."""
+    d2 = delta * delta
+    sine = delta * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (
+        -1.0 / 5040.0 + d2 * (1.0 / 362880.0 + d2 * (-1.0 / 39916800.0 + d2 * (
+            1.0 / 6227020800.0)))))))
+    cosine = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (
+        1.0 / 40320.0 + d2 * (-1.0 / 3628800.0 + d2 * (1.0 / 479001600.0 + d2 * (
+            -1.0 / 87178291200.0)))))))
+    return sine, cosine
+
+
+@_inline
+def _sincos(delta, exact):
+    if exact:
+        return math.sin(delta), math.cos(delta)
+    return _small_sincos(delta)
+
+
+@_inline
+def _turn(sine, cosine, by_sine, by_cosine):
+    """(sin, cos) of (a + b) from those of a and of b."""
+    return sine * by_cosine + cosine * by_sine, cosine * by_cosine - sine * by_sine
+
+
+@_inline
+def _rotate(sine, cosine, delta, exact):
+    """(sin, cos) of (theta + delta) from those of theta."""
+    by_sine, by_cosine = _sincos(delta, exact)
+    return _turn(sine, cosine, by_sine, by_cosine)
+
+
+@_inline
+def _lateral_force(law, image_count, c0, c1, c2, c3, c4, length, amplitude, gain,
+                   sine, cosine, rate, phase_sine):
+    """Wall force + yaw stand-in [N], as the stepper computes it."""
+    force, stiffness = law(length * sine, c0, c1, c2, c3, c4, image_count)
+    return force + amplitude * phase_sine + gain * stiffness * (length * cosine * rate)
+
+
+@_inline
+def _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length, lever, gravity,
+           damping, amplitude, gain, sine, cosine, rate, size, slope_angle, slope_rate,
+           held_force, phase_sine):
+    """One RK4 stage at ``(theta + size slope_angle, theta' + size slope_rate)``.
+
+    Returns (the stage's rate, its angular acceleration, |its angle increment|).
+    """
+    delta = size * slope_angle
+    stage_sine, stage_cosine = _rotate(sine, cosine, delta, exact)
+    stage_rate = rate + size * slope_rate
+    force = held_force
+    if staged:
+        force = _lateral_force(law, image_count, c0, c1, c2, c3, c4, length, amplitude,
+                               gain, stage_sine, stage_cosine, stage_rate, phase_sine)
+    acceleration = lever * force * stage_cosine - gravity * stage_sine - damping * stage_rate
+    return stage_rate, acceleration, abs(delta)
+
+
+@_inline
+def _rk4(law, image_count, staged, exact, c0, c1, c2, c3, c4, length, lever, gravity,
+         damping, amplitude, gain, phase_step_sine, phase_step_cosine, half, dt, angle,
+         rate, sine, cosine, phase_sine, phase_cosine):
+    """One RK4 step of one configuration.
+
+    Returns (angle, rate, sin, cos, largest |stage increment|) after the step.
+    """
+    force = _lateral_force(law, image_count, c0, c1, c2, c3, c4, length, amplitude, gain,
+                           sine, cosine, rate, phase_sine)
+    k1 = lever * force * cosine - gravity * sine - damping * rate
+    # sin(omega t + phi) at t + dt/2 and t + dt, by the exact rotation through omega dt / 2.
+    mid_phase_sine, mid_phase_cosine = _turn(phase_sine, phase_cosine, phase_step_sine,
+                                             phase_step_cosine)
+    end_phase_sine, _ = _turn(mid_phase_sine, mid_phase_cosine, phase_step_sine,
+                              phase_step_cosine)
+    rate2, k2, delta2 = _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length,
+                               lever, gravity, damping, amplitude, gain, sine, cosine, rate,
+                               half, rate, k1, force, mid_phase_sine)
+    rate3, k3, delta3 = _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length,
+                               lever, gravity, damping, amplitude, gain, sine, cosine, rate,
+                               half, rate2, k2, force, mid_phase_sine)
+    rate4, k4, delta4 = _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length,
+                               lever, gravity, damping, amplitude, gain, sine, cosine, rate,
+                               dt, rate3, k3, force, end_phase_sine)
+    delta = (dt / 6.0) * (rate + 2.0 * rate2 + 2.0 * rate3 + rate4)
+    new_rate = rate + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    new_sine, new_cosine = _rotate(sine, cosine, delta, exact)
+    largest = max(delta2, delta3, delta4, abs(delta))
+    return angle + delta, new_rate, new_sine, new_cosine, largest
+
+
+@_inline
+def _advance(law, image_count, staged, c0, c1, c2, c3, c4, length, lever, gravity, damping,
+             amplitude, gain, phase_step_sine, phase_step_cosine, half, dt, angle, rate, sine,
+             cosine, phase_sine, phase_cosine, new_angle, new_rate, new_sine, new_cosine):
+    """The vectorized pass: every configuration of a chunk by the rotation polynomial.
+
+    Returns how many need the step redone with exact trigonometry.
+    """
+    redo = 0
+    for i in range(angle.shape[0]):
+        a, r, s, c, largest = _rk4(
+            law, image_count, staged, False, c0[i], c1[i], c2[i], c3[i], c4[i], length[i],
+            lever[i], gravity[i], damping[i], amplitude[i], gain[i], phase_step_sine[i],
+            phase_step_cosine[i], half, dt, angle[i], rate[i], sine[i], cosine[i],
+            phase_sine[i], phase_cosine[i])
+        new_angle[i] = a
+        new_rate[i] = r
+        new_sine[i] = s
+        new_cosine[i] = c
+        redo += largest > SMALL_ANGLE_LIMIT_RAD
+    return redo
+
+
+def _make_chunk_runner(law):
+    """The chunk loop compiled for one wall law.
+
+    A closure, so that numba sees the law as a constant and inlines it into the loop
+    (passed as an argument it would be called through a pointer, and not vectorize).
+    """
+
+    @numba.njit(nogil=True, error_model="numpy")
+    def run_chunk(image_count, staged, steps, dt, c0, c1, c2, c3, c4, length, lever,
+                  gravity, damping, max_offset, amplitude, frequency, phase, gain, angle, rate,
+                  status, stop_step, segment_peak, last_peak, first_peak, first_crossing_s,
+                  last_crossing_s, crossings, max_abs, history):
+        """Advance one chunk of configurations ``steps`` steps in place (see run_batch)."""
+        m = angle.shape[0]
+        keep = history.shape[0] > 0
+        half = 0.5 * dt
+        phase_step_sine = np.sin(frequency * half)
+        phase_step_cosine = np.cos(frequency * half)
+        sine = np.empty(m)
+        cosine = np.empty(m)
+        phase_sine = np.empty(m)
+        phase_cosine = np.empty(m)
+        new_angle = np.empty(m)
+        new_rate = np.empty(m)
+        new_sine = np.empty(m)
+        new_cosine = np.empty(m)
+        for index in range(steps):
+            if index % REFRESH_STEPS == 0:
+                time_s = index * dt
+                for i in range(m):
+                    sine[i] = math.sin(angle[i])
+                    cosine[i] = math.cos(angle[i])
+                    phase_sine[i] = math.sin(frequency[i] * time_s + phase[i])
+                    phase_cosine[i] = math.cos(frequency[i] * time_s + phase[i])
+            redo = _advance(law, image_count, staged, c0, c1, c2, c3, c4, length, lever, gravity,
+                            damping, amplitude, gain, phase_step_sine, phase_step_cosine, half,
+                            dt, angle, rate, sine, cosine, phase_sine, phase_cosine, new_angle,
+                            new_rate, new_sine, new_cosine)
+            if redo:
+                for i in range(m):
+                    if status[i] != STATUS_OK:
+                        continue
+                    a, r, s, c, _ = _rk4(
+                        law, image_count, staged, True, c0[i], c1[i], c2[i], c3[i], c4[i],
+                        length[i], lever[i], gravity[i], damping[i], amplitude[i], gain[i],
+                        phase_step_sine[i], phase_step_cosine[i], half, dt, angle[i], rate[i],
+                        sine[i], cosine[i], phase_sine[i], phase_cosine[i])
+                    new_angle[i] = a
+                    new_rate[i] = r
+                    new_sine[i] = s
+                    new_cosine[i] = c
+            stopped = 0
+            for i in range(m):
+                running = status[i] == STATUS_OK
+                old = angle[i]
+                a = new_angle[i]
+                finite = math.isfinite(a) and math.isfinite(new_rate[i])
+                advance = running and finite
+                blew = running and not finite
+                contact = advance and abs(length[i] * new_sine[i]) >= max_offset[i]
+                crossed = advance and a * old < 0.0
+                when = (index + old / (old - a)) * dt
+                first = crossings[i] == 0
+                first_crossing_s[i] = when if crossed and first else first_crossing_s[i]
+                last_crossing_s[i] = when if crossed else last_crossing_s[i]
+                last_peak[i] = segment_peak[i] if crossed and not first else last_peak[i]
+                first_peak[i] = segment_peak[i] if crossed and crossings[i] == 1 else first_peak[i]
+                crossings[i] += crossed
+                kept = a if advance else old
+                segment_peak[i] = max(0.0 if crossed else segment_peak[i], abs(kept))
+                max_abs[i] = max(max_abs[i], abs(kept))
+                angle[i] = kept
+                rate[i] = new_rate[i] if advance else rate[i]
+                sine[i] = new_sine[i] if advance else sine[i]
+                cosine[i] = new_cosine[i] if advance else cosine[i]
+                status[i] = STATUS_BLEW_UP if blew else (
+                    STATUS_WALL_CONTACT if contact else status[i])
+                stop_step[i] = index if blew else (index + 1 if contact else stop_step[i])
+                stopped += status[i] != STATUS_OK
+                # The forcing phase moves on by dt (two half-step rotations).
+                ps, pc = _turn(phase_sine[i], phase_cosine[i], phase_step_sine[i],
+                               phase_step_cosine[i])
+                phase_sine[i], phase_cosine[i] = _turn(ps, pc, phase_step_sine[i],
+                                                       phase_step_cosine[i])
+                if keep:
+                    history[index + 1, i] = kept
+            if stopped == m:
+                if keep:
+                    for later in range(index + 2, steps + 1):
+                        for i in range(m):
+                            history[later, i] = angle[i]
+                break
+
+    return run_chunk
+
+
+@functools.lru_cache(maxsize=None)
+def _chunk_runner(model_code: int):
+    return _make_chunk_runner(WALL_LAWS[model_code])
+
+
+def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: float,
+              threads: int, coefficients: np.ndarray, history: np.ndarray,
+              **arrays: np.ndarray) -> None:
+    """Advance every configuration ``steps`` steps, in place, in ``threads`` chunks.
+
+    Parameters
+    ----------
+    model_code, image_count : int
+        The wall model (MODEL_* of walls.py) and, for ``images-N``, N. Each model's loop
+        is compiled on its first use (a few seconds).
+    staged : bool
+        Forces at every RK4 stage (True) or held over the step (False).
+    steps : int
+        Steps to take; dt [s] each.
+    threads : int
+        Chunks of configurations, each run in its own thread (the compiled loop
+        releases the GIL).
+    coefficients : ndarray, shape (n, KERNEL_COEFFICIENT_COUNT)
+        The wall law's constants (WallModel.kernel_coefficients()).
+    history : ndarray, shape (steps + 1, n) or (0, n)
+        Every step's angle when it has rows; row 0 is filled by the caller.
+    **arrays : ndarray, shape (n,)
+        Inputs ``length`` l [m], ``lever`` l / I [1/(kg m)], ``gravity`` m g l / I
+        [1/s^2], ``damping`` c / I [1/s], ``max_offset`` the largest |l sin theta| before
+        wall contact [m], ``amplitude`` [N], ``frequency`` [rad/s] and ``phase`` [rad] of
+        the sine forcing (amplitude 0 when not sine), ``gain`` [s] of wall_derivative (0
+        when not). Updated in place: ``angle`` [rad] and ``rate`` [rad/s] (a stopped
+        configuration keeps its last state: the touching one, or the last finite one),
+        ``status`` (STATUS_*), ``stop_step`` (index of the last state reached),
+        ``crossings`` (int64), and the running summaries ``segment_peak``,
+        ``last_peak``, ``first_peak``, ``first_crossing_s``, ``last_crossing_s``,
+        ``max_abs`` (see BatchResult).
+    """
+    runner = _chunk_runner(model_code)
+    columns = [np.ascontiguousarray(coefficients[:, k]) for k in range(coefficients.shape[1])]
+    order = ("length", "lever", "gravity", "damping", "max_offset", "amplitude", "frequency",
+             "phase", "gain", "angle", "rate", "status", "stop_step", "segment_peak",
+             "last_peak", "first_peak", "first_crossing_s", "last_crossing_s", "crossings",
+             "max_abs")
+    n = arrays["angle"].shape[0]
+    size = -(-n // max(1, threads))
+
+    def run(lo: int) -> None:
+        part = slice(lo, min(n, lo + size))
+        runner(image_count, staged, steps, dt, *[c[part] for c in columns],
+               *[arrays[name][part] for name in order], history[:, part])
+
+    starts = range(0, n, size)
+    if len(starts) == 1:
+        run(0)
+        return
+    with concurrent.futures.ThreadPoolExecutor(len(starts)) as pool:
+        for future in [pool.submit(run, lo) for lo in starts]:
+            future.result()
