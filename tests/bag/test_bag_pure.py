@@ -14,11 +14,12 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
-from bag_samples import (LOAD_STATE, TOPIC, expected_columns, serialized_load_state,
-                         write_stream)
+from bag_samples import (LOAD_STATE, TOPIC, expected_columns, load_state,
+                         serialized_load_state, write_stream)
 from slung_sim.bag.compare import Trace, compare_traces
-from slung_sim.bag.playback import (PlaybackOptions, parse_remaps, pass_duration_s,
-                                    playback_window_ns, played_topics, schedule_pass)
+from slung_sim.bag.playback import (SOURCE_PLAYBACK, PlaybackOptions, parse_remaps,
+                                    pass_duration_s, playback_window_ns, played_topics,
+                                    schedule_pass, with_playback_source)
 from slung_sim.bag.reader import BagReader, RawMessage, TopicInfo, read_topic_arrays
 from slung_sim.bag.recover import recover_bag
 from slung_sim.bag.typestore import (PROJECT_MESSAGE_NAMES, find_message_dir,
@@ -242,6 +243,54 @@ def test_as_fast_as_possible_publishes_at_once_and_loops_back_to_back():
     assert [s.wall_offset_s for s in schedule] == [1.5, 1.5, 1.5]
     assert pass_duration_s((10, 31), options) == 0.0
     assert pass_duration_s((0, 4 * 10**9), PlaybackOptions(rate=2.0)) == 2.0
+
+
+def _fields(message) -> dict:
+    """Every field of a rosbags message, nested ones flattened, NaN made comparable."""
+    values = {}
+    for name in message.__dataclass_fields__:
+        value = getattr(message, name)
+        if hasattr(value, '__dataclass_fields__'):
+            values.update({f'{name}.{k}': v for k, v in _fields(value).items()})
+        else:
+            values[name] = 'nan' if isinstance(value, float) and math.isnan(value) else value
+    return values
+
+
+@pytest.mark.parametrize('frame_id', ['', 'tunnel', 'a-thirteen-ch'])
+@pytest.mark.parametrize('little_endian', [True, False])
+def test_mark_playback_rewrites_only_the_source(frame_id, little_endian):
+    store = project_typestore()
+    assert SOURCE_PLAYBACK == store.types[LOAD_STATE].SOURCE_PLAYBACK
+    original = load_state(7, 123_456_789)
+    original.header.frame_id = frame_id
+    data = bytes(store.serialize_cdr(original, LOAD_STATE, little_endian=little_endian))
+    marked = store.deserialize_cdr(with_playback_source(data), LOAD_STATE)
+    expected = _fields(original)
+    assert expected['source'] != SOURCE_PLAYBACK
+    expected['source'] = SOURCE_PLAYBACK
+    assert _fields(marked) == expected
+
+
+def test_mark_playback_in_the_schedule_touches_load_states_only():
+    state = serialized_load_state(3, 10)
+    messages = [RawMessage('/slung/load_state', LOAD_STATE, 10, state),
+                RawMessage('/other', 'std_msgs/msg/String', 11, b'\x00\x01\x00\x00abc')]
+    plain, marked = (list(schedule_pass(messages, 10, PlaybackOptions(mark_playback=mark)))
+                     for mark in (False, True))
+    assert [s.data for s in plain] == [m.data for m in messages]
+    assert marked[0].data == with_playback_source(state) != state
+    assert marked[1].data == messages[1].data
+
+
+@pytest.mark.parametrize('data, match', [
+    (b'\x00\x01\x00\x00', 'not a CDR LoadState'),
+    (b'\x07\x07' + bytes(20), 'not a CDR LoadState'),
+    (b'\x00\x01\x00\x00' + bytes(8) + (100).to_bytes(4, 'little') + bytes(4), 'overruns'),
+])
+def test_mark_playback_refuses_bytes_that_are_not_a_load_state(data, match):
+    with pytest.raises(SlungSimError, match=match):
+        with_playback_source(data)
 
 
 def test_window_applies_offset_and_duration():

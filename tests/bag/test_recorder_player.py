@@ -247,6 +247,24 @@ def test_playback_filters_remaps_and_windows_topics(ros_graph, tmp_path):
     assert played == expected
 
 
+def test_mark_playback_sets_the_source_of_replayed_states(ros_graph, tmp_path):
+    original = tmp_path / 'original'
+    _write_timed_bag(original, 50)
+    replay = tmp_path / 'replay'
+    recorder = start_recorder(ros_graph, replay)
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(original), 'mark_playback': True, 'as_fast_as_possible': True,
+        'clock_rate_hz': 0.0, 'wait_for_subscribers': ['/slung/load_state']})
+    assert player.wait_for_exit(timeout_s=60) == 0, player.output()
+    recorder.stop(signal.SIGINT)
+    recorded = read_topic_arrays(original, '/slung/load_state')
+    replayed = read_topic_arrays(replay, '/slung/load_state')
+    assert set(recorded['source']) == {2} and np.all(replayed['source'] == 3)
+    for name in ('step_index', 'swing_angle_rad', 'swing_rate_rad_s', 'stamp_ns',
+                 'centre_position_m.y'):
+        np.testing.assert_array_equal(replayed[name], recorded[name], err_msg=name)
+
+
 @pytest.mark.slow
 def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
     """A live closed-loop run (simulator, wall_aero, monitor and the recorder, started

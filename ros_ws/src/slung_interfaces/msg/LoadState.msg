@@ -19,7 +19,9 @@ uint8 SOURCE_PLAYBACK=3
 
 std_msgs/Header header
 
-# Which kind of source produced this state (one of the SOURCE_* constants).
+# Which kind of source produced this state (one of the SOURCE_* constants). A bag
+# replayed by the player keeps the recorded source unless the player's
+# mark_playback is set, which makes it SOURCE_PLAYBACK.
 uint8 source
 # Integration step (simulator) or video frame (vision) index [-].
 uint64 step_index

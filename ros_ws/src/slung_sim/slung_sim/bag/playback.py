@@ -15,6 +15,10 @@ from slung_sim.errors import SlungSimError
 
 #: Topic of the simulated clock.
 CLOCK_TOPIC: str = '/clock'
+#: The message type whose ``source`` field ``mark_playback`` rewrites.
+LOAD_STATE_TYPE: str = 'slung_interfaces/msg/LoadState'
+#: LoadState.SOURCE_PLAYBACK (LoadState.msg).
+SOURCE_PLAYBACK: int = 3
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,10 @@ class PlaybackOptions:
         Play only these recorded topics; empty = all.
     remap
         Recorded topic -> published topic.
+    mark_playback
+        Set ``source`` to SOURCE_PLAYBACK in every LoadState played, so that consumers
+        can tell a replay from a live source; off by default (the recorded bytes go out
+        unchanged, as ``ros2 bag play`` sends them).
     """
 
     rate: float = 1.0
@@ -46,6 +54,7 @@ class PlaybackOptions:
     loop: bool = False
     topics: tuple[str, ...] = ()
     remap: Mapping[str, str] = field(default_factory=dict)
+    mark_playback: bool = False
 
     def __post_init__(self) -> None:
         """Check every option at the boundary."""
@@ -79,7 +88,8 @@ class ScheduledMessage:
     msgtype
         ``pkg/msg/Name``.
     data
-        The recorded CDR bytes.
+        The recorded CDR bytes (a LoadState's ``source`` byte rewritten under
+        ``mark_playback``).
     """
 
     wall_offset_s: float
@@ -87,6 +97,32 @@ class ScheduledMessage:
     topic: str
     msgtype: str
     data: bytes
+
+
+def with_playback_source(data: bytes) -> bytes:
+    """A serialized LoadState with its ``source`` set to SOURCE_PLAYBACK.
+
+    The CDR layout after the 4-byte encapsulation header is ``header.stamp`` (two
+    4-byte integers), ``header.frame_id`` (a 4-byte length n, counting the NUL, then n
+    bytes), then the ``uint8 source``; so one byte at offset ``16 + n`` changes, and no
+    deserialization is needed.
+
+    Raises
+    ------
+    SlungSimError
+        When the bytes are too short or name an unknown encapsulation to be a LoadState.
+    """
+    if len(data) < 17 or data[0] != 0 or data[1] not in (0, 1):
+        raise SlungSimError(f'mark_playback: {len(data)} bytes with encapsulation '
+                            f'{bytes(data[:2]).hex()} are not a CDR LoadState')
+    order = 'little' if data[1] == 1 else 'big'
+    offset = 16 + int.from_bytes(data[12:16], order)
+    if offset >= len(data):
+        raise SlungSimError(f'mark_playback: a frame_id of {offset - 16} bytes overruns a '
+                            f'{len(data)}-byte LoadState')
+    marked = bytearray(data)
+    marked[offset] = SOURCE_PLAYBACK
+    return bytes(marked)
 
 
 def parse_remaps(rules: Sequence[str]) -> dict[str, str]:
@@ -171,7 +207,7 @@ def schedule_pass(messages: Iterable[RawMessage], window_start_ns: int,
     window_start_ns
         Log time that maps to ``pass_offset_s`` [ns].
     options
-        Rate, as fast as possible and remapping.
+        Rate, as fast as possible, remapping and mark_playback.
     pass_offset_s
         Wall offset at which this pass starts (loops add one pass duration each) [s].
 
@@ -186,9 +222,12 @@ def schedule_pass(messages: Iterable[RawMessage], window_start_ns: int,
             offset = pass_offset_s
         else:
             offset = pass_offset_s + (message.log_time_ns - window_start_ns) * 1e-9 / options.rate
+        data = message.data
+        if options.mark_playback and message.msgtype == LOAD_STATE_TYPE:
+            data = with_playback_source(data)
         yield ScheduledMessage(offset, message.log_time_ns,
                                options.remap.get(message.topic, message.topic),
-                               message.msgtype, message.data)
+                               message.msgtype, data)
 
 
 def pass_duration_s(window_ns: tuple[int, int], options: PlaybackOptions) -> float:

@@ -3,7 +3,8 @@
 What is played when is decided by ``slung_sim.bag.playback`` (pure); this node opens
 the bag, makes one publisher per played topic (QoS from ``slung_sim.qos`` by the
 recorded topic name), sleeps until each message's time and publishes its recorded
-bytes unchanged. With ``clock_rate_hz > 0`` it publishes ``/clock`` in bag (log) time,
+bytes unchanged (with ``mark_playback``, a LoadState's ``source`` byte becomes
+SOURCE_PLAYBACK). With ``clock_rate_hz > 0`` it publishes ``/clock`` in bag (log) time,
 so nodes with ``use_sim_time`` run on the bag's clock; a ``/clock`` recorded in the bag
 is then not replayed (two clocks would fight).
 
@@ -68,6 +69,9 @@ PLAYER_SPECS: tuple[ParameterSpec, ...] = (
                   description='Play this much bag time after the offset; 0 = to the end [s].'),
     ParameterSpec('loop', False, read_only=True,
                   description='Start again after the end, until stopped.'),
+    ParameterSpec('mark_playback', False, read_only=True,
+                  description='Set source to SOURCE_PLAYBACK in every LoadState played '
+                              '(off: the recorded bytes unchanged).'),
     ParameterSpec('clock_rate_hz', 100.0, read_only=True, minimum=0.0, maximum=1e4,
                   description='Rate of /clock in bag time; 0 = no /clock [Hz].'),
     ParameterSpec('start_delay_s', 0.5, read_only=True, minimum=0.0, maximum=3600.0,
@@ -96,7 +100,7 @@ class PlayerNode(Node):
             rate=values['rate'], as_fast_as_possible=values['as_fast_as_possible'],
             start_offset_s=values['start_offset_s'], duration_s=values['duration_s'],
             loop=values['loop'], topics=tuple(string_array_parameter(self, 'topics')),
-            remap=remap)
+            remap=remap, mark_playback=values['mark_playback'])
         self.clock_rate_hz = values['clock_rate_hz']
         path = values['bag']
         if not path:
