@@ -15,6 +15,9 @@ forcing
     The yaw stand-ins (``sine``, ``wall_derivative``) and the free-swing frequency.
 integrate
     ``PendulumStepper`` (the node's stepper), ``simulate``, ``simulate_batch``.
+batch_kernel
+    The compiled (numba) loop under ``simulate_batch``: the walls' own force laws,
+    SIMD over configurations, trigonometry by rotation, threads over chunks.
 analysis
     Dominant frequency, peak envelope, amplitude at a time, growth rate, logarithmic
     decrement, damping ratio (shared with the divergence monitor).
