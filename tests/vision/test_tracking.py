@@ -14,12 +14,14 @@ import numpy as np
 import pytest
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import RenderEffects, SceneRenderer, read_truth_csv, render_video
+from slung_vision.render import (RenderEffects, SceneRenderer, read_truth_csv, render_video,
+                                 scene_geometry_for)
 from slung_vision.tracking import (BackgroundDetection, FrameTracker, HsvDetection,
                                    TemplateDetection, ThresholdDetection, TrackerConfig)
 from slung_vision.video import iter_frames, learn_background
 
-from vision.vision_helpers import (pendulum_trace, render_and_track, small_geometry, track)
+from vision.vision_helpers import (BOX_HEIGHT_M, BOX_WIDTH_M, CENTRE_DISTANCE_M, pendulum_trace,
+                                   render_and_track, small_geometry, track)
 
 AMPLITUDE_RAD = math.radians(20.0)
 OMEGA0_RAD_S = 4.5
@@ -55,6 +57,21 @@ def test_noisy_blurred_flickering_cluttered_video_rms_error_below_1_deg(workdir,
     run = render_and_track(workdir, 'noisy', *swing, small_geometry(AMPLITUDE_RAD), effects)
     assert np.all(run.tracked)
     assert run.rms_error_deg() < 1.0
+
+
+def test_vga_video_measured_from_candidates_found_on_every_4th_pixel(workdir) -> None:
+    # The benchmark's 640x480 MJPG video (noise, motion blur, clutter, a 2 px sling): the
+    # load is about 110 px, so candidates are found on every 4th pixel (every 2nd in the
+    # 320x240 videos) and measured at full size on their own sub-window.
+    geometry = scene_geometry_for(640, 480, CENTRE_DISTANCE_M, BOX_WIDTH_M, BOX_HEIGHT_M,
+                                  AMPLITUDE_RAD, sling_width_px=2.0)
+    effects = RenderEffects(noise_std=4.0, exposure_fraction=0.5, clutter_count=20, seed=1)
+    run = render_and_track(workdir, 'vga', *pendulum_trace(AMPLITUDE_RAD, OMEGA0_RAD_S, 3.0),
+                           geometry, effects, suffix='.avi')
+    assert np.all(run.tracked)
+    assert run.rms_error_deg() < 0.3
+    centroid_error = np.hypot(run.u_px - run.truth['centroid_u_px'], run.v_px - run.truth['centroid_v_px'])
+    assert np.sqrt(np.mean(centroid_error ** 2)) < 0.5
 
 
 def test_sling_does_not_bias_the_centroid(workdir, swing) -> None:

@@ -335,6 +335,115 @@ def _read_gray_image(path: str, what: str) -> np.ndarray:
     return image
 
 
+#: The 256 levels of a uint8 signal [grey levels].
+_LEVELS: np.ndarray = np.arange(256, dtype=np.float32)
+
+
+#: Codes of the zones image of a blob's sub-window (see :func:`_zone_medians`).
+_ZONE_RING, _ZONE_REGION, _ZONE_CORE = 1, 2, 3
+
+
+def _zone_medians(signal: np.ndarray, zones: np.ndarray) -> tuple[float, float]:
+    """Medians of a signal on the ring around a blob and in the blob's core.
+
+    Parameters
+    ----------
+    signal : numpy.ndarray
+        uint8 image of a sub-window, shape (height, width).
+    zones : numpy.ndarray
+        uint8 image of the same shape: 0 outside, 1 ring, 2 region (blob and margin),
+        3 core (the region's inside, where the load is uniform).
+
+    Returns
+    -------
+    tuple of float
+        Median of the ring and of the core (grey levels, as ``numpy.median``: the mean of
+        the two middle values for an even count); NaN for an empty zone.
+    """
+    # One joint histogram (256 levels x 4 zones) instead of gathering each zone's pixels.
+    histogram = cv2.calcHist([signal, zones], [0, 1], None, [256, 4], [0, 256, 0, 4])
+    return _histogram_median(histogram[:, _ZONE_RING]), _histogram_median(histogram[:, _ZONE_CORE])
+
+
+def _histogram_median(counts: np.ndarray) -> float:
+    """Median of the values 0..255 counted by a histogram.
+
+    Parameters
+    ----------
+    counts : numpy.ndarray
+        float32 counts of the values 0..255, shape (256,).
+
+    Returns
+    -------
+    float
+        The median (the mean of the two middle values for an even count, as
+        ``numpy.median``); NaN when the histogram is empty.
+    """
+    cumulative = counts.cumsum()   # float32 counts: exact below 2**24 pixels
+    total = cumulative[-1]
+    if total <= 0.0:
+        return math.nan
+    # The values of ranks (n - 1) // 2 and n // 2 (0-based) of the sorted sample.
+    low, high = cumulative.searchsorted(((total - 1) // 2, total // 2), side='right').tolist()
+    return 0.5 * (low + high)
+
+
+def _sample_grid(image: np.ndarray, scale: int) -> np.ndarray:
+    """Every ``scale``-th pixel of an image, at the centre of its block.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        Image (or a view of one), shape (height, width) or (height, width, 3), both
+        multiples of ``scale``.
+    scale : int
+        Step [px].
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (height / scale, width / scale[, 3]): ``image[s//2::s, s//2::s]``, made
+        contiguous by a nearest-neighbour resize (whose samples are exactly these) at a
+        third of the cost of copying the strided view.
+    """
+    height, width = image.shape[:2]
+    return cv2.resize(image, (width // scale, height // scale),
+                      interpolation=cv2.INTER_NEAREST_EXACT)
+
+
+def _upsample(image: np.ndarray, scale: int) -> np.ndarray:
+    """Nearest-neighbour upsampling: each pixel of a uint8 image becomes a block.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        uint8 image, shape (height, width).
+    scale : int
+        Block side [px].
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (height * scale, width * scale), as ``cv2.resize`` with INTER_NEAREST.
+    """
+    if scale in (2, 4):
+        # A byte times 0x0101 (0x01010101) fills a 2-byte (4-byte) word with copies of
+        # itself: the columns repeated in one multiplication, 3x faster than cv2.resize.
+        word = np.uint16 if scale == 2 else np.uint32
+        copies = word(0x0101) if scale == 2 else word(0x01010101)
+        return np.repeat((image.astype(word) * copies).view(np.uint8), scale, axis=0)
+    return cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+
+
+def _components(mask: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """8-connected components of a mask with their stats, as ``connectedComponentsWithStats``.
+
+    Grana's algorithm, named: with this OpenCV the default one gathers the stats at
+    about three times the cost (80 us instead of 28 on a 140x140 sub-window).
+    """
+    return cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_GRANA)
+
+
 @dataclass
 class _Blob:
     u_px: float
@@ -366,31 +475,28 @@ class _SignalDetector:
         raise NotImplementedError
 
     def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
-        """A full-resolution image of a sub-window at (x0, y0) that is high on the load."""
+        """A full-resolution uint8 image of a sub-window at (x0, y0) that is high on the load."""
         raise NotImplementedError
 
     def coverage(self, bgr: np.ndarray, signal: np.ndarray, x0: int, y0: int,
-                 ring: np.ndarray, core: np.ndarray) -> Optional[tuple[np.ndarray, float]]:
+                 zones: np.ndarray) -> Optional[tuple[np.ndarray, float]]:
         """Per-pixel coverage by the load (float32, 0..1) and the load's contrast, or None.
 
         ``clip((s - s_ring) / (s_core - s_ring), 0, 1)`` with the medians of the signal on
-        the ring around the blob and in its core.
+        the ring around the blob and in its core (``zones`` as in :func:`_zone_medians`).
         """
-        ring_values = signal[ring > 0]
-        core_values = signal[core > 0]
-        if ring_values.size == 0 or core_values.size == 0:
+        background, load = _zone_medians(signal, zones)
+        if not (math.isfinite(background) and math.isfinite(load)):
             return None
-        background = float(np.median(ring_values))
-        # The core is uniform; a sparse sample gives its median as well.
-        load = float(np.median(core_values[::5] if core_values.size > 500 else core_values))
         contrast = load - background
         if contrast <= 0.0:
             return None
-        weights = signal.astype(np.float32)
-        weights -= np.float32(background)
-        weights *= np.float32(1.0 / contrast)
-        np.clip(weights, 0.0, 1.0, out=weights)
-        return weights, contrast
+        # The signal is uint8: the coverage of each of its 256 levels, looked up per pixel.
+        levels = _LEVELS - np.float32(background)
+        levels *= np.float32(1.0 / contrast)
+        np.maximum(levels, 0.0, out=levels)
+        np.minimum(levels, 1.0, out=levels)
+        return cv2.LUT(signal, levels), contrast
 
 
 class _ThresholdDetector(_SignalDetector):
@@ -455,8 +561,7 @@ class _BackgroundDetector(_SignalDetector):
         height, width = bgr.shape[:2]
         background = self._background(x0, y0, width * scale, height * scale)
         if scale > 1:
-            offset = scale // 2
-            background = np.ascontiguousarray(background[offset::scale, offset::scale])
+            background = _sample_grid(background, scale)
         difference = cv2.absdiff(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), background)
         _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
         return mask
@@ -464,16 +569,15 @@ class _BackgroundDetector(_SignalDetector):
     def signal(self, bgr, x0, y0):
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
 
-    def coverage(self, bgr, signal, x0, y0, ring, core):
+    def coverage(self, bgr, signal, x0, y0, zones):
         # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L
         # the median of its core: c = (B - I) / (B - L), right whatever the background
         # behind the load (the difference |I - B| alone would weigh the load by it).
         gray = signal
-        background = self._background(x0, y0, gray.shape[1], gray.shape[0]).astype(np.float32)
-        core_values = gray[core > 0]
-        if core_values.size == 0:
+        load = _zone_medians(gray, zones)[1]
+        if not math.isfinite(load):
             return None
-        load = float(np.median(core_values))
+        background = self._background(x0, y0, gray.shape[1], gray.shape[0]).astype(np.float32)
         span = background - np.float32(load)
         usable = np.abs(span) >= self.spec.difference_threshold
         weights = np.zeros(gray.shape, np.float32)
@@ -670,7 +774,10 @@ class FrameTracker:
             elif kind == 'region':
                 self._kernels[key] = _disk(2 * margin + 1)
             elif kind == 'ring':
-                self._kernels[key] = _disk(2 * (margin + (3 if scale == 1 else 2)) + 1)
+                # Holds the region's disk (the zones are nested; see _measure).
+                width = 3 if scale == 1 else 2
+                self._kernels[key] = np.maximum(_disk(2 * (margin + width) + 1),
+                                                np.pad(_disk(2 * margin + 1), width))
             else:   # 'core' and 'thin'
                 self._kernels[key] = _disk(3)
         return self._kernels[key]
@@ -689,22 +796,20 @@ class FrameTracker:
         # Every scale-th pixel (at the centre of its block): this grid only tells the
         # blobs apart; the measurement is at full size. Sampling is 4x cheaper than
         # area averaging and the load's contrast does not need the averaging.
-        offset = scale // 2
-        bgr = np.ascontiguousarray(image[y0 + offset:y1:scale, x0 + offset:x1:scale]) \
-            if scale > 1 else image[y0:y1, x0:x1]
+        bgr = _sample_grid(image[y0:y1, x0:x1], scale) if scale > 1 else image[y0:y1, x0:x1]
         mask = self._detector.coarse_mask(bgr, x0, y0, scale)
         opening = self._kernel('open', scale)
         if opening is not None:
             # Cut the sling and thin clutter off the blobs before they are told apart.
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        count, labels, stats, _ = _components(mask)
         height_c, width_c = mask.shape
         edge = int(math.ceil((self.config.edge_margin_px + 1) / scale)) + (1 if scale > 1 else 0)
         best: Optional[_Blob] = None
         best_confidence = 0.0
         best_cost = math.inf
         for label in range(1, count):
-            left, top, width, height, area = (int(v) for v in stats[label])
+            left, top, width, height, area = stats[label].tolist()
             if not self._area_possible(area * scale * scale):
                 continue
             # The edge-aware centroid needs the blob and its margin inside the window.
@@ -713,7 +818,8 @@ class FrameTracker:
                 if is_subwindow:
                     return None, 0.0   # at the search window's edge: look at the whole region
                 continue               # at the frame's or region's edge: maybe cut, not measurable
-            blob = self._measure(image, labels, label, (left, top, width, height), x0, y0, scale)
+            blob = self._measure(image, labels, label, (left, top, width, height, area),
+                                 x0, y0, scale)
             if blob is None:
                 continue
             confidence, cost = self._score(blob, self._detector.min_contrast)
@@ -735,53 +841,74 @@ class FrameTracker:
         return True
 
     def _measure(self, image: np.ndarray, labels: np.ndarray, label: int,
-                 box: tuple[int, int, int, int], x0: int, y0: int, scale: int) -> Optional[_Blob]:
-        """Measure one coarse component at full resolution, on its own sub-window."""
-        left, top, width, height = box
+                 box: tuple[int, int, int, int, int], x0: int, y0: int, scale: int
+                 ) -> Optional[_Blob]:
+        """Measure one coarse component at full resolution, on its own sub-window.
+
+        Parameters
+        ----------
+        image : numpy.ndarray
+            The BGR frame, shape (height, width, 3).
+        labels : numpy.ndarray
+            int32 component labels of the search window's coarse grid.
+        label : int
+            The component's label.
+        box : tuple of int
+            The component's (left, top, width, height, area) on the coarse grid
+            [coarse px, coarse px^2].
+        x0, y0 : int
+            The search window's top-left corner in the frame [px].
+        scale : int
+            The coarse grid's step [px].
+        """
+        left, top, width, height, area = box
         pad = int(math.ceil((self.config.edge_margin_px + scale + 4) / scale))
         height_c, width_c = labels.shape
         cx0, cy0 = max(0, left - pad), max(0, top - pad)
         cx1, cy1 = min(width_c, left + width + pad), min(height_c, top + height + pad)
-        component_c = (labels[cy0:cy1, cx0:cx1] == label).astype(np.uint8)
+        component_c = (labels[cy0:cy1, cx0:cx1] == label).view(np.uint8)
         contours, _ = cv2.findContours(component_c, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         contour = max(contours, key=cv2.contourArea)
         (_, _), (side_a, side_b), _ = cv2.minAreaRect(contour)
-        rectangularity = min(1.0, float(np.count_nonzero(component_c)) / max(side_a * side_b, 1.0))
-        # Region (component + margin), ring around it and core, on the coarse grid, then
-        # brought to full size in one nearest-neighbour resize (bits 1, 2, 4).
-        region_c = cv2.dilate(component_c, self._kernel('region', scale))
-        ring_c = cv2.subtract(cv2.dilate(component_c, self._kernel('ring', scale)), region_c)
+        # The sub-window holds the whole component: its area is the component's.
+        rectangularity = min(1.0, area / max(side_a * side_b, 1.0))
+        # Ring, region (component + margin) and core on the coarse grid. They are nested
+        # (the ring's disk holds the region's), so their 0/1 masks add up to the zone
+        # codes 1 (ring), 2 (region), 3 (core); one nearest-neighbour upsampling brings
+        # them to full size.
         core_c = cv2.erode(component_c, self._kernel('core', scale))
-        if not np.any(core_c):
+        if not cv2.countNonZero(core_c):
             core_c = component_c
-        masks = region_c | (ring_c << 1) | (core_c << 2)
+        zones = cv2.dilate(component_c, self._kernel('ring', scale))
+        zones += cv2.dilate(component_c, self._kernel('region', scale))
+        zones += core_c
         if scale > 1:
-            masks = cv2.resize(masks, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+            zones = _upsample(zones, scale)
         fx0, fy0 = x0 + cx0 * scale, y0 + cy0 * scale
-        sub_height, sub_width = masks.shape
+        sub_height, sub_width = zones.shape
         bgr = image[fy0:fy0 + sub_height, fx0:fx0 + sub_width]
         signal = self._detector.signal(bgr, fx0, fy0)
-        result = self._detector.coverage(bgr, signal, fx0, fy0, masks & 2, masks & 4)
+        result = self._detector.coverage(bgr, signal, fx0, fy0, zones)
         if result is None:
             return None
         coverage, contrast = result
-        region = masks & 1
-        removed = self._sling_stub(coverage)
+        half = cv2.compare(coverage, 0.5, cv2.CMP_GT)   # covered more than half, 0/255
+        region = cv2.compare(zones, _ZONE_REGION, cv2.CMP_GE)
+        ring = cv2.compare(zones, _ZONE_RING, cv2.CMP_EQ)
+        removed = self._sling_stub(half)
         if removed is not None:
             # Keep the sling's stub (and its anti-aliased fringe) out of the centroid: it
             # joins one side of the box only, so it would pull the centroid toward the pivot.
-            region &= 1 - removed
-        weights = coverage * region
+            region = cv2.subtract(region, removed)
+            ring = cv2.subtract(ring, removed)
         # Isolation: something as dark (bright, coloured) as the load on the ring around
         # it, beyond the sling's crossing, may also reach into the region and bias the
         # centroid (a hand closing in): it lowers the confidence.
-        ring = (masks & 2) > 0
-        if removed is not None:
-            ring &= removed == 0
-        ring_count = int(np.count_nonzero(ring))
-        touched = float(np.count_nonzero(coverage[ring] > 0.5)) / ring_count if ring_count else 0.0
+        ring_count = cv2.countNonZero(ring)
+        touched = cv2.countNonZero(cv2.bitwise_and(half, ring)) / ring_count if ring_count else 0.0
         isolation = max(0.0, 1.0 - touched / _RING_TOUCH_FRACTION)
-        moments = cv2.moments(weights)
+        # The coverage on the region, zero elsewhere (copyTo zero-fills a new array).
+        moments = cv2.moments(cv2.copyTo(coverage, region))
         if moments['m00'] <= 0.0:
             return None
         return _Blob(u_px=fx0 + moments['m10'] / moments['m00'],
@@ -789,31 +916,33 @@ class FrameTracker:
                      area_px=float(moments['m00']), rectangularity=rectangularity,
                      contrast=contrast, scale=scale, isolation=isolation)
 
-    def _sling_stub(self, coverage: np.ndarray) -> Optional[np.ndarray]:
-        """Mask (0/1, dilated by the anti-aliased fringe) of what an opening at full size
-        cuts off the half-covered pixels and that runs out of the sub-window or is large:
-        the sling. The slivers the opening cuts off the corners stay in, since they are
-        symmetric about the centre."""
+    def _sling_stub(self, half: np.ndarray) -> Optional[np.ndarray]:
+        """Mask (0/255, dilated by the anti-aliased fringe) of what an opening at full size
+        cuts off the half-covered pixels ``half`` (0/255) and that runs out of the
+        sub-window or is large: the sling. The slivers the opening cuts off the corners
+        stay in, since they are symmetric about the centre."""
         opening = self.config.opening_px
         if opening <= 1:
             return None
-        half = (coverage > 0.5).astype(np.uint8)
         thin = cv2.subtract(half, cv2.morphologyEx(half, cv2.MORPH_OPEN, self._kernel('open', 1)))
-        if not np.any(thin):
+        sub_h, sub_w = thin.shape
+        # Most frames have only small pieces clear of the edge (corner slivers, noise). A
+        # piece has at most its box's pixels, so the boxes of the pieces' outer contours
+        # tell that at a third of the cost of labelling the pixels.
+        contours, _ = cv2.findContours(thin, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        if not any(w * h > 2 * opening or x == 0 or y == 0 or x + w == sub_w or y + h == sub_h
+                   for x, y, w, h in map(cv2.boundingRect, contours)):
             return None
-        pieces, piece_labels, piece_stats, _ = cv2.connectedComponentsWithStats(thin, connectivity=8)
-        sub_h, sub_w = piece_labels.shape
-        long_pieces = [
-            k for k in range(1, pieces)
-            if piece_stats[k, cv2.CC_STAT_AREA] > 2 * opening
-            or piece_stats[k, cv2.CC_STAT_LEFT] == 0 or piece_stats[k, cv2.CC_STAT_TOP] == 0
-            or piece_stats[k, cv2.CC_STAT_LEFT] + piece_stats[k, cv2.CC_STAT_WIDTH] == sub_w
-            or piece_stats[k, cv2.CC_STAT_TOP] + piece_stats[k, cv2.CC_STAT_HEIGHT] == sub_h]
-        if not long_pieces:
-            return None
-        lookup = np.zeros(pieces, np.uint8)
-        lookup[long_pieces] = 1
-        return cv2.dilate(lookup[piece_labels], self._kernel('thin', 1))
+        _, piece_labels, piece_stats, _ = _components(thin)
+        removed = None
+        for piece, (x, y, w, h, area) in enumerate(piece_stats.tolist()[1:], start=1):
+            if area > 2 * opening or x == 0 or y == 0 or x + w == sub_w or y + h == sub_h:
+                if removed is None:
+                    removed = np.zeros_like(thin)
+                # Within the piece's box only: the pieces are few and small.
+                box = (slice(y, y + h), slice(x, x + w))
+                removed[box][piece_labels[box] == piece] = 255
+        return None if removed is None else cv2.dilate(removed, self._kernel('thin', 1))
 
     def _find_template(self, image: np.ndarray, window: tuple[int, int, int, int]
                        ) -> tuple[Optional[_Blob], float]:
@@ -883,7 +1012,7 @@ class FrameTracker:
         factors.append(min(1.0, (blob.contrast - min_contrast) / max(min_contrast, 1e-9)))
         factors.append(self._radius_factor(blob))
         factors.append(blob.isolation)
-        confidence = float(np.prod(np.clip(factors, 0.0, 1.0)))
+        confidence = math.prod(min(1.0, max(0.0, factor)) for factor in factors)
         if min(factors) <= 0.0:
             return 0.0, math.inf
         if self._history:
