@@ -8,7 +8,9 @@ frequency, amplitude at the end, growth factor, verdict) and the 42-inch preset'
 frequency beside the 3.7 rad/s measured in that tunnel.
 
 Cases 2, 4 and 5 are run with each wall model of ``--wall-models`` (default
-``paper,images``: the paper's model and the exact image series).
+``paper,images``: the paper's model and the exact image series). Cases 1 to 4 use the
+nodes' stepper (forces held over each step); the Case 5 sweeps integrate the continuous
+equation (forces at every RK4 stage), so their 42-inch row sits slightly above Case 4.
 """
 from __future__ import annotations
 
