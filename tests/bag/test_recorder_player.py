@@ -25,7 +25,7 @@ from message_samples import (PROJECT_MESSAGES, message_class, message_difference
 from ros2_run import find_executable  # noqa: E402
 from stream_publisher import SAMPLE_TOPIC_PREFIX, stream_values  # noqa: E402
 
-from slung_sim.bag.reader import BagReader, read_topic_arrays  # noqa: E402
+from slung_sim.bag.reader import BagReader, read_topic_arrays, unfinished_storage_files  # noqa: E402
 from slung_sim.bag.writer import BagWriter  # noqa: E402
 from slung_sim.errors import SlungSimError  # noqa: E402
 
@@ -105,6 +105,26 @@ def test_sqlite3_zstd_split_keeps_every_message_and_closes_on_sigterm(ros_graph,
                                   [v['swing_angle_rad'] for v in expected])
     np.testing.assert_array_equal(force['lateral_force_n'],
                                   [v['lateral_force_n'] for v in expected])
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigterm_in_a_backlog_writes_every_delivered_message_and_closes(ros_graph, tmp_path,
+                                                                        storage):
+    """A burst the recorder cannot keep up with, split every 0.1 s of log time, and a
+    SIGTERM as soon as DDS has delivered it all: the stop waits for the write (and the
+    split rotation) under way, writes what was delivered, then closes every file."""
+    bag = tmp_path / 'burst'
+    rate_hz, count = 20000.0, 3000
+    recorder = start_recorder(ros_graph, bag, storage=storage, split_duration_s=0.1,
+                              topics=['/slung/load_state', '/slung/wall_force'])
+    publisher = start_publisher(ros_graph, 'stream', '--rate-hz', str(rate_hz), '--count',
+                                str(count))
+    publisher.wait_for_output('all acknowledged', timeout_s=60)
+    assert recorder.stop(signal.SIGTERM) == 0, recorder.output()
+    assert unfinished_storage_files(bag) == []
+    for topic in ('/slung/load_state', '/slung/wall_force'):
+        np.testing.assert_array_equal(read_topic_arrays(bag, topic)['step_index'],
+                                      np.arange(count), err_msg=topic)
 
 
 def test_sigkilled_recorder_bag_is_made_readable_by_the_recovery_command(ros_graph, tmp_path):

@@ -31,7 +31,7 @@ from slung_sim.errors import SlungSimError
 from slung_sim.nodes.parameters import ParameterSpec, declare_parameters
 from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
                                            string_array_parameter)
-from slung_sim.nodes.runner import node_main
+from slung_sim.nodes.runner import node_main, stop_requested
 from slung_sim.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
                            STATUS_QOS)
 
@@ -133,22 +133,26 @@ class PlayerNode(Node):
         self._last_clock_ns = -1
         self._origin_s: float | None = None
         self._wait_topics = string_array_parameter(self, 'wait_for_subscribers')
-        # Playback runs in one callback, so the executor (and rclpy's signal handling)
-        # stays in charge: a signal shuts the context down and the loop sees it.
+        # Playback runs in one callback; it looks at the runner's stop flag (SIGINT,
+        # SIGTERM) between messages, and ends the spin when it is done.
         self._start_timer = self.create_timer(0.0, self._run_once)
+
+    def _active(self) -> bool:
+        """Neither stopped by a signal nor shut down."""
+        return self.context.ok() and not stop_requested()
 
     def _run_once(self) -> None:
         self._start_timer.cancel()
         self.wait_for_subscribers(self._wait_topics, self._values['wait_timeout_s'])
         delay_s = self._values['start_delay_s']
         deadline = time.monotonic() + delay_s
-        while self.context.ok() and time.monotonic() < deadline:
+        while self._active() and time.monotonic() < deadline:
             time.sleep(min(0.05, max(deadline - time.monotonic(), 0.0)))
-        if self.context.ok():
+        if self._active():
             self.play()
         if self.context.ok():
             self.get_logger().info(self.report())
-            self.context.shutdown()  # done: let the spin end, exit status 0
+            self.context.shutdown()  # done or stopped: let the spin end, exit status 0
         else:
             print(f'[player] {self.report()}', file=sys.stderr, flush=True)
 
@@ -166,7 +170,7 @@ class PlayerNode(Node):
                 if time.monotonic() > deadline:
                     raise SlungSimError(f'wait_for_subscribers: no subscriber on {topic} '
                                         f'within {timeout_s} s')
-                if not self.context.ok():
+                if not self._active():
                     return
                 time.sleep(0.02)
 
@@ -177,7 +181,7 @@ class PlayerNode(Node):
         pass_offset_s = 0.0
         origin_s = time.monotonic()
         self._origin_s = origin_s
-        while self.context.ok():
+        while self._active():
             messages = self.bag.messages(recorded, start_ns, stop_ns)
             for item in schedule_pass(messages, start_ns, self.options, pass_offset_s):
                 if not self._wait_until(origin_s, item, pass_offset_s):
@@ -196,11 +200,11 @@ class PlayerNode(Node):
         target_s = origin_s + item.wall_offset_s
         if self.options.as_fast_as_possible:
             self._tick_clock(item.log_time_ns, time.monotonic())
-            return self.context.ok()
+            return self._active()
         period_s = 1.0 / self.clock_rate_hz if self.clock_publisher is not None else np.inf
         while True:
             now = time.monotonic()
-            if not self.context.ok():
+            if not self._active():
                 return False
             next_tick_s = self._last_clock_wall_s + period_s
             if next_tick_s <= min(now, target_s):

@@ -5,8 +5,9 @@ appear later are picked up. Subscriptions are raw: the CDR bytes DDS delivers ar
 written unchanged (no deserialize/serialize round trip). All bag logic is in
 ``slung_sim.bag.writer``; this node holds parameters and wires subscriptions.
 
-SIGINT and SIGTERM end the spin (``slung_sim.nodes.runner``) and the bag is closed in
-``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
+SIGINT and SIGTERM end the spin between callbacks (``slung_sim.nodes.runner``), never
+inside a write; the messages already delivered are written (``drain_progress``), and
+the bag is closed in ``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
 readable, losing at most the last ``flush_interval_s`` of data.
 
 Run: ``ros2 run slung_sim recorder --ros-args -p output:=/data/run1``.
@@ -229,6 +230,11 @@ class RecorderNode(Node):
             writer.write(topic, clock.now().nanoseconds, data)
 
         return on_message
+
+    def drain_progress(self) -> int:
+        """Messages written so far: ``runner`` processes what was delivered before a
+        SIGINT/SIGTERM until this stops growing, then closes the bag."""
+        return 0 if self.writer is None else sum(self.writer.message_counts.values())
 
     def destroy_node(self) -> None:
         """Close the bag first: ``runner.run_node`` calls this on every way out."""

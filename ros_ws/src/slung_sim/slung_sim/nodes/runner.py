@@ -6,11 +6,20 @@ under ``ros2 run``), spins the node on a SingleThreadedExecutor (the MultiThread
 does 7 round trips/s here against ~3000), and shuts down cleanly on SIGINT or SIGTERM:
 no traceback, exit code 0.
 
-Why a SIGTERM handler of our own: rclpy's handler (installed by ``rclpy.init``) only
-exists from ``init`` on; a SIGTERM during the imports or the node's construction would
-otherwise kill the process with status -15 and a SIGINT there would print a
-KeyboardInterrupt traceback. Our handler turns SIGTERM into KeyboardInterrupt until
-rclpy takes over (rclpy chains to it), and the same ``except`` catches both.
+Why our own signal handling: rclpy's handler shuts the context down at once and, by
+chaining to Python's, raises KeyboardInterrupt wherever the main thread happens to be,
+in the middle of a callback too (a recorder rotating its split files, say). Here a
+signal only sets a flag (:func:`stop_requested`) and wakes the executor: Python's
+wakeup fd carries it at once to a watcher thread, which triggers a guard condition of
+the node's (a Python-level handler would run only after the wait returns), so the spin
+loop sees the flag between callbacks, with no timeout on the hot path's waits (a wait
+with a timeout builds a timer each time). Then a node that defines
+``drain_progress()`` (a count that grows as it works, the recorder's messages written)
+has the messages already delivered to it processed, until an idle wait of
+``DRAIN_IDLE_S`` or ``DRAIN_LIMIT_S`` in all; then it is destroyed and rclpy shut down.
+A callback that runs long (the player's playback) checks :func:`stop_requested` itself.
+Before the node exists (imports, construction) SIGTERM and SIGINT unwind as
+KeyboardInterrupt, which the same ``except`` catches.
 
 A node that cannot start (a rejected parameter file, say) raises SlungSimError from
 its constructor; that is logged as one line naming the reason and the process exits
@@ -18,12 +27,16 @@ with status 2, never with a traceback.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
+import threading
+import time
 from typing import Callable, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -36,9 +49,60 @@ from slung_sim.errors import SlungSimError
 EXIT_BAD_CONFIGURATION: int = 2
 
 
+#: A drain ends after a wait this long with nothing delivered [s].
+DRAIN_IDLE_S: float = 0.05
+#: A drain ends after this long in all [s].
+DRAIN_LIMIT_S: float = 2.0
+
+_stop = threading.Event()
+
+
+def stop_requested() -> bool:
+    """True once SIGINT or SIGTERM has asked this process to stop."""
+    return _stop.is_set()
+
+
 def _terminate_as_interrupt(signum: int, frame: object) -> None:
-    """SIGTERM before rclpy's handler is in place: unwind like Ctrl-C."""
+    """A signal before the node exists: unwind like Ctrl-C."""
     raise KeyboardInterrupt
+
+
+def _request_stop(signum: int, frame: object) -> None:
+    """A signal while spinning: ask the spin loop to stop between callbacks."""
+    _stop.set()
+
+
+def _stop_on_signals(node: Node) -> None:
+    """Route SIGINT and SIGTERM to the stop flag, waking the executor at once."""
+    wake = node.create_guard_condition(lambda: None)
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+
+    def watch() -> None:
+        while os.read(read_fd, 1):   # one byte per signal, written by CPython's C handler
+            _stop.set()
+            wake.trigger()
+
+    threading.Thread(target=watch, name='stop-on-signal', daemon=True).start()
+    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
+
+
+def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
+    """Let a node with ``drain_progress()`` process what was delivered before the stop."""
+    progress = getattr(node, 'drain_progress', None)
+    if progress is None or not node.context.ok():
+        return
+    deadline = time.monotonic() + DRAIN_LIMIT_S
+    last = progress()
+    while time.monotonic() < deadline:
+        waited_from = time.monotonic()
+        executor.spin_once(timeout_sec=DRAIN_IDLE_S)
+        now = progress()
+        if now == last and time.monotonic() - waited_from >= 0.9 * DRAIN_IDLE_S:
+            return   # a whole idle wait: nothing more is pending
+        last = now
 
 
 def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
@@ -58,16 +122,21 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
         0 after SIGINT/SIGTERM or a node that asked to stop, 2 on a rejected
         configuration.
     """
+    signal.signal(signal.SIGINT, _terminate_as_interrupt)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     status = 0
     node: Optional[Node] = None
     executor: Optional[SingleThreadedExecutor] = None
     try:
-        rclpy.init(args=list(sys.argv if args is None else args))
+        rclpy.init(args=list(sys.argv if args is None else args),
+                   signal_handler_options=SignalHandlerOptions.NO)
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        _stop_on_signals(node)
+        while not _stop.is_set() and node.context.ok():
+            executor.spin_once()
+        _drain(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SlungSimError as exc:
