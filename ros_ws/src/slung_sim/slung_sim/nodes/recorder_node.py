@@ -6,7 +6,7 @@ written unchanged (no deserialize/serialize round trip). All bag logic is in
 ``slung_sim.bag.writer``; this node holds parameters and wires subscriptions.
 
 SIGINT and SIGTERM end the spin between callbacks (``slung_sim.nodes.runner``), never
-inside a write; the messages already delivered are written (``drain_progress``), and
+inside a write; the messages already delivered are written (``drain_on_stop``), and
 the bag is closed in ``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
 readable, losing at most the last ``flush_interval_s`` of data.
 
@@ -114,6 +114,9 @@ def default_output_path() -> Path:
 
 class RecorderNode(Node):
     """Subscribe raw to the selected topics and write every message to a bag."""
+
+    #: On SIGINT/SIGTERM, ``runner`` first writes the messages already delivered.
+    drain_on_stop: bool = True
 
     def __init__(self) -> None:
         super().__init__('recorder')
@@ -230,11 +233,6 @@ class RecorderNode(Node):
             writer.write(topic, clock.now().nanoseconds, data)
 
         return on_message
-
-    def drain_progress(self) -> int:
-        """Messages written so far: ``runner`` processes what was delivered before a
-        SIGINT/SIGTERM until this stops growing, then closes the bag."""
-        return 0 if self.writer is None else sum(self.writer.message_counts.values())
 
     def destroy_node(self) -> None:
         """Close the bag first: ``runner.run_node`` calls this on every way out."""

@@ -13,10 +13,10 @@ signal only sets a flag (:func:`stop_requested`) and wakes the executor: Python'
 wakeup fd carries it at once to a watcher thread, which triggers a guard condition of
 the node's (a Python-level handler would run only after the wait returns), so the spin
 loop sees the flag between callbacks, with no timeout on the hot path's waits (a wait
-with a timeout builds a timer each time). Then a node that defines
-``drain_progress()`` (a count that grows as it works, the recorder's messages written)
-has the messages already delivered to it processed, until an idle wait of
-``DRAIN_IDLE_S`` or ``DRAIN_LIMIT_S`` in all; then it is destroyed and rclpy shut down.
+with a timeout builds a timer each time). Then a node with ``drain_on_stop = True``
+(the recorder) runs the callbacks already pending, the messages DDS had delivered to
+it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
+then it is destroyed and rclpy shut down.
 A callback that runs long (the player's playback) checks :func:`stop_requested` itself.
 Before the node exists (imports, construction) SIGTERM and SIGINT unwind as
 KeyboardInterrupt, which the same ``except`` catches.
@@ -35,7 +35,8 @@ import time
 from typing import Callable, Optional, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, SingleThreadedExecutor,
+                             TimeoutException)
 from rclpy.signals import SignalHandlerOptions
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
@@ -52,7 +53,7 @@ EXIT_BAD_CONFIGURATION: int = 2
 #: A drain ends after a wait this long with nothing delivered [s].
 DRAIN_IDLE_S: float = 0.05
 #: A drain ends after this long in all [s].
-DRAIN_LIMIT_S: float = 2.0
+DRAIN_LIMIT_S: float = 5.0
 
 _stop = threading.Event()
 
@@ -90,19 +91,22 @@ def _stop_on_signals(node: Node) -> None:
 
 
 def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
-    """Let a node with ``drain_progress()`` process what was delivered before the stop."""
-    progress = getattr(node, 'drain_progress', None)
-    if progress is None or not node.context.ok():
+    """Let a node with ``drain_on_stop`` run the callbacks already pending at the stop."""
+    if not getattr(node, 'drain_on_stop', False) or not node.context.ok():
         return
     deadline = time.monotonic() + DRAIN_LIMIT_S
-    last = progress()
     while time.monotonic() < deadline:
-        waited_from = time.monotonic()
-        executor.spin_once(timeout_sec=DRAIN_IDLE_S)
-        now = progress()
-        if now == last and time.monotonic() - waited_from >= 0.9 * DRAIN_IDLE_S:
-            return   # a whole idle wait: nothing more is pending
-        last = now
+        try:
+            # As SingleThreadedExecutor.spin_once, but telling an idle wait apart from a
+            # callback that ran (a slow flush timer must not end the drain).
+            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=DRAIN_IDLE_S)
+        except TimeoutException:
+            return
+        handler()
+        if handler.exception() is not None:
+            raise handler.exception()
+    node.get_logger().warning(f'stopped after draining for {DRAIN_LIMIT_S} s with '
+                              'callbacks still pending')
 
 
 def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
