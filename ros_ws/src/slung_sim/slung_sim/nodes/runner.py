@@ -16,7 +16,9 @@ loop sees the flag between callbacks, with no timeout on the hot path's waits (a
 with a timeout builds a timer each time). Then a node with ``drain_on_stop = True``
 (the recorder) runs the callbacks already pending, the messages DDS had delivered to
 it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
-then it is destroyed and rclpy shut down.
+then every publisher waits (``ACK_WAIT_S`` in all) until its reliable readers have
+acknowledged what it sent, so that a recorder still behind gets it, and the node is
+destroyed and rclpy shut down.
 A callback that runs long (the player's playback) checks :func:`stop_requested` itself.
 Before the node exists (imports, construction) SIGTERM and SIGINT unwind as
 KeyboardInterrupt, which the same ``except`` catches.
@@ -35,6 +37,7 @@ import time
 from typing import Callable, Optional, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import (ExternalShutdownException, SingleThreadedExecutor,
                              TimeoutException)
 from rclpy.signals import SignalHandlerOptions
@@ -54,6 +57,8 @@ EXIT_BAD_CONFIGURATION: int = 2
 DRAIN_IDLE_S: float = 0.05
 #: A drain ends after this long in all [s].
 DRAIN_LIMIT_S: float = 5.0
+#: Longest wait at a stop for reliable readers to acknowledge what was published [s].
+ACK_WAIT_S: float = 3.0
 
 _stop = threading.Event()
 
@@ -109,6 +114,20 @@ def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
                               'callbacks still pending')
 
 
+def _wait_for_acknowledgements(node: Node) -> None:
+    """Let reliable readers have what the node published before it stops: a process
+    that exits drops what its writers still hold unacknowledged (a recorder behind by a
+    few hundred states lost them when the simulator exited first)."""
+    if not node.context.ok():
+        return
+    deadline = time.monotonic() + ACK_WAIT_S
+    for publisher in list(node.publishers):
+        remaining_s = deadline - time.monotonic()
+        if remaining_s <= 0.0:
+            return
+        publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining_s * 1e9)))
+
+
 def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
              ) -> int:
     """Create the node, spin it until shutdown, clean up; return the exit status.
@@ -158,6 +177,7 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
+            _wait_for_acknowledgements(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return status
