@@ -12,13 +12,11 @@ Run: ``ros2 run slung_sim player --ros-args -p bag:=/data/run1 -p rate:=2.0``.
 """
 from __future__ import annotations
 
-import sys
 import time
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -31,17 +29,9 @@ from slung_sim.errors import SlungSimError
 from slung_sim.nodes.parameters import ParameterSpec, declare_parameters
 from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
                                            string_array_parameter)
-from slung_sim.nodes.runner import node_main, stop_requested
+from slung_sim.nodes.runner import node_main, request_stop, stop_requested
 from slung_sim.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
                            STATUS_QOS)
-
-#: Longest wait, at the end of the playback, for every subscriber to acknowledge every
-#: message [s]. Fast DDS sends its heartbeat (which acknowledgements answer) every 3 s
-#: when idle, so this is one heartbeat and a margin. (Waiting for acknowledgements
-#: during an as-fast-as-possible playback, as flow control, was measured at one wait
-#: per heartbeat: 64 messages/s. So it is not done.)
-ACK_TIMEOUT_S: float = 5.0
-
 
 def qos_for_topic(recorded_topic: str) -> QoSProfile:
     """The project's QoS for a recorded topic (status topics are transient-local)."""
@@ -150,11 +140,9 @@ class PlayerNode(Node):
             time.sleep(min(0.05, max(deadline - time.monotonic(), 0.0)))
         if self._active():
             self.play()
-        if self.context.ok():
-            self.get_logger().info(self.report())
-            self.context.shutdown()  # done or stopped: let the spin end, exit status 0
-        else:
-            print(f'[player] {self.report()}', file=sys.stderr, flush=True)
+        self.get_logger().info(self.report())
+        # Done or stopped: the runner ends the spin and waits for the acknowledgements.
+        request_stop()
 
     def destroy_node(self) -> None:
         """Close the bag too: ``runner.run_node`` calls this on every way out."""
@@ -192,7 +180,6 @@ class PlayerNode(Node):
             pass_offset_s = (time.monotonic() - origin_s if self.options.as_fast_as_possible
                              else pass_offset_s + pass_duration_s(self.window_ns,
                                                                   self.options))
-        self._wait_for_acks()
 
     def _wait_until(self, origin_s: float, item: ScheduledMessage,
                     pass_offset_s: float) -> bool:
@@ -231,13 +218,6 @@ class PlayerNode(Node):
         if not self.options.as_fast_as_possible:
             self.timing_errors_s.append(time.monotonic() - (origin_s + item.wall_offset_s))
         self.published_count += 1
-
-    def _wait_for_acks(self) -> None:
-        for publisher in self.publishers_by_topic.values():
-            if not publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-                self.get_logger().warning(
-                    f'{publisher.topic_name}: not every subscriber acknowledged within '
-                    f'{ACK_TIMEOUT_S} s')
 
     def report(self) -> str:
         """One line: messages played and the timing error percentiles."""

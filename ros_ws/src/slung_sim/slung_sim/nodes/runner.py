@@ -16,7 +16,7 @@ loop sees the flag between callbacks, with no timeout on the hot path's waits (a
 with a timeout builds a timer each time). Then a node with ``drain_on_stop = True``
 (the recorder) runs the callbacks already pending, the messages DDS had delivered to
 it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
-then every publisher waits (``ACK_WAIT_S`` in all) until its reliable readers have
+then every publisher waits (``ACK_WAIT_S`` in all, a warning when it runs out) until its reliable readers have
 acknowledged what it sent, so that a recorder still behind gets it, and the node is
 destroyed and rclpy shut down.
 A callback that runs long (the player's playback) checks :func:`stop_requested` itself.
@@ -57,15 +57,24 @@ EXIT_BAD_CONFIGURATION: int = 2
 DRAIN_IDLE_S: float = 0.05
 #: A drain ends after this long in all [s].
 DRAIN_LIMIT_S: float = 5.0
-#: Longest wait at a stop for reliable readers to acknowledge what was published [s].
-ACK_WAIT_S: float = 3.0
+#: Longest wait at a stop for reliable readers to acknowledge what was published [s]:
+#: Fast DDS sends its heartbeat, which acknowledgements answer, every 3 s when idle, so
+#: one heartbeat and a margin. (As flow control during a fast playback, one wait per
+#: heartbeat gave 64 messages/s, so it is used only at the stop.)
+ACK_WAIT_S: float = 5.0
 
 _stop = threading.Event()
 
 
 def stop_requested() -> bool:
-    """True once SIGINT or SIGTERM has asked this process to stop."""
+    """True once SIGINT or SIGTERM (or :func:`request_stop`) has asked this process to stop."""
     return _stop.is_set()
+
+
+def request_stop() -> None:
+    """Called by a node that is done: the spin ends after the current callback, and the
+    stop goes on as after a signal (drain, acknowledgements, exit status 0)."""
+    _stop.set()
 
 
 def _terminate_as_interrupt(signum: int, frame: object) -> None:
@@ -122,10 +131,10 @@ def _wait_for_acknowledgements(node: Node) -> None:
         return
     deadline = time.monotonic() + ACK_WAIT_S
     for publisher in list(node.publishers):
-        remaining_s = deadline - time.monotonic()
-        if remaining_s <= 0.0:
-            return
-        publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining_s * 1e9)))
+        remaining_s = max(deadline - time.monotonic(), 0.0)
+        if not publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining_s * 1e9))):
+            node.get_logger().warning(f'{publisher.topic_name}: not every subscriber '
+                                      f'acknowledged within {ACK_WAIT_S} s of the stop')
 
 
 def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = None,

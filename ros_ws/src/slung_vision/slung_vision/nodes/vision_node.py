@@ -43,7 +43,7 @@ from slung_sim.errors import SlungSimError
 from slung_sim.nodes.conversions import load_state_message, stamp_from_seconds
 from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters, install_validation,
                                         parameter_values)
-from slung_sim.nodes.runner import node_main
+from slung_sim.nodes.runner import node_main, request_stop
 
 from slung_vision import params as vision_params
 from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
@@ -402,7 +402,7 @@ class VisionNode(Node):
                      f'{result.sample_count} frames')
         self.get_logger().info(line)
         if self._values['exit_when_done']:
-            self.context.shutdown()   # let the spin end: exit status 0
+            request_stop()   # the spin ends; publishers wait for acknowledgements; status 0
 
 
 main = node_main(VisionNode)
