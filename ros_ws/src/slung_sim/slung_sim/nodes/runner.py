@@ -11,8 +11,8 @@ chaining to Python's, raises KeyboardInterrupt wherever the main thread happens 
 in the middle of a callback too (a recorder rotating its split files, say). Here a
 signal only sets a flag (:func:`stop_requested`) and wakes the executor: Python's
 wakeup fd carries it at once to a watcher thread, which triggers a guard condition of
-the node's (a Python-level handler would run only after the wait returns), so the spin
-loop sees the flag between callbacks, with no timeout on the hot path's waits (a wait
+the node's (a Python-level handler would run only after the wait returns; the thread
+is ended before the node is destroyed), so the spin loop sees the flag between callbacks, with no timeout on the hot path's waits (a wait
 with a timeout builds a timer each time). Then a node with ``drain_on_stop = True``
 (the recorder) runs the callbacks already pending, the messages DDS had delivered to
 it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
@@ -87,21 +87,46 @@ def _request_stop(signum: int, frame: object) -> None:
     _stop.set()
 
 
-def _stop_on_signals(node: Node) -> None:
-    """Route SIGINT and SIGTERM to the stop flag, waking the executor at once."""
-    wake = node.create_guard_condition(lambda: None)
-    read_fd, write_fd = os.pipe()
-    os.set_blocking(write_fd, False)
+class _SignalWatcher:
+    """Routes SIGINT and SIGTERM to the stop flag, waking the executor at once.
 
-    def watch() -> None:
-        while os.read(read_fd, 1):   # one byte per signal, written by CPython's C handler
-            _stop.set()
-            wake.trigger()
+    CPython's C-level handler writes one byte per signal to the wakeup fd; a thread
+    blocked on its read end sets the flag and triggers a guard condition of the node.
+    :meth:`close` (main thread, before the node is destroyed) detaches the fd and ends
+    the thread, under a lock, so that a trigger never lands on a destroyed guard
+    condition (the Python-level handler can stop the spin first, and the node was
+    destroyed while the thread was still triggering).
+    """
 
-    threading.Thread(target=watch, name='stop-on-signal', daemon=True).start()
-    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
-    signal.signal(signal.SIGINT, _request_stop)
-    signal.signal(signal.SIGTERM, _request_stop)
+    def __init__(self, node: Node) -> None:
+        self._wake = node.create_guard_condition(lambda: None)
+        self._lock = threading.Lock()
+        self._closed = False
+        self._read_fd, self._write_fd = os.pipe()
+        os.set_blocking(self._write_fd, False)
+        self._thread = threading.Thread(target=self._watch, name='stop-on-signal',
+                                        daemon=True)
+        self._thread.start()
+        signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
+        signal.signal(signal.SIGINT, _request_stop)
+        signal.signal(signal.SIGTERM, _request_stop)
+
+    def _watch(self) -> None:
+        while os.read(self._read_fd, 1):   # b'' once close() has shut the write end
+            with self._lock:
+                if self._closed:
+                    return
+                _stop.set()
+                self._wake.trigger()
+
+    def close(self) -> None:
+        """Detach from the signals and end the thread; the node may then be destroyed."""
+        signal.set_wakeup_fd(-1)
+        with self._lock:
+            self._closed = True
+        os.close(self._write_fd)
+        self._thread.join(timeout=1.0)
+        os.close(self._read_fd)
 
 
 def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
@@ -159,13 +184,14 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
     status = 0
     node: Optional[Node] = None
     executor: Optional[SingleThreadedExecutor] = None
+    watcher: Optional[_SignalWatcher] = None
     try:
         rclpy.init(args=list(sys.argv if args is None else args),
                    signal_handler_options=SignalHandlerOptions.NO)
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        _stop_on_signals(node)
+        watcher = _SignalWatcher(node)
         while not _stop.is_set() and node.context.ok():
             executor.spin_once()
         _drain(executor, node)
@@ -183,6 +209,8 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
         # A second signal during teardown must not print a traceback either.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if watcher is not None:
+            watcher.close()
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
