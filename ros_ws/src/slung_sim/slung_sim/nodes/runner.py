@@ -12,8 +12,9 @@ in the middle of a callback too (a recorder rotating its split files, say). Here
 signal only sets a flag (:func:`stop_requested`) and wakes the executor: Python's
 wakeup fd carries it at once to a watcher thread, which triggers a guard condition of
 the node's (a Python-level handler would run only after the wait returns; the thread
-is ended before the node is destroyed), so the spin loop sees the flag between callbacks, with no timeout on the hot path's waits (a wait
-with a timeout builds a timer each time). Then a node with ``drain_on_stop = True``
+is ended before the node is destroyed), so the spin loop sees the flag between
+callbacks, with no timeout on the hot path's waits (a wait with a timeout builds a
+timer each time). Then a node with ``drain_on_stop = True``
 (the recorder) runs the callbacks already pending, the messages DDS had delivered to
 it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
 then every publisher waits (``ACK_WAIT_S`` in all, a warning when it runs out) until its reliable readers have
