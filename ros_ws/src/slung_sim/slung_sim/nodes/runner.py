@@ -127,7 +127,8 @@ class _SignalWatcher:
             self._closed = True
         os.close(self._write_fd)
         self._thread.join(timeout=1.0)
-        os.close(self._read_fd)
+        if not self._thread.is_alive():   # else its read would fail on a closed fd
+            os.close(self._read_fd)
 
 
 def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
