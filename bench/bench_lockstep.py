@@ -55,7 +55,7 @@ def _role_main(role: str, count: int) -> int:
     from rclpy.node import Node
 
     from slung_interfaces.msg import LoadState, WallForce
-    from slung_sim import qos
+    from slung_sim.ros_common import qos
 
     rclpy.init()
     node = Node(f'bench_{role}')

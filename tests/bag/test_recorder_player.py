@@ -158,7 +158,7 @@ def test_recorder_refuses_an_existing_output_path(ros_graph, tmp_path):
     (existing / 'keep.txt').write_text('mine')
     recorder = ros_graph.start('slung_sim', 'recorder', parameters={'output': str(existing)})
     assert recorder.wait_for_exit(timeout_s=30) == 2
-    # One line, the project's node convention (slung_sim.nodes.runner), no traceback.
+    # One line, the project's node convention (slung_sim.ros_common.runner), no traceback.
     assert f"[ERROR] bag output path: '{existing}' already exists" in recorder.output()
     assert 'Traceback' not in recorder.output()
     assert [p.name for p in existing.iterdir()] == ['keep.txt']
@@ -293,7 +293,7 @@ def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
     estimates, since it judges the same samples on their own (bag) stamps."""
     from rclpy.qos import QoSProfile
     from slung_interfaces.msg import DivergenceStatus
-    from slung_sim.qos import DIVERGENCE_TOPIC, STATUS_QOS
+    from slung_sim.ros_common.qos import DIVERGENCE_TOPIC, STATUS_QOS
 
     run = ros_graph.start('slung_sim', 'slung-closed-loop', '--duration-s', '12',
                           '--out-dir', str(tmp_path / 'live'))
@@ -341,7 +341,7 @@ def test_looping_playback_repeats_the_window_until_stopped(ros_graph, tmp_path):
     with BagReader(original) as bag:
         sent = [m.data for m in bag.messages()]
     from slung_interfaces.msg import LoadState
-    from slung_sim.qos import STATE_QOS
+    from slung_sim.ros_common.qos import STATE_QOS
 
     received = ros_graph.probe.subscribe('/slung/load_state', LoadState, STATE_QOS, raw=True)
     player = ros_graph.start('slung_sim', 'player', parameters={

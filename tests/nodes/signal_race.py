@@ -14,7 +14,7 @@ import threading
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from slung_sim.nodes import runner
+from slung_sim.ros_common import runner
 
 
 def main() -> None:

@@ -24,8 +24,8 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, WallForce
-from slung_sim import qos
-from slung_sim.nodes.conversions import (diagnostic_values, load_state_message,
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import (diagnostic_values, load_state_message,
                                          seconds_from_stamp)
 from slung_sim.physics.cases import case_config
 from slung_sim.physics.integrate import simulate

@@ -1,4 +1,4 @@
-"""The node runner's stop path (slung_sim.nodes.runner), in separate processes."""
+"""The node runner's stop path (slung_sim.ros_common.runner), in separate processes."""
 import re
 import sys
 from pathlib import Path

@@ -20,8 +20,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, TrackedAngle
-from slung_sim import qos
-from slung_sim.nodes.conversions import load_state_message, stamp_from_seconds
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
 from slung_sim.physics.integrate import simulate
 from slung_sim.physics.presets import ExperimentConfig, load_parameter_file
 

@@ -156,7 +156,7 @@ class SwingRates:
     neither is (a lost frame never lends its neighbour a rate). So a frame's state is
     ready when the next frame arrives: :meth:`push` returns the previous frame's state,
     :meth:`flush` the last one. (The centre's position and velocity follow from the
-    angle, the rate and the sling: ``slung_sim.nodes.conversions.load_state_message``.)
+    angle, the rate and the sling: ``slung_sim.ros_common.conversions.load_state_message``.)
     """
 
     def __init__(self) -> None:

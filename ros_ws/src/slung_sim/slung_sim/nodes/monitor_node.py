@@ -30,14 +30,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
-from slung_sim import qos
+from slung_sim.ros_common import qos
 from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING, DetectorConfig,
                                           DivergenceDetector, DivergenceVerdict)
-from slung_sim.nodes.conversions import angle_sample, diagnostic_status
-from slung_sim.nodes.parameters import (ParameterSpec, dataclass_parameter_specs,
+from slung_sim.ros_common.conversions import angle_sample, diagnostic_status
+from slung_sim.ros_common.parameters import (ParameterSpec, dataclass_parameter_specs,
                                         declare_parameters, install_validation,
                                         parameter_values, rejection_reason)
-from slung_sim.nodes.runner import node_main
+from slung_sim.ros_common.runner import node_main
 
 #: Source message types by ``source_type`` name.
 SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}

@@ -1,7 +1,7 @@
 """``player``: replay a bag into the graph, with its timing, a rate, loop and remapping.
 
 What is played when is decided by ``slung_sim.bag.playback`` (pure); this node opens
-the bag, makes one publisher per played topic (QoS from ``slung_sim.qos`` by the
+the bag, makes one publisher per played topic (QoS from ``slung_sim.ros_common.qos`` by the
 recorded topic name), sleeps until each message's time and publishes its recorded
 bytes unchanged (with ``mark_playback``, a LoadState's ``source`` byte becomes
 SOURCE_PLAYBACK). With ``clock_rate_hz > 0`` it publishes ``/clock`` in bag (log) time,
@@ -26,11 +26,11 @@ from slung_sim.bag.playback import (CLOCK_TOPIC, PlaybackOptions, ScheduledMessa
                                     played_topics, schedule_pass)
 from slung_sim.bag.reader import BagReader
 from slung_sim.errors import SlungSimError
-from slung_sim.nodes.parameters import ParameterSpec, declare_parameters
+from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters
 from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
                                            string_array_parameter)
-from slung_sim.nodes.runner import node_main, request_stop, stop_requested
-from slung_sim.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
+from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
+from slung_sim.ros_common.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
                            STATUS_QOS)
 
 def qos_for_topic(recorded_topic: str) -> QoSProfile:

@@ -5,7 +5,7 @@ appear later are picked up. Subscriptions are raw: the CDR bytes DDS delivers ar
 written unchanged (no deserialize/serialize round trip). All bag logic is in
 ``slung_sim.bag.writer``; this node holds parameters and wires subscriptions.
 
-SIGINT and SIGTERM end the spin between callbacks (``slung_sim.nodes.runner``), never
+SIGINT and SIGTERM end the spin between callbacks (``slung_sim.ros_common.runner``), never
 inside a write; the messages already delivered are written (``drain_on_stop``), and
 the bag is closed in ``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
 readable, losing at most the last ``flush_interval_s`` of data.
@@ -29,10 +29,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from slung_sim.bag.writer import (COMPRESSIONS, STORAGE_PLUGINS, BagWriter,
                                   BagWriterOptions, refuse_existing)
 from slung_sim.errors import SlungSimError
-from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters,
+from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
                                         install_validation, parameter_values)
-from slung_sim.nodes.runner import node_main
-from slung_sim.qos import (LOAD_STATE_TOPIC, STATE_QOS, TRACKED_ANGLE_TOPIC,
+from slung_sim.ros_common.runner import node_main
+from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STATE_QOS, TRACKED_ANGLE_TOPIC,
                            WALL_FORCE_TOPIC)
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.

@@ -254,8 +254,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     from slung_interfaces.msg import DivergenceStatus
     from std_srvs.srv import SetBool
 
-    from slung_sim import qos
-    from slung_sim.nodes.conversions import diagnostic_values
+    from slung_sim.ros_common import qos
+    from slung_sim.ros_common.conversions import diagnostic_values
 
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = Path(args.out_dir).resolve() / f'closed_loop_{stamp}'

@@ -38,12 +38,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
-from slung_sim import qos
+from slung_sim.ros_common import qos
 from slung_sim.errors import SlungSimError
-from slung_sim.nodes.conversions import load_state_message, stamp_from_seconds
-from slung_sim.nodes.parameters import (ParameterSpec, declare_parameters, install_validation,
+from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
+from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters, install_validation,
                                         parameter_values)
-from slung_sim.nodes.runner import node_main, request_stop
+from slung_sim.ros_common.runner import node_main, request_stop
 
 from slung_vision import params as vision_params
 from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa

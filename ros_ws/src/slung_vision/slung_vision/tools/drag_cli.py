@@ -20,7 +20,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from slung_vision.cli_support import OneLineParser, run_cli
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.drag import dynamic_pressure_pa, estimate_drag
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import add_arguments, values_from_arguments

@@ -23,7 +23,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from slung_vision.cli_support import OneLineParser, run_cli
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import (RenderEffects, read_trace_csv, render_video,
                                  scene_geometry_for)

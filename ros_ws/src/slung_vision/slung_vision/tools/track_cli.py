@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Optional, Sequence
 
-from slung_vision.cli_support import OneLineParser, run_cli
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.params import add_arguments, values_from_arguments
 from slung_vision.session import TrackingSession, write_measurements_csv
 

@@ -1,11 +1,10 @@
-"""What the three command-line tools share: a one-line error and exit status 2."""
+"""The one runner of every offline tool: bad input is one ``error:`` line, exit status 2."""
 from __future__ import annotations
 
 import argparse
 import sys
 from typing import Callable, NoReturn, Optional, Sequence
 
-from slung_vision.errors import SlungVisionError
 
 #: Exit status for bad input (argparse's convention).
 EXIT_BAD_INPUT = 2
@@ -23,15 +22,15 @@ def run_cli(body: Callable[[Optional[Sequence[str]]], int],
             argv: Optional[Sequence[str]]) -> int:
     """Run a tool's body; bad input is reported as one line and status 2, no traceback.
 
-    SlungVisionError and SlungSimError (both ValueError) and OSError (an unwritable
-    output) count as bad input.
+    The project's errors (SlungSimError and SlungVisionError both derive from
+    ValueError) and OSError (a missing input, an unwritable output) count as bad input.
     """
     try:
         return body(argv)
     except SystemExit as done:
         # argparse's --help (0) and usage errors (2): returned, so main() always returns.
         return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
-    except (SlungVisionError, ValueError, OSError) as error:
+    except (ValueError, OSError) as error:
         print(f'error: {error}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
