@@ -6,7 +6,9 @@ recorded topic name), sleeps until each message's time and publishes its recorde
 bytes unchanged (with ``mark_playback``, a LoadState's ``source`` byte becomes
 SOURCE_PLAYBACK). With ``clock_rate_hz > 0`` it publishes ``/clock`` in bag (log) time,
 so nodes with ``use_sim_time`` run on the bag's clock; a ``/clock`` recorded in the bag
-is then not replayed (two clocks would fight).
+is then not replayed (two clocks would fight). Recorded verdicts (/slung/divergence)
+are played on /slung/divergence/recorded, never into the live monitor's topic, unless
+``remap`` names /slung/divergence itself.
 
 Run: ``ros2 run slung_sim player --ros-args -p bag:=/data/run1 -p rate:=2.0``.
 """
@@ -31,7 +33,13 @@ from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
                                            string_array_parameter)
 from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
 from slung_sim.ros_common.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
-                           STATUS_QOS)
+                                      STATUS_QOS)
+
+
+#: Where a recorded /slung/divergence is played unless ``remap`` says otherwise: the live
+#: monitor publishes its verdicts on /slung/divergence, and the two must not mix.
+RECORDED_DIVERGENCE_TOPIC: str = DIVERGENCE_TOPIC + '/recorded'
+
 
 def qos_for_topic(recorded_topic: str) -> QoSProfile:
     """The project's QoS for a recorded topic (status topics are transient-local)."""
@@ -86,16 +94,21 @@ class PlayerNode(Node):
                              'have a subscriber before playing starts.')
         self._values = values
         remap = parse_remaps(string_array_parameter(self, 'remap'))
-        self.options = PlaybackOptions(
-            rate=values['rate'], as_fast_as_possible=values['as_fast_as_possible'],
-            start_offset_s=values['start_offset_s'], duration_s=values['duration_s'],
-            loop=values['loop'], topics=tuple(string_array_parameter(self, 'topics')),
-            remap=remap, mark_playback=values['mark_playback'])
-        self.clock_rate_hz = values['clock_rate_hz']
+        topic_filter = tuple(string_array_parameter(self, 'topics'))
         path = values['bag']
         if not path:
             raise SlungSimError("bag: no bag given; set -p bag:=<bag directory>")
         self.bag = BagReader(path)
+        if DIVERGENCE_TOPIC in self.bag.topics and DIVERGENCE_TOPIC not in remap \
+                and (not topic_filter or DIVERGENCE_TOPIC in topic_filter):
+            # Recorded verdicts never mix with the live monitor's (see the docstring).
+            remap[DIVERGENCE_TOPIC] = RECORDED_DIVERGENCE_TOPIC
+        self.options = PlaybackOptions(
+            rate=values['rate'], as_fast_as_possible=values['as_fast_as_possible'],
+            start_offset_s=values['start_offset_s'], duration_s=values['duration_s'],
+            loop=values['loop'], topics=topic_filter,
+            remap=remap, mark_playback=values['mark_playback'])
+        self.clock_rate_hz = values['clock_rate_hz']
         topics = played_topics(self.bag.topics, self.options)
         if self.clock_rate_hz > 0.0 and CLOCK_TOPIC in topics:
             if CLOCK_TOPIC in self.options.topics:

@@ -331,15 +331,21 @@ class ExperimentConfig:
         return int(round(self.duration_s / self.dt_s))
 
 
+#: Parameters that must be > 0.
+POSITIVE_PARAMETERS: tuple[str, ...] = (
+    "box_length_m", "box_width_m", "box_height_m", "mass_kg", "sling_length_m",
+    "gravity_m_s2", "tunnel_width_m", "air_density_kg_m3", "dt_s", "duration_s")
+#: Parameters that must be >= 0 (0 means "not known" or "derive it", see the table).
+NON_NEGATIVE_PARAMETERS: tuple[str, ...] = (
+    "inertia_about_pivot_kg_m2", "damping_n_m_s_per_rad", "tunnel_height_m",
+    "freestream_speed_m_s", "equivalent_radius_m", "forcing_frequency_rad_s")
+
+
 def _validate(v: Dict[str, Any]) -> None:
-    positive = ("box_length_m", "box_width_m", "box_height_m", "mass_kg", "sling_length_m",
-                "gravity_m_s2", "tunnel_width_m", "air_density_kg_m3", "dt_s", "duration_s")
-    for name in positive:
+    for name in POSITIVE_PARAMETERS:
         if v[name] <= 0.0:
             raise SlungSimError(f"{name}={v[name]!r} must be > 0")
-    non_negative = ("inertia_about_pivot_kg_m2", "damping_n_m_s_per_rad", "tunnel_height_m",
-                    "freestream_speed_m_s", "equivalent_radius_m", "forcing_frequency_rad_s")
-    for name in non_negative:
+    for name in NON_NEGATIVE_PARAMETERS:
         if v[name] < 0.0:
             raise SlungSimError(f"{name}={v[name]!r} must be >= 0")
     if v["box_width_m"] >= v["tunnel_width_m"]:

@@ -15,18 +15,21 @@ their specs from the preset values, so the simulator and wall_aero declare exact
 """
 from __future__ import annotations
 
+import difflib
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
-                                ParameterDescriptor, SetParametersResult)
+                                ParameterDescriptor, ParameterType, SetParametersResult)
 from rclpy.exceptions import (InvalidParameterTypeException,
                                InvalidParameterValueException)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.ros_arguments import parameter_overrides
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,9 @@ class ParameterSpec:
     read_only : bool
         Structural: set at start (from a params file or ``-p``), never changed.
     minimum, maximum : float, optional
-        Inclusive range for int and float parameters.
+        Range for int and float parameters (inclusive, but see ``exclusive_minimum``).
+    exclusive_minimum : bool
+        The value must be above ``minimum`` (``mass_kg > 0``), not merely at least it.
     choices : tuple of str
         Allowed values of a string parameter (empty: any).
     """
@@ -56,6 +61,7 @@ class ParameterSpec:
     minimum: Optional[float] = None
     maximum: Optional[float] = None
     choices: tuple[str, ...] = ()
+    exclusive_minimum: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
         """The ``ParameterDescriptor`` rclpy declares this parameter with."""
@@ -88,22 +94,77 @@ class ParameterSpec:
             return float(value)
         return value
 
+    def type_problem(self, value: Any) -> Optional[str]:
+        """Why ``value`` is not of this parameter's type, or None if it is."""
+        return value_type_problem(self.name, self.default, value)
+
     def check(self, value: Any) -> Optional[str]:
-        """Why ``value`` is not acceptable for this parameter, or None if it is."""
-        expected = type(self.default)
+        """Why ``value`` is not acceptable for this parameter, or None if it is.
+
+        A range message is worded from the real bound: ``must be >= 0`` for an
+        inclusive minimum, ``must be > 0`` for an exclusive one, whichever side of it
+        the value lies.
+        """
+        problem = self.type_problem(value)
+        if problem is not None:
+            return problem
         value = self.coerce(value)
-        if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
-            return (f'{self.name}={value!r}: expected a {expected.__name__}, '
-                    f'got a {type(value).__name__}')
-        if expected is float and math.isnan(value):
-            return f'{self.name}={value!r}: must be a number, not NaN'
-        if self.minimum is not None and value < self.minimum:
-            return f'{self.name}={value!r}: below the minimum {self.minimum!r}'
-        if self.maximum is not None and value > self.maximum:
-            return f'{self.name}={value!r}: above the maximum {self.maximum!r}'
+        if isinstance(value, float) and math.isnan(value):
+            return f'{self.name}={value!r} must be a number, not NaN'
+        if self.minimum is not None and not isinstance(value, (bool, str)):
+            if self.exclusive_minimum and value <= self.minimum:
+                return f'{self.name}={value!r} must be > {self.minimum:g}'
+            if value < self.minimum:
+                return f'{self.name}={value!r} must be >= {self.minimum:g}'
+        if self.maximum is not None and not isinstance(value, (bool, str)) \
+                and value > self.maximum:
+            return f'{self.name}={value!r} must be <= {self.maximum:g}'
         if self.choices and value not in self.choices:
-            return f'{self.name}={value!r}: must be one of {", ".join(self.choices)}'
+            return f'{self.name}={value!r} must be one of {", ".join(self.choices)}'
         return None
+
+
+def _kind(value: Any) -> str:
+    """A value's type as a user reads it."""
+    if isinstance(value, bool):
+        return 'a bool'
+    if isinstance(value, int):
+        return 'an integer'
+    if isinstance(value, float):
+        return 'a float'
+    if isinstance(value, str):
+        return 'a string'
+    if isinstance(value, (list, tuple)):
+        return 'an array'
+    return f'a {type(value).__name__}'
+
+
+def _scalar_fits(default: Any, value: Any) -> bool:
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, int):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(default, float):
+        # An integer stands for the float it means (YAML ``dt_s: 1``).
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(default, str):
+        return isinstance(value, str)
+    return True
+
+
+def value_type_problem(name: str, default: Any, value: Any) -> Optional[str]:
+    """Why ``value`` cannot be the value of parameter ``name``, whose type is that of
+    ``default`` (a list's elements that of its first element), or None if it can."""
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple)):
+            return f'{name}={value!r}: expected an array, got {_kind(value)}'
+        if default and not all(_scalar_fits(default[0], item) for item in value):
+            return (f'{name}={value!r}: expected an array of '
+                    f'{_kind(default[0]).split(" ", 1)[1]}s')
+        return None
+    if not _scalar_fits(default, value):
+        return f'{name}={value!r}: expected {_kind(default)}, got {_kind(value)}'
+    return None
 
 
 def declare_parameters(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, Any]:
@@ -119,7 +180,17 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, 
     """
     values: dict[str, Any] = {}
     problems: list[str] = []
+    registered = _DECLARED_SPECS.setdefault(node, {})
     for spec in specs:
+        registered[spec.name] = spec
+        override = node._parameter_overrides.get(spec.name)
+        if override is not None:
+            # Checked here rather than by rclpy, whose message ("Min: 0.0") contradicts
+            # the physics' own ("must be > 0").
+            problem = spec.check(override.value)
+            if problem is not None:
+                problems.append(problem)
+                continue
         descriptor = spec.descriptor()
         if isinstance(spec.default, float):
             # Let a YAML integer (``dt_s: 1``) stand for the float it means.
@@ -138,6 +209,94 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, 
     if problems:
         raise SlungSimError(f'{node.get_name()}: rejected parameters: ' + '; '.join(problems))
     return values
+
+
+#: The specs each node declared through :func:`declare_parameters`, for the type check
+#: of :func:`reject_unknown_parameters`.
+_DECLARED_SPECS: 'weakref.WeakKeyDictionary[Node, dict[str, ParameterSpec]]' = \
+    weakref.WeakKeyDictionary()
+
+#: The defaults standing for each rclpy ParameterType, for the parameters declared
+#: without a ParameterSpec (``use_sim_time``, string arrays).
+_TYPE_EXAMPLES: dict[int, Any] = {
+    ParameterType.PARAMETER_BOOL: False, ParameterType.PARAMETER_INTEGER: 0,
+    ParameterType.PARAMETER_DOUBLE: 0.0, ParameterType.PARAMETER_STRING: '',
+    ParameterType.PARAMETER_BOOL_ARRAY: [False], ParameterType.PARAMETER_INTEGER_ARRAY: [0],
+    ParameterType.PARAMETER_DOUBLE_ARRAY: [0.0], ParameterType.PARAMETER_STRING_ARRAY: [''],
+    ParameterType.PARAMETER_BYTE_ARRAY: []}
+
+
+def shared_parameter_names() -> frozenset[str]:
+    """Names a node accepts from a wildcard (``/**``) section without declaring them:
+    the presets' physics set and ``preset``, which a preset file shares between the
+    simulator and wall_aero (and which, say, the monitor has no use for)."""
+    from slung_sim.physics import presets
+
+    return frozenset(presets.PARAMETER_NAMES) | {PRESET_SPEC.name}
+
+
+def reject_unknown_parameters(node: Node, argv: Sequence[str]) -> list[str]:
+    """Refuse every command-line value the node cannot take; the one check of all nodes.
+
+    rclpy drops a value for a name the node never declares, and a wrong-typed ``-p``
+    over a value a parameter file also sets, without a word. This reads each value
+    given by ``-p`` and ``--params-file`` (``ros_arguments.parameter_overrides``) and
+    refuses
+
+    - a name the node has not declared (``use_sim_time`` and the rest of rclpy's are
+      declared), naming the nearest declared one; from a wildcard section (``/**``) the
+      shared physics set (:func:`shared_parameter_names`) is accepted too;
+    - a value whose type is not the parameter's (an integer for a float is accepted).
+
+    Sections for other nodes (``/monitor:`` given to wall_aero) do not apply, as in rcl.
+
+    Parameters
+    ----------
+    node : Node
+        The node, after its constructor declared its parameters.
+    argv : sequence of str
+        The process' command line.
+
+    Returns
+    -------
+    list of str
+        The shared names from wildcard sections the node does not use (not an error).
+
+    Raises
+    ------
+    SlungSimError
+        One line naming every refused value, its source and the nearest known name.
+    """
+    declared = set(node.list_parameters([], 0).names)
+    shared = shared_parameter_names()
+    problems: list[str] = []
+    unused: list[str] = []
+    registered = _DECLARED_SPECS.get(node, {})
+    for override in parameter_overrides(argv, node.get_fully_qualified_name()):
+        name = override.name
+        if name not in declared:
+            if override.shared and name in shared:
+                unused.append(name)
+                continue
+            nearest = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
+            hint = f"; did you mean '{nearest[0]}'?" if nearest else ''
+            problem = f"unknown parameter '{name}' (from {override.source}{hint})"
+        else:
+            spec = registered.get(name)
+            if spec is not None:
+                problem = spec.type_problem(override.value)
+            else:
+                kind = node.describe_parameter(name).type
+                example = _TYPE_EXAMPLES.get(kind)
+                problem = (None if example is None
+                           else value_type_problem(name, example, override.value))
+            if problem is not None:
+                problem = f'{problem} (from {override.source})'
+        if problem is not None and problem not in problems:
+            problems.append(problem)
+    if problems:
+        raise SlungSimError(f'{node.get_name()}: rejected parameters: ' + '; '.join(problems))
+    return sorted(set(unused))
 
 
 def install_validation(node: Node, specs: Sequence[ParameterSpec],
@@ -213,15 +372,6 @@ RUNTIME_PHYSICS_PARAMETERS: tuple[str, ...] = (
     'forcing_amplitude_n', 'forcing_frequency_rad_s', 'forcing_phase_rad',
     'forcing_gain_s', 'damping_n_m_s_per_rad', 'duration_s')
 
-#: Physics parameters that are never negative (the descriptor's range; the exact rules,
-#: strict or not, are ExperimentConfig.from_parameters').
-_NON_NEGATIVE_PHYSICS_PARAMETERS: frozenset[str] = frozenset((
-    'box_length_m', 'box_width_m', 'box_height_m', 'mass_kg', 'sling_length_m',
-    'inertia_about_pivot_kg_m2', 'damping_n_m_s_per_rad', 'gravity_m_s2', 'tunnel_width_m',
-    'tunnel_height_m', 'freestream_speed_m_s', 'air_density_kg_m3', 'equivalent_radius_m',
-    'forcing_frequency_rad_s', 'dt_s', 'duration_s'))
-
-
 def physics_parameter_descriptions() -> dict[str, str]:
     """Each physics parameter's description with its unit, from the presets' table.
 
@@ -261,6 +411,7 @@ def physics_parameter_specs(defaults: Mapping[str, Any]) -> list[ParameterSpec]:
 
     descriptions = physics_parameter_descriptions()
     choices = {'forcing': tuple(presets.FORCING_NAMES)}
+    bounded = set(presets.POSITIVE_PARAMETERS) | set(presets.NON_NEGATIVE_PARAMETERS)
     specs = []
     for name in presets.PARAMETER_NAMES:
         default = defaults[name]
@@ -270,7 +421,9 @@ def physics_parameter_specs(defaults: Mapping[str, Any]) -> list[ParameterSpec]:
             name=name, default=default,
             description=descriptions.get(name, f'{name} (see slung_sim.physics.presets)'),
             read_only=name not in RUNTIME_PHYSICS_PARAMETERS,
-            minimum=0.0 if name in _NON_NEGATIVE_PHYSICS_PARAMETERS else None,
+            # ExperimentConfig's own bounds, so the range message is its message.
+            minimum=0.0 if name in bounded else None,
+            exclusive_minimum=name in presets.POSITIVE_PARAMETERS,
             choices=choices.get(name, ())))
     return specs
 

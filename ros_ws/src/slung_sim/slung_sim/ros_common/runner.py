@@ -49,6 +49,8 @@ from rclpy.qos import QoSProfile
 from rclpy._rclpy_pybind11 import RCLError
 
 from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.parameters import reject_unknown_parameters
+from slung_sim.ros_common.ros_arguments import check_params_files
 
 #: Exit status of a node whose configuration was rejected.
 EXIT_BAD_CONFIGURATION: int = 2
@@ -58,10 +60,11 @@ EXIT_BAD_CONFIGURATION: int = 2
 DRAIN_IDLE_S: float = 0.05
 #: A drain ends after this long in all [s].
 DRAIN_LIMIT_S: float = 5.0
-#: Longest wait at a stop for reliable readers to acknowledge what was published [s]:
-#: Fast DDS sends its heartbeat, which acknowledgements answer, every 3 s when idle, so
-#: one heartbeat and a margin. (As flow control during a fast playback, one wait per
-#: heartbeat gave 64 messages/s, so it is used only at the stop.)
+#: Longest wait at a stop for reliable readers to acknowledge what was published, all
+#: publishers together [s]. Fast DDS sends its heartbeat, which acknowledgements answer,
+#: every 3 s when idle (a live reader acknowledged 2.7 s after the last message,
+#: measured), so one heartbeat and a margin. (As flow control during a fast playback,
+#: one wait per heartbeat gave 64 messages/s, so it is used only at the stop.)
 ACK_WAIT_S: float = 5.0
 
 _stop = threading.Event()
@@ -150,18 +153,83 @@ def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
                               'callbacks still pending')
 
 
+def _local_process_ids() -> set[int]:
+    """The low 16 bits of every process id on this host (what a DDS GUID carries)."""
+    ids = set()
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            ids.add(int(entry) & 0xFFFF)
+    return ids
+
+
+def gone_readers(node: Node, topic: str) -> list[str]:
+    """The readers of ``topic`` whose process no longer exists, as ``node (pid N)``.
+
+    A killed reader stays matched until its DDS lease runs out (about 20 s measured
+    here), and never acknowledges. Fast DDS writes the host id (bytes 2-3) and the
+    process id (bytes 4-5, little-endian, its low 16 bits) into every GUID prefix; a
+    reader on this host whose process is gone from /proc is dead. A reader of another
+    vendor or on another host is never called dead.
+    """
+    own = [bytes(info.endpoint_gid) for info in node.get_publishers_info_by_topic(topic)
+           if info.node_name == node.get_name()]
+    if not own or own[0][:2] != _FASTDDS_VENDOR:
+        return []
+    host = own[0][2:4]
+    alive = None
+    gone = []
+    for info in node.get_subscriptions_info_by_topic(topic):
+        gid = bytes(info.endpoint_gid)
+        if gid[:2] != _FASTDDS_VENDOR or gid[2:4] != host:
+            continue
+        alive = _local_process_ids() if alive is None else alive
+        pid = int.from_bytes(gid[4:6], 'little')
+        if pid not in alive:
+            gone.append(f'{info.node_name} (pid {pid})')
+    return gone
+
+
+#: The vendor id of eProsima Fast DDS, the first two bytes of its GUIDs.
+_FASTDDS_VENDOR: bytes = bytes((0x01, 0x0F))
+#: Each publisher is waited for in slices this long, between checks for dead readers [s].
+_ACK_SLICE_S: float = 0.25
+
+
 def _wait_for_acknowledgements(node: Node) -> None:
     """Let reliable readers have what the node published before it stops: a process
     that exits drops what its writers still hold unacknowledged (a recorder behind by a
-    few hundred states lost them when the simulator exited first)."""
+    few hundred states lost them when the simulator exited first).
+
+    One wait for all publishers together, ``ACK_WAIT_S`` at most; a publisher with a
+    reader whose process is gone (:func:`gone_readers`) is not waited for, since that
+    reader never acknowledges. One warning names what was not acknowledged.
+    """
     if not node.context.ok():
         return
     deadline = time.monotonic() + ACK_WAIT_S
-    for publisher in list(node.publishers):
-        remaining_s = max(deadline - time.monotonic(), 0.0)
-        if not publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining_s * 1e9))):
-            node.get_logger().warning(f'{publisher.topic_name}: not every subscriber '
-                                      f'acknowledged within {ACK_WAIT_S} s of the stop')
+    pending = [publisher for publisher in node.publishers
+               if publisher.get_subscription_count() > 0]
+    gone: dict[str, list[str]] = {}
+    while pending:
+        for publisher in list(pending):
+            dead = gone_readers(node, publisher.topic_name)
+            if dead:
+                gone[publisher.topic_name] = dead
+                pending.remove(publisher)
+                continue
+            slice_s = min(_ACK_SLICE_S, max(deadline - time.monotonic(), 0.0))
+            if publisher.wait_for_all_acked(Duration(nanoseconds=int(slice_s * 1e9))):
+                pending.remove(publisher)
+        if time.monotonic() >= deadline:
+            break
+    problems = [f'{topic}: reader {", ".join(names)} is gone'
+                for topic, names in gone.items()]
+    if pending:
+        problems.append(f'{", ".join(sorted(p.topic_name for p in pending))}: not every '
+                        f'reader acknowledged within {ACK_WAIT_S:g} s of the stop')
+    if problems:
+        node.get_logger().warning('stopped without every acknowledgement: '
+                                  + '; '.join(problems))
 
 
 def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
@@ -187,10 +255,17 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
     node: Optional[Node] = None
     executor: Optional[SingleThreadedExecutor] = None
     watcher: Optional[_SignalWatcher] = None
+    argv = list(sys.argv if args is None else args)
     try:
-        rclpy.init(args=list(sys.argv if args is None else args),
-                   signal_handler_options=SignalHandlerOptions.NO)
+        # Before rcl's parser, whose message names neither the file nor the problem.
+        check_params_files(argv)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = node_factory()
+        unused = reject_unknown_parameters(node, argv)
+        if unused:
+            node.get_logger().info(
+                f'not used by {node.get_name()}: {len(unused)} shared physics parameter(s) '
+                f'of a wildcard (/**) section ({", ".join(unused)})')
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         watcher = _SignalWatcher(node)
@@ -215,8 +290,12 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
             watcher.close()
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
-        if node is not None:
+        if node is not None and executor is not None:
+            finish = getattr(node, 'finish_on_stop', None)
+            if finish is not None and node.context.ok():
+                finish()
             _wait_for_acknowledgements(node)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -387,21 +387,32 @@ class VisionNode(Node):
             return True
         return matched > 0 and now - self._matched_since_s >= DISCOVERY_SETTLE_S
 
-    def _finish(self) -> None:
+    def finish_on_stop(self) -> None:
+        """The runner's stop hook (SIGINT, SIGTERM), before the acknowledgement wait:
+        the frames tracked so far are summarised and the last LoadState published."""
+        if not self._done:
+            self._finish(stopped=True)
+
+    def _finish(self, stopped: bool = False) -> None:
         self._done = True
         self._timer.cancel()
+        # Ends and joins the decoding thread: one still inside OpenCV when the
+        # interpreter exits is unwound by force ('terminate called without an active
+        # exception', status 134).
+        self._frames.close()
         result = self._publisher.finish(self._last_time_s)
         self._session.close()
         elapsed = time.monotonic() - (self._started_wall_s or time.monotonic())
         frames, lost = self._publisher.frames, self._publisher.lost
         rate = frames / elapsed if elapsed > 0.0 else math.inf
-        line = f'done: {frames} frames, {lost} lost, {rate:.0f} frames/s'
+        line = (f'{"stopped" if stopped else "done"}: {frames} frames, {lost} lost, '
+                f'{rate:.0f} frames/s')
         if result is not None:
             line += (f'; drag coefficient {result.drag_coefficient:.4g} from trailing angle '
                      f'{math.degrees(result.trailing_angle_rad):.3f} deg over '
                      f'{result.sample_count} frames')
         self.get_logger().info(line)
-        if self._values['exit_when_done']:
+        if self._values['exit_when_done'] and not stopped:
             request_stop()   # the spin ends; publishers wait for acknowledgements; status 0
 
 
