@@ -5,7 +5,7 @@ Each test that uses the ``ros_graph`` fixture (see conftest.py) gets
 - a ROS_DOMAIN_ID no other test on this machine holds at the same time (a lock file
   per id, so parallel pytest runs, e.g. two developers' or CI's, do not cross-talk);
 - :meth:`RosGraph.start`, which starts a project executable as a separate process,
-  found the way ``ros2 run`` finds it (tools/ros2_run.py), in its own process group,
+  found the way ``ros2 run`` finds it (slung_sim.ros_common.processes), in its own process group,
   with its output captured to a file;
 - :attr:`RosGraph.probe`, an rclpy node in the test process on the same domain, that
   waits for topics and messages with timeouts (never fixed sleeps) and collects them;
@@ -30,9 +30,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from slung_sim.ros_common.processes import find_executable, stop_process
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO_ROOT / 'tools'))
-from ros2_run import find_executable  # noqa: E402
 
 # The main job and the harness lease domain ids from one pool of lock files, so a test
 # never shares a domain with another test or with a user's slung-closed-loop.
@@ -109,28 +109,9 @@ class RosProcess:
 
         Returns the exit code the process gave for ``sig``, or None if it had to be killed.
         """
-        code: Optional[int] = None
-        if self.is_running():
-            self.popen.send_signal(sig)
-            try:
-                code = self.popen.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                code = None
-        else:
-            code = self.popen.returncode
-        self._kill_group()
+        code = stop_process(self.popen, sig, timeout_s)
         self._log.close()
         return code
-
-    def _kill_group(self) -> None:
-        try:
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            self.popen.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            pass
 
 
 class GraphProbe:

@@ -22,7 +22,7 @@ sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside thi
 from bag_samples import LOAD_STATE, serialized_load_state  # noqa: E402
 from message_samples import (PROJECT_MESSAGES, message_class, message_differences,  # noqa: E402
                              sample_message)
-from ros2_run import find_executable  # noqa: E402
+from slung_sim.ros_common.processes import find_executable  # noqa: E402
 from stream_publisher import SAMPLE_TOPIC_PREFIX, stream_values  # noqa: E402
 
 from slung_sim.bag.reader import BagReader, read_topic_arrays, unfinished_storage_files  # noqa: E402

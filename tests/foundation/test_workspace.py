@@ -12,7 +12,7 @@ from ament_index_python.packages import get_package_prefix, get_resource
 
 from message_samples import (PROJECT_MESSAGES, message_class,
                              message_differences, sample_message)
-from ros2_run import ExecutableNotFound, find_executable, package_executables
+from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, package_executables
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 

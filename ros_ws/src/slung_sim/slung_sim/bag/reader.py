@@ -107,6 +107,37 @@ def unfinished_storage_files(path: Path) -> list[Path]:
     return unfinished
 
 
+#: The first bytes of an sqlite3 file.
+SQLITE_MAGIC: bytes = b'SQLite format 3\x00'
+
+
+def _without_metadata_reason(path: Path) -> str:
+    """Why a directory without ``metadata.yaml`` cannot be read, naming its files."""
+    storage = sorted(p for p in path.rglob('*') if p.suffix in ('.mcap', '.db3')
+                     and p.is_file())
+    if not storage:
+        return (f'bag {str(path)!r}: a directory without metadata.yaml and without '
+                'mcap/db3 files is not a bag')
+    unreadable = []
+    for file in storage:
+        magic = MCAP_MAGIC if file.suffix == '.mcap' else SQLITE_MAGIC
+        try:
+            with file.open('rb') as stream:
+                head = stream.read(len(magic))
+        except OSError as error:
+            unreadable.append(f'{file.name} ({error.strerror})')
+            continue
+        if head != magic:
+            kind = 'mcap' if file.suffix == '.mcap' else 'sqlite3'
+            unreadable.append(f'{file.name} (not {kind}: it does not start with the '
+                              f'{kind} magic)')
+    if unreadable:
+        return (f'bag {str(path)!r}: unreadable storage file(s): {", ".join(unreadable)}, '
+                'and no metadata.yaml')
+    return (f'bag {str(path)!r}: {", ".join(f.name for f in storage)} without '
+            f'metadata.yaml; run `{RECOVER_COMMAND} {path}` to rebuild it')
+
+
 def _mcap_has_footer(path: Path) -> bool:
     """False only for a file that starts as mcap and lacks the closing magic."""
     try:
@@ -151,9 +182,7 @@ class BagReader:
                 f'(the recorder was killed?); run `{RECOVER_COMMAND} {self.path}` to make '
                 'it readable')
         if self.path.is_dir() and not (self.path / 'metadata.yaml').is_file():
-            raise SlungSimError(
-                f'bag {str(self.path)!r}: a directory without metadata.yaml and without '
-                'mcap/db3 files is not a bag')
+            raise SlungSimError(_without_metadata_reason(self.path))
         self._reader = Reader(self.path)
         try:
             self._reader.open()

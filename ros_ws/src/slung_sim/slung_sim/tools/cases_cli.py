@@ -14,7 +14,6 @@ equation (forces at every RK4 stage), so their 42-inch row sits slightly above C
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import math
@@ -33,6 +32,7 @@ from slung_sim.physics import cases  # noqa: E402
 from slung_sim.physics.integrate import Trajectory, simulate  # noqa: E402
 from slung_sim.physics.presets import MEASURED_FREQUENCY_42IN_RAD_S, load_preset  # noqa: E402
 from slung_sim.physics.walls import parse_wall_model_name  # noqa: E402
+from slung_sim.ros_common.cli import OneLineParser, run_cli  # noqa: E402
 
 #: Run length of ``--quick`` [s].
 QUICK_DURATION_S: float = 10.0
@@ -180,9 +180,8 @@ def run(out: Path, preset: str, harper_preset: str, wall_models: Sequence[str],
     return "\n".join(lines)
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Console entry point."""
-    parser = argparse.ArgumentParser(prog="slung-cases", description=__doc__.split("\n")[0])
+def _main(argv: Optional[Sequence[str]]) -> int:
+    parser = OneLineParser(prog="slung-cases", description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/cases"),
                         help="output directory (default ./out/cases)")
     parser.add_argument("--preset", default="conex_42in",
@@ -194,17 +193,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help=f"runs of {QUICK_DURATION_S:g} s instead of the preset's duration")
     args = parser.parse_args(argv)
-    try:
-        models = [m.strip() for m in args.wall_models.split(",") if m.strip()]
-        for model in models:
-            parse_wall_model_name(model)
-            if model == "none":
-                raise SlungSimError("--wall-models: 'none' has no walls for Cases 2, 4 and 5")
-        print(run(args.out, args.preset, args.harper_preset, models, args.quick))
-    except SlungSimError as error:
-        print(f"slung-cases: error: {error}", file=sys.stderr)
-        return 2
+    if args.out.exists() and not args.out.is_dir():
+        raise SlungSimError(f"--out {str(args.out)!r} is a file; give a folder (it is made "
+                            "when missing)")
+    models = [m.strip() for m in args.wall_models.split(",") if m.strip()]
+    for model in models:
+        parse_wall_model_name(model)
+        if model == "none":
+            raise SlungSimError("--wall-models: 'none' has no walls for Cases 2, 4 and 5")
+    print(run(args.out, args.preset, args.harper_preset, models, args.quick))
     return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Console entry point: 0 done, 2 on bad input (one ``error:`` line)."""
+    return run_cli(_main, argv)
 
 
 if __name__ == "__main__":

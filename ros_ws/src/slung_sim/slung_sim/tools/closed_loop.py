@@ -18,8 +18,10 @@ It waits for each to be ready (with timeouts), starts the run through the simula
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
 end (frequency, growth rate, time of the alert, the simulator's steps per second, the
 bag), then stops every process (SIGINT, then SIGKILL of its process group) and exits 0.
-Ctrl-C or SIGTERM tear everything down too. A node that dies or a wait that runs out
-exits 1, with the tail of that node's log.
+Ctrl-C or SIGTERM tear everything down too (status 130). A node that dies or a wait
+that runs out is one ``error:`` line and status 2, after the tail of that node's log.
+With a bag, ``<run>/run.png`` shows the swing angle with the monitor's envelope, the
+wall force and the verdict over time, each alert marked (``--no-plot``: none).
 
 ROS_DOMAIN_ID: the user's if set; otherwise a free one from 101-231, held with a lock
 file (the same lock directory as the test harness', so they never share a domain).
@@ -37,7 +39,11 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Callable, Optional
+from typing import IO, Callable, Optional, Sequence
+
+from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, stop_process
 
 #: Domain ids used when the user has not set ROS_DOMAIN_ID (the test harness' range).
 PRIVATE_DOMAIN_IDS = range(101, 232)
@@ -47,8 +53,14 @@ PACKAGE = 'slung_sim'
 _SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up')
 
 
-class ClosedLoopError(RuntimeError):
-    """The graph could not be brought up or did not finish."""
+class ClosedLoopError(SlungSimError):
+    """The graph could not be brought up or did not finish (reported by ``run_cli``
+    as one ``error:`` line, exit status 2); ``details`` (a node's log tail) is printed
+    before it."""
+
+    def __init__(self, message: str, details: str = '') -> None:
+        super().__init__(message)
+        self.details = details
 
 
 def executable_path(package: str, executable: str) -> Path:
@@ -59,18 +71,10 @@ def executable_path(package: str, executable: str) -> Path:
     ClosedLoopError
         If the package is not in the ament index or has no such executable.
     """
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
     try:
-        prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError as exc:
-        raise ClosedLoopError(f"package '{package}' is not in the ament index "
-                              f"(AMENT_PREFIX_PATH={os.environ.get('AMENT_PREFIX_PATH', '')!r})"
-                              ) from exc
-    path = prefix / 'lib' / package / executable
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        raise ClosedLoopError(f"no executable '{executable}' in package '{package}' "
-                              f"(looked for {path})")
-    return path
+        return find_executable(package, executable)
+    except ExecutableNotFound as exc:
+        raise ClosedLoopError(str(exc)) from None
 
 
 class DomainLease:
@@ -117,22 +121,7 @@ class NodeProcess:
 
     def stop(self, timeout_s: float = 10.0) -> Optional[int]:
         """SIGINT, wait, then SIGKILL the process group; the exit code (None if killed)."""
-        code: Optional[int] = self.popen.poll()
-        if code is None:
-            self.popen.send_signal(signal.SIGINT)
-            try:
-                code = self.popen.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                code = None
-        try:
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            self.popen.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            pass
-        return code
+        return stop_process(self.popen, signal.SIGINT, timeout_s)
 
 
 @dataclass
@@ -202,8 +191,8 @@ class Graph:
                 if not process.running():
                     raise ClosedLoopError(
                         f'{process.name} exited with {process.popen.returncode} while '
-                        f'waiting for {what}; the end of its log '
-                        f'({process.log_path}):\n{process.tail()}')
+                        f'waiting for {what} (its log: {process.log_path})',
+                        details=f'the end of the log of {process.name}:\n{process.tail()}')
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 raise ClosedLoopError(f'timed out after {timeout_s} s waiting for {what}')
@@ -389,8 +378,9 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         say(f'  bag:        {report.bag_path}')
 
 
-def main(argv: Optional[list[str]] = None) -> None:
-    parser = argparse.ArgumentParser(
+def build_parser() -> OneLineParser:
+    """The argument parser of slung-closed-loop."""
+    parser = OneLineParser(
         prog='slung-closed-loop',
         description='Run a case in lockstep as a ROS 2 graph (simulator, wall_aero, '
                     'monitor, recorder as separate processes) and summarise it.')
@@ -405,17 +395,37 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument('--out-dir', default='out',
                         help='where the run directory is made (default ./out)')
     parser.add_argument('--no-record', dest='record', action='store_false',
-                        help='do not record a bag')
+                        help='do not record a bag (and so draw no plot)')
+    parser.add_argument('--no-plot', dest='plot', action='store_false',
+                        help='do not draw <run>/run.png from the bag')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
                         help='longest wait for the run to end [s] (default 600)')
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    return parser
+
+
+def plot_report(report: RunReport, args: argparse.Namespace,
+                say: Callable[[str], None]) -> None:
+    """Draw ``<run>/run.png`` from the run's bag (``slung_sim.plots.run_plot``)."""
+    if not args.plot:
+        return
+    if report.bag_path is None:
+        say('  plot:       none (no bag recorded)')
+        return
+    from slung_sim.plots.run_plot import plot_run, run_series_from_bag
+    title = (f'slung-closed-loop: Case {args.case} on {args.preset}, verdict '
+             f'{_state_name(report.last_status.state) if report.last_status else "none"}')
+    path = plot_run(run_series_from_bag(report.bag_path),
+                    report.bag_path.parent / 'run.png', title)
+    say(f'  plot:       {path}')
+
+
+def _main(argv: Optional[Sequence[str]]) -> int:
+    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
 
     def say(line: str) -> None:
         print(f'[slung-closed-loop] {line}', flush=True)
-
-    from slung_sim.errors import SlungSimError
 
     def on_terminate(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
@@ -425,13 +435,21 @@ def main(argv: Optional[list[str]] = None) -> None:
         report = run(args, say)
     except KeyboardInterrupt:
         say('interrupted: every process stopped')
-        sys.exit(130)
-    except (ClosedLoopError, SlungSimError) as exc:
-        say(f'error: {exc}')
-        sys.exit(1)
+        return 130
+    except ClosedLoopError as exc:
+        if exc.details:
+            say(exc.details)
+        raise
     print_summary(report, say)
-    sys.exit(0)
+    plot_report(report, args, say)
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of ``slung-closed-loop``: 0 done, 2 on an error (one line), 130 on
+    Ctrl-C or SIGTERM (every process stopped either way)."""
+    return run_cli(_main, argv)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

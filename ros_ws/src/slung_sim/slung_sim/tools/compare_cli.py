@@ -14,7 +14,6 @@ the two traces like the paper's Fig. 2, with their difference below.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -22,6 +21,7 @@ from pathlib import Path
 
 from slung_sim.bag.compare import Comparison, compare_traces, trace_from_bag
 from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 
 def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
@@ -55,9 +55,23 @@ def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
     plt.close(figure)
 
 
+def default_output(bag_a: str, bag_b: str) -> Path:
+    """The overlay's path without ``-o``: beside BAG_A, named after both inputs
+    (``out/run1`` and ``out/vision_run`` give ``out/run1_vs_vision_run.png``)."""
+    a, b = Path(bag_a), Path(bag_b)
+    name_a = a.stem if a.is_file() else a.name
+    name_b = b.stem if b.is_file() else b.name
+    stem = f'{name_a}_compare' if a.resolve() == b.resolve() else f'{name_a}_vs_{name_b}'
+    return a.resolve().parent / f'{stem}.png'
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Console script; returns the exit code (0 done, 2 error)."""
-    parser = argparse.ArgumentParser(
+    """Console script; returns the exit code (0 done, 2 error, one ``error:`` line)."""
+    return run_cli(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
+    parser = OneLineParser(
         prog='slung-compare',
         description='Align two recorded traces by cross-correlation and compare them.')
     parser.add_argument('bag_a', metavar='BAG_A', help='bag of trace a (the reference)')
@@ -76,7 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--max-lag-s', type=float,
                         help='largest lag searched [s]; keep it under half a period for '
                              'periodic traces')
-    parser.add_argument('--output', '-o', default='compare.png', help='PNG overlay to write')
+    parser.add_argument('--output', '-o',
+                        help='PNG overlay to write (default: <BAG_A>_vs_<BAG_B>.png, or '
+                             '<BAG_A>_compare.png for one bag, beside BAG_A)')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
     args = parser.parse_args(argv)
     bag_b = args.bag_b or args.bag_a
@@ -87,17 +103,17 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     time_field = 'stamp_s' if args.time == 'stamp' else 'log_s'
+    output = Path(args.output) if args.output else default_output(args.bag_a, bag_b)
     try:
         a = trace_from_bag(args.bag_a, args.topic_a, args.field_a, time_field)
         b = trace_from_bag(bag_b, topic_b, field_b, time_field)
         comparison = compare_traces(a, b, step_s=args.step_s, max_lag_s=args.max_lag_s)
-        output = Path(args.output)
         plot_overlay(comparison, output, args.field_a)
     except SlungSimError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f'error: output {args.output!r}: {exc.strerror}', file=sys.stderr)
+        print(f'error: output {str(output)!r}: {exc.strerror}', file=sys.stderr)
         return 2
     summary = comparison.summary()
     summary['png'] = str(output)

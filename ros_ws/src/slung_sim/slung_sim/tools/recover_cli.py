@@ -7,34 +7,34 @@ flushed when the recorder died (at most its ``flush_interval_s``) is lost.
 """
 from __future__ import annotations
 
-import argparse
 import sys
+from typing import Optional, Sequence
 
 from slung_sim.bag.recover import recover_bag
-from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Console script; returns the exit code (0 done, 2 error)."""
-    parser = argparse.ArgumentParser(
+def _main(argv: Optional[Sequence[str]]) -> int:
+    parser = OneLineParser(
         prog='slung-bag-recover',
         description='Make a bag left by a killed recorder readable again.')
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='bag directory the recorder wrote (or one .mcap file)')
     args = parser.parse_args(argv)
-    try:
-        for bag in args.bags:
-            recovered = recover_bag(bag)
-            if not recovered:
-                print(f'{bag}: complete, nothing to recover')
-            for item in recovered:
-                print(f'{bag}: recovered {item.message_count} messages from {item.original} '
-                      f'into {item.recovered} ({item.discarded_bytes} bytes of torn tail '
-                      'discarded)')
-    except SlungSimError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
+    for bag in args.bags:
+        recovered = recover_bag(bag)
+        if not recovered:
+            print(f'{bag}: complete, nothing to recover')
+        for item in recovered:
+            print(f'{bag}: recovered {item.message_count} messages from {item.original} '
+                  f'into {item.recovered} ({item.discarded_bytes} bytes of torn tail '
+                  'discarded)')
     return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Console script; returns the exit code (0 done, 2 error, one ``error:`` line)."""
+    return run_cli(_main, argv)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,121 @@
+"""The picture of a closed-loop run, from its recorded bag.
+
+Three panels on the run's (simulation) time: the swing angle with the monitor's
+amplitude envelope and its threshold, the wall force, and the monitor's verdict over
+time; every alert (a change into GROWING or DIVERGED) is marked on all three.
+:func:`run_series_from_bag` reads what it needs from the bag, :func:`plot_run` draws it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from slung_sim.bag.reader import BagReader
+from slung_sim.monitor.divergence import STATE_GROWING, STATE_NAMES
+from slung_sim.plots import style
+
+LOAD_STATE_TOPIC = '/slung/load_state'
+WALL_FORCE_TOPIC = '/slung/wall_force'
+DIVERGENCE_TOPIC = '/slung/divergence'
+
+
+class RunSeries(NamedTuple):
+    """What the plot shows; every time is the messages' own stamp [s]."""
+
+    state_time_s: np.ndarray
+    swing_angle_rad: np.ndarray
+    force_time_s: np.ndarray
+    lateral_force_n: np.ndarray
+    status_time_s: np.ndarray
+    verdict: np.ndarray                 # DivergenceStatus.state per status
+    amplitude_rad: np.ndarray           # the monitor's envelope
+    amplitude_threshold_rad: float      # NaN when no status was recorded
+
+
+def _empty() -> np.ndarray:
+    return np.zeros(0)
+
+
+def run_series_from_bag(bag: Path | str) -> RunSeries:
+    """Read the angle, wall force and verdicts of a run's bag (topics it lacks stay empty).
+
+    Raises
+    ------
+    SlungSimError
+        If the bag cannot be read (BagReader's reason).
+    """
+    with BagReader(bag) as reader:
+        topics = reader.topics
+
+        def columns(topic: str, *names: str) -> list[np.ndarray]:
+            if topic not in topics:
+                return [_empty() for _ in ('stamp_s', *names)]
+            arrays = reader.read_topic_arrays(topic)
+            return [np.asarray(arrays[name], dtype=float) for name in ('stamp_s', *names)]
+
+        state_t, angle = columns(LOAD_STATE_TOPIC, 'swing_angle_rad')
+        force_t, force = columns(WALL_FORCE_TOPIC, 'lateral_force_n')
+        status_t, verdict, amplitude, threshold = columns(
+            DIVERGENCE_TOPIC, 'state', 'amplitude_rad', 'amplitude_threshold_rad')
+    order = np.argsort(status_t, kind='stable')
+    return RunSeries(state_t, angle, force_t, force, status_t[order],
+                     verdict[order].astype(int), amplitude[order],
+                     float(threshold[-1]) if threshold.size else float('nan'))
+
+
+def alert_times(series: RunSeries) -> list[tuple[float, int]]:
+    """``(time_s, state)`` at each change of the verdict into GROWING or DIVERGED."""
+    alerts = []
+    previous = None
+    for time_s, state in zip(series.status_time_s, series.verdict):
+        if state >= STATE_GROWING and state != previous:
+            alerts.append((float(time_s), int(state)))
+        previous = state
+    return alerts
+
+
+def plot_run(series: RunSeries, path: Path | str, title: str) -> Path:
+    """Draw the three panels into the PNG ``path``; return it."""
+    fig, (angle_axis, force_axis, verdict_axis) = style.figure(3, [3.0, 2.0, 1.4])
+    angle_axis.plot(series.state_time_s, np.degrees(series.swing_angle_rad), lw=0.7,
+                    color='tab:blue', label='swing angle')
+    if series.status_time_s.size:
+        envelope = np.degrees(series.amplitude_rad)
+        angle_axis.step(series.status_time_s, envelope, where='post', color='tab:orange',
+                        lw=1.2, label="monitor's amplitude envelope")
+        angle_axis.step(series.status_time_s, -envelope, where='post', color='tab:orange',
+                        lw=1.2)
+    if np.isfinite(series.amplitude_threshold_rad):
+        for sign in (1.0, -1.0):
+            angle_axis.axhline(sign * np.degrees(series.amplitude_threshold_rad),
+                               color='k', ls=':', lw=0.8,
+                               label='amplitude threshold' if sign > 0 else None)
+    angle_axis.set_ylabel('swing angle [deg]')
+    angle_axis.set_title(title)
+    force_axis.plot(series.force_time_s, series.lateral_force_n, lw=0.7, color='tab:green')
+    force_axis.set_ylabel('wall force [N]')
+    if not series.force_time_s.size:
+        force_axis.text(0.5, 0.5, 'no wall force recorded', transform=force_axis.transAxes,
+                        ha='center', va='center')
+    names = sorted(STATE_NAMES)
+    if series.status_time_s.size:
+        verdict_axis.step(series.status_time_s, series.verdict, where='post', color='k',
+                          lw=1.0)
+    else:
+        verdict_axis.text(0.5, 0.5, 'no verdict recorded', transform=verdict_axis.transAxes,
+                          ha='center', va='center')
+    verdict_axis.set_yticks(names, [STATE_NAMES[k] for k in names], fontsize='small')
+    verdict_axis.set_ylim(min(names) - 0.5, max(names) + 0.5)
+    verdict_axis.set_ylabel('verdict')
+    verdict_axis.set_xlabel('simulation time [s]')
+    for number, (time_s, state) in enumerate(alert_times(series)):
+        for axis in (angle_axis, force_axis, verdict_axis):
+            axis.axvline(time_s, color=style.ALERT_COLOUR, lw=1.2, ls='--',
+                         label=('alert' if number == 0 and axis is angle_axis else None))
+        verdict_axis.annotate(f'{STATE_NAMES[state]} at {time_s:.2f} s', (time_s, state),
+                              xytext=(4, -12), textcoords='offset points',
+                              color=style.ALERT_COLOUR, fontsize='small')
+    angle_axis.legend(loc='upper left', fontsize='small')
+    return style.save(fig, path)
