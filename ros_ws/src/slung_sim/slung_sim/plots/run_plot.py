@@ -93,7 +93,7 @@ def plot_run(series: RunSeries, path: Path | str, title: str) -> Path:
                                color='k', ls=':', lw=0.8,
                                label='amplitude threshold' if sign > 0 else None)
     angle_axis.set_ylabel('swing angle [deg]')
-    angle_axis.set_title(title)
+    fig.suptitle(title)
     force_axis.plot(series.force_time_s, series.lateral_force_n, lw=0.7, color='tab:green')
     force_axis.set_ylabel('wall force [N]')
     if not series.force_time_s.size:
@@ -117,5 +117,7 @@ def plot_run(series: RunSeries, path: Path | str, title: str) -> Path:
         verdict_axis.annotate(f'{STATE_NAMES[state]} at {time_s:.2f} s', (time_s, state),
                               xytext=(4, -12), textcoords='offset points',
                               color=style.ALERT_COLOUR, fontsize='small')
-    angle_axis.legend(loc='upper left', fontsize='small')
+    # Above the angle panel, in one row, so that it hides none of the swing.
+    angle_axis.legend(loc='lower left', bbox_to_anchor=(0.0, 1.0), ncols=4,
+                      fontsize='small', frameon=False)
     return style.save(fig, path)
