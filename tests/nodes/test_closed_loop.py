@@ -43,6 +43,27 @@ def test_main_job_reports_the_case4_alert_and_exits_cleanly(ros_graph, tmp_path:
     if 'recorder' in pids:
         bag = Path(re.search(r'bag:\s+(\S+)', output).group(1))
         assert (bag / 'metadata.yaml').is_file()
+        plot = Path(re.search(r'plot:\s+(\S+)', output).group(1))
+        assert plot == bag.parent / 'run.png' and plot.read_bytes()[:4] == b'\x89PNG'
+
+
+@pytest.mark.slow
+def test_no_plot_draws_none(ros_graph, tmp_path: Path) -> None:
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--duration-s', '1',
+                          '--out-dir', str(tmp_path), '--no-plot')
+    assert job.wait_for_exit(240) == 0, job.output()
+    assert 'plot:' not in job.output()
+    assert not list(tmp_path.glob('closed_loop_*/run.png'))
+    assert list(tmp_path.glob('closed_loop_*/bag/metadata.yaml')), job.output()
+
+
+def test_a_failed_start_is_one_error_line_and_status_2(ros_graph, tmp_path: Path) -> None:
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--preset', 'no_such_preset',
+                          '--out-dir', str(tmp_path))
+    assert job.wait_for_exit(60) == 2, job.output()
+    errors = [line for line in job.output().splitlines() if line.startswith('error:')]
+    assert len(errors) == 1 and "preset 'no_such_preset' not found" in errors[0]
+    assert 'Traceback' not in job.output()
 
 
 def test_main_job_tears_everything_down_on_ctrl_c(ros_graph, tmp_path: Path) -> None:
