@@ -26,7 +26,7 @@ from slung_sim.ros_common import qos
 from slung_sim.ros_common.runner import ACK_WAIT_S
 from slung_vision.render import render_video
 
-from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry
+from vision.vision_helpers import pendulum_trace, small_geometry
 
 pytestmark = pytest.mark.ros
 
@@ -87,14 +87,14 @@ def verdict_bag(tmp_path_factory) -> Path:
     return path
 
 
-def node_arguments(name: str, video, verdict_bag) -> tuple[str, dict]:
+def node_arguments(name: str, video, verdict_bag, tmp_path: Path) -> tuple[str, dict]:
     """(package, parameters) that start each node cleanly."""
     path, geometry = video
     return {
         'simulator': ('slung_sim', {'autostart': False}),
         'wall_aero': ('slung_sim', {}),
         'monitor': ('slung_sim', {}),
-        'recorder': ('slung_sim', {}),
+        'recorder': ('slung_sim', {'output': str(tmp_path / 'bag')}),
         'player': ('slung_sim', {'bag': str(verdict_bag), 'start_delay_s': 5.0}),
         'vision': ('slung_vision', {'video_path': str(path), 'pivot_u_px': geometry.pivot_u_px,
                                     'pivot_v_px': geometry.pivot_v_px,
@@ -112,9 +112,7 @@ MISSPELLED = {'simulator': ('timout_s', 'timeout_s'), 'wall_aero': ('nan_polcy',
 @pytest.mark.parametrize('name', NODES)
 def test_every_node_refuses_an_unknown_name_from_p_naming_the_nearest(
         ros_graph, tmp_path, name, video, verdict_bag) -> None:
-    package, parameters = node_arguments(name, video, verdict_bag)
-    if name == 'recorder':
-        parameters = {'output': str(tmp_path / 'bag')}
+    package, parameters = node_arguments(name, video, verdict_bag, tmp_path)
     typo, meant = MISSPELLED[name]
     process = ros_graph.start(package, name, parameters={**parameters, typo: 1.0})
     line = refused(process)
@@ -125,9 +123,7 @@ def test_every_node_refuses_an_unknown_name_from_p_naming_the_nearest(
 @pytest.mark.parametrize('name', NODES)
 def test_every_node_refuses_an_unknown_name_from_its_own_section(
         ros_graph, tmp_path, name, video, verdict_bag) -> None:
-    package, parameters = node_arguments(name, video, verdict_bag)
-    if name == 'recorder':
-        parameters = {'output': str(tmp_path / 'bag')}
+    package, parameters = node_arguments(name, video, verdict_bag, tmp_path)
     typo, meant = MISSPELLED[name]
     params_file = tmp_path / 'node.yaml'
     params_file.write_text(f'/{name}:\n  ros__parameters:\n    {typo}: 1.0\n')

@@ -17,16 +17,18 @@ callbacks, with no timeout on the hot path's waits (a wait with a timeout builds
 timer each time). Then a node with ``drain_on_stop = True``
 (the recorder) runs the callbacks already pending, the messages DDS had delivered to
 it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
-then every publisher waits (``ACK_WAIT_S`` in all, a warning when it runs out) until its reliable readers have
-acknowledged what it sent, so that a recorder still behind gets it, and the node is
-destroyed and rclpy shut down.
-A callback that runs long (the player's playback) checks :func:`stop_requested` itself.
-Before the node exists (imports, construction) SIGTERM and SIGINT unwind as
-KeyboardInterrupt, which the same ``except`` catches.
+a node's ``finish_on_stop()``, if it has one, publishes its last messages; then one wait
+(``ACK_WAIT_S`` for all publishers together, a reader whose process is gone not waited
+for, one warning naming what was not acknowledged) lets reliable readers acknowledge
+what was sent, so that a recorder still behind gets it, and the node is destroyed and
+rclpy shut down. A callback that runs long (the player's playback) checks
+:func:`stop_requested` itself. Before the node exists (imports, construction) SIGTERM
+and SIGINT unwind as KeyboardInterrupt, which the same ``except`` catches.
 
-A node that cannot start (a rejected parameter file, say) raises SlungSimError from
-its constructor; that is logged as one line naming the reason and the process exits
-with status 2, never with a traceback.
+A node that cannot start (a missing parameter file, a rejected or unknown parameter:
+``parameters.reject_unknown_parameters`` runs once the constructor has declared
+everything) raises SlungSimError; that is logged as one line naming the reason and the
+process exits with status 2, never with a traceback.
 """
 from __future__ import annotations
 
