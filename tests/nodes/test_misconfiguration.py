@@ -239,6 +239,7 @@ def test_playback_keeps_recorded_verdicts_off_the_live_topic(ros_graph, verdict_
     probe.spin_for(0.5)
     assert len(recorded) == 20 and not live, (len(recorded), len(live))
     assert [m.window_sample_count for m in recorded] == list(range(20))
+    assert f'{qos.DIVERGENCE_TOPIC} -> {RECORDED_DIVERGENCE_TOPIC}' in player.output()
 
 
 def test_a_dead_reader_is_noticed_not_waited_out(ros_graph) -> None:

@@ -50,6 +50,12 @@ def qos_for_topic(recorded_topic: str) -> QoSProfile:
     return STATE_QOS
 
 
+def _routing(topics: Any, remap: dict[str, str]) -> str:
+    """The played topics, each remapped one as ``recorded -> published``."""
+    return ', '.join(f'{name} -> {remap[name]}' if name in remap else name
+                     for name in sorted(topics))
+
+
 def _time_msg(nanoseconds: int) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
@@ -126,7 +132,8 @@ class PlayerNode(Node):
         self.window_ns = playback_window_ns(self.bag.start_time_ns, self.bag.end_time_ns,
                                             self.options)
         self.get_logger().info(
-            f'playing {path}: {sorted(topics)} at rate {self.options.rate}'
+            f'playing {path}: {_routing(topics, self.options.remap)} at rate '
+            f'{self.options.rate}'
             f'{" (as fast as possible)" if self.options.as_fast_as_possible else ""}, '
             f'window {(self.window_ns[1] - self.window_ns[0]) * 1e-9:.3f} s'
             f'{", looping" if self.options.loop else ""}')
