@@ -260,3 +260,13 @@ def test_a_dead_reader_is_noticed_not_waited_out(ros_graph) -> None:
                      warnings[0]), warnings[0]
     # Waiting it out would take the whole bound.
     assert stop_s < ACK_WAIT_S, (stop_s, output)
+
+
+def test_the_player_names_a_folder_of_random_bytes_as_unreadable(ros_graph, tmp_path) -> None:
+    folder = tmp_path / 'noise'
+    folder.mkdir()
+    (folder / 'run.mcap').write_bytes(bytes(range(256)) * 16)
+    player = ros_graph.start('slung_sim', 'player', parameters={'bag': str(folder)})
+    line = refused(player)
+    assert 'run.mcap (not mcap: it does not start with the mcap magic)' in line, line
+    assert 'without mcap/db3 files' not in line
