@@ -217,7 +217,9 @@ class CoupledModel:
         span = self.span_m
         potential = span * flow.potential_j_per_m - self._reference_potential
         airload = self.yaw.airload_map
-        if airload is None:
+        # With no stream the map has no wind axes; the swing's own dynamic pressure
+        # would be second order in the swing speed.
+        if airload is None or self.stream_m_s == 0.0:
             return AeroLoads(span * flow.force_y_n_per_m, span * flow.moment_n_m_per_m,
                              potential, flow.blockage_velocity_ratio)
         # Quasi-steady map: the relative wind is the local (blocked) flow minus the swing.
