@@ -97,9 +97,9 @@ class AirloadMap:
         if np.any(steps <= 0.0):
             bad = int(np.flatnonzero(steps <= 0.0)[0])
             raise SlungSimError(f"{source}: yaw_deg must increase strictly; row {bad + 2} "
-                                f"({angles[bad + 1]!r}) follows {angles[bad]!r}")
+                                f"({float(angles[bad + 1]):g}) follows {float(angles[bad]):g}")
         if angles[-1] - angles[0] >= 360.0:
-            raise SlungSimError(f"{source}: yaw_deg spans {angles[-1] - angles[0]!r} deg; give "
+            raise SlungSimError(f"{source}: yaw_deg spans {float(angles[-1] - angles[0]):g} deg; give "
                                 f"one turn (less than 360 deg, the spline closes it)")
         largest_gap = max(float(np.max(steps)), 360.0 - (angles[-1] - angles[0]))
         if largest_gap > 45.0:
@@ -221,7 +221,8 @@ def format_airload_map(yaw_deg: np.ndarray, side: np.ndarray, yaw_moment: np.nda
                        comment: str = "") -> str:
     """The CSV text of a map (what :func:`load_airload_map` reads)."""
     lines = [f"# {line}" for line in comment.splitlines()]
-    lines += [f"# reference_area_m2: {reference_area_m2!r}",
-              f"# reference_length_m: {reference_length_m!r}", ",".join(MAP_COLUMNS)]
-    lines += [f"{a!r},{y!r},{n!r},{d!r}" for a, y, n, d in zip(yaw_deg, side, yaw_moment, drag)]
+    lines += [f"# reference_area_m2: {float(reference_area_m2)!r}",
+              f"# reference_length_m: {float(reference_length_m)!r}", ",".join(MAP_COLUMNS)]
+    lines += [",".join(repr(float(value)) for value in row)
+              for row in zip(yaw_deg, side, yaw_moment, drag)]
     return "\n".join(lines) + "\n"
