@@ -33,6 +33,7 @@ setup(
             'slung-closed-loop = slung_sim.tools.closed_loop:main',
             'slung-compare = slung_sim.tools.compare_cli:main',
             'slung-bag-recover = slung_sim.tools.recover_cli:main',
+            'slung-stability = slung_sim.tools.stability_cli:main',
         ],
     },
 )
