@@ -34,6 +34,7 @@ setup(
             'slung-compare = slung_sim.tools.compare_cli:main',
             'slung-bag-recover = slung_sim.tools.recover_cli:main',
             'slung-stability = slung_sim.tools.stability_cli:main',
+            'slung-yaw-sweep = slung_sim.tools.yaw_sweep_cli:main',
         ],
     },
 )

@@ -1,0 +1,186 @@
+"""Stability and time-domain sweeps of the roll-yaw model, serial or on dask.distributed.
+
+One task is one variant of the base configuration (speed, tunnel width, box width, sling
+stiffness or airload map changed); tasks are pure functions of their inputs, so a dask
+run (an embedded LocalCluster by default, or an existing scheduler by address) returns
+exactly what a serial run does, in the order given.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Callable, NamedTuple, Sequence, TypeVar
+
+import numpy as np
+
+from slung_sim.errors import SlungSimError
+from slung_sim.physics.airload_map import AirloadMap, load_airload_map
+from slung_sim.physics.integrate import StepStatus
+from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.stability import analyse, linearise
+from slung_sim.physics.yaw_dynamics import YawConfig, simulate_coupled
+
+#: What a sweep may change.
+SWEEP_PARAMETERS: tuple[str, ...] = ("freestream_speed_m_s", "tunnel_width_m", "box_width_m",
+                                     "sling_yaw_stiffness_n_m_per_rad", "airload_map")
+#: A run whose yaw moved farther than this from its start has turned [rad].
+TURNED_YAW_RAD: float = math.radians(45.0)
+
+Task = TypeVar("Task")
+Result = TypeVar("Result")
+
+
+class SweepTask(NamedTuple):
+    """One variant: the swept value's label, the model, and the stability speed grid."""
+
+    parameter: str
+    value_label: str
+    config: ExperimentConfig
+    yaw: YawConfig
+    speeds_m_s: tuple[float, ...]
+
+
+class StabilityPoint(NamedTuple):
+    """A variant's stability: onsets [m/s] (NaN: none in the grid), the first oscillatory
+    mode, and the largest growth rates at the variant's own speed [1/s]."""
+
+    parameter: str
+    value_label: str
+    divergence_speed_m_s: float
+    oscillatory_speed_m_s: float
+    oscillatory_frequency_rad_s: float
+    yaw_per_roll: float
+    phase_deg: float
+    narrow_growth_rate_per_s: float
+    broadside_growth_rate_per_s: float
+
+
+class TimeDomainPoint(NamedTuple):
+    """A variant's nonlinear run from its initial state: how it ended, the largest swing
+    [rad], the largest yaw change from the start [rad], and whether that passed 45 deg
+    (the box turned)."""
+
+    parameter: str
+    value_label: str
+    status: str
+    end_time_s: float
+    max_abs_swing_rad: float
+    max_yaw_change_rad: float
+    turned: bool
+
+
+def sweep_tasks(config: ExperimentConfig, yaw: YawConfig, parameter: str,
+                values: Sequence[float | str | Path], speeds_m_s: Sequence[float]
+                ) -> list[SweepTask]:
+    """The variants of ``config``/``yaw`` with ``parameter`` set to each value.
+
+    ``airload_map`` values are CSV paths, or ``none`` for potential flow alone.
+
+    Raises
+    ------
+    SlungSimError
+        An unknown parameter, or a value the configuration refuses.
+    """
+    if parameter not in SWEEP_PARAMETERS:
+        raise SlungSimError(f"sweep parameter {parameter!r} is not one of "
+                            f"{'|'.join(SWEEP_PARAMETERS)}")
+    speeds = tuple(float(s) for s in speeds_m_s)
+    tasks = []
+    for value in values:
+        variant_config, variant_yaw = config, yaw
+        if parameter == "airload_map":
+            label = str(value)
+            airload: AirloadMap | None = None if label == "none" else load_airload_map(label)
+            variant_yaw = dataclasses.replace(yaw, airload_map=airload)
+        else:
+            number = float(value)  # type: ignore[arg-type]
+            label = f"{number:g}"
+            if parameter == "sling_yaw_stiffness_n_m_per_rad":
+                variant_yaw = dataclasses.replace(yaw, sling_yaw_stiffness_n_m_per_rad=number)
+            else:
+                variant_config = config.replace(**{parameter: number})
+        tasks.append(SweepTask(parameter, label, variant_config, variant_yaw, speeds))
+    return tasks
+
+
+def _largest_growth(task: SweepTask, yaw_guess: float) -> float:
+    point = linearise(task.config, task.yaw, task.config.freestream_speed_m_s, (0.0, yaw_guess))
+    if point is None:
+        return math.nan
+    return max(m.growth_rate_per_s for m in point.modes)
+
+
+def stability_point(task: SweepTask) -> StabilityPoint:
+    """Analyse one variant (a pure function: the unit of work of a sweep)."""
+    report = analyse(task.config, task.yaw, np.array(task.speeds_m_s), task.value_label)
+    divergence = report.branch("narrow").static_divergence
+    onsets = [b.oscillatory_instability for b in report.branches
+              if b.oscillatory_instability is not None]
+    first = min(onsets, key=lambda onset: onset.speed_m_s) if onsets else None
+    mode = first.mode if first is not None else None
+    return StabilityPoint(
+        task.parameter, task.value_label,
+        divergence.speed_m_s if divergence is not None else math.nan,
+        first.speed_m_s if first is not None else math.nan,
+        mode.frequency_rad_s if mode is not None else math.nan,
+        mode.yaw_per_roll if mode is not None else math.nan,
+        mode.phase_deg if mode is not None else math.nan,
+        _largest_growth(task, 0.0), _largest_growth(task, 0.5 * math.pi))
+
+
+def time_domain_point(task: SweepTask) -> TimeDomainPoint:
+    """Run one variant from its initial state (the config's and the YawConfig's)."""
+    run = simulate_coupled(task.config, task.yaw)
+    change = float(np.max(np.abs(run.yaw_angle_rad - run.yaw_angle_rad[0])))
+    return TimeDomainPoint(task.parameter, task.value_label, run.status.label,
+                           float(run.time_s[-1]), float(np.max(np.abs(run.swing_angle_rad))),
+                           change, change > TURNED_YAW_RAD)
+
+
+def run_tasks(function: Callable[[Task], Result], tasks: Sequence[Task], *,
+              scheduler: str | None = None, serial: bool = False,
+              progress: bool = True) -> list[Result]:
+    """``[function(task) for task in tasks]``, serially or on dask.distributed.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of an existing dask scheduler (``tcp://host:8786``); by default an
+        embedded LocalCluster of one in-process worker with two threads (this machine
+        has two cores).
+    serial : bool
+        Run in this thread, no dask.
+    progress : bool
+        A tqdm bar on stderr as tasks finish.
+    """
+    from tqdm import tqdm
+
+    tasks = list(tasks)
+    if serial:
+        return [function(task) for task in tqdm(tasks, disable=not progress, unit="task")]
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError, ValueError) as error:
+                raise SlungSimError(f"--scheduler {scheduler!r}: cannot connect ({error})") \
+                    from None
+        try:
+            futures = client.map(function, tasks, pure=False)
+            for _ in tqdm(as_completed(futures), total=len(futures), disable=not progress,
+                          unit="task"):
+                pass
+            return list(client.gather(futures))
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
