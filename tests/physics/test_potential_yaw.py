@@ -3,7 +3,6 @@ import math
 
 import numpy as np
 import pytest
-
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import potential_yaw as py
 from slung_sim.physics.walls import make_wall_model

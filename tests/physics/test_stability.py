@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.airload_map import AirloadMap
-from slung_sim.physics.potential_yaw import section_added_mass, SectionShape
+from slung_sim.physics.potential_yaw import SectionShape, section_added_mass
 from slung_sim.physics.stability import analyse, linearise
 from slung_sim.physics.stability_check import modal_run
 from slung_sim.physics.yaw_dynamics import CoupledModel, YawConfig

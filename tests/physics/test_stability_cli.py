@@ -3,7 +3,6 @@ import json
 
 import numpy as np
 import pytest
-
 from slung_sim.physics.airload_map import format_airload_map
 from slung_sim.tools import stability_cli
 
@@ -23,7 +22,7 @@ def test_json_has_the_speeds_and_a_swivel_diverges_at_any_speed(tmp_path, capsys
     assert stability_cli.main(["--speeds", "0:10:11", "--json", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["speeds_m_s"] == pytest.approx(list(np.linspace(0, 10, 11)))
-    narrow = [b for b in data["cases"][0]["branches"] if b["name"] == "narrow"][0]
+    narrow = next(b for b in data["cases"][0]["branches"] if b["name"] == "narrow")
     assert narrow["static_divergence"]["speed_m_s"] == 0.0
     assert all(b["oscillatory_instability"] is None for case in data["cases"]
                for b in case["branches"])

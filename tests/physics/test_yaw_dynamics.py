@@ -3,12 +3,18 @@ import math
 
 import numpy as np
 import pytest
-
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import cases
 from slung_sim.physics.integrate import StepStatus, simulate
-from slung_sim.physics.yaw_dynamics import (CoupledModel, FourLegSling, Scheme, State,
-                                            YawConfig, box_yaw_inertia_kg_m2, simulate_coupled)
+from slung_sim.physics.yaw_dynamics import (
+    CoupledModel,
+    FourLegSling,
+    Scheme,
+    State,
+    YawConfig,
+    box_yaw_inertia_kg_m2,
+    simulate_coupled,
+)
 
 
 @pytest.mark.parametrize("case", [1, 2, 3, 4])
@@ -98,12 +104,12 @@ def test_four_leg_sling_stiffness_and_inertia_defaults(base):
 
 
 @pytest.mark.parametrize("changes,match", [
-    (dict(sling_yaw_stiffness_n_m_per_rad=-1.0), "sling_yaw_stiffness_n_m_per_rad=-1.0"),
-    (dict(yaw_damping_n_m_s_per_rad=math.nan), "yaw_damping_n_m_s_per_rad=nan"),
-    (dict(section="square"), "section='square'"),
-    (dict(locked=True, initial_yaw_rad=0.1), "locked yaw"),
-    (dict(four_leg_sling=FourLegSling(0.05, 0.0, 0.2)), "bottom_radius_m"),
-    (dict(four_leg_sling=FourLegSling(0.05, 0.1, 0.2), sling_yaw_stiffness_n_m_per_rad=1.0),
+    ({"sling_yaw_stiffness_n_m_per_rad": -1.0}, "sling_yaw_stiffness_n_m_per_rad=-1.0"),
+    ({"yaw_damping_n_m_s_per_rad": math.nan}, "yaw_damping_n_m_s_per_rad=nan"),
+    ({"section": "square"}, "section='square'"),
+    ({"locked": True, "initial_yaw_rad": 0.1}, "locked yaw"),
+    ({"four_leg_sling": FourLegSling(0.05, 0.0, 0.2)}, "bottom_radius_m"),
+    ({"four_leg_sling": FourLegSling(0.05, 0.1, 0.2), "sling_yaw_stiffness_n_m_per_rad": 1.0},
      "not both"),
 ])
 def test_bad_yaw_parameters_are_refused(changes, match):

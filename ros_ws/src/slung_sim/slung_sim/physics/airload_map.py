@@ -196,17 +196,17 @@ def load_airload_map(path: str | Path) -> AirloadMap:
         if len(row) != len(MAP_COLUMNS):
             raise SlungSimError(f"{source}: line {number}: {len(row)} values, expected "
                                 f"{len(MAP_COLUMNS)} ({','.join(MAP_COLUMNS)})")
-        values = []
+        values: list[float] = []
         for name, cell in zip(MAP_COLUMNS, row):
             try:
-                value = float(cell)
+                number_value = float(cell)
             except ValueError:
                 raise SlungSimError(f"{source}: line {number}: {name}={cell.strip()!r} is not "
                                     f"a number") from None
-            if not math.isfinite(value):
+            if not math.isfinite(number_value):
                 raise SlungSimError(f"{source}: line {number}: {name}={cell.strip()!r} must be "
                                     f"finite")
-            values.append(value)
+            values.append(number_value)
         table.append(values)
     if not table:
         raise SlungSimError(f"{source}: no data rows after the header")

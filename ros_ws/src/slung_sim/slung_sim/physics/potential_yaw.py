@@ -40,7 +40,7 @@ class SectionShape(enum.Enum):
     RECTANGLE = "rectangle"
 
     @classmethod
-    def parse(cls, name: str) -> "SectionShape":
+    def parse(cls, name: str) -> SectionShape:
         """``ellipse`` or ``rectangle``; SlungSimError otherwise."""
         try:
             return cls(name)

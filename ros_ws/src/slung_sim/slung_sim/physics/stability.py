@@ -208,7 +208,7 @@ def _static_onset(config: ExperimentConfig, yaw: YawConfig, points: list[Lineari
         previous = points[index - 1]
         guess = (previous.swing_angle_rad, previous.yaw_angle_rad)
 
-        def determinant(speed: float) -> float:
+        def determinant(speed: float, guess: tuple[float, float] = guess) -> float:
             found = linearise(config, yaw, speed, guess)
             if found is None:
                 raise SlungSimError(f"the equilibrium was lost at {speed!r} m/s")
@@ -227,12 +227,13 @@ def _oscillatory_onset(config: ExperimentConfig, yaw: YawConfig,
         if not unstable(point):
             continue
         if index == 0:
-            mode = max((m for m in point.modes if m.oscillatory), key=lambda m: m.growth_rate_per_s)
-            return Onset(point.speed_m_s, mode, "growing at the lowest speed given")
+            first = max((m for m in point.modes if m.oscillatory),
+                        key=lambda m: m.growth_rate_per_s)
+            return Onset(point.speed_m_s, first, "growing at the lowest speed given")
         previous = points[index - 1]
         guess = (previous.swing_angle_rad, previous.yaw_angle_rad)
 
-        def growth(speed: float) -> float:
+        def growth(speed: float, guess: tuple[float, float] = guess) -> float:
             found = linearise(config, yaw, speed, guess)
             if found is None:
                 raise SlungSimError(f"the equilibrium was lost at {speed!r} m/s")

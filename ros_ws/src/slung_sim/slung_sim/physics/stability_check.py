@@ -17,7 +17,11 @@ from slung_sim.errors import SlungSimError
 from slung_sim.physics.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.stability import Linearisation
-from slung_sim.physics.yaw_dynamics import CoupledTrajectory, YawConfig, simulate_coupled
+from slung_sim.physics.yaw_dynamics import (
+    CoupledTrajectory,
+    YawConfig,
+    simulate_coupled,
+)
 
 
 class ModalRun(NamedTuple):

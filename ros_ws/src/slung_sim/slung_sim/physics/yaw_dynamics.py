@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,7 +20,11 @@ from slung_sim.errors import SlungSimError
 from slung_sim.physics.airload_map import AirloadMap
 from slung_sim.physics.forcing import make_forcing
 from slung_sim.physics.integrate import StepStatus
-from slung_sim.physics.potential_yaw import SectionShape, section_added_mass, section_flow
+from slung_sim.physics.potential_yaw import (
+    SectionShape,
+    section_added_mass,
+    section_flow,
+)
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
 
@@ -329,16 +334,17 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
         damping, inverse = model.roll_damping, model.inverse_roll_inertia
 
         def loads(s: State, step: int) -> tuple[float, float]:
-            result = walls.evaluate(s.swing_angle_rad)
+            angle, rate = s.swing_angle_rad.real, s.swing_rate_rad_s.real
+            result = walls.evaluate(angle)
             stand_in = forcing.force_n(step * dt, result.stiffness_n_per_m,
-                                       length * math.cos(s.swing_angle_rad) * s.swing_rate_rad_s)
+                                       length * math.cos(angle) * rate)
             return result.lateral_force_n + stand_in, 0.0
 
         def held(force: float) -> Callable[[State], State]:
             def derivative(s: State) -> State:
-                return State(s.swing_rate_rad_s,
-                             (-gravity * math.sin(s.swing_angle_rad) - damping * s.swing_rate_rad_s
-                              + length * math.cos(s.swing_angle_rad) * force) * inverse, 0.0, 0.0)
+                angle, rate = s.swing_angle_rad.real, s.swing_rate_rad_s.real
+                return State(rate, (-gravity * math.sin(angle) - damping * rate
+                                    + length * math.cos(angle) * force) * inverse, 0.0, 0.0)
             return derivative
         max_offset = float(config.max_lateral_offset_m)
     else:
@@ -369,16 +375,16 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
             new = _rk4(state, dt, held_free(force, moment))
         else:
             new = _rk4(state, dt, staged)
-        if not all(math.isfinite(value) for value in new):
+        if not all(math.isfinite(value.real) and value.imag == 0.0 for value in new):
             status = StepStatus.BLEW_UP
             message = f"the state became non-finite at step {index + 1}: the run blew up"
             break
         state = new
         last = index + 1
         columns[:4, last] = state
-        offset = model.length_m * math.sin(state.swing_angle_rad)
+        offset = model.length_m * math.sin(state.swing_angle_rad.real)
         limit = max_offset if yaw.locked else \
-            0.5 * config.tunnel_width_m - model.half_extent_m(state.yaw_angle_rad)
+            0.5 * config.tunnel_width_m - model.half_extent_m(state.yaw_angle_rad.real)
         if abs(offset) >= limit:
             status = StepStatus.WALL_CONTACT
             message = f"wall contact at t = {last * dt:.6g} s"
@@ -386,4 +392,5 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
     if status is StepStatus.OK:
         columns[4, last], columns[5, last] = loads(state, last)
     n = last + 1
-    return CoupledTrajectory(np.arange(n) * dt, *columns[:, :n], status, message)
+    return CoupledTrajectory(np.arange(n) * dt, columns[0, :n], columns[1, :n], columns[2, :n],
+                             columns[3, :n], columns[4, :n], columns[5, :n], status, message)

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, NamedTuple, Sequence, TypeVar
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.airload_map import AirloadMap, load_airload_map
-from slung_sim.physics.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.stability import analyse, linearise
 from slung_sim.physics.yaw_dynamics import YawConfig, simulate_coupled
@@ -71,8 +71,8 @@ class TimeDomainPoint(NamedTuple):
 
 
 def sweep_tasks(config: ExperimentConfig, yaw: YawConfig, parameter: str,
-                values: Sequence[float | str | Path], speeds_m_s: Sequence[float]
-                ) -> list[SweepTask]:
+                values: Sequence[float | str | Path],
+                speeds_m_s: Sequence[float] | np.ndarray) -> list[SweepTask]:
     """The variants of ``config``/``yaw`` with ``parameter`` set to each value.
 
     ``airload_map`` values are CSV paths, or ``none`` for potential flow alone.

@@ -10,23 +10,32 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from slung_sim.errors import SlungSimError  # noqa: E402
-from slung_sim.physics.airload_map import load_airload_map  # noqa: E402
-from slung_sim.physics.presets import MPH_M_S, load_preset  # noqa: E402
-from slung_sim.physics.presets import ExperimentConfig  # noqa: E402
-from slung_sim.physics.stability import (MERGED_YAW_RAD, Linearisation, Onset,  # noqa: E402
-                                         StabilityReport, analyse, linearise)
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig  # noqa: E402
-from slung_sim.ros_common.cli import OneLineParser, run_cli  # noqa: E402
+from slung_sim.errors import SlungSimError
+from slung_sim.physics.airload_map import load_airload_map
+from slung_sim.physics.presets import (
+    MPH_M_S,
+    ExperimentConfig,
+    load_preset,
+)
+from slung_sim.physics.stability import (
+    MERGED_YAW_RAD,
+    Linearisation,
+    Onset,
+    StabilityReport,
+    analyse,
+    linearise,
+)
+from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 #: Default speed grid ``A:B:N`` [m/s].
 DEFAULT_SPEEDS: str = "0:25:101"
@@ -90,9 +99,9 @@ def reference_points(cases: Sequence[tuple[ExperimentConfig, StabilityReport]], 
 def format_report(reports: Sequence[StabilityReport], reference_speed_m_s: float,
                   reference_points: Sequence[ReferencePoint]) -> str:
     """The table: per case and branch, the divergence and oscillatory onsets."""
-    lines = [f"{'case':28s} {'branch':10s} {'static yaw divergence':60s} "
+    lines = [(f"{'case':28s} {'branch':10s} {'static yaw divergence':60s} "
              f"{'first oscillatory instability':34s} {'freq [rad/s]':>12s} "
-             f"{'yaw/roll':>9s} {'phase [deg]':>11s}"]
+             f"{'yaw/roll':>9s} {'phase [deg]':>11s}")]
     lines.append("-" * len(lines[0]))
     for report in reports:
         top = float(report.speeds_m_s[-1])

@@ -10,24 +10,31 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import NamedTuple, Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from slung_sim.errors import SlungSimError  # noqa: E402
-from slung_sim.physics.presets import load_preset  # noqa: E402
-from slung_sim.physics.yaw_dynamics import YawConfig  # noqa: E402
-from slung_sim.physics.yaw_sweeps import (SWEEP_PARAMETERS, run_tasks,  # noqa: E402
-                                          stability_point, sweep_tasks, time_domain_point)
-from slung_sim.ros_common.cli import OneLineParser, run_cli  # noqa: E402
-from slung_sim.tools.stability_cli import DEFAULT_SPEEDS, parse_speeds  # noqa: E402
+from slung_sim.errors import SlungSimError
+from slung_sim.physics.presets import load_preset
+from slung_sim.physics.yaw_dynamics import YawConfig
+from slung_sim.physics.yaw_sweeps import (
+    SWEEP_PARAMETERS,
+    StabilityPoint,
+    TimeDomainPoint,
+    run_tasks,
+    stability_point,
+    sweep_tasks,
+    time_domain_point,
+)
+from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_sim.tools.stability_cli import DEFAULT_SPEEDS, parse_speeds
 
 
-def write_rows(path: Path, rows: Sequence[NamedTuple]) -> None:
+def write_rows(path: Path, rows: Sequence[StabilityPoint] | Sequence[TimeDomainPoint]) -> None:
     """One CSV row per variant, the NamedTuple's fields as columns."""
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
@@ -35,9 +42,10 @@ def write_rows(path: Path, rows: Sequence[NamedTuple]) -> None:
         writer.writerows(rows)
 
 
-def plot_rows(path: Path, rows: Sequence[NamedTuple], columns: Sequence[str], title: str) -> None:
+def plot_rows(path: Path, rows: Sequence[StabilityPoint] | Sequence[TimeDomainPoint],
+              columns: Sequence[str], title: str) -> None:
     """The chosen columns against the swept value (by position for map paths)."""
-    labels = [row.value_label for row in rows]  # type: ignore[attr-defined]
+    labels = [row.value_label for row in rows]
     try:
         x = [float(label) for label in labels]
         ticks = None
@@ -48,7 +56,7 @@ def plot_rows(path: Path, rows: Sequence[NamedTuple], columns: Sequence[str], ti
         axis.plot(x, [float(getattr(row, column)) for row in rows], "o-", label=column)
     if ticks is not None:
         axis.set_xticks(x, [Path(t).name for t in ticks], rotation=20)
-    axis.set_xlabel(rows[0].parameter)  # type: ignore[attr-defined]
+    axis.set_xlabel(rows[0].parameter)
     axis.set_title(title)
     axis.grid(True, alpha=0.3)
     axis.legend()
@@ -92,9 +100,13 @@ def _body(argv: Sequence[str] | None) -> int:
                         yaw_damping_n_m_s_per_rad=args.yaw_damping,
                         initial_yaw_rad=math.radians(args.initial_yaw_deg))
     tasks = sweep_tasks(config, yaw, args.parameter, values, parse_speeds(args.speeds))
-    function = stability_point if args.kind == "stability" else time_domain_point
-    rows = run_tasks(function, tasks, scheduler=args.scheduler, serial=args.serial,
-                     progress=not args.no_progress)
+    rows: Sequence[StabilityPoint] | Sequence[TimeDomainPoint]
+    if args.kind == "stability":
+        rows = run_tasks(stability_point, tasks, scheduler=args.scheduler, serial=args.serial,
+                         progress=not args.no_progress)
+    else:
+        rows = run_tasks(time_domain_point, tasks, scheduler=args.scheduler,
+                         serial=args.serial, progress=not args.no_progress)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = f"{args.kind}_{args.parameter}"
     write_rows(args.out / f"{stem}.csv", rows)
