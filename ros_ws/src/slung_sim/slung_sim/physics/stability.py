@@ -8,6 +8,7 @@ are followed from "narrow" (psi = 0, length along the stream) and "broadside"
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -191,60 +192,61 @@ def linearise(config: ExperimentConfig, yaw: YawConfig, speed_m_s: float,
                          np.linalg.eigvals(jacobian), _modes(model, state, jacobian))
 
 
-def _refine(function, low: float, high: float) -> float:
-    f_low = function(low)
-    if f_low == 0.0:
-        return low
-    return float(brentq(function, low, high, xtol=1e-10, rtol=1e-12))
+def _crossing(config: ExperimentConfig, yaw: YawConfig, points: list[Linearisation],
+              onset: Callable[[Linearisation], bool],
+              measure: Callable[[Linearisation], float]) -> tuple[int, float] | None:
+    """(index, speed) of the first point where ``onset`` holds, the speed refined by
+    brentq on ``measure`` between that point and the one before (None: never)."""
+    for index, point in enumerate(points):
+        if not onset(point):
+            continue
+        if index == 0:
+            return 0, point.speed_m_s
+        previous = points[index - 1]
+        guess = (previous.swing_angle_rad, previous.yaw_angle_rad)
+
+        def function(speed: float, guess: tuple[float, float] = guess) -> float:
+            found = linearise(config, yaw, speed, guess)
+            if found is None:
+                raise SlungSimError(f"the equilibrium was lost at {speed!r} m/s")
+            return measure(found)
+        if function(previous.speed_m_s) == 0.0:
+            return index, previous.speed_m_s
+        return index, float(brentq(function, previous.speed_m_s, point.speed_m_s,
+                                   xtol=1e-10, rtol=1e-12))
+    return None
 
 
 def _static_onset(config: ExperimentConfig, yaw: YawConfig, points: list[Linearisation]
                   ) -> Onset | None:
-    for index, point in enumerate(points):
-        if not point.statically_divergent:
-            continue
-        if index == 0:
-            return Onset(point.speed_m_s, None, "divergent at the lowest speed given")
-        previous = points[index - 1]
-        guess = (previous.swing_angle_rad, previous.yaw_angle_rad)
-
-        def determinant(speed: float, guess: tuple[float, float] = guess) -> float:
-            found = linearise(config, yaw, speed, guess)
-            if found is None:
-                raise SlungSimError(f"the equilibrium was lost at {speed!r} m/s")
-            return float(np.linalg.det(found.jacobian))
-        speed = _refine(determinant, previous.speed_m_s, point.speed_m_s)
-        note = "no yaw stiffness: divergent at any speed" if speed == 0.0 else ""
-        return Onset(speed, None, note)
-    return None
+    # det(J) is the product of the eigenvalues: it changes sign when a real one crosses 0.
+    found = _crossing(config, yaw, points, lambda p: p.statically_divergent,
+                      lambda p: float(np.linalg.det(p.jacobian)))
+    if found is None:
+        return None
+    index, speed = found
+    if index == 0:
+        return Onset(speed, None, "divergent at the lowest speed given")
+    return Onset(speed, None, "no yaw stiffness: divergent at any speed" if speed == 0.0 else "")
 
 
 def _oscillatory_onset(config: ExperimentConfig, yaw: YawConfig,
                        points: list[Linearisation]) -> Onset | None:
-    def unstable(point: Linearisation) -> bool:
-        return any(m.unstable and m.oscillatory for m in point.modes)
-    for index, point in enumerate(points):
-        if not unstable(point):
-            continue
-        if index == 0:
-            first = max((m for m in point.modes if m.oscillatory),
-                        key=lambda m: m.growth_rate_per_s)
-            return Onset(point.speed_m_s, first, "growing at the lowest speed given")
-        previous = points[index - 1]
-        guess = (previous.swing_angle_rad, previous.yaw_angle_rad)
-
-        def growth(speed: float, guess: tuple[float, float] = guess) -> float:
-            found = linearise(config, yaw, speed, guess)
-            if found is None:
-                raise SlungSimError(f"the equilibrium was lost at {speed!r} m/s")
-            return found.oscillatory_growth_per_s
-        speed = _refine(growth, previous.speed_m_s, point.speed_m_s)
-        at_onset = linearise(config, yaw, speed, guess)
-        mode = None if at_onset is None else min(
-            (m for m in at_onset.modes if m.oscillatory),
-            key=lambda m: abs(m.growth_rate_per_s))
-        return Onset(speed, mode, "")
-    return None
+    found = _crossing(config, yaw, points,
+                      lambda p: any(m.unstable and m.oscillatory for m in p.modes),
+                      lambda p: p.oscillatory_growth_per_s)
+    if found is None:
+        return None
+    index, speed = found
+    if index == 0:
+        first = max((m for m in points[0].modes if m.oscillatory),
+                    key=lambda m: m.growth_rate_per_s)
+        return Onset(speed, first, "growing at the lowest speed given")
+    previous = points[index - 1]
+    at_onset = linearise(config, yaw, speed, (previous.swing_angle_rad, previous.yaw_angle_rad))
+    mode = None if at_onset is None else min(
+        (m for m in at_onset.modes if m.oscillatory), key=lambda m: abs(m.growth_rate_per_s))
+    return Onset(speed, mode, "")
 
 
 def analyse(config: ExperimentConfig, yaw: YawConfig, speeds_m_s: np.ndarray,
