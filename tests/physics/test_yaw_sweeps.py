@@ -49,7 +49,7 @@ def test_stability_sweep_on_dask_equals_serial(base, tmp_path, parameter, values
 
 
 def test_time_domain_sweep_on_dask_equals_serial(base):
-    config = base.replace(wall_model="images", initial_angle_rad=0.2, duration_s=4.0,
+    config = base.replace(wall_model="images", initial_angle_rad=0.2, duration_s=12.0,
                           dt_s=0.005)
     tasks = yaw_sweeps.sweep_tasks(config, YawConfig(initial_yaw_rad=0.05,
                                                      sling_yaw_stiffness_n_m_per_rad=0.05),
@@ -60,6 +60,12 @@ def test_time_domain_sweep_on_dask_equals_serial(base):
     _same(serial, distributed)
     # Below the divergence speed (3.3 m/s) the box stays narrow; above it, it turns.
     assert [p.turned for p in serial] == [False, True]
+    for point in serial:
+        assert point.roll_frequency_rad_s == pytest.approx(
+            config.small_angle_frequency_rad_s, rel=0.05)
+    # Narrow and below the divergence speed: the yaw oscillates on the sling spring.
+    assert math.isfinite(serial[0].yaw_frequency_rad_s)
+    assert 0.0 <= serial[0].swing_at_yaw_extremes <= 1.0
 
 
 def test_unknown_parameter_and_unreachable_scheduler_are_clear(base):

@@ -14,8 +14,10 @@ from pathlib import Path
 from typing import NamedTuple, TypeVar
 
 import numpy as np
+from scipy.signal import find_peaks
 
 from slung_sim.errors import SlungSimError
+from slung_sim.physics import analysis
 from slung_sim.physics.airload_map import AirloadMap, load_airload_map
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.stability import analyse, linearise
@@ -58,8 +60,10 @@ class StabilityPoint(NamedTuple):
 
 class TimeDomainPoint(NamedTuple):
     """A variant's nonlinear run from its initial state: how it ended, the largest swing
-    [rad], the largest yaw change from the start [rad], and whether that passed 45 deg
-    (the box turned)."""
+    [rad], the largest yaw change from the start [rad], whether that passed 45 deg (the
+    box turned); over the last 80% of the run, the dominant roll and yaw frequencies
+    [rad/s] (NaN: none, e.g. a spinning box) and the mean |theta| at the yaw extremes as
+    a fraction of the largest |theta| [-] (near 1: yaw extremes at the swing extremes)."""
 
     parameter: str
     value_label: str
@@ -68,6 +72,9 @@ class TimeDomainPoint(NamedTuple):
     max_abs_swing_rad: float
     max_yaw_change_rad: float
     turned: bool
+    roll_frequency_rad_s: float
+    yaw_frequency_rad_s: float
+    swing_at_yaw_extremes: float
 
 
 def sweep_tasks(config: ExperimentConfig, yaw: YawConfig, parameter: str,
@@ -133,9 +140,23 @@ def time_domain_point(task: SweepTask) -> TimeDomainPoint:
     """Run one variant from its initial state (the config's and the YawConfig's)."""
     run = simulate_coupled(task.config, task.yaw)
     change = float(np.max(np.abs(run.yaw_angle_rad - run.yaw_angle_rad[0])))
+    late = run.time_s >= 0.2 * run.time_s[-1]
+    time, swing, yaw = run.time_s[late], run.swing_angle_rad[late], run.yaw_angle_rad[late]
+    yaw_span = float(np.ptp(yaw)) if yaw.size else 0.0
+    oscillating = 0.0 < yaw_span < math.pi  # a spinning box has no yaw frequency
+    yaw_frequency = analysis.dominant_frequency_rad_s(time, yaw - np.mean(yaw)) \
+        if oscillating and yaw.size > 16 else math.nan
+    extremes = np.concatenate([find_peaks(yaw)[0], find_peaks(-yaw)[0]]) if oscillating \
+        else np.empty(0, dtype=int)
+    largest_swing = float(np.max(np.abs(swing))) if swing.size else 0.0
+    at_extremes = float(np.mean(np.abs(swing[extremes])) / largest_swing) \
+        if extremes.size and largest_swing > 0.0 else math.nan
+    roll_frequency = analysis.dominant_frequency_rad_s(time, swing) if swing.size > 16 \
+        else math.nan
     return TimeDomainPoint(task.parameter, task.value_label, run.status.label,
                            float(run.time_s[-1]), float(np.max(np.abs(run.swing_angle_rad))),
-                           change, change > TURNED_YAW_RAD)
+                           change, change > TURNED_YAW_RAD, float(roll_frequency),
+                           float(yaw_frequency), at_extremes)
 
 
 def run_tasks(function: Callable[[Task], Result], tasks: Sequence[Task], *,
@@ -165,7 +186,7 @@ def run_tasks(function: Callable[[Task], Result], tasks: Sequence[Task], *,
     try:
         if scheduler is None:
             cluster = LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                   dashboard_address=None)
+                                   dashboard_address=":0")
             client = Client(cluster)
         else:
             try:
