@@ -54,3 +54,18 @@ def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, message):
     assert stability_cli.main(args + ["--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_yaw_modules_do_not_import_rclpy_or_dask():
+    import subprocess
+    import sys
+    from pathlib import Path
+    source = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "slung_sim"
+    code = ("import sys; import slung_sim.physics.potential_yaw, slung_sim.physics.yaw_dynamics, "
+            "slung_sim.physics.airload_map, slung_sim.physics.stability, "
+            "slung_sim.physics.stability_check, slung_sim.physics.yaw_sweeps, "
+            "slung_sim.tools.stability_cli, slung_sim.tools.yaw_sweep_cli; "
+            "sys.exit(int('rclpy' in sys.modules) + 2 * int('distributed' in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", code], check=False,
+                            env={"PYTHONPATH": str(source)}, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr

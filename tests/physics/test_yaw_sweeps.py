@@ -88,3 +88,17 @@ def test_sweep_cli_writes_csv_and_plot(tmp_path, capsys):
     assert yaw_sweep_cli.main(["--parameter", "wingspan", "--values", "1",
                                "--out", str(tmp_path)]) == 2
     assert "sweep parameter 'wingspan'" in capsys.readouterr().err
+
+
+def test_an_existing_scheduler_by_address_gives_the_serial_result(base):
+    from dask.distributed import LocalCluster
+    config = base.replace(wall_model="images")
+    tasks = yaw_sweeps.sweep_tasks(config, YawConfig(sling_yaw_stiffness_n_m_per_rad=0.05),
+                                   "tunnel_width_m", [1.0668, 2.7432], np.linspace(0, 8, 9))
+    serial = yaw_sweeps.run_tasks(yaw_sweeps.stability_point, tasks, serial=True,
+                                  progress=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=":0") as cluster:
+        remote = yaw_sweeps.run_tasks(yaw_sweeps.stability_point, tasks,
+                                      scheduler=cluster.scheduler_address, progress=False)
+    _same(serial, remote)
