@@ -25,4 +25,17 @@ presets
     ``ExperimentConfig``, ROS 2 parameter files, ``preset_path``, Froude scaling.
 cases
     The paper's Cases 1 to 5.
+potential_yaw
+    The yawed section's potential flow: dipole from the added-mass tensor, images,
+    blockage, wall force, Munk moment, their potential.
+yaw_dynamics
+    Roll and yaw (``YawConfig``, ``CoupledModel``, ``simulate_coupled``); locked yaw is
+    the pendulum above, bit for bit.
+airload_map
+    Measured quasi-steady C_Y, C_N, C_D against yaw (CSV, symmetry checks).
+stability, stability_check
+    Equilibria, complex-step Jacobians, divergence and oscillatory onsets; nonlinear
+    runs along a mode.
+yaw_sweeps
+    Stability and time-domain sweeps, serial or on dask.distributed.
 """
