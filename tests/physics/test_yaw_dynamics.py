@@ -31,6 +31,16 @@ def test_locked_yaw_reproduces_every_case_bit_for_bit(base, case, wall_model):
     assert np.all(coupled.yaw_angle_rad == 0.0) and np.all(coupled.yaw_rate_rad_s == 0.0)
 
 
+@pytest.mark.parametrize("changes", [{"tunnel_width_m": 1.5}, {"box_width_m": 0.2078},
+                                     {"box_height_m": 0.0831}])
+def test_locked_yaw_reproduces_case5_variants_with_the_stepper(base, changes):
+    config = cases.case_config(4, base.replace(duration_s=5.0)).replace(**changes)
+    existing = simulate(config)
+    coupled = simulate_coupled(config, YawConfig(locked=True), Scheme.HELD)
+    assert np.array_equal(coupled.swing_angle_rad, existing.swing_angle_rad)
+    assert np.array_equal(coupled.swing_rate_rad_s, existing.swing_rate_rad_s)
+
+
 def test_locked_yaw_reproduces_a_wall_contact(base):
     config = base.replace(wall_model="paper", forcing="wall_derivative", forcing_gain_s=2.0,
                           duration_s=30.0)
