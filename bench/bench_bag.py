@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--rate-hz', type=float, default=1000.0)
     args = parser.parse_args(argv)
-    count = int(round(args.seconds * args.rate_hz))
+    count = round(args.seconds * args.rate_hz)
     failures = 0
     with tempfile.TemporaryDirectory(prefix='bench-bag-') as tmp:
         work = Path(tmp)

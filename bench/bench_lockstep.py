@@ -138,6 +138,16 @@ class _Domain:
         self.lease.release()
 
 
+def _spawn(command: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+    """Start ``command`` in a session of its own, stdout and stderr into ``log``.
+
+    The child keeps its copy of the log's descriptor; this process closes its own.
+    """
+    with open(log, 'w') as output:
+        return subprocess.Popen(command, env=env, stdout=output, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+
+
 def _stop(processes: list[subprocess.Popen]) -> None:
     for process in processes:
         if process.poll() is None:
@@ -172,10 +182,9 @@ def measure_pingpong(count: int, work: Path) -> float:
         logs = {}
         for role in ('pong', 'ping'):
             logs[role] = work / f'{role}.log'
-            processes.append(subprocess.Popen(
+            processes.append(_spawn(
                 [sys.executable, __file__, '--role', role, '--steps', str(count)],
-                env=domain.env, stdout=open(logs[role], 'w'), stderr=subprocess.STDOUT,
-                start_new_session=True))
+                domain.env, logs[role]))
         match = _wait_for(processes[1], logs['ping'], _PINGPONG, 120.0)
         return int(match.group(1)) / float(match.group(2))
     finally:
@@ -196,12 +205,10 @@ def measure_lockstep(count: int, work: Path) -> float:
         common = ['--ros-args', *case, '-p', f'dt_s:={dt_s}',
                   '-p', f'duration_s:={count * dt_s}']
         wall_log, sim_log = work / 'wall_aero.log', work / 'simulator.log'
-        processes.append(subprocess.Popen(
-            [str(find_executable('slung_sim', 'wall_aero')), *common], env=domain.env,
-            stdout=open(wall_log, 'w'), stderr=subprocess.STDOUT, start_new_session=True))
-        processes.append(subprocess.Popen(
-            [str(find_executable('slung_sim', 'simulator')), *common], env=domain.env,
-            stdout=open(sim_log, 'w'), stderr=subprocess.STDOUT, start_new_session=True))
+        processes.append(_spawn(
+            [str(find_executable('slung_sim', 'wall_aero')), *common], domain.env, wall_log))
+        processes.append(_spawn(
+            [str(find_executable('slung_sim', 'simulator')), *common], domain.env, sim_log))
         match = _wait_for(processes[1], sim_log, _FINISHED, 300.0)
         return int(match.group(1)) / float(match.group(2))
     finally:
@@ -231,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f'round {round_index + 1}: ping-pong {pingpong[-1]:8.0f} round trips/s, '
                   f'lockstep {lockstep[-1]:8.0f} steps/s, ratio '
                   f'{lockstep[-1] / pingpong[-1]:.3f}', flush=True)
-    ratios = [s / p for s, p in zip(lockstep, pingpong)]
+    ratios = [s / p for s, p in zip(lockstep, pingpong, strict=True)]
     median_ratio = statistics.median(ratios)
     best_ratio = max(lockstep) / max(pingpong)
     print(f'median of the rounds: ping-pong {statistics.median(pingpong):.0f} round trips/s, '

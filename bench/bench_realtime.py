@@ -20,19 +20,19 @@ from __future__ import annotations
 
 import argparse
 import re
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lockstep import REPO_ROOT, _Domain, _stop, _wait_for  # noqa: E402
+from bench_lockstep import REPO_ROOT, _Domain, _spawn, _stop, _wait_for
 
 sys.path.insert(0, str(REPO_ROOT / 'tools'))
 
 _REFERENCE = re.compile(r'reference: rate ([0-9.]+) Hz, p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, '
                         r'max ([0-9.]+) ms')
-_SIMULATOR = re.compile(r'(?P<steps>\d+) steps in (?P<elapsed>[0-9.]+) s \(\d+ steps/s\); tick rate ([0-9.]+) Hz, jitter p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, '
+_SIMULATOR = re.compile(r'(?P<steps>\d+) steps in (?P<elapsed>[0-9.]+) s \(\d+ steps/s\); '
+                        r'tick rate ([0-9.]+) Hz, jitter p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, '
                         r'max ([0-9.]+) ms; force age mean ([0-9.]+) steps, max ([0-9.]+) ms')
 
 
@@ -69,10 +69,8 @@ def _reference_main(rate_hz: float, seconds: float) -> int:
 def measure_reference(rate_hz: float, seconds: float, work: Path) -> re.Match:
     domain = _Domain()
     log = work / 'reference.log'
-    process = subprocess.Popen([sys.executable, __file__, '--reference', '--rate-hz',
-                                str(rate_hz), '--seconds', str(seconds)], env=domain.env,
-                               stdout=open(log, 'w'), stderr=subprocess.STDOUT,
-                               start_new_session=True)
+    process = _spawn([sys.executable, __file__, '--reference', '--rate-hz', str(rate_hz),
+                      '--seconds', str(seconds)], domain.env, log)
     try:
         return _wait_for(process, log, _REFERENCE, seconds + 60.0)
     finally:
@@ -88,13 +86,11 @@ def measure_simulator(rate_hz: float, seconds: float, work: Path) -> re.Match:
         common = ['--ros-args', '-p', 'preset:=conex_42in', '-p', 'forcing:=wall_derivative',
                   '-p', f'dt_s:={1.0 / rate_hz!r}', '-p', f'duration_s:={float(seconds)!r}']
         wall_log, sim_log = work / 'wall_aero.log', work / 'simulator.log'
-        processes.append(subprocess.Popen(
-            [str(find_executable('slung_sim', 'wall_aero')), *common], env=domain.env,
-            stdout=open(wall_log, 'w'), stderr=subprocess.STDOUT, start_new_session=True))
-        processes.append(subprocess.Popen(
+        processes.append(_spawn(
+            [str(find_executable('slung_sim', 'wall_aero')), *common], domain.env, wall_log))
+        processes.append(_spawn(
             [str(find_executable('slung_sim', 'simulator')), *common, '-p', 'mode:=realtime'],
-            env=domain.env, stdout=open(sim_log, 'w'), stderr=subprocess.STDOUT,
-            start_new_session=True))
+            domain.env, sim_log))
         return _wait_for(processes[1], sim_log, _SIMULATOR, seconds + 60.0)
     finally:
         _stop(processes)

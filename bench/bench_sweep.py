@@ -50,7 +50,7 @@ def sweep_configs(count: int, seed: int, wall_model: str, duration_s: float):
     flatness = rng.uniform(0.05, 1.0, count)
     return [base.replace(tunnel_width_m=float(w), box_width_m=float(b),
                          box_height_m=float(f * b))
-            for w, b, f in zip(widths, boxes, flatness)]
+            for w, b, f in zip(widths, boxes, flatness, strict=True)]
 
 
 def solve_one(config, rtol: float, method: str):
@@ -131,7 +131,7 @@ def main() -> None:
 
     print("\nscheme                 threads  batch [s]  error [rad]  solve_ivp match          "
           "  loop [s] (scaled)  ratio")
-    for staged, threads, batch_s, error, contact in rows:
+    for staged, threads, batch_s, error, _contact in rows:
         matching = [c for c in candidates if c[3] <= error]
         name = "forces at RK4 stages" if staged else "forces held (stepper)"
         if not matching:

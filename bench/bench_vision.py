@@ -41,7 +41,8 @@ CODECS = (('.avi', 'MJPG q95'), ('.mp4', 'mp4v'))
 TARGET_RATIO = 0.8
 
 
-def make_video(directory: Path, width: int, height: int, suffix: str, frames: int) -> tuple[Path, dict]:
+def make_video(directory: Path, width: int, height: int, suffix: str,
+               frames: int) -> tuple[Path, dict]:
     """Render a noisy swing; returns the video and the tracker parameters that fit it."""
     fps = 30.0
     t = np.arange(0.0, frames / fps + 0.1, 1e-3)
@@ -122,12 +123,15 @@ def main() -> int:
     parser.add_argument('--repeats', type=int, default=5, help='alternating runs of each kind')
     parser.add_argument('--no-publish', dest='publish', action='store_false',
                         help='build the message fields only, without rclpy (default: publish)')
-    parser.add_argument('--keep', metavar='DIR', help='render into DIR (and reuse videos found there)')
+    parser.add_argument('--keep', metavar='DIR',
+                        help='render into DIR (and reuse videos found there)')
     arguments = parser.parse_args()
     factory = ros_publisher_factory if arguments.publish else TuplePublisher
-    directory = Path(arguments.keep) if arguments.keep else Path(tempfile.mkdtemp(prefix='bench_vision_'))
+    directory = (Path(arguments.keep) if arguments.keep
+                 else Path(tempfile.mkdtemp(prefix='bench_vision_')))
     directory.mkdir(parents=True, exist_ok=True)
-    print(f'{"video":<28} {"bare fps":>9} {"tracked fps":>12} {"ratio":>6}  (best of {arguments.repeats}; '
+    print(f'{"video":<28} {"bare fps":>9} {"tracked fps":>12} {"ratio":>6}  '
+          f'(best of {arguments.repeats}; '
           f'publishing: {"rclpy" if arguments.publish else "fields only"})')
     worst = math.inf
     for width, height in RESOLUTIONS:
@@ -142,7 +146,8 @@ def main() -> int:
             spread = statistics.pstdev(tracked) / statistics.mean(tracked)
             print(f'{width}x{height} {label:<18} {max(bare):9.0f} {max(tracked):12.0f} {ratio:6.2f}'
                   f'  (tracked spread {spread:.0%})')
-    print(f'worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {"met" if worst >= TARGET_RATIO else "NOT met"}')
+    verdict = 'met' if worst >= TARGET_RATIO else 'NOT met'
+    print(f'worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {verdict}')
     return 0
 
 

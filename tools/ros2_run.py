@@ -11,8 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ament_index_python.packages import (PackageNotFoundError,
-                                         get_package_prefix)
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 
 class ExecutableNotFound(LookupError):

@@ -26,7 +26,8 @@ from std_srvs.srv import SetBool, Trigger
 from slung_interfaces.msg import DivergenceStatus, LoadState, WallForce
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (diagnostic_values, load_state_message,
-                                         seconds_from_stamp)
+                                              seconds_from_stamp, stamp_from_seconds,
+                                              stamp_nanoseconds)
 from slung_sim.physics.cases import case_config
 from slung_sim.physics.integrate import simulate
 from slung_sim.physics.presets import format_parameter_file, load_preset
@@ -94,15 +95,18 @@ def unique_states(messages: list[LoadState]) -> list[LoadState]:
 
 
 def assert_equals_offline(states: list[LoadState], config) -> None:
+    """The graph's states are the offline run's, bit for bit (float64 through the
+    messages, the same stepper); the stamps are its times to the nanosecond, the
+    resolution of a stamp."""
     offline = simulate(config)
     assert offline.ok, offline.message
     assert [m.step_index for m in states] == list(range(offline.time_s.size))
     angles = np.array([m.swing_angle_rad for m in states])
     rates = np.array([m.swing_rate_rad_s for m in states])
-    stamps = np.array([seconds_from_stamp(m.header.stamp) for m in states])
-    np.testing.assert_allclose(angles, offline.swing_angle_rad, rtol=0.0, atol=1e-9)
-    np.testing.assert_allclose(rates, offline.swing_rate_rad_s, rtol=0.0, atol=1e-9)
-    np.testing.assert_allclose(stamps, offline.time_s, rtol=0.0, atol=1e-9)
+    np.testing.assert_array_equal(angles, offline.swing_angle_rad)
+    np.testing.assert_array_equal(rates, offline.swing_rate_rad_s)
+    assert [stamp_nanoseconds(m.header.stamp) for m in states] == [
+        stamp_nanoseconds(stamp_from_seconds(float(t))) for t in offline.time_s]
 
 
 # -- lockstep ----------------------------------------------------------------------------

@@ -11,7 +11,7 @@ DT = 0.001
 
 
 def signal(duration=20.0, omega=4.43, growth=0.0, phase=0.3, amplitude=0.5, dt=DT):
-    t = np.arange(int(round(duration / dt)) + 1) * dt
+    t = np.arange(round(duration / dt) + 1) * dt
     return t, amplitude * np.exp(growth * t) * np.cos(omega * t + phase)
 
 
@@ -35,7 +35,7 @@ def test_non_uniform_sampling_is_resampled():
     t = np.cumsum(rng.uniform(0.5, 1.5, 20000)) * DT
     x = np.sin(4.2 * t)
     assert analysis.dominant_frequency_rad_s(t, x) == pytest.approx(4.2, rel=1e-4)
-    grid, values, dt = analysis.uniform_samples(t, x)
+    grid, _, dt = analysis.uniform_samples(t, x)
     assert np.allclose(np.diff(grid), dt)
 
 

@@ -5,9 +5,15 @@ import numpy as np
 import pytest
 import scipy.integrate
 
+from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis, cases
-from slung_sim.physics.forcing import YawForcing, free_swing_frequency_rad_s, make_forcing
-from slung_sim.physics.integrate import StepStatus, simulate
+from slung_sim.physics.forcing import YawForcing, make_forcing
+from slung_sim.physics.integrate import (
+    StepStatus,
+    free_swing_frequency_rad_s,
+    resolve_forcing,
+    simulate,
+)
 from slung_sim.physics.presets import PRESET_FORCING_GAIN_S
 from slung_sim.physics.walls import make_wall_model
 
@@ -97,10 +103,19 @@ def test_forcing_force_formulas():
 
 
 def test_an_explicit_sine_frequency_is_used_and_zero_means_the_free_swing(base):
-    explicit = make_forcing(base.replace(forcing="sine", forcing_frequency_rad_s=3.3))
+    explicit = resolve_forcing(base.replace(forcing="sine", forcing_frequency_rad_s=3.3))
     assert explicit.frequency_rad_s == 3.3
-    free = make_forcing(base.replace(forcing="sine"))
+    free = resolve_forcing(base.replace(forcing="sine"))
     assert free.frequency_rad_s == free_swing_frequency_rad_s(base)
+
+
+def test_the_forcing_module_runs_nothing_a_zero_sine_frequency_must_be_handed_in(base):
+    sine = base.replace(forcing="sine")
+    with pytest.raises(SlungSimError, match="free_swing_frequency_rad_s"):
+        make_forcing(sine)
+    assert make_forcing(sine, free_swing_frequency_rad_s=2.5).frequency_rad_s == 2.5
+    explicit = base.replace(forcing="sine", forcing_frequency_rad_s=3.3)
+    assert make_forcing(explicit, free_swing_frequency_rad_s=2.5).frequency_rad_s == 3.3
 
 
 @pytest.fixture(scope="module")

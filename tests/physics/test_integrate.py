@@ -6,8 +6,13 @@ import pytest
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis
-from slung_sim.physics.integrate import (PendulumStepper, StepStatus, simulate, simulate_batch,
-                                         total_energy_j)
+from slung_sim.physics.integrate import (
+    PendulumStepper,
+    StepStatus,
+    simulate,
+    simulate_batch,
+    total_energy_j,
+)
 from slung_sim.physics.walls import make_wall_model
 
 
@@ -31,7 +36,7 @@ def test_rk4_is_fourth_order(base):
     errors = []
     for dt in (0.01, 0.005):
         run = simulate(base.replace(wall_model="none", dt_s=dt, duration_s=5.0))
-        every = int(round(dt / 1e-4))
+        every = round(dt / 1e-4)
         errors.append(np.max(np.abs(run.swing_angle_rad - reference.swing_angle_rad[::every])))
     assert 15.0 < errors[0] / errors[1] < 17.0
 

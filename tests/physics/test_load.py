@@ -32,7 +32,7 @@ def test_sling_length_gives_the_frequency_asked_for(frequency, width, height):
 
 
 def test_sling_length_for_an_impossible_frequency_raises():
-    with pytest.raises(SlungSimError, match="frequency_rad_s=50.0"):
+    with pytest.raises(SlungSimError, match=r"frequency_rad_s=50\.0"):
         load.sling_length_for_frequency(50.0, 0.16625, 0.16625)
 
 

@@ -7,8 +7,13 @@ import yaml
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import presets
-from slung_sim.physics.presets import (ExperimentConfig, FroudeScaling, load_parameter_file,
-                                       load_preset, preset_path)
+from slung_sim.physics.presets import (
+    ExperimentConfig,
+    FroudeScaling,
+    load_parameter_file,
+    load_preset,
+    preset_path,
+)
 
 PRESETS = {"conex_42in": presets.TUNNEL_42_INCH, "conex_harper_7x9": presets.TUNNEL_HARPER_7X9}
 STRINGS = {"wall_model", "forcing"}
@@ -84,7 +89,8 @@ def test_defaults_round_trip_and_replace():
     assert config.flatness == pytest.approx(1.0)
     assert config.resolved_equivalent_radius_m == pytest.approx(
         math.sqrt(config.box_length_m * config.box_width_m / math.pi))
-    assert config.resolved_inertia_about_pivot_kg_m2 > config.mass_kg * config.centre_distance_m ** 2
+    point_mass_inertia = config.mass_kg * config.centre_distance_m ** 2
+    assert config.resolved_inertia_about_pivot_kg_m2 > point_mass_inertia
 
 
 @pytest.mark.parametrize("params,message", [

@@ -1,4 +1,5 @@
 """Wall aerodynamics against classical potential-flow theory, derived independently."""
+import itertools
 import math
 import re
 from dataclasses import fields
@@ -164,9 +165,9 @@ def test_truncated_series_converges_to_the_closed_form(base):
         blockage_errors.append(abs(truncated.blockage_velocity_ratio
                                    - exact.blockage_velocity_ratio))
     # The force tail falls like N^-3 (antisymmetric pairs), the blockage tail like N^-1.
-    for before, after in zip(force_errors, force_errors[1:]):
+    for before, after in itertools.pairwise(force_errors):
         assert after < before / 4
-    for before, after in zip(blockage_errors, blockage_errors[1:]):
+    for before, after in itertools.pairwise(blockage_errors):
         assert after < before / 1.8
     assert force_errors[-1] < 1e-6 * abs(exact.lateral_force_n)
 
@@ -205,7 +206,7 @@ def test_vectorized_form_matches_the_scalar_one(base):
     for name in WALLED:
         model = make_wall_model(name, base)
         forces, stiffnesses = model.evaluate_many(angles)
-        for angle, force, stiffness in zip(angles, forces, stiffnesses):
+        for angle, force, stiffness in zip(angles, forces, stiffnesses, strict=True):
             result = model.evaluate(float(angle))
             assert force == pytest.approx(result.lateral_force_n, rel=1e-12, abs=1e-18)
             assert stiffness == pytest.approx(result.stiffness_n_per_m, rel=1e-12)

@@ -1,4 +1,6 @@
-"""Pure bag helpers on rosbags: typestore with the project messages, readers to numpy, recovery. No rclpy.
+"""Pure bag helpers on rosbags: the project typestore, writer, readers to numpy, recovery.
+
+No rclpy.
 
 - ``typestore``: ``project_typestore()``, ROS 2 Jazzy plus slung_interfaces.
 - ``writer``: ``BagWriter`` (mcap/sqlite3, zstd, splitting, periodic flush).

@@ -142,7 +142,7 @@ def resample_uniform(trace: Trace, step_s: float, start_s: float | None = None,
     """
     start = trace.time_s[0] if start_s is None else start_s
     stop = trace.time_s[-1] if stop_s is None else stop_s
-    count = int(math.floor((stop - start) / step_s + 1e-9)) + 1
+    count = math.floor((stop - start) / step_s + 1e-9) + 1
     grid = start + step_s * np.arange(count)
     return grid, np.interp(grid, trace.time_s, trace.value)
 
@@ -176,7 +176,8 @@ def cross_correlation_lag_s(a: np.ndarray, b: np.ndarray, step_s: float,
     # 1 / (T omega^2) for a sine of frequency omega over a record of length T, and
     # the overlap's own means and spreads change with the lag too.
     def slide(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return signal.correlate(x, y, mode='full', method='auto')
+        correlated: np.ndarray = signal.correlate(x, y, mode='full', method='auto')
+        return correlated
 
     ones_a, ones_b = np.ones(a0.size), np.ones(b0.size)
     count = np.maximum(np.rint(slide(ones_b, ones_a)), 1.0)
@@ -189,7 +190,7 @@ def cross_correlation_lag_s(a: np.ndarray, b: np.ndarray, step_s: float,
         denominator > 0.0, denominator, 1.0), -np.inf)
     lags = signal.correlation_lags(b0.size, a0.size, mode='full')
     limit = (min(a0.size, b0.size) // 2 if max_lag_s is None
-             else int(math.floor(max_lag_s / step_s)))
+             else math.floor(max_lag_s / step_s))
     window = np.abs(lags) <= limit
     correlation, lags = correlation[window], lags[window]
     peak = int(np.argmax(correlation))
@@ -199,7 +200,7 @@ def cross_correlation_lag_s(a: np.ndarray, b: np.ndarray, step_s: float,
         curvature = left - 2.0 * centre + right
         if curvature < 0.0:
             shift = 0.5 * (left - right) / curvature
-    return (lags[peak] + shift) * step_s
+    return float((lags[peak] + shift) * step_s)
 
 
 def compare_traces(a: Trace, b: Trace, step_s: float | None = None,

@@ -7,8 +7,9 @@ offset, duration, loop) and routing (topic filter, remapping) is here, without r
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Iterator, Mapping, Sequence
+from typing import Literal
 
 from slung_sim.bag.reader import RawMessage, TopicInfo
 from slung_sim.errors import SlungSimError
@@ -115,7 +116,7 @@ def with_playback_source(data: bytes) -> bytes:
     if len(data) < 17 or data[0] != 0 or data[1] not in (0, 1):
         raise SlungSimError(f'mark_playback: {len(data)} bytes with encapsulation '
                             f'{bytes(data[:2]).hex()} are not a CDR LoadState')
-    order = 'little' if data[1] == 1 else 'big'
+    order: Literal['little', 'big'] = 'little' if data[1] == 1 else 'big'
     offset = 16 + int.from_bytes(data[12:16], order)
     if offset >= len(data):
         raise SlungSimError(f'mark_playback: a frame_id of {offset - 16} bytes overruns a '

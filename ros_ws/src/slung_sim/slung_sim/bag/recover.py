@@ -29,6 +29,7 @@ from typing import Any
 
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.interfaces import Connection, ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.metadata import parse_qos
@@ -110,6 +111,13 @@ def read_complete_chunks(path: Path) -> _McapContent:
                 elif isinstance(item, Message):
                     messages.append(item)
     return _McapContent(schemas, channels, messages, compression, complete_bytes)
+
+
+def _rosbag2_ext(connection: Connection) -> ConnectionExtRosbag2:
+    """The rosbag2 part of a connection read from a rosbag2 file (never a rosbag1 one)."""
+    if not isinstance(connection.ext, ConnectionExtRosbag2):
+        raise SlungSimError(f'topic {connection.topic!r}: not a rosbag2 connection')
+    return connection.ext
 
 
 def _qos_of(channel: Channel) -> list[Any]:
@@ -197,8 +205,8 @@ def file_metadata(bag_dir: Path, file: Path) -> dict[str, Any]:
         topics = [{
             'topic_metadata': {
                 'name': c.topic, 'type': c.msgtype,
-                'serialization_format': c.ext.serialization_format,
-                'offered_qos_profiles': _dump_qos(c.ext.offered_qos_profiles),
+                'serialization_format': _rosbag2_ext(c).serialization_format,
+                'offered_qos_profiles': _dump_qos(_rosbag2_ext(c).offered_qos_profiles),
                 'type_description_hash': c.digest,
             },
             'message_count': c.msgcount,

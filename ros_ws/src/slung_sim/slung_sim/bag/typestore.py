@@ -11,6 +11,7 @@ built workspace.
 """
 from __future__ import annotations
 
+import contextlib
 from functools import lru_cache
 from pathlib import Path
 
@@ -47,13 +48,10 @@ def find_message_dir() -> Path:
     """
     candidates: list[Path] = []
     try:
-        from ament_index_python.packages import (PackageNotFoundError,
-                                                 get_package_share_directory)
-        try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        # Not installed, or no AMENT_PREFIX_PATH (a pure run): use the source tree.
+        with contextlib.suppress(PackageNotFoundError, OSError):
             candidates.append(Path(get_package_share_directory(INTERFACE_PACKAGE)) / 'msg')
-        except (PackageNotFoundError, OSError):
-            # Not installed, or no AMENT_PREFIX_PATH (a pure run): use the source tree.
-            pass
     except ImportError:
         # Pure use without the ROS wheels: the source tree is the only place.
         pass

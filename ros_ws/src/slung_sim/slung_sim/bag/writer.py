@@ -24,14 +24,17 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from io import StringIO
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Final, Literal
 
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
@@ -45,7 +48,7 @@ STORAGE_SUFFIXES: dict[str, str] = {'mcap': '.mcap', 'sqlite3': '.db3'}
 COMPRESSIONS: tuple[str, ...] = ('none', 'zstd')
 
 #: rosbag2 format version written.
-BAG_VERSION: int = 9
+BAG_VERSION: Final[Literal[9]] = 9
 
 METADATA_FILE: str = 'metadata.yaml'
 
@@ -290,7 +293,7 @@ class BagWriter:
         self._close_split()
         self._is_open = False
 
-    def __enter__(self) -> 'BagWriter':
+    def __enter__(self) -> BagWriter:
         self.open()
         return self
 
@@ -328,7 +331,8 @@ class BagWriter:
             When the bag is not open, the topic is already declared with another type,
             or the type is unknown to the typestore and no definition was given.
         """
-        self.check_topic(topic, msgtype, explicit_definition=msgdef is not None and rihs01 is not None)
+        self.check_topic(topic, msgtype,
+                         explicit_definition=msgdef is not None and rihs01 is not None)
         if topic in self._topics:
             return
         spec = _TopicSpec(msgtype, msgdef, rihs01, tuple(offered_qos_profiles))
@@ -413,8 +417,8 @@ class BagWriter:
         split = self._split
         if split is None:
             return
-        storage = split.writer.storage
-        if self.options.storage == 'mcap':
+        storage = _storage_of(split)
+        if isinstance(storage, McapWriter):
             # Internals of rosbags' McapWriter (checked in _open_split): the pending
             # chunk and the buffered file object.
             if storage.chunk.bio.tell():
@@ -441,8 +445,8 @@ class BagWriter:
 
     def _split_size_bytes(self, split: _OpenSplit) -> int:
         """Bytes in the current split file, counting what is still in memory."""
-        storage = split.writer.storage
-        if self.options.storage == 'mcap':
+        storage = _storage_of(split)
+        if isinstance(storage, McapWriter):
             return storage.bio.tell() + storage.chunk.bio.tell()
         return os.stat(storage.path).st_size + split.bytes_since_flush
 
@@ -461,7 +465,8 @@ class BagWriter:
         storage = writer.storage
         needed = (('chunk', 'close_chunk', 'bio') if self.options.storage == 'mcap'
                   else ('conn',))
-        if not all(hasattr(storage, name) for name in needed):
+        if not (isinstance(storage, (McapWriter, Sqlite3Writer))
+                and all(hasattr(storage, name) for name in needed)):
             writer.abort()
             raise SlungSimError(
                 f'rosbags {self.options.storage} writer: lacks {needed}, which the '
@@ -485,3 +490,10 @@ class BagWriter:
         self._closed_metadata.append(promote_staged_file(self.path, split.staging_dir))
         write_combined_metadata(self.path, self._closed_metadata)
 
+
+def _storage_of(split: _OpenSplit) -> McapWriter | Sqlite3Writer:
+    """The open split's storage plugin, one of the two _open_split accepted."""
+    storage = split.writer.storage
+    if not isinstance(storage, (McapWriter, Sqlite3Writer)):
+        raise SlungSimError(f'bag split {split.index}: its storage is not open')
+    return storage

@@ -5,48 +5,17 @@ from any angle source (the simulator, vision, an encoder, a bag) and keeps the v
 that the monitor node publishes as DivergenceStatus. :func:`detect_over_trace` runs it
 over a whole recorded trace, so an offline verdict can be compared with a live one.
 Nothing here imports rclpy; the estimates are ``slung_sim.physics.analysis``'s.
-
-Window and estimates
---------------------
-Finite samples enter a window of the last ``window_s`` seconds, decimated to at most
-one sample per ``min_sample_interval_s`` (a 1 kHz simulator is far denser than a swing
-of a few rad/s needs, and the estimate is re-run on the whole window). NaN samples
-(vision lost the load) are skipped and counted. A sample no later than the previous
-one is a repeat (a lockstep simulator re-sending a state after a timeout) and is
-ignored; a sample more than ``time_jump_s`` before the previous one means the source
-restarted (a simulator reset, a bag looping) and clears the window.
-
-Every ``evaluation_period_s`` of source time the window is analysed:
-
-- amplitude: the latest peak of ``analysis.peak_envelope`` [rad];
-- frequency: ``analysis.dominant_frequency_rad_s`` [rad/s];
-- growth: ``analysis.growth_rate`` (per second and per cycle), and
-  ``analysis.damping_ratio``;
-- cycles in the window: half the number of envelope peak spacings;
-- time to the threshold: ``ln(threshold / amplitude) / growth_rate`` when growing,
-  0 above it, +inf otherwise.
-
-Verdict (DivergenceStatus.STATE_*)
-----------------------------------
-- DIVERGED (trigger AMPLITUDE): the envelope amplitude, or ``amplitude_confirm_samples``
-  consecutive raw samples, reach ``amplitude_threshold_rad``. Checked on every sample,
-  not only at evaluations. It latches (``latch_diverged``) until the window is cleared.
-- GROWING (trigger GROWTH_RATE): the growth rate reaches
-  ``growth_rate_threshold_per_s`` with at least ``min_cycles`` cycles in the window and
-  an amplitude of at least ``min_amplitude_rad`` (below that, a measurement's noise
-  floor makes the envelope, and so its growth, meaningless).
-- STABLE: growth estimated, below the threshold; GROWING clears back to STABLE only
-  when the growth rate falls below ``growth_rate_clear_per_s`` (hysteresis).
-- INSUFFICIENT_DATA: fewer than ``min_cycles`` cycles (or no estimate yet).
 """
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
-from typing import Any, Mapping, Optional
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import scipy.signal
 
 from slung_sim.errors import SlungSimError
@@ -174,7 +143,7 @@ class DetectorConfig:
             raise SlungSimError(f'latch_diverged={self.latch_diverged!r} must be a bool')
 
     @classmethod
-    def from_parameters(cls, params: Mapping[str, Any]) -> 'DetectorConfig':
+    def from_parameters(cls, params: Mapping[str, Any]) -> DetectorConfig:
         """Validate flat parameters (missing ones take the defaults).
 
         Raises
@@ -243,7 +212,40 @@ class DivergenceVerdict:
 
 
 class DivergenceDetector:
-    """Sliding-window divergence detection; see the module docstring.
+    """Sliding-window divergence detection.
+
+    Window and estimates
+    --------------------
+    Finite samples enter a window of the last ``window_s`` seconds, decimated to at most
+    one sample per ``min_sample_interval_s`` (a 1 kHz simulator is far denser than a swing
+    of a few rad/s needs, and the estimate is re-run on the whole window). NaN samples
+    (vision lost the load) are skipped and counted. A sample no later than the previous
+    one is a repeat (a lockstep simulator re-sending a state after a timeout) and is
+    ignored; a sample more than ``time_jump_s`` before the previous one means the source
+    restarted (a simulator reset, a bag looping) and clears the window.
+
+    Every ``evaluation_period_s`` of source time the window is analysed:
+
+    - amplitude: the latest peak of ``analysis.peak_envelope`` [rad];
+    - frequency: ``analysis.dominant_frequency_rad_s`` [rad/s];
+    - growth: ``analysis.growth_rate`` (per second and per cycle), and
+      ``analysis.damping_ratio``;
+    - cycles in the window: half the number of envelope peak spacings;
+    - time to the threshold: ``ln(threshold / amplitude) / growth_rate`` when growing,
+      0 above it, +inf otherwise.
+
+    Verdict (DivergenceStatus.STATE_*)
+    ----------------------------------
+    - DIVERGED (trigger AMPLITUDE): the envelope amplitude, or ``amplitude_confirm_samples``
+      consecutive raw samples, reach ``amplitude_threshold_rad``. Checked on every sample,
+      not only at evaluations. It latches (``latch_diverged``) until the window is cleared.
+    - GROWING (trigger GROWTH_RATE): the growth rate reaches
+      ``growth_rate_threshold_per_s`` with at least ``min_cycles`` cycles in the window and
+      an amplitude of at least ``min_amplitude_rad`` (below that, a measurement's noise
+      floor makes the envelope, and so its growth, meaningless).
+    - STABLE: growth estimated, below the threshold; GROWING clears back to STABLE only
+      when the growth rate falls below ``growth_rate_clear_per_s`` (hysteresis).
+    - INSUFFICIENT_DATA: fewer than ``min_cycles`` cycles (or no estimate yet).
 
     Parameters
     ----------
@@ -511,13 +513,13 @@ class DivergenceTrace:
         return self.first_time_in(STATE_GROWING, STATE_DIVERGED)
 
     @property
-    def final(self) -> Optional[DivergenceVerdict]:
+    def final(self) -> DivergenceVerdict | None:
         """The last state change (None if the state never changed)."""
         return self.transitions[-1] if self.transitions else None
 
 
-def detect_over_trace(time_s, swing_angle_rad, config: Optional[DetectorConfig] = None,
-                      ) -> DivergenceTrace:
+def detect_over_trace(time_s: npt.ArrayLike, swing_angle_rad: npt.ArrayLike,
+                      config: DetectorConfig | None = None) -> DivergenceTrace:
     """Run a fresh detector over a recorded trace, sample by sample, as the monitor does.
 
     Parameters

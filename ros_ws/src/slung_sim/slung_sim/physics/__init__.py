@@ -1,4 +1,4 @@
-"""Pure physics of the slung load: pendulum, wall aerodynamics, forcing, integration, analysis, presets.
+"""Pure physics of the slung load: pendulum, walls, forcing, integration, analysis, presets.
 
 Nothing here imports rclpy. The simulator and wall_aero nodes and the offline tools
 call the same functions.
@@ -11,10 +11,13 @@ load
 walls
     ``make_wall_model(name, config)`` for ``none``, ``paper``, ``images``, ``images-N``;
     ``WallModel.evaluate(swing_angle_rad) -> WallForceResult`` (WallForce.msg's fields).
+wall_force_laws
+    The models' force laws as plain arithmetic, shared with the batch kernel.
 forcing
-    The yaw stand-ins (``sine``, ``wall_derivative``) and the free-swing frequency.
+    The yaw stand-ins (``sine``, ``wall_derivative``); a leaf.
 integrate
-    ``PendulumStepper`` (the node's stepper), ``simulate``, ``simulate_batch``.
+    ``PendulumStepper`` (the node's stepper), ``simulate``, ``simulate_batch``, and
+    ``resolve_forcing`` (the free-swing frequency a sine at frequency 0 needs).
 batch_kernel
     The compiled (numba) loop under ``simulate_batch``: the walls' own force laws,
     SIMD over configurations, trigonometry by rotation, threads over chunks.
@@ -25,4 +28,6 @@ presets
     ``ExperimentConfig``, ROS 2 parameter files, ``preset_path``, Froude scaling.
 cases
     The paper's Cases 1 to 5.
+arrays
+    The array type aliases (``FloatArray``, ``FloatOrArray``).
 """

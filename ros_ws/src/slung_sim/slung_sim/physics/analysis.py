@@ -2,39 +2,24 @@
 
 Shared by ``slung-cases`` and the divergence monitor (which calls these on a sliding
 window). Every function takes ``t`` [s] and ``x`` (the swing angle [rad], or any
-oscillating signal) as 1-D arrays of one length.
+oscillating signal) as 1-D arrays of one length, and keeps one contract:
 
-Errors and sentinels
---------------------
-* Malformed input raises :class:`SlungSimError`: arrays of different lengths or not
+* malformed input raises :class:`SlungSimError`: arrays of different lengths or not
   1-D, non-finite values (a monitor drops NaN samples before calling), or times that
-  do not strictly increase.
-* A well-formed window with too little in it returns NaN (empty arrays for
+  do not strictly increase;
+* a well-formed window with too little in it returns NaN (empty arrays for
   :func:`peak_envelope`): fewer than 16 samples or fewer than two cycles for the
   frequency, fewer than three envelope peaks for the growth, a signal that never
   leaves zero. This matches DivergenceStatus.msg's "NaN = not estimated".
-
-Sampling
---------
-The FFT needs uniform sampling. It is checked (every interval within 0.1% of the
-median); a non-uniform window is first interpolated linearly onto a uniform grid at
-the median interval. The envelope and zero crossings work on any sampling.
-
-Envelope
---------
-The signal is cut into half-cycles at its zero crossings, with a hysteresis band of
-``hysteresis_fraction`` times the window's largest |x| so that noise near zero (video
-data) does not make spurious crossings. Each complete half-cycle (bounded by
-crossings on both sides) gives one peak: its largest |x|, refined by the parabola
-through the sample and its two neighbours. The first and last, incomplete, half-cycles
-are not used.
 """
 from __future__ import annotations
 
+import itertools
 import math
-from typing import NamedTuple, Tuple
+from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import scipy.optimize
 
 from slung_sim.errors import SlungSimError
@@ -66,7 +51,7 @@ class GrowthRate(NamedTuple):
     growth_rate_per_s: float
 
 
-def _series(t, x) -> Tuple[np.ndarray, np.ndarray]:
+def _series(t: npt.ArrayLike, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     if t.ndim != 1 or x.ndim != 1 or t.shape != x.shape:
@@ -84,7 +69,7 @@ def _series(t, x) -> Tuple[np.ndarray, np.ndarray]:
     return t, x
 
 
-def uniform_samples(t, x) -> Tuple[np.ndarray, np.ndarray, float]:
+def uniform_samples(t: npt.ArrayLike, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, float]:
     """``(t, x, dt)`` on a uniform grid: the input if uniform, else interpolated.
 
     Uniform means every interval is within :data:`UNIFORM_TOLERANCE` of the median.
@@ -96,17 +81,19 @@ def uniform_samples(t, x) -> Tuple[np.ndarray, np.ndarray, float]:
     dt = float(np.median(steps))
     if np.max(np.abs(steps - dt)) <= UNIFORM_TOLERANCE * dt:
         return t, x, dt
-    grid = t[0] + dt * np.arange(int(math.floor((t[-1] - t[0]) / dt)) + 1)
+    grid = t[0] + dt * np.arange(math.floor((t[-1] - t[0]) / dt) + 1)
     return grid, np.interp(grid, t, x), dt
 
 
-def dominant_frequency_rad_s(t, x) -> float:
+def dominant_frequency_rad_s(t: npt.ArrayLike, x: npt.ArrayLike) -> float:
     """Dominant angular frequency by FFT, refined beyond the bin width [rad/s].
 
     The mean is removed and a Hann window applied; the largest peak of an 8x
     zero-padded FFT is then refined by maximizing the windowed discrete-time Fourier
     transform's magnitude within one padded bin, so the estimate is not limited to the
-    bin width ``2 pi / T_window``.
+    bin width ``2 pi / T_window``. The FFT needs uniform sampling: it is checked (every
+    interval within 0.1% of the median), and a non-uniform window is first interpolated
+    linearly onto a uniform grid at the median interval (:func:`uniform_samples`).
 
     Returns
     -------
@@ -121,7 +108,7 @@ def dominant_frequency_rad_s(t, x) -> float:
     if not np.any(signal):
         return math.nan
     weighted = signal * np.hanning(signal.size)
-    padded = 1 << int(math.ceil(math.log2(8 * signal.size)))
+    padded = 1 << math.ceil(math.log2(8 * signal.size))
     spectrum = np.abs(np.fft.rfft(weighted, padded))
     spectrum[0] = 0.0
     peak = int(np.argmax(spectrum))
@@ -133,7 +120,7 @@ def dominant_frequency_rad_s(t, x) -> float:
     relative_t = t - t[0]
 
     def negative_magnitude(omega: float) -> float:
-        return -abs(np.dot(weighted, np.exp(-1j * omega * relative_t)))
+        return -float(abs(np.dot(weighted, np.exp(-1j * omega * relative_t))))
 
     refined = scipy.optimize.minimize_scalar(
         negative_magnitude, bounds=(coarse - bin_width, coarse + bin_width), method="bounded",
@@ -141,7 +128,8 @@ def dominant_frequency_rad_s(t, x) -> float:
     return float(refined.x)
 
 
-def zero_crossing_times(t, x, hysteresis_fraction: float = 0.0) -> Tuple[np.ndarray, np.ndarray]:
+def zero_crossing_times(t: npt.ArrayLike, x: npt.ArrayLike, hysteresis_fraction: float = 0.0
+                        ) -> tuple[np.ndarray, np.ndarray]:
     """Times of the zero crossings, linearly interpolated, and their directions (+1 up).
 
     With a hysteresis band, a crossing is counted once the signal has gone from beyond
@@ -159,7 +147,7 @@ def zero_crossing_times(t, x, hysteresis_fraction: float = 0.0) -> Tuple[np.ndar
     flips = known[1:][np.diff(state[known]) != 0]
     previous = known[:-1][np.diff(state[known]) != 0]
     times = np.empty(flips.size)
-    for k, (start, stop) in enumerate(zip(previous, flips)):
+    for k, (start, stop) in enumerate(zip(previous, flips, strict=True)):
         # The last sign change between the two band exits.
         segment = x[start:stop + 1]
         changes = np.flatnonzero(np.sign(segment[:-1]) != np.sign(segment[1:]))
@@ -170,7 +158,7 @@ def zero_crossing_times(t, x, hysteresis_fraction: float = 0.0) -> Tuple[np.ndar
     return times, state[flips].astype(int)
 
 
-def mean_period_s(t, x) -> float:
+def mean_period_s(t: npt.ArrayLike, x: npt.ArrayLike) -> float:
     """Mean period from the first to the last upward zero crossing [s]; NaN if < 2."""
     times, directions = zero_crossing_times(t, x)
     upward = times[directions > 0]
@@ -179,9 +167,17 @@ def mean_period_s(t, x) -> float:
     return float((upward[-1] - upward[0]) / (upward.size - 1))
 
 
-def peak_envelope(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION
-                  ) -> Tuple[np.ndarray, np.ndarray]:
-    """One peak per complete half-cycle (see the module docstring).
+def peak_envelope(t: npt.ArrayLike, x: npt.ArrayLike,
+                  hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """One peak per complete half-cycle, on any sampling.
+
+    The signal is cut into half-cycles at its zero crossings, with a hysteresis band of
+    ``hysteresis_fraction`` times the window's largest |x| so that noise near zero
+    (video data) does not make spurious crossings. Each complete half-cycle (bounded by
+    crossings on both sides) gives one peak: its largest |x|, refined by the parabola
+    through the sample and its two neighbours. The first and last, incomplete,
+    half-cycles are not used.
 
     Returns
     -------
@@ -200,7 +196,7 @@ def peak_envelope(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION
         return np.empty(0), np.empty(0)
     boundaries = known[1:][np.diff(state[known]) != 0]
     peak_times, amplitudes = [], []
-    for start, stop in zip(boundaries[:-1], boundaries[1:]):
+    for start, stop in itertools.pairwise(boundaries):
         sign = state[start]
         i = start + int(np.argmax(sign * x[start:stop]))
         time, value = t[i], abs(x[i])
@@ -218,7 +214,7 @@ def peak_envelope(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION
     return np.array(peak_times), np.array(amplitudes)
 
 
-def amplitude_at(t, x, t_query: float,
+def amplitude_at(t: npt.ArrayLike, x: npt.ArrayLike, t_query: float,
                  hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION) -> float:
     """Amplitude at ``t_query``: the latest envelope peak at or before it.
 
@@ -229,7 +225,8 @@ def amplitude_at(t, x, t_query: float,
     return float(amplitudes[before[-1]]) if before.size else math.nan
 
 
-def growth_rate(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION) -> GrowthRate:
+def growth_rate(t: npt.ArrayLike, x: npt.ArrayLike,
+                hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION) -> GrowthRate:
     """Exponential envelope growth, fitted by least squares to ln(peak amplitude).
 
     Returns
@@ -246,14 +243,16 @@ def growth_rate(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION) 
     return GrowthRate(math.exp(rate * period), rate)
 
 
-def logarithmic_decrement(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION
+def logarithmic_decrement(t: npt.ArrayLike, x: npt.ArrayLike,
+                          hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION
                           ) -> float:
     """``delta = ln(A(t) / A(t + T)) = -ln(growth_factor_per_cycle)`` [-]; NaN as growth_rate."""
     factor = growth_rate(t, x, hysteresis_fraction).growth_factor_per_cycle
     return -math.log(factor) if math.isfinite(factor) else math.nan
 
 
-def damping_ratio(t, x, hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION) -> float:
+def damping_ratio(t: npt.ArrayLike, x: npt.ArrayLike,
+                  hysteresis_fraction: float = DEFAULT_HYSTERESIS_FRACTION) -> float:
     """``zeta = delta / sqrt(4 pi^2 + delta^2)`` [-]; negative when growing, NaN as above."""
     delta = logarithmic_decrement(t, x, hysteresis_fraction)
     return delta / math.sqrt(4.0 * math.pi ** 2 + delta ** 2) if math.isfinite(delta) else math.nan

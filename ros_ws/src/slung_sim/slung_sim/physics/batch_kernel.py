@@ -1,45 +1,36 @@
-"""The compiled inner loop of :func:`slung_sim.physics.integrate.simulate_batch`.
+"""The compiled (numba) inner loop of :func:`slung_sim.physics.integrate.simulate_batch`.
 
-Why compiled
-------------
-A sweep at dt = 1 ms is 50,000 RK4 steps of a small right-hand side. As numpy calls on
-arrays of 1000 configurations each step costs about a hundred calls, and the call
-overhead, not the arithmetic, sets the time. This kernel (numba) runs the same scheme
-per configuration in machine code, over chunks of configurations in parallel threads,
-with the loop over configurations innermost so that it compiles to SIMD instructions.
-
-What it computes is :func:`simulate_batch`'s scheme, step for step: the wall force from
-the very functions :mod:`slung_sim.physics.walls` evaluates
-(:func:`~slung_sim.physics.walls.paper_force_and_stiffness` and its siblings, compiled
-here), the yaw stand-ins of :mod:`slung_sim.physics.forcing`, and the stops of
-:class:`~slung_sim.physics.integrate.PendulumStepper`.
-
-Trigonometry by rotation
-------------------------
-Each RK4 step needs sin and cos of the angle at four stages, and a ``math.sin`` call
-keeps the loop from vectorizing. The stage angles differ from the step's angle by
-``delta = dt/2 theta'`` and the like, a few milliradians, so the kernel rotates
-``(sin theta, cos theta)`` by ``delta`` with a degree-13/14 Taylor polynomial, exact to
-rounding for ``|delta| <= SMALL_ANGLE_LIMIT_RAD`` (the first omitted term is below
-1e-21 there). A configuration whose delta exceeds that in a step (a huge rate, a coarse
-dt) has that step redone with ``math.sin``/``math.cos``. Every ``REFRESH_STEPS`` steps
-sin and cos are recomputed from the angle itself, so rounding cannot accumulate: the
-result agrees with the numpy formulation to about 1e-14 rad over 50 s. The sine forcing
-``sin(omega t + phi)`` is advanced the same way, by the exact rotation through
-``omega dt / 2``.
-
-Nothing here imports rclpy.
+It runs :func:`simulate_batch`'s scheme step for step: the wall force from the very force
+laws the wall models evaluate (:mod:`slung_sim.physics.wall_force_laws`, compiled here),
+the yaw stand-ins of :mod:`slung_sim.physics.forcing`, the stops of
+:class:`~slung_sim.physics.integrate.PendulumStepper`. It is compiled because at dt = 1 ms
+the numpy call overhead, not the arithmetic, sets a sweep's time. Why it vectorizes and
+how it takes no sin or cos per RK4 stage (trigonometry by rotation): docs/physics.md,
+"Integration". Nothing here imports rclpy.
 """
 from __future__ import annotations
 
 import concurrent.futures
 import functools
 import math
+from collections.abc import Callable
+from typing import Any, TypeAlias, TypeVar, cast
 
 import numba
 import numpy as np
+import numpy.typing as npt
 
-from slung_sim.physics import walls
+from slung_sim.physics import wall_force_laws, walls
+from slung_sim.physics.arrays import FloatArray
+
+#: A wall law with the kernel's one signature:
+#: ``(offset [m], c0, c1, c2, c3, c4, image_count) -> (F [N], dF/dy [N/m])``.
+WallLaw: TypeAlias = Callable[[float, float, float, float, float, float, int], tuple[float, float]]
+#: The compiled loop over one chunk of configurations (see :func:`_make_chunk_runner`).
+ChunkRunner: TypeAlias = Callable[..., None]
+_Function = TypeVar("_Function", bound=Callable[..., Any])
+#: An array of int64 values (status codes, step indices, crossing counts).
+IntArray: TypeAlias = npt.NDArray[np.int64]
 
 #: Largest stage increment [rad] the rotation polynomial takes; larger ones use math.sin.
 SMALL_ANGLE_LIMIT_RAD: float = 0.25
@@ -54,43 +45,50 @@ STATUS_BLEW_UP: int = 2
 # error_model="numpy": a division by zero gives inf or nan, as in numpy (the stops catch
 # them), instead of a check and a raise that would keep the loop from vectorizing.
 # inline="always": numba inlines these into the loop before LLVM sees it.
-_inline = functools.partial(numba.njit, inline="always", error_model="numpy")
+def _inline(function: _Function) -> _Function:
+    """``numba.njit`` inlined, keeping the function's signature for the type checker."""
+    return cast(_Function, numba.njit(function, inline="always", error_model="numpy"))
 
-_paper = _inline(walls.paper_force_and_stiffness)
-_image_series = _inline(walls.image_series_force_and_stiffness)
-_truncated = _inline(walls.truncated_images_force_and_stiffness)
+
+_paper = _inline(wall_force_laws.paper_force_and_stiffness)
+_image_series = _inline(wall_force_laws.image_series_force_and_stiffness)
+_truncated = _inline(wall_force_laws.truncated_images_force_and_stiffness)
 
 
 # The wall laws with one signature, (offset, c0..c4, image_count) -> (F [N], dF/dy [N/m]).
 # _make_chunk_runner closes over one, so numba compiles a loop per model with its law
 # inlined, and no branch on the model inside it.
 @_inline
-def _no_walls_law(offset, c0, c1, c2, c3, c4, image_count):
+def _no_walls_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
+                  image_count: int) -> tuple[float, float]:
     return 0.0 * offset, 0.0 * offset
 
 
 @_inline
-def _paper_law(offset, c0, c1, c2, c3, c4, image_count):
+def _paper_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
+               image_count: int) -> tuple[float, float]:
     return _paper(offset, c0, c1, c2, c3, c4)
 
 
 @_inline
-def _image_series_law(offset, c0, c1, c2, c3, c4, image_count):
+def _image_series_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
+                      image_count: int) -> tuple[float, float]:
     return _image_series(math.tan(c0 * offset), c1, c2)
 
 
 @_inline
-def _truncated_law(offset, c0, c1, c2, c3, c4, image_count):
+def _truncated_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
+                   image_count: int) -> tuple[float, float]:
     return _truncated(offset, c0, c1, image_count)
 
 
 #: The compiled law of each wall-model code.
-WALL_LAWS = {walls.MODEL_NONE: _no_walls_law, walls.MODEL_PAPER: _paper_law,
+WALL_LAWS: dict[int, WallLaw] = {walls.MODEL_NONE: _no_walls_law, walls.MODEL_PAPER: _paper_law,
              walls.MODEL_IMAGES: _image_series_law, walls.MODEL_IMAGES_TRUNCATED: _truncated_law}
 
 
 @_inline
-def _small_sincos(delta):
+def _small_sincos(delta: float) -> tuple[float, float]:
     """(sin, cos) of a small angle [rad] by Taylor polynomial (|delta| <= 0.25)."""
     d2 = delta * delta
     sine = delta * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (
@@ -103,37 +101,40 @@ def _small_sincos(delta):
 
 
 @_inline
-def _sincos(delta, exact):
+def _sincos(delta: float, exact: bool) -> tuple[float, float]:
     if exact:
         return math.sin(delta), math.cos(delta)
     return _small_sincos(delta)
 
 
 @_inline
-def _turn(sine, cosine, by_sine, by_cosine):
+def _turn(sine: float, cosine: float, by_sine: float, by_cosine: float) -> tuple[float, float]:
     """(sin, cos) of (a + b) from those of a and of b."""
     return sine * by_cosine + cosine * by_sine, cosine * by_cosine - sine * by_sine
 
 
 @_inline
-def _rotate(sine, cosine, delta, exact):
+def _rotate(sine: float, cosine: float, delta: float, exact: bool) -> tuple[float, float]:
     """(sin, cos) of (theta + delta) from those of theta."""
     by_sine, by_cosine = _sincos(delta, exact)
     return _turn(sine, cosine, by_sine, by_cosine)
 
 
 @_inline
-def _lateral_force(law, image_count, c0, c1, c2, c3, c4, length, amplitude, gain,
-                   sine, cosine, rate, phase_sine):
+def _lateral_force(law: WallLaw, image_count: int, c0: float, c1: float, c2: float, c3: float,
+                   c4: float, length: float, amplitude: float, gain: float, sine: float,
+                   cosine: float, rate: float, phase_sine: float) -> float:
     """Wall force + yaw stand-in [N], as the stepper computes it."""
     force, stiffness = law(length * sine, c0, c1, c2, c3, c4, image_count)
     return force + amplitude * phase_sine + gain * stiffness * (length * cosine * rate)
 
 
 @_inline
-def _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length, lever, gravity,
-           damping, amplitude, gain, sine, cosine, rate, size, slope_angle, slope_rate,
-           held_force, phase_sine):
+def _stage(law: WallLaw, image_count: int, staged: bool, exact: bool, c0: float, c1: float,
+           c2: float, c3: float, c4: float, length: float, lever: float, gravity: float,
+           damping: float, amplitude: float, gain: float, sine: float, cosine: float,
+           rate: float, size: float, slope_angle: float, slope_rate: float,
+           held_force: float, phase_sine: float) -> tuple[float, float, float]:
     """One RK4 stage at ``(theta + size slope_angle, theta' + size slope_rate)``.
 
     Returns (the stage's rate, its angular acceleration, |its angle increment|).
@@ -150,9 +151,12 @@ def _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length, lever, g
 
 
 @_inline
-def _rk4(law, image_count, staged, exact, c0, c1, c2, c3, c4, length, lever, gravity,
-         damping, amplitude, gain, phase_step_sine, phase_step_cosine, half, dt, angle,
-         rate, sine, cosine, phase_sine, phase_cosine):
+def _rk4(law: WallLaw, image_count: int, staged: bool, exact: bool, c0: float, c1: float,
+         c2: float, c3: float, c4: float, length: float, lever: float, gravity: float,
+         damping: float, amplitude: float, gain: float, phase_step_sine: float,
+         phase_step_cosine: float, half: float, dt: float, angle: float, rate: float,
+         sine: float, cosine: float, phase_sine: float, phase_cosine: float
+         ) -> tuple[float, float, float, float, float]:
     """One RK4 step of one configuration.
 
     Returns (angle, rate, sin, cos, largest |stage increment|) after the step.
@@ -182,9 +186,14 @@ def _rk4(law, image_count, staged, exact, c0, c1, c2, c3, c4, length, lever, gra
 
 
 @_inline
-def _advance(law, image_count, staged, c0, c1, c2, c3, c4, length, lever, gravity, damping,
-             amplitude, gain, phase_step_sine, phase_step_cosine, half, dt, angle, rate, sine,
-             cosine, phase_sine, phase_cosine, new_angle, new_rate, new_sine, new_cosine):
+def _advance(law: WallLaw, image_count: int, staged: bool, c0: FloatArray, c1: FloatArray,
+             c2: FloatArray, c3: FloatArray, c4: FloatArray, length: FloatArray,
+             lever: FloatArray, gravity: FloatArray, damping: FloatArray,
+             amplitude: FloatArray, gain: FloatArray, phase_step_sine: FloatArray,
+             phase_step_cosine: FloatArray, half: float, dt: float, angle: FloatArray,
+             rate: FloatArray, sine: FloatArray, cosine: FloatArray, phase_sine: FloatArray,
+             phase_cosine: FloatArray, new_angle: FloatArray, new_rate: FloatArray,
+             new_sine: FloatArray, new_cosine: FloatArray) -> int:
     """The vectorized pass: every configuration of a chunk by the rotation polynomial.
 
     Returns how many need the step redone with exact trigonometry.
@@ -204,18 +213,22 @@ def _advance(law, image_count, staged, c0, c1, c2, c3, c4, length, lever, gravit
     return redo
 
 
-def _make_chunk_runner(law):
+def _make_chunk_runner(law: WallLaw) -> ChunkRunner:
     """The chunk loop compiled for one wall law.
 
     A closure, so that numba sees the law as a constant and inlines it into the loop
     (passed as an argument it would be called through a pointer, and not vectorize).
     """
 
-    @numba.njit(nogil=True, error_model="numpy")
-    def run_chunk(image_count, staged, steps, dt, c0, c1, c2, c3, c4, length, lever,
-                  gravity, damping, max_offset, amplitude, frequency, phase, gain, angle, rate,
-                  status, stop_step, segment_peak, last_peak, first_peak, first_crossing_s,
-                  last_crossing_s, crossings, max_abs, history):
+    def run_chunk(image_count: int, staged: bool, steps: int, dt: float, c0: FloatArray,
+                  c1: FloatArray, c2: FloatArray, c3: FloatArray, c4: FloatArray,
+                  length: FloatArray, lever: FloatArray, gravity: FloatArray,
+                  damping: FloatArray, max_offset: FloatArray, amplitude: FloatArray,
+                  frequency: FloatArray, phase: FloatArray, gain: FloatArray,
+                  angle: FloatArray, rate: FloatArray, status: IntArray, stop_step: IntArray,
+                  segment_peak: FloatArray, last_peak: FloatArray, first_peak: FloatArray,
+                  first_crossing_s: FloatArray, last_crossing_s: FloatArray,
+                  crossings: IntArray, max_abs: FloatArray, history: FloatArray) -> None:
         """Advance one chunk of configurations ``steps`` steps in place (see run_batch)."""
         m = angle.shape[0]
         keep = history.shape[0] > 0
@@ -297,17 +310,17 @@ def _make_chunk_runner(law):
                             history[later, i] = angle[i]
                 break
 
-    return run_chunk
+    return cast(ChunkRunner, numba.njit(run_chunk, nogil=True, error_model="numpy"))
 
 
-@functools.lru_cache(maxsize=None)
-def _chunk_runner(model_code: int):
+@functools.cache
+def _chunk_runner(model_code: int) -> ChunkRunner:
     return _make_chunk_runner(WALL_LAWS[model_code])
 
 
 def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: float,
-              threads: int, coefficients: np.ndarray, history: np.ndarray,
-              **arrays: np.ndarray) -> None:
+              threads: int, coefficients: FloatArray, history: FloatArray,
+              **arrays: npt.NDArray[np.float64 | np.int64]) -> None:
     """Advance every configuration ``steps`` steps, in place, in ``threads`` chunks.
 
     Parameters

@@ -1,49 +1,38 @@
 """The paper's demonstration sequence, Cases 1 to 5, on any base configuration.
 
-======  ===========================================================  =================
-Case    What is added                                                 Wall model
-======  ===========================================================  =================
-1       The compound pendulum alone (doublet + freestream, no walls)  none
-2       Mirror images of the doublet (the walls)                      the base's*
-3       A sine yaw stand-in at the free-swing frequency, no walls     none
-4       Walls + the wall-derivative yaw stand-in                      the base's*
-5       Case 4 over tunnel width, box width and flatness, one gain    the base's*
-======  ===========================================================  =================
-
-(*) ``paper`` when the base configuration has ``wall_model: none``.
-
-Case 3's sine is ``forcing_amplitude_n sin(omega t + pi/2)`` with omega found by FFT
-of Case 1. Case 4's gain is matched: it makes the yaw force's peak over the first
-swing, ``gain * max |dF_wall/dt|``, equal Case 3's amplitude
-(:func:`matched_wall_derivative_gain_s`). Case 5 keeps that gain fixed while the
-tunnel and box change (the yaw mechanism belongs to the box, not the tunnel), starts
-every run at the same angle and compares the amplitude at the end of the run (50 s
-in the presets). In the box-width sweep the length, height and mass stay; in the
-flatness sweep (flatness = A_ref / planform = H / w) the height changes and the
-planform and mass stay.
-
-Every run is summarised by its dominant frequency, its amplitude at the end, its
-growth factor (amplitude at the end over the first half-cycle's peak) and a verdict:
-``blew up``, ``wall contact``, ``amplifying`` (growth factor above
-:data:`AMPLIFYING_GROWTH_FACTOR`) or ``stable``.
+:func:`case_config` makes each case's configuration, :func:`run_case` and
+:func:`run_case5` run them (Case 5's sweeps in the batch stepper), :func:`summarize`
+gives each run's frequency, amplitude at the end, growth factor and verdict. What each
+case adds, how Case 4's gain is matched and what the results are: docs/physics.md,
+"The five cases".
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis
-from slung_sim.physics.integrate import (BatchResult, StepStatus, Trajectory, simulate,
-                                         simulate_batch)
+from slung_sim.physics.arrays import FloatArray
+from slung_sim.physics.integrate import (
+    BatchResult,
+    StepStatus,
+    Trajectory,
+    simulate,
+    simulate_batch,
+)
+
+if TYPE_CHECKING:
+    from slung_sim.physics.presets import ExperimentConfig
 
 #: A run whose amplitude grows by more than 1% over its duration is amplifying.
 AMPLIFYING_GROWTH_FACTOR: float = 1.01
 
-CASE_TITLES: Dict[int, str] = {
+CASE_TITLES: dict[int, str] = {
     1: "pendulum, no walls",
     2: "pendulum + walls",
     3: "pendulum + sine yaw force, no walls",
@@ -51,20 +40,20 @@ CASE_TITLES: Dict[int, str] = {
 }
 
 #: Case 5 sweeps: tunnel widths [m] from the 42-inch to the 9-ft tunnel.
-DEFAULT_TUNNEL_WIDTHS_M: Tuple[float, ...] = (1.0668, 1.25, 1.5, 2.0, 2.7432)
+DEFAULT_TUNNEL_WIDTHS_M: tuple[float, ...] = (1.0668, 1.25, 1.5, 2.0, 2.7432)
 #: Case 5 box widths, as multiples of the base box width [-].
-DEFAULT_BOX_WIDTH_SCALES: Tuple[float, ...] = (0.5, 0.75, 1.0, 1.25)
+DEFAULT_BOX_WIDTH_SCALES: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25)
 #: Case 5 flatness values H / w [-]: a flat plate up to a tall box.
-DEFAULT_FLATNESS_VALUES: Tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 1.0)
+DEFAULT_FLATNESS_VALUES: tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 1.0)
 
 
-def _walled(base: Any, wall_model: Optional[str]) -> str:
+def _walled(base: ExperimentConfig, wall_model: str | None) -> str:
     if wall_model is not None:
         return wall_model
     return base.wall_model if base.wall_model != "none" else "paper"
 
 
-def matched_wall_derivative_gain_s(config: Any, target_peak_force_n: float) -> float:
+def matched_wall_derivative_gain_s(config: ExperimentConfig, target_peak_force_n: float) -> float:
     """The wall_derivative gain [s] whose peak force over the first swing is the target.
 
     The first swing is one period of the walls-only run (``config`` without forcing),
@@ -78,7 +67,7 @@ def matched_wall_derivative_gain_s(config: Any, target_peak_force_n: float) -> f
     """
     walls_only = config.replace(forcing="none")
     period = 1.2 * walls_only.pendulum.exact_period_s(abs(walls_only.initial_angle_rad))
-    steps = int(math.ceil(period / walls_only.dt_s))
+    steps = math.ceil(period / walls_only.dt_s)
     run = simulate(walls_only.replace(duration_s=steps * walls_only.dt_s))
     rate_of_force = np.abs(run.wall_stiffness_n_per_m * walls_only.centre_distance_m
                            * np.cos(run.swing_angle_rad) * run.swing_rate_rad_s)
@@ -90,8 +79,8 @@ def matched_wall_derivative_gain_s(config: Any, target_peak_force_n: float) -> f
     return float(target_peak_force_n) / peak
 
 
-def case_config(case: int, base: Any, *, wall_model: Optional[str] = None,
-                gain_s: Optional[float] = None) -> Any:
+def case_config(case: int, base: ExperimentConfig, *, wall_model: str | None = None,
+                gain_s: float | None = None) -> ExperimentConfig:
     """The configuration of Case 1, 2, 3 or 4 built on ``base``.
 
     Parameters
@@ -166,7 +155,7 @@ def summarize(label: str, trajectory: Trajectory) -> RunSummary:
     t, angle = trajectory.time_s, trajectory.swing_angle_rad
     status = int(trajectory.status)
     if trajectory.ok:
-        peaks_t, peaks = analysis.peak_envelope(t, angle)
+        _, peaks = analysis.peak_envelope(t, angle)
         end = analysis.amplitude_at(t, angle, trajectory.end_time_s)
         growth = end / peaks[0] if peaks.size else math.nan
     else:
@@ -181,13 +170,13 @@ class CaseRun:
     """A case's configuration, trajectory and table row."""
 
     case: int
-    config: Any
+    config: ExperimentConfig
     trajectory: Trajectory
     summary: RunSummary
 
 
-def run_case(case: int, base: Any, *, wall_model: Optional[str] = None,
-             gain_s: Optional[float] = None) -> CaseRun:
+def run_case(case: int, base: ExperimentConfig, *, wall_model: str | None = None,
+             gain_s: float | None = None) -> CaseRun:
     """Run Case 1, 2, 3 or 4 (see :func:`case_config`)."""
     config = case_config(case, base, wall_model=wall_model, gain_s=gain_s)
     trajectory = simulate(config)
@@ -211,11 +200,11 @@ class SweepResult:
     """
 
     parameter: str
-    values: np.ndarray
-    configs: list
+    values: FloatArray
+    configs: list[ExperimentConfig]
     batch: BatchResult
 
-    def summaries(self) -> list:
+    def summaries(self) -> list[RunSummary]:
         """Table rows, one per swept value."""
         rows = []
         for i, value in enumerate(self.values):
@@ -228,11 +217,11 @@ class SweepResult:
         return rows
 
 
-def case5_configs(base: Any, gain_s: float, *, wall_model: Optional[str] = None,
+def case5_configs(base: ExperimentConfig, gain_s: float, *, wall_model: str | None = None,
                   tunnel_widths_m: Sequence[float] = DEFAULT_TUNNEL_WIDTHS_M,
                   box_width_scales: Sequence[float] = DEFAULT_BOX_WIDTH_SCALES,
                   flatness_values: Sequence[float] = DEFAULT_FLATNESS_VALUES
-                  ) -> Dict[str, Tuple[np.ndarray, list]]:
+                  ) -> dict[str, tuple[FloatArray, list[ExperimentConfig]]]:
     """Case 4 configurations over tunnel width, box width and flatness, one gain."""
     case4 = base.replace(wall_model=_walled(base, wall_model), forcing="wall_derivative",
                          forcing_gain_s=float(gain_s))
@@ -247,8 +236,9 @@ def case5_configs(base: Any, gain_s: float, *, wall_model: Optional[str] = None,
     }
 
 
-def run_case5(base: Any, gain_s: Optional[float] = None, *, wall_model: Optional[str] = None,
-              staged_forces: bool = True, **sweeps: Any) -> Dict[str, SweepResult]:
+def run_case5(base: ExperimentConfig, gain_s: float | None = None, *,
+              wall_model: str | None = None, staged_forces: bool = True,
+              **sweeps: Sequence[float]) -> dict[str, SweepResult]:
     """Run the three Case 5 sweeps with the batch stepper.
 
     The sweeps integrate the continuous equation (forces at every RK4 stage): a sweep

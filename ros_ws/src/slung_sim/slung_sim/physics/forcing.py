@@ -1,37 +1,21 @@
 """Yaw stand-ins: the out-of-phase lateral forces of the paper's Cases 3 and 4.
 
-The paper models the side force that a yawing box would feel by a lateral force
-F_yaw [N] at the box centre, added to the wall force in the equation of motion
-(moment ``l cos(theta) F_yaw``). Chosen by ``forcing``:
-
-``none``
-    F_yaw = 0.
-``sine`` (Case 3, the paper's eq. 7)
-    ``F_yaw = forcing_amplitude_n * sin(forcing_frequency_rad_s * t + forcing_phase_rad)``
-    with amplitude [N], frequency [rad/s], phase [rad]. A frequency of 0 means the free
-    swing's: the dominant frequency, by FFT (:func:`analysis.dominant_frequency_rad_s`),
-    of the undamped, wall-free, unforced run from the same start (Case 1). The default
-    phase pi/2 makes the force a cosine, in phase with a swing released from rest: it
-    does no net work at first and the response grows in quadrature, as at resonance.
-``wall_derivative`` (Case 4)
-    ``F_yaw = forcing_gain_s * dF_wall/dt``, the paper's derivative block on the wall
-    force; gain [s] so that [N] = [s] x [N/s]. The derivative is taken exactly by the
-    chain rule from what a WallForce message and the stepper's own state carry:
-
-        dF_wall/dt = (dF_wall/dy) * dy/dt,  dy/dt = l cos(theta) theta'.
-
-    Near the centre dF/dy > 0, so F_yaw is in phase with the lateral velocity: a
-    negative damper of ``gain * dF/dy`` [N s/m], 90 degrees out of phase with the wall
-    force itself, which is in phase with y.
+:class:`YawForcing` is one resolved stand-in (``none``, ``sine``, ``wall_derivative``);
+:func:`make_forcing` builds it from an ExperimentConfig. This module is a leaf of
+physics/: a sine "at the free swing's frequency" (``forcing_frequency_rad_s = 0``) needs
+that frequency handed in, which :func:`slung_sim.physics.integrate.resolve_forcing`
+finds. The models, their units and the exact derivative: docs/physics.md, "Yaw stand-ins".
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from slung_sim.errors import SlungSimError
+
+if TYPE_CHECKING:
+    from slung_sim.physics.presets import ExperimentConfig
 
 FORCING_NONE: int = 0
 FORCING_SINE: int = 1
@@ -42,6 +26,18 @@ _CODES = {"none": FORCING_NONE, "sine": FORCING_SINE, "wall_derivative": FORCING
 @dataclass(frozen=True)
 class YawForcing:
     """A resolved yaw stand-in (the sine frequency already found).
+
+    A stand-in is a law ``F_yaw(t, dF_wall/dy, dy/dt)`` held over each step. A new one
+    must provide:
+
+    1. its name and a ``FORCING_*`` code in ``_CODES``, and the name in
+       ``presets.FORCING_NAMES`` (which validates the ``forcing`` parameter);
+    2. its parameters as fields here, read from the config in :func:`make_forcing`;
+    3. its branch in :meth:`force_n`, using only the time, the WallForce message's
+       stiffness and the stepper's lateral velocity (what a node graph has);
+    4. the same law in the batch stepper (its inputs in ``integrate.simulate_batch``, the
+       force in ``batch_kernel._lateral_force``), so that ``simulate_batch`` agrees with
+       ``simulate``.
 
     Attributes
     ----------
@@ -92,38 +88,31 @@ class YawForcing:
         return 0.0
 
 
-@functools.lru_cache(maxsize=256)
-def _free_swing_frequency_cached(config: Any) -> float:
-    from slung_sim.physics.analysis import dominant_frequency_rad_s
-    from slung_sim.physics.integrate import simulate
-    trajectory = simulate(config)
-    if not trajectory.ok:
-        raise SlungSimError(f"the free swing used to find forcing_frequency_rad_s ended with "
-                            f"{trajectory.status.label}: {trajectory.message}")
-    frequency = dominant_frequency_rad_s(trajectory.time_s, trajectory.swing_angle_rad)
-    if not math.isfinite(frequency):
-        raise SlungSimError("forcing_frequency_rad_s=0 asks for the free swing's frequency, "
-                            "but the free swing has too few cycles in duration_s="
-                            f"{config.duration_s!r} to find it")
-    return frequency
+def make_forcing(config: ExperimentConfig,
+                 free_swing_frequency_rad_s: float | None = None) -> YawForcing:
+    """The resolved yaw stand-in of an ExperimentConfig.
 
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment; its ``forcing*`` parameters are used.
+    free_swing_frequency_rad_s : float, optional
+        The free swing's frequency [rad/s], used by a sine whose
+        ``forcing_frequency_rad_s`` is 0 (and only then).
 
-def free_swing_frequency_rad_s(config: Any) -> float:
-    """Dominant frequency [rad/s] of the free swing (Case 1) from the config's start.
-
-    The run is the config with no walls, no forcing and no damping, over its own
-    ``duration_s`` and ``dt_s``; the result is cached per configuration.
+    Raises
+    ------
+    SlungSimError
+        For a sine at frequency 0 without ``free_swing_frequency_rad_s``.
     """
-    free = config.replace(wall_model="none", forcing="none", damping_n_m_s_per_rad=0.0)
-    return _free_swing_frequency_cached(free)
-
-
-def make_forcing(config: Any) -> YawForcing:
-    """The resolved yaw stand-in of an ExperimentConfig."""
     if config.forcing == "sine":
         frequency = config.forcing_frequency_rad_s
         if frequency == 0.0:
-            frequency = free_swing_frequency_rad_s(config)
+            if free_swing_frequency_rad_s is None:
+                raise SlungSimError(
+                    "forcing_frequency_rad_s=0 asks for the free swing's frequency: pass "
+                    "free_swing_frequency_rad_s, or use integrate.resolve_forcing(config)")
+            frequency = free_swing_frequency_rad_s
         return YawForcing("sine", amplitude_n=config.forcing_amplitude_n,
                           frequency_rad_s=frequency, phase_rad=config.forcing_phase_rad)
     if config.forcing == "wall_derivative":

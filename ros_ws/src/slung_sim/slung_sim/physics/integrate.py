@@ -1,56 +1,77 @@
-"""Integration: a fixed-step RK4 stepper (shared with the simulator node) and a batch stepper.
+"""Integration: the RK4 stepper the simulator node uses, and the batch stepper for sweeps.
 
-The stepper
------------
-:class:`PendulumStepper` advances the equation of motion of
-:mod:`slung_sim.physics.load` by one classical RK4 step of ``dt_s``. The lateral
-force on the box is *held over the step*: the wall force (from a WallForce message or
-:meth:`WallModel.evaluate` at the step's starting angle) plus the yaw stand-in,
-computed once at the start of the step from
-
-* ``sine``: the time ``t_n = step_index * dt_s`` (never an accumulated sum);
-* ``wall_derivative``: ``gain * stiffness * l cos(theta_n) theta'_n``, i.e. only the
-  WallForce message's ``stiffness_n_per_m`` and the stepper's own state.
-
-The moment arm ``l cos(theta)`` is evaluated at each RK4 stage. Holding the force
-makes the wall coupling first order in dt: an apparent damping ``(dF/dy) dt / 2``
-[N s/m] (the held force lags the walls' negative spring). For the 42-inch preset at
-dt = 1 ms it takes 0.27% (paper walls) or 0.19% (exact series) off the amplitude in
-50 s; the tests show the energy drift halving with dt, and
-``simulate_batch(staged_forces=True)`` shows the continuous equation conserving it.
-
-:func:`simulate` is literally that stepper in a loop fed by
-``wall_model.evaluate(stepper.swing_angle_rad)``, so a node graph that passes the
-float64 values through LoadState and WallForce messages reproduces it bit for bit.
-
-Stops
------
-A step that brings the box to a wall (``|l sin(theta)| + w/2 >= h/2``) ends the run
-with status ``wall_contact`` (the touching state is kept). A step whose inputs or
-result are not finite ends it with ``blew_up`` and keeps the last finite state, so no
-NaN or inf is ever returned as a state. :meth:`PendulumStepper.step` never raises;
-after a stop it returns the same outcome without advancing.
-
-The batch stepper
------------------
-:func:`simulate_batch` runs the same scheme over many configurations at once (for
-sweeps), in the compiled loop of :mod:`slung_sim.physics.batch_kernel`. By default it
-keeps only running summaries (memory flat in the number of steps); ``keep_steps=True``
-keeps every step's angle.
+:class:`PendulumStepper` advances the equation of motion of :mod:`slung_sim.physics.load`
+by one classical RK4 step with the forces held over the step. :func:`simulate` is that
+stepper in a loop fed by the wall model, so a lockstep node graph that passes the
+float64 values through messages reproduces it bit for bit. :func:`simulate_batch` runs
+the same scheme over many configurations in :mod:`slung_sim.physics.batch_kernel`.
+:func:`resolve_forcing` is where a config's yaw stand-in is made, including the free
+swing a sine at ``forcing_frequency_rad_s = 0`` needs. The scheme, its stops and the
+first-order wall coupling: docs/physics.md, "Integration".
 """
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from slung_sim.errors import SlungSimError
+from slung_sim.physics.arrays import FloatArray
 from slung_sim.physics.forcing import YawForcing, make_forcing
 from slung_sim.physics.walls import WallModel, make_batch_wall_model, make_wall_model
+
+if TYPE_CHECKING:
+    from slung_sim.physics.presets import ExperimentConfig
+
+
+@functools.lru_cache(maxsize=256)
+def _free_swing_frequency_cached(free: ExperimentConfig) -> float:
+    # analysis pulls in scipy.optimize, which only this run needs, not the node's stepper.
+    from slung_sim.physics.analysis import dominant_frequency_rad_s
+
+    trajectory = simulate(free)
+    if not trajectory.ok:
+        raise SlungSimError(f"the free swing used to find forcing_frequency_rad_s ended with "
+                            f"{trajectory.status.label}: {trajectory.message}")
+    frequency = dominant_frequency_rad_s(trajectory.time_s, trajectory.swing_angle_rad)
+    if not math.isfinite(frequency):
+        raise SlungSimError("forcing_frequency_rad_s=0 asks for the free swing's frequency, "
+                            "but the free swing has too few cycles in duration_s="
+                            f"{free.duration_s!r} to find it")
+    return frequency
+
+
+def free_swing_frequency_rad_s(config: ExperimentConfig) -> float:
+    """Dominant frequency [rad/s] of the free swing (Case 1) from the config's start.
+
+    The run is the config with no walls, no forcing and no damping, over its own
+    ``duration_s`` and ``dt_s``; the result is cached per configuration.
+
+    Raises
+    ------
+    SlungSimError
+        If that run stops early or has too few cycles to find a frequency.
+    """
+    free = config.replace(wall_model="none", forcing="none", damping_n_m_s_per_rad=0.0)
+    return _free_swing_frequency_cached(free)
+
+
+def resolve_forcing(config: ExperimentConfig) -> YawForcing:
+    """The config's yaw stand-in, a sine's frequency 0 replaced by the free swing's.
+
+    Only a sine with ``forcing_frequency_rad_s = 0`` runs anything (the free swing, by
+    :func:`free_swing_frequency_rad_s`, cached); other configs are read as they are.
+    """
+    wants_free_swing = config.forcing == "sine" and config.forcing_frequency_rad_s == 0.0
+    return make_forcing(config, free_swing_frequency_rad_s(config) if wants_free_swing
+                        else None)
 
 
 class StepStatus(enum.IntEnum):
@@ -104,13 +125,13 @@ class PendulumStepper:
     config : ExperimentConfig
         The experiment.
     forcing : YawForcing, optional
-        An already resolved yaw stand-in; by default :func:`make_forcing` (which finds
-        the free-swing frequency by FFT when ``forcing_frequency_rad_s`` is 0).
+        An already resolved yaw stand-in; by default :func:`resolve_forcing` (which runs
+        the free swing when a sine's ``forcing_frequency_rad_s`` is 0, once per config).
     """
 
-    def __init__(self, config: Any, forcing: Optional[YawForcing] = None) -> None:
+    def __init__(self, config: ExperimentConfig, forcing: YawForcing | None = None) -> None:
         self.config = config
-        self.forcing = forcing if forcing is not None else make_forcing(config)
+        self.forcing = forcing if forcing is not None else resolve_forcing(config)
         pendulum = config.pendulum
         self._length = float(pendulum.centre_distance_m)
         self._gravity_moment = float(pendulum.mass_kg * pendulum.gravity_m_s2
@@ -128,9 +149,10 @@ class PendulumStepper:
         self._rate = float(self.config.initial_rate_rad_s)
         self._status = StepStatus.OK
         self._message = ""
-        self._last: Optional[StepOutcome] = None
+        self._last: StepOutcome | None = None
 
-    def continued(self, config: Any, forcing: Optional[YawForcing] = None) -> "PendulumStepper":
+    def continued(self, config: ExperimentConfig,
+                  forcing: YawForcing | None = None) -> PendulumStepper:
         """A stepper for ``config`` that carries on from this one's state.
 
         For runtime parameter changes (forcing, damping, duration): the new stepper has
@@ -181,13 +203,13 @@ class PendulumStepper:
         return self._length * math.sin(self._angle)
 
     @property
-    def centre_position_m(self) -> tuple:
+    def centre_position_m(self) -> tuple[float, float, float]:
         """Box centre ``(x, y, z) = (0, l sin(theta), -l cos(theta))`` from the pivot [m]
         (LoadState.centre_position_m)."""
         return (0.0, self._length * math.sin(self._angle), -self._length * math.cos(self._angle))
 
     @property
-    def centre_velocity_m_s(self) -> tuple:
+    def centre_velocity_m_s(self) -> tuple[float, float, float]:
         """Box-centre velocity ``(0, l cos(theta) theta', l sin(theta) theta')`` [m/s]."""
         return (0.0, self._length * math.cos(self._angle) * self._rate,
                 self._length * math.sin(self._angle) * self._rate)
@@ -222,6 +244,7 @@ class PendulumStepper:
             Never raises: a non-finite input or result gives ``BLEW_UP``.
         """
         if self._status is not StepStatus.OK:
+            assert self._last is not None, "a stopped stepper keeps its last outcome"
             return self._last
         wall = float(lateral_force_n)
         stiffness = float(stiffness_n_per_m)
@@ -287,15 +310,15 @@ class Trajectory:
         The resolved yaw stand-in (the sine's frequency).
     """
 
-    time_s: np.ndarray
-    swing_angle_rad: np.ndarray
-    swing_rate_rad_s: np.ndarray
-    wall_force_n: np.ndarray
-    wall_stiffness_n_per_m: np.ndarray
-    yaw_force_n: np.ndarray
+    time_s: FloatArray
+    swing_angle_rad: FloatArray
+    swing_rate_rad_s: FloatArray
+    wall_force_n: FloatArray
+    wall_stiffness_n_per_m: FloatArray
+    yaw_force_n: FloatArray
     status: StepStatus
     message: str
-    config: Any
+    config: ExperimentConfig
     forcing: YawForcing
 
     @property
@@ -304,7 +327,7 @@ class Trajectory:
         return self.status is StepStatus.OK
 
     @property
-    def lateral_offset_m(self) -> np.ndarray:
+    def lateral_offset_m(self) -> FloatArray:
         """``l sin(theta)`` [m]."""
         return self.config.centre_distance_m * np.sin(self.swing_angle_rad)
 
@@ -314,8 +337,8 @@ class Trajectory:
         return float(self.time_s[-1])
 
 
-def simulate(config: Any, *, wall_model: Optional[WallModel] = None,
-             forcing: Optional[YawForcing] = None) -> Trajectory:
+def simulate(config: ExperimentConfig, *, wall_model: WallModel | None = None,
+             forcing: YawForcing | None = None) -> Trajectory:
     """Run one experiment offline: the stepper fed by ``wall_model.evaluate``.
 
     Parameters
@@ -325,7 +348,7 @@ def simulate(config: Any, *, wall_model: Optional[WallModel] = None,
     wall_model : WallModel, optional
         Default ``make_wall_model(config.wall_model, config)``.
     forcing : YawForcing, optional
-        Default :func:`make_forcing` of the config.
+        Default :func:`resolve_forcing` of the config.
 
     Returns
     -------
@@ -360,14 +383,15 @@ def simulate(config: Any, *, wall_model: Optional[WallModel] = None,
         yaw[last] = stepper.yaw_force_n(result.stiffness_n_per_m)
     n = last + 1
     return Trajectory(
-        time_s=np.arange(n) * float(config.dt_s), swing_angle_rad=angle[:n],
+        time_s=np.arange(n, dtype=np.float64) * float(config.dt_s), swing_angle_rad=angle[:n],
         swing_rate_rad_s=rate[:n], wall_force_n=wall_force[:n],
         wall_stiffness_n_per_m=stiffness[:n], yaw_force_n=yaw[:n], status=stepper.status,
         message=stepper.message, config=config, forcing=stepper.forcing)
 
 
-def total_energy_j(config: Any, swing_angle_rad, swing_rate_rad_s,
-                   wall_model: Optional[WallModel] = None) -> np.ndarray:
+def total_energy_j(config: ExperimentConfig, swing_angle_rad: npt.ArrayLike,
+                   swing_rate_rad_s: npt.ArrayLike,
+                   wall_model: WallModel | None = None) -> FloatArray:
     """Kinetic + gravitational + the walls' potential energy [J]; arrays of one shape.
 
     The walls' potential ``V(y) = -int_0^y F dy`` is the model's own
@@ -410,25 +434,26 @@ class BatchResult:
         Every step, only with ``keep_steps``.
     """
 
-    status: np.ndarray
-    stop_step: np.ndarray
-    final_angle_rad: np.ndarray
-    final_rate_rad_s: np.ndarray
-    amplitude_at_end_rad: np.ndarray
-    first_peak_rad: np.ndarray
-    frequency_rad_s: np.ndarray
-    max_abs_angle_rad: np.ndarray
-    time_s: Optional[np.ndarray] = None
-    swing_angle_rad: Optional[np.ndarray] = None
-    messages: List[str] = field(default_factory=list)
+    status: npt.NDArray[np.int64]
+    stop_step: npt.NDArray[np.int64]
+    final_angle_rad: FloatArray
+    final_rate_rad_s: FloatArray
+    amplitude_at_end_rad: FloatArray
+    first_peak_rad: FloatArray
+    frequency_rad_s: FloatArray
+    max_abs_angle_rad: FloatArray
+    time_s: FloatArray | None = None
+    swing_angle_rad: FloatArray | None = None
+    messages: list[str] = field(default_factory=list)
 
 
-def _stacked(configs: Sequence[Any], getter) -> np.ndarray:
+def _stacked(configs: Sequence[ExperimentConfig],
+             getter: Callable[[ExperimentConfig], float]) -> FloatArray:
     return np.array([float(getter(config)) for config in configs])
 
 
-def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
-                   staged_forces: bool = False, threads: Optional[int] = None) -> BatchResult:
+def simulate_batch(configs: Sequence[ExperimentConfig], *, keep_steps: bool = False,
+                   staged_forces: bool = False, threads: int | None = None) -> BatchResult:
     """Run many configurations at once with the stepper's scheme, vectorized.
 
     Parameters
@@ -479,7 +504,7 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
     damping = _stacked(configs, lambda c: c.damping_n_m_s_per_rad) * inverse_inertia
     lever = length * inverse_inertia
     max_offset = _stacked(configs, lambda c: c.max_lateral_offset_m)
-    forcings = [make_forcing(config) for config in configs]
+    forcings = [resolve_forcing(config) for config in configs]
     sine = np.array([f.kind == "sine" for f in forcings])
     derivative = np.array([f.kind == "wall_derivative" for f in forcings])
     amplitude = np.where(sine, [f.amplitude_n for f in forcings], 0.0)
@@ -499,10 +524,11 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
         first_peak=np.full(n, np.nan), first_crossing_s=np.full(n, np.nan),
         last_crossing_s=np.full(n, np.nan), crossings=np.zeros(n, dtype=np.int64),
         max_abs=np.abs(angle))
-    history = np.empty((steps + 1, n)) if keep_steps else None
+    history: FloatArray | None = None
     if keep_steps:
+        history = np.empty((steps + 1, n))
         history[0] = angle
-    groups: Dict[str, List[int]] = {}
+    groups: dict[str, list[int]] = {}
     for index, config in enumerate(configs):
         groups.setdefault(config.wall_model, []).append(index)
     threads = len(os.sched_getaffinity(0)) if threads is None else int(threads)
@@ -514,8 +540,8 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
         rows = np.array(indices)
         model = make_batch_wall_model(name, [configs[i] for i in indices])
         group = {key: value[rows] for key, value in running.items()}
-        if not keep_steps:
-            group_history = np.empty((0, rows.size))
+        if history is None:
+            group_history: FloatArray = np.empty((0, rows.size))
         else:
             group_history = history if rows.size == n else history[:, rows]
         batch_kernel.run_batch(
@@ -524,7 +550,7 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
             **{key: value[rows] for key, value in inputs.items()}, **group)
         for key, value in group.items():
             running[key][rows] = value
-        if keep_steps and rows.size != n:
+        if history is not None and rows.size != n:
             history[:, rows] = group_history
     status, stop_step = running["status"], running["stop_step"]
     crossings = running["crossings"]
@@ -544,5 +570,6 @@ def simulate_batch(configs: Sequence[Any], *, keep_steps: bool = False,
         final_rate_rad_s=running["rate"], amplitude_at_end_rad=amplitude_at_end,
         first_peak_rad=running["first_peak"], frequency_rad_s=frequency_rad_s,
         max_abs_angle_rad=running["max_abs"],
-        time_s=np.arange(steps + 1) * dt if keep_steps else None, swing_angle_rad=history,
+        time_s=np.arange(steps + 1, dtype=np.float64) * dt if keep_steps else None,
+        swing_angle_rad=history,
         messages=messages)

@@ -1,61 +1,9 @@
-"""The load: a box on a single rigid sling, swinging as a compound pendulum.
+"""The load: a box on a single rigid sling, swinging laterally as a compound pendulum.
 
-Geometry and sign conventions
------------------------------
-The tunnel frame follows REP 103 and the project's ``LoadState`` message: origin at
-the sling pivot, x downstream, y lateral toward the port (+W/2, "positive") wall,
-z up. The load swings laterally, across the stream, in the y-z plane (the plane
-orthogonal to the freestream). The swing angle theta is measured from the vertical
-and is positive toward +y.
-
-A single rigid sling of length ``sling_length_m`` is attached at the centre of the
-box's top face (as in the paper's simulation, not the four-sling rig of its tunnel
-tests). The box centre is therefore at the distance
-
-    l = sling_length_m + box_height_m / 2
-
-from the pivot, and its lateral position is ``y = l sin(theta)``. The box rotates
-rigidly with the sling.
-
-Box dimensions: ``box_length_m`` (L) along the stream, ``box_width_m`` (w) across the
-stream (along y, the dimension that faces the flow together with the height), and
-``box_height_m`` (H). The face that looks at a wall has area ``A_ref = L H``; the
-planform area is ``L w``; the paper's flatness is ``A_ref / planform = H / w``.
-
-Moment of inertia
------------------
-The swing axis is parallel to x through the pivot. A uniform solid box has the
-centroidal moment ``m (w^2 + H^2) / 12`` about that direction, and the parallel-axis
-theorem gives
-
-    I_P = m (w^2 + H^2) / 12 + m l^2,
-
-which is used unless ``inertia_about_pivot_kg_m2`` is given (> 0).
-
-Equation of motion
-------------------
-The full nonlinear compound-pendulum equation (the paper's eqs. 3 and 6), with an
-optional linear damper and a lateral force F [N] acting at the box centre along +y:
-
-    I_P theta'' = -m g l sin(theta) - c theta' + l cos(theta) F.
-
-``l cos(theta)`` is the exact moment arm of a horizontal force about the pivot (the
-paper's eq. 6 writes ``l F``, its small-angle form). The exact arm makes any force
-that depends on y alone conservative, with potential ``V(y) = -int F dy``, so Case 2's
-energy check counts the walls' potential as a function of y.
-
-Small-angle frequency and the sling length
-------------------------------------------
-``omega_0 = sqrt(m g l / I_P)``. The paper gives no sling length; the presets choose
-it so that the 42-inch preset's small-angle frequency is the 4.51 rad/s the paper
-reports from its simulation. With ``I_P = m (r_g^2 + l^2)`` and
-``r_g^2 = (w^2 + H^2) / 12``, ``omega_0^2 = g l / (l^2 + r_g^2)`` is a quadratic in l:
-
-    omega_0^2 l^2 - g l + omega_0^2 r_g^2 = 0,
-    l = (g + sqrt(g^2 - 4 omega_0^4 r_g^2)) / (2 omega_0^2)
-
-(the long root; the short one puts the pivot inside the box). See
-:func:`sling_length_for_frequency`.
+Box geometry and the centre's kinematics, the moment of inertia about the pivot, the
+equation of motion ``I_P theta'' = -m g l sin(theta) - c theta' + l cos(theta) F``
+(:class:`PendulumParameters`), the sling length that gives a frequency, and the exact
+large-amplitude period. Frame, signs and derivations: docs/physics.md, "The load".
 """
 from __future__ import annotations
 
@@ -63,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import scipy.special
 
 from slung_sim.errors import SlungSimError
@@ -137,8 +86,9 @@ def sling_length_for_frequency(frequency_rad_s: float, box_width_m: float, box_h
     Returns
     -------
     float
-        Sling length from the pivot to the top face [m] (the long root of the quadratic
-        in the module docstring, minus half the box height).
+        Sling length from the pivot to the top face [m]: the long root of
+        ``omega_0^2 l^2 - g l + omega_0^2 r_g^2 = 0`` (docs/physics.md, "The load"),
+        minus half the box height.
 
     Raises
     ------
@@ -202,14 +152,15 @@ class PendulumParameters:
 
     def angular_acceleration(self, angle_rad: float, rate_rad_s: float,
                              lateral_force_n: float) -> float:
-        """theta'' [rad/s^2] from the equation of motion in the module docstring."""
+        """theta'' [rad/s^2] from the equation of motion (the module docstring's)."""
         length = self.centre_distance_m
         moment = (-self.mass_kg * self.gravity_m_s2 * length * math.sin(angle_rad)
                   - self.damping_n_m_s_per_rad * rate_rad_s
                   + length * math.cos(angle_rad) * lateral_force_n)
         return moment / self.inertia_about_pivot_kg_m2
 
-    def mechanical_energy_j(self, angle_rad, rate_rad_s):
+    def mechanical_energy_j(self, angle_rad: npt.ArrayLike,
+                            rate_rad_s: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Kinetic plus gravitational energy, zero at rest hanging [J]; works on arrays."""
         return (0.5 * self.inertia_about_pivot_kg_m2 * np.square(rate_rad_s)
                 + self.mass_kg * self.gravity_m_s2 * self.centre_distance_m

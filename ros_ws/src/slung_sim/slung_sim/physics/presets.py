@@ -1,79 +1,26 @@
-"""Experiment configuration, ROS 2 parameter files, presets and Froude scaling.
+"""Experiment configuration: ExperimentConfig, ROS 2 parameter files, presets, Froude scaling.
 
-One flat set of parameters, each name carrying its unit, describes an experiment. The
-same names are the simulator/wall_aero nodes' ROS parameters and the keys of the
-YAML files in ``slung_sim/config/``, which are ROS 2 parameter files::
-
-    /**:
-      ros__parameters:
-        tunnel_width_m: 1.0668
-        ...
-
-Every float is written with a decimal point (``0.0``, not ``0``): ROS 2 types a
-parameter from its YAML value and refuses an integer for a declared double.
-
-Parameters (defaults: the 1/11-scale CONEX in the Georgia Tech 42-inch tunnel)
-----------------------------------------------------------------------------
-=============================== ==========================================================
-``box_length_m``                Box length along the stream, L [m].
-``box_width_m``                 Box width across the stream (toward the walls), w [m].
-``box_height_m``                Box height, H [m].
-``mass_kg``                     Load mass [kg].
-``sling_length_m``              Pivot to the top-face attachment [m]; the box centre is
-                                ``sling_length_m + box_height_m/2`` from the pivot.
-``inertia_about_pivot_kg_m2``   I_P [kg m^2]; 0 = from the box geometry and mass.
-``damping_n_m_s_per_rad``       Linear damper c, moment ``-c theta'`` [N m s/rad].
-``gravity_m_s2``                g [m/s^2].
-``tunnel_width_m``              Wall-to-wall width h; walls at +-h/2 about the pivot [m].
-``tunnel_height_m``             Test-section height [m]; 0 = not known (only checked
-                                against the box height, the models are lateral).
-``freestream_speed_m_s``        U [m/s].
-``air_density_kg_m3``           rho [kg/m^3].
-``equivalent_radius_m``         Doublet equivalent radius a [m]; 0 = ``sqrt(L w / pi)``.
-``wall_model``                  none | paper | images | images-N.
-``forcing``                     Yaw stand-in: none | sine | wall_derivative.
-``forcing_amplitude_n``         Sine amplitude [N] (lateral force at the box centre).
-``forcing_frequency_rad_s``     Sine frequency [rad/s]; 0 = the free swing's, by FFT.
-``forcing_phase_rad``           Sine phase [rad]; pi/2 as in the paper's eq. 7.
-``forcing_gain_s``              wall_derivative gain [s]: force [N] = gain x dF_wall/dt
-                                [N/s].
-``initial_angle_rad``           theta at t = 0 [rad].
-``initial_rate_rad_s``          theta' at t = 0 [rad/s].
-``dt_s``                        Integration step [s].
-``duration_s``                  Run length [s]; the run takes round(duration/dt) steps.
-=============================== ==========================================================
-
-The sling length
-----------------
-The paper gives no sling length. The presets take the one that makes the 42-inch
-preset's small-angle frequency ``sqrt(m g l / I_P)`` equal to the 4.51 rad/s the paper
-reports from its simulation (0.389254 m for the 1/11-scale CONEX, centre 0.472382 m
-below the pivot; see :func:`slung_sim.physics.load.sling_length_for_frequency`). The
-Harper preset uses the same model on the same sling. The paper measured 3.7 rad/s in
-the 42-inch tunnel.
-
-The wall_derivative gain
-------------------------
-``forcing_gain_s`` in the presets is the Case 4 gain: the one whose peak yaw force
-over the first swing of the 42-inch preset, with the ``paper`` walls, equals Case 3's
-sine amplitude (0.02 N); :func:`slung_sim.physics.cases.matched_wall_derivative_gain_s`
-computes it. Case 5 holds it fixed in every tunnel and box, as the paper did.
+One flat set of parameters, each name carrying its unit, describes an experiment; the
+same names are the nodes' ROS parameters and the keys of the ROS 2 parameter files in
+``slung_sim/config/``. The parameters, their units and defaults, and how the presets'
+sling length and wall_derivative gain were chosen: docs/physics.md, "Parameters".
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Dict, Mapping, Union
-
-import yaml
+from typing import Any, ClassVar
 
 from slung_sim.errors import SlungSimError
 from slung_sim.parameter_files import read_parameter_file
 from slung_sim.physics import load as load_module
-from slung_sim.physics.walls import default_equivalent_radius_m, parse_wall_model_name
+from slung_sim.physics.wall_force_laws import default_equivalent_radius_m
+from slung_sim.physics.walls import parse_wall_model_name
 
-PathLike = Union[str, Path]
+PathLike = str | Path
 
 #: Forcing names accepted by ``forcing``.
 FORCING_NAMES = ("none", "sine", "wall_derivative")
@@ -120,7 +67,7 @@ class FroudeScaling:
         n > 0 (11 for the CONEX model).
     """
 
-    EXPONENTS: Dict[str, float] = {
+    EXPONENTS: ClassVar[dict[str, float]] = {
         "length": 1.0, "area": 2.0, "volume": 3.0, "mass": 3.0, "force": 3.0,
         "inertia": 5.0, "time": 0.5, "frequency": -0.5, "velocity": 0.5,
         "acceleration": 0.0, "angle": 0.0,
@@ -135,10 +82,11 @@ class FroudeScaling:
 
     def _factor(self, quantity: str) -> float:
         try:
-            return self.scale_factor ** self.EXPONENTS[quantity]
+            factor: float = self.scale_factor ** self.EXPONENTS[quantity]
         except KeyError:
             raise SlungSimError(f"quantity={quantity!r} is not one of "
                                 f"{sorted(self.EXPONENTS)}") from None
+        return factor
 
     def to_model(self, full_scale_value: float, quantity: str) -> float:
         """Full-scale value -> model value."""
@@ -149,7 +97,7 @@ class FroudeScaling:
         return model_value * self._factor(quantity)
 
 
-def conex_model_box(scale_factor: float = CONEX_SCALE_FACTOR) -> Dict[str, float]:
+def conex_model_box(scale_factor: float = CONEX_SCALE_FACTOR) -> dict[str, float]:
     """The CONEX box (dimensions [m] and mass [kg]) Froude-scaled by 1/n."""
     scaling = FroudeScaling(scale_factor)
     return {name: scaling.to_model(value, "mass" if name == "mass_kg" else "length")
@@ -163,10 +111,10 @@ def _conex_sling_length_m() -> float:
 
 
 #: The Case 4/5 wall_derivative gain of the presets [s]: the 42-inch preset's matched gain
-#: with the ``paper`` walls (see the module docstring; a test recomputes it).
+#: with the ``paper`` walls (docs/physics.md, "Parameters"; a test recomputes it).
 PRESET_FORCING_GAIN_S: float = 0.0506888263
 
-_FLOAT_DEFAULTS: Dict[str, float] = {
+_FLOAT_DEFAULTS: dict[str, float] = {
     **conex_model_box(),
     "sling_length_m": _conex_sling_length_m(),
     "inertia_about_pivot_kg_m2": 0.0,
@@ -185,7 +133,7 @@ _FLOAT_DEFAULTS: Dict[str, float] = {
     "dt_s": 0.001,
     "duration_s": 50.0,
 }
-_STRING_DEFAULTS: Dict[str, str] = {"wall_model": "paper", "forcing": "none"}
+_STRING_DEFAULTS: dict[str, str] = {"wall_model": "paper", "forcing": "none"}
 
 #: Every parameter name, in file order.
 PARAMETER_NAMES = tuple(_FLOAT_DEFAULTS) + tuple(_STRING_DEFAULTS)
@@ -194,15 +142,15 @@ PARAMETER_NAMES = tuple(_FLOAT_DEFAULTS) + tuple(_STRING_DEFAULTS)
 def _check_float(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SlungSimError(f"{name}={value!r} must be a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise SlungSimError(f"{name}={value!r} must be finite")
-    return value
+    number = float(value)
+    if not math.isfinite(number):
+        raise SlungSimError(f"{name}={number!r} must be finite")
+    return number
 
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentConfig:
-    """One validated experiment; fields are the parameters in the module docstring.
+    """One validated experiment; the fields are the parameters (docs/physics.md, "Parameters").
 
     Build it with :meth:`from_parameters` (validates) rather than the constructor.
     """
@@ -233,7 +181,7 @@ class ExperimentConfig:
 
     # -- construction ----------------------------------------------------------------
     @classmethod
-    def from_parameters(cls, params: Mapping[str, Any]) -> "ExperimentConfig":
+    def from_parameters(cls, params: Mapping[str, Any]) -> ExperimentConfig:
         """Validate flat parameters (missing ones take the defaults).
 
         Raises
@@ -247,22 +195,22 @@ class ExperimentConfig:
         unknown = sorted(set(params) - set(PARAMETER_NAMES))
         if unknown:
             raise SlungSimError(f"unknown parameter(s) {unknown}; known: {list(PARAMETER_NAMES)}")
-        values: Dict[str, Any] = {}
+        values: dict[str, Any] = {}
         for name, default in _FLOAT_DEFAULTS.items():
             values[name] = _check_float(name, params.get(name, default))
-        for name, default in _STRING_DEFAULTS.items():
-            value = params.get(name, default)
-            if not isinstance(value, str):
-                raise SlungSimError(f"{name}={value!r} must be a string")
-            values[name] = value.strip()
+        for name, text_default in _STRING_DEFAULTS.items():
+            text = params.get(name, text_default)
+            if not isinstance(text, str):
+                raise SlungSimError(f"{name}={text!r} must be a string")
+            values[name] = text.strip()
         _validate(values)
         return cls(**values)
 
-    def to_parameters(self) -> Dict[str, Any]:
+    def to_parameters(self) -> dict[str, Any]:
         """The flat parameter dict (every name), as the nodes declare them."""
         return {name: getattr(self, name) for name in PARAMETER_NAMES}
 
-    def replace(self, **changes: Any) -> "ExperimentConfig":
+    def replace(self, **changes: Any) -> ExperimentConfig:
         """A validated copy with some parameters changed."""
         return ExperimentConfig.from_parameters({**self.to_parameters(), **changes})
 
@@ -328,10 +276,10 @@ class ExperimentConfig:
     @property
     def step_count(self) -> int:
         """Steps in a run, ``round(duration_s / dt_s)``."""
-        return int(round(self.duration_s / self.dt_s))
+        return round(self.duration_s / self.dt_s)
 
 
-def _validate(v: Dict[str, Any]) -> None:
+def _validate(v: dict[str, Any]) -> None:
     positive = ("box_length_m", "box_width_m", "box_height_m", "mass_kg", "sling_length_m",
                 "gravity_m_s2", "tunnel_width_m", "air_density_kg_m3", "dt_s", "duration_s")
     for name in positive:
@@ -373,7 +321,7 @@ def _validate(v: Dict[str, Any]) -> None:
 
 
 # -- parameter files -----------------------------------------------------------------
-def load_parameter_file(path: PathLike) -> Dict[str, Any]:
+def load_parameter_file(path: PathLike) -> dict[str, Any]:
     """Read a ROS 2 parameter file and return its flat parameters.
 
     The ``<node or /**>: ros__parameters:`` wrapper is stripped; when several node
@@ -403,17 +351,14 @@ def format_parameter_file(params: Mapping[str, Any], header: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def _config_directories():
+def _config_directories() -> list[Path]:
     """Where presets may live: the installed share dir, then the source tree."""
-    directories = []
+    directories: list[Path] = []
     try:
-        from ament_index_python.packages import (PackageNotFoundError,
-                                                 get_package_share_directory)
-        try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        # Not installed, or no AMENT_PREFIX_PATH (a plain source checkout).
+        with contextlib.suppress(PackageNotFoundError, LookupError, OSError, ValueError):
             directories.append(Path(get_package_share_directory("slung_sim")) / "config")
-        except (PackageNotFoundError, LookupError, OSError, ValueError):
-            # Not installed, or no AMENT_PREFIX_PATH (a plain source checkout).
-            pass
     except ImportError:
         pass
     module_dir = Path(__file__).resolve().parent
@@ -456,7 +401,7 @@ def load_preset(name_or_path: PathLike) -> ExperimentConfig:
     return ExperimentConfig.from_parameters(load_parameter_file(path))
 
 
-def preset_parameters(tunnel: Mapping[str, float]) -> Dict[str, Any]:
+def preset_parameters(tunnel: Mapping[str, float]) -> dict[str, Any]:
     """The presets' parameters, built in Python: the CONEX model in ``tunnel``.
 
     ``preset_parameters(TUNNEL_42_INCH)`` and ``preset_parameters(TUNNEL_HARPER_7X9)``
