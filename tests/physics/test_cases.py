@@ -29,7 +29,7 @@ def test_case2_walls_alone_do_not_amplify_and_lower_the_frequency(case_runs, mod
     walled = case_runs[(2, model)].trajectory
     free = case_runs[(1, "none")].trajectory
     assert walled.ok
-    assert math.degrees(amplitude_at_end(walled)) == pytest.approx(30.0, rel=5e-3)
+    assert amplitude_at_end(walled) == pytest.approx(walled.config.initial_angle_rad, rel=5e-3)
     assert case_runs[(2, model)].summary.verdict == "stable"
     walled_frequency = analysis.dominant_frequency_rad_s(walled.time_s, walled.swing_angle_rad)
     free_frequency = analysis.dominant_frequency_rad_s(free.time_s, free.swing_angle_rad)

@@ -18,12 +18,13 @@ from slung_sim.physics.walls import make_wall_model
 
 def test_case1_amplitude_and_exact_large_amplitude_period(case_runs, base):
     run = case_runs[(1, "none")].trajectory
-    assert run.ok and run.end_time_s == pytest.approx(50.0)
+    start_deg = math.degrees(base.initial_angle_rad)
+    assert run.ok and run.end_time_s == pytest.approx(base.duration_s)
     _, peaks = analysis.peak_envelope(run.time_s, run.swing_angle_rad)
-    assert np.max(np.abs(np.degrees(peaks) - 30.0)) < 0.1
-    assert abs(math.degrees(analysis.amplitude_at(run.time_s, run.swing_angle_rad, 50.0))
-               - 30.0) < 0.1
-    exact = base.pendulum.exact_period_s(math.radians(30.0))
+    assert np.max(np.abs(np.degrees(peaks) - start_deg)) < 0.1
+    end = analysis.amplitude_at(run.time_s, run.swing_angle_rad, base.duration_s)
+    assert abs(math.degrees(end) - start_deg) < 0.1
+    exact = base.pendulum.exact_period_s(base.initial_angle_rad)
     assert analysis.mean_period_s(run.time_s, run.swing_angle_rad) == pytest.approx(exact,
                                                                                      rel=1e-4)
     assert analysis.dominant_frequency_rad_s(run.time_s, run.swing_angle_rad) == pytest.approx(

@@ -36,8 +36,9 @@ def test_preset_files_hold_the_python_presets(name):
 
 
 def test_42_inch_preset_swings_at_the_papers_4_51_rad_s(base):
-    assert base.small_angle_frequency_rad_s == pytest.approx(4.51, rel=1e-9)
-    assert base.tunnel_width_m == 1.0668
+    assert base.small_angle_frequency_rad_s == pytest.approx(
+        presets.PAPER_SIMULATED_FREQUENCY_RAD_S, rel=1e-9)
+    assert base.tunnel_width_m == pytest.approx(42 * presets.INCH_M, rel=1e-15)
 
 
 def test_harper_preset_geometry(harper, base):
