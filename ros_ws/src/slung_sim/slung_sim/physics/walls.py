@@ -43,6 +43,7 @@ _ZETA_3: float = float(scipy.special.zeta(3.0))
 _GAUSS_LEGENDRE = np.polynomial.legendre.leggauss(64)
 _TRUNCATED_PATTERN = re.compile(r"^images-(\d+)$")
 
+
 class WallSetup(Protocol):
     """What a wall model reads from a configuration (ExperimentConfig has it all).
 
