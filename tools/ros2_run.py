@@ -2,5 +2,7 @@
 
 It lives in ``slung_sim.ros_common.processes``; this module only re-exports it.
 """
+from __future__ import annotations
+
 from slung_sim.ros_common.processes import (ExecutableNotFound,  # noqa: F401
                                             find_executable, package_executables)
