@@ -19,6 +19,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-serial</exec_depend>
   <!-- rosbags (bag record and playback) and mcap (recovery) have no rosdep keys: they
        are pinned in the repository's requirements.txt and installed by setup.sh. -->
 

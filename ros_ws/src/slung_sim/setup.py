@@ -28,11 +28,13 @@ setup(
             'monitor = slung_sim.nodes.monitor_node:main',
             'recorder = slung_sim.nodes.recorder_node:main',
             'player = slung_sim.nodes.player_node:main',
+            'encoder = slung_sim.nodes.encoder_node:main',
             # offline tools
             'slung-cases = slung_sim.tools.cases_cli:main',
             'slung-closed-loop = slung_sim.tools.closed_loop:main',
             'slung-compare = slung_sim.tools.compare_cli:main',
             'slung-bag-recover = slung_sim.tools.recover_cli:main',
+            'slung-encoder-log = slung_sim.tools.encoder_log_cli:main',
         ],
     },
 )

@@ -9,6 +9,9 @@ its frequency tables set simulated frequencies against measured ones. Here two t
 2. aligned by the lag that maximises their cross-correlation, refined to a fraction
    of a sample by a parabola through the peak. ``lag_s > 0`` means ``b`` lags ``a``:
    ``b(t) ~ a(t - lag_s)``;
+   The lag is also the offset between the two sources' clocks (a camera's and an
+   encoder's): ``b``'s clock reads ``-lag_s`` more than ``a``'s at one instant
+   (:attr:`Comparison.clock_offset_s`), and it is removed before comparing;
 3. compared on one time base, ``a``'s, over the interval both cover once aligned:
    RMS and maximum of ``b - a``, amplitude ratio (RMS of ``b`` about its mean over
    RMS of ``a`` about its mean), each trace's dominant frequency (from
@@ -87,10 +90,16 @@ class Comparison:
     a_name: str
     b_name: str
 
+    @property
+    def clock_offset_s(self) -> float:
+        """How much ``b``'s clock reads ahead of ``a``'s at one instant, ``-lag_s`` [s]."""
+        return -self.lag_s
+
     def summary(self) -> dict[str, float | str]:
         """The scalar results, for a report or JSON."""
         return {
             'a': self.a_name, 'b': self.b_name, 'lag_s': self.lag_s,
+            'clock_offset_s': self.clock_offset_s,
             'rms_error': self.rms_error, 'max_error': self.max_error,
             'amplitude_ratio': self.amplitude_ratio,
             'frequency_a_rad_s': self.frequency_a_rad_s,
@@ -188,9 +197,12 @@ def cross_correlation_lag_s(a: np.ndarray, b: np.ndarray, step_s: float,
     correlation = np.where(denominator > 0.0, covariance / np.where(
         denominator > 0.0, denominator, 1.0), -np.inf)
     lags = signal.correlation_lags(b0.size, a0.size, mode='full')
-    limit = (min(a0.size, b0.size) // 2 if max_lag_s is None
-             else int(math.floor(max_lag_s / step_s)))
-    window = np.abs(lags) <= limit
+    if max_lag_s is None:
+        # Traces of different lengths (a 20 s video inside a 60 s encoder log) may be
+        # offset by more than half the shorter: every lag with enough overlap counts.
+        window = count >= max(min(a0.size, b0.size) // 2, 3)
+    else:
+        window = (np.abs(lags) <= int(math.floor(max_lag_s / step_s))) & (count >= 3)
     correlation, lags = correlation[window], lags[window]
     peak = int(np.argmax(correlation))
     shift = 0.0
@@ -310,3 +322,20 @@ def trace_from_bag(path: Path | str, topic: str, field: str,
         raise SlungSimError(f'field {field!r} of {topic!r} is not numeric')
     return Trace(np.asarray(time_s, dtype=np.float64),
                  np.asarray(arrays[field], dtype=np.float64), f'{topic} {field}')
+
+
+def trace_from_csv(path: Path | str, counts_per_revolution: float | None = None,
+                   sign: int = 1, zero_offset_counts: float = 0.0,
+                   time_column: str = 'auto', value_column: str = 'auto',
+                   time_unit: str = 'auto', value_unit: str = 'auto') -> Trace:
+    """Read a CSV of angles as a trace [rad]: an encoder log (time and angle, or time
+    and counts with ``counts_per_revolution``), a ``slung-track`` CSV or a
+    ``slung-render`` truth CSV (columns as ``slung_sim.encoder.csv_log`` finds them)."""
+    from slung_sim.encoder.csv_log import read_encoder_log
+    from slung_sim.encoder.geometry import EncoderGeometry
+
+    log = read_encoder_log(path, time_column, time_unit, value_column, value_unit)
+    geometry = None
+    if counts_per_revolution is not None:
+        geometry = EncoderGeometry(counts_per_revolution, sign, zero_offset_counts)
+    return Trace(log.time_s, log.angle_rad(geometry), f'{Path(path).name} {log.value_column}')

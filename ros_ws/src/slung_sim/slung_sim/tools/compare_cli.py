@@ -6,6 +6,12 @@ Examples::
     slung-compare run1 --topic-a /encoder/load_state --topic-b /slung/tracked_angle
     # a simulation against an experiment, two bags
     slung-compare sim_bag tunnel_bag --output sim_vs_tunnel.png
+    # the paper's Fig. 2: an encoder log against the angles tracked from the video
+    slung-compare encoder.csv run_tracked.csv --counts-per-revolution 4096 -o fig2.png
+
+Either trace may be a bag or a CSV file (``.csv``): an encoder log (time and angle, or
+time and counts with ``--counts-per-revolution``), a ``slung-track`` CSV or a
+``slung-render`` truth CSV; the CSV options apply to every CSV given.
 
 Trace ``b`` is aligned on ``a`` by cross-correlation lag and both are resampled onto
 one time base (see ``slung_sim.bag.compare``). The report gives RMS and maximum error,
@@ -20,7 +26,8 @@ import math
 import sys
 from pathlib import Path
 
-from slung_sim.bag.compare import Comparison, compare_traces, trace_from_bag
+from slung_sim.bag.compare import (Comparison, Trace, compare_traces, trace_from_bag,
+                                   trace_from_csv)
 from slung_sim.errors import SlungSimError
 
 
@@ -40,6 +47,7 @@ def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
     top.set_ylabel(ylabel)
     top.legend(loc='best', fontsize='small')
     top.set_title(
+        f'clock offset of b {comparison.clock_offset_s * 1e3:+.2f} ms (removed), '
         f'RMS error {comparison.rms_error:.4g}, max {comparison.max_error:.4g}, '
         f'amplitude ratio {comparison.amplitude_ratio:.3f}\n'
         f'frequency a {comparison.frequency_a_rad_s:.3f} rad/s, '
@@ -55,14 +63,30 @@ def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
     plt.close(figure)
 
 
+def is_csv(path: str) -> bool:
+    """Whether an input is a CSV file rather than a bag."""
+    return path.lower().endswith('.csv') and Path(path).is_file()
+
+
+def load_trace(path: str, topic: str, field: str, time_field: str,
+               args: argparse.Namespace) -> Trace:
+    """One trace: a topic's field of a bag, or the angle column of a CSV."""
+    if is_csv(path):
+        return trace_from_csv(path, args.counts_per_revolution, args.encoder_sign,
+                              args.zero_offset_counts, args.csv_time_column,
+                              args.csv_value_column, args.csv_time_unit,
+                              args.csv_value_unit)
+    return trace_from_bag(path, topic, field, time_field)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console script; returns the exit code (0 done, 2 error)."""
     parser = argparse.ArgumentParser(
         prog='slung-compare',
         description='Align two recorded traces by cross-correlation and compare them.')
-    parser.add_argument('bag_a', metavar='BAG_A', help='bag of trace a (the reference)')
-    parser.add_argument('bag_b', metavar='BAG_B', nargs='?',
-                        help='bag of trace b (default: BAG_A, for two topics of one bag)')
+    parser.add_argument('bag_a', metavar='A', help='bag or CSV of trace a (the reference)')
+    parser.add_argument('bag_b', metavar='B', nargs='?',
+                        help='bag or CSV of trace b (default: A, for two topics of one bag)')
     parser.add_argument('--topic-a', default='/slung/load_state', help='topic of a')
     parser.add_argument('--topic-b', help='topic of b (default: --topic-a)')
     parser.add_argument('--field-a', default='swing_angle_rad',
@@ -78,6 +102,24 @@ def main(argv: list[str] | None = None) -> int:
                              'periodic traces')
     parser.add_argument('--output', '-o', default='compare.png', help='PNG overlay to write')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    csv_group = parser.add_argument_group('CSV inputs (encoder logs, slung-track output)')
+    csv_group.add_argument('--counts-per-revolution', type=float,
+                           help='encoder counts per turn, for a CSV in counts')
+    csv_group.add_argument('--encoder-sign', type=int, default=1, choices=(1, -1),
+                           help='-1: counts increase toward -y')
+    csv_group.add_argument('--zero-offset-counts', type=float, default=0.0,
+                           help='counts at zero angle')
+    csv_group.add_argument('--csv-time-column', default='auto',
+                           help='time column (auto: time_s, time_us, time_ms, time_ns, time)')
+    csv_group.add_argument('--csv-time-unit', default='auto',
+                           choices=('auto', 's', 'ms', 'us', 'ns'),
+                           help='unit of the time column (auto: from its name)')
+    csv_group.add_argument('--csv-value-column', default='auto',
+                           help='angle or counts column (auto: swing_angle_rad, angle_rad, '
+                                'angle_deg, swing_angle_deg, counts)')
+    csv_group.add_argument('--csv-value-unit', default='auto',
+                           choices=('auto', 'rad', 'deg', 'counts'),
+                           help='unit of the value column (auto: from its name)')
     args = parser.parse_args(argv)
     bag_b = args.bag_b or args.bag_a
     topic_b = args.topic_b or args.topic_a
@@ -88,8 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     time_field = 'stamp_s' if args.time == 'stamp' else 'log_s'
     try:
-        a = trace_from_bag(args.bag_a, args.topic_a, args.field_a, time_field)
-        b = trace_from_bag(bag_b, topic_b, field_b, time_field)
+        a = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args)
+        b = load_trace(bag_b, topic_b, field_b, time_field, args)
         comparison = compare_traces(a, b, step_s=args.step_s, max_lag_s=args.max_lag_s)
         output = Path(args.output)
         plot_overlay(comparison, output, args.field_a)
