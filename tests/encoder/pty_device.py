@@ -52,6 +52,8 @@ def main() -> int:
     parser.add_argument('--gap', type=float, nargs=2, default=None, metavar=('FROM_S', 'TO_S'))
     parser.add_argument('--hold-s', type=float, default=0.0,
                         help='hold the angle still at the start for this long')
+    parser.add_argument('--rest-angle-rad', type=float, default=0.0,
+                        help='the angle at rest, about which the load swings')
     parser.add_argument('--replug-at-s', type=float, default=None)
     parser.add_argument('--replug-pause-s', type=float, default=1.0)
     args = parser.parse_args()
@@ -60,7 +62,7 @@ def main() -> int:
     omega = 2.0 * math.pi * args.frequency_hz
     motion_t = np.linspace(0.0, args.duration_s, int(args.duration_s * 20000) + 1)
     moving = np.clip(motion_t - args.hold_s, 0.0, None)
-    motion = args.amplitude_rad * np.sin(omega * moving)
+    motion = args.rest_angle_rad + args.amplitude_rad * np.sin(omega * moving)
     samples = device_samples(motion_t, motion, geometry, args.rate_hz,
                              args.clock_offset_s, args.drift_ppm)
     true_rate = args.amplitude_rad * omega * np.cos(

@@ -10,7 +10,7 @@ its frequency tables set simulated frequencies against measured ones. Here two t
    of a sample by a parabola through the peak. ``lag_s > 0`` means ``b`` lags ``a``:
    ``b(t) ~ a(t - lag_s)``;
    The lag is also the offset between the two sources' clocks (a camera's and an
-   encoder's): ``b``'s clock reads ``-lag_s`` more than ``a``'s at one instant
+   encoder's): ``b``'s clock reads ``lag_s`` more than ``a``'s at one instant
    (:attr:`Comparison.clock_offset_s`), and it is removed before comparing;
 3. compared on one time base, ``a``'s, over the interval both cover once aligned:
    RMS and maximum of ``b - a``, amplitude ratio (RMS of ``b`` about its mean over
@@ -92,8 +92,9 @@ class Comparison:
 
     @property
     def clock_offset_s(self) -> float:
-        """How much ``b``'s clock reads ahead of ``a``'s at one instant, ``-lag_s`` [s]."""
-        return -self.lag_s
+        """How much ``b``'s clock reads ahead of ``a``'s at one instant: ``lag_s`` (an
+        event ``a`` stamps at t, ``b`` stamps at t + lag_s) [s]."""
+        return self.lag_s
 
     def summary(self) -> dict[str, float | str]:
         """The scalar results, for a report or JSON."""

@@ -5,7 +5,8 @@ its host arrival time (``time.time()``, the ROS system clock), to a callback. A 
 that fails (a device unplugged: the read raises, or returns end-of-file) is closed and
 reopened every ``reconnect_period_s`` until it is back; each change is reported
 through ``on_event``. :func:`open_port` is the first open, whose failure is the node's
-one clear start-up error. No rclpy: the node gives the callbacks.
+one clear start-up error. Each open discards what the driver buffered before it (lines
+whose arrival time says nothing of when they were sampled). No rclpy: the node gives the callbacks.
 """
 from __future__ import annotations
 
@@ -24,7 +25,11 @@ READ_TIMEOUT_S: float = 0.1
 def open_port(port: str, baud_rate: int) -> serial.Serial:
     """Open ``port``; SlungSimError naming it and the reason if it cannot be."""
     try:
-        return serial.Serial(port, baud_rate, timeout=READ_TIMEOUT_S)
+        device = serial.Serial(port, baud_rate, timeout=READ_TIMEOUT_S)
+        # Lines the driver held from before the port was opened arrive all at once: their
+        # arrival times say nothing of when they were sampled.
+        device.reset_input_buffer()
+        return device
     except (serial.SerialException, OSError, ValueError) as exc:
         reason = getattr(exc, 'strerror', None) or str(exc)
         raise SlungSimError(f'port={port!r}: cannot open the encoder\'s serial port at '

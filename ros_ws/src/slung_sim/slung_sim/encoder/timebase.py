@@ -8,11 +8,13 @@ arrival time itself is therefore a poor stamp (jitter of milliseconds, always la
 
 :class:`DeviceClockFit` keeps the sample of least ``h - d`` in each block of
 ``block_s`` of device time (the least-delayed arrival of that block), and fits
-``h = a + b d`` by least squares through those block minima over the last
-``window_s``: the lower envelope of the arrivals, so the stamp is the sampling instant
+``h = a + b d`` by least squares through the minima of the completed blocks over the
+last ``window_s``: the lower envelope of the arrivals, so the stamp is the sampling instant
 plus only the transport's minimum delay (``transport_latency_s``, when known, is
-subtracted as well). Block minima far above the fit (a block whose every line was
-late: lines buffered while a port was closed) are left out of it. Before two blocks exist the slope is taken as 1. Drift over the
+subtracted as well). Until four blocks exist the slope is taken as 1 (offset
+through the least-delayed arrival), as it is when a fit gives a drift over 1 %.
+Block minima far above the fit (a block whose every line was late: a stalled host)
+are left out of it. Drift over the
 window is tracked because the fit is refreshed with every block; a device that
 restarts (its time jumps back) is handled by :meth:`reset` from the stream.
 """
@@ -29,6 +31,11 @@ from slung_sim.errors import SlungSimError
 #: A block's minimum is replaced only by an arrival this much less delayed [s].
 _IMPROVEMENT_S: float = 1e-7
 
+
+#: Fewest blocks through which a slope (drift) is fitted [-].
+_MIN_BLOCKS_FOR_SLOPE: int = 4
+#: Largest plausible clock rate error, 1 % [-].
+MAX_DRIFT: float = 0.01
 
 #: A block minimum more than this many median absolute deviations (and more than
 #: ``_OUTLIER_FLOOR_S``) above the fit is left out of it.
@@ -118,18 +125,21 @@ class DeviceClockFit:
             # Least delayed so far in this block (residuals about the current slope, so
             # the drift within a block does not make every sample a new minimum).
             self._block_min = (d, h)
-            self._refit()
+            if len(self._minima) < _MIN_BLOCKS_FOR_SLOPE:
+                self._refit()
 
     def _refit(self) -> None:
-        points = list(self._minima)
-        if self._block_min is not None:
-            points.append(self._block_min)
-        if len(points) < 2:
-            d, h = points[-1]
+        if len(self._minima) < _MIN_BLOCKS_FOR_SLOPE:
+            # Too few blocks to tell drift from a late block: slope 1 through the
+            # least-delayed arrival so far.
+            points = list(self._minima) + [self._block_min]
             self._slope = 1.0
-            self._offset = h - d
+            self._offset = float(min(h - d for d, h in points))
             return
-        array = np.asarray(points)
+        # Completed blocks only: the block still filling holds its first arrival as its
+        # minimum until a less delayed one comes, and the newest point of the line has
+        # the most leverage where the stamps are read.
+        array = np.asarray(self._minima)
         d, h = array[:, 0], array[:, 1]
         slope, offset = _line(d, h)
         # A block whose least-delayed arrival was still late (lines buffered while the
@@ -141,6 +151,9 @@ class DeviceClockFit:
                                                      _OUTLIER_FLOOR_S)
         if 2 <= np.count_nonzero(keep) < keep.size:
             slope, offset = _line(d[keep], h[keep])
+        if abs(slope - 1.0) > MAX_DRIFT:
+            # No crystal drifts by 1 %: the blocks are late bursts, not drift.
+            slope, offset = 1.0, float(np.min(h - d))
         self._slope = slope
         self._offset = offset
 

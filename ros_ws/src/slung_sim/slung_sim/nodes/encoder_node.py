@@ -73,6 +73,10 @@ ENCODER_SPECS: tuple[ParameterSpec, ...] = (
                               'optionally yaw_counts.'),
     ParameterSpec('reconnect_period_s', 0.5, read_only=True, minimum=0.01, maximum=60.0,
                   description='serial: wait between attempts to reopen a lost port [s].'),
+    ParameterSpec('idle_flush_s', 0.5, read_only=True, minimum=0.01, maximum=60.0,
+                  description='serial: a device silent this long has its last samples '
+                              'given out with cut rate windows (longer than a host stall, '
+                              'which would otherwise cut windows mid-stream) [s].'),
     ParameterSpec('csv_path', '', read_only=True, description='csv: the encoder log.'),
     ParameterSpec('csv_time_column', 'auto', read_only=True,
                   description='csv: time column, or auto (time_s, time_us, time_ms, '
@@ -171,8 +175,8 @@ class EncoderNode(Node):
         self.create_service(Trigger, '~/zero', self._on_zero)
         if self._input == 'serial':
             # A device that stops sending: its last samples still get their (cut) rate
-            # windows once it has been silent for max_gap_s.
-            self.create_timer(config.max_gap_s, self._flush_if_idle,
+            # windows once it has been silent for idle_flush_s.
+            self.create_timer(self._options['idle_flush_s'] / 2.0, self._flush_if_idle,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(self._options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -285,7 +289,7 @@ class EncoderNode(Node):
                 f'jump(s); last: {counters.last_problem}', throttle_duration_sec=5.0)
 
     def _flush_if_idle(self) -> None:
-        if time.monotonic() - self._last_line_monotonic < self._stream.config.max_gap_s:
+        if time.monotonic() - self._last_line_monotonic < self._options['idle_flush_s']:
             return
         with self._lock:
             states = self._stream.flush()
