@@ -339,4 +339,6 @@ def trace_from_csv(path: Path | str, counts_per_revolution: float | None = None,
     geometry = None
     if counts_per_revolution is not None:
         geometry = EncoderGeometry(counts_per_revolution, sign, zero_offset_counts)
-    return Trace(log.time_s, log.angle_rad(geometry), f'{Path(path).name} {log.value_column}')
+    unit = '' if log.value_unit == 'rad' else ' as rad'
+    return Trace(log.time_s, log.angle_rad(geometry),
+                 f'{Path(path).name} {log.value_column}{unit}')

@@ -92,6 +92,8 @@ def serve_pty(link: Path, samples: DeviceSamples, sample_rate_hz: float) -> None
     link.symlink_to(slave_path)
     print(f'{link} -> {slave_path}: sending {samples.counts.size} lines at '
           f'{sample_rate_hz:g} Hz', flush=True)
+    os.set_blocking(master, False)
+    dropped = 0
     start = time.monotonic()
     try:
         for index, (time_us, counts) in enumerate(zip(samples.device_time_us,
@@ -99,7 +101,12 @@ def serve_pty(link: Path, samples: DeviceSamples, sample_rate_hz: float) -> None
             delay = start + index / sample_rate_hz - time.monotonic()
             if delay > 0.0:
                 time.sleep(delay)
-            os.write(master, format_default_line(time_us, counts).encode('ascii'))
+            try:
+                os.write(master, format_default_line(time_us, counts).encode('ascii'))
+            except BlockingIOError:
+                dropped += 1   # nobody reading: a device's lines are lost, not held
+
+        print(f'{link}: done ({dropped} lines dropped while nobody read them)', flush=True)
     finally:
         link.unlink(missing_ok=True)
         os.close(master)
