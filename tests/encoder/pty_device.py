@@ -20,7 +20,6 @@ import tty
 from pathlib import Path
 
 import numpy as np
-
 from slung_sim.encoder.emulator import device_samples
 from slung_sim.encoder.geometry import EncoderGeometry
 
@@ -120,7 +119,8 @@ def main() -> int:
              - samples.true_time_s[0], angle_rad=samples.true_angle_rad[index],
              rate_rad_s=true_rate[index],
              device_time_s=samples.device_time_us[index] * 1e-6, sent_at_s=np.asarray(sent_at),
-             resolution_rad=geometry.resolution_rad, **{k: v for k, v in extras.items()})
+             resolution_rad=geometry.resolution_rad, garbage=extras['garbage'],
+             spikes=extras['spikes'], backwards=extras['backwards'])
     print('done', flush=True)
     # Stay up (port open) until stopped, so the node sees no unplug at the end.
     try:

@@ -17,7 +17,6 @@ differentiator, per sample:
 """
 from __future__ import annotations
 
-import math
 import signal
 import sys
 import time
@@ -29,14 +28,13 @@ import pytest
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
 
 from diagnostic_msgs.msg import DiagnosticArray
-from std_srvs.srv import Trigger
-
 from slung_interfaces.msg import LoadState
 from slung_sim.encoder.csv_log import write_encoder_log
 from slung_sim.encoder.emulator import device_samples
 from slung_sim.encoder.geometry import EncoderGeometry
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_values, seconds_from_stamp
+from std_srvs.srv import Trigger
 
 HERE = Path(__file__).resolve().parent
 DEVICE = HERE / 'pty_device.py'

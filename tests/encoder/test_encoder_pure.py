@@ -5,14 +5,13 @@ own truth), never typed in.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
-
 from slung_sim.encoder.csv_log import read_encoder_log, write_encoder_log
-from slung_sim.encoder.differentiator import (LocalPolynomialDifferentiator,
-                                              derivative_weights)
+from slung_sim.encoder.differentiator import (
+    LocalPolynomialDifferentiator,
+    derivative_weights,
+)
 from slung_sim.encoder.emulator import device_samples
 from slung_sim.encoder.geometry import CounterUnwrap, EncoderGeometry
 from slung_sim.encoder.lines import LineFormat, RawSample
@@ -74,10 +73,10 @@ def test_differentiator_gives_every_sample_once_with_stated_delay():
     for k, t in enumerate(times):
         got = diff.push(t, 3.0 * t * t - t)
         # Sample k - 5 comes out when sample k arrives: the stated delay.
-        assert [s.index for s in got] == ([k - 5] if k >= 5 else [])
+        assert [s.sample_index for s in got] == ([k - 5] if k >= 5 else [])
         out += got
     out += diff.flush()
-    assert [s.index for s in out] == list(range(30))
+    assert [s.sample_index for s in out] == list(range(30))
     np.testing.assert_allclose([s.rate for s in out], 6.0 * times - 1.0, atol=1e-9)
 
 
@@ -129,7 +128,7 @@ def test_stream_counts_bad_input_and_keeps_going():
     c = stream.counters
     assert (c.garbage, c.count_jumps, c.time_backwards, c.gaps, c.device_restarts) == \
         (1, 1, 1, 1, 0)
-    assert [s.index for s in out] == list(range(len(lines) - 100))
+    assert [s.sample_index for s in out] == list(range(len(lines) - 100))
     kept = np.r_[0:1200, 1300:len(lines)]
     angle = np.array([s.swing_angle_rad for s in out])
     assert np.max(np.abs(angle - samples.true_angle_rad[kept])) <= \
@@ -149,7 +148,7 @@ def test_stream_takes_a_restarted_device_as_a_new_segment():
     # so none of the 20 is lost.
     assert stream.counters.time_backwards == 5
     assert stream.counters.samples == 50 + 20
-    assert [s.index for s in out] == list(range(45, 45 + len(out)))
+    assert [s.sample_index for s in out] == list(range(45, 45 + len(out)))
 
 
 def test_zero_only_at_rest():

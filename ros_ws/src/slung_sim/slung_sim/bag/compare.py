@@ -203,7 +203,7 @@ def cross_correlation_lag_s(a: np.ndarray, b: np.ndarray, step_s: float,
         # offset by more than half the shorter: every lag with enough overlap counts.
         window = count >= max(min(a0.size, b0.size) // 2, 3)
     else:
-        window = (np.abs(lags) <= int(math.floor(max_lag_s / step_s))) & (count >= 3)
+        window = (np.abs(lags) <= math.floor(max_lag_s / step_s)) & (count >= 3)
     correlation, lags = correlation[window], lags[window]
     peak = int(np.argmax(correlation))
     shift = 0.0

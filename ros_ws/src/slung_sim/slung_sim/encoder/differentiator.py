@@ -30,7 +30,6 @@ import numpy as np
 
 from slung_sim.errors import SlungSimError
 
-
 #: Windows whose weights are kept [-].
 _WEIGHT_CACHE_SIZE: int = 256
 
@@ -40,7 +39,7 @@ class DifferentiatedSample(NamedTuple):
 
     Attributes
     ----------
-    index : int
+    sample_index : int
         The sample's index in the stream since the start [-].
     time_s : float
         Its time, on the clock the samples were given on [s].
@@ -52,7 +51,7 @@ class DifferentiatedSample(NamedTuple):
         Samples in the window that gave the rate [-].
     """
 
-    index: int
+    sample_index: int
     time_s: float
     value: float
     rate: float

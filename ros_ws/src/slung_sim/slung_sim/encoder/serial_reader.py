@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import serial
 
@@ -121,7 +121,8 @@ class SerialLineReader:
         self.disconnects += 1
         self.connected = False
         try:
-            self._serial.close()
+            if self._serial is not None:
+                self._serial.close()
         except (serial.SerialException, OSError):
             pass
         self._serial = None

@@ -16,7 +16,8 @@ in :class:`StreamCounters` and never stops the stream:
 - a sample more than ``max_gap_s`` after the last starts a new differentiator window
   (``gaps``): a rate is never taken across a hole.
 
-Every accepted sample is given out exactly once, in order, with index ``samples - 1``.
+Every accepted sample is given out exactly once, in order, with ``sample_index`` its
+number among the accepted ones (``samples - 1`` for the latest).
 """
 from __future__ import annotations
 
@@ -25,8 +26,10 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
-from slung_sim.encoder.differentiator import (DifferentiatedSample,
-                                              LocalPolynomialDifferentiator)
+from slung_sim.encoder.differentiator import (
+    DifferentiatedSample,
+    LocalPolynomialDifferentiator,
+)
 from slung_sim.encoder.geometry import CounterUnwrap, EncoderGeometry
 from slung_sim.encoder.lines import LineFormat, RawSample
 from slung_sim.encoder.timebase import DeviceClockFit
@@ -136,7 +139,7 @@ class EncoderState(NamedTuple):
 
     Attributes
     ----------
-    index : int
+    sample_index : int
         The accepted sample's index since the start [-].
     stamp_s : float
         Host (ROS) time of the sampling instant [s].
@@ -148,7 +151,7 @@ class EncoderState(NamedTuple):
         Yaw and its rate; NaN without a yaw channel.
     """
 
-    index: int
+    sample_index: int
     stamp_s: float
     device_time_s: float
     swing_angle_rad: float
@@ -179,7 +182,8 @@ class StreamCounters:
 class DeviceClock(Protocol):
     """What the stream needs of a time base (DeviceClockFit, FixedOffsetClock)."""
 
-    slope: float
+    @property
+    def slope(self) -> float: ...
 
     def reset(self) -> None: ...
 
@@ -387,7 +391,7 @@ class EncoderStream:
             else:
                 yaw_angle = yaw_rate = math.nan
             out.append(EncoderState(
-                index=sample.index, stamp_s=stamp, device_time_s=sample.time_s,
+                sample_index=sample.sample_index, stamp_s=stamp, device_time_s=sample.time_s,
                 swing_angle_rad=self.geometry.angle_rad(sample.value),
                 # Rates per device second, made per host second.
                 swing_rate_rad_s=self.geometry.rate_rad_s(sample.rate) / slope,

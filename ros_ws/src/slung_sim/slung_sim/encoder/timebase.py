@@ -27,7 +27,6 @@ import numpy as np
 
 from slung_sim.errors import SlungSimError
 
-
 #: A block's minimum is replaced only by an arrival this much less delayed [s].
 _IMPROVEMENT_S: float = 1e-7
 
@@ -74,7 +73,7 @@ class DeviceClockFit:
         if not (math.isfinite(transport_latency_s) and transport_latency_s >= 0.0):
             raise SlungSimError(f'transport_latency_s={transport_latency_s!r} must be >= 0')
         self.block_s = float(block_s)
-        self.max_blocks = int(math.ceil(window_s / block_s))
+        self.max_blocks = math.ceil(window_s / block_s)
         self.transport_latency_s = float(transport_latency_s)
         self.reset()
 
@@ -113,15 +112,16 @@ class DeviceClockFit:
         d = device_time_s - self._device_ref
         h = host_time_s - self._host_ref
         self.samples += 1
-        block = int(math.floor(d / self.block_s))
+        block = math.floor(d / self.block_s)
         if block != self._block_index:
             if self._block_min is not None:
                 self._minima.append(self._block_min)
             self._block_index = block
             self._block_min = (d, h)
             self._refit()
-        elif (h - self._slope * d < self._block_min[1] - self._slope * self._block_min[0]
-              - _IMPROVEMENT_S):
+        elif self._block_min is not None and (
+                h - self._slope * d
+                < self._block_min[1] - self._slope * self._block_min[0] - _IMPROVEMENT_S):
             # Least delayed so far in this block (residuals about the current slope, so
             # the drift within a block does not make every sample a new minimum).
             self._block_min = (d, h)
@@ -132,7 +132,9 @@ class DeviceClockFit:
         if len(self._minima) < _MIN_BLOCKS_FOR_SLOPE:
             # Too few blocks to tell drift from a late block: slope 1 through the
             # least-delayed arrival so far.
-            points = list(self._minima) + [self._block_min]
+            points = list(self._minima)
+            if self._block_min is not None:
+                points.append(self._block_min)
             self._slope = 1.0
             self._offset = float(min(h - d for d, h in points))
             return

@@ -26,27 +26,43 @@ import time
 from collections import deque
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from slung_interfaces.msg import LoadState
 from std_srvs.srv import Trigger
 
-from slung_interfaces.msg import LoadState
 from slung_sim.encoder.csv_log import read_encoder_log
 from slung_sim.encoder.lines import DEFAULT_LINE_FORMAT, LineFormat, RawSample
 from slung_sim.encoder.serial_reader import SerialLineReader, open_port
-from slung_sim.encoder.stream import (EncoderState, EncoderStream, EncoderStreamConfig,
-                                      FixedOffsetClock)
+from slung_sim.encoder.stream import (
+    EncoderState,
+    EncoderStream,
+    EncoderStreamConfig,
+    FixedOffsetClock,
+)
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.ros_common import qos
-from slung_sim.ros_common.conversions import (diagnostic_status, load_state_message,
-                                              stamp_from_seconds)
-from slung_sim.ros_common.parameters import (ParameterSpec, dataclass_parameter_specs,
-                                             declare_parameters, install_validation)
-from slung_sim.ros_common.runner import (node_main, request_stop, side_publisher,
-                                         stop_requested)
+from slung_sim.ros_common.conversions import (
+    diagnostic_status,
+    load_state_message,
+    stamp_from_seconds,
+)
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    dataclass_parameter_specs,
+    declare_parameters,
+    install_validation,
+)
+from slung_sim.ros_common.runner import (
+    node_main,
+    request_stop,
+    side_publisher,
+    stop_requested,
+)
 
 #: Default topic of the encoder's states.
 ENCODER_TOPIC: str = '/encoder/load_state'
@@ -223,7 +239,7 @@ class EncoderNode(Node):
         if log.value_unit == 'counts':
             counts = log.value
         else:
-            counts = [geometry.counts_for_angle(a) for a in log.angle_rad()]
+            counts = np.array([geometry.counts_for_angle(a) for a in log.angle_rad()])
         start_wall = time.time()
         start_monotonic = time.monotonic()
         first = float(log.time_s[0])
@@ -277,7 +293,7 @@ class EncoderNode(Node):
                                                        + 0.01 * step)
             self._last_device_time_s = state.device_time_s
             self._publisher.publish(load_state_message(
-                state.index, state.stamp_s, state.swing_angle_rad, state.swing_rate_rad_s,
+                state.sample_index, state.stamp_s, state.swing_angle_rad, state.swing_rate_rad_s,
                 centre, source=LoadState.SOURCE_ENCODER, frame_id=frame_id,
                 yaw_angle_rad=state.yaw_angle_rad, yaw_rate_rad_s=state.yaw_rate_rad_s,
                 stamp=stamp_from_seconds(max(state.stamp_s, 0.0))))

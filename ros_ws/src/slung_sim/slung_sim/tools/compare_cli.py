@@ -26,8 +26,13 @@ import math
 import sys
 from pathlib import Path
 
-from slung_sim.bag.compare import (Comparison, Trace, compare_traces, trace_from_bag,
-                                   trace_from_csv)
+from slung_sim.bag.compare import (
+    Comparison,
+    Trace,
+    compare_traces,
+    trace_from_bag,
+    trace_from_csv,
+)
 from slung_sim.errors import SlungSimError
 
 

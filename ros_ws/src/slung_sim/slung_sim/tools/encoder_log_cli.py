@@ -21,8 +21,8 @@ import math
 import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -62,7 +62,7 @@ def build_parser() -> OneLineParser:
     return parser
 
 
-def simulated_case(case: int, preset: Optional[str], duration_s: Optional[float]
+def simulated_case(case: int, preset: str | None, duration_s: float | None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """``(time_s, swing_angle_rad)`` of case ``case`` on ``preset`` (None: defaults)."""
     from slung_sim.physics import cases, integrate, presets
@@ -113,7 +113,7 @@ def serve_pty(link: Path, samples: DeviceSamples, sample_rate_hz: float) -> None
         os.close(slave)
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     arguments = build_parser().parse_args(argv)
     if arguments.duration_s is not None and not (math.isfinite(arguments.duration_s)
                                                  and arguments.duration_s > 0.0):
@@ -125,11 +125,12 @@ def _main(argv: Optional[Sequence[str]]) -> int:
                              arguments.clock_offset_s, arguments.drift_ppm)
     output = Path(arguments.output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    write_encoder_log(output, samples.device_time_us, samples.counts, comments=(
-        f'slung-encoder-log: case {arguments.case}, {arguments.counts_per_revolution:g} '
-        f'counts/rev, sign {arguments.sign}, zero {arguments.zero_offset_counts:g} counts',
-        f'device clock = {arguments.clock_offset_s!r} s + (1 + {arguments.drift_ppm!r} '
-        'ppm) x motion time',))
+    comments = (
+        (f'slung-encoder-log: case {arguments.case}, {arguments.counts_per_revolution:g} '
+         f'counts/rev, sign {arguments.sign}, zero {arguments.zero_offset_counts:g} counts'),
+        (f'device clock = {arguments.clock_offset_s!r} s + (1 + {arguments.drift_ppm!r} '
+         'ppm) x motion time'))
+    write_encoder_log(output, samples.device_time_us, samples.counts, comments=comments)
     resolution = math.degrees(geometry.resolution_rad)
     print(f'{output}: {samples.counts.size} samples at {arguments.sample_rate_hz:g} Hz, '
           f'{resolution:.4f} deg per count, device time {samples.device_time_us[0] * 1e-6:.6f}'
@@ -139,7 +140,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``slung-encoder-log``."""
     return run_cli(_main, argv)
 
