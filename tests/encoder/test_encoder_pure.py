@@ -5,6 +5,8 @@ own truth), never typed in.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from slung_sim.encoder.csv_log import read_encoder_log, write_encoder_log
@@ -181,3 +183,48 @@ def test_encoder_log_round_trip_and_units(tmp_path):
     np.testing.assert_allclose(log.angle_rad(), np.radians([10.0, 30.0]))
     with pytest.raises(SlungSimError, match="no time column 'time'"):
         read_encoder_log(other, time_column='time')
+
+
+def test_encoder_modules_and_tools_do_not_import_rclpy():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    source = Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_sim'
+    modules = ', '.join(f'slung_sim.encoder.{name}' for name in (
+        'lines', 'geometry', 'timebase', 'differentiator', 'stream', 'csv_log',
+        'serial_reader', 'emulator'))
+    code = (f'import sys; import {modules}, slung_sim.tools.encoder_log_cli, '
+            "slung_sim.bag.compare; sys.exit('rclpy' in sys.modules)")
+    result = subprocess.run([sys.executable, '-c', code], env={'PYTHONPATH': str(source)},
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+
+
+def test_yaw_channel_and_wrapped_device_time():
+    """A second channel fills the yaw fields; a 32-bit microsecond clock that wraps
+    keeps the samples in order."""
+    line_format = LineFormat(r'(?P<time_us>\d+);(?P<counts>-?\d+);(?P<yaw_counts>-?\d+)')
+    wrap = 2 ** 32
+    config = EncoderStreamConfig(counts_per_revolution=4096.0,
+                                 yaw_counts_per_revolution=1024.0, yaw_sign=-1,
+                                 time_wrap_ticks=wrap)
+    stream = EncoderStream(config, line_format=line_format)
+    start_us = wrap - 20_000            # wraps 20 ms in
+    out = []
+    for k in range(60):
+        time_us = (start_us + k * 1000) % wrap
+        out += stream.push_line(f'{time_us};{3 * k};{-2 * k}', 50.0 + k * 1e-3)
+    out += stream.flush()
+    assert len(out) == 60 and stream.counters.time_backwards == 0
+    device = np.array([s.device_time_s for s in out])
+    np.testing.assert_allclose(np.diff(device), 1e-3, atol=1e-9)
+    yaw = np.array([s.yaw_angle_rad for s in out])
+    np.testing.assert_allclose(yaw, 2.0 * np.arange(60) * 2.0 * math.pi / 1024.0, atol=1e-12)
+    rates = np.array([s.yaw_rate_rad_s for s in out])
+    np.testing.assert_allclose(rates, 2000.0 * 2.0 * math.pi / 1024.0, rtol=1e-6)
+    without = EncoderStream(EncoderStreamConfig())
+    states = without.push_line('0,1', 0.0) + without.flush()
+    assert math.isnan(states[0].yaw_angle_rad) and math.isnan(states[0].yaw_rate_rad_s)
+    with pytest.raises(SlungSimError, match='yaw_counts'):
+        EncoderStream(EncoderStreamConfig(yaw_counts_per_revolution=1024.0))
