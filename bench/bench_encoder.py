@@ -25,7 +25,7 @@ ROUNDS = 5
 
 
 def main() -> int:
-    config = EncoderStreamConfig(counts_per_revolution=4096.0, max_count_step=100.0)
+    config = EncoderStreamConfig(counts_per_revolution=4096.0)
     t = np.linspace(0.0, 20.0, 200001)
     samples = device_samples(t, 0.4 * np.sin(4.4 * t), config.geometry(), 1000.0, 3.0, 80.0)
     lines = [f'{tu},{c}' for tu, c in zip(samples.device_time_us, samples.counts)]

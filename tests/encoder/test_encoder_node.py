@@ -79,7 +79,7 @@ def _start_node(ros_graph, link: Path, **parameters):
     states = probe.subscribe(TOPIC, LoadState, qos.STATE_QOS)
     diagnostics = probe.subscribe('/diagnostics', DiagnosticArray, qos.STATUS_QOS)
     node = ros_graph.start('slung_sim', 'encoder', parameters={
-        'port': str(link), 'max_count_step': 100.0, **parameters})
+        'port': str(link), **parameters})
     probe.wait_for_topic(TOPIC)
     # The first status means discovery is done both ways (the state topic's too).
     probe.wait_for_messages('/diagnostics', 1)

@@ -107,7 +107,7 @@ def _lines(samples):
 
 
 def test_stream_counts_bad_input_and_keeps_going():
-    config = EncoderStreamConfig(counts_per_revolution=4096.0, max_count_step=100.0)
+    config = EncoderStreamConfig(counts_per_revolution=4096.0)
     geometry = config.geometry()
     t = np.linspace(0.0, 2.0, 2001)
     samples = device_samples(t, 0.3 * np.sin(5.0 * t), geometry, 1000.0, 1.0, 0.0)

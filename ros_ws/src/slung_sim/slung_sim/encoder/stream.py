@@ -7,7 +7,7 @@ in :class:`StreamCounters` and never stops the stream:
 
 - a line that does not parse is ``garbage``;
 - a sample whose device time is not after the last accepted one is ``time_backwards``;
-- a sample whose counter moved more than ``max_count_step`` from the last accepted one
+- a sample whose angle moved more than ``max_step_rad`` from the last accepted one
   (within ``max_gap_s``) is a ``count_jump``;
 - ``restart_after_samples`` such rejections in a row that agree with one another are a
   new segment (a device that restarted, a counter that was reset): ``device_restarts``;
@@ -59,9 +59,9 @@ class EncoderStreamConfig:
     time_wrap_ticks : int
         Modulus of the device's integer time (4294967296 for a 32-bit micros()); 0 =
         none [ticks].
-    max_count_step : float
-        Largest counter change between consecutive samples taken as real; 0 = no
-        bound [counts].
+    max_step_rad : float
+        Largest angle change between consecutive samples taken as real (0.1 rad in
+        1 ms is 100 rad/s, far beyond any sling load); 0 = no bound [rad].
     max_gap_s : float
         Device-time gap after which a rate window starts afresh [s].
     restart_after_samples : int
@@ -87,7 +87,7 @@ class EncoderStreamConfig:
     yaw_sign: int = 1
     yaw_zero_offset_counts: float = 0.0
     time_wrap_ticks: int = 0
-    max_count_step: float = 0.0
+    max_step_rad: float = 0.1
     max_gap_s: float = 0.05
     restart_after_samples: int = 5
     rate_window_samples: int = 11
@@ -102,8 +102,8 @@ class EncoderStreamConfig:
                                 'odd and >= 3')
         if not (math.isfinite(self.max_gap_s) and self.max_gap_s > 0.0):
             raise SlungSimError(f'max_gap_s={self.max_gap_s!r} must be finite and > 0')
-        if not (math.isfinite(self.max_count_step) and self.max_count_step >= 0.0):
-            raise SlungSimError(f'max_count_step={self.max_count_step!r} must be >= 0')
+        if not (math.isfinite(self.max_step_rad) and self.max_step_rad >= 0.0):
+            raise SlungSimError(f'max_step_rad={self.max_step_rad!r} must be >= 0')
         if self.restart_after_samples < 1:
             raise SlungSimError(f'restart_after_samples={self.restart_after_samples!r} '
                                 'must be >= 1')
@@ -244,6 +244,7 @@ class EncoderStream:
         self.clock: DeviceClock = clock if clock is not None else DeviceClockFit(
             config.clock_block_s, config.clock_window_s, config.transport_latency_s)
         self.counters = StreamCounters()
+        self._max_step_counts = config.max_step_rad / self.geometry.resolution_rad
         half = config.rate_delay_samples
         self._swing = LocalPolynomialDifferentiator(half, config.rate_polynomial_order)
         self._yaw = LocalPolynomialDifferentiator(half, config.rate_polynomial_order)
@@ -280,11 +281,12 @@ class EncoderStream:
                 kind = 'time_backwards'
                 reason = (f'device time {device_time!r} s is not after the last sample\'s '
                           f'{last_time!r} s')
-            elif (self.config.max_count_step and step_s <= self.config.max_gap_s
-                  and abs(counts - last_counts) > self.config.max_count_step):
+            elif (self._max_step_counts and step_s <= self.config.max_gap_s
+                  and abs(counts - last_counts) > self._max_step_counts):
                 kind = 'count_jumps'
                 reason = (f'counter moved {counts - last_counts:+.0f} counts in '
-                          f'{step_s * 1e3:.3f} ms (bound {self.config.max_count_step:g})')
+                          f'{step_s * 1e3:.3f} ms (bound {self._max_step_counts:.6g}, '
+                          f'max_step_rad={self.config.max_step_rad!r})')
             if kind:
                 self._problem(kind, reason)
                 if not self._new_segment(_Rejection(kind, device_time, counts, sample,
@@ -358,8 +360,8 @@ class EncoderStream:
         previous = self._rejections[-1] if self._rejections else None
         consistent = previous is not None and previous.kind == rejection.kind and \
             0.0 < rejection.device_time_s - previous.device_time_s <= self.config.max_gap_s \
-            and (not self.config.max_count_step
-                 or abs(rejection.counts - previous.counts) <= self.config.max_count_step)
+            and (not self._max_step_counts
+                 or abs(rejection.counts - previous.counts) <= self._max_step_counts)
         if not consistent:
             self._rejections = []
         self._rejections.append(rejection)

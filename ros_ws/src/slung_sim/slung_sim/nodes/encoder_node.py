@@ -139,7 +139,7 @@ STREAM_SPECS: tuple[ParameterSpec, ...] = tuple(
         EncoderStreamConfig, EncoderStreamConfig(), read_only=True,
         minimums={'counts_per_revolution': 0.0, 'sign': -1, 'yaw_sign': -1,
                   'counts_wrap': 0, 'yaw_counts_per_revolution': 0.0,
-                  'time_wrap_ticks': 0, 'max_count_step': 0.0, 'max_gap_s': 0.0,
+                  'time_wrap_ticks': 0, 'max_step_rad': 0.0, 'max_gap_s': 0.0,
                   'restart_after_samples': 1, 'rate_window_samples': 3,
                   'rate_polynomial_order': 1, 'clock_block_s': 0.0,
                   'clock_window_s': 0.0, 'transport_latency_s': 0.0}))
