@@ -230,9 +230,10 @@ def test_missing_port_is_one_error_line_and_status_2(ros_graph, tmp_path):
 @pytest.mark.parametrize('kind', ['counts_at_rate_4', 'degrees_as_fast_as_possible'])
 def test_csv_log_played_at_a_rate_factor(ros_graph, tmp_path, kind):
     geometry = EncoderGeometry(8192.0)
-    t = np.linspace(0.0, 2.0, 20001)
-    # 200 Hz at 4 times its pace: 800 states/s, within what one shared core publishes.
-    samples = device_samples(t, 0.3 * np.sin(4.0 * t), geometry, 200.0, 3.0)
+    t = np.linspace(0.0, 6.0, 60001)
+    # 50 Hz at 4 times its pace: 200 states/s, well within what a loaded shared core
+    # publishes (800/s fell behind while other work ran).
+    samples = device_samples(t, 0.3 * np.sin(4.0 * t), geometry, 50.0, 3.0)
     log = tmp_path / 'encoder.csv'
     if kind.startswith('counts'):
         write_encoder_log(log, samples.device_time_us, samples.counts)
@@ -277,13 +278,15 @@ def test_csv_log_played_at_a_rate_factor(ros_graph, tmp_path, kind):
     span = published_s[-1]
     duration = log_time[-1] - log_time[0]
     if kind.startswith('counts'):
-        # Paced at 4 times the log's timing: the slope of the publish times on the log
-        # times, Theil-Sen (a publish that waited for a busy executor is an outlier,
-        # not a change of pace); the last HALF_WIDTH come at once at the end.
-        from scipy.stats import theilslopes
-        body = slice(0, published_s.size - HALF_WIDTH)
-        slope = theilslopes(published_s[body], log_time[body]).slope
-        assert slope == pytest.approx(1.0 / 4.0, rel=0.1)
+        # Paced at 4 times the log's timing. A state can be published late (the
+        # executor was busy) but never early: state i goes out when sample i + 5 is
+        # due. So against that schedule, shifted by the least lateness seen, most
+        # states are on time (a wrong pace, 1x or as fast as possible, makes the
+        # median lateness a good fraction of the 1.5 s run).
+        due = np.minimum(np.arange(published_s.size) + HALF_WIDTH, published_s.size - 1)
+        lateness = published_s - (log_time[due] - log_time[0]) / 4.0
+        lateness -= lateness.min()
+        assert np.median(lateness) < 0.05, f'median lateness {np.median(lateness):.3f} s'
     else:
         # Not paced: faster than the log's own timing.
         assert span < duration
