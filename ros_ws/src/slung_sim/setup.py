@@ -28,6 +28,7 @@ setup(
             'monitor = slung_sim.nodes.monitor_node:main',
             'recorder = slung_sim.nodes.recorder_node:main',
             'player = slung_sim.nodes.player_node:main',
+            'encoder = slung_sim.nodes.encoder_node:main',
             # offline tools
             'slung-cases = slung_sim.tools.cases_cli:main',
             'slung-closed-loop = slung_sim.tools.closed_loop:main',
@@ -35,6 +36,7 @@ setup(
             'slung-bag-recover = slung_sim.tools.recover_cli:main',
             'slung-stability = slung_sim.tools.stability_cli:main',
             'slung-yaw-sweep = slung_sim.tools.yaw_sweep_cli:main',
+            'slung-encoder-log = slung_sim.tools.encoder_log_cli:main',
         ],
     },
 )
