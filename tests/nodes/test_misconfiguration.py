@@ -120,6 +120,17 @@ def test_every_node_refuses_an_unknown_name_from_p_naming_the_nearest(
     assert line.startswith(f'[ERROR] {name}: rejected parameters:'), line
 
 
+@pytest.mark.parametrize('name, typo, meant', [
+    ('encoder', 'prot', 'port'), ('player', 'bga', 'bag')])
+def test_a_misspelt_name_is_refused_before_its_default_is_acted_on(
+        ros_graph, name, typo, meant) -> None:
+    # Without the check in the constructor, the encoder reports the default port
+    # missing and the player reports no bag: true, but not the user's mistake.
+    process = ros_graph.start('slung_sim', name, parameters={typo: '/tmp/nowhere'})
+    line = refused(process)
+    assert f"unknown parameter '{typo}' (from -p; did you mean '{meant}'?)" in line, line
+
+
 @pytest.mark.parametrize('name', NODES)
 def test_every_node_refuses_an_unknown_name_from_its_own_section(
         ros_graph, tmp_path, name, video, verdict_bag) -> None:

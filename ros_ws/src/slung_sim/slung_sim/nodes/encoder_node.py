@@ -56,6 +56,7 @@ from slung_sim.ros_common.parameters import (
     dataclass_parameter_specs,
     declare_parameters,
     install_validation,
+    refuse_undeclared,
 )
 from slung_sim.ros_common.runner import (
     node_main,
@@ -152,6 +153,8 @@ class EncoderNode(Node):
         super().__init__('encoder')
         self._options = declare_parameters(self, ENCODER_SPECS)
         stream_values = declare_parameters(self, STREAM_SPECS)
+        # Before the port or the log is opened with a misspelt name's default.
+        refuse_undeclared(self)
         config = EncoderStreamConfig(**stream_values)
         self._input = self._options['input']
         self._lock = threading.Lock()

@@ -28,7 +28,8 @@ from slung_sim.bag.playback import (CLOCK_TOPIC, PlaybackOptions, ScheduledMessa
                                     played_topics, schedule_pass)
 from slung_sim.bag.reader import BagReader
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters
+from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
+                                             refuse_undeclared)
 from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
                                            string_array_parameter)
 from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
@@ -99,6 +100,8 @@ class PlayerNode(Node):
         declare_string_array(self, 'wait_for_subscribers', 'Published topics that must each '
                              'have a subscriber before playing starts.')
         self._values = values
+        # Before the bag is opened: a misspelt 'bag' is named as such, not as no bag.
+        refuse_undeclared(self)
         remap = parse_remaps(string_array_parameter(self, 'remap'))
         topic_filter = tuple(string_array_parameter(self, 'topics'))
         path = values['bag']

@@ -299,6 +299,35 @@ def reject_unknown_parameters(node: Node, argv: Sequence[str]) -> list[str]:
     return sorted(set(unused))
 
 
+#: The process' command line, set by the runner before the node is built.
+_COMMAND_LINE: list[str] = []
+#: Nodes whose command-line values were already checked.
+_CHECKED: weakref.WeakSet[Node] = weakref.WeakSet()
+
+
+def use_command_line(argv: Sequence[str]) -> None:
+    """Tell :func:`refuse_undeclared` the process' command line (the runner does)."""
+    _COMMAND_LINE[:] = list(argv)
+
+
+def refuse_undeclared(node: Node) -> None:
+    """Run :func:`reject_unknown_parameters` once per node, on the runner's command line.
+
+    The runner calls it after the constructor. A node that acts on its parameters inside
+    the constructor (opens a port, a video or a bag) calls it itself once it has declared
+    everything, so a misspelt name is refused before the default is acted on. The shared
+    names of a wildcard section that the node does not use are logged, not refused.
+    """
+    if node in _CHECKED:
+        return
+    _CHECKED.add(node)
+    unused = reject_unknown_parameters(node, _COMMAND_LINE)
+    if unused:
+        node.get_logger().info(
+            f'not used by {node.get_name()}: {len(unused)} shared physics parameter(s) '
+            f'of a wildcard (/**) section ({", ".join(unused)})')
+
+
 def install_validation(node: Node, specs: Sequence[ParameterSpec],
                        current: Callable[[], Mapping[str, Any]],
                        check_consistency: Callable[[dict[str, Any]], Optional[str]],

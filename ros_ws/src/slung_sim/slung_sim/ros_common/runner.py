@@ -26,9 +26,10 @@ rclpy shut down. A callback that runs long (the player's playback) checks
 and SIGINT unwind as KeyboardInterrupt, which the same ``except`` catches.
 
 A node that cannot start (a missing parameter file, a rejected or unknown parameter:
-``parameters.reject_unknown_parameters`` runs once the constructor has declared
-everything) raises SlungSimError; that is logged as one line naming the reason and the
-process exits with status 2, never with a traceback.
+``parameters.refuse_undeclared`` runs once the constructor has declared everything, or
+earlier where the node calls it before acting on a parameter) raises SlungSimError;
+that is logged as one line naming the reason and the process exits with status 2,
+never with a traceback.
 """
 from __future__ import annotations
 
@@ -51,7 +52,7 @@ from rclpy.qos import QoSProfile
 from rclpy._rclpy_pybind11 import RCLError
 
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.parameters import reject_unknown_parameters
+from slung_sim.ros_common.parameters import refuse_undeclared, use_command_line
 from slung_sim.ros_common.ros_arguments import check_params_files
 
 #: Exit status of a node whose configuration was rejected.
@@ -262,12 +263,9 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
         # Before rcl's parser, whose message names neither the file nor the problem.
         check_params_files(argv)
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        use_command_line(argv)
         node = node_factory()
-        unused = reject_unknown_parameters(node, argv)
-        if unused:
-            node.get_logger().info(
-                f'not used by {node.get_name()}: {len(unused)} shared physics parameter(s) '
-                f'of a wildcard (/**) section ({", ".join(unused)})')
+        refuse_undeclared(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         watcher = _SignalWatcher(node)
