@@ -16,6 +16,7 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -65,7 +66,7 @@ class EncoderLog:
         if self.value_unit == 'rad':
             return self.value
         if self.value_unit == 'deg':
-            return np.radians(self.value)
+            return cast(np.ndarray, np.radians(self.value))
         if geometry is None:
             raise SlungSimError(f'{self.path}: column {self.value_column!r} is in counts; '
                                 'give counts_per_revolution (and sign, zero offset)')

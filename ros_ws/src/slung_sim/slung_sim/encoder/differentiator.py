@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -68,7 +68,7 @@ def derivative_weights(offsets_s: np.ndarray, order: int) -> np.ndarray:
         return np.full(offsets.size, math.nan)
     scale = float(np.max(np.abs(offsets))) or 1.0
     vandermonde = np.vander(offsets / scale, degree + 1, increasing=True)
-    return np.linalg.pinv(vandermonde)[1] / scale
+    return cast(np.ndarray, np.linalg.pinv(vandermonde)[1] / scale)
 
 
 class LocalPolynomialDifferentiator:

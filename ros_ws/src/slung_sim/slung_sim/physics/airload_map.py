@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -57,7 +57,8 @@ class _PeriodicSpline:
                             0, self._breaks.size - 2))
         local = shifted - self._breaks[index]
         c = self._coefficients[:, index]
-        return ((c[0] * local + c[1]) * local + c[2]) * local + c[3]
+        # numpy's scalar arithmetic is typed Any; the value is a (complex-step) scalar.
+        return cast(complex, ((c[0] * local + c[1]) * local + c[2]) * local + c[3])
 
 
 class AirloadMap:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import enum
 import math
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -203,8 +203,8 @@ def complex_potential(z: np.ndarray, dipole: complex, offset_m: float, tunnel_wi
     if math.isinf(tunnel_width_m):
         return stream_m_s * z + dipole / (z - 1j * offset_m)
     alpha = 0.5 * math.pi / tunnel_width_m
-    return (stream_m_s * z + dipole * alpha / np.tanh(alpha * (z - 1j * offset_m))
-            + np.conj(dipole) * alpha * np.tanh(alpha * (z + 1j * offset_m)))
+    return cast(np.ndarray, stream_m_s * z + dipole * alpha / np.tanh(alpha * (z - 1j * offset_m))
+                + np.conj(dipole) * alpha * np.tanh(alpha * (z + 1j * offset_m)))
 
 
 def complex_velocity(z: np.ndarray, dipole: complex, offset_m: float, tunnel_width_m: float,
@@ -213,5 +213,6 @@ def complex_velocity(z: np.ndarray, dipole: complex, offset_m: float, tunnel_wid
     if math.isinf(tunnel_width_m):
         return stream_m_s - dipole / (z - 1j * offset_m) ** 2
     alpha = 0.5 * math.pi / tunnel_width_m
-    return (stream_m_s - dipole * alpha ** 2 / np.sinh(alpha * (z - 1j * offset_m)) ** 2
-            + np.conj(dipole) * alpha ** 2 / np.cosh(alpha * (z + 1j * offset_m)) ** 2)
+    return cast(np.ndarray,
+                stream_m_s - dipole * alpha ** 2 / np.sinh(alpha * (z - 1j * offset_m)) ** 2
+                + np.conj(dipole) * alpha ** 2 / np.cosh(alpha * (z + 1j * offset_m)) ** 2)

@@ -12,14 +12,13 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.airload_map import AirloadMap
-from slung_sim.physics.forcing import make_forcing
-from slung_sim.physics.integrate import StepStatus
+from slung_sim.physics.integrate import StepStatus, resolve_forcing
 from slung_sim.physics.potential_yaw import (
     SectionShape,
     section_added_mass,
@@ -48,8 +47,9 @@ class FourLegSling(NamedTuple):
 
     def twisted_height_m(self, yaw_rad: complex) -> complex:
         """``sqrt(h0^2 - 2 r1 r2 (1 - cos psi))``: legs of fixed length, twisted by psi [m]."""
-        return np.sqrt(self.vertical_height_m ** 2
-                       - 2.0 * self.top_radius_m * self.bottom_radius_m * (1.0 - np.cos(yaw_rad)))
+        return cast(complex, np.sqrt(
+            self.vertical_height_m ** 2
+            - 2.0 * self.top_radius_m * self.bottom_radius_m * (1.0 - np.cos(yaw_rad))))
 
     def small_angle_stiffness_n_m_per_rad(self, weight_n: float) -> float:
         """``m g r1 r2 / h0`` [N m/rad]."""
@@ -196,8 +196,8 @@ class CoupledModel:
         """Restoring moment of the sling about its axis, ``-dV_sling/dpsi`` [N m]."""
         legs = self.yaw.four_leg_sling
         if legs is not None:
-            return (-self.weight_n * legs.top_radius_m * legs.bottom_radius_m * np.sin(yaw_rad)
-                    / legs.twisted_height_m(yaw_rad))
+            return cast(complex, -self.weight_n * legs.top_radius_m * legs.bottom_radius_m
+                        * np.sin(yaw_rad) / legs.twisted_height_m(yaw_rad))
         return -self.yaw.sling_yaw_stiffness_n_m_per_rad * yaw_rad
 
     def sling_potential_j(self, yaw_rad: complex) -> complex:
@@ -264,9 +264,10 @@ class CoupledModel:
         damping or map)."""
         angle, rate, yaw_angle, yaw_rate = state
         inertia, _ = self.roll_inertia(yaw_angle)
-        return (0.5 * inertia * rate * rate + 0.5 * self.yaw_inertia_kg_m2 * yaw_rate * yaw_rate
-                + self.gravity_moment_n_m * (1.0 - np.cos(angle))
-                + self.sling_potential_j(yaw_angle) + self.aero(state).potential_j)
+        return cast(complex, 0.5 * inertia * rate * rate
+                    + 0.5 * self.yaw_inertia_kg_m2 * yaw_rate * yaw_rate
+                    + self.gravity_moment_n_m * (1.0 - np.cos(angle))
+                    + self.sling_potential_j(yaw_angle) + self.aero(state).potential_j)
 
     def half_extent_m(self, yaw_rad: float) -> float:
         """Half the box's extent toward a wall at yaw psi [m]."""
@@ -329,7 +330,7 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
                   float(yaw.initial_yaw_rad), float(yaw.initial_yaw_rate_rad_s))
     if yaw.locked:
         walls = make_wall_model(config.wall_model, config)
-        forcing = make_forcing(config)
+        forcing = resolve_forcing(config)
         length, gravity = model.length_m, model.gravity_moment_n_m
         damping, inverse = model.roll_damping, model.inverse_roll_inertia
 
