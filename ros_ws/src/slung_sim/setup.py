@@ -12,7 +12,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml']),
-        ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml') + glob('config/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -28,6 +28,7 @@ setup(
             'monitor = slung_sim.nodes.monitor_node:main',
             'recorder = slung_sim.nodes.recorder_node:main',
             'player = slung_sim.nodes.player_node:main',
+            'live_view = slung_sim.nodes.live_view_node:main',
             # offline tools
             'slung-cases = slung_sim.tools.cases_cli:main',
             'slung-closed-loop = slung_sim.tools.closed_loop:main',

@@ -56,3 +56,24 @@ TRACKED_ANGLE_TOPIC: str = '/slung/tracked_angle'
 DIVERGENCE_TOPIC: str = '/slung/divergence'
 DRAG_TOPIC: str = '/slung/drag_estimate'
 IMAGE_TOPIC: str = '/slung/camera/image'
+DIAGNOSTICS_TOPIC: str = '/diagnostics'
+CLOCK_TOPIC: str = '/clock'
+
+#: The live view's (a viewer's) subscription to a stream: best effort, so that the
+#: graph's writers never wait for, acknowledge or resend to it, and shallow, so that a
+#: starved bridge skips to the newest samples instead of working through a backlog.
+VIEWER_STREAM_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: The live view's subscription to a latched status (every publisher transient local):
+#: reliable and transient local, so that a viewer joining late gets the latest verdict.
+VIEWER_STATUS_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

@@ -1,0 +1,165 @@
+"""The Foxglove layout for watching a run: built here, installed as a JSON file.
+
+The layout is the Foxglove app's own import format (``configById``, ``layout`` as a
+mosaic tree of panel ids, ``globalVariables``, ``userNodes``, ``playbackConfig``), the
+one "Import from file..." in the app's layout menu reads. (The SDK's
+``foxglove.layouts`` classes serialize a different document, for the SDK's notebook
+viewer, which the app does not import.) The panels:
+
+- swing angle (and yaw, when the source measures it) with the monitor's envelope
+  (+/- amplitude) and the amplitude threshold;
+- the wall force (and each wall's share), and the wall stiffness;
+- the monitor's state (an indicator and its transitions), growth rate with its
+  thresholds, and time to threshold;
+- the annotated camera image, when vision runs;
+- the diagnostics (summary and detail) and the latest DivergenceStatus in full.
+
+Every plot uses the messages' header stamps, so a live run, its replay through the
+player and its bag opened in Foxglove look the same. Write the file with
+``python -m slung_sim.liveview.layout [path]`` (default: the package's config file);
+a test checks that the installed file is what this module builds.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING,
+                                          STATE_INSUFFICIENT_DATA, STATE_NAMES, STATE_STABLE)
+from slung_sim.ros_common import qos
+
+#: The layout file in the package's config directory (installed to share/slung_sim/config).
+LAYOUT_FILE_NAME: str = 'slung_live_view.json'
+SOURCE_LAYOUT_FILE: Path = Path(__file__).resolve().parents[2] / 'config' / LAYOUT_FILE_NAME
+
+#: Colours of the monitor's states (grey, green, amber, red).
+STATE_COLOURS: dict[int, str] = {STATE_INSUFFICIENT_DATA: '#9e9e9e', STATE_STABLE: '#43a047',
+                                 STATE_GROWING: '#fb8c00', STATE_DIVERGED: '#e53935'}
+
+Node = str | dict[str, Any]
+
+
+def series(path: str, label: str, colour: str | None = None) -> dict[str, Any]:
+    """One Plot series on ``path`` (a Foxglove message path), against its header stamp."""
+    entry: dict[str, Any] = {'value': path, 'enabled': True,
+                             'timestampMethod': 'headerStamp', 'label': label}
+    if colour is not None:
+        entry['color'] = colour
+    return entry
+
+
+def plot(title: str, paths: list[dict[str, Any]], y_label: str) -> dict[str, Any]:
+    """A Plot panel's configuration."""
+    return {'foxglovePanelTitle': title, 'paths': paths, 'xAxisVal': 'timestamp',
+            'showXAxisLabels': True, 'showYAxisLabels': True, 'showLegend': True,
+            'legendDisplay': 'floating', 'isSynced': True, 'followingViewWidth': 30,
+            'yAxisLabel': y_label}
+
+
+def split(direction: str, first: Node, second: Node, percentage: float) -> dict[str, Any]:
+    """A mosaic split: ``first`` takes ``percentage`` % of a row or column."""
+    return {'direction': direction, 'first': first, 'second': second,
+            'splitPercentage': percentage}
+
+
+def stack(direction: str, nodes: list[Node]) -> Node:
+    """``nodes`` in a row or column, in equal shares."""
+    if len(nodes) == 1:
+        return nodes[0]
+    return split(direction, nodes[0], stack(direction, nodes[1:]), 100.0 / len(nodes))
+
+
+def build_layout() -> dict[str, Any]:
+    """The live-view layout, as the JSON document the Foxglove app imports."""
+    state, force, divergence = (qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC,
+                                qos.DIVERGENCE_TOPIC)
+    panels: dict[str, dict[str, Any]] = {
+        'Plot!swing': plot('Swing angle and envelope [rad]', [
+            series(f'{state}.swing_angle_rad', 'swing (state)', '#1e88e5'),
+            series(f'{qos.TRACKED_ANGLE_TOPIC}.swing_angle_rad', 'swing (vision)', '#8e24aa'),
+            series(f'{state}.yaw_angle_rad', 'yaw', '#00897b'),
+            series(f'{divergence}.amplitude_rad', 'envelope +', '#fb8c00'),
+            series(f'{divergence}.amplitude_rad.@negative', 'envelope -', '#fb8c00'),
+            series(f'{divergence}.amplitude_threshold_rad', 'threshold', '#e53935'),
+        ], 'angle [rad]'),
+        'Plot!wall_force': plot('Wall force [N]', [
+            series(f'{force}.lateral_force_n', 'lateral force', '#1e88e5'),
+            series(f'{force}.positive_wall_force_n', 'port (+W/2) wall', '#43a047'),
+            series(f'{force}.negative_wall_force_n', 'starboard (-W/2) wall', '#e53935'),
+        ], 'force [N]'),
+        'Plot!stiffness': plot('Wall stiffness dF/dy [N/m]', [
+            series(f'{force}.stiffness_n_per_m', 'stiffness', '#6d4c41'),
+        ], 'stiffness [N/m]'),
+        'Plot!growth': plot('Envelope growth rate [1/s]', [
+            series(f'{divergence}.growth_rate_per_s', 'growth rate', '#1e88e5'),
+            series(f'{divergence}.growth_rate_threshold_per_s', 'GROWING above', '#fb8c00'),
+            series(f'{divergence}.growth_rate_clear_per_s', 'STABLE below', '#43a047'),
+        ], 'growth rate [1/s]'),
+        'Plot!time_to_threshold': plot('Time to the amplitude threshold [s]', [
+            series(f'{divergence}.time_to_threshold_s', 'time to threshold', '#e53935'),
+        ], 'time [s]'),
+        'Indicator!state': {
+            'foxglovePanelTitle': 'Monitor state', 'path': f'{divergence}.state',
+            'style': 'background', 'fallbackColor': '#616161', 'fallbackLabel': 'no verdict',
+            'rules': [{'operator': '=', 'rawValue': str(code), 'color': STATE_COLOURS[code],
+                       'label': STATE_NAMES[code]}
+                      for code in (STATE_DIVERGED, STATE_GROWING, STATE_STABLE,
+                                   STATE_INSUFFICIENT_DATA)]},
+        'StateTransitions!state': {
+            'foxglovePanelTitle': 'Monitor state over time', 'isSynced': True,
+            'paths': [{'value': f'{divergence}.state', 'timestampMethod': 'headerStamp',
+                       'label': 'state'}]},
+        'RawMessages!divergence': {
+            'foxglovePanelTitle': 'Latest verdict', 'topicPath': divergence,
+            'diffEnabled': False, 'diffMethod': 'custom', 'diffTopicPath': '',
+            'showFullMessageForDiff': False, 'expansion': 'all'},
+        'Image!camera': {
+            'foxglovePanelTitle': 'Camera (annotated)',
+            'imageMode': {'imageTopic': qos.IMAGE_TOPIC},
+            'cameraState': {}, 'followMode': 'follow-pose', 'scene': {}, 'transforms': {},
+            'topics': {}, 'layers': {}, 'publish': {'type': 'point'}},
+        'DiagnosticSummary!diagnostics': {
+            'foxglovePanelTitle': 'Diagnostics', 'topicToRender': qos.DIAGNOSTICS_TOPIC,
+            'minLevel': 0, 'pinnedIds': [], 'hardwareIdFilter': '', 'sortByLevel': True},
+        'DiagnosticStatusPanel!diagnostics': {
+            'foxglovePanelTitle': 'Diagnostic detail', 'topicToRender': qos.DIAGNOSTICS_TOPIC,
+            'collapsedSections': [], 'selectedHardwareId': ''},
+    }
+    left = split('column', split('column', 'Plot!swing', 'Plot!growth', 62.0),
+                 split('row', 'Plot!wall_force', 'Plot!stiffness', 60.0), 70.0)
+    monitor = split('column', split('row', 'Indicator!state', 'Plot!time_to_threshold', 35.0),
+                    'StateTransitions!state', 65.0)
+    right = split('column', monitor,
+                  split('column', 'Image!camera',
+                        split('row', 'DiagnosticSummary!diagnostics',
+                              stack('column', ['DiagnosticStatusPanel!diagnostics',
+                                               'RawMessages!divergence']), 50.0),
+                        45.0), 30.0)
+    return {'configById': panels, 'globalVariables': {}, 'userNodes': {},
+            'playbackConfig': {'speed': 1.0}, 'layout': split('row', left, right, 58.0)}
+
+
+def layout_leaves(node: Node) -> list[str]:
+    """The panel ids of a mosaic tree, left to right."""
+    if isinstance(node, str):
+        return [node]
+    return layout_leaves(node['first']) + layout_leaves(node['second'])
+
+
+def render(layout: dict[str, Any]) -> str:
+    """The file's text: indented JSON with a final newline."""
+    return json.dumps(layout, indent=2, allow_nan=False) + '\n'
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m slung_sim.liveview.layout [path]``: write the layout file."""
+    args = sys.argv[1:] if argv is None else argv
+    path = Path(args[0]) if args else SOURCE_LAYOUT_FILE
+    path.write_text(render(build_layout()), encoding='utf-8')
+    print(f'wrote {path}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,289 @@
+"""``live_view``: serve the graph's topics to Foxglove over its WebSocket protocol.
+
+    ros2 run slung_sim live_view [--ros-args -p port:=8765 -p topics:='/slung/*']
+
+then, in Foxglove, Open connection > Foxglove WebSocket > ``ws://127.0.0.1:8765`` and
+import the layout ``share/slung_sim/config/slung_live_view.json``.
+
+The server is the Foxglove SDK's (``foxglove.start_server``), in this process. Every
+selected topic that has a publisher in the graph (polled every ``discovery_period_s``,
+so the bridge and the graph may start in any order) is advertised as a channel with
+its type's ``ros2msg`` schema, read from the installed ``.msg`` files
+(``slung_sim.liveview.schemas``); Foxglove decodes LoadState, WallForce,
+DivergenceStatus, TrackedAngle, DragEstimate, /diagnostics and sensor_msgs/Image from it.
+
+It never slows the loop it watches:
+
+- a topic is subscribed only while some viewer subscribes to its channel, so with no
+  viewer (or one that left) the bridge is not a reader of anything;
+- a subscription is raw (the CDR bytes DDS delivers are forwarded, never decoded) and,
+  on a stream, best effort and shallow (``qos.VIEWER_STREAM_QOS``): the graph's writers
+  never wait for, or resend to, the bridge, and a starved bridge skips to the newest;
+- handing a message to the SDK never blocks: the SDK queues up to
+  ``message_backlog_size`` messages per viewer and drops the oldest for a viewer that
+  does not read;
+- every thread of the bridge runs at ``niceness``, so the loop gets the CPU first.
+
+A message's log time is its header stamp (the simulation time of a state, the frame
+time of an image), or the node's clock (the sim clock under ``use_sim_time``) for a
+type without one, so a run replayed through the player looks as it did live.
+SIGINT and SIGTERM stop it with exit status 0 (``slung_sim.ros_common.runner``).
+"""
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import foxglove
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+
+from slung_sim.errors import SlungSimError
+from slung_sim.liveview.layout import LAYOUT_FILE_NAME
+from slung_sim.liveview.schemas import MessageSchema, leading_stamp_ns, ros2msg_schema
+from slung_sim.liveview.selection import DEFAULT_TOPICS, TopicSelection
+from slung_sim.nodes.recorder_node import message_class
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters
+from slung_sim.ros_common.runner import node_main
+
+LIVE_VIEW_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('host', '127.0.0.1', read_only=True,
+                  description='Address the WebSocket server binds to: 127.0.0.1 serves '
+                              'this machine only; 0.0.0.0 opens it to the network.'),
+    ParameterSpec('port', 8765, read_only=True, minimum=0, maximum=65535,
+                  description='TCP port of the WebSocket server; 0 = any free port, '
+                              'printed at start [-].'),
+    ParameterSpec('topics', DEFAULT_TOPICS, read_only=True,
+                  description='Topics served: absolute names or shell-style patterns '
+                              '(* matches across /), separated by commas or spaces.'),
+    ParameterSpec('discovery_period_s', 0.5, read_only=True, minimum=0.01, maximum=60.0,
+                  description='How often the graph is polled for new topics, on the '
+                              'steady clock [s].'),
+    ParameterSpec('message_backlog_size', 1024, read_only=True, minimum=1,
+                  maximum=1_000_000,
+                  description='Messages queued per viewer; a viewer that does not read '
+                              'loses the oldest [-].'),
+    ParameterSpec('max_rate_hz', 0.0, read_only=True, minimum=0.0, maximum=1e6,
+                  description='Most messages forwarded per topic per second of message '
+                              'time (a 1 kHz state at 100 Hz keeps every 10th); 0 = every '
+                              'message [1/s].'),
+    ParameterSpec('niceness', 10, read_only=True, minimum=0, maximum=19,
+                  description='Scheduling niceness of every thread of the bridge, so a '
+                              'busy machine serves the loop first; 0 = normal priority, '
+                              '19 = idle CPU only [-].'),
+)
+
+
+def lower_priority(niceness: int) -> None:
+    """Give every thread of this process at least ``niceness`` (Linux: a nice value is
+    per thread, and threads started later inherit their creator's)."""
+    try:
+        thread_ids = [int(tid) for tid in os.listdir('/proc/self/task')]
+    except OSError:
+        thread_ids = [0]
+    for thread_id in thread_ids:
+        try:
+            if os.getpriority(os.PRIO_PROCESS, thread_id) < niceness:
+                os.setpriority(os.PRIO_PROCESS, thread_id, niceness)
+        except (OSError, ProcessLookupError):
+            pass  # a thread that ended meanwhile
+
+
+def viewer_qos(publishers: list[Any]) -> QoSProfile:
+    """The bridge's QoS for a topic, given its publishers' offered profiles.
+
+    A latched status (every publisher transient local) gets ``qos.VIEWER_STATUS_QOS``,
+    so a late viewer gets the latest verdict; anything else ``qos.VIEWER_STREAM_QOS``.
+    """
+    if publishers and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          and p.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                          for p in publishers):
+        return qos.VIEWER_STATUS_QOS
+    return qos.VIEWER_STREAM_QOS
+
+
+class _ViewerSubscriptions:
+    """Counts viewers' subscriptions per channel, as the SDK's server reports them (on
+    its own thread), and wakes the executor so the node follows them."""
+
+    def __init__(self, wake: Callable[[], None]) -> None:
+        self._wake = wake
+        self._lock = threading.Lock()
+        self._counts: dict[int, int] = {}
+        self._closed = False
+
+    # foxglove.websocket.ServerListener
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        self._change(channel.id, +1)
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        self._change(channel.id, -1)
+
+    def _change(self, channel_id: int, delta: int) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._counts[channel_id] = max(self._counts.get(channel_id, 0) + delta, 0)
+            self._wake()
+
+    def count(self, channel_id: int) -> int:
+        with self._lock:
+            return self._counts.get(channel_id, 0)
+
+    def close(self) -> None:
+        """No more wake-ups (before the node, and its guard condition, go)."""
+        with self._lock:
+            self._closed = True
+
+
+@dataclass
+class ForwardedTopic:
+    """One served topic: its channel, and its subscription while a viewer wants it."""
+
+    topic: str
+    msgtype: str
+    schema: MessageSchema
+    channel: foxglove.Channel
+    subscription: Optional[Subscription] = None
+    forwarded: int = 0
+    last_log_ns: int = field(default=-(2 ** 62))
+
+
+class LiveViewNode(Node):
+    """The Foxglove bridge; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__('live_view')
+        values = declare_parameters(self, LIVE_VIEW_SPECS)
+        self._selection = TopicSelection.parse(values['topics'])
+        self._min_interval_ns = (int(1e9 / values['max_rate_hz'])
+                                 if values['max_rate_hz'] > 0.0 else 0)
+        self._topics: dict[str, ForwardedTopic] = {}
+        self._refused: set[str] = set()
+        self._wake = self.create_guard_condition(self._follow_viewers)
+        self._viewers = _ViewerSubscriptions(self._wake.trigger)
+        self._context = foxglove.Context()
+        address = f'ws://{values["host"]}:{values["port"]}'
+        try:
+            self._server = foxglove.start_server(
+                name='slung-load tunnel lab', host=values['host'], port=values['port'],
+                server_listener=self._viewers, context=self._context,
+                message_backlog_size=values['message_backlog_size'])
+        except (RuntimeError, ValueError, OSError) as exc:
+            raise SlungSimError(f'live_view: cannot serve on {address}: {exc}') from exc
+        self._address = f'ws://{values["host"]}:{self._server.port}'
+        self._discovery_timer = self.create_timer(
+            values['discovery_period_s'], self._discover,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        lower_priority(values['niceness'])
+        self._discover()
+        self.get_logger().info(
+            f'serving {", ".join(self._selection.patterns)} on {self._address} '
+            f'(Foxglove: Open connection > Foxglove WebSocket); layout: '
+            f'{layout_path()}')
+
+    @property
+    def address(self) -> str:
+        """The WebSocket URL viewers connect to (with the port actually bound)."""
+        return self._address
+
+    # -- graph -----------------------------------------------------------------------
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self._topics or name in self._refused \
+                    or not self._selection.matches(name):
+                continue
+            if not self.get_publishers_info_by_topic(name):
+                continue  # only subscribers so far: the type may still change
+            if len(types) > 1:
+                self.get_logger().warning(f'{name} carries several types {types}; '
+                                          f'serving {types[0]}')
+            self._advertise(name, types[0])
+
+    def _advertise(self, topic: str, msgtype: str) -> None:
+        try:
+            message_class(msgtype)   # the raw subscription needs the Python type
+            schema = ros2msg_schema(msgtype)
+        except SlungSimError as exc:
+            self._refused.add(topic)
+            self.get_logger().error(f'not serving {topic}: {exc}')
+            return
+        channel = foxglove.Channel(
+            topic, message_encoding='cdr', context=self._context,
+            schema=foxglove.Schema(name=schema.name, encoding='ros2msg',
+                                   data=schema.text.encode('utf-8')))
+        self._topics[topic] = ForwardedTopic(topic, msgtype, schema, channel)
+        self.get_logger().info(f'advertised {topic} ({msgtype})')
+        self._follow_viewers()
+
+    # -- viewers ---------------------------------------------------------------------
+    def _follow_viewers(self) -> None:
+        """Subscribe to the topics some viewer wants, and leave the others."""
+        for forwarded in self._topics.values():
+            wanted = self._viewers.count(forwarded.channel.id()) > 0
+            if wanted and forwarded.subscription is None:
+                profile = viewer_qos(self.get_publishers_info_by_topic(forwarded.topic))
+                forwarded.subscription = self.create_subscription(
+                    message_class(forwarded.msgtype), forwarded.topic,
+                    self._forwarder(forwarded), profile, raw=True)
+                self.get_logger().info(f'a viewer subscribed to {forwarded.topic}')
+            elif not wanted and forwarded.subscription is not None:
+                self.destroy_subscription(forwarded.subscription)
+                forwarded.subscription = None
+                self.get_logger().info(f'no viewer on {forwarded.topic} any more '
+                                       f'({forwarded.forwarded} messages forwarded)')
+
+    def _forwarder(self, forwarded: ForwardedTopic) -> Callable[[bytes], None]:
+        channel = forwarded.channel
+        stamped = forwarded.schema.stamped
+        clock = self.get_clock()
+        min_interval_ns = self._min_interval_ns
+
+        def forward(data: bytes) -> None:
+            log_ns = leading_stamp_ns(data) if stamped else None
+            if log_ns is None:
+                log_ns = clock.now().nanoseconds
+            if min_interval_ns and 0 <= log_ns - forwarded.last_log_ns < min_interval_ns:
+                return
+            forwarded.last_log_ns = log_ns
+            forwarded.forwarded += 1
+            channel.log(data, log_time=log_ns)
+
+        return forward
+
+    def destroy_node(self) -> None:
+        """Stop the server first: ``runner.run_node`` calls this on every way out."""
+        self._viewers.close()
+        server = getattr(self, '_server', None)
+        if server is not None:
+            server.stop()
+            self._server = None
+            counts = {t.topic: t.forwarded for t in self._topics.values() if t.forwarded}
+            print(f'[live_view] stopped serving {self._address}; messages forwarded: '
+                  f'{counts}', flush=True)
+        super().destroy_node()
+
+
+def layout_path() -> Path:
+    """The installed layout file (the source tree's when the package is not installed)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('slung_sim')) / 'config' / LAYOUT_FILE_NAME
+    except (ImportError, LookupError, ValueError):
+        from slung_sim.liveview.layout import SOURCE_LAYOUT_FILE
+        return SOURCE_LAYOUT_FILE
+
+
+#: Console script ``live_view``: serve until SIGINT/SIGTERM (exit status 0); a rejected
+#: parameter or a port in use exits with status 2 and one line (see ``runner``).
+main = node_main(LiveViewNode)
+
+
+if __name__ == '__main__':
+    main()
