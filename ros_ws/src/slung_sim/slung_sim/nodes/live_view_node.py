@@ -22,7 +22,8 @@ It never slows the loop it watches:
 - handing a message to the SDK never blocks: the SDK queues up to
   ``message_backlog_size`` messages per viewer and drops the oldest for a viewer that
   does not read;
-- every thread of the bridge runs at ``niceness``, so the loop gets the CPU first.
+- every thread of the bridge runs ``nice_increment`` nicer than it was started (as the
+  loop was), so on a busy machine the loop gets the CPU first.
 
 A message's log time is its header stamp (the simulation time of a state, the frame
 time of an image), or the node's clock (the sim clock under ``use_sim_time``) for a
@@ -73,26 +74,29 @@ LIVE_VIEW_SPECS: tuple[ParameterSpec, ...] = (
                   description='Most messages forwarded per topic per second of message '
                               'time (a 1 kHz state at 100 Hz keeps every 10th); 0 = every '
                               'message [1/s].'),
-    ParameterSpec('niceness', 10, read_only=True, minimum=0, maximum=19,
-                  description='Scheduling niceness of every thread of the bridge, so a '
-                              'busy machine serves the loop first; 0 = normal priority, '
-                              '19 = idle CPU only [-].'),
-)
+    ParameterSpec('nice_increment', 10, read_only=True, minimum=0, maximum=19,
+                  description='Added to the niceness the bridge starts with (as the loop '
+                              'it watches does), for every thread of the bridge, so a busy '
+                              'machine serves the loop first; 0 = same priority; the sum is '
+                              'capped at 19 [-].'),)
 
 
-def lower_priority(niceness: int) -> None:
-    """Give every thread of this process at least ``niceness`` (Linux: a nice value is
-    per thread, and threads started later inherit their creator's)."""
+def lower_priority(increment: int) -> int:
+    """Add ``increment`` to the niceness of every thread of this process (Linux keeps a
+    nice value per thread, and a thread started later inherits its creator's); return
+    the main thread's niceness after it."""
+    target = min(os.getpriority(os.PRIO_PROCESS, 0) + increment, 19)
     try:
         thread_ids = [int(tid) for tid in os.listdir('/proc/self/task')]
     except OSError:
         thread_ids = [0]
     for thread_id in thread_ids:
         try:
-            if os.getpriority(os.PRIO_PROCESS, thread_id) < niceness:
-                os.setpriority(os.PRIO_PROCESS, thread_id, niceness)
-        except (OSError, ProcessLookupError):
+            if os.getpriority(os.PRIO_PROCESS, thread_id) < target:
+                os.setpriority(os.PRIO_PROCESS, thread_id, target)
+        except OSError:
             pass  # a thread that ended meanwhile
+    return os.getpriority(os.PRIO_PROCESS, 0)
 
 
 def viewer_qos(publishers: list[Any]) -> QoSProfile:
@@ -168,12 +172,12 @@ class LiveViewNode(Node):
         self._refused: set[str] = set()
         self._wake = self.create_guard_condition(self._follow_viewers)
         self._viewers = _ViewerSubscriptions(self._wake.trigger)
-        self._context = foxglove.Context()
+        self._foxglove_context = foxglove.Context()
         address = f'ws://{values["host"]}:{values["port"]}'
         try:
             self._server = foxglove.start_server(
                 name='slung-load tunnel lab', host=values['host'], port=values['port'],
-                server_listener=self._viewers, context=self._context,
+                server_listener=self._viewers, context=self._foxglove_context,
                 message_backlog_size=values['message_backlog_size'])
         except (RuntimeError, ValueError, OSError) as exc:
             raise SlungSimError(f'live_view: cannot serve on {address}: {exc}') from exc
@@ -181,12 +185,12 @@ class LiveViewNode(Node):
         self._discovery_timer = self.create_timer(
             values['discovery_period_s'], self._discover,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
-        lower_priority(values['niceness'])
+        niceness = lower_priority(values['nice_increment'])
         self._discover()
         self.get_logger().info(
             f'serving {", ".join(self._selection.patterns)} on {self._address} '
-            f'(Foxglove: Open connection > Foxglove WebSocket); layout: '
-            f'{layout_path()}')
+            f'(Foxglove: Open connection > Foxglove WebSocket; niceness {niceness}); '
+            f'layout: {layout_path()}')
 
     @property
     def address(self) -> str:
@@ -215,7 +219,7 @@ class LiveViewNode(Node):
             self.get_logger().error(f'not serving {topic}: {exc}')
             return
         channel = foxglove.Channel(
-            topic, message_encoding='cdr', context=self._context,
+            topic, message_encoding='cdr', context=self._foxglove_context,
             schema=foxglove.Schema(name=schema.name, encoding='ros2msg',
                                    data=schema.text.encode('utf-8')))
         self._topics[topic] = ForwardedTopic(topic, msgtype, schema, channel)
