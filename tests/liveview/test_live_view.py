@@ -332,3 +332,39 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
     forwarded = re.search(r"'/slung/load_state': (\d+)", live_view.output())
     assert forwarded and int(forwarded.group(1)) > 0, live_view.output()
     assert min(viewed_times) <= (1 + ALLOWED_SLOWDOWN) * min(baseline), report
+
+
+# -- the main job --------------------------------------------------------------------
+def test_main_job_with_live_serves_the_run_it_prints_the_address_of(ros_graph,
+                                                                     tmp_path: Path) -> None:
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--duration-s', '8', '--live', '0',
+                          '--no-record', '--out-dir', str(tmp_path))
+    match = job.wait_for_output(r'live view: connect Foxglove to ws://127\.0\.0\.1:(\d+) '
+                                r'.*import the layout (\S+)', timeout_s=120)
+    port, layout = int(match.group(1)), Path(match.group(2))
+    assert layout.is_file() and layout.name == 'slung_live_view.json'
+    store = project_typestore()
+
+    async def watch() -> list[int]:
+        ws = await open_client(port)
+        try:
+            channels = await wait_for_channels(ws, {qos.LOAD_STATE_TOPIC}, timeout_s=120)
+            await subscribe(ws, {7: channels[qos.LOAD_STATE_TOPIC]['id']})
+            steps: list[int] = []
+            while len(steps) < 100:
+                frame = await asyncio.wait_for(ws.recv(), 60)
+                if isinstance(frame, bytes):
+                    data = parse_message_data(frame)
+                    assert data.subscription_id == 7
+                    steps.append(store.deserialize_cdr(data.payload,
+                                                       LOAD_STATE_TYPE).step_index)
+            return steps
+        finally:
+            await ws.close()
+
+    steps = asyncio.run(watch())
+    assert steps == sorted(steps) and len(set(steps)) == len(steps)
+    assert job.wait_for_exit(240) == 0, job.output()
+    output = job.output()
+    assert 'started live_view' in output and 'did not exit cleanly' not in output, output
+    assert 'Traceback' not in output

@@ -12,7 +12,9 @@ and starts, each as a separate process found the way ``ros2 run`` finds it
 - ``wall_aero`` and ``simulator`` (lockstep, not started until everything listens),
   both with ``--params-file <the case file>``;
 - ``monitor`` on /slung/load_state;
-- ``recorder`` into ``<run>/bag`` (unless ``--no-record``).
+- ``recorder`` into ``<run>/bag`` (unless ``--no-record``);
+- ``live_view`` with ``--live [PORT]``: the Foxglove WebSocket bridge, whose address
+  (and layout file) it prints.
 
 It waits for each to be ready (with timeouts), starts the run through the simulator's
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
@@ -30,6 +32,7 @@ import argparse
 import fcntl
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -319,6 +322,14 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         if record:
             report.bag_path = run_dir / 'bag'
             graph.start('recorder', ['-p', f'output:={report.bag_path}'])
+        if args.live is not None:
+            live_view = graph.start('live_view', ['-p', f'port:={args.live}'])
+            graph.spin_until(lambda: ' layout: ' in live_view.tail(), args.ready_timeout_s,
+                             'the live view to serve')
+            address, layout = re.search(r' on (ws://\S+) .* layout: (\S+)',
+                                        live_view.tail()).groups()
+            say(f'live view: connect Foxglove to {address} (Open connection > Foxglove '
+                f'WebSocket), then import the layout {layout}')
         graph.start('simulator', [*common, '-p', 'mode:=lockstep', '-p', 'autostart:=false'])
 
         # Everything listens before the first state: the monitor and the bag see the
@@ -406,6 +417,10 @@ def main(argv: Optional[list[str]] = None) -> None:
                         help='where the run directory is made (default ./out)')
     parser.add_argument('--no-record', dest='record', action='store_false',
                         help='do not record a bag')
+    parser.add_argument('--live', nargs='?', type=int, const=8765, default=None,
+                        metavar='PORT',
+                        help='serve the run to Foxglove (live_view) on ws://127.0.0.1:PORT '
+                             '(default port 8765) and print the address')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
