@@ -20,16 +20,18 @@ import pytest
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
 sys.path.insert(0, str(HERE.parent / 'nodes'))
-from foxglove_client import (open_client, parse_message_data, subscribe,  # noqa: E402
-                             wait_for_channels)
+from foxglove_client import (  # noqa: E402
+    open_client,
+    parse_message_data,
+    subscribe,
+    wait_for_channels,
+)
 from message_samples import message_differences, sample_message  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
-
 from slung_interfaces.msg import DivergenceStatus, LoadState  # noqa: E402
 from slung_sim.bag.typestore import project_typestore  # noqa: E402
 from slung_sim.liveview.schemas import ros2msg_schema  # noqa: E402
@@ -38,6 +40,7 @@ from slung_sim.physics.integrate import simulate  # noqa: E402
 from slung_sim.physics.presets import format_parameter_file, load_preset  # noqa: E402
 from slung_sim.ros_common import qos  # noqa: E402
 from slung_sim.ros_common.conversions import diagnostic_values  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 LOAD_STATE_TYPE = 'slung_interfaces/msg/LoadState'
 DIVERGENCE_TYPE = 'slung_interfaces/msg/DivergenceStatus'
@@ -179,7 +182,7 @@ async def read_until_closed(ws) -> int:
 
 
 def test_a_port_in_use_is_one_line_and_exit_status_2(ros_graph) -> None:
-    first, port = start_live_view(ros_graph)
+    _, port = start_live_view(ros_graph)
     second = ros_graph.start('slung_sim', 'live_view', parameters={'port': port},
                              name='live_view_2')
     assert second.wait_for_exit(30) == 2
@@ -292,7 +295,7 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
                     run += 1
                     continue
                 ws = loop.run_until_complete(stalled_viewer())
-                probe.spin_until(lambda: live_view.output().count(subscribed) > pair, 20,
+                probe.spin_until(lambda pair=pair: live_view.output().count(subscribed) > pair, 20,
                                  'the bridge to subscribe for the viewer')
                 # Matched before the run (no discovery traffic during it).
                 probe.spin_until(lambda: state_readers() == listeners + 1, 30,
@@ -302,7 +305,7 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
                 run += 1
                 ws.transport.abort()   # the viewer goes away without a word
                 loop.run_until_complete(asyncio.sleep(0.1))   # (the loop closes the socket)
-                probe.spin_until(lambda: live_view.output().count(left) > pair, 20,
+                probe.spin_until(lambda pair=pair: live_view.output().count(left) > pair, 20,
                                  'the bridge to leave the topic')
                 probe.spin_until(lambda: state_readers() == listeners, 30,
                                  f'the simulator to see the bridge go ({listeners} '

@@ -5,15 +5,19 @@ from __future__ import annotations
 import json
 import re
 import struct
+from pathlib import Path
 
 import pytest
 from rosbags.typesys import get_types_from_msg
-
 from slung_sim.bag.typestore import PROJECT_MESSAGE_NAMES, project_typestore
 from slung_sim.errors import SlungSimError
 from slung_sim.liveview import layout as live_layout
-from slung_sim.liveview.schemas import (SEPARATOR, field_types, leading_stamp_ns,
-                                        ros2msg_schema)
+from slung_sim.liveview.schemas import (
+    SEPARATOR,
+    field_types,
+    leading_stamp_ns,
+    ros2msg_schema,
+)
 from slung_sim.liveview.selection import DEFAULT_TOPICS, TopicSelection
 from slung_sim.ros_common import qos
 
@@ -59,8 +63,8 @@ def test_schema_is_the_installed_text_then_each_dependency_once() -> None:
     from ament_index_python.packages import get_package_share_directory
     schema = ros2msg_schema('diagnostic_msgs/msg/DiagnosticArray')
     sections = schema.text.split(SEPARATOR + '\n')
-    own = (get_package_share_directory('diagnostic_msgs') + '/msg/DiagnosticArray.msg')
-    assert sections[0].rstrip('\n') == open(own, encoding='utf-8').read().rstrip('\n')
+    own = Path(get_package_share_directory('diagnostic_msgs')) / 'msg' / 'DiagnosticArray.msg'
+    assert sections[0].rstrip('\n') == own.read_text(encoding='utf-8').rstrip('\n')
     names = [section.splitlines()[0] for section in sections[1:]]
     assert sorted(names) == sorted({'MSG: std_msgs/Header', 'MSG: builtin_interfaces/Time',
                                     'MSG: diagnostic_msgs/DiagnosticStatus',
@@ -101,8 +105,8 @@ def test_stamped_follows_the_first_field_down_to_a_time() -> None:
 
 @needs_install
 def test_leading_stamp_is_the_header_stamp_of_the_cdr_bytes() -> None:
-    from slung_interfaces.msg import LoadState
     from rclpy.serialization import serialize_message
+    from slung_interfaces.msg import LoadState
     message = LoadState()
     message.header.stamp.sec, message.header.stamp.nanosec = 1234, 567_890_123
     message.header.frame_id = 'tunnel'
@@ -186,8 +190,7 @@ def test_every_topic_and_field_the_layout_names_exists() -> None:
         topics_used.add(topic)
         msgtype = TOPIC_TYPES[topic]
         for name in [f for f in fields.split('.') if f and not f.startswith('@')]:
-            fields_of = dict((field_name, kind) for field_name, kind in
-                             store.fielddefs[msgtype][1])
+            fields_of = dict(store.fielddefs[msgtype][1])
             assert name in fields_of, f'{path}: {msgtype} has no field {name!r}'
             kind = fields_of[name]
             if kind[0].name == 'NAME':   # a nested message: descend
@@ -213,6 +216,6 @@ def test_state_indicator_rules_are_the_message_constants() -> None:
 @needs_install
 def test_installed_layout_is_the_committed_one() -> None:
     from ament_index_python.packages import get_package_share_directory
-    installed = (f'{get_package_share_directory("slung_sim")}/config/'
-                 f'{live_layout.LAYOUT_FILE_NAME}')
-    assert json.loads(open(installed, encoding='utf-8').read()) == committed_layout()
+    installed = (Path(get_package_share_directory('slung_sim')) / 'config'
+                 / live_layout.LAYOUT_FILE_NAME)
+    assert json.loads(installed.read_text(encoding='utf-8')) == committed_layout()

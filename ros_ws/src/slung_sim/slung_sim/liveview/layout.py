@@ -26,8 +26,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING,
-                                          STATE_INSUFFICIENT_DATA, STATE_NAMES, STATE_STABLE)
+from slung_sim.monitor.divergence import (
+    STATE_DIVERGED,
+    STATE_GROWING,
+    STATE_INSUFFICIENT_DATA,
+    STATE_NAMES,
+    STATE_STABLE,
+)
 from slung_sim.ros_common import qos
 
 #: The layout file in the package's config directory (installed to share/slung_sim/config).

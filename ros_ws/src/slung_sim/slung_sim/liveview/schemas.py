@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import re
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Optional
 
 from slung_sim.errors import SlungSimError
 
@@ -61,8 +61,10 @@ def installed_msg_file(msgtype: str) -> Path:
     SlungSimError
         If the package is not in the ament index or installs no such file.
     """
-    from ament_index_python.packages import (PackageNotFoundError,
-                                             get_package_share_directory)
+    from ament_index_python.packages import (
+        PackageNotFoundError,
+        get_package_share_directory,
+    )
     package, name = short_type_name(msgtype).split('/')
     try:
         share = Path(get_package_share_directory(package))
@@ -97,7 +99,7 @@ def field_types(definition: str, package: str) -> list[str]:
     return types
 
 
-def first_field_type(definition: str) -> Optional[str]:
+def first_field_type(definition: str) -> str | None:
     """The type token of the first field of a ``.msg`` text (None for no field)."""
     for line in definition.splitlines():
         text = line.split('#', 1)[0].strip()
@@ -185,7 +187,7 @@ _CDR_LITTLE_ENDIAN: tuple[bytes, ...] = (b'\x00\x01', b'\x00\x03')
 _CDR_BIG_ENDIAN: tuple[bytes, ...] = (b'\x00\x00', b'\x00\x02')
 
 
-def leading_stamp_ns(data: bytes | memoryview) -> Optional[int]:
+def leading_stamp_ns(data: bytes | memoryview) -> int | None:
     """The time [ns] in the first 8 bytes of a CDR payload that starts with a
     ``builtin_interfaces/Time`` (``int32 sec, uint32 nanosec``), or None when the
     payload is too short, of an unknown encapsulation, or the time is zero or negative.

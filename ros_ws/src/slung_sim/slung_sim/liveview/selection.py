@@ -26,7 +26,7 @@ class TopicSelection:
     patterns: tuple[str, ...]
 
     @classmethod
-    def parse(cls, text: str) -> 'TopicSelection':
+    def parse(cls, text: str) -> TopicSelection:
         """Patterns separated by commas or white space.
 
         Raises

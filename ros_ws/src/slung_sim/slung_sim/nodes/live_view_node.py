@@ -34,11 +34,13 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any
 
 import foxglove
+from foxglove.websocket import ServerListener, WebSocketServer
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -112,7 +114,7 @@ def viewer_qos(publishers: list[Any]) -> QoSProfile:
     return qos.VIEWER_STREAM_QOS
 
 
-class _ViewerSubscriptions:
+class _ViewerSubscriptions(ServerListener):
     """Counts viewers' subscriptions per channel, as the SDK's server reports them (on
     its own thread), and wakes the executor so the node follows them."""
 
@@ -154,7 +156,7 @@ class ForwardedTopic:
     msgtype: str
     schema: MessageSchema
     channel: foxglove.Channel
-    subscription: Optional[Subscription] = None
+    subscription: Subscription | None = None
     forwarded: int = 0
     last_log_ns: int = field(default=-(2 ** 62))
 
@@ -174,6 +176,7 @@ class LiveViewNode(Node):
         self._viewers = _ViewerSubscriptions(self._wake.trigger)
         self._foxglove_context = foxglove.Context()
         address = f'ws://{values["host"]}:{values["port"]}'
+        self._server: WebSocketServer | None = None
         try:
             self._server = foxglove.start_server(
                 name='slung-load tunnel lab', host=values['host'], port=values['port'],
@@ -264,7 +267,7 @@ class LiveViewNode(Node):
     def destroy_node(self) -> None:
         """Stop the server first: ``runner.run_node`` calls this on every way out."""
         self._viewers.close()
-        server = getattr(self, '_server', None)
+        server = self._server
         if server is not None:
             server.stop()
             self._server = None

@@ -2,6 +2,7 @@
 
     ros2 run slung_sim slung-closed-loop [--case 4] [--preset conex_42in]
                                          [--duration-s 50] [--no-record]
+                                         [--live [PORT]]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
