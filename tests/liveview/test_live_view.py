@@ -198,7 +198,7 @@ def test_a_port_in_use_is_one_line_and_exit_status_2(ros_graph) -> None:
 # -- the loop it watches -------------------------------------------------------------
 #: Runs with a stalled viewer, and as many without, at least and at most; in the order
 #: without, with, with, without, ... so that a drift in the machine's load cancels.
-MIN_VIEWED_RUNS, MAX_VIEWED_RUNS = 3, 8
+MIN_VIEWED_RUNS, MAX_VIEWED_RUNS = 4, 8
 #: Allowed slowdown of the lockstep run by a stalled viewer.
 ALLOWED_SLOWDOWN = 0.05
 
@@ -221,9 +221,10 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
         ros_graph, tmp_path: Path) -> None:
     """Runs of the same lockstep case, alternately with a viewer that subscribed to the
     state and the verdict and then never reads, and with none (the viewer having gone
-    without a word): every run equals the offline computation, and the fastest run with
-    the viewer is within 5 % of the fastest without (the fastest run is the one least
-    disturbed by the rest of a busy machine; each side gets the same number of runs)."""
+    without a word): every run equals the offline computation, and the median run with
+    the viewer is within 5 % of the median without (each side gets the same number of
+    runs, after a first run that warms the graph up and is not counted; the median
+    stands up to the odd run that the rest of a busy machine slowed down)."""
     base = load_preset('conex_42in').replace(duration_s=3.0)
     config = case_config(4, base, gain_s=base.forcing_gain_s)
     params = tmp_path / 'case4.yaml'
@@ -283,15 +284,20 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
 
     def split_times() -> tuple[list[float], list[float]]:
         times = run_wall_times(simulator.output())
-        return ([t for k, t in enumerate(times) if k not in viewed_runs],
+        return ([t for k, t in enumerate(times) if k not in viewed_runs and k > 0],
                 [times[k] for k in viewed_runs])
 
+    def within_allowance(baseline: list[float], viewed: list[float]) -> bool:
+        return statistics.median(viewed) <= (1 + ALLOWED_SLOWDOWN) * statistics.median(
+            baseline)
+
     try:
-        run = 0
+        one_run(first=True)   # the warm-up run
+        run = 1
         for pair in range(MAX_VIEWED_RUNS):
             for viewed in ((False, True) if pair % 2 == 0 else (True, False)):
                 if not viewed:
-                    one_run(first=run == 0)
+                    one_run(first=False)
                     run += 1
                     continue
                 ws = loop.run_until_complete(stalled_viewer())
@@ -300,7 +306,7 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
                 # Matched before the run (no discovery traffic during it).
                 probe.spin_until(lambda: state_readers() == listeners + 1, 30,
                                  'the simulator to match the bridge')
-                one_run(first=run == 0)
+                one_run(first=False)
                 viewed_runs.append(run)
                 run += 1
                 ws.transport.abort()   # the viewer goes away without a word
@@ -311,8 +317,7 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
                                  f'the simulator to see the bridge go ({listeners} '
                                  f'readers before, {state_readers()} at the start of the wait)')
             baseline, viewed_times = split_times()
-            if pair + 1 >= MIN_VIEWED_RUNS and \
-                    min(viewed_times) <= (1 + ALLOWED_SLOWDOWN) * min(baseline):
+            if pair + 1 >= MIN_VIEWED_RUNS and within_allowance(baseline, viewed_times):
                 break
     finally:
         loop.close()
@@ -334,7 +339,7 @@ def test_a_stalled_or_disconnected_viewer_costs_the_lockstep_loop_nothing(
     assert live_view.stop() == 0
     forwarded = re.search(r"'/slung/load_state': (\d+)", live_view.output())
     assert forwarded and int(forwarded.group(1)) > 0, live_view.output()
-    assert min(viewed_times) <= (1 + ALLOWED_SLOWDOWN) * min(baseline), report
+    assert within_allowance(baseline, viewed_times), report
 
 
 # -- the main job --------------------------------------------------------------------

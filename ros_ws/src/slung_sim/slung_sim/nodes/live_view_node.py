@@ -19,6 +19,10 @@ It never slows the loop it watches:
 - a subscription is raw (the CDR bytes DDS delivers are forwarded, never decoded) and,
   on a stream, best effort and shallow (``qos.VIEWER_STREAM_QOS``): the graph's writers
   never wait for, or resend to, the bridge, and a starved bridge skips to the newest;
+- the subscriptions belong to a second node that no executor spins: every
+  ``poll_period_s`` a steady timer takes what has arrived and forwards it, so the bridge
+  wakes 50 times a second however fast the loop runs (a callback per message cost
+  ~0.45 ms of CPU each on the test machine, as much as a step of the loop);
 - handing a message to the SDK never blocks: the SDK queues up to
   ``message_backlog_size`` messages per viewer and drops the oldest for a viewer that
   does not read;
@@ -45,6 +49,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 
 from slung_sim.errors import SlungSimError
 from slung_sim.liveview.layout import LAYOUT_FILE_NAME
@@ -68,6 +73,10 @@ LIVE_VIEW_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('discovery_period_s', 0.5, read_only=True, minimum=0.01, maximum=60.0,
                   description='How often the graph is polled for new topics, on the '
                               'steady clock [s].'),
+    ParameterSpec('poll_period_s', 0.02, read_only=True, minimum=0.001, maximum=1.0,
+                  description='How often what arrived for the viewers is taken and '
+                              'forwarded, on the steady clock; a stream queues 100 '
+                              'messages, so at 1 kHz up to 0.1 s loses none [s].'),
     ParameterSpec('message_backlog_size', 1024, read_only=True, minimum=1,
                   maximum=1_000_000,
                   description='Messages queued per viewer; a viewer that does not read '
@@ -114,6 +123,14 @@ def viewer_qos(publishers: list[Any]) -> QoSProfile:
     return qos.VIEWER_STREAM_QOS
 
 
+#: Most messages taken from one subscription per poll (its queue holds 100).
+MAX_BATCH: int = 1000
+
+
+def _never_called(data: bytes) -> None:
+    """The readers' callback: the readers' node is never spun, so no executor calls it."""
+
+
 class _ViewerSubscriptions(ServerListener):
     """Counts viewers' subscriptions per channel, as the SDK's server reports them (on
     its own thread), and wakes the executor so the node follows them."""
@@ -157,6 +174,8 @@ class ForwardedTopic:
     schema: MessageSchema
     channel: foxglove.Channel
     subscription: Subscription | None = None
+    #: Hands one message to the channel (set when the subscription is made).
+    forward: Callable[[bytes], None] = _never_called
     forwarded: int = 0
     last_log_ns: int = field(default=-(2 ** 62))
 
@@ -172,6 +191,11 @@ class LiveViewNode(Node):
                                  if values['max_rate_hz'] > 0.0 else 0)
         self._topics: dict[str, ForwardedTopic] = {}
         self._refused: set[str] = set()
+        self._poll_period_s: float = values['poll_period_s']
+        self._poll_timer: Timer | None = None
+        # Holds the subscriptions; never spun (see the module docstring).
+        self._readers = Node(f'{self.get_name()}_readers', namespace=self.get_namespace(),
+                             context=self.context, start_parameter_services=False)
         self._wake = self.create_guard_condition(self._follow_viewers)
         self._viewers = _ViewerSubscriptions(self._wake.trigger)
         self._foxglove_context = foxglove.Context()
@@ -236,15 +260,37 @@ class LiveViewNode(Node):
             wanted = self._viewers.count(forwarded.channel.id()) > 0
             if wanted and forwarded.subscription is None:
                 profile = viewer_qos(self.get_publishers_info_by_topic(forwarded.topic))
-                forwarded.subscription = self.create_subscription(
-                    message_class(forwarded.msgtype), forwarded.topic,
-                    self._forwarder(forwarded), profile, raw=True)
+                forwarded.subscription = self._readers.create_subscription(
+                    message_class(forwarded.msgtype), forwarded.topic, _never_called,
+                    profile, raw=True)
+                forwarded.forward = self._forwarder(forwarded)
                 self.get_logger().info(f'a viewer subscribed to {forwarded.topic}')
             elif not wanted and forwarded.subscription is not None:
-                self.destroy_subscription(forwarded.subscription)
+                self._readers.destroy_subscription(forwarded.subscription)
                 forwarded.subscription = None
                 self.get_logger().info(f'no viewer on {forwarded.topic} any more '
                                        f'({forwarded.forwarded} messages forwarded)')
+        polling = any(f.subscription is not None for f in self._topics.values())
+        if polling and self._poll_timer is None:
+            self._poll_timer = self.create_timer(
+                self._poll_period_s, self._poll,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+        elif not polling and self._poll_timer is not None:
+            self.destroy_timer(self._poll_timer)
+            self._poll_timer = None
+
+    def _poll(self) -> None:
+        """Forward what has arrived on every subscription (a bounded batch each)."""
+        for forwarded in self._topics.values():
+            subscription = forwarded.subscription
+            if subscription is None:
+                continue
+            with subscription.handle:
+                for _ in range(MAX_BATCH):
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                    if taken is None:
+                        break
+                    forwarded.forward(taken[0])
 
     def _forwarder(self, forwarded: ForwardedTopic) -> Callable[[bytes], None]:
         channel = forwarded.channel
@@ -274,6 +320,7 @@ class LiveViewNode(Node):
             counts = {t.topic: t.forwarded for t in self._topics.values() if t.forwarded}
             print(f'[live_view] stopped serving {self._address}; messages forwarded: '
                   f'{counts}', flush=True)
+        self._readers.destroy_node()
         super().destroy_node()
 
 
