@@ -181,6 +181,41 @@ async def read_until_closed(ws) -> int:
         return count
 
 
+def test_playback_through_the_player_looks_as_live_under_sim_time(ros_graph,
+                                                                  tmp_path: Path) -> None:
+    """A bag played back (looping) reaches the viewer as the recorded bytes, with the
+    recorded stamps as log times, while the bridge runs on the player's /clock."""
+    sys.path.insert(0, str(HERE.parent / 'bag'))
+    from bag_samples import write_stream
+    recorded = write_stream(tmp_path / 'bag', 200, step_ns=10_000_000)
+    stamps = {data: project_typestore().deserialize_cdr(data, LOAD_STATE_TYPE).header.stamp
+              for data in recorded}
+    live_view, port = start_live_view(ros_graph, use_sim_time=True)
+    ros_graph.start('slung_sim', 'player', parameters={'bag': str(tmp_path / 'bag'),
+                                                        'loop': True})
+
+    async def watch() -> list:
+        ws = await open_client(port)
+        try:
+            channels = await wait_for_channels(ws, {qos.LOAD_STATE_TOPIC}, timeout_s=60)
+            await subscribe(ws, {3: channels[qos.LOAD_STATE_TOPIC]['id']})
+            frames = []
+            while len(frames) < 100:
+                frame = await asyncio.wait_for(ws.recv(), 60)
+                if isinstance(frame, bytes):
+                    frames.append(parse_message_data(frame))
+            return frames
+        finally:
+            await ws.close()
+
+    frames = asyncio.run(watch())
+    for frame in frames:
+        assert frame.payload in stamps, 'forwarded bytes differ from the recorded ones'
+        stamp = stamps[frame.payload]
+        assert frame.log_time_ns == stamp.sec * 10**9 + stamp.nanosec
+    assert 'Traceback' not in live_view.output()
+
+
 def test_a_port_in_use_is_one_line_and_exit_status_2(ros_graph) -> None:
     _, port = start_live_view(ros_graph)
     second = ros_graph.start('slung_sim', 'live_view', parameters={'port': port},
