@@ -26,8 +26,10 @@ It never slows the loop it watches:
 - handing a message to the SDK never blocks: the SDK queues up to
   ``message_backlog_size`` messages per viewer and drops the oldest for a viewer that
   does not read;
-- every thread of the bridge runs ``nice_increment`` nicer than it was started (as the
-  loop was), so on a busy machine the loop gets the CPU first.
+- every thread of the bridge runs under SCHED_IDLE (``idle_priority``) and
+  ``nice_increment`` nicer than it was started: it runs on CPU nothing else wants, and a
+  waking loop process preempts it at once (the lockstep loop is bound by the latency of
+  its wake-ups, which a normal-priority bridge, however nice, delayed).
 
 A message's log time is its header stamp (the simulation time of a state, the frame
 time of an image), or the node's clock (the sim clock under ``use_sim_time``) for a
@@ -85,6 +87,10 @@ LIVE_VIEW_SPECS: tuple[ParameterSpec, ...] = (
                   description='Most messages forwarded per topic per second of message '
                               'time (a 1 kHz state at 100 Hz keeps every 10th); 0 = every '
                               'message [1/s].'),
+    ParameterSpec('idle_priority', True, read_only=True,
+                  description='Run every thread of the bridge under SCHED_IDLE: only on CPU '
+                              'no other process wants, and never delaying a waking loop '
+                              'process (the lockstep loop is bound by its wake-up latency).'),
     ParameterSpec('nice_increment', 10, read_only=True, minimum=0, maximum=19,
                   description='Added to the niceness the bridge starts with (as the loop '
                               'it watches does), for every thread of the bridge, so a busy '
@@ -92,11 +98,12 @@ LIVE_VIEW_SPECS: tuple[ParameterSpec, ...] = (
                               'capped at 19 [-].'),)
 
 
-def lower_priority(increment: int) -> int:
-    """Add ``increment`` to the niceness of every thread of this process (Linux keeps a
-    nice value per thread, and a thread started later inherits its creator's); return
-    the main thread's niceness after it."""
+def lower_priority(increment: int, idle: bool) -> str:
+    """Add ``increment`` to the niceness of every thread of this process and, if
+    ``idle``, put each under SCHED_IDLE (Linux keeps both per thread, and a thread
+    started later inherits its creator's); return what the main thread runs at."""
     target = min(os.getpriority(os.PRIO_PROCESS, 0) + increment, 19)
+    idle = idle and hasattr(os, 'SCHED_IDLE')
     try:
         thread_ids = [int(tid) for tid in os.listdir('/proc/self/task')]
     except OSError:
@@ -105,9 +112,14 @@ def lower_priority(increment: int) -> int:
         try:
             if os.getpriority(os.PRIO_PROCESS, thread_id) < target:
                 os.setpriority(os.PRIO_PROCESS, thread_id, target)
+            if idle:
+                os.sched_setscheduler(thread_id, os.SCHED_IDLE, os.sched_param(0))
         except OSError:
             pass  # a thread that ended meanwhile
-    return os.getpriority(os.PRIO_PROCESS, 0)
+    policy = ('SCHED_IDLE' if idle and os.sched_getscheduler(0) == os.SCHED_IDLE
+              else 'SCHED_OTHER')
+    return f'{policy}, niceness {os.getpriority(os.PRIO_PROCESS, 0)}'
+
 
 
 def viewer_qos(publishers: list[Any]) -> QoSProfile:
@@ -212,11 +224,11 @@ class LiveViewNode(Node):
         self._discovery_timer = self.create_timer(
             values['discovery_period_s'], self._discover,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
-        niceness = lower_priority(values['nice_increment'])
+        priority = lower_priority(values['nice_increment'], values['idle_priority'])
         self._discover()
         self.get_logger().info(
             f'serving {", ".join(self._selection.patterns)} on {self._address} '
-            f'(Foxglove: Open connection > Foxglove WebSocket; niceness {niceness}); '
+            f'(Foxglove: Open connection > Foxglove WebSocket; {priority}); '
             f'layout: {layout_path()}')
 
     @property
