@@ -19,7 +19,6 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
-sys.path.insert(0, str(HERE.parent / 'nodes'))
 from foxglove_client import (  # noqa: E402
     open_client,
     parse_message_data,
@@ -27,10 +26,20 @@ from foxglove_client import (  # noqa: E402
     wait_for_channels,
 )
 from message_samples import message_differences, sample_message  # noqa: E402
+from ros2_run import ExecutableNotFound, find_executable  # noqa: E402
 
+
+def _workspace_sourced() -> bool:
+    try:
+        find_executable('slung_sim', 'live_view')
+    except (ExecutableNotFound, OSError, LookupError):  # not sourced, or not built
+        return False
+    return True
+
+
+if not _workspace_sourced():
+    pytest.skip('needs the built workspace: source env.sh', allow_module_level=True)
 pytestmark = pytest.mark.ros
-
-rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from slung_interfaces.msg import DivergenceStatus, LoadState  # noqa: E402
 from slung_sim.bag.typestore import project_typestore  # noqa: E402

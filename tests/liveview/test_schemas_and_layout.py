@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 from rosbags.typesys import get_types_from_msg
+
+# qos.py (the graph's topic names) imports rclpy's QoS types: skip in a pure run.
+pytest.importorskip('rclpy', reason='needs the ROS wheels: source env.sh')
 from slung_sim.bag.typestore import PROJECT_MESSAGE_NAMES, project_typestore
 from slung_sim.errors import SlungSimError
 from slung_sim.liveview import layout as live_layout

@@ -68,7 +68,8 @@ def installed_msg_file(msgtype: str) -> Path:
     package, name = short_type_name(msgtype).split('/')
     try:
         share = Path(get_package_share_directory(package))
-    except (PackageNotFoundError, ValueError) as exc:
+    except (PackageNotFoundError, ValueError, OSError) as exc:
+        # OSError: no AMENT_PREFIX_PATH (the workspace is not sourced).
         raise SlungSimError(f'message type {msgtype!r}: package {package!r} is not in '
                             f'the ament index ({exc})') from exc
     path = share / 'msg' / f'{name}.msg'
