@@ -41,6 +41,8 @@ if not _workspace_sourced():
     pytest.skip('needs the built workspace: source env.sh', allow_module_level=True)
 pytestmark = pytest.mark.ros
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
 from slung_interfaces.msg import DivergenceStatus, LoadState  # noqa: E402
 from slung_sim.bag.typestore import project_typestore  # noqa: E402
 from slung_sim.liveview.schemas import ros2msg_schema  # noqa: E402
@@ -49,7 +51,6 @@ from slung_sim.physics.integrate import simulate  # noqa: E402
 from slung_sim.physics.presets import format_parameter_file, load_preset  # noqa: E402
 from slung_sim.ros_common import qos  # noqa: E402
 from slung_sim.ros_common.conversions import diagnostic_values  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 LOAD_STATE_TYPE = 'slung_interfaces/msg/LoadState'
 DIVERGENCE_TYPE = 'slung_interfaces/msg/DivergenceStatus'

@@ -109,6 +109,7 @@ def test_stamped_follows_the_first_field_down_to_a_time() -> None:
 @needs_install
 def test_leading_stamp_is_the_header_stamp_of_the_cdr_bytes() -> None:
     from rclpy.serialization import serialize_message
+
     from slung_interfaces.msg import LoadState
     message = LoadState()
     message.header.stamp.sec, message.header.stamp.nanosec = 1234, 567_890_123
