@@ -2,6 +2,7 @@
 
     ros2 run slung_sim slung-closed-loop [--case 4] [--preset conex_42in]
                                          [--duration-s 50] [--no-record]
+                                         [--live [PORT]]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
@@ -12,7 +13,9 @@ and starts, each as a separate process found the way ``ros2 run`` finds it
 - ``wall_aero`` and ``simulator`` (lockstep, not started until everything listens),
   both with ``--params-file <the case file>``;
 - ``monitor`` on /slung/load_state;
-- ``recorder`` into ``<run>/bag`` (unless ``--no-record``).
+- ``recorder`` into ``<run>/bag`` (unless ``--no-record``);
+- ``live_view`` with ``--live [PORT]``: the Foxglove WebSocket bridge, whose address
+  (and layout file) it prints.
 
 It waits for each to be ready (with timeouts), starts the run through the simulator's
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
@@ -32,6 +35,7 @@ import argparse
 import fcntl
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -308,6 +312,14 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         if record:
             report.bag_path = run_dir / 'bag'
             graph.start('recorder', ['-p', f'output:={report.bag_path}'])
+        if args.live is not None:
+            live_view = graph.start('live_view', ['-p', f'port:={args.live}'])
+            graph.spin_until(lambda: ' layout: ' in live_view.tail(), args.ready_timeout_s,
+                             'the live view to serve')
+            address, layout = re.search(r' on (ws://\S+) .* layout: (\S+)',
+                                        live_view.tail()).groups()
+            say(f'live view: connect Foxglove to {address} (Open connection > Foxglove '
+                f'WebSocket), then import the layout {layout}')
         graph.start('simulator', [*common, '-p', 'mode:=lockstep', '-p', 'autostart:=false'])
 
         # Everything listens before the first state: the monitor and the bag see the
@@ -398,6 +410,10 @@ def build_parser() -> OneLineParser:
                         help='do not record a bag (and so draw no plot)')
     parser.add_argument('--no-plot', dest='plot', action='store_false',
                         help='do not draw <run>/run.png from the bag')
+    parser.add_argument('--live', nargs='?', type=int, const=8765, default=None,
+                        metavar='PORT',
+                        help='serve the run to Foxglove (live_view) on ws://127.0.0.1:PORT '
+                             '(default port 8765) and print the address')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
