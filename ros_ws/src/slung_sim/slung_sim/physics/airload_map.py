@@ -49,6 +49,16 @@ class _PeriodicSpline:
         self._coefficients = spline.c
         self._start = float(x[0])
 
+    @property
+    def breaks(self) -> np.ndarray:
+        """The break points [rad], the first one the start of the period."""
+        return self._breaks
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """Cubic coefficients per piece, shape (4, pieces), highest power first."""
+        return self._coefficients
+
     def __call__(self, angle_rad: complex) -> complex:
         real = float(np.real(angle_rad))
         turns = math.floor((real - self._start) / _FULL_TURN)
@@ -135,6 +145,13 @@ class AirloadMap:
                         f"{name}({angle:g} deg) = {value:.6g}: a box looks the same turned "
                         f"by 180 deg, so {name} must repeat every 180 deg "
                         f"(tolerance {SYMMETRY_TOLERANCE:g} of its range)")
+
+    def spline_table(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(breaks [rad], shape (k + 1,); cubic coefficients, shape (4, k)) of column
+        ``name`` (C_Y, C_N or C_D), highest power first, the first break the table's start:
+        what a compiled loop needs to evaluate the spline exactly as :meth:`coefficients`."""
+        spline = self._splines[name]
+        return spline.breaks, spline.coefficients
 
     def coefficients(self, sideslip_rad: complex) -> AirloadCoefficients:
         """C_Y, C_N, C_D at the effective sideslip (periodic; complex allowed)."""

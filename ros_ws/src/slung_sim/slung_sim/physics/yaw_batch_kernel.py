@@ -1,0 +1,289 @@
+"""The compiled inner loop of :func:`slung_sim.physics.yaw_batch.simulate_yaw_batch`.
+
+It integrates the free roll-yaw equations of :class:`~slung_sim.physics.yaw_dynamics.CoupledModel`
+(potential flow of :mod:`~slung_sim.physics.potential_yaw` between the walls or in free air,
+the optional airload map, the linear or four-leg sling, both dampers) with the classical
+RK4 of :func:`~slung_sim.physics.yaw_dynamics.simulate_coupled`, in either of its
+schemes (loads at every stage, or held over the step), for many configurations at once.
+
+Every expression is written in the arithmetic order of the scalar model, and the
+constants that the scalar model computes in Python (``alpha^2``, ``4 pi rho alpha^3``,
+...) are computed in Python by the caller and passed in, so that the only possible
+difference from the scalar run is the last bit of the transcendental functions (numba's
+libm against numpy's): see docs/benchmarks.md, "Yaw batch", for the measured agreement.
+
+Configurations are independent: each is integrated over all its steps in turn
+(its four state variables stay in registers), chunks of configurations in parallel
+threads (the loop releases the GIL). Nothing here imports rclpy.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import math
+
+import numba
+import numpy as np
+
+#: Status codes, as StepStatus (integrate.py) numbers them.
+STATUS_OK: int = 0
+STATUS_WALL_CONTACT: int = 1
+STATUS_BLEW_UP: int = 2
+
+# Columns of the per-configuration parameter table (see pack_parameters in yaw_batch.py).
+P_LENGTH = 0            # l [m]
+P_GRAVITY = 1           # m g l [N m]
+P_ROLL_DAMPING = 2      # c [N m s/rad]
+P_ROLL_INERTIA = 3      # I_P [kg m^2]
+P_INERTIA_GAIN = 4      # m (L^2 - w^2)/12 [kg m^2]
+P_YAW_INERTIA = 5       # I_z [kg m^2]
+P_YAW_DAMPING = 6       # c_psi [N m s/rad]
+P_SLING_STIFFNESS = 7   # k [N m/rad] (linear sling)
+P_LEGS = 8              # 1.0: four-leg sling, 0.0: linear
+P_LEG_MOMENT = 9        # ((-m g) r1) r2 [N m^2], as the scalar model groups it
+P_LEG_HEIGHT_SQ = 10    # h0^2 [m^2]
+P_LEG_TWIST = 11        # 2 r1 r2 [m^2]
+P_WIDTH = 12            # tunnel width of the flow [m] (inf: free air)
+P_ALPHA_SQ = 13         # (pi / 2h)^2 [1/m^2] (0 in free air)
+P_FORCE_CONSTANT = 14   # 4 pi rho alpha^3 [kg/m^6]
+P_SCALE = 15            # 1 / (2 pi)
+P_ALONG = 16            # m_11 / rho [m^2]
+P_ACROSS = 17           # m_22 / rho [m^2]
+P_AREA = 18             # S [m^2]
+P_CROSS = 19            # (m_11 - m_22) / (2 pi rho) [m^2]
+P_STREAM = 20           # U [m/s]
+P_MOMENT_CONSTANT = 21  # -2 pi rho [kg/m^3]
+P_SPAN = 22             # H [m]
+P_RHO = 23              # rho [kg/m^3]
+P_MAP = 24              # 1.0: airload map (and U != 0), 0.0: potential flow alone
+P_MAP_AREA = 25         # reference area [m^2]
+P_MAP_LENGTH = 26       # reference length [m]
+P_CONTACT_HALF_WIDTH = 27  # h/2 of the contact test (the config's tunnel) [m]
+P_BOX_LENGTH = 28       # L [m]
+P_BOX_WIDTH = 29        # w [m]
+PARAMETER_COUNT = 30
+
+#: The airload map's columns in the coefficient table: side, yaw moment, drag.
+MAP_SIDE, MAP_MOMENT, MAP_DRAG = 0, 1, 2
+
+_FULL_TURN = 2.0 * math.pi
+_inline = numba.njit(inline="always", error_model="numpy")
+
+
+@_inline
+def _spline(column, angle, breaks, count, table):
+    """The periodic spline of airload_map._PeriodicSpline at a real angle [rad]."""
+    turns = math.floor((angle - breaks[0]) / _FULL_TURN)
+    shifted = angle - turns * _FULL_TURN
+    # searchsorted(breaks[:count], shifted, side="right") - 1, clipped to the pieces.
+    low, high = 0, count
+    while low < high:
+        middle = (low + high) // 2
+        if breaks[middle] <= shifted:
+            low = middle + 1
+        else:
+            high = middle
+    index = min(max(low - 1, 0), count - 2)
+    local = shifted - breaks[index]
+    return ((table[column, 0, index] * local + table[column, 1, index]) * local
+            + table[column, 2, index]) * local + table[column, 3, index]
+
+
+@_inline
+def _loads(p, breaks, count, table, angle, rate, yaw):
+    """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state."""
+    offset = p[P_LENGTH] * math.sin(angle)
+    cos_yaw = math.cos(yaw)
+    sin_yaw = math.sin(yaw)
+    scale = p[P_SCALE]
+    xx = scale * (p[P_ALONG] * (cos_yaw * cos_yaw) + p[P_ACROSS] * (sin_yaw * sin_yaw)
+                  + p[P_AREA])
+    xy = p[P_CROSS] * sin_yaw * cos_yaw
+    yy = scale * (p[P_ALONG] * (sin_yaw * sin_yaw) + p[P_ACROSS] * (cos_yaw * cos_yaw)
+                  + p[P_AREA])
+    alpha_sq = p[P_ALPHA_SQ]
+    tangent = math.tan(math.pi * offset / p[P_WIDTH])
+    sec_sq = 1.0 + tangent * tangent
+    gain_u = alpha_sq * (1.0 / 3.0 + sec_sq)
+    gain_v = alpha_sq * (sec_sq - 1.0 / 3.0)
+    a11 = 1.0 - xx * gain_u
+    a12 = -xy * gain_v
+    a21 = -xy * gain_u
+    a22 = 1.0 - yy * gain_v
+    stream = p[P_STREAM]
+    rhs_x = xx * stream
+    rhs_y = xy * stream
+    determinant = a11 * a22 - a12 * a21
+    mu_x = (a22 * rhs_x - a12 * rhs_y) / determinant
+    mu_y = (a11 * rhs_y - a21 * rhs_x) / determinant
+    u = stream + gain_u * mu_x
+    v = gain_v * mu_y
+    force = p[P_FORCE_CONSTANT] * (1.0 + tangent * tangent) * tangent \
+        * (mu_x * mu_x + mu_y * mu_y)
+    moment = p[P_MOMENT_CONSTANT] * (u * mu_y - v * mu_x)
+    span = p[P_SPAN]
+    if p[P_MAP] == 0.0:
+        return span * force, span * moment
+    swing_velocity = p[P_LENGTH] * math.cos(angle) * rate
+    wind_u = u
+    wind_v = v - swing_velocity
+    wind_angle = math.atan(wind_v / wind_u)
+    sideslip = yaw - wind_angle
+    side = _spline(MAP_SIDE, sideslip, breaks, count, table)
+    yaw_moment = _spline(MAP_MOMENT, sideslip, breaks, count, table)
+    drag = _spline(MAP_DRAG, sideslip, breaks, count, table)
+    dynamic_pressure = 0.5 * p[P_RHO] * (wind_u * wind_u + wind_v * wind_v)
+    load = dynamic_pressure * p[P_MAP_AREA]
+    side_force = load * (drag * math.sin(wind_angle) + side * math.cos(wind_angle))
+    map_moment = load * p[P_MAP_LENGTH] * yaw_moment
+    return span * force + side_force, map_moment
+
+
+@_inline
+def _accelerations(p, angle, rate, yaw, yaw_rate, force, moment):
+    """(theta'', psi'') of CoupledModel.accelerations [rad/s^2]."""
+    sine = math.sin(yaw)
+    gain = p[P_INERTIA_GAIN]
+    inertia = p[P_ROLL_INERTIA] + gain * sine * sine
+    slope = gain * math.sin(2.0 * yaw)
+    roll_moment = (-p[P_GRAVITY] * math.sin(angle) - p[P_ROLL_DAMPING] * rate
+                   + p[P_LENGTH] * math.cos(angle) * force - slope * yaw_rate * rate)
+    if p[P_LEGS] != 0.0:
+        height = math.sqrt(p[P_LEG_HEIGHT_SQ] - p[P_LEG_TWIST] * (1.0 - math.cos(yaw)))
+        sling = p[P_LEG_MOMENT] * sine / height
+    else:
+        sling = -p[P_SLING_STIFFNESS] * yaw
+    yaw_total = (0.5 * slope * rate * rate + moment + sling - p[P_YAW_DAMPING] * yaw_rate)
+    return roll_moment / inertia, yaw_total / p[P_YAW_INERTIA]
+
+
+@_inline
+def _derivative(p, breaks, count, table, staged, held_force, held_moment, angle, rate, yaw,
+                yaw_rate):
+    """(theta'', psi''): loads at this state (staged) or the step's held loads."""
+    force, moment = held_force, held_moment
+    if staged:
+        force, moment = _loads(p, breaks, count, table, angle, rate, yaw)
+    return _accelerations(p, angle, rate, yaw, yaw_rate, force, moment)
+
+
+@numba.njit(error_model="numpy")
+def derivative(p, breaks, count, table, angle, rate, yaw, yaw_rate):
+    """d(theta, theta', psi, psi')/dt of one configuration (the continuous equations);
+    compiled, callable from Python (a fast right-hand side for solve_ivp)."""
+    roll, yaw_acc = _derivative(p, breaks, count, table, True, 0.0, 0.0, angle, rate, yaw,
+                                yaw_rate)
+    return rate, roll, yaw_rate, yaw_acc
+
+
+@numba.njit(nogil=True, error_model="numpy")
+def _run_chunk(staged, steps, dt, parameters, breaks, counts, tables, state, status, stop_step,
+               max_abs_swing, max_yaw_change, history):
+    """Advance each configuration of a chunk ``steps`` steps, in place (see run_yaw_batch)."""
+    keep = history.shape[1] > 0
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for i in range(state.shape[0]):
+        p = parameters[i]
+        br = breaks[i]
+        count = counts[i]
+        table = tables[i]
+        x0, x1, x2, x3 = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+        start_yaw = x2
+        largest_swing = abs(x0)
+        largest_turn = 0.0
+        code = STATUS_OK
+        last = steps
+        length = p[P_LENGTH]
+        for index in range(steps):
+            force, moment = _loads(p, br, count, table, x0, x1, x2)
+            a1, c1 = _accelerations(p, x0, x1, x2, x3, force, moment)
+            y0, y1, y2, y3 = x0 + half * x1, x1 + half * a1, x2 + half * x3, x3 + half * c1
+            a2, c2 = _derivative(p, br, count, table, staged, force, moment, y0, y1, y2, y3)
+            r2, s2 = y1, y3
+            y0, y1, y2, y3 = x0 + half * r2, x1 + half * a2, x2 + half * s2, x3 + half * c2
+            a3, c3 = _derivative(p, br, count, table, staged, force, moment, y0, y1, y2, y3)
+            r3, s3 = y1, y3
+            y0, y1, y2, y3 = x0 + dt * r3, x1 + dt * a3, x2 + dt * s3, x3 + dt * c3
+            a4, c4 = _derivative(p, br, count, table, staged, force, moment, y0, y1, y2, y3)
+            r4, s4 = y1, y3
+            n0 = x0 + sixth * (x1 + 2.0 * r2 + 2.0 * r3 + r4)
+            n1 = x1 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            n2 = x2 + sixth * (x3 + 2.0 * s2 + 2.0 * s3 + s4)
+            n3 = x3 + sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+            if not (math.isfinite(n0) and math.isfinite(n1) and math.isfinite(n2)
+                    and math.isfinite(n3)):
+                code = STATUS_BLEW_UP
+                last = index
+                break
+            x0, x1, x2, x3 = n0, n1, n2, n3
+            largest_swing = max(largest_swing, abs(x0))
+            largest_turn = max(largest_turn, abs(x2 - start_yaw))
+            if keep:
+                history[0, index + 1, i] = x0
+                history[1, index + 1, i] = x1
+                history[2, index + 1, i] = x2
+                history[3, index + 1, i] = x3
+            extent = 0.5 * (p[P_BOX_LENGTH] * abs(math.sin(x2))
+                            + p[P_BOX_WIDTH] * abs(math.cos(x2)))
+            if abs(length * math.sin(x0)) >= p[P_CONTACT_HALF_WIDTH] - extent:
+                code = STATUS_WALL_CONTACT
+                last = index + 1
+                break
+        if keep:
+            for later in range(last + 1, steps + 1):
+                history[0, later, i] = x0
+                history[1, later, i] = x1
+                history[2, later, i] = x2
+                history[3, later, i] = x3
+        state[i, 0], state[i, 1], state[i, 2], state[i, 3] = x0, x1, x2, x3
+        status[i] = code
+        stop_step[i] = last
+        max_abs_swing[i] = largest_swing
+        max_yaw_change[i] = largest_turn
+
+
+def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters: np.ndarray,
+                  breaks: np.ndarray, counts: np.ndarray, tables: np.ndarray, state: np.ndarray,
+                  status: np.ndarray, stop_step: np.ndarray, max_abs_swing: np.ndarray,
+                  max_yaw_change: np.ndarray, history: np.ndarray) -> None:
+    """Advance every configuration ``steps`` steps of ``dt`` [s], in place, in ``threads`` chunks.
+
+    Parameters
+    ----------
+    staged : bool
+        Loads at every RK4 stage (Scheme.STAGED) or held over the step (Scheme.HELD).
+    parameters : ndarray, shape (n, PARAMETER_COUNT)
+        The columns P_* above.
+    breaks : ndarray, shape (n, k)
+        Airload-map spline breaks [rad] (padded; ``counts[i]`` are used).
+    counts : ndarray of int64, shape (n,)
+        Breaks used per configuration (>= 2).
+    tables : ndarray, shape (n, 3, 4, k - 1)
+        Spline coefficients of C_Y, C_N, C_D, highest power first.
+    state : ndarray, shape (n, 4)
+        (theta, theta', psi, psi') at the start; the last state reached on return (a
+        stopped run keeps the touching state, or the last finite one).
+    status, stop_step : ndarray of int64, shape (n,)
+        Set: STATUS_* and the index of the last state reached.
+    max_abs_swing, max_yaw_change : ndarray, shape (n,)
+        Set: the largest |theta| and |psi - psi_0| reached [rad].
+    history : ndarray, shape (4, steps + 1, n) or (4, 0, n)
+        Every step's state when it has rows (row 0 filled by the caller; rows after a
+        stop repeat the last state).
+    """
+    n = state.shape[0]
+    size = -(-n // max(1, threads))
+
+    def run(lo: int) -> None:
+        part = slice(lo, min(n, lo + size))
+        _run_chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
+                   counts[part], tables[part], state[part], status[part], stop_step[part],
+                   max_abs_swing[part], max_yaw_change[part], history[:, :, part])
+
+    starts = range(0, n, size)
+    if len(starts) == 1:
+        run(0)
+        return
+    with concurrent.futures.ThreadPoolExecutor(len(starts)) as pool:
+        for future in [pool.submit(run, lo) for lo in starts]:
+            future.result()
