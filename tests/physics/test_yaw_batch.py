@@ -1,0 +1,175 @@
+"""The compiled roll-yaw batch: equal to simulate_coupled, locked = simulate_batch, energy."""
+import math
+
+import numpy as np
+import pytest
+from slung_sim.errors import SlungSimError
+from slung_sim.physics import cases
+from slung_sim.physics.airload_map import AirloadMap
+from slung_sim.physics.integrate import StepStatus, simulate_batch
+from slung_sim.physics.yaw_batch import simulate_yaw_batch
+from slung_sim.physics.yaw_dynamics import (
+    CoupledModel,
+    FourLegSling,
+    Scheme,
+    State,
+    YawConfig,
+    simulate_coupled,
+)
+
+EPSILON = float(np.finfo(float).eps)
+
+
+def _map():
+    yaw = np.arange(0.0, 360.0, 10.0)
+    beta = np.radians(yaw)
+    return AirloadMap(yaw, 0.4 * np.sin(2 * beta) + 0.1 * np.sin(4 * beta),
+                      -0.2 * np.sin(2 * beta), 1.0 + 0.3 * np.cos(2 * beta), 0.0276, 0.2217)
+
+
+def _variants(base):
+    """Every branch of the model: walls and free air, both sections, both slings, the
+    dampers, an airload map, a fast stream, and a run that ends at a wall."""
+    short = base.replace(duration_s=3.0)
+    return [
+        (short.replace(wall_model="images", initial_angle_rad=0.45), YawConfig(initial_yaw_rad=0.3)),
+        (short.replace(wall_model="none", initial_angle_rad=0.2),
+         YawConfig(initial_yaw_rad=1.2, initial_yaw_rate_rad_s=0.5,
+                   four_leg_sling=FourLegSling(0.05, 0.1386, 0.25))),
+        (short.replace(wall_model="images", tunnel_width_m=1.6),
+         YawConfig(initial_yaw_rad=0.4, section="ellipse", sling_yaw_stiffness_n_m_per_rad=0.05,
+                   yaw_damping_n_m_s_per_rad=0.01)),
+        (short.replace(wall_model="images", initial_angle_rad=0.2, damping_n_m_s_per_rad=0.02),
+         YawConfig(initial_yaw_rad=0.4, airload_map=_map(),
+                   sling_yaw_stiffness_n_m_per_rad=0.05)),
+        (short.replace(wall_model="images", initial_angle_rad=0.1, freestream_speed_m_s=12.0),
+         YawConfig(initial_yaw_rad=0.1)),
+        (short.replace(wall_model="images", initial_angle_rad=1.0, initial_rate_rad_s=1.5),
+         YawConfig(initial_yaw_rad=1.3)),
+    ]
+
+
+def _scalar_history(run):
+    return np.array([run.swing_angle_rad, run.swing_rate_rad_s, run.yaw_angle_rad,
+                     run.yaw_rate_rad_s])
+
+
+@pytest.mark.parametrize("scheme", [Scheme.STAGED, Scheme.HELD])
+def test_batch_equals_the_scalar_integrator_step_for_step(base, scheme):
+    """Same equations, same RK4, every expression in the same order, so the only possible
+    difference is the last bit of a libm function (numba's against numpy's). Such a
+    1-ulp difference at one step stays O(eps) per step in these stable runs and adds up
+    at most linearly: the bound is steps * eps * (1 + |state|). (On the reference machine
+    the two agree bit for bit: docs/benchmarks.md.)"""
+    variants = _variants(base)
+    batch = simulate_yaw_batch([c for c, _ in variants], [y for _, y in variants], scheme,
+                               keep_steps=True)
+    steps = variants[0][0].step_count
+    assert batch.status[-1] == StepStatus.WALL_CONTACT  # the stop branch is exercised
+    for i, (config, yaw) in enumerate(variants):
+        run = simulate_coupled(config, yaw, scheme)
+        expected = _scalar_history(run)
+        got = batch.history[:, :run.time_s.size, i]
+        bound = steps * EPSILON * (1.0 + np.max(np.abs(expected), axis=1, keepdims=True))
+        assert np.all(np.abs(got - expected) <= bound), (i, np.max(np.abs(got - expected)))
+        assert batch.status[i] == run.status
+        assert batch.stop_step[i] == run.time_s.size - 1
+        assert batch.messages[i] == run.message
+        np.testing.assert_array_equal(batch.final_state[i], got[:, -1])
+        # A stopped run's later rows repeat its last state.
+        assert np.all(batch.history[:, run.time_s.size:, i] == got[:, -1:])
+        assert batch.max_abs_swing_rad[i] == np.max(np.abs(got[0]))
+        assert batch.max_yaw_change_rad[i] == np.max(np.abs(got[2] - got[2, 0]))
+
+
+def test_the_result_does_not_depend_on_threads_or_neighbours(base):
+    variants = _variants(base)
+    configs, yaws = [c for c, _ in variants], [y for _, y in variants]
+    one = simulate_yaw_batch(configs, yaws, threads=1)
+    two = simulate_yaw_batch(configs, yaws, threads=2)
+    alone = simulate_yaw_batch(configs[2:3], yaws[2:3])
+    assert np.array_equal(one.final_state, two.final_state)
+    assert np.array_equal(one.status, two.status)
+    assert np.array_equal(alone.final_state[0], one.final_state[2])
+
+
+@pytest.mark.parametrize("case,wall_model", [(4, "paper"), (4, "images"), (4, "images-4"),
+                                             (3, "none"), (2, "paper")])
+def test_locked_yaw_is_the_existing_batch_exactly(base, case, wall_model):
+    configs = [cases.case_config(case, base.replace(duration_s=5.0), wall_model=wall_model)
+               .replace(**changes) for changes in
+               ({}, {"tunnel_width_m": 1.5}, {"box_width_m": 0.2078}, {"initial_angle_rad": 1.05})]
+    # Locked and free rows mixed in one call: each keeps its own model.
+    free = base.replace(wall_model="images", duration_s=5.0)
+    yaws = [YawConfig(locked=True)] * len(configs) + [YawConfig(initial_yaw_rad=0.3)]
+    batch = simulate_yaw_batch(configs + [free], yaws, keep_steps=True)
+    existing = simulate_batch(configs, keep_steps=True)
+    rows = slice(0, len(configs))
+    assert np.array_equal(batch.status[rows], existing.status)
+    assert np.array_equal(batch.stop_step[rows], existing.stop_step)
+    assert np.array_equal(batch.final_state[rows, 0], existing.final_angle_rad)
+    assert np.array_equal(batch.final_state[rows, 1], existing.final_rate_rad_s)
+    assert np.array_equal(batch.history[0, :, rows], existing.swing_angle_rad)
+    assert np.all(batch.history[2:, :, rows] == 0.0) and np.all(batch.final_state[rows, 2:] == 0.0)
+    assert np.array_equal(batch.max_abs_swing_rad[rows], existing.max_abs_angle_rad)
+    assert np.array_equal(batch.final_state[-1],
+                          simulate_yaw_batch([free], YawConfig(initial_yaw_rad=0.3)).final_state[0])
+
+
+def test_a_narrow_box_without_yaw_stays_unyawed(base):
+    """psi = psi' = 0 is invariant (no cross-stream dipole, no Munk moment, no inertial
+    coupling at psi = 0): the free model keeps psi exactly 0 while the box swings."""
+    config = base.replace(wall_model="images", initial_angle_rad=0.4, duration_s=10.0)
+    batch = simulate_yaw_batch([config], YawConfig(), keep_steps=True)
+    assert batch.status[0] == StepStatus.OK
+    assert np.all(batch.history[2:] == 0.0)
+    assert np.ptp(batch.history[0]) > 0.7
+
+
+@pytest.mark.slow
+def test_energy_is_conserved_with_walls_and_yaw_over_50_s(base):
+    """No damping, no map: the loads derive from a potential (docs/physics.md), so RK4
+    conserves T + V up to its O(dt^4) drift, 1e-9 of E at dt = 2 ms as in the scalar test."""
+    config = base.replace(wall_model="images", initial_angle_rad=0.45, duration_s=50.0,
+                          dt_s=0.002)
+    yaws = [YawConfig(initial_yaw_rad=0.3),
+            YawConfig(initial_yaw_rad=1.2, initial_yaw_rate_rad_s=0.5,
+                      four_leg_sling=FourLegSling(0.05, 0.1386, 0.25)),
+            YawConfig(initial_yaw_rad=0.4, section="ellipse",
+                      sling_yaw_stiffness_n_m_per_rad=0.05)]
+    batch = simulate_yaw_batch([config] * len(yaws), yaws, keep_steps=True)
+    assert np.all(batch.status == StepStatus.OK)
+    for i, yaw in enumerate(yaws):
+        model = CoupledModel(config, yaw)
+        states = batch.history[:, ::25, i]
+        energy = np.array([float(np.real(model.energy_j(State(*s)))) for s in states.T])
+        assert np.ptp(states[2]) > 0.5  # yaw really moves
+        assert np.max(np.abs(energy - energy[0])) < 1e-9 * energy[0]
+
+
+def test_bad_batches_are_refused_with_a_reason(base):
+    config = base.replace(duration_s=1.0)
+    with pytest.raises(SlungSimError, match="at least one configuration"):
+        simulate_yaw_batch([], YawConfig())
+    with pytest.raises(SlungSimError, match="2 configurations but 1 YawConfigs"):
+        simulate_yaw_batch([config, config], [YawConfig()])
+    with pytest.raises(SlungSimError, match="configuration 1 has dt_s=0.002"):
+        simulate_yaw_batch([config, config.replace(dt_s=0.002)], YawConfig())
+    with pytest.raises(SlungSimError, match="configuration 0: forcing='wall_derivative'"):
+        simulate_yaw_batch([config.replace(forcing="wall_derivative")], YawConfig())
+    with pytest.raises(SlungSimError, match="threads=0"):
+        simulate_yaw_batch([config], YawConfig(), threads=0)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_a_blow_up_stops_as_the_scalar_run_does(base):
+    """theta'^2 overflows in the inertial coupling: the first step is non-finite, and
+    both keep the initial state and say so."""
+    config = base.replace(wall_model="none", duration_s=0.01, initial_angle_rad=0.0,
+                          initial_rate_rad_s=1e160)
+    yaw = YawConfig(initial_yaw_rad=0.3)
+    run = simulate_coupled(config, yaw)
+    batch = simulate_yaw_batch([config], yaw)
+    assert run.status is StepStatus.BLEW_UP and batch.status[0] == StepStatus.BLEW_UP
+    assert batch.stop_step[0] == 0 and batch.messages[0] == run.message
+    np.testing.assert_array_equal(batch.final_state[0], _scalar_history(run)[:, -1])
