@@ -173,3 +173,29 @@ def test_a_blow_up_stops_as_the_scalar_run_does(base):
     assert run.status is StepStatus.BLEW_UP and batch.status[0] == StepStatus.BLEW_UP
     assert batch.stop_step[0] == 0 and batch.messages[0] == run.message
     np.testing.assert_array_equal(batch.final_state[0], _scalar_history(run)[:, -1])
+
+
+def test_time_domain_sweep_points_are_those_of_the_scalar_runs(base):
+    """yaw_sweeps.time_domain_point runs free yaw in the batch kernel: its points are
+    exactly those of simulate_coupled's trajectories (a turning and a narrow variant,
+    and one that reaches a wall)."""
+    from slung_sim.physics import yaw_sweeps
+
+    config = base.replace(wall_model="images", initial_angle_rad=0.2, duration_s=12.0,
+                          dt_s=0.005)
+    tasks = yaw_sweeps.sweep_tasks(config, YawConfig(initial_yaw_rad=0.05,
+                                                     sling_yaw_stiffness_n_m_per_rad=0.05),
+                                   "freestream_speed_m_s", [2.0, 6.0], [0.0, 1.0])
+    tasks += yaw_sweeps.sweep_tasks(config.replace(initial_angle_rad=1.0,
+                                                   initial_rate_rad_s=1.5),
+                                    YawConfig(initial_yaw_rad=1.3), "tunnel_width_m",
+                                    [1.0668], [0.0])
+    for task in tasks:
+        run = simulate_coupled(task.config, task.yaw)
+        expected = yaw_sweeps.trajectory_point(task, run.status.label, run.time_s,
+                                               run.swing_angle_rad, run.yaw_angle_rad)
+        got = yaw_sweeps.time_domain_point(task)
+        assert [type(x) for x in got] == [type(x) for x in expected]
+        assert all(a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
+                   for a, b in zip(got, expected)), (got, expected)
+    assert got.status == "wall_contact"

@@ -31,6 +31,10 @@ potential_yaw
 yaw_dynamics
     Roll and yaw (``YawConfig``, ``CoupledModel``, ``simulate_coupled``); locked yaw is
     the pendulum above, bit for bit.
+yaw_batch, yaw_batch_kernel
+    ``simulate_yaw_batch``: many roll-yaw runs at once in a compiled (numba) loop, the
+    same RK4 as ``simulate_coupled`` expression for expression; locked rows run in
+    ``simulate_batch``.
 airload_map
     Measured quasi-steady C_Y, C_N, C_D against yaw (CSV, symmetry checks).
 stability, stability_check

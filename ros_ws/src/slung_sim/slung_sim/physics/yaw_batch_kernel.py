@@ -66,10 +66,12 @@ PARAMETER_COUNT = 30
 MAP_SIDE, MAP_MOMENT, MAP_DRAG = 0, 1, 2
 
 _FULL_TURN = 2.0 * math.pi
-_inline = numba.njit(inline="always", error_model="numpy")
+# Plain njit helpers: LLVM inlines them into the loop. (numba's own inline="always" gave
+# the same results, compiled 3.5 times slower and ran no faster.)
+_compiled = numba.njit(error_model="numpy")
 
 
-@_inline
+@_compiled
 def _spline(column, angle, breaks, count, table):
     """The periodic spline of airload_map._PeriodicSpline at a real angle [rad]."""
     turns = math.floor((angle - breaks[0]) / _FULL_TURN)
@@ -88,7 +90,7 @@ def _spline(column, angle, breaks, count, table):
             + table[column, 2, index]) * local + table[column, 3, index]
 
 
-@_inline
+@_compiled
 def _loads(p, breaks, count, table, angle, rate, yaw):
     """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state."""
     offset = p[P_LENGTH] * math.sin(angle)
@@ -138,7 +140,7 @@ def _loads(p, breaks, count, table, angle, rate, yaw):
     return span * force + side_force, map_moment
 
 
-@_inline
+@_compiled
 def _accelerations(p, angle, rate, yaw, yaw_rate, force, moment):
     """(theta'', psi'') of CoupledModel.accelerations [rad/s^2]."""
     sine = math.sin(yaw)
@@ -156,7 +158,7 @@ def _accelerations(p, angle, rate, yaw, yaw_rate, force, moment):
     return roll_moment / inertia, yaw_total / p[P_YAW_INERTIA]
 
 
-@_inline
+@_compiled
 def _derivative(p, breaks, count, table, staged, held_force, held_moment, angle, rate, yaw,
                 yaw_rate):
     """(theta'', psi''): loads at this state (staged) or the step's held loads."""

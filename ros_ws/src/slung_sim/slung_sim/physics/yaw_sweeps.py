@@ -19,8 +19,10 @@ from scipy.signal import find_peaks
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis
 from slung_sim.physics.airload_map import AirloadMap, load_airload_map
+from slung_sim.physics.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.stability import analyse, linearise
+from slung_sim.physics.yaw_batch import simulate_yaw_batch
 from slung_sim.physics.yaw_dynamics import YawConfig, simulate_coupled
 
 #: What a sweep may change.
@@ -138,10 +140,28 @@ def stability_point(task: SweepTask) -> StabilityPoint:
 
 def time_domain_point(task: SweepTask) -> TimeDomainPoint:
     """Run one variant from its initial state (the config's and the YawConfig's)."""
-    run = simulate_coupled(task.config, task.yaw)
-    change = float(np.max(np.abs(run.yaw_angle_rad - run.yaw_angle_rad[0])))
-    late = run.time_s >= 0.2 * run.time_s[-1]
-    time, swing, yaw = run.time_s[late], run.swing_angle_rad[late], run.yaw_angle_rad[late]
+    if task.yaw.locked:
+        run = simulate_coupled(task.config, task.yaw)
+        status, all_time = run.status.label, run.time_s
+        all_swing, all_yaw = run.swing_angle_rad, run.yaw_angle_rad
+    else:
+        # The compiled batch of one: simulate_coupled's trajectory step for step
+        # (tests/physics/test_yaw_batch.py), tens of times faster.
+        batch = simulate_yaw_batch([task.config], task.yaw, keep_steps=True)
+        count = int(batch.stop_step[0]) + 1
+        status = StepStatus(int(batch.status[0])).label
+        assert batch.time_s is not None and batch.history is not None
+        all_time = batch.time_s[:count]
+        all_swing, all_yaw = batch.history[0, :count, 0], batch.history[2, :count, 0]
+    return trajectory_point(task, status, all_time, all_swing, all_yaw)
+
+
+def trajectory_point(task: SweepTask, status: str, all_time: np.ndarray,
+                     all_swing: np.ndarray, all_yaw: np.ndarray) -> TimeDomainPoint:
+    """The TimeDomainPoint of one run: its end status label, time [s], theta and psi [rad]."""
+    change = float(np.max(np.abs(all_yaw - all_yaw[0])))
+    late = all_time >= 0.2 * all_time[-1]
+    time, swing, yaw = all_time[late], all_swing[late], all_yaw[late]
     yaw_span = float(np.ptp(yaw)) if yaw.size else 0.0
     oscillating = 0.0 < yaw_span < math.pi  # a spinning box has no yaw frequency
     yaw_frequency = analysis.dominant_frequency_rad_s(time, yaw - np.mean(yaw)) \
@@ -153,8 +173,8 @@ def time_domain_point(task: SweepTask) -> TimeDomainPoint:
         if extremes.size and largest_swing > 0.0 else math.nan
     roll_frequency = analysis.dominant_frequency_rad_s(time, swing) if swing.size > 16 \
         else math.nan
-    return TimeDomainPoint(task.parameter, task.value_label, run.status.label,
-                           float(run.time_s[-1]), float(np.max(np.abs(run.swing_angle_rad))),
+    return TimeDomainPoint(task.parameter, task.value_label, status,
+                           float(all_time[-1]), float(np.max(np.abs(all_swing))),
                            change, change > TURNED_YAW_RAD, float(roll_frequency),
                            float(yaw_frequency), at_extremes)
 

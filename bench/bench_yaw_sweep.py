@@ -1,0 +1,203 @@
+"""Benchmark: a free roll-yaw sweep with simulate_yaw_batch against a solve_ivp loop.
+
+Run from the repository root:
+
+    source env.sh && python bench/bench_yaw_sweep.py
+
+What it measures, in one run:
+
+1. The sweep: ``--configs`` (200) free-yaw configurations around the 42-inch preset
+   (image walls; random tunnel width between the 42-inch and the 9-ft tunnel, stream
+   3..9 m/s, box width 0.75..1.25 x the CONEX's, sling yaw stiffness 0.02..0.2 N m/rad,
+   initial yaw 0.05..0.5 rad), ``--duration`` (50) s at each dt of ``--dts-ms``, by
+   :func:`simulate_yaw_batch` (loads at every RK4 stage, the default scheme), on one
+   thread and on every core; the kernel's one-time compilation is timed apart.
+2. Accuracy: on ``--subset`` (5) configurations that ran to the end, the final state
+   against a DOP853 reference at rtol = 1e-13 (atol 1e-15). The error is
+   ``sqrt(dtheta^2 + (dtheta'/omega_0)^2 + dpsi^2 + (dpsi'/omega_0)^2)`` [rad], the
+   largest over the subset.
+3. solve_ivp at the same accuracy: the fastest of DOP853 (rtol at half decades
+   1e-5..1e-12) and RK45 (decades 1e-5..1e-9) whose subset error is no larger than the
+   batch's, for each batch step ``--dts-ms`` (1 ms is the preset's, the node's rate; a
+   sweep may take a coarser step for the accuracy it needs, and the loop its rtol). The search uses the
+   compiled right-hand side (the same function to rounding); the chosen tolerance is
+   then timed with two right-hand sides: ``CoupledModel.derivative`` (the scalar model
+   as the library gives it) and the kernel's compiled ``derivative`` (the loop's
+   Python overhead only: the strictest baseline). The per-configuration time times
+   ``--configs`` gives the loop's time (timed on the subset and scaled; said in the
+   report). The batch and the matched loop are each timed ``--repeats`` (3) times and
+   the best kept, against the shared machine's noise. When no tolerance tried is as
+   accurate as the batch, the most accurate one (still less accurate) gives a lower
+   bound on the ratio, marked ``>=``.
+
+The target (issue 11) is a batch at least 30 times faster than the loop at the same
+accuracy. Absolute times depend on the machine's load, printed first.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+import scipy.integrate
+from slung_sim.physics.presets import load_preset
+from slung_sim.physics.yaw_batch import pack_kernel_inputs, simulate_yaw_batch
+from slung_sim.physics.yaw_dynamics import CoupledModel, State, YawConfig
+
+
+def sweep(count: int, seed: int, duration_s: float):
+    """Random free-yaw variants of the 42-inch preset: (configs, yaws)."""
+    base = load_preset("conex_42in").replace(wall_model="images", forcing="none",
+                                             duration_s=duration_s)
+    rng = np.random.default_rng(seed)
+    widths = rng.uniform(1.0668, 2.7432, count)
+    speeds = rng.uniform(3.0, 9.0, count)
+    boxes = rng.uniform(0.75, 1.25, count) * base.box_width_m
+    stiffness = rng.uniform(0.02, 0.2, count)
+    yaw0 = rng.uniform(0.05, 0.5, count)
+    configs = [base.replace(tunnel_width_m=float(w), freestream_speed_m_s=float(u),
+                            box_width_m=float(b)) for w, u, b in zip(widths, speeds, boxes)]
+    yaws = [YawConfig(sling_yaw_stiffness_n_m_per_rad=float(k), initial_yaw_rad=float(p))
+            for k, p in zip(stiffness, yaw0)]
+    return configs, yaws
+
+
+def compiled_rhs(config, yaw):
+    """The kernel's compiled derivative of one configuration, as a solve_ivp rhs."""
+    from slung_sim.physics import yaw_batch_kernel
+
+    inputs = pack_kernel_inputs([config], [yaw])
+    p, breaks, count, table = (inputs.parameters[0], inputs.breaks[0], int(inputs.counts[0]),
+                               inputs.tables[0])
+    derivative = yaw_batch_kernel.derivative
+
+    def rhs(_t, y):
+        return derivative(p, breaks, count, table, y[0], y[1], y[2], y[3])
+    return rhs
+
+
+def model_rhs(config, yaw):
+    """CoupledModel.derivative (numpy on scalars), as a solve_ivp rhs."""
+    model = CoupledModel(config, yaw)
+
+    def rhs(_t, y):
+        return [float(np.real(v)) for v in model.derivative(State(y[0], y[1], y[2], y[3]))]
+    return rhs
+
+
+def solve(rhs, config, yaw, rtol: float, method: str) -> np.ndarray:
+    """The continuous equations by solve_ivp; the state at the end."""
+    start = (config.initial_angle_rad, config.initial_rate_rad_s, yaw.initial_yaw_rad,
+             yaw.initial_yaw_rate_rad_s)
+    end = config.step_count * config.dt_s
+    solution = scipy.integrate.solve_ivp(rhs, (0.0, end), start, method=method, rtol=rtol,
+                                         atol=rtol * 1e-2)
+    return solution.y[:, -1]
+
+
+def state_error(finals: np.ndarray, reference: np.ndarray, omega: np.ndarray) -> float:
+    d = finals - reference
+    return float(np.max(np.sqrt(d[:, 0] ** 2 + (d[:, 1] / omega) ** 2 + d[:, 2] ** 2
+                                + (d[:, 3] / omega) ** 2)))
+
+
+def timed_loop(make_rhs, pairs, rtol, method):
+    start = time.perf_counter()
+    finals = np.array([solve(make_rhs(c, y), c, y, rtol, method) for c, y in pairs])
+    return (time.perf_counter() - start) / len(pairs), finals
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--configs", type=int, default=200)
+    parser.add_argument("--subset", type=int, default=5)
+    parser.add_argument("--duration", type=float, default=50.0)
+    parser.add_argument("--dts-ms", default="1,5,10,20",
+                        help="the batch's steps [ms], comma-separated (1 = the preset's)")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="best of this many timings, for the batch and the matched loop")
+    args = parser.parse_args()
+    dts = [float(x) * 1e-3 for x in args.dts_ms.split(",")]
+
+    print(f"load average at start: {' '.join(f'{x:.1f}' for x in os.getloadavg())} "
+          f"({os.cpu_count()} cores)")
+    configs, yaws = sweep(args.configs, args.seed, args.duration)
+    print(f"free roll-yaw sweep: {args.configs} configurations, {args.duration} s, image "
+          f"walls, loads at every RK4 stage, at dt = {args.dts_ms} ms")
+
+    short = [c.replace(duration_s=c.dt_s * 10) for c in configs[:4]]
+    start = time.perf_counter()
+    simulate_yaw_batch(short, yaws[:4])
+    print(f"kernel compilation (first call, once per process): "
+          f"{time.perf_counter() - start:.2f} s")
+
+    cores = len(os.sched_getaffinity(0))
+    rows = []
+    for dt in dts:
+        stepped = [c.replace(dt_s=dt) for c in configs]
+        for threads in sorted({1, cores}):
+            best = math.inf
+            for _ in range(args.repeats):
+                start = time.perf_counter()
+                batch = simulate_yaw_batch(stepped, yaws, threads=threads)
+                best = min(best, time.perf_counter() - start)
+            rows.append((dt, threads, best, batch))
+    # The accuracy subset: runs that reach the end at every dt.
+    ran = np.flatnonzero(np.all([row[3].status == 0 for row in rows], axis=0))
+    chosen = ran[:args.subset]
+    pairs = [(configs[i], yaws[i]) for i in chosen]
+    omega = np.array([configs[i].small_angle_frequency_rad_s for i in chosen])
+    print(f"runs that ended at a wall (dt = {args.dts_ms.split(',')[0]} ms): "
+          f"{int(np.count_nonzero(rows[0][3].status))}; accuracy subset: {chosen.size} "
+          f"that ran to the end")
+
+    reference = np.array([solve(compiled_rhs(c, y), c, y, 1e-13, "DOP853") for c, y in pairs])
+    looser = np.array([solve(compiled_rhs(c, y), c, y, 1e-12, "DOP853") for c, y in pairs])
+    print(f"reference check: DOP853 at rtol 1e-12 differs from it by "
+          f"{state_error(looser, reference, omega):.2e} rad")
+    candidates = []
+    # DOP853 at half decades (the faster one here), RK45 at decades: a fine enough grid
+    # that the matched loop is not much more accurate than the batch.
+    grid = [(10.0 ** -e, "DOP853") for e in np.arange(5.0, 12.5, 0.5)]
+    grid += [(10.0 ** -e, "RK45") for e in range(5, 10)]
+    for rtol, method in grid:
+        per_config, finals = timed_loop(compiled_rhs, pairs, rtol, method)
+        candidates.append((rtol, method, per_config, state_error(finals, reference, omega)))
+    print("\nsolve_ivp on the subset, compiled rhs (per configuration):")
+    for rtol, method, per_config, error in candidates:
+        print(f"  {method:6s} rtol {rtol:.1e}: {per_config * 1e3:8.1f} ms, error {error:.2e} rad")
+
+    loop_times: dict[tuple[float, str], tuple[float, ...]] = {}
+    print("\n dt [ms] threads batch [s] error [rad] | solve_ivp match              "
+          "loop rhs                 loop [s]  ratio")
+    for dt, threads, batch_s, batch in rows:
+        error = state_error(batch.final_state[chosen], reference, omega)
+        head = f"{dt * 1e3:8g} {threads:7d} {batch_s:9.2f}  {error:.2e} |"
+        matching = [c for c in candidates if c[3] <= error]
+        bound = ""
+        if not matching:
+            # No tolerance tried is as accurate: the most accurate one, less accurate than
+            # the batch and still slower, gives a lower bound on the ratio.
+            matching = [min(candidates, key=lambda c: c[3])]
+            bound = ">="
+        rtol, method, _, ivp_error = min(matching, key=lambda c: c[2])
+        if (rtol, method) not in loop_times:
+            loop_times[(rtol, method)] = tuple(
+                min(timed_loop(make, pairs, rtol, method)[0] for _ in range(args.repeats))
+                for make in (model_rhs, compiled_rhs))
+        for name, per_config in zip(("CoupledModel.derivative", "compiled derivative"),
+                                    loop_times[(rtol, method)]):
+            loop_s = per_config * args.configs
+            print(f"{head} {method:6s} rtol {rtol:.1e} ({ivp_error:.1e})  {name:23s} "
+                  f"{loop_s:8.1f} {bound:>2s}{loop_s / batch_s:5.1f}x")
+    print(f"(the solve_ivp loop was timed on {chosen.size} configurations and scaled to "
+          f"{args.configs}; the loop is one thread, the batch is shown on one thread and on "
+          f"all {cores} cores; load average at the end: "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())})")
+
+
+if __name__ == "__main__":
+    main()
