@@ -199,3 +199,15 @@ def test_time_domain_sweep_points_are_those_of_the_scalar_runs(base):
         assert all(a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
                    for a, b in zip(got, expected)), (got, expected)
     assert got.status == "wall_contact"
+
+
+def test_the_batch_modules_import_neither_rclpy_nor_dask():
+    import subprocess
+    import sys
+    from pathlib import Path
+    source = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "slung_sim"
+    code = ("import sys; import slung_sim.physics.yaw_batch, slung_sim.physics.yaw_batch_kernel; "
+            "sys.exit(int('rclpy' in sys.modules) + 2 * int('distributed' in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", code], check=False,
+                            env={"PYTHONPATH": str(source)}, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
