@@ -30,10 +30,8 @@ class YawBatchResult(NamedTuple):
 
     Attributes
     ----------
-    status : ndarray of int64, shape (n,)
-        StepStatus per configuration.
-    stop_step : ndarray of int64, shape (n,)
-        Index of the last state reached.
+    status, stop_step : ndarray of int64, shape (n,)
+        Each configuration's StepStatus, and the index of its last state reached.
     final_state : ndarray, shape (n, 4)
         The last (finite) state: theta [rad], theta' [rad/s], psi [rad], psi' [rad/s].
     max_abs_swing_rad : ndarray, shape (n,)

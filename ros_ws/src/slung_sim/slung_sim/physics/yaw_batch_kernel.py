@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import math
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -273,19 +274,23 @@ def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters:
         Every step's state when it has rows (row 0 filled by the caller; rows after a
         stop repeat the last state).
     """
-    n = state.shape[0]
-    size = -(-n // max(1, threads))
-
-    def run(lo: int) -> None:
-        part = slice(lo, min(n, lo + size))
+    def run(part: slice) -> None:
         _run_chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
                    counts[part], tables[part], state[part], status[part], stop_step[part],
                    max_abs_swing[part], max_yaw_change[part], history[:, :, part])
 
-    starts = range(0, n, size)
-    if len(starts) == 1:
-        run(0)
+    run_in_chunks(run, state.shape[0], threads)
+
+
+def run_in_chunks(run: Callable[[slice], None], count: int, threads: int) -> None:
+    """``run(part)`` over ``threads`` contiguous slices of ``range(count)``, each in its own
+    thread (the compiled loops release the GIL); in this thread when there is one slice.
+    An exception in any slice is raised here."""
+    size = -(-count // max(1, threads))
+    parts = [slice(lo, min(count, lo + size)) for lo in range(0, count, size)]
+    if len(parts) == 1:
+        run(parts[0])
         return
-    with concurrent.futures.ThreadPoolExecutor(len(starts)) as pool:
-        for future in [pool.submit(run, lo) for lo in starts]:
-            future.result()
+    with concurrent.futures.ThreadPoolExecutor(len(parts)) as pool:
+        for _ in pool.map(run, parts):
+            pass
