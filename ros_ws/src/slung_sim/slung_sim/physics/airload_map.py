@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -52,12 +52,12 @@ class _PeriodicSpline:
     @property
     def breaks(self) -> np.ndarray:
         """The break points [rad], the first one the start of the period."""
-        return self._breaks
+        return cast(np.ndarray, self._breaks)
 
     @property
     def coefficients(self) -> np.ndarray:
         """Cubic coefficients per piece, shape (4, pieces), highest power first."""
-        return self._coefficients
+        return cast(np.ndarray, self._coefficients)
 
     def __call__(self, angle_rad: complex) -> complex:
         real = float(np.real(angle_rad))

@@ -21,9 +21,17 @@ from __future__ import annotations
 import concurrent.futures
 import math
 from collections.abc import Callable
+from typing import Any, TypeAlias, TypeVar, cast
 
 import numba
 import numpy as np
+import numpy.typing as npt
+
+from slung_sim.physics.arrays import FloatArray
+
+#: An array of int64 values (status codes, step indices, break counts).
+IntArray: TypeAlias = npt.NDArray[np.int64]
+_Function = TypeVar("_Function", bound=Callable[..., Any])
 
 #: Status codes, as StepStatus (integrate.py) numbers them.
 STATUS_OK: int = 0
@@ -69,11 +77,15 @@ MAP_SIDE, MAP_MOMENT, MAP_DRAG = 0, 1, 2
 _FULL_TURN = 2.0 * math.pi
 # Plain njit helpers: LLVM inlines them into the loop. (numba's own inline="always" gave
 # the same results, compiled 3.5 times slower and ran no faster.)
-_compiled = numba.njit(error_model="numpy")
+def _compiled(function: _Function) -> _Function:
+    """``numba.njit`` (error_model="numpy": a division by zero gives inf or nan, which the
+    stops catch), keeping the function's signature for the type checker."""
+    return cast(_Function, numba.njit(function, error_model="numpy"))
 
 
 @_compiled
-def _spline(column, angle, breaks, count, table):
+def _spline(column: int, angle: float, breaks: FloatArray, count: int,
+            table: FloatArray) -> float:
     """The periodic spline of airload_map._PeriodicSpline at a real angle [rad]."""
     turns = math.floor((angle - breaks[0]) / _FULL_TURN)
     shifted = angle - turns * _FULL_TURN
@@ -87,12 +99,14 @@ def _spline(column, angle, breaks, count, table):
             high = middle
     index = min(max(low - 1, 0), count - 2)
     local = shifted - breaks[index]
-    return ((table[column, 0, index] * local + table[column, 1, index]) * local
-            + table[column, 2, index]) * local + table[column, 3, index]
+    value: float = ((table[column, 0, index] * local + table[column, 1, index]) * local
+                    + table[column, 2, index]) * local + table[column, 3, index]
+    return value
 
 
 @_compiled
-def _loads(p, breaks, count, table, angle, rate, yaw):
+def _loads(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, angle: float,
+           rate: float, yaw: float) -> tuple[float, float]:
     """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state."""
     offset = p[P_LENGTH] * math.sin(angle)
     cos_yaw = math.cos(yaw)
@@ -142,7 +156,8 @@ def _loads(p, breaks, count, table, angle, rate, yaw):
 
 
 @_compiled
-def _accelerations(p, angle, rate, yaw, yaw_rate, force, moment):
+def _accelerations(p: FloatArray, angle: float, rate: float, yaw: float, yaw_rate: float,
+                   force: float, moment: float) -> tuple[float, float]:
     """(theta'', psi'') of CoupledModel.accelerations [rad/s^2]."""
     sine = math.sin(yaw)
     gain = p[P_INERTIA_GAIN]
@@ -160,8 +175,9 @@ def _accelerations(p, angle, rate, yaw, yaw_rate, force, moment):
 
 
 @_compiled
-def _derivative(p, breaks, count, table, staged, held_force, held_moment, angle, rate, yaw,
-                yaw_rate):
+def _derivative(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, staged: bool,
+                held_force: float, held_moment: float, angle: float, rate: float, yaw: float,
+                yaw_rate: float) -> tuple[float, float]:
     """(theta'', psi''): loads at this state (staged) or the step's held loads."""
     force, moment = held_force, held_moment
     if staged:
@@ -169,8 +185,9 @@ def _derivative(p, breaks, count, table, staged, held_force, held_moment, angle,
     return _accelerations(p, angle, rate, yaw, yaw_rate, force, moment)
 
 
-@numba.njit(error_model="numpy")
-def derivative(p, breaks, count, table, angle, rate, yaw, yaw_rate):
+@_compiled
+def derivative(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, angle: float,
+               rate: float, yaw: float, yaw_rate: float) -> tuple[float, float, float, float]:
     """d(theta, theta', psi, psi')/dt of one configuration (the continuous equations);
     compiled, callable from Python (a fast right-hand side for solve_ivp)."""
     roll, yaw_acc = _derivative(p, breaks, count, table, True, 0.0, 0.0, angle, rate, yaw,
@@ -178,9 +195,10 @@ def derivative(p, breaks, count, table, angle, rate, yaw, yaw_rate):
     return rate, roll, yaw_rate, yaw_acc
 
 
-@numba.njit(nogil=True, error_model="numpy")
-def _run_chunk(staged, steps, dt, parameters, breaks, counts, tables, state, status, stop_step,
-               max_abs_swing, max_yaw_change, history):
+def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, breaks: FloatArray,
+               counts: IntArray, tables: FloatArray, state: FloatArray, status: IntArray,
+               stop_step: IntArray, max_abs_swing: FloatArray, max_yaw_change: FloatArray,
+               history: FloatArray) -> None:
     """Advance each configuration of a chunk ``steps`` steps, in place (see run_yaw_batch)."""
     keep = history.shape[1] > 0
     half = 0.5 * dt
@@ -245,10 +263,15 @@ def _run_chunk(staged, steps, dt, parameters, breaks, counts, tables, state, sta
         max_yaw_change[i] = largest_turn
 
 
-def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters: np.ndarray,
-                  breaks: np.ndarray, counts: np.ndarray, tables: np.ndarray, state: np.ndarray,
-                  status: np.ndarray, stop_step: np.ndarray, max_abs_swing: np.ndarray,
-                  max_yaw_change: np.ndarray, history: np.ndarray) -> None:
+# nogil: the chunks run in threads.
+_compiled_chunk = cast(Callable[..., None],
+                       numba.njit(_run_chunk, nogil=True, error_model="numpy"))
+
+
+def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters: FloatArray,
+                  breaks: FloatArray, counts: IntArray, tables: FloatArray, state: FloatArray,
+                  status: IntArray, stop_step: IntArray, max_abs_swing: FloatArray,
+                  max_yaw_change: FloatArray, history: FloatArray) -> None:
     """Advance every configuration ``steps`` steps of ``dt`` [s], in place, in ``threads`` chunks.
 
     Parameters
@@ -275,9 +298,9 @@ def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters:
         stop repeat the last state).
     """
     def run(part: slice) -> None:
-        _run_chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
-                   counts[part], tables[part], state[part], status[part], stop_step[part],
-                   max_abs_swing[part], max_yaw_change[part], history[:, :, part])
+        _compiled_chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
+                        counts[part], tables[part], state[part], status[part], stop_step[part],
+                        max_abs_swing[part], max_yaw_change[part], history[:, :, part])
 
     run_in_chunks(run, state.shape[0], threads)
 
