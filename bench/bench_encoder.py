@@ -16,6 +16,7 @@ import sys
 import time
 
 import numpy as np
+
 from slung_sim.encoder.emulator import device_samples
 from slung_sim.encoder.lines import LineFormat
 from slung_sim.encoder.stream import EncoderStream, EncoderStreamConfig

@@ -19,7 +19,8 @@ What it measures, in one run:
 3. solve_ivp at the same accuracy: the fastest of DOP853 (rtol at half decades
    1e-5..1e-12) and RK45 (decades 1e-5..1e-9) whose subset error is no larger than the
    batch's, for each batch step ``--dts-ms`` (1 ms is the preset's, the node's rate; a
-   sweep may take a coarser step for the accuracy it needs, and the loop its rtol). The search uses the
+   sweep may take a coarser step for the accuracy it needs, and the loop its rtol).
+   The search uses the
    compiled right-hand side (the same function to rounding); the chosen tolerance is
    then timed with two right-hand sides: ``CoupledModel.derivative`` (the scalar model
    as the library gives it) and the kernel's compiled ``derivative`` (the loop's
@@ -42,6 +43,7 @@ import time
 
 import numpy as np
 import scipy.integrate
+
 from slung_sim.physics.presets import load_preset
 from slung_sim.physics.yaw_batch import pack_kernel_inputs, simulate_yaw_batch
 from slung_sim.physics.yaw_dynamics import CoupledModel, State, YawConfig

@@ -4,5 +4,4 @@ It lives in ``slung_sim.ros_common.processes``; this module only re-exports it.
 """
 from __future__ import annotations
 
-from slung_sim.ros_common.processes import (ExecutableNotFound,  # noqa: F401
-                                            find_executable, package_executables)
+from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, package_executables  # noqa: F401

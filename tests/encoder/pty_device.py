@@ -20,6 +20,7 @@ import tty
 from pathlib import Path
 
 import numpy as np
+
 from slung_sim.encoder.emulator import device_samples
 from slung_sim.encoder.geometry import EncoderGeometry
 
@@ -103,7 +104,8 @@ def main() -> int:
         if args.garbage_every and k % args.garbage_every == args.garbage_every // 2:
             lines.append(garbage[extras['garbage'] % len(garbage)] + '\n')
             extras['garbage'] += 1
-        if args.spike_every and k % args.spike_every == args.spike_every // 3 and k + 1 < samples.counts.size:
+        if (args.spike_every and k % args.spike_every == args.spike_every // 3
+                and k + 1 < samples.counts.size):
             between = (samples.device_time_us[k] + samples.device_time_us[k + 1]) // 2
             lines.append(f'{between},{samples.counts[k] + 5000}\n')
             extras['spikes'] += 1

@@ -28,13 +28,14 @@ import pytest
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
 
 from diagnostic_msgs.msg import DiagnosticArray
+from std_srvs.srv import Trigger
+
 from slung_interfaces.msg import LoadState
 from slung_sim.encoder.csv_log import write_encoder_log
 from slung_sim.encoder.emulator import device_samples
 from slung_sim.encoder.geometry import EncoderGeometry
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_values, seconds_from_stamp
-from std_srvs.srv import Trigger
 
 HERE = Path(__file__).resolve().parent
 DEVICE = HERE / 'pty_device.py'
@@ -174,7 +175,8 @@ def test_serial_reconnects_after_unplug(ros_graph, tmp_path):
     q = float(truth['resolution_rad'])
     tail = truth['angle_rad'][-angle.size:]
     assert np.max(np.abs(angle - tail)) <= q / 2 + 1e-12
-    settled = truth['true_stamp_s'][-angle.size:] >= truth['true_stamp_s'][-angle.size] + CLOCK_SETTLE_S
+    true_stamp_s = truth['true_stamp_s'][-angle.size:]
+    settled = true_stamp_s >= true_stamp_s[0] + CLOCK_SETTLE_S
     error = stamp[after] - truth['true_stamp_s'][-angle.size:]
     assert np.max(np.abs(error[settled])) <= STAMP_TOLERANCE_S
     status = _encoder_status(diagnostics)
@@ -266,7 +268,8 @@ def test_csv_log_played_at_a_rate_factor(ros_graph, tmp_path, kind):
     # csv_stamps=start: the log's own spacing from the start of playback, to the
     # precision of float64 seconds since the epoch (0.24 us).
     log_time = samples.device_time_us * 1e-6
-    np.testing.assert_allclose(stamp - stamp[0], log_time - log_time[0], atol=2 * np.spacing(stamp[-1]))
+    np.testing.assert_allclose(stamp - stamp[0], log_time - log_time[0],
+                               atol=2 * np.spacing(stamp[-1]))
     rate = np.array([m.swing_rate_rad_s for m in states])
     true_rate = 0.3 * 4.0 * np.cos(4.0 * samples.true_time_s)
     bound = rate_tolerances(log_time, samples.true_angle_rad, true_rate,

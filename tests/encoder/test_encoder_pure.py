@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_sim.encoder.csv_log import read_encoder_log, write_encoder_log
 from slung_sim.encoder.differentiator import (
     LocalPolynomialDifferentiator,

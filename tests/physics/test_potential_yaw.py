@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import potential_yaw as py
 from slung_sim.physics.walls import make_wall_model
@@ -21,7 +22,8 @@ def _trapezoid_circle(centre, radius):
 
 
 def _blasius(velocity, z, dz, centre):
-    """(F_x, F_y, M about centre) from F_x - i F_y = (i rho/2) oint w'^2 dz, M = Re(-rho/2 oint z w'^2 dz)."""
+    """(F_x, F_y, M about centre) from F_x - i F_y = (i rho/2) oint w'^2 dz and
+    M = Re(-rho/2 oint z w'^2 dz)."""
     square = velocity ** 2
     f = 0.5j * RHO * np.sum(square * dz)
     moment = np.real(-0.5 * RHO * np.sum((z - centre) * square * dz))

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.airload_map import AirloadMap
 from slung_sim.physics.potential_yaw import SectionShape, section_added_mass

@@ -3,6 +3,7 @@ import json
 
 import numpy as np
 import pytest
+
 from slung_sim.physics.airload_map import format_airload_map
 from slung_sim.tools import stability_cli
 
@@ -51,7 +52,7 @@ def test_an_airload_map_is_used(tmp_path, capsys):
     (["--section", "hexagon"], "section='hexagon'"),
 ])
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, message):
-    assert stability_cli.main(args + ["--out", str(tmp_path)]) == 2
+    assert stability_cli.main([*args, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
 

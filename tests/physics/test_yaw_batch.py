@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import cases
 from slung_sim.physics.airload_map import AirloadMap
@@ -32,7 +33,8 @@ def _variants(base):
     dampers, an airload map, a fast stream, and a run that ends at a wall."""
     short = base.replace(duration_s=3.0)
     return [
-        (short.replace(wall_model="images", initial_angle_rad=0.45), YawConfig(initial_yaw_rad=0.3)),
+        (short.replace(wall_model="images", initial_angle_rad=0.45),
+         YawConfig(initial_yaw_rad=0.3)),
         (short.replace(wall_model="none", initial_angle_rad=0.2),
          YawConfig(initial_yaw_rad=1.2, initial_yaw_rate_rad_s=0.5,
                    four_leg_sling=FourLegSling(0.05, 0.1386, 0.25))),
@@ -102,7 +104,7 @@ def test_locked_yaw_is_the_existing_batch_exactly(base, case, wall_model):
     # Locked and free rows mixed in one call: each keeps its own model.
     free = base.replace(wall_model="images", duration_s=5.0)
     yaws = [YawConfig(locked=True)] * len(configs) + [YawConfig(initial_yaw_rad=0.3)]
-    batch = simulate_yaw_batch(configs + [free], yaws, keep_steps=True)
+    batch = simulate_yaw_batch([*configs, free], yaws, keep_steps=True)
     existing = simulate_batch(configs, keep_steps=True)
     rows = slice(0, len(configs))
     assert np.array_equal(batch.status[rows], existing.status)
@@ -153,7 +155,7 @@ def test_bad_batches_are_refused_with_a_reason(base):
         simulate_yaw_batch([], YawConfig())
     with pytest.raises(SlungSimError, match="2 configurations but 1 YawConfigs"):
         simulate_yaw_batch([config, config], [YawConfig()])
-    with pytest.raises(SlungSimError, match="configuration 1 has dt_s=0.002"):
+    with pytest.raises(SlungSimError, match=r"configuration 1 has dt_s=0\.002"):
         simulate_yaw_batch([config, config.replace(dt_s=0.002)], YawConfig())
     with pytest.raises(SlungSimError, match="configuration 0: forcing='wall_derivative'"):
         simulate_yaw_batch([config.replace(forcing="wall_derivative")], YawConfig())

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import cases
 from slung_sim.physics.integrate import StepStatus, simulate

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import yaw_sweeps
 from slung_sim.physics.airload_map import format_airload_map

@@ -51,10 +51,7 @@ class LineFormat:
     """A compiled line format; :meth:`parse` turns a line into a :class:`RawSample`."""
 
     def __init__(self, line_format: str = DEFAULT_LINE_FORMAT) -> None:
-        if line_format == DEFAULT_LINE_FORMAT:
-            pattern = _DEFAULT_PATTERN
-        else:
-            pattern = line_format
+        pattern = _DEFAULT_PATTERN if line_format == DEFAULT_LINE_FORMAT else line_format
         try:
             self._regex = re.compile(pattern)
         except re.error as exc:

@@ -10,6 +10,7 @@ whose arrival time says nothing of when they were sampled). No rclpy: the node g
 """
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Callable
@@ -78,10 +79,8 @@ class SerialLineReader:
         if self._thread.is_alive():
             self._thread.join(timeout=timeout_s)
         if self._serial is not None:
-            try:
+            with contextlib.suppress(serial.SerialException, OSError):
                 self._serial.close()
-            except (serial.SerialException, OSError):
-                pass
             self._serial = None
 
     @property

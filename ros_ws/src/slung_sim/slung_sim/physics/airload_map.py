@@ -110,7 +110,8 @@ class AirloadMap:
             raise SlungSimError(f"{source}: yaw_deg must increase strictly; row {bad + 2} "
                                 f"({float(angles[bad + 1]):g}) follows {float(angles[bad]):g}")
         if angles[-1] - angles[0] >= 360.0:
-            raise SlungSimError(f"{source}: yaw_deg spans {float(angles[-1] - angles[0]):g} deg; give "
+            raise SlungSimError(
+                f"{source}: yaw_deg spans {float(angles[-1] - angles[0]):g} deg; give "
                                 f"one turn (less than 360 deg, the spline closes it)")
         largest_gap = max(float(np.max(steps)), 360.0 - (angles[-1] - angles[0]))
         if largest_gap > 45.0:

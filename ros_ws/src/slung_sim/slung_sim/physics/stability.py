@@ -129,7 +129,8 @@ def state_jacobian(model: CoupledModel, state: State) -> np.ndarray:
     for index in range(4):
         shifted = list(base)
         shifted[index] += 1j * COMPLEX_STEP
-        columns.append([np.imag(value) / COMPLEX_STEP for value in model.derivative(State(*shifted))])
+        columns.append([np.imag(value) / COMPLEX_STEP
+                        for value in model.derivative(State(*shifted))])
     return np.array(columns, dtype=float).T
 
 
@@ -138,9 +139,11 @@ def find_equilibrium(model: CoupledModel, swing_guess_rad: float, yaw_guess_rad:
     """Newton on (theta'', psi'') = 0 at rest; None if it does not converge."""
     angle, yaw = float(swing_guess_rad), float(yaw_guess_rad)
     for _ in range(iterations):
-        residual = np.array([float(np.real(v)) for v in model.derivative(State(angle, 0.0, yaw, 0.0))[1::2]])
+        accelerations = model.derivative(State(angle, 0.0, yaw, 0.0))[1::2]
+        residual = np.array([float(np.real(v)) for v in accelerations])
         matrix = np.empty((2, 2))
-        for column, (d_angle, d_yaw) in enumerate(((1j * COMPLEX_STEP, 0.0), (0.0, 1j * COMPLEX_STEP))):
+        steps = ((1j * COMPLEX_STEP, 0.0), (0.0, 1j * COMPLEX_STEP))
+        for column, (d_angle, d_yaw) in enumerate(steps):
             values = model.derivative(State(angle + d_angle, 0.0, yaw + d_yaw, 0.0))[1::2]
             matrix[:, column] = [np.imag(v) / COMPLEX_STEP for v in values]
         if np.max(np.abs(residual)) < 1e-13:
