@@ -1,0 +1,243 @@
+"""Typed detectors: how the load is told from the background in a frame.
+
+Pure numpy/OpenCV. :class:`BlobDetector` states what a blob detector provides; the
+threshold, HSV and background detectors implement it, and :class:`TemplateMatcher`
+holds the template of the correlation search (run by the tracker, which owns the
+gates). :func:`make_detector` turns a detection spec of :mod:`.config` into one.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from slung_vision.errors import SlungVisionError
+from slung_vision.tracking.config import (
+    BackgroundDetection,
+    Detection,
+    HsvDetection,
+    TemplateDetection,
+    ThresholdDetection,
+)
+from slung_vision.tracking.imaging import (
+    LEVELS,
+    read_gray_image,
+    sample_grid,
+    zone_medians,
+)
+
+
+@dataclass
+class Blob:
+    """A candidate load measured at full resolution.
+
+    Attributes
+    ----------
+    u_px, v_px : float
+        Coverage-weighted centroid [px].
+    area_px : float
+        Coverage-weighted area [px^2].
+    rectangularity : float
+        Component area over its minimum-area rectangle, on the coarse grid [-].
+    contrast : float
+        Load minus surroundings in the detector's signal (inf for a template match).
+    scale : int
+        Coarse grid step the component was found on [px].
+    isolation : float
+        1 when nothing like the load touches the ring around it, down to 0 [-].
+    """
+
+    u_px: float
+    v_px: float
+    area_px: float
+    rectangularity: float
+    contrast: float
+    scale: int = 1
+    isolation: float = 1.0
+
+
+#: Fraction of the ring around a blob covered like the load at which the blob counts
+#: as not isolated at all (confidence factor 0) [-].
+RING_TOUCH_FRACTION: float = 0.1
+
+
+class BlobDetector:
+    """Base of the detectors that find the load as a blob (threshold, HSV, background).
+
+    The tracker finds candidate blobs on a coarse grid of its search window and
+    measures the chosen one at full resolution on the blob's own small sub-window. A
+    subclass must provide:
+
+    1. ``min_contrast``: the least load-minus-surroundings difference of its signal
+       that counts as the load (a class or instance attribute; confidence factor 0
+       at it, 1 at twice it).
+    2. ``coarse_mask(bgr, x0, y0, scale)``: a uint8 0/255 mask of the candidates in
+       a window whose top-left corner is at (x0, y0) of the frame, given as every
+       ``scale``-th pixel.
+    3. ``signal(bgr, x0, y0)``: a full-resolution uint8 image of a sub-window at
+       (x0, y0) that is high on the load and low around it.
+
+    It may override:
+
+    4. ``coverage(bgr, signal, x0, y0, zones)``: the per-pixel coverage by the load
+       (float32 in [0, 1]) and the contrast, or None when there is no load; the
+       default scales the signal between the medians of the ring and the core.
+    5. ``begin_frame(image)``: called once per frame with the whole BGR frame before
+       any window is searched (e.g. to measure the frame's global brightness); the
+       default does nothing.
+    """
+
+    min_contrast = 1.0
+
+    def begin_frame(self, image: np.ndarray) -> None:
+        """Prepare for a new frame (BGR, whole); nothing by default."""
+
+    def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
+        """Mask (uint8 0/255) of a window at (x0, y0), given as every ``scale``-th pixel."""
+        raise NotImplementedError
+
+    def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
+        """A full-resolution uint8 image of a sub-window at (x0, y0) that is high on the load."""
+        raise NotImplementedError
+
+    def coverage(self, bgr: np.ndarray, signal: np.ndarray, x0: int, y0: int,
+                 zones: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """Per-pixel coverage by the load (float32, 0..1) and the load's contrast, or None.
+
+        ``clip((s - s_ring) / (s_core - s_ring), 0, 1)`` with the medians of the signal on
+        the ring around the blob and in its core (``zones`` as in :func:`zone_medians`).
+        """
+        background, load = zone_medians(signal, zones)
+        if not (math.isfinite(background) and math.isfinite(load)):
+            return None
+        contrast = load - background
+        if contrast <= 0.0:
+            return None
+        # The signal is uint8: the coverage of each of its 256 levels, looked up per pixel.
+        levels = LEVELS - np.float32(background)
+        levels *= np.float32(1.0 / contrast)
+        np.maximum(levels, 0.0, out=levels)
+        np.minimum(levels, 1.0, out=levels)
+        return cv2.LUT(signal, levels), contrast
+
+
+class ThresholdDetector(BlobDetector):
+    def __init__(self, spec: ThresholdDetection) -> None:
+        self.spec = spec
+        self.flags = cv2.THRESH_BINARY | (cv2.THRESH_OTSU if spec.method == 'otsu' else 0)
+        # The signal is high on the load for either polarity.
+        self.level = spec.level if spec.polarity == 'bright' else 255.0 - spec.level
+        self.min_contrast = spec.min_contrast
+
+    def signal(self, bgr, x0, y0):
+        gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        return gray if self.spec.polarity == 'bright' else cv2.bitwise_not(gray)
+
+    def coarse_mask(self, bgr, x0, y0, scale):
+        _, mask = cv2.threshold(self.signal(bgr, x0, y0), self.level, 255, self.flags)
+        return mask
+
+
+class HsvDetector(BlobDetector):
+    def __init__(self, spec: HsvDetection) -> None:
+        self.spec = spec
+        self.wraps = spec.lower[0] > spec.upper[0]
+
+    def signal(self, bgr, x0, y0):
+        hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
+        lower, upper = self.spec.lower, self.spec.upper
+        if self.wraps:
+            return cv2.bitwise_or(
+                cv2.inRange(hsv, (0, lower[1], lower[2]), (upper[0], upper[1], upper[2])),
+                cv2.inRange(hsv, (lower[0], lower[1], lower[2]), (179, upper[1], upper[2])))
+        return cv2.inRange(hsv, tuple(lower), tuple(upper))
+
+    def coarse_mask(self, bgr, x0, y0, scale):
+        return self.signal(bgr, x0, y0)
+
+
+class BackgroundDetector(BlobDetector):
+    def __init__(self, spec: BackgroundDetection) -> None:
+        self.spec = spec
+        self.min_contrast = 0.25   # of a coverage, 0..1
+        if spec.background_image is not None:
+            self.background = spec.background_image
+            self.source = 'the learned background'
+        elif spec.background_path:
+            self.background = read_gray_image(spec.background_path, 'background')
+            self.source = f'background image {spec.background_path!r}'
+        else:
+            raise SlungVisionError(
+                'background detection needs background_path (an image of the empty view) '
+                'or a learned background image')
+
+    def _background(self, x0: int, y0: int, width: int, height: int) -> np.ndarray:
+        background = self.background[y0:y0 + height, x0:x0 + width]
+        if background.shape != (height, width):
+            raise SlungVisionError(
+                f'{self.source} is {self.background.shape[1]}x{self.background.shape[0]} px, '
+                'smaller than the video')
+        return background
+
+    def coarse_mask(self, bgr, x0, y0, scale):
+        height, width = bgr.shape[:2]
+        background = self._background(x0, y0, width * scale, height * scale)
+        if scale > 1:
+            background = sample_grid(background, scale)
+        difference = cv2.absdiff(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), background)
+        _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
+        return mask
+
+    def signal(self, bgr, x0, y0):
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+
+    def coverage(self, bgr, signal, x0, y0, zones):
+        # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L
+        # the median of its core: c = (B - I) / (B - L), right whatever the background
+        # behind the load (the difference |I - B| alone would weigh the load by it).
+        gray = signal
+        load = zone_medians(gray, zones)[1]
+        if not math.isfinite(load):
+            return None
+        background = self._background(x0, y0, gray.shape[1], gray.shape[0]).astype(np.float32)
+        span = background - np.float32(load)
+        usable = np.abs(span) >= self.spec.difference_threshold
+        weights = np.zeros(gray.shape, np.float32)
+        np.divide(background - gray, span, out=weights, where=usable)
+        np.clip(weights, 0.0, 1.0, out=weights)
+        return weights, 1.0
+
+
+class TemplateMatcher:
+    """The template of a correlation search (:class:`TemplateDetection`).
+
+    Attributes
+    ----------
+    spec : TemplateDetection
+        The detection spec (``min_score``).
+    image : numpy.ndarray
+        The template as a grey uint8 image, the load's centre at its centre.
+    """
+
+    def __init__(self, spec: TemplateDetection) -> None:
+        self.spec = spec
+        self.image = read_gray_image(spec.template_path, 'template')
+
+
+#: What :func:`make_detector` makes.
+Detector = BlobDetector | TemplateMatcher
+
+
+def make_detector(spec: Detection) -> Detector:
+    """The detector of a detection spec."""
+    if isinstance(spec, ThresholdDetection):
+        return ThresholdDetector(spec)
+    if isinstance(spec, HsvDetection):
+        return HsvDetector(spec)
+    if isinstance(spec, BackgroundDetection):
+        return BackgroundDetector(spec)
+    if isinstance(spec, TemplateDetection):
+        return TemplateMatcher(spec)
+    raise SlungVisionError(f'unknown detection {spec!r}')
