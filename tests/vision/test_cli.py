@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from slung_vision import params
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import read_truth_csv
@@ -120,7 +119,7 @@ def test_every_tracker_option_reaches_the_config() -> None:
     # Each parameter of the 'track' scope changes the configuration it builds (so none
     # is silently ignored), except the ones the session uses (time, calibration, output).
     session_only = {'start_time_s', 'fps_fallback', 'annotate_path', 'calibrate_pivot',
-                    'calibration_frames', 'background_frames'}
+                    'calibration_frames', 'background_frames', 'static_window_s'}
     changed_values = {
         'detector': 'hsv', 'threshold_method': 'fixed', 'threshold_polarity': 'bright',
         'threshold_level': 50.0, 'min_contrast': 40.0, 'hsv_lower': (1, 2, 3),
@@ -128,7 +127,7 @@ def test_every_tracker_option_reaches_the_config() -> None:
         'template_path': 't.png', 'template_min_score': 0.9, 'roi': (1, 2, 3, 4),
         'pivot_u_px': 3.0, 'pivot_v_px': 4.0, 'camera_view': 'side', 'angle_sign': -1,
         'opening_px': 7, 'edge_margin_px': 2, 'min_area_px': 40.0, 'max_area_px': 900.0,
-        'expected_area_px': 500.0, 'area_tolerance': 0.5, 'shape_tolerance': 0.3,
+        'expected_area_px': 500.0, 'expected_radius_px': 150.0, 'area_tolerance': 0.5, 'shape_tolerance': 0.3,
         'radius_tolerance': 0.0, 'max_jump_px': 20.0, 'min_confidence': 0.5}
     # What each parameter needs beside it to be meaningful (its reference point).
     references = {'hsv_lower': {'detector': 'hsv'}, 'hsv_upper': {'detector': 'hsv'},

@@ -12,9 +12,13 @@ from typing import Any
 
 import numpy as np
 import scipy.special
-
-from slung_vision.render import (RenderEffects, SceneGeometry, read_truth_csv, render_video,
-                                 scene_geometry_for)
+from slung_vision.render import (
+    RenderEffects,
+    SceneGeometry,
+    read_truth_csv,
+    render_video,
+    scene_geometry_for,
+)
 from slung_vision.tracking import FrameTracker, TrackerConfig
 from slung_vision.video import iter_frames
 
@@ -99,3 +103,61 @@ def render_and_track(directory: Path, name: str, time_s: np.ndarray, angle_rad: 
     return TrackedRun(video, geometry, read_truth_csv(truth_path), result['swing_angle_rad'],
                       result['centroid_u_px'], result['centroid_v_px'], result['confidence'],
                       result['time_s'])
+
+
+#: Loads of the random renders: colour (B, G, R) and the background grey range.
+RANDOM_LOADS: dict[str, tuple[tuple[float, float, float], tuple[float, float]]] = {
+    'dark': ((40.0, 40.0, 40.0), (170.0, 215.0)),
+    'bright': ((235.0, 235.0, 235.0), (60.0, 110.0)),
+    'orange': ((30.0, 120.0, 230.0), (150.0, 200.0)),
+    'blue': ((200.0, 90.0, 30.0), (150.0, 200.0)),
+    'green': ((60.0, 170.0, 40.0), (150.0, 200.0)),
+}
+
+
+@dataclass
+class RandomScene:
+    """A seeded random render of footage nobody prepared, with its truth."""
+
+    video: Path
+    geometry: SceneGeometry
+    truth: dict[str, np.ndarray]
+    load: str
+    effects: RenderEffects
+
+
+def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomScene:
+    """Render 320x240 MJPG footage with random effects (seeded).
+
+    Load dark, bright or coloured (by ``seed`` modulo 5); swing 12-30 deg, or 26-32 deg
+    leaving the frame beyond 17-20 deg for half the seeds; sensor noise up to 5, motion
+    blur up to half the frame interval, defocus up to 0.8 px, flicker up to 6 % at
+    5-12 Hz, up to 25 clutter shapes, texture up to 8 grey levels, uneven light up to
+    30 %, for half the seeds a dark disc crossing low, MJPG quality 80-95.
+    """
+    from slung_vision.render import render_video as render
+    rng = np.random.default_rng(seed)
+    load = list(RANDOM_LOADS)[seed % len(RANDOM_LOADS)]
+    colour, (grey_low, grey_high) = RANDOM_LOADS[load]
+    leave = bool(rng.random() < 0.5)
+    amplitude = math.radians(rng.uniform(26.0, 32.0) if leave else rng.uniform(12.0, 30.0))
+    phase_s = float(rng.uniform(0.0, 1.4))
+    t, theta = pendulum_trace(amplitude, 4.5, duration_s + phase_s)
+    theta = theta[int(round(phase_s * 1000.0)):]
+    t = t[:theta.size]
+    geometry = small_geometry(amplitude, leave_frame_rad=math.radians(rng.uniform(17.0, 20.0))
+                              if leave else None)
+    effects = RenderEffects(
+        background_grey=float(rng.uniform(grey_low, grey_high)), load_bgr=colour,
+        sling_bgr=tuple(0.5 * c + 30.0 for c in colour),  # type: ignore[arg-type]
+        noise_std=float(rng.uniform(0.0, 5.0)), exposure_fraction=float(rng.uniform(0.0, 0.5)),
+        flicker_amplitude=float(rng.uniform(0.0, 0.06)), flicker_hz=float(rng.uniform(5.0, 12.0)),
+        clutter_count=int(rng.integers(0, 25)), texture_std=float(rng.uniform(0.0, 8.0)),
+        light_gradient=float(rng.uniform(0.0, 0.3)), focus_blur_px=float(rng.uniform(0.0, 0.8)),
+        distractor=bool(rng.random() < 0.5), distractor_start_s=float(rng.uniform(0.2, 1.5)),
+        distractor_duration_s=1.2, distractor_size_px=float(geometry.box_size_px[0] * 0.8),
+        distractor_row_fraction=0.95, seed=seed)
+    video = directory / f'scene_{seed}_{load}.avi'
+    truth = read_truth_csv(render(video, t, theta, geometry, effects, 30.0,
+                                  int(rng.integers(80, 96))))
+    return RandomScene(video, geometry, truth, load, effects)

@@ -1,13 +1,11 @@
 # vision node: a camera looking upstream along the tunnel axis sees the swing angle.
+# detector: auto (the default) says in the log and in /diagnostics what it chose and why.
 # The pivot is calibrated from the arc of the first 300 frames; give pivot_u_px and
 # pivot_v_px instead (and calibrate_pivot: false) when it is known.
 /**:
   ros__parameters:
     video_path: ''
-    detector: threshold
-    threshold_method: otsu
-    threshold_polarity: dark
-    min_contrast: 25.0
+    detector: auto          # finds the swinging load and picks its detector
     calibrate_pivot: true
     calibration_frames: 300
     camera_view: axial

@@ -11,16 +11,21 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Optional
-
-import yaml
+from typing import Any
 
 from slung_sim.parameter_files import read_parameter_file
+
 from slung_vision.errors import SlungVisionError
-from slung_vision.tracking import (BackgroundDetection, HsvDetection, ThresholdDetection,
-                                   TemplateDetection, TrackerConfig)
+from slung_vision.tracking import (
+    BackgroundDetection,
+    HsvDetection,
+    TemplateDetection,
+    ThresholdDetection,
+    TrackerConfig,
+)
 
 #: Scopes: 'track' parameters are shared by the node and slung-track (and slung-drag);
 #: 'drag' ones by the node and slung-drag; 'node' ones are the node's alone.
@@ -53,8 +58,8 @@ class ParamSpec:
     default: Any
     description: str
     scope: str = 'track'
-    low: Optional[float] = None
-    high: Optional[float] = None
+    low: float | None = None
+    high: float | None = None
     choices: tuple[str, ...] = ()
     read_only: bool = True
 
@@ -63,8 +68,9 @@ NAN = math.nan
 
 PARAMETERS: tuple[ParamSpec, ...] = (
     # -- detection --
-    ParamSpec('detector', 'threshold', 'How the load is told from the background.',
-              choices=('threshold', 'hsv', 'background', 'template')),
+    ParamSpec('detector', 'auto', "How the load is told from the background; 'auto' finds "
+              'the blob that swings about the pivot and picks the detector that finds it best.',
+              choices=('auto', 'threshold', 'hsv', 'background', 'template')),
     ParamSpec('threshold_method', 'otsu', "Threshold: 'otsu' (per frame) or 'fixed'.",
               choices=('otsu', 'fixed')),
     ParamSpec('threshold_polarity', 'dark', 'Load darker or brighter than the background.',
@@ -108,6 +114,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               read_only=False),
     ParamSpec('expected_area_px', 0.0, 'Load area when known, 0 = learn it [px^2].',
               low=0.0, high=1e8),
+    ParamSpec('expected_radius_px', 0.0, 'Pivot-to-centroid distance when known, 0 = learn '
+              'it (auto: from the motion) [px].', low=0.0, high=1e8),
+    ParamSpec('static_window_s', 5.0, 'A centroid that stays within 1 px this long while '
+              'something moves elsewhere is a static lock (several swing periods) [s].',
+              low=0.1, high=1e6),
     ParamSpec('area_tolerance', 0.25, 'Relative area change accepted [-].', low=1e-3, high=10.0,
               read_only=False),
     ParamSpec('shape_tolerance', 0.15, 'Rectangularity change accepted [-].', low=1e-3, high=1.0,
@@ -246,7 +257,8 @@ def tracker_config(values: Mapping[str, Any]) -> TrackerConfig:
     merged.update({k: v for k, v in values.items() if k in merged})
     p = {name: check_value(name, value) for name, value in merged.items()}
     detector = p['detector']
-    if detector == 'threshold':
+    if detector in ('threshold', 'auto'):
+        # auto: a placeholder that the session replaces with the detector it chooses.
         detection = ThresholdDetection(method=p['threshold_method'], polarity=p['threshold_polarity'],
                                        level=p['threshold_level'], min_contrast=p['min_contrast'])
     elif detector == 'hsv':
@@ -263,7 +275,8 @@ def tracker_config(values: Mapping[str, Any]) -> TrackerConfig:
         camera_view=p['camera_view'], angle_sign=int(p['angle_sign']),
         opening_px=int(p['opening_px']), edge_margin_px=int(p['edge_margin_px']),
         min_area_px=p['min_area_px'], max_area_px=p['max_area_px'],
-        expected_area_px=p['expected_area_px'], area_tolerance=p['area_tolerance'],
+        expected_area_px=p['expected_area_px'], expected_radius_px=p['expected_radius_px'],
+        area_tolerance=p['area_tolerance'],
         shape_tolerance=p['shape_tolerance'], radius_tolerance=p['radius_tolerance'],
         max_jump_px=p['max_jump_px'], min_confidence=p['min_confidence'])
 

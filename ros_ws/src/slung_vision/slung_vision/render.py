@@ -27,7 +27,9 @@ the coverage centroid of the drawn box matches it to about 0.001 px and its area
 
 Effects (all off by default): sensor noise, motion blur (the frame integrates the
 motion over ``exposure_fraction`` of the frame interval, centred on the frame time),
-lighting flicker, static background clutter, a distractor that crosses the view, and
+defocus blur, lighting flicker, uneven (gradient) lighting, a textured background,
+static background clutter (optionally darker than the load), a distractor that crosses
+the view (at the box's height or along a given row), compression (MJPG quality), and
 the load leaving the frame (whenever the swing carries the box past the frame edge;
 ``in_view`` in the truth says so).
 """
@@ -35,9 +37,9 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
 
 import cv2
 import numpy as np
@@ -181,6 +183,20 @@ class RenderEffects:
         When it enters (from the left) and how long it takes to cross [s].
     distractor_size_px : float
         Its diameter [px].
+    texture_std : float
+        A fine static texture on the background (Gaussian noise blurred over 2 px) of
+        this standard deviation [grey levels].
+    light_gradient : float
+        Uneven lighting: the whole scene's brightness changes by this fraction across
+        the frame, in a direction set by the seed, in [0, 0.9] [-].
+    focus_blur_px : float
+        Defocus: a Gaussian blur of the whole frame of this standard deviation [px].
+    clutter_dark : bool
+        Clutter greys anywhere in 20..250, so some shapes are darker than the load
+        (default: only brighter than midway between background and load).
+    distractor_row_fraction : float
+        Row the distractor crosses at, as a fraction of the height (0 top, 1 bottom),
+        level; NaN (default) crosses at the hanging box's height on a slight slope.
     supersample : int
         Sub-rows per pixel row of the sub-pixel drawing (>= 1); coverage is exact along
         each sub-row.
@@ -201,6 +217,11 @@ class RenderEffects:
     distractor_start_s: float = 1.0
     distractor_duration_s: float = 1.5
     distractor_size_px: float = 30.0
+    texture_std: float = 0.0
+    light_gradient: float = 0.0
+    focus_blur_px: float = 0.0
+    clutter_dark: bool = False
+    distractor_row_fraction: float = math.nan
     supersample: int = 16
     seed: int = 0
 
@@ -208,7 +229,8 @@ class RenderEffects:
         checks = (('background_grey', 0.0, 255.0), ('noise_std', 0.0, 100.0),
                   ('exposure_fraction', 0.0, 1.0), ('flicker_amplitude', 0.0, 0.5),
                   ('flicker_hz', 0.0, 1e4), ('distractor_duration_s', 1e-3, 1e6),
-                  ('distractor_size_px', 1.0, 1e4))
+                  ('distractor_size_px', 1.0, 1e4), ('texture_std', 0.0, 100.0),
+                  ('light_gradient', 0.0, 0.9), ('focus_blur_px', 0.0, 50.0))
         for name, low, high in checks:
             value = getattr(self, name)
             if not (math.isfinite(value) and low <= value <= high):
@@ -222,6 +244,9 @@ class RenderEffects:
             colour = getattr(self, name)
             if len(colour) != 3 or not all(math.isfinite(c) and 0 <= c <= 255 for c in colour):
                 raise SlungVisionError(f'{name}={colour!r} must be 3 values in [0, 255]')
+        row = self.distractor_row_fraction
+        if not (math.isnan(row) or 0.0 <= row <= 1.0):
+            raise SlungVisionError(f'distractor_row_fraction={row!r} must be in [0, 1] (or NaN)')
         if not math.isfinite(self.distractor_start_s):
             raise SlungVisionError(f'distractor_start_s={self.distractor_start_s!r} must be finite')
 
@@ -311,14 +336,32 @@ class SceneRenderer:
         self._rng = np.random.default_rng(effects.seed)
         self._flicker_phase = float(self._rng.uniform(0.0, 2.0 * math.pi))
         self.background = self._make_background()
+        self._lighting = self._make_lighting()
+
+    def _make_lighting(self) -> np.ndarray | None:
+        """Per-pixel gain of the uneven lighting (float32, (h, w, 1)), or None."""
+        strength = self.effects.light_gradient
+        if strength <= 0.0:
+            return None
+        direction = float(np.random.default_rng(self.effects.seed + 2).uniform(0.0, 2.0 * math.pi))
+        height, width = self.geometry.height_px, self.geometry.width_px
+        v, u = np.mgrid[0:height, 0:width].astype(np.float32)
+        along = (u / max(width - 1, 1) - 0.5) * math.cos(direction) \
+            + (v / max(height - 1, 1) - 0.5) * math.sin(direction)
+        along /= max(float(np.ptp(along)), 1e-6)
+        return (1.0 + strength * along)[:, :, None].astype(np.float32)
 
     def _make_background(self) -> np.ndarray:
         """Static background, float32 BGR: the grey view plus clutter shapes."""
         geometry, effects = self.geometry, self.effects
         height, width = geometry.height_px, geometry.width_px
         background = np.full((height, width, 3), effects.background_grey, np.float32)
+        if effects.texture_std > 0.0:
+            fine = np.random.default_rng(effects.seed + 3).normal(0.0, 1.0, (height, width))
+            fine = cv2.GaussianBlur(fine.astype(np.float32), (0, 0), 2.0)
+            background += (effects.texture_std / max(float(fine.std()), 1e-6) * fine)[:, :, None]
         if effects.clutter_count == 0:
-            return background
+            return np.clip(background, 0.0, 255.0)
         rng = np.random.default_rng(effects.seed + 1)
         # A gentle illumination gradient and a fine texture, as on a real tunnel wall.
         gradient = np.linspace(-12.0, 12.0, width, dtype=np.float32)[None, :, None]
@@ -327,7 +370,7 @@ class SceneRenderer:
         background += gradient + texture
         lowest = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0
         for _ in range(effects.clutter_count):
-            grey = float(rng.uniform(lowest, 250.0))
+            grey = float(rng.uniform(20.0 if effects.clutter_dark else lowest, 250.0))
             colour = (grey, grey, grey)
             kind = rng.integers(0, 3)
             centre = (int(rng.integers(0, width)), int(rng.integers(0, height)))
@@ -355,7 +398,7 @@ class SceneRenderer:
             self._coverage([polygon], own, rows)
 
     def _coverage(self, polygons: list[np.ndarray], box: tuple[int, int, int, int],
-                  rows: Optional[int] = None) -> np.ndarray:
+                  rows: int | None = None) -> np.ndarray:
         """Area coverage in [0, 1] of each pixel of an integer pixel box by convex polygons.
 
         Exact across each row: every one of ``rows`` (default ``supersample``) sub-rows of a pixel row cuts
@@ -389,7 +432,7 @@ class SceneRenderer:
             total += overlap.reshape(y1 - y0, rows, x1 - x0).mean(axis=1)
         return np.minimum(total, 1.0).astype(np.float32)
 
-    def _pixel_box(self, polygons: list[np.ndarray]) -> Optional[tuple[int, int, int, int]]:
+    def _pixel_box(self, polygons: list[np.ndarray]) -> tuple[int, int, int, int] | None:
         points = np.vstack(polygons)
         x0 = max(0, int(math.floor(points[:, 0].min())) - 1)
         y0 = max(0, int(math.floor(points[:, 1].min())) - 1)
@@ -407,7 +450,7 @@ class SceneRenderer:
 
     # -- frames -------------------------------------------------------------------
 
-    def distractor_centre_px(self, time_s: float) -> Optional[tuple[float, float]]:
+    def distractor_centre_px(self, time_s: float) -> tuple[float, float] | None:
         """Where the distractor is at ``time_s``, or None when it is not in the scene."""
         effects = self.effects
         if not effects.distractor:
@@ -418,11 +461,13 @@ class SceneRenderer:
         geometry = self.geometry
         radius = 0.5 * effects.distractor_size_px
         u = -radius + progress * (geometry.width_px + 2.0 * radius)
+        if not math.isnan(effects.distractor_row_fraction):
+            return u, effects.distractor_row_fraction * (geometry.height_px - 1)
         # It crosses at the height of the box hanging at rest, on a slight slope.
         _, v_rest = geometry.centre_px(0.0)
         return u, v_rest + 0.15 * geometry.height_px * (progress - 0.5)
 
-    def _distractor_polygon(self, time_s: float) -> Optional[np.ndarray]:
+    def _distractor_polygon(self, time_s: float) -> np.ndarray | None:
         centre = self.distractor_centre_px(time_s)
         if centre is None:
             return None
@@ -485,6 +530,10 @@ class SceneRenderer:
                 cover = self._coverage([hand], hand_box)[:, :, None]
                 patch = frame[y0:y1, x0:x1]
                 patch[:] = patch * (1.0 - cover) + cover * np.float32((30.0, 35.0, 45.0))
+        if self._lighting is not None:
+            frame *= self._lighting
+        if effects.focus_blur_px > 0.0:
+            frame = cv2.GaussianBlur(frame, (0, 0), effects.focus_blur_px)
         if effects.flicker_amplitude > 0.0:
             gain = 1.0 + effects.flicker_amplitude * math.sin(
                 2.0 * math.pi * effects.flicker_hz * time_s + self._flicker_phase)
@@ -631,10 +680,10 @@ def _extent_m(centre_distance_m: float, box_width_m: float, box_height_m: float,
 
 def scene_geometry_for(width_px: int, height_px: int, centre_distance_m: float,
                        box_width_m: float, box_height_m: float, max_angle_rad: float,
-                       image_sign: int = 1, pivot_u_px: Optional[float] = None,
-                       pivot_v_px: Optional[float] = None,
-                       pixels_per_metre: Optional[float] = None,
-                       leave_frame_rad: Optional[float] = None,
+                       image_sign: int = 1, pivot_u_px: float | None = None,
+                       pivot_v_px: float | None = None,
+                       pixels_per_metre: float | None = None,
+                       leave_frame_rad: float | None = None,
                        sling_width_px: float = 1.5) -> SceneGeometry:
     """A scene that frames the swing: the whole swing in view, or cut at ``leave_frame_rad``.
 

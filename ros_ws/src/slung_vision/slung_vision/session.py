@@ -1,29 +1,54 @@
 """One video tracked from parameters: what the node and ``slung-track`` share.
 
 Pure numpy/OpenCV; no rclpy. :class:`TrackingSession` checks the video, resolves the
-pivot (given or calibrated), runs :class:`~slung_vision.tracking.FrameTracker` on each
-frame and writes the optional annotated video; a background detector without an
-image of the empty view learns one from the video first. :class:`SwingRates` turns the per-frame
+pivot (given or calibrated), surveys where things move (and, with ``detector: auto``,
+chooses the detector from it), runs :class:`~slung_vision.tracking.FrameTracker` on
+each frame, watches the run's quality (:mod:`slung_vision.quality`) and writes the
+optional annotated video; a background detector without an image of the empty view
+learns one from the video first. :class:`SwingRates` turns the per-frame
 angles into swing rates by finite differences (for ``LoadState``).
 """
 from __future__ import annotations
 
 import csv
+import json
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Optional
+from typing import Any
 
 import cv2
 import numpy as np
 
+from slung_vision.autodetect import (
+    AutoChoice,
+    MotionSurvey,
+    choose_detection,
+    survey_motion,
+)
 from slung_vision.calibration import PivotFit, calibrate_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import require_pivot, tracker_config
-from slung_vision.tracking import (MEASUREMENT_COLUMNS, BackgroundDetection, FrameMeasurement,
-                                   FrameTracker, TrackerConfig, annotate)
-from slung_vision.video import (Frame, VideoInfo, iter_frames, learn_background, open_writer,
-                                probe_video)
+from slung_vision.quality import QualityReport, TrackQuality
+from slung_vision.tracking import (
+    MEASUREMENT_COLUMNS,
+    BackgroundDetection,
+    FrameMeasurement,
+    FrameTracker,
+    TrackerConfig,
+    annotate,
+)
+from slung_vision.video import (
+    Frame,
+    Truncation,
+    VideoInfo,
+    find_truncation,
+    iter_frames,
+    learn_background,
+    open_writer,
+    probe_video,
+)
 
 
 class TrackingSession:
@@ -57,10 +82,25 @@ class TrackingSession:
         self.info: VideoInfo = probe_video(self.video_path)
         require_pivot(self.values)
         config: TrackerConfig = tracker_config(self.values)
+        self.survey: MotionSurvey = survey_motion(self.video_path, config.min_area_px,
+                                                  pivot_u_px=config.pivot_u_px,
+                                                  pivot_v_px=config.pivot_v_px)
+        self.auto_choice: AutoChoice | None = None
+        detector = str(self.values.get('detector', 'auto'))
+        if detector == 'auto':
+            self.auto_choice = choose_detection(self.survey, config)
+            config = replace(config, detection=self.auto_choice.detection)
+            if config.pivot_known and not config.expected_radius_px:
+                config = replace(config, expected_radius_px=self.auto_choice.expected_radius_px)
+            self.detector_name = f'auto: {self.auto_choice.name}'
+            self.detector_reason = self.auto_choice.reason
+        else:
+            self.detector_name = detector
+            self.detector_reason = 'given by the detector parameter'
         if isinstance(config.detection, BackgroundDetection) and not config.detection.background_path:
             learned = learn_background(self.video_path, int(self.values.get('background_frames', 60)))
             config = replace(config, detection=replace(config.detection, background_image=learned))
-        self.pivot_fit: Optional[PivotFit] = None
+        self.pivot_fit: PivotFit | None = None
         if self.values.get('calibrate_pivot', False):
             self.pivot_fit = calibrate_pivot(self.video_path, config,
                                              int(self.values.get('calibration_frames', 0)))
@@ -73,6 +113,9 @@ class TrackingSession:
             raise SlungVisionError(
                 f'video file {str(self.video_path)!r} declares no frame rate; set fps_fallback')
         self.fps = fps
+        self.quality = TrackQuality(self.survey, int(round(
+            float(self.values.get('static_window_s', 5.0)) * fps)))
+        self.truncation: Truncation | None = None
         self._writer = None
         annotate_path = str(self.values.get('annotate_path', ''))
         if annotate_path:
@@ -86,16 +129,35 @@ class TrackingSession:
     def process(self, frame: Frame) -> FrameMeasurement:
         """Measure one frame (and write its annotated copy when asked)."""
         measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s)
+        measurement = self.quality.observe(measurement, self.tracker.candidate_at_edge)
         if self._writer is not None:
             self._writer.write(annotate(frame.image, measurement, self.config))
         return measurement
 
     def run(self, prefetch: int = 4) -> list[FrameMeasurement]:
-        """Measure every frame; returns the measurements in frame order."""
+        """Measure every frame; returns the measurements in frame order.
+
+        A static lock found late lowers the confidence of all its frames (see
+        :meth:`TrackQuality.apply_lock`); :meth:`report` then tells the whole run.
+        """
         try:
-            return [self.process(frame) for frame in self.frames(prefetch)]
+            measurements = [self.process(frame) for frame in self.frames(prefetch)]
         finally:
             self.close()
+        self.finish(len(measurements))
+        return self.quality.apply_lock(measurements)
+
+    def finish(self, frames_decoded: int) -> None:
+        """The end of the video: the truncation check and the static guard's last look."""
+        self.truncation = find_truncation(self.info, frames_decoded)
+        self.quality.finish()
+
+    def report(self) -> QualityReport:
+        """The quality report of the frames processed so far."""
+        fit = self.pivot_fit
+        return self.quality.report(self.detector_name, self.detector_reason,
+                                   fit.residual_rms_px if fit is not None else math.nan,
+                                   self.truncation)
 
     def close(self) -> None:
         """Finish the annotated video."""
@@ -112,6 +174,18 @@ def write_measurements_csv(path: str | Path, measurements: list[FrameMeasurement
         for m in measurements:
             writer.writerow([m.frame_index] + [repr(float(getattr(m, c)))
                                                for c in MEASUREMENT_COLUMNS[1:]])
+
+
+def quality_path_for(csv_path: str | Path) -> Path:
+    """The quality report written beside a tracked CSV: ``<stem>_quality.json``."""
+    path = Path(csv_path)
+    return path.with_name(path.stem + '_quality.json')
+
+
+def write_quality_json(path: str | Path, report: QualityReport, video: str | Path) -> None:
+    """Write a run's quality report as JSON (NaN as null)."""
+    data = {'video': str(video), **report.as_dict()}
+    Path(path).write_text(json.dumps(data, indent=2, allow_nan=False) + '\n')
 
 
 def read_measurements_csv(path: str | Path) -> dict[str, np.ndarray]:
@@ -162,7 +236,7 @@ class SwingRates:
     def __init__(self) -> None:
         self._window: list[tuple[int, float, float]] = []   # (index, t, theta), at most 3
 
-    def push(self, frame_index: int, time_s: float, swing_angle_rad: float) -> Optional[SwingState]:
+    def push(self, frame_index: int, time_s: float, swing_angle_rad: float) -> SwingState | None:
         """Add a frame (NaN angle when lost); return the state of the frame before, if any."""
         self._window = (self._window + [(frame_index, time_s, swing_angle_rad)])[-3:]
         if len(self._window) < 2:
@@ -170,7 +244,7 @@ class SwingRates:
         before = self._window[-3] if len(self._window) == 3 else None
         return self._state(before, self._window[-2], self._window[-1])
 
-    def flush(self) -> Optional[SwingState]:
+    def flush(self) -> SwingState | None:
         """The state of the last frame pushed (its rate from the frame before)."""
         if not self._window:
             return None

@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 import queue
 import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
 
 import cv2
 import numpy as np
@@ -184,7 +184,7 @@ class FrameTimer:
             raise SlungVisionError(f'start_time_s={start_time_s!r} must be finite')
         self.fps = float(fps)
         self.start_time_s = float(start_time_s)
-        self._previous_s: Optional[float] = None
+        self._previous_s: float | None = None
 
     def time_s(self, index: int, position_ms: float) -> float:
         """Return the time of frame ``index`` whose decoder position is ``position_ms``."""
@@ -371,3 +371,162 @@ def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
     samples = [cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
                for frame in iter_frames(path, fps_fallback=1.0) if frame.index in wanted]
     return np.median(np.stack(samples), axis=0).round().astype(np.uint8)
+
+
+def sample_frames(path: str | Path, count: int) -> list[Frame]:
+    """Up to ``count`` frames spread evenly over the decodable part of a video.
+
+    A survey must cost little next to the tracking pass itself, so:
+
+    - MJPG: the packets are demuxed without decoding (OpenCV's raw mode), counted,
+      and only the chosen ones are decoded as JPEG images (``cv2.imdecode``, within a
+      few grey levels of FFmpeg's decoder);
+    - long videos of other codecs: by seeking (OpenCV decodes about 16 frames per seek);
+    - short ones: one sequential pass that converts only the chosen frames.
+
+    A video that ends before its declared frame count gives frames spread over what
+    it has.
+
+    Parameters
+    ----------
+    path : str or Path
+        The video (checked as in :func:`open_video`).
+    count : int
+        Frames wanted, >= 1.
+
+    Returns
+    -------
+    list of Frame
+        In index order, distinct indices; ``time_s`` is index / fps (NaN without fps).
+    """
+    capture, info = open_video(path)
+    capture.release()
+
+    def frame(index: int, image: np.ndarray) -> Frame:
+        return Frame(index, index / info.fps if math.isfinite(info.fps) else math.nan, image)
+
+    def spread(total: int) -> list[int]:
+        return sorted(set(np.linspace(0, total - 1, max(1, min(count, total))).round()
+                          .astype(int).tolist()))
+
+    if info.fourcc.upper() in ('MJPG', 'MJPEG'):
+        frames = _sample_mjpeg(str(info.path), spread)
+        if frames:
+            return [frame(k, image) for k, image in frames]
+    if info.frame_count > 20 * count:
+        frames = _sample_by_seeking(str(info.path), spread(info.frame_count))
+        if frames:
+            return [frame(k, image) for k, image in frames]
+    # Sequential: one pass to count (grab, no colour conversion), one to convert.
+    capture = cv2.VideoCapture(str(info.path))
+    total = 0
+    while capture.grab():
+        total += 1
+    capture.release()
+    wanted = set(spread(max(total, 1)))
+    capture = cv2.VideoCapture(str(info.path))
+    out = []
+    try:
+        for index in range(total):
+            if not capture.grab():
+                break
+            if index in wanted:
+                ok, image = capture.retrieve()
+                if ok and image is not None:
+                    out.append(frame(index, image))
+    finally:
+        capture.release()
+    return out
+
+
+def _sample_mjpeg(path: str, spread) -> list[tuple[int, np.ndarray]]:
+    """MJPG packets counted undecoded, the chosen ones decoded as JPEG; [] if unsupported."""
+    def raw_capture() -> cv2.VideoCapture | None:
+        capture = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
+        if not capture.isOpened() or not capture.set(cv2.CAP_PROP_FORMAT, -1):
+            capture.release()
+            return None
+        return capture
+
+    capture = raw_capture()
+    if capture is None:
+        return []
+    total = 0
+    while capture.grab():
+        total += 1
+    capture.release()
+    if total == 0:
+        return []
+    wanted = set(spread(total))
+    capture = raw_capture()
+    out = []
+    try:
+        for index in range(total):
+            if not capture.grab():
+                break
+            if index in wanted:
+                ok, packet = capture.retrieve()
+                image = cv2.imdecode(packet.reshape(-1), cv2.IMREAD_COLOR) if ok else None
+                if image is None:
+                    return []   # not a JPEG packet after all: let the caller decode
+                out.append((index, image))
+    finally:
+        capture.release()
+    return out
+
+
+def _sample_by_seeking(path: str, wanted: list[int]) -> list[tuple[int, np.ndarray]]:
+    """The wanted frames by seeking; stops at the first that cannot be read (truncated)."""
+    capture = cv2.VideoCapture(path)
+    out = []
+    try:
+        for index in wanted:
+            if not capture.set(cv2.CAP_PROP_POS_FRAMES, float(index)):
+                break
+            ok, image = capture.read()
+            if not ok or image is None:
+                break
+            out.append((index, image))
+    finally:
+        capture.release()
+    return out
+
+
+@dataclass(frozen=True)
+class Truncation:
+    """A video that ends before what it declares.
+
+    Attributes
+    ----------
+    decoded_frames : int
+        Frames that could be decoded [-].
+    declared_frames : int
+        Frames the container declares [-] (-1 when it does not say).
+    decoded_s : float
+        Time of the last decoded frame plus one frame interval [s].
+    declared_s : float
+        Declared length, declared frames / fps [s] (NaN when unknown).
+    """
+
+    decoded_frames: int
+    declared_frames: int
+    decoded_s: float
+    declared_s: float
+
+    def describe(self) -> str:
+        """One line with both numbers."""
+        return (f'truncated video: {self.decoded_frames} frames decoded of '
+                f'{self.declared_frames} declared ({self.decoded_s:.2f} s of '
+                f'{self.declared_s:.2f} s)')
+
+
+def find_truncation(info: VideoInfo, decoded_frames: int) -> Truncation | None:
+    """A :class:`Truncation` when fewer frames were decoded than the video declares.
+
+    One frame of slack is allowed (containers round their declared count).
+    """
+    if info.frame_count <= 0 or decoded_frames >= info.frame_count - 1:
+        return None
+    period = 1.0 / info.fps if math.isfinite(info.fps) else math.nan
+    return Truncation(decoded_frames, info.frame_count, decoded_frames * period,
+                      info.frame_count * period)

@@ -15,7 +15,10 @@ reads and analyses the video (the same code as ``slung-track``), and this node
   ``reference_area_m2`` set, publishes ``DragEstimate`` on /slung/drag_estimate every
   half window of video time and at the end;
 - optionally publishes the annotated frame as ``sensor_msgs/Image`` (bgr8) on
-  /slung/camera/image.
+  /slung/camera/image;
+- publishes the run's quality report (``vision: tracking``: the detector chosen and
+  why, frames tracked and lost, confidence percentiles, pivot residual, flags such as
+  a static lock or a truncated video) on /diagnostics every second and at the end.
 
 Stamps are the video's own frame times plus ``start_time_s``. Playback is real time
 (times ``playback_speed``) or, with ``realtime: false``, as fast as possible. With
@@ -29,21 +32,30 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from typing import Any, Iterator, Optional
+from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Image
-
 from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
-from slung_sim.ros_common import qos
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters, install_validation,
-                                        parameter_values)
-from slung_sim.ros_common.runner import node_main, request_stop
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import (
+    diagnostic_status,
+    load_state_message,
+    stamp_from_seconds,
+)
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    declare_parameters,
+    install_validation,
+    parameter_values,
+)
+from slung_sim.ros_common.runner import node_main, request_stop, side_publisher
 
 from slung_vision import params as vision_params
 from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
@@ -52,9 +64,11 @@ from slung_vision.session import SwingRates, SwingState, TrackingSession
 from slung_vision.tracking import FrameMeasurement, annotate
 from slung_vision.video import Frame
 
-
 #: How long the matched-subscription count must hold before the first frame [s].
 DISCOVERY_SETTLE_S: float = 0.25
+
+#: Period of the quality report on /diagnostics (steady clock) [s].
+DIAGNOSTICS_PERIOD_S: float = 1.0
 
 #: Frames processed per timer callback when playing as fast as possible, so parameter
 #: services still get their turn.
@@ -65,7 +79,7 @@ FAST_BATCH_S: float = 0.02
 class VisionParameterSpec(ParameterSpec):
     """A slung_sim ParameterSpec whose value check is slung_vision's own (NaN pivot, arrays)."""
 
-    def check(self, value: Any) -> Optional[str]:
+    def check(self, value: Any) -> str | None:
         try:
             vision_params.check_value(self.name, _plain(value, self.default))
         except SlungVisionError as error:
@@ -115,7 +129,7 @@ class MessagePublisher:
     def __init__(self, node: Node, camera_frame_id: str = 'camera_optical',
                  tunnel_frame_id: str = 'tunnel', centre_distance_m: float = math.nan,
                  load_state: bool = True, publish_image: bool = False,
-                 drag_window: Optional[DragWindow] = None) -> None:
+                 drag_window: DragWindow | None = None) -> None:
         self.node = node
         self.camera_frame_id = camera_frame_id
         self.tunnel_frame_id = tunnel_frame_id
@@ -136,7 +150,7 @@ class MessagePublisher:
         self.lost = 0
 
     @classmethod
-    def standalone(cls, name: str) -> 'MessagePublisher':
+    def standalone(cls, name: str) -> MessagePublisher:
         """A publisher on a node of its own (for the benchmark); :meth:`close` destroys it."""
         publisher = cls(Node(name))
         publisher._own_node = True
@@ -149,7 +163,7 @@ class MessagePublisher:
             count += self.state_publisher.get_subscription_count()
         return count
 
-    def publish(self, measurement: FrameMeasurement, image: Optional[np.ndarray] = None) -> None:
+    def publish(self, measurement: FrameMeasurement, image: np.ndarray | None = None) -> None:
         """Publish one frame's messages (LoadState of the frame before: its rate needs this one)."""
         self.frames += 1
         self.lost += measurement.lost
@@ -174,7 +188,7 @@ class MessagePublisher:
             if measurement.time_s - self._last_drag_s >= 0.5 * self.drag_window.window_s:
                 self._publish_drag(measurement.time_s)
 
-    def finish(self, time_s: float) -> Optional[DragResult]:
+    def finish(self, time_s: float) -> DragResult | None:
         """Publish the last LoadState and the final drag estimate; return the latter."""
         if self.state_publisher is not None:
             self._publish_state(self.rates.flush())
@@ -187,7 +201,7 @@ class MessagePublisher:
         if self._own_node:
             self.node.destroy_node()
 
-    def _publish_state(self, state: Optional[SwingState]) -> None:
+    def _publish_state(self, state: SwingState | None) -> None:
         if state is None:
             return
         self.state_publisher.publish(load_state_message(
@@ -206,7 +220,7 @@ class MessagePublisher:
         message.data = image.tobytes()
         return message
 
-    def _publish_drag(self, time_s: float) -> Optional[DragResult]:
+    def _publish_drag(self, time_s: float) -> DragResult | None:
         try:
             result = self.drag_window.estimate()
         except SlungVisionError as error:
@@ -263,9 +277,9 @@ class VisionNode(Node):
         install_validation(self, self._specs, current=self._current_values,
                            check_consistency=self._check, apply=self._apply)
         self._frames: Iterator[Frame] = self._session.frames(prefetch=8)
-        self._pending: Optional[Frame] = None
+        self._pending: Frame | None = None
         self._last_time_s = 0.0
-        self._started_wall_s: Optional[float] = None
+        self._started_wall_s: float | None = None
         # Discovery bookkeeping for the start (see _ready_to_start).
         self._created_wall_s = time.monotonic()
         self._matched_count = 0
@@ -277,14 +291,19 @@ class VisionNode(Node):
             f'tracking {info.path} ({info.width_px}x{info.height_px} px, {self._session.fps:g} '
             f'fps, {info.fourcc}) with {type(config.detection).__name__}, '
             f'{"real time x" + format(values["playback_speed"], "g") if values["realtime"] else "as fast as possible"}')
+        self.get_logger().info(f'detector {self._session.detector_name}: '
+                               f'{self._session.detector_reason}')
+        self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
+                                                    clock=steady)
         period = 0.25 / (self._session.fps * values['playback_speed']) if values['realtime'] else 0.0
         self._timer = self.create_timer(max(period, 1e-4) if values['realtime'] else 0.0,
                                         self._on_timer, clock=steady)
 
     # -- parameters ------------------------------------------------------------------
     @staticmethod
-    def _drag_window(values: dict[str, Any]) -> Optional[DragWindow]:
+    def _drag_window(values: dict[str, Any]) -> DragWindow | None:
         if values['camera_view'] != 'side' or values['mass_kg'] <= 0.0:
             return None
         if values['freestream_speed_m_s'] <= 0.0 or values['reference_area_m2'] <= 0.0:
@@ -303,12 +322,14 @@ class VisionNode(Node):
         built = vision_params.tracker_config(values)
         current = self._session.config
         detection = built.detection
+        if values['detector'] == 'auto':
+            detection = current.detection   # the detector auto chose at the start stays
         if type(detection) is type(current.detection) and hasattr(detection, 'background_image'):
             detection = replace(detection, background_image=current.detection.background_image)
         return replace(built, detection=detection, pivot_u_px=current.pivot_u_px,
                        pivot_v_px=current.pivot_v_px)
 
-    def _check(self, values: dict[str, Any]) -> Optional[str]:
+    def _check(self, values: dict[str, Any]) -> str | None:
         # The tracker's own configuration checks the thresholds and gates together.
         try:
             self._new_config(values)
@@ -323,7 +344,7 @@ class VisionNode(Node):
         self.get_logger().info('tracker thresholds and gates updated')
 
     # -- playback --------------------------------------------------------------------
-    def _next_frame(self) -> Optional[Frame]:
+    def _next_frame(self) -> Frame | None:
         if self._pending is None:
             self._pending = next(self._frames, None)
         return self._pending
@@ -387,15 +408,36 @@ class VisionNode(Node):
             return True
         return matched > 0 and now - self._matched_since_s >= DISCOVERY_SETTLE_S
 
+    def _publish_diagnostics(self) -> None:
+        report = self._session.report()
+        level = DiagnosticStatus.WARN if report.flags else DiagnosticStatus.OK
+        message = (f'{report.tracked}/{report.frames} frames tracked; flags: '
+                   f'{", ".join(report.flags) or "none"}')
+        if report.static_lock or report.truncation:
+            message += f'; {report.static_lock or report.truncation}'
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(f'{self.get_name()}: tracking', level, message,
+                                          report.flat_values())]
+        self._diagnostics.publish(array)
+
     def _finish(self) -> None:
         self._done = True
         self._timer.cancel()
         result = self._publisher.finish(self._last_time_s)
         self._session.close()
+        self._session.finish(self._publisher.frames)
+        report = self._session.report()
+        for text in (report.static_lock, report.truncation):
+            if text:
+                self.get_logger().warning(text)
+        self._publish_diagnostics()
         elapsed = time.monotonic() - (self._started_wall_s or time.monotonic())
         frames, lost = self._publisher.frames, self._publisher.lost
         rate = frames / elapsed if elapsed > 0.0 else math.inf
-        line = f'done: {frames} frames, {lost} lost, {rate:.0f} frames/s'
+        line = (f'done: {frames} frames, {lost} lost, {rate:.0f} frames/s; confidence p50 '
+                f'{report.confidence_percentiles["p50"]:.2f}; flags '
+                f'{", ".join(report.flags) or "none"}')
         if result is not None:
             line += (f'; drag coefficient {result.drag_coefficient:.4g} from trailing angle '
                      f'{math.degrees(result.trailing_angle_rad):.3f} deg over '

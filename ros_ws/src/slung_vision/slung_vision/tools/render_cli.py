@@ -16,17 +16,22 @@ centroid_v_px, in_view and distractor_near per frame. Codecs: .mkv FFV1 (lossles
 """
 from __future__ import annotations
 
+import argparse
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
-
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (RenderEffects, read_trace_csv, render_video,
-                                 scene_geometry_for)
+from slung_vision.render import (
+    RenderEffects,
+    read_trace_csv,
+    render_video,
+    scene_geometry_for,
+)
 
 #: Box and sling of the renderer when neither a case nor sizes are given: the
 #: 1/11-scale CONEX (0.1663 m wide, 0.1663 m high) on its 0.3893 m sling.
@@ -85,11 +90,36 @@ def build_parser() -> OneLineParser:
                          help='how long it takes to cross [s]')
     effects.add_argument('--distractor-size-px', type=float, default=0.0,
                          help='its diameter (default: the box width) [px]')
+    effects.add_argument('--distractor-row', type=float, default=math.nan, metavar='FRACTION',
+                         help='cross level at this row, 0 top .. 1 bottom (default: at the '
+                         'hanging box, on a slope)')
+    effects.add_argument('--texture', type=float, default=0.0, metavar='STD',
+                         help='fine static background texture [grey levels]')
+    effects.add_argument('--light-gradient', type=float, default=0.0, metavar='FRACTION',
+                         help='uneven lighting: brightness change across the frame, 0..0.9')
+    effects.add_argument('--blur-px', type=float, default=0.0, metavar='SIGMA',
+                         help='defocus blur, Gaussian standard deviation [px]')
+    effects.add_argument('--clutter-dark', action='store_true',
+                         help='clutter may be darker than the load')
+    effects.add_argument('--background-grey', type=float, default=200.0,
+                         help='grey level of the empty view, 0..255')
+    effects.add_argument('--load-bgr', type=_bgr, default=(40.0, 40.0, 40.0), metavar='B,G,R',
+                         help='colour of the box, e.g. 30,120,230 for orange')
     effects.add_argument('--seed', type=int, default=0, help='seed of noise, clutter and flicker')
     return parser
 
 
-def simulated_trace(case: int, preset: Optional[str], duration_s: Optional[float]):
+def _bgr(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(part) for part in text.split(','))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f'{text!r} is not three numbers B,G,R')
+    return values   # type: ignore[return-value]
+
+
+def simulated_trace(case: int, preset: str | None, duration_s: float | None):
     """Simulate case ``case`` (1 to 4) of the paper on a slung_sim preset.
 
     Parameters
@@ -123,7 +153,7 @@ def simulated_trace(case: int, preset: Optional[str], duration_s: Optional[float
     return trajectory.time_s, trajectory.swing_angle_rad, config
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     arguments = build_parser().parse_args(argv)
     sources = [arguments.trace is not None, arguments.case is not None,
                arguments.trailing_angle_deg is not None]
@@ -177,7 +207,11 @@ def _main(argv: Optional[Sequence[str]]) -> int:
         clutter_count=arguments.clutter, distractor=arguments.distractor,
         distractor_start_s=arguments.distractor_start_s,
         distractor_duration_s=arguments.distractor_duration_s,
-        distractor_size_px=arguments.distractor_size_px or box_px, seed=arguments.seed)
+        distractor_size_px=arguments.distractor_size_px or box_px,
+        distractor_row_fraction=arguments.distractor_row, texture_std=arguments.texture,
+        light_gradient=arguments.light_gradient, focus_blur_px=arguments.blur_px,
+        clutter_dark=arguments.clutter_dark, background_grey=arguments.background_grey,
+        load_bgr=arguments.load_bgr, seed=arguments.seed)
     # A tool, unlike the library, makes the folder it is asked to write into.
     Path(arguments.video).parent.mkdir(parents=True, exist_ok=True)
     truth = render_video(arguments.video, time_s, angle_rad, geometry, effects, arguments.fps,
@@ -188,7 +222,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``slung-render``."""
     return run_cli(_main, argv)
 

@@ -9,18 +9,28 @@ The options are the vision node's parameters (``--threshold-method`` is
 ``threshold_method``); ``--params`` reads the node's YAML file, options override it.
 The CSV has one row per frame: frame_index, time_s, swing_angle_rad,
 trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost).
+Beside it: ``<stem>_quality.json`` (the quality report: frames tracked and lost,
+confidence percentiles, pivot residual, the detector and why, flags) and
+``<stem>.png`` (angle, confidence and lost frames against time; ``--no-plot`` skips it).
 """
 from __future__ import annotations
 
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+
 from slung_vision.params import add_arguments, values_from_arguments
-from slung_vision.session import TrackingSession, write_measurements_csv
+from slung_vision.plots import plot_path_for, plot_track
+from slung_vision.session import (
+    TrackingSession,
+    quality_path_for,
+    write_measurements_csv,
+    write_quality_json,
+)
 
 
 def build_parser() -> OneLineParser:
@@ -30,11 +40,13 @@ def build_parser() -> OneLineParser:
     parser.add_argument('-o', '--output', metavar='OUT.csv',
                         help='output CSV (default: <video>_tracked.csv beside the video)')
     parser.add_argument('--quiet', action='store_true', help='no summary on stdout')
+    parser.add_argument('--no-plot', dest='plot', action='store_false',
+                        help='do not write the <stem>.png plot beside the CSV')
     add_arguments(parser, ('track',))
     return parser
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     arguments = build_parser().parse_args(argv)
     values = values_from_arguments(arguments, ('track',))
     video = Path(arguments.video)
@@ -45,6 +57,11 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     measurements = session.run()
     output.parent.mkdir(parents=True, exist_ok=True)
     write_measurements_csv(output, measurements)
+    report = session.report()
+    write_quality_json(quality_path_for(output), report, video)
+    if arguments.plot:
+        plot_track(plot_path_for(output), measurements, session.config.camera_view, report,
+                   f'{video.name}: {session.detector_name}')
     elapsed = time.perf_counter() - started
     if not arguments.quiet:
         lost = sum(1 for m in measurements if m.lost)
@@ -56,10 +73,12 @@ def _main(argv: Optional[Sequence[str]]) -> int:
         rate = len(measurements) / elapsed if elapsed > 0 else math.inf
         print(f'{output}: {len(measurements)} frames, {lost} lost, {pivot_text}, '
               f'{rate:.0f} frames/s')
+        for line in report.lines():
+            print(f'  {line}')
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``slung-track``."""
     return run_cli(_main, argv)
 

@@ -156,6 +156,9 @@ class TrackerConfig:
         Area gate of a blob [px^2]; ``max_area_px = 0`` means no upper limit.
     expected_area_px : float
         Area of the load when known [px^2]; 0 learns it at the first detection.
+    expected_radius_px : float
+        Pivot-to-centroid distance when known [px] (``detector: auto`` measures it
+        from the motion); 0 learns it at the first detection.
     area_tolerance : float
         Relative area change accepted against the reference (0.25 = +-25%).
     shape_tolerance : float
@@ -184,6 +187,7 @@ class TrackerConfig:
     min_area_px: float = 30.0
     max_area_px: float = 0.0
     expected_area_px: float = 0.0
+    expected_radius_px: float = 0.0
     area_tolerance: float = 0.25
     shape_tolerance: float = 0.15
     radius_tolerance: float = 0.1
@@ -215,6 +219,7 @@ class TrackerConfig:
             raise SlungVisionError(
                 f'max_area_px={self.max_area_px!r} is below min_area_px={self.min_area_px!r}')
         check_range('expected_area_px', self.expected_area_px, 0.0, 1e8)
+        check_range('expected_radius_px', self.expected_radius_px, 0.0, 1e8)
         check_range('area_tolerance', self.area_tolerance, 1e-3, 10.0)
         check_range('shape_tolerance', self.shape_tolerance, 1e-3, 1.0)
         check_range('radius_tolerance', self.radius_tolerance, 0.0, 10.0)

@@ -158,7 +158,18 @@ class HsvDetector(BlobDetector):
         return self.signal(bgr, x0, y0)
 
 
+#: Step of the sparse grid on which the background detector measures a frame's
+#: global brightness against the background [px].
+GAIN_GRID_PX: int = 8
+
+#: Relative brightness change below which the frame is used as it is [-].
+GAIN_IGNORED: float = 0.002
+
+
 class BackgroundDetector(BlobDetector):
+    """The load as what differs from the empty view, after the frame's global
+    brightness (flicker, auto-exposure) is scaled to the background's."""
+
     def __init__(self, spec: BackgroundDetection) -> None:
         self.spec = spec
         self.min_contrast = 0.25   # of a coverage, 0..1
@@ -173,6 +184,30 @@ class BackgroundDetector(BlobDetector):
                 'background detection needs background_path (an image of the empty view) '
                 'or a learned background image')
 
+        self.gain = 1.0
+        self._sparse_background: np.ndarray | None = None
+
+    def begin_frame(self, image: np.ndarray) -> None:
+        # Global brightness (flicker, auto-exposure): the median ratio of the frame to
+        # the background on a sparse grid; the load covers too little of it to matter.
+        if self._sparse_background is None:
+            sparse = self.background[GAIN_GRID_PX // 2::GAIN_GRID_PX,
+                                     GAIN_GRID_PX // 2::GAIN_GRID_PX].astype(np.float32)
+            self._sparse_mask = sparse >= 20.0   # dark pixels give unstable ratios
+            self._sparse_background = sparse[self._sparse_mask]
+        grey = cv2.cvtColor(image[GAIN_GRID_PX // 2::GAIN_GRID_PX, GAIN_GRID_PX // 2::GAIN_GRID_PX],
+                            cv2.COLOR_BGR2GRAY)
+        if grey.shape != self._sparse_mask.shape or not self._sparse_background.size:
+            self.gain = 1.0
+            return
+        self.gain = float(np.median(grey[self._sparse_mask] / self._sparse_background))
+
+    def _normalised_grey(self, bgr: np.ndarray) -> np.ndarray:
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        if abs(self.gain - 1.0) < GAIN_IGNORED or self.gain <= 0.0:
+            return grey
+        return cv2.convertScaleAbs(grey, alpha=1.0 / self.gain)
+
     def _background(self, x0: int, y0: int, width: int, height: int) -> np.ndarray:
         background = self.background[y0:y0 + height, x0:x0 + width]
         if background.shape != (height, width):
@@ -186,12 +221,12 @@ class BackgroundDetector(BlobDetector):
         background = self._background(x0, y0, width * scale, height * scale)
         if scale > 1:
             background = sample_grid(background, scale)
-        difference = cv2.absdiff(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), background)
+        difference = cv2.absdiff(self._normalised_grey(bgr), background)
         _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
         return mask
 
     def signal(self, bgr, x0, y0):
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        return self._normalised_grey(bgr)
 
     def coverage(self, bgr, signal, x0, y0, zones):
         # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L

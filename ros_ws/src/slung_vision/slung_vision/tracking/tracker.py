@@ -17,6 +17,7 @@ from slung_vision.tracking.config import FrameMeasurement, TrackerConfig
 from slung_vision.tracking.detectors import (
     RING_TOUCH_FRACTION,
     Blob,
+    BlobDetector,
     Detector,
     TemplateMatcher,
     make_detector,
@@ -51,12 +52,15 @@ class FrameTracker:
         self._detector: Detector = make_detector(config.detection)
         self._kernels: dict[tuple[str, int], np.ndarray | None] = {}
         self.reference_area_px: float = config.expected_area_px or math.nan
-        self.reference_radius_px: float = math.nan
+        self.reference_radius_px: float = config.expected_radius_px or math.nan
         self.reference_rectangularity: float = math.nan
         self._reference_scale = 0
         self._history: list[tuple[float, float]] = []   # last good (u, v), consecutive
         self._frame_size: tuple[int, int] | None = None
         self._region: tuple[int, int, int, int] = (0, 0, 0, 0)
+        #: True when the last frame had a candidate too close to the frame's or region's
+        #: edge to be measured (the load is maybe cut by it).
+        self.candidate_at_edge = False
 
     # -- public -------------------------------------------------------------------
 
@@ -94,6 +98,9 @@ class FrameTracker:
             NaN angle and centroid and confidence 0 when the load is not found.
         """
         image = self._check_frame(image)
+        self.candidate_at_edge = False
+        if isinstance(self._detector, BlobDetector):
+            self._detector.begin_frame(image)
         blob, confidence = self._find(image)
         if blob is None or confidence < self.config.min_confidence:
             self._history.clear()
@@ -261,6 +268,7 @@ class FrameTracker:
                     or top + height > height_c - edge:
                 if is_subwindow:
                     return None, 0.0   # at the search window's edge: look at the whole region
+                self.candidate_at_edge = True
                 continue               # at the frame's or region's edge: maybe cut, not measurable
             blob = self._measure(image, labels, label, (left, top, width, height, area),
                                  x0, y0, scale)
@@ -473,7 +481,8 @@ class FrameTracker:
             self._reference_scale = blob.scale
         if not math.isfinite(self.reference_area_px):
             self.reference_area_px = blob.area_px
-            self.reference_radius_px = radius
+            if not math.isfinite(self.reference_radius_px):
+                self.reference_radius_px = radius
             return
         if not math.isfinite(self.reference_radius_px):
             self.reference_radius_px = radius

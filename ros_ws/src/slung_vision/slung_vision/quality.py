@@ -1,0 +1,219 @@
+"""How good one tracked run is: the static-lock guard and the per-run quality report.
+
+Pure Python/numpy; no rclpy. :class:`TrackQuality` watches the measurements as they
+come (so the node can report while it runs) and :meth:`TrackQuality.report` gives the
+:class:`QualityReport` that ``slung-track`` prints and writes beside its CSV and the
+node puts in /diagnostics. How a static lock is told from a load at rest is in
+docs/vision.md ("Static lock or a load at rest").
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from slung_vision.autodetect import MotionSurvey
+from slung_vision.tracking import FrameMeasurement
+from slung_vision.video import Truncation
+
+#: A track whose centroid stays within this many pixels over the window is static [px].
+STATIC_TOLERANCE_PX: float = 1.0
+
+#: Share of the sampled frames with motion away from a static track that makes it a
+#: lock rather than a load at rest [-]. A hand crossing once moves in fewer.
+MOTION_ELSEWHERE_FRACTION: float = 0.25
+
+#: Confidence of the frames of a static lock is multiplied by this [-].
+STATIC_LOCK_CONFIDENCE_FACTOR: float = 0.1
+
+#: Percentiles of the confidence in the report.
+CONFIDENCE_PERCENTILES: tuple[int, ...] = (5, 25, 50, 75, 95)
+
+
+@dataclass(frozen=True)
+class QualityReport:
+    """The quality of one tracked run.
+
+    Attributes
+    ----------
+    frames, tracked, lost : int
+        Frames analysed, tracked and lost [-].
+    lost_at_edge : int
+        Lost frames with a candidate too close to the frame edge to be measured [-].
+    confidence_percentiles : dict
+        Confidence of the tracked frames at :data:`CONFIDENCE_PERCENTILES` (NaN if none).
+    pivot_residual_px : float
+        RMS residual of the pivot calibration [px]; NaN when the pivot was given.
+    detector, detector_reason : str
+        The detector tracked with and why it was chosen.
+    static_lock : str
+        What the static-lock guard found ('' when nothing).
+    truncation : str
+        The truncation line ('' for a whole video).
+    flags : tuple of str
+        ``'static_lock'``, ``'truncated'``, ``'frames_at_edge'``.
+    """
+
+    frames: int
+    tracked: int
+    lost: int
+    lost_at_edge: int
+    confidence_percentiles: dict[str, float]
+    pivot_residual_px: float
+    detector: str
+    detector_reason: str
+    static_lock: str = ''
+    truncation: str = ''
+    flags: tuple[str, ...] = field(default_factory=tuple)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (NaN as None)."""
+        data = asdict(self)
+        data['flags'] = list(self.flags)
+        data['pivot_residual_px'] = None if math.isnan(self.pivot_residual_px) \
+            else self.pivot_residual_px
+        data['confidence_percentiles'] = {k: None if math.isnan(v) else v
+                                          for k, v in self.confidence_percentiles.items()}
+        return data
+
+    def flat_values(self) -> dict[str, Any]:
+        """Key/values for a DiagnosticStatus."""
+        values: dict[str, Any] = {'frames': self.frames, 'tracked': self.tracked,
+                                  'lost': self.lost, 'lost_at_edge': self.lost_at_edge}
+        values.update({f'confidence_{k}': v for k, v in self.confidence_percentiles.items()})
+        values.update({'pivot_residual_px': self.pivot_residual_px, 'detector': self.detector,
+                       'detector_reason': self.detector_reason,
+                       'flags': ','.join(self.flags) or 'none',
+                       'static_lock': self.static_lock, 'truncation': self.truncation})
+        return values
+
+    def lines(self) -> list[str]:
+        """The report for people, a few lines."""
+        p = self.confidence_percentiles
+        out = [f'{self.frames} frames: {self.tracked} tracked, {self.lost} lost '
+               f'({self.lost_at_edge} at the frame edge); confidence p5 {p["p5"]:.2f}, '
+               f'p50 {p["p50"]:.2f}, p95 {p["p95"]:.2f}',
+               f'detector: {self.detector} ({self.detector_reason})']
+        if not math.isnan(self.pivot_residual_px):
+            out.append(f'pivot fit residual {self.pivot_residual_px:.3f} px')
+        for text in (self.static_lock, self.truncation):
+            if text:
+                out.append(f'WARNING: {text}')
+        out.append(f'flags: {", ".join(self.flags) or "none"}')
+        return out
+
+
+class TrackQuality:
+    """Watches a run's measurements: counts, confidences, and the static-lock guard.
+
+    Parameters
+    ----------
+    survey : MotionSurvey
+        Where things move in the video (:func:`slung_vision.autodetect.survey_motion`).
+    window_frames : int
+        Frames over which a centroid that does not move is a static lock (several
+        expected periods of the swing).
+    """
+
+    def __init__(self, survey: MotionSurvey, window_frames: int) -> None:
+        self.survey = survey
+        self.window_frames = max(2, int(window_frames))
+        self._recent: deque[tuple[int, float, float]] = deque(maxlen=self.window_frames)
+        self._all_tracked: list[tuple[int, float, float]] = []
+        self.frames = 0
+        self.lost_at_edge = 0
+        self.confidences: list[float] = []
+        self.locked_from: int | None = None   # first frame index of the static lock
+        self.found_at: int | None = None      # frame at which observe() found it
+        self.lock_centre: tuple[float, float] | None = None
+        self.lock_text = ''
+
+    def observe(self, measurement: FrameMeasurement, at_edge: bool = False) -> FrameMeasurement:
+        """Count a frame; return it with its confidence lowered when in a static lock."""
+        self.frames += 1
+        if measurement.lost:
+            self.lost_at_edge += at_edge
+            return measurement
+        point = (measurement.frame_index, measurement.centroid_u_px, measurement.centroid_v_px)
+        self._recent.append(point)
+        if len(self._all_tracked) < 100000:
+            self._all_tracked.append(point)
+        if self.locked_from is None and len(self._recent) == self.window_frames:
+            self._check(list(self._recent), 'over the last '
+                        f'{self.window_frames} tracked frames')
+            if self.locked_from is not None:
+                self.found_at = measurement.frame_index
+        if self.locked_from is not None and self.lock_centre is not None and math.hypot(
+                point[1] - self.lock_centre[0], point[2] - self.lock_centre[1]) <= 3.0 * STATIC_TOLERANCE_PX:
+            measurement = replace(measurement, confidence=measurement.confidence
+                                  * STATIC_LOCK_CONFIDENCE_FACTOR)
+        self.confidences.append(measurement.confidence)
+        return measurement
+
+    def _static(self, points: list[tuple[int, float, float]]) -> tuple[float, float] | None:
+        """Median centroid when 90 % of the points stay within the tolerance of it, else
+        None (a load passing over the patch may pull a few frames off it)."""
+        u = np.array([p[1] for p in points])
+        v = np.array([p[2] for p in points])
+        centre = float(np.median(u)), float(np.median(v))
+        if np.percentile(np.hypot(u - centre[0], v - centre[1]), 90) > STATIC_TOLERANCE_PX:
+            return None
+        return centre
+
+    def _check(self, points: list[tuple[int, float, float]], where: str) -> None:
+        centre = self._static(points)
+        if centre is None:
+            return
+        blobs = [b for bs in self.survey.blobs for b in bs]
+        size = math.sqrt(float(np.median([b.area_px for b in blobs]))) if blobs else 10.0
+        fraction = self.survey.motion_away_fraction(centre[0], centre[1], max(10.0, size))
+        if fraction < MOTION_ELSEWHERE_FRACTION:
+            return   # nothing else moves: a load at rest
+        self.locked_from = points[0][0]
+        self.lock_centre = centre
+        self.lock_text = (f'static lock: the tracked centroid stays within '
+                          f'{STATIC_TOLERANCE_PX:g} px of ({centre[0]:.1f}, {centre[1]:.1f}) '
+                          f'{where} (from frame {points[0][0]}) while something moves elsewhere '
+                          f'in {fraction:.0%} of the sampled frames: the tracker is likely '
+                          f'locked onto the background; confidence x{STATIC_LOCK_CONFIDENCE_FACTOR:g}')
+
+    def finish(self) -> None:
+        """At the end: a video shorter than the window is judged over all its frames."""
+        if self.locked_from is None and len(self._all_tracked) >= 10 \
+                and len(self._all_tracked) < self.window_frames:
+            self._check(self._all_tracked, 'over the whole video')
+
+    def apply_lock(self, measurements: list[FrameMeasurement]) -> list[FrameMeasurement]:
+        """Lower the confidence of the lock's frames before it was found (offline use)."""
+        if self.locked_from is None:
+            return measurements
+        end = self.found_at if self.found_at is not None else math.inf
+        u, v = self.lock_centre if self.lock_centre is not None else (math.nan, math.nan)
+        out = [replace(m, confidence=m.confidence * STATIC_LOCK_CONFIDENCE_FACTOR)
+               if not m.lost and self.locked_from <= m.frame_index < end
+               and math.hypot(m.centroid_u_px - u, m.centroid_v_px - v) <= 3.0 * STATIC_TOLERANCE_PX
+               else m for m in measurements]
+        self.confidences = [m.confidence for m in out if not m.lost]
+        return out
+
+    def report(self, detector: str, reason: str, pivot_residual_px: float,
+               truncation: Truncation | None) -> QualityReport:
+        """The quality report of the frames observed so far."""
+        confidences = np.array(self.confidences)
+        tracked = int(confidences.size)
+        percentiles = {f'p{q}': float(np.percentile(confidences, q)) if tracked else math.nan
+                       for q in CONFIDENCE_PERCENTILES}
+        flags = []
+        if self.lock_text:
+            flags.append('static_lock')
+        if truncation is not None:
+            flags.append('truncated')
+        if self.lost_at_edge:
+            flags.append('frames_at_edge')
+        return QualityReport(self.frames, tracked, self.frames - tracked, self.lost_at_edge,
+                             percentiles, pivot_residual_px, detector, reason, self.lock_text,
+                             truncation.describe() if truncation is not None else '',
+                             tuple(flags))
