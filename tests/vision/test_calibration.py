@@ -5,10 +5,12 @@ import math
 
 import numpy as np
 import pytest
+
 from slung_vision.calibration import calibrate_pivot, fit_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import RenderEffects, render_video
 from slung_vision.tracking import TrackerConfig
+
 from vision.vision_helpers import pendulum_trace, render_and_track, small_geometry
 
 

@@ -6,14 +6,9 @@ import threading
 
 import numpy as np
 import pytest
+
 from slung_vision.errors import SlungVisionError
-from slung_vision.video import (
-    FrameTimer,
-    iter_frames,
-    open_video,
-    open_writer,
-    probe_video,
-)
+from slung_vision.video import FrameTimer, iter_frames, open_video, open_writer, probe_video
 
 
 def write_video(path, frame_count: int, fps: float = 30.0, size=(64, 48)) -> None:
