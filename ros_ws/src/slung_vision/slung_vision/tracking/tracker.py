@@ -268,10 +268,16 @@ class FrameTracker:
                     or top + height > height_c - edge:
                 if is_subwindow:
                     return None, 0.0   # at the search window's edge: look at the whole region
-                self.candidate_at_edge = True
-                continue               # at the frame's or region's edge: maybe cut, not measurable
-            blob = self._measure(image, labels, label, (left, top, width, height, area),
-                                 x0, y0, scale)
+                # At the frame's or region's edge: measured only if the load does not
+                # reach the edge (a load cut by it would have a biased centroid).
+                blob = self._measure(image, labels, label, (left, top, width, height, area),
+                                     x0, y0, scale, near_edge=True)
+                if blob is None:
+                    self.candidate_at_edge = True
+                    continue
+            else:
+                blob = self._measure(image, labels, label, (left, top, width, height, area),
+                                     x0, y0, scale)
             if blob is None:
                 continue
             confidence, cost = self._score(blob, self._detector.min_contrast)
@@ -293,8 +299,8 @@ class FrameTracker:
         return True
 
     def _measure(self, image: np.ndarray, labels: np.ndarray, label: int,
-                 box: tuple[int, int, int, int, int], x0: int, y0: int, scale: int
-                 ) -> Blob | None:
+                 box: tuple[int, int, int, int, int], x0: int, y0: int, scale: int,
+                 near_edge: bool = False) -> Blob | None:
         """Measure one coarse component at full resolution, on its own sub-window.
 
         Parameters
@@ -312,6 +318,9 @@ class FrameTracker:
             The search window's top-left corner in the frame [px].
         scale : int
             The coarse grid's step [px].
+        near_edge : bool
+            The component is near the search window's edge: None is returned when the
+            load (more than a quarter covered, sling aside) reaches the window's edge.
         """
         left, top, width, height, area = box
         pad = math.ceil((self.config.edge_margin_px + scale + 4) / scale)
@@ -363,10 +372,40 @@ class FrameTracker:
         moments = cv2.moments(cv2.copyTo(coverage, region))
         if moments['m00'] <= 0.0:
             return None
-        return Blob(u_px=fx0 + moments['m10'] / moments['m00'],
-                     v_px=fy0 + moments['m01'] / moments['m00'],
+        u_px, v_px = fx0 + moments['m10'] / moments['m00'], fy0 + moments['m01'] / moments['m00']
+        if self._reaches_region_edge(coverage, fx0, fy0, scale, u_px, v_px):
+            return None
+        return Blob(u_px=u_px, v_px=v_px,
                      area_px=float(moments['m00']), rectangularity=rectangularity,
                      contrast=contrast, scale=scale, isolation=isolation)
+
+    def _reaches_region_edge(self, coverage: np.ndarray, fx0: int, fy0: int, scale: int,
+                             u_px: float, v_px: float) -> bool:
+        """Whether the load (more than a quarter covered) covers a pixel of a side of its
+        sub-window at (fx0, fy0) that lies on the frame's or region's edge (within the
+        coarse grid's step, which may leave the last pixels out). Pixels within 3 px of
+        the line from the centroid (u, v) to the pivot are the sling's."""
+        rx0, ry0, rx1, ry1 = self._region
+        sub_h, sub_w = coverage.shape
+        on_edge = (fx0 - rx0 < scale, fy0 - ry0 < scale, rx1 - (fx0 + sub_w) < scale,
+                   ry1 - (fy0 + sub_h) < scale)
+        if not any(on_edge):
+            return False
+        rows, cols = np.nonzero(coverage > 0.25)
+        edge = ((on_edge[0] & (cols == 0)) | (on_edge[1] & (rows == 0))
+                | (on_edge[2] & (cols == sub_w - 1)) | (on_edge[3] & (rows == sub_h - 1)))
+        if not np.any(edge):
+            return False
+        offset = self._pivot_offset(u_px, v_px)
+        if offset is None:
+            return True
+        du, dv = -offset[0], -offset[1]          # toward the pivot
+        norm = math.hypot(du, dv) or 1.0
+        x = cols[edge] + fx0 - u_px
+        y = rows[edge] + fy0 - v_px
+        across = np.abs(x * dv - y * du) / norm
+        toward = (x * du + y * dv) > 0.0
+        return bool(np.any(~(toward & (across <= 3.0))))
 
     def _sling_stub(self, half: np.ndarray) -> np.ndarray | None:
         """Mask (0/255, dilated by the anti-aliased fringe) of what an opening at full size
