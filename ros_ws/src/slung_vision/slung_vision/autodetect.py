@@ -26,6 +26,10 @@ from slung_vision.tracking import (
 from slung_vision.tracking.imaging import disk
 from slung_vision.video import Frame, sample_frames
 
+#: Opening of the survey's moving masks [survey px]: cuts a sling (as wide as a few
+#: pixels once JPEG spreads its colour) off the load's blob.
+SURVEY_OPENING_PX: int = 5
+
 #: Frames sampled over the video for the survey [-].
 SURVEY_FRAMES: int = 32
 
@@ -79,7 +83,8 @@ class MotionSurvey:
     scale : int
         Step of the survey grid [px].
     polarity : str
-        Whether the moving blobs darken (``'dark'``) or brighten some channel.
+        What sets the moving blobs apart: ``'dark'``, ``'bright'`` (grey) or
+        ``'saturated'`` (colour).
     """
 
     frames: list[Frame]
@@ -160,11 +165,13 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
     median holds the load where it stays more than half of the time (a "ghost" beside
     the real load), so two grey backgrounds are tried: the 75th percentile, against
     which a load darker than the background stands out (``B - I``), and the 25th, for
-    a brighter one (``I - B``); the one whose pendulum-like blob differs more from its
-    ring in the frame itself (a ghost does not) is kept. (Per colour channel, a load
+    a brighter one (``I - B``), and the 25th of the HSV saturation, for a load more
+    colourful than its surroundings; the one whose pendulum-like blob differs more from
+    its ring in the frame itself (a ghost does not) is kept, the saturation one first
+    when its blob is coloured. (Per colour channel, a load
     dark in one channel and bright in another leaves ghosts in both.) A pixel
     counts as moving above ``max(15, 5 x the robust scale)`` of the difference. Blobs
-    (after a 3 px opening) are kept when their area is at least ``min_area_px``, at
+    (after an opening of :data:`SURVEY_OPENING_PX`) are kept when their area is at least ``min_area_px``, at
     most a quarter of the frame, and their rectangularity at least
     :data:`MIN_RECTANGULARITY`. The survey runs on a grid shrunk to about 240 px.
     """
@@ -175,13 +182,16 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
     scale = max(1, min(width, height) // 240)
     normalised = np.stack([cv2.convertScaleAbs(g, alpha=1.0 / max(float(k), 1e-6))
                            for g, k in zip(greys, gains)])
-    small = np.stack([cv2.resize(g, (width // scale, height // scale),
-                                 interpolation=cv2.INTER_AREA) for g in normalised])
+    size = (width // scale, height // scale)
+    small = np.stack([cv2.resize(g, size, interpolation=cv2.INTER_AREA) for g in normalised])
+    saturation = np.stack([cv2.cvtColor(cv2.resize(f.image, size, interpolation=cv2.INTER_AREA),
+                                        cv2.COLOR_BGR2HSV)[..., 1] for f in frames])
     best: MotionSurvey | None = None
-    best_key: tuple[float, int] = (-1.0, -1)
-    for polarity, percentile, sign in (('dark', 75.0, 1), ('bright', 25.0, -1)):
-        empty = _percentile_stack(small, percentile).astype(np.int16)
-        differences = np.clip(sign * (empty[None] - small.astype(np.int16)), 0, 255)
+    best_key: tuple[float, float, float] = (-1.0, -1.0, -1.0)
+    for polarity, stack, percentile, sign in (('dark', small, 75.0, 1), ('bright', small, 25.0, -1),
+                                              ('saturated', saturation, 25.0, -1)):
+        empty = _percentile_stack(stack, percentile).astype(np.int16)
+        differences = np.clip(sign * (empty[None] - stack.astype(np.int16)), 0, 255)
         noise = max(1.4826 * float(np.median(differences[:, ::2, ::2])), 1.0)
         threshold = max(15.0, 5.0 * noise)
         survey = MotionSurvey(frames, gains, np.clip(background + 0.5, 0, 255).astype(np.uint8),
@@ -193,8 +203,12 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
         # A real load differs from its ring in the frame itself; a ghost (the median's
         # load where the frame shows the background) does not.
         track = find_pendulum(survey, pivot_u_px, pivot_v_px)
-        key = (learn_appearance(survey, track).colour_contrast if track is not None else -1.0,
-               sum(bool(b) for b in survey.blobs))
+        appearance = learn_appearance(survey, track) if track is not None else None
+        # A colourful swinging blob is the most specific cue (a saturation ghost needs the
+        # load to stay in one place three quarters of the time): it wins when coloured.
+        key = (float(polarity == 'saturated' and appearance is not None and appearance.coloured),
+               appearance.colour_contrast if appearance is not None else -1.0,
+               float(sum(bool(b) for b in survey.blobs)))
         if key > best_key:
             best, best_key = survey, key
     assert best is not None
@@ -205,7 +219,7 @@ def _moving_blobs(index: int, moving: np.ndarray, min_area_px: float, scale: int
                   ) -> list[MovingBlob]:
     """The blobs of one sample's moving mask (survey grid), in full-size pixels."""
     height, width = moving.shape
-    mask = cv2.morphologyEx(moving.astype(np.uint8) * 255, cv2.MORPH_OPEN, disk(3))
+    mask = cv2.morphologyEx(moving.astype(np.uint8) * 255, cv2.MORPH_OPEN, disk(SURVEY_OPENING_PX))
     count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
     found = []
     for label in range(1, count):

@@ -193,7 +193,7 @@ class RenderEffects:
         Defocus: a Gaussian blur of the whole frame of this standard deviation [px].
     clutter_dark : bool
         Clutter greys anywhere in 20..250, so some shapes are darker than the load
-        (default: only brighter than midway between background and load).
+        (default: on the background's side of midway between background and load).
     distractor_row_fraction : float
         Row the distractor crosses at, as a fraction of the height (0 top, 1 bottom),
         level; NaN (default) crosses at the hanging box's height on a slight slope.
@@ -368,9 +368,17 @@ class SceneRenderer:
         texture = cv2.GaussianBlur(rng.normal(0.0, 12.0, (height, width)).astype(np.float32),
                                    (0, 0), 2.0)[:, :, None]
         background += gradient + texture
-        lowest = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0
+        # Clutter stays on the background's side of midway to the load (a load brighter
+        # than the background gets darker clutter), unless clutter_dark.
+        brighter_load = sum(effects.load_bgr) / 3.0 > effects.background_grey
+        if brighter_load:
+            low, high = 5.0, max(5.0, 0.5 * (effects.background_grey + min(effects.load_bgr)) - 20.0)
+        else:
+            low, high = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0, 250.0
+        if effects.clutter_dark:
+            low, high = 20.0, 250.0
         for _ in range(effects.clutter_count):
-            grey = float(rng.uniform(20.0 if effects.clutter_dark else lowest, 250.0))
+            grey = float(rng.uniform(low, high))
             colour = (grey, grey, grey)
             kind = rng.integers(0, 3)
             centre = (int(rng.integers(0, width)), int(rng.integers(0, height)))
