@@ -11,14 +11,16 @@ mp4v in .mp4) it renders a noisy swing (sensor noise 4 grey levels, motion blur 
 20 clutter shapes), then alternates, ``--repeats`` times each:
 
 * bare: ``cv2.VideoCapture.read()`` in a loop over the file, nothing else;
-* tracked: the vision pipeline as fast as possible (``realtime: false``): decoding
-  with prefetch, :meth:`FrameTracker.analyse`, the LoadState fields (SwingRates) and
-  the messages. By default TrackedAngle and LoadState are built and published by an
+* tracked: the vision pipeline as fast as possible (``realtime: false``) with the
+  default ``detector: auto``: decoding with prefetch, :meth:`FrameTracker.analyse`,
+  the quality watch, the LoadState fields (SwingRates) and the messages. By default TrackedAngle and LoadState are built and published by an
   rclpy node (the node's own publishing code, :mod:`slung_vision.nodes.vision_node`);
   with ``--no-publish`` they are built as plain tuples.
 
 It reports frames per second (best of the repeats) and the ratio tracked / bare; the
-target is >= 0.8.
+target is >= 0.8. The ratio is of the frame loop, as before ``auto``; the column
+``with setup`` also counts the session's start (the survey of sampled frames and the
+choice of detector), which a long video amortises. ``--only 640x480.avi`` runs one case.
 """
 from __future__ import annotations
 
@@ -91,8 +93,11 @@ class TuplePublisher:
         pass
 
 
-def tracked_fps(video: Path, values: dict, publisher_factory) -> float:
+def tracked_fps(video: Path, values: dict, publisher_factory) -> tuple[float, float]:
+    """Frames per second of the frame loop, and including the session's start."""
+    started = time.perf_counter()
     session = TrackingSession(video, {**values, 'calibrate_pivot': False})
+    setup_s = time.perf_counter() - started
     publisher = publisher_factory()
     count = 0
     start = time.perf_counter()
@@ -102,7 +107,7 @@ def tracked_fps(video: Path, values: dict, publisher_factory) -> float:
     elapsed = time.perf_counter() - start
     session.close()
     publisher.close()
-    return count / elapsed
+    return count / elapsed, count / (elapsed + setup_s)
 
 
 def ros_publisher_factory():
@@ -123,25 +128,30 @@ def main() -> int:
     parser.add_argument('--no-publish', dest='publish', action='store_false',
                         help='build the message fields only, without rclpy (default: publish)')
     parser.add_argument('--keep', metavar='DIR', help='render into DIR (and reuse videos found there)')
+    parser.add_argument('--only', metavar='WxH.suffix', help='run one case, e.g. 640x480.avi')
     arguments = parser.parse_args()
     factory = ros_publisher_factory if arguments.publish else TuplePublisher
     directory = Path(arguments.keep) if arguments.keep else Path(tempfile.mkdtemp(prefix='bench_vision_'))
     directory.mkdir(parents=True, exist_ok=True)
-    print(f'{"video":<28} {"bare fps":>9} {"tracked fps":>12} {"ratio":>6}  (best of {arguments.repeats}; '
+    print(f'{"video":<28} {"bare fps":>9} {"tracked fps":>12} {"ratio":>6} {"with setup":>10}  (best of {arguments.repeats}; '
           f'publishing: {"rclpy" if arguments.publish else "fields only"})')
     worst = math.inf
     for width, height in RESOLUTIONS:
         for suffix, label in CODECS:
+            if arguments.only and arguments.only != f'{width}x{height}{suffix}':
+                continue
             video, values = make_video(directory, width, height, suffix, arguments.frames)
-            bare, tracked = [], []
+            bare, tracked, with_setup = [], [], []
             for _ in range(arguments.repeats):
                 bare.append(bare_decode_fps(video))
-                tracked.append(tracked_fps(video, values, factory))
+                loop_fps, setup_fps = tracked_fps(video, values, factory)
+                tracked.append(loop_fps)
+                with_setup.append(setup_fps)
             ratio = max(tracked) / max(bare)
             worst = min(worst, ratio)
             spread = statistics.pstdev(tracked) / statistics.mean(tracked)
             print(f'{width}x{height} {label:<18} {max(bare):9.0f} {max(tracked):12.0f} {ratio:6.2f}'
-                  f'  (tracked spread {spread:.0%})')
+                  f' {max(with_setup) / max(bare):10.2f}  (tracked spread {spread:.0%})')
     print(f'worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {"met" if worst >= TARGET_RATIO else "NOT met"}')
     return 0
 
