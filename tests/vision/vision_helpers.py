@@ -133,7 +133,8 @@ def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomS
     leaving the frame beyond 17-20 deg for half the seeds; sensor noise up to 5, motion
     blur up to half the frame interval, defocus up to 0.8 px, flicker up to 6 % at
     5-12 Hz, up to 25 clutter shapes, texture up to 8 grey levels, uneven light up to
-    30 %, for half the seeds a dark disc crossing low, MJPG quality 80-95.
+    30 %, for half the seeds a dark disc crossing low (below the load: the distractor
+    that touches the load is test_tracking's case), MJPG quality 80-95.
     """
     from slung_vision.render import render_video as render
     rng = np.random.default_rng(seed)
@@ -155,8 +156,8 @@ def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomS
         clutter_count=int(rng.integers(0, 25)), texture_std=float(rng.uniform(0.0, 8.0)),
         light_gradient=float(rng.uniform(0.0, 0.3)), focus_blur_px=float(rng.uniform(0.0, 0.8)),
         distractor=bool(rng.random() < 0.5), distractor_start_s=float(rng.uniform(0.2, 1.5)),
-        distractor_duration_s=1.2, distractor_size_px=float(geometry.box_size_px[0] * 0.8),
-        distractor_row_fraction=0.95, seed=seed)
+        distractor_duration_s=1.2, distractor_size_px=float(geometry.box_size_px[0] * 0.6),
+        distractor_row_fraction=0.97, seed=seed)
     video = directory / f'scene_{seed}_{load}.avi'
     truth = read_truth_csv(render(video, t, theta, geometry, effects, 30.0,
                                   int(rng.integers(80, 96))))

@@ -355,7 +355,8 @@ class Appearance:
     contrast_grey : float
         |load - surroundings| in brightness-normalised grey [grey levels].
     coloured : bool
-        More saturated than its surroundings (HSV saturation >= 70, 40 above the ring's).
+        More saturated than its surroundings (HSV saturation >= 70, 40 above the ring's,
+        value >= 80).
     hsv_lower, hsv_upper : tuple of int
         The colour range learned (hue may wrap through red).
     colour_contrast : float
@@ -427,7 +428,9 @@ def learn_appearance(survey: MotionSurvey, track: PendulumTrack) -> Appearance:
     lower = (int(round(centre_hue - half)) % 180, low_s, low_v)
     upper = (int(round(centre_hue + half)) % 180, 255, 255)
     median_s = float(np.median(saturation))
-    coloured = median_s >= 70.0 and median_s - float(np.median(np.concatenate(ring_saturations))) >= 40.0
+    # Saturation means nothing on dark pixels (noise on a small max(B, G, R)).
+    coloured = median_s >= 70.0 and float(np.median(value)) >= 80.0 \
+        and median_s - float(np.median(np.concatenate(ring_saturations))) >= 40.0
     return Appearance('dark' if load < surroundings else 'bright', abs(load - surroundings),
                       coloured, lower, upper, float(np.median(colour_contrasts)))
 
