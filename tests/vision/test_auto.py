@@ -16,7 +16,7 @@ from slung_vision.session import (
     read_measurements_csv,
 )
 from slung_vision.tools import track_cli
-from vision.vision_helpers import pendulum_trace, random_scene, small_geometry
+from vision.vision_helpers import pendulum_trace, random_scene, small_geometry, truncated_video
 
 #: Targets of issue 12, on frames where the load is fully in view.
 RMS_TARGET_DEG = 0.3
@@ -107,19 +107,10 @@ def test_a_load_at_rest_is_tracked_without_a_false_alarm(tmp_path) -> None:
 
 
 def test_truncated_video_is_reported_with_both_numbers(tmp_path, capsys) -> None:
-    amplitude = math.radians(20.0)
-    t, theta = pendulum_trace(amplitude, 4.5, 10.0)
-    geometry = small_geometry(amplitude)
-    whole = tmp_path / 'whole.avi'
-    render_video(whole, t, theta, geometry, RenderEffects(noise_std=4.0, seed=1), 30.0, 95)
-    data = whole.read_bytes()
-    assert len(data) > 2 * 2 ** 20, 'the whole video must be longer than the cut'
-    cut = tmp_path / 'cut.avi'
-    cut.write_bytes(data[:2 ** 20])
+    cut, geometry = truncated_video(tmp_path)
     out = tmp_path / 'cut_tracked.csv'
-    assert track_cli.main([str(cut), *sum(([f'--{k.replace("_", "-")}', str(v)]
-                                           for k, v in pivot_values(geometry).items()), []),
-                           '-o', str(out), '--no-plot']) == 0
+    assert track_cli.main([str(cut), '--pivot-u-px', str(geometry.pivot_u_px), '--pivot-v-px',
+                           str(geometry.pivot_v_px), '-o', str(out), '--no-plot']) == 0
     decoded = len(read_measurements_csv(out)['frame_index'])
     text = capsys.readouterr().out
     assert f'truncated video: {decoded} frames decoded of 301 declared' in text

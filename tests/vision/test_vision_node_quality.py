@@ -2,8 +2,6 @@
 (a truncated video with both numbers)."""
 from __future__ import annotations
 
-import math
-
 import pytest
 
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
@@ -13,23 +11,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from slung_interfaces.msg import TrackedAngle
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_values
-from slung_vision.render import RenderEffects, render_video
-
-from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry
+from vision.vision_helpers import CENTRE_DISTANCE_M, truncated_video
 
 pytestmark = pytest.mark.ros
 
 
 def test_diagnostics_report_the_detector_and_a_truncated_video(ros_graph, tmp_path) -> None:
-    amplitude = math.radians(20.0)
-    t, theta = pendulum_trace(amplitude, 4.5, 10.0)
-    geometry = small_geometry(amplitude)
-    whole = tmp_path / 'whole.avi'
-    render_video(whole, t, theta, geometry, RenderEffects(noise_std=4.0, seed=1), 30.0, 95)
-    data = whole.read_bytes()
-    assert len(data) > 2 * 2 ** 20
-    cut = tmp_path / 'cut.avi'
-    cut.write_bytes(data[:2 ** 20])
+    cut, geometry = truncated_video(tmp_path)
     probe = ros_graph.probe
     diagnostics = probe.subscribe('/diagnostics', DiagnosticArray, qos.STATUS_QOS)
     probe.subscribe(qos.TRACKED_ANGLE_TOPIC, TrackedAngle, qos.STATE_QOS)

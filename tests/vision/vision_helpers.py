@@ -162,3 +162,18 @@ def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomS
     truth = read_truth_csv(render(video, t, theta, geometry, effects, 30.0,
                                   int(rng.integers(80, 96))))
     return RandomScene(video, geometry, truth, load, effects)
+
+
+def truncated_video(directory: Path) -> tuple[Path, SceneGeometry]:
+    """The first 1 MB of a 10 s, 301-frame MJPG swing (more than 2 MB whole)."""
+    from slung_vision.render import render_video as render
+    amplitude = math.radians(20.0)
+    t, theta = pendulum_trace(amplitude, 4.5, 10.0)
+    geometry = small_geometry(amplitude)
+    whole = directory / 'whole.avi'
+    render(whole, t, theta, geometry, RenderEffects(noise_std=4.0, seed=1), 30.0, 95)
+    data = whole.read_bytes()
+    assert len(data) > 2 * 2 ** 20, 'the whole video must be longer than the cut'
+    cut = directory / 'cut.avi'
+    cut.write_bytes(data[:2 ** 20])
+    return cut, geometry

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import queue
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -418,29 +418,53 @@ def sample_frames(path: str | Path, count: int) -> list[Frame]:
         if frames:
             return [frame(k, image) for k, image in frames]
     # Sequential: one pass to count (grab, no colour conversion), one to convert.
-    capture = cv2.VideoCapture(str(info.path))
+    frames = _sample_in_two_passes(lambda: cv2.VideoCapture(str(info.path)), spread,
+                                   lambda image: image)
+    return [frame(k, image) for k, image in frames or []]
+
+
+def _sample_in_two_passes(open_capture: Callable[[], cv2.VideoCapture | None],
+                          spread: Callable[[int], list[int]],
+                          convert: Callable[[np.ndarray], np.ndarray | None]
+                          ) -> list[tuple[int, np.ndarray]] | None:
+    """Count the frames with ``grab``, then retrieve the ``spread`` of them, converted.
+
+    Returns None when a capture cannot be opened or a retrieved frame cannot be
+    converted (the caller then reads another way).
+    """
+    capture = open_capture()
+    if capture is None:
+        return None
     total = 0
     while capture.grab():
         total += 1
     capture.release()
-    wanted = set(spread(max(total, 1)))
-    capture = cv2.VideoCapture(str(info.path))
+    if total == 0:
+        return None
+    wanted = set(spread(total))
+    capture = open_capture()
+    if capture is None:
+        return None
     out = []
     try:
         for index in range(total):
             if not capture.grab():
                 break
             if index in wanted:
-                ok, image = capture.retrieve()
-                if ok and image is not None:
-                    out.append(frame(index, image))
+                ok, retrieved = capture.retrieve()
+                image = convert(retrieved) if ok and retrieved is not None else None
+                if image is None:
+                    return None
+                out.append((index, image))
     finally:
         capture.release()
     return out
 
 
-def _sample_mjpeg(path: str, spread) -> list[tuple[int, np.ndarray]]:
-    """MJPG packets counted undecoded, the chosen ones decoded as JPEG; [] if unsupported."""
+def _sample_mjpeg(path: str, spread: Callable[[int], list[int]]
+                  ) -> list[tuple[int, np.ndarray]] | None:
+    """MJPG packets counted undecoded (OpenCV's raw mode), the chosen ones decoded as
+    JPEG images; None when the packets are not JPEG images after all."""
     def raw_capture() -> cv2.VideoCapture | None:
         capture = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
         if not capture.isOpened() or not capture.set(cv2.CAP_PROP_FORMAT, -1):
@@ -448,31 +472,8 @@ def _sample_mjpeg(path: str, spread) -> list[tuple[int, np.ndarray]]:
             return None
         return capture
 
-    capture = raw_capture()
-    if capture is None:
-        return []
-    total = 0
-    while capture.grab():
-        total += 1
-    capture.release()
-    if total == 0:
-        return []
-    wanted = set(spread(total))
-    capture = raw_capture()
-    out = []
-    try:
-        for index in range(total):
-            if not capture.grab():
-                break
-            if index in wanted:
-                ok, packet = capture.retrieve()
-                image = cv2.imdecode(packet.reshape(-1), cv2.IMREAD_COLOR) if ok else None
-                if image is None:
-                    return []   # not a JPEG packet after all: let the caller decode
-                out.append((index, image))
-    finally:
-        capture.release()
-    return out
+    return _sample_in_two_passes(raw_capture, spread,
+                                 lambda packet: cv2.imdecode(packet.reshape(-1), cv2.IMREAD_COLOR))
 
 
 def _sample_by_seeking(path: str, wanted: list[int]) -> list[tuple[int, np.ndarray]]:
