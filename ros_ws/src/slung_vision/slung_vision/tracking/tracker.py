@@ -33,6 +33,11 @@ from slung_vision.tracking.imaging import (
 )
 
 
+#: Coverage of a pixel on the frame's edge above which the load counts as reaching
+#: (and maybe cut by) the edge [-].
+EDGE_COVERAGE: float = 0.5
+
+
 class FrameTracker:
     """Track the load through the frames of one video, one frame at a time.
 
@@ -381,7 +386,7 @@ class FrameTracker:
 
     def _reaches_region_edge(self, coverage: np.ndarray, fx0: int, fy0: int, scale: int,
                              u_px: float, v_px: float) -> bool:
-        """Whether the load (more than a quarter covered) covers a pixel of a side of its
+        """Whether the load (coverage above EDGE_COVERAGE) covers a pixel of a side of its
         sub-window at (fx0, fy0) that lies on the frame's or region's edge (within the
         coarse grid's step, which may leave the last pixels out). Pixels within 3 px of
         the line from the centroid (u, v) to the pivot are the sling's."""
@@ -391,7 +396,7 @@ class FrameTracker:
                    ry1 - (fy0 + sub_h) < scale)
         if not any(on_edge):
             return False
-        rows, cols = np.nonzero(coverage > 0.25)
+        rows, cols = np.nonzero(coverage > EDGE_COVERAGE)
         edge = ((on_edge[0] & (cols == 0)) | (on_edge[1] & (rows == 0))
                 | (on_edge[2] & (cols == sub_w - 1)) | (on_edge[3] & (rows == sub_h - 1)))
         if not np.any(edge):
