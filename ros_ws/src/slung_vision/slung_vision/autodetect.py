@@ -67,8 +67,6 @@ class MotionSurvey:
         The sampled frames (full size, BGR).
     gains : numpy.ndarray
         Each sample's global brightness relative to the background [-].
-    background_grey : numpy.ndarray
-        The brightness-normalised per-pixel median, grey uint8, full size.
     noise_grey : float
         Robust scale of a frame's difference from the background [grey levels].
     threshold_grey : float
@@ -89,7 +87,6 @@ class MotionSurvey:
 
     frames: list[Frame]
     gains: np.ndarray
-    background_grey: np.ndarray
     noise_grey: float
     threshold_grey: float
     blobs: list[list[MovingBlob]] = field(default_factory=list)
@@ -97,6 +94,14 @@ class MotionSurvey:
     differences: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), np.uint8))
     scale: int = 1
     polarity: str = 'dark'
+    _median: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def background_grey(self) -> np.ndarray:
+        """The median view (full size, grey uint8), computed when first asked."""
+        if self._median is None:
+            self._median = _percentile_stack(self.greys, 50.0)
+        return self._median
 
     def background_for(self, polarity: str) -> np.ndarray:
         """The empty view for a load of this polarity, grey uint8.
@@ -177,12 +182,15 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
     """
     frames = sample_frames(path, sample_count)
     greys = [cv2.cvtColor(f.image, cv2.COLOR_BGR2GRAY) for f in frames]
-    background, gains = normalised_median(greys)
     height, width = greys[0].shape
     scale = max(1, min(width, height) // 240)
+    size = (width // scale, height // scale)
+    # The gains from the survey grid (a full-size median costs more than the tracking
+    # of a short video); the median view at full size from the normalised frames.
+    _, gains = normalised_median([cv2.resize(g, size, interpolation=cv2.INTER_AREA)
+                                  for g in greys])
     normalised = np.stack([cv2.convertScaleAbs(g, alpha=1.0 / max(float(k), 1e-6))
                            for g, k in zip(greys, gains)])
-    size = (width // scale, height // scale)
     small = np.stack([cv2.resize(g, size, interpolation=cv2.INTER_AREA) for g in normalised])
     saturation = np.stack([cv2.cvtColor(cv2.resize(f.image, size, interpolation=cv2.INTER_AREA),
                                         cv2.COLOR_BGR2HSV)[..., 1] for f in frames])
@@ -194,8 +202,7 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
         differences = np.clip(sign * (empty[None] - stack.astype(np.int16)), 0, 255)
         noise = max(1.4826 * float(np.median(differences[:, ::2, ::2])), 1.0)
         threshold = max(15.0, 5.0 * noise)
-        survey = MotionSurvey(frames, gains, np.clip(background + 0.5, 0, 255).astype(np.uint8),
-                              noise, threshold, greys=normalised,
+        survey = MotionSurvey(frames, gains, noise, threshold, greys=normalised,
                               differences=differences.astype(np.uint8), scale=scale,
                               polarity=polarity)
         survey.blobs = [_moving_blobs(index, difference > threshold, min_area_px, scale)
@@ -320,7 +327,7 @@ def find_pendulum(survey: MotionSurvey, pivot_u_px: float = math.nan,
                 if len({flat[i].sample for i in picks}) < 3:
                     continue
                 circle = _circle_through(np.array([(flat[i].u_px, flat[i].v_px) for i in picks]))
-                if circle is not None and 5.0 < circle[2] < 4.0 * max(survey.background_grey.shape):
+                if circle is not None and 5.0 < circle[2] < 4.0 * max(survey.greys.shape[1:]):
                     hypotheses.append(circle)
     best: tuple[int, float, tuple[float, float, float], list[MovingBlob]] | None = None
     for u0, v0, radius in hypotheses:
@@ -383,7 +390,7 @@ def learn_appearance(survey: MotionSurvey, track: PendulumTrack) -> Appearance:
     def swing(blob: MovingBlob) -> float:
         return abs(math.atan2(blob.u_px - track.pivot_u_px, blob.v_px - track.pivot_v_px))
 
-    outer = sorted(track.blobs, key=swing, reverse=True)[:max(3, len(track.blobs) // 2)]
+    outer = sorted(track.blobs, key=swing, reverse=True)[:max(3, min(8, len(track.blobs) // 2))]
     for blob in outer:
         frame = survey.frames[blob.sample]
         gain = max(float(survey.gains[blob.sample]), 1e-6)
