@@ -555,7 +555,8 @@ def choose_detection(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
     detection = candidates[kind]
     seen = len(track.blobs)
     reason = (f'a {appearance.polarity}{" coloured" if appearance.coloured else ""} blob of '
-              f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the pivot in '
+              f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the '
+              f'{"pivot" if base.pivot_known else "centre of a rough circle fit (the pivot is calibrated next)"} in '
               f'{seen} of {len(survey.frames)} sampled frames (contrast '
               f'{appearance.contrast_grey:.0f} grey levels); scores '
               + ', '.join(f'{k} {v:.2f}' for k, v in scores.items())

@@ -93,10 +93,10 @@ class QualityReport:
     def lines(self) -> list[str]:
         """The report for people, a few lines."""
         p = self.confidence_percentiles
-        out = [f'{self.frames} frames: {self.tracked} tracked, {self.lost} lost '
-               f'({self.lost_at_edge} at the frame edge); confidence p5 {p["p5"]:.2f}, '
-               f'p50 {p["p50"]:.2f}, p95 {p["p95"]:.2f}',
-               f'detector: {self.detector} ({self.detector_reason})']
+        counts = (f'{self.frames} frames: {self.tracked} tracked, {self.lost} lost '
+                  f'({self.lost_at_edge} at the frame edge); confidence p5 {p["p5"]:.2f}, '
+                  f'p50 {p["p50"]:.2f}, p95 {p["p95"]:.2f}')
+        out = [counts, f'detector: {self.detector} ({self.detector_reason})']
         if not math.isnan(self.pivot_residual_px):
             out.append(f'pivot fit residual {self.pivot_residual_px:.3f} px')
         for text in (self.static_lock, self.truncation):
