@@ -27,205 +27,34 @@ the coverage centroid of the drawn box matches it to about 0.001 px and its area
 
 Effects (all off by default): sensor noise, motion blur (the frame integrates the
 motion over ``exposure_fraction`` of the frame interval, centred on the frame time),
-lighting flicker, static background clutter, a distractor that crosses the view, and
+defocus blur, lighting flicker, uneven (gradient) lighting, a textured background,
+static background clutter (optionally darker than the load), a distractor that crosses
+the view (at the box's height or along a given row), compression (MJPG quality), and
 the load leaving the frame (whenever the swing carries the box past the frame edge;
 ``in_view`` in the truth says so).
+The scene (geometry and effects) is defined in :mod:`slung_vision.scene`; its names
+are re-exported here.
 """
 from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
 
 import cv2
 import numpy as np
 import scipy.interpolate
 
 from slung_vision.errors import SlungVisionError
+from slung_vision.scene import RenderEffects, SceneGeometry, scene_geometry_for
 from slung_vision.video import open_writer
 
 #: Columns of the ground-truth CSV, in order.
 TRUTH_COLUMNS: tuple[str, ...] = (
     'frame_index', 'time_s', 'swing_angle_rad', 'centroid_u_px', 'centroid_v_px',
     'in_view', 'distractor_near')
-
-
-
-@dataclass(frozen=True)
-class SceneGeometry:
-    """Where the load is drawn and how big.
-
-    Attributes
-    ----------
-    width_px, height_px : int
-        Frame size [px].
-    pivot_u_px, pivot_v_px : float
-        The sling pivot in the image [px] (may lie outside the frame).
-    pixels_per_metre : float
-        Image scale in the plane of the swing [px/m].
-    centre_distance_m : float
-        Pivot to box centre, l [m].
-    box_width_m, box_height_m : float
-        Size of the silhouette: across the swing plane's horizontal axis and vertically [m].
-    sling_width_px : float
-        Drawn width of the sling line [px]; 0 draws no sling.
-    image_sign : int
-        +1 when the positive angle is image-right (camera looking upstream), -1 otherwise.
-    """
-
-    width_px: int = 320
-    height_px: int = 240
-    pivot_u_px: float = 160.0
-    pivot_v_px: float = 16.0
-    pixels_per_metre: float = 300.0
-    centre_distance_m: float = 0.5
-    box_width_m: float = 0.12
-    box_height_m: float = 0.08
-    sling_width_px: float = 1.5
-    image_sign: int = 1
-
-    def __post_init__(self) -> None:
-        for name in ('width_px', 'height_px'):
-            value = getattr(self, name)
-            if int(value) != value or not 16 <= value <= 8192:
-                raise SlungVisionError(f'{name}={value!r} must be an integer in [16, 8192]')
-        for name in ('pivot_u_px', 'pivot_v_px'):
-            if not math.isfinite(getattr(self, name)):
-                raise SlungVisionError(f'{name}={getattr(self, name)!r} must be finite')
-        for name in ('pixels_per_metre', 'centre_distance_m', 'box_width_m', 'box_height_m'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise SlungVisionError(f'{name}={value!r} must be finite and > 0')
-        if not (math.isfinite(self.sling_width_px) and self.sling_width_px >= 0.0):
-            raise SlungVisionError(f'sling_width_px={self.sling_width_px!r} must be >= 0')
-        if self.centre_distance_m <= 0.5 * self.box_height_m:
-            raise SlungVisionError(
-                f'centre_distance_m={self.centre_distance_m!r} must exceed half the box height '
-                f'({0.5 * self.box_height_m} m): the pivot would be inside the box')
-        if self.image_sign not in (1, -1):
-            raise SlungVisionError(f'image_sign={self.image_sign!r} must be +1 or -1')
-
-    @property
-    def box_size_px(self) -> tuple[float, float]:
-        """Box width and height in the image [px]."""
-        return self.box_width_m * self.pixels_per_metre, self.box_height_m * self.pixels_per_metre
-
-    def centre_px(self, angle_rad):
-        """Box centre (u, v) in the image for angle(s) theta [px]; works on arrays."""
-        radius = self.centre_distance_m * self.pixels_per_metre
-        return (self.pivot_u_px + self.image_sign * radius * np.sin(angle_rad),
-                self.pivot_v_px + radius * np.cos(angle_rad))
-
-    def box_corners_px(self, angle_rad: float) -> np.ndarray:
-        """The four corners of the box silhouette, shape (4, 2), (u, v) [px]."""
-        half_w, half_h = 0.5 * self.box_width_m, 0.5 * self.box_height_m
-        local = np.array([[-half_w, -half_h], [half_w, -half_h], [half_w, half_h], [-half_w, half_h]])
-        return self._to_image(local, angle_rad)
-
-    def sling_quad_px(self, angle_rad: float) -> np.ndarray:
-        """The sling as a thin quadrilateral from the pivot to the top face, (4, 2) [px]."""
-        half = 0.5 * self.sling_width_px / self.pixels_per_metre
-        top = self.centre_distance_m - 0.5 * self.box_height_m
-        local = np.array([[-half, -self.centre_distance_m], [half, -self.centre_distance_m],
-                          [half, -self.centre_distance_m + top], [-half, -self.centre_distance_m + top]])
-        return self._to_image(local, angle_rad)
-
-    def _to_image(self, local_m: np.ndarray, angle_rad: float) -> np.ndarray:
-        # Local frame: x along the box width, y down from the box centre, in metres; the
-        # box hangs at (0, l) below the pivot before rotating by theta about the pivot.
-        sign = self.image_sign
-        cos_a, sin_a = math.cos(angle_rad), math.sin(angle_rad)
-        x = local_m[:, 0]
-        y = local_m[:, 1] + self.centre_distance_m
-        u = sign * (x * cos_a + y * sin_a)
-        v = -x * sin_a + y * cos_a
-        return np.column_stack([self.pivot_u_px + self.pixels_per_metre * u,
-                                self.pivot_v_px + self.pixels_per_metre * v])
-
-    def in_view(self, angle_rad: float) -> bool:
-        """True when the whole box lies inside the frame."""
-        corners = self.box_corners_px(angle_rad)
-        return bool(np.all(corners[:, 0] >= -0.5) and np.all(corners[:, 0] <= self.width_px - 0.5)
-                    and np.all(corners[:, 1] >= -0.5) and np.all(corners[:, 1] <= self.height_px - 0.5))
-
-
-@dataclass(frozen=True)
-class RenderEffects:
-    """Imaging effects; the defaults give a clean video.
-
-    Attributes
-    ----------
-    background_grey : float
-        Grey level of the empty view [0..255].
-    load_bgr : tuple of float
-        Colour of the box (B, G, R).
-    sling_bgr : tuple of float
-        Colour of the sling.
-    noise_std : float
-        Standard deviation of the Gaussian sensor noise [grey levels].
-    exposure_fraction : float
-        Shutter-open part of the frame interval for motion blur, in [0, 1]; 0 = no blur.
-    blur_substeps : int
-        Sub-frames averaged over the exposure (>= 1).
-    flicker_amplitude : float
-        Relative amplitude of the lighting flicker, in [0, 0.5].
-    flicker_hz : float
-        Flicker frequency (mains lighting flickers at twice the mains frequency) [Hz].
-    clutter_count : int
-        Number of static shapes in the background.
-    distractor : bool
-        A dark blob (a hand, a tool) crosses the view once.
-    distractor_start_s, distractor_duration_s : float
-        When it enters (from the left) and how long it takes to cross [s].
-    distractor_size_px : float
-        Its diameter [px].
-    supersample : int
-        Sub-rows per pixel row of the sub-pixel drawing (>= 1); coverage is exact along
-        each sub-row.
-    seed : int
-        Seed of the noise, clutter and flicker phase.
-    """
-
-    background_grey: float = 200.0
-    load_bgr: tuple[float, float, float] = (40.0, 40.0, 40.0)
-    sling_bgr: tuple[float, float, float] = (60.0, 60.0, 60.0)
-    noise_std: float = 0.0
-    exposure_fraction: float = 0.0
-    blur_substeps: int = 7
-    flicker_amplitude: float = 0.0
-    flicker_hz: float = 100.0
-    clutter_count: int = 0
-    distractor: bool = False
-    distractor_start_s: float = 1.0
-    distractor_duration_s: float = 1.5
-    distractor_size_px: float = 30.0
-    supersample: int = 16
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        checks = (('background_grey', 0.0, 255.0), ('noise_std', 0.0, 100.0),
-                  ('exposure_fraction', 0.0, 1.0), ('flicker_amplitude', 0.0, 0.5),
-                  ('flicker_hz', 0.0, 1e4), ('distractor_duration_s', 1e-3, 1e6),
-                  ('distractor_size_px', 1.0, 1e4))
-        for name, low, high in checks:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and low <= value <= high):
-                raise SlungVisionError(f'{name}={value!r} must be finite and in [{low}, {high}]')
-        for name, low, high in (('blur_substeps', 1, 64), ('clutter_count', 0, 1000),
-                                ('supersample', 1, 64)):
-            value = getattr(self, name)
-            if int(value) != value or not low <= value <= high:
-                raise SlungVisionError(f'{name}={value!r} must be an integer in [{low}, {high}]')
-        for name in ('load_bgr', 'sling_bgr'):
-            colour = getattr(self, name)
-            if len(colour) != 3 or not all(math.isfinite(c) and 0 <= c <= 255 for c in colour):
-                raise SlungVisionError(f'{name}={colour!r} must be 3 values in [0, 255]')
-        if not math.isfinite(self.distractor_start_s):
-            raise SlungVisionError(f'distractor_start_s={self.distractor_start_s!r} must be finite')
-
-
 @dataclass(frozen=True)
 class TruthRow:
     """Ground truth of one rendered frame (one row of the truth CSV)."""
@@ -311,23 +140,49 @@ class SceneRenderer:
         self._rng = np.random.default_rng(effects.seed)
         self._flicker_phase = float(self._rng.uniform(0.0, 2.0 * math.pi))
         self.background = self._make_background()
+        self._lighting = self._make_lighting()
+
+    def _make_lighting(self) -> np.ndarray | None:
+        """Per-pixel gain of the uneven lighting (float32, (h, w, 1)), or None."""
+        strength = self.effects.light_gradient
+        if strength <= 0.0:
+            return None
+        direction = float(np.random.default_rng(self.effects.seed + 2).uniform(0.0, 2.0 * math.pi))
+        height, width = self.geometry.height_px, self.geometry.width_px
+        v, u = np.mgrid[0:height, 0:width].astype(np.float32)
+        along = (u / max(width - 1, 1) - 0.5) * math.cos(direction) \
+            + (v / max(height - 1, 1) - 0.5) * math.sin(direction)
+        along /= max(float(np.ptp(along)), 1e-6)
+        return (1.0 + strength * along)[:, :, None].astype(np.float32)
 
     def _make_background(self) -> np.ndarray:
         """Static background, float32 BGR: the grey view plus clutter shapes."""
         geometry, effects = self.geometry, self.effects
         height, width = geometry.height_px, geometry.width_px
         background = np.full((height, width, 3), effects.background_grey, np.float32)
+        if effects.texture_std > 0.0:
+            fine = np.random.default_rng(effects.seed + 3).normal(0.0, 1.0, (height, width))
+            fine = cv2.GaussianBlur(fine.astype(np.float32), (0, 0), 2.0)
+            background += (effects.texture_std / max(float(fine.std()), 1e-6) * fine)[:, :, None]
         if effects.clutter_count == 0:
-            return background
+            return np.clip(background, 0.0, 255.0)
         rng = np.random.default_rng(effects.seed + 1)
         # A gentle illumination gradient and a fine texture, as on a real tunnel wall.
         gradient = np.linspace(-12.0, 12.0, width, dtype=np.float32)[None, :, None]
         texture = cv2.GaussianBlur(rng.normal(0.0, 12.0, (height, width)).astype(np.float32),
                                    (0, 0), 2.0)[:, :, None]
         background += gradient + texture
-        lowest = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0
+        # Clutter stays on the background's side of midway to the load (a load brighter
+        # than the background gets darker clutter), unless clutter_dark.
+        brighter_load = sum(effects.load_bgr) / 3.0 > effects.background_grey
+        if brighter_load:
+            low, high = 5.0, max(5.0, 0.5 * (effects.background_grey + min(effects.load_bgr)) - 20.0)
+        else:
+            low, high = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0, 250.0
+        if effects.clutter_dark:
+            low, high = 20.0, 250.0
         for _ in range(effects.clutter_count):
-            grey = float(rng.uniform(lowest, 250.0))
+            grey = float(rng.uniform(low, high))
             colour = (grey, grey, grey)
             kind = rng.integers(0, 3)
             centre = (int(rng.integers(0, width)), int(rng.integers(0, height)))
@@ -355,7 +210,7 @@ class SceneRenderer:
             self._coverage([polygon], own, rows)
 
     def _coverage(self, polygons: list[np.ndarray], box: tuple[int, int, int, int],
-                  rows: Optional[int] = None) -> np.ndarray:
+                  rows: int | None = None) -> np.ndarray:
         """Area coverage in [0, 1] of each pixel of an integer pixel box by convex polygons.
 
         Exact across each row: every one of ``rows`` (default ``supersample``) sub-rows of a pixel row cuts
@@ -389,7 +244,7 @@ class SceneRenderer:
             total += overlap.reshape(y1 - y0, rows, x1 - x0).mean(axis=1)
         return np.minimum(total, 1.0).astype(np.float32)
 
-    def _pixel_box(self, polygons: list[np.ndarray]) -> Optional[tuple[int, int, int, int]]:
+    def _pixel_box(self, polygons: list[np.ndarray]) -> tuple[int, int, int, int] | None:
         points = np.vstack(polygons)
         x0 = max(0, int(math.floor(points[:, 0].min())) - 1)
         y0 = max(0, int(math.floor(points[:, 1].min())) - 1)
@@ -407,7 +262,7 @@ class SceneRenderer:
 
     # -- frames -------------------------------------------------------------------
 
-    def distractor_centre_px(self, time_s: float) -> Optional[tuple[float, float]]:
+    def distractor_centre_px(self, time_s: float) -> tuple[float, float] | None:
         """Where the distractor is at ``time_s``, or None when it is not in the scene."""
         effects = self.effects
         if not effects.distractor:
@@ -418,11 +273,13 @@ class SceneRenderer:
         geometry = self.geometry
         radius = 0.5 * effects.distractor_size_px
         u = -radius + progress * (geometry.width_px + 2.0 * radius)
+        if not math.isnan(effects.distractor_row_fraction):
+            return u, effects.distractor_row_fraction * (geometry.height_px - 1)
         # It crosses at the height of the box hanging at rest, on a slight slope.
         _, v_rest = geometry.centre_px(0.0)
         return u, v_rest + 0.15 * geometry.height_px * (progress - 0.5)
 
-    def _distractor_polygon(self, time_s: float) -> Optional[np.ndarray]:
+    def _distractor_polygon(self, time_s: float) -> np.ndarray | None:
         centre = self.distractor_centre_px(time_s)
         if centre is None:
             return None
@@ -485,6 +342,10 @@ class SceneRenderer:
                 cover = self._coverage([hand], hand_box)[:, :, None]
                 patch = frame[y0:y1, x0:x1]
                 patch[:] = patch * (1.0 - cover) + cover * np.float32((30.0, 35.0, 45.0))
+        if self._lighting is not None:
+            frame *= self._lighting
+        if effects.focus_blur_px > 0.0:
+            frame = cv2.GaussianBlur(frame, (0, 0), effects.focus_blur_px)
         if effects.flicker_amplitude > 0.0:
             gain = 1.0 + effects.flicker_amplitude * math.sin(
                 2.0 * math.pi * effects.flicker_hz * time_s + self._flicker_phase)
@@ -619,71 +480,7 @@ def render_video(video_path: str | Path, time_s: np.ndarray, angle_rad: np.ndarr
     return truth_path
 
 
-def _extent_m(centre_distance_m: float, box_width_m: float, box_height_m: float,
-              angle_rad: float) -> tuple[float, float]:
-    """Largest |u| and v of the box corners about the pivot at ``angle_rad``, at 1 px/m [m]."""
-    unit = SceneGeometry(width_px=16, height_px=16, pivot_u_px=0.0, pivot_v_px=0.0,
-                         pixels_per_metre=1.0, centre_distance_m=centre_distance_m,
-                         box_width_m=box_width_m, box_height_m=box_height_m, sling_width_px=0.0)
-    corners = unit.box_corners_px(angle_rad)
-    return float(np.max(np.abs(corners[:, 0]))), float(np.max(corners[:, 1]))
 
-
-def scene_geometry_for(width_px: int, height_px: int, centre_distance_m: float,
-                       box_width_m: float, box_height_m: float, max_angle_rad: float,
-                       image_sign: int = 1, pivot_u_px: Optional[float] = None,
-                       pivot_v_px: Optional[float] = None,
-                       pixels_per_metre: Optional[float] = None,
-                       leave_frame_rad: Optional[float] = None,
-                       sling_width_px: float = 1.5) -> SceneGeometry:
-    """A scene that frames the swing: the whole swing in view, or cut at ``leave_frame_rad``.
-
-    Parameters
-    ----------
-    width_px, height_px : int
-        Frame size [px].
-    centre_distance_m, box_width_m, box_height_m : float
-        The load [m].
-    max_angle_rad : float
-        Largest |theta| of the trace [rad]; the default scale keeps it in view.
-    image_sign : int
-        See :class:`SceneGeometry`.
-    pivot_u_px, pivot_v_px : float, optional
-        The pivot (default: the frame's centre column, 8% of the height down) [px].
-    pixels_per_metre : float, optional
-        The scale (default: from the framing rule).
-    leave_frame_rad : float, optional
-        When given, the scale puts the frame's side edges where the box's outer corner is
-        at |theta| = this angle, so the box is cut by the frame beyond it [rad].
-    sling_width_px : float
-        Drawn sling width [px].
-
-    Returns
-    -------
-    SceneGeometry
-        The scene; the pivot moves up (possibly above the frame) if the hanging box
-        would not otherwise fit the height.
-    """
-    pivot_u = 0.5 * (width_px - 1) if pivot_u_px is None else float(pivot_u_px)
-    pivot_v = 0.08 * height_px if pivot_v_px is None else float(pivot_v_px)
-    bottom_m = centre_distance_m + 0.5 * math.hypot(box_width_m, box_height_m)
-    if pixels_per_metre is None:
-        room_u = min(pivot_u, width_px - 1 - pivot_u)
-        if leave_frame_rad is not None:
-            if not (math.isfinite(leave_frame_rad) and 0.0 < leave_frame_rad < 0.5 * math.pi):
-                raise SlungVisionError(f'leave-frame angle {leave_frame_rad!r} rad must be in (0, pi/2)')
-            pixels_per_metre = (room_u + 0.5) / _extent_m(
-                centre_distance_m, box_width_m, box_height_m, leave_frame_rad)[0]
-        else:
-            side_m = _extent_m(centre_distance_m, box_width_m, box_height_m,
-                               min(abs(max_angle_rad), 0.5 * math.pi - 1e-6))[0]
-            pixels_per_metre = min(0.92 * room_u / side_m,
-                                   (0.92 * height_px - pivot_v) / bottom_m)
-    if pivot_v_px is None:
-        # Keep the hanging box inside the frame; the pivot may then sit above it.
-        pivot_v = min(pivot_v, 0.96 * height_px - pixels_per_metre * bottom_m)
-    return SceneGeometry(width_px=int(width_px), height_px=int(height_px), pivot_u_px=pivot_u,
-                         pivot_v_px=pivot_v, pixels_per_metre=float(pixels_per_metre),
-                         centre_distance_m=centre_distance_m, box_width_m=box_width_m,
-                         box_height_m=box_height_m, sling_width_px=sling_width_px,
-                         image_sign=image_sign)
+__all__ = ['TRUTH_COLUMNS', 'RenderEffects', 'SceneGeometry', 'SceneRenderer', 'TruthRow',
+           'check_trace', 'frame_times_s', 'read_trace_csv', 'read_truth_csv', 'render_frames',
+           'render_video', 'scene_geometry_for', 'truth_path_for', 'write_truth_csv']

@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 import queue
 import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Optional
 
 import cv2
 import numpy as np
@@ -184,7 +184,7 @@ class FrameTimer:
             raise SlungVisionError(f'start_time_s={start_time_s!r} must be finite')
         self.fps = float(fps)
         self.start_time_s = float(start_time_s)
-        self._previous_s: Optional[float] = None
+        self._previous_s: float | None = None
 
     def time_s(self, index: int, position_ms: float) -> float:
         """Return the time of frame ``index`` whose decoder position is ``position_ms``."""
@@ -371,3 +371,163 @@ def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
     samples = [cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
                for frame in iter_frames(path, fps_fallback=1.0) if frame.index in wanted]
     return np.median(np.stack(samples), axis=0).round().astype(np.uint8)
+
+
+def sample_frames(path: str | Path, count: int) -> list[Frame]:
+    """Up to ``count`` frames spread evenly over the decodable part of a video.
+
+    A survey must cost little next to the tracking pass itself, so:
+
+    - MJPG: the packets are demuxed without decoding (OpenCV's raw mode), counted,
+      and only the chosen ones are decoded as JPEG images (``cv2.imdecode``, within a
+      few grey levels of FFmpeg's decoder);
+    - long videos of other codecs: by seeking (OpenCV decodes about 16 frames per seek);
+    - short ones: one sequential pass that converts only the chosen frames.
+
+    A video that ends before its declared frame count gives frames spread over what
+    it has.
+
+    Parameters
+    ----------
+    path : str or Path
+        The video (checked as in :func:`open_video`).
+    count : int
+        Frames wanted, >= 1.
+
+    Returns
+    -------
+    list of Frame
+        In index order, distinct indices; ``time_s`` is index / fps (NaN without fps).
+    """
+    capture, info = open_video(path)
+    capture.release()
+
+    def frame(index: int, image: np.ndarray) -> Frame:
+        return Frame(index, index / info.fps if math.isfinite(info.fps) else math.nan, image)
+
+    def spread(total: int) -> list[int]:
+        return sorted(set(np.linspace(0, total - 1, max(1, min(count, total))).round()
+                          .astype(int).tolist()))
+
+    if info.fourcc.upper() in ('MJPG', 'MJPEG'):
+        frames = _sample_mjpeg(str(info.path), spread)
+        if frames:
+            return [frame(k, image) for k, image in frames]
+    if info.frame_count > 20 * count:
+        frames = _sample_by_seeking(str(info.path), spread(info.frame_count))
+        if frames:
+            return [frame(k, image) for k, image in frames]
+    # Sequential: one pass to count (grab, no colour conversion), one to convert.
+    frames = _sample_in_two_passes(lambda: cv2.VideoCapture(str(info.path)), spread,
+                                   lambda image: image)
+    return [frame(k, image) for k, image in frames or []]
+
+
+def _sample_in_two_passes(open_capture: Callable[[], cv2.VideoCapture | None],
+                          spread: Callable[[int], list[int]],
+                          convert: Callable[[np.ndarray], np.ndarray | None]
+                          ) -> list[tuple[int, np.ndarray]] | None:
+    """Count the frames with ``grab``, then retrieve the ``spread`` of them, converted.
+
+    Returns None when a capture cannot be opened or a retrieved frame cannot be
+    converted (the caller then reads another way).
+    """
+    capture = open_capture()
+    if capture is None:
+        return None
+    total = 0
+    while capture.grab():
+        total += 1
+    capture.release()
+    if total == 0:
+        return None
+    wanted = set(spread(total))
+    capture = open_capture()
+    if capture is None:
+        return None
+    out = []
+    try:
+        for index in range(total):
+            if not capture.grab():
+                break
+            if index in wanted:
+                ok, retrieved = capture.retrieve()
+                image = convert(retrieved) if ok and retrieved is not None else None
+                if image is None:
+                    return None
+                out.append((index, image))
+    finally:
+        capture.release()
+    return out
+
+
+def _sample_mjpeg(path: str, spread: Callable[[int], list[int]]
+                  ) -> list[tuple[int, np.ndarray]] | None:
+    """MJPG packets counted undecoded (OpenCV's raw mode), the chosen ones decoded as
+    JPEG images; None when the packets are not JPEG images after all."""
+    def raw_capture() -> cv2.VideoCapture | None:
+        capture = cv2.VideoCapture(path, cv2.CAP_FFMPEG)
+        if not capture.isOpened() or not capture.set(cv2.CAP_PROP_FORMAT, -1):
+            capture.release()
+            return None
+        return capture
+
+    return _sample_in_two_passes(raw_capture, spread,
+                                 lambda packet: cv2.imdecode(packet.reshape(-1), cv2.IMREAD_COLOR))
+
+
+def _sample_by_seeking(path: str, wanted: list[int]) -> list[tuple[int, np.ndarray]]:
+    """The wanted frames by seeking; stops at the first that cannot be read (truncated)."""
+    capture = cv2.VideoCapture(path)
+    out = []
+    try:
+        for index in wanted:
+            if not capture.set(cv2.CAP_PROP_POS_FRAMES, float(index)):
+                break
+            ok, image = capture.read()
+            if not ok or image is None:
+                break
+            out.append((index, image))
+    finally:
+        capture.release()
+    return out
+
+
+@dataclass(frozen=True)
+class Truncation:
+    """A video that ends before what it declares.
+
+    Attributes
+    ----------
+    decoded_frames : int
+        Frames that could be decoded [-].
+    declared_frames : int
+        Frames the container declares [-] (-1 when it does not say).
+    decoded_s : float
+        Time of the last decoded frame plus one frame interval [s].
+    declared_s : float
+        Declared length, declared frames / fps [s] (NaN when unknown).
+    """
+
+    decoded_frames: int
+    declared_frames: int
+    decoded_s: float
+    declared_s: float
+
+    def describe(self) -> str:
+        """One line with both numbers."""
+        return (f'truncated video: {self.decoded_frames} frames decoded of '
+                f'{self.declared_frames} declared ({self.decoded_s:.2f} s of '
+                f'{self.declared_s:.2f} s)')
+
+
+def find_truncation(info: VideoInfo, decoded_frames: int) -> Truncation | None:
+    """A :class:`Truncation` when fewer frames were decoded than the video declares.
+
+    One frame of slack is allowed (containers round their declared count).
+    """
+    if info.frame_count <= 0 or decoded_frames >= info.frame_count - 1:
+        return None
+    period = 1.0 / info.fps if math.isfinite(info.fps) else math.nan
+    return Truncation(decoded_frames, info.frame_count, decoded_frames * period,
+                      info.frame_count * period)

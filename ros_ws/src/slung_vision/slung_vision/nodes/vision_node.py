@@ -15,7 +15,10 @@ reads and analyses the video (the same code as ``slung-track``), and this node
   ``reference_area_m2`` set, publishes ``DragEstimate`` on /slung/drag_estimate every
   half window of video time and at the end;
 - optionally publishes the annotated frame as ``sensor_msgs/Image`` (bgr8) on
-  /slung/camera/image.
+  /slung/camera/image;
+- publishes the run's quality report (``vision: tracking``: the detector chosen and
+  why, frames tracked and lost, confidence percentiles, pivot residual, flags such as
+  a static lock or a truncated video) on /diagnostics every second and at the end.
 
 Stamps are the video's own frame times plus ``start_time_s``. Playback is real time
 (times ``playback_speed``) or, with ``realtime: false``, as fast as possible. With
@@ -33,6 +36,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Iterator, Optional
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Image
@@ -40,10 +44,12 @@ from sensor_msgs.msg import Image
 from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
 from slung_sim.ros_common import qos
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters, install_validation,
-                                        parameter_values)
-from slung_sim.ros_common.runner import node_main, request_stop
+from slung_sim.ros_common.conversions import (diagnostic_status, load_state_message,
+                                              stamp_from_seconds)
+from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
+                                             install_validation, parameter_values,
+                                             refuse_undeclared)
+from slung_sim.ros_common.runner import node_main, request_stop, side_publisher
 
 from slung_vision import params as vision_params
 from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
@@ -55,6 +61,9 @@ from slung_vision.video import Frame
 
 #: How long the matched-subscription count must hold before the first frame [s].
 DISCOVERY_SETTLE_S: float = 0.25
+
+#: Period of the quality report on /diagnostics (steady clock) [s].
+DIAGNOSTICS_PERIOD_S: float = 1.0
 
 #: Frames processed per timer callback when playing as fast as possible, so parameter
 #: services still get their turn.
@@ -238,6 +247,8 @@ class VisionNode(Node):
         super().__init__('vision')
         self._specs = _specs()
         raw = declare_parameters(self, self._specs)
+        # Before the video is opened and surveyed with a misspelt name's default.
+        refuse_undeclared(self)
         self._values = {spec.name: _plain(raw[spec.name], spec.default) for spec in self._specs}
         values = self._values
         if not values['video_path']:
@@ -277,7 +288,12 @@ class VisionNode(Node):
             f'tracking {info.path} ({info.width_px}x{info.height_px} px, {self._session.fps:g} '
             f'fps, {info.fourcc}) with {type(config.detection).__name__}, '
             f'{"real time x" + format(values["playback_speed"], "g") if values["realtime"] else "as fast as possible"}')
+        self.get_logger().info(f'detector {self._session.detector_name}: '
+                               f'{self._session.detector_reason}')
+        self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
+                                                    clock=steady)
         period = 0.25 / (self._session.fps * values['playback_speed']) if values['realtime'] else 0.0
         self._timer = self.create_timer(max(period, 1e-4) if values['realtime'] else 0.0,
                                         self._on_timer, clock=steady)
@@ -303,6 +319,8 @@ class VisionNode(Node):
         built = vision_params.tracker_config(values)
         current = self._session.config
         detection = built.detection
+        if values['detector'] == 'auto':
+            detection = current.detection   # the detector auto chose at the start stays
         if type(detection) is type(current.detection) and hasattr(detection, 'background_image'):
             detection = replace(detection, background_image=current.detection.background_image)
         return replace(built, detection=detection, pivot_u_px=current.pivot_u_px,
@@ -393,6 +411,19 @@ class VisionNode(Node):
         if not self._done:
             self._finish(stopped=True)
 
+    def _publish_diagnostics(self) -> None:
+        report = self._session.report()
+        level = DiagnosticStatus.WARN if report.flags else DiagnosticStatus.OK
+        message = (f'{report.tracked}/{report.frames} frames tracked; flags: '
+                   f'{", ".join(report.flags) or "none"}')
+        if report.static_lock or report.truncation:
+            message += f'; {report.static_lock or report.truncation}'
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(f'{self.get_name()}: tracking', level, message,
+                                          report.flat_values())]
+        self._diagnostics.publish(array)
+
     def _finish(self, stopped: bool = False) -> None:
         self._done = True
         self._timer.cancel()
@@ -402,11 +433,19 @@ class VisionNode(Node):
         self._frames.close()
         result = self._publisher.finish(self._last_time_s)
         self._session.close()
+        self._session.finish(self._publisher.frames)
+        report = self._session.report()
+        for text in (report.static_lock, report.truncation):
+            if text:
+                self.get_logger().warning(text)
+        self._publish_diagnostics()
         elapsed = time.monotonic() - (self._started_wall_s or time.monotonic())
         frames, lost = self._publisher.frames, self._publisher.lost
         rate = frames / elapsed if elapsed > 0.0 else math.inf
         line = (f'{"stopped" if stopped else "done"}: {frames} frames, {lost} lost, '
-                f'{rate:.0f} frames/s')
+                f'{rate:.0f} frames/s; confidence p50 '
+                f'{report.confidence_percentiles["p50"]:.2f}; flags '
+                f'{", ".join(report.flags) or "none"}')
         if result is not None:
             line += (f'; drag coefficient {result.drag_coefficient:.4g} from trailing angle '
                      f'{math.degrees(result.trailing_angle_rad):.3f} deg over '
