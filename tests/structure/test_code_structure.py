@@ -25,8 +25,6 @@ MAX_SOURCE_LINES = 600
 #: and the tracking package are merged.)
 OVERLONG_ALLOWED = {
     "slung_sim/slung_sim/nodes/simulator_node.py",   # the simulator-by-mode split (issue 14)
-    "slung_vision/slung_vision/tracking.py",         # the tracking package (issue 14)
-    "slung_vision/slung_vision/render.py",           # 689 lines: not split by any branch yet
 }
 
 
