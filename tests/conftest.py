@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import os
 import signal
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import pytest
-
 from ros_harness import RosGraph, leftover_processes
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -45,8 +44,9 @@ def pytest_configure(config):
     """
     if os.environ.get('SLUNG_LAB_ROOT'):
         try:
-            import slung_interfaces.msg  # noqa: F401
             import rclpy  # noqa: F401
+
+            import slung_interfaces.msg  # noqa: F401
         except ImportError as exc:
             raise pytest.UsageError(
                 f'env.sh is sourced but the workspace does not import ({exc}); '

@@ -20,8 +20,9 @@ import signal
 import subprocess
 import time
 from collections import defaultdict
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, Callable, Iterable, Optional
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
@@ -36,7 +37,6 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 # The main job and the harness lease domain ids from one pool of lock files, so a test
 # never shares a domain with another test or with a user's slung-closed-loop.
 from slung_sim.tools.closed_loop import DomainLease  # noqa: E402
-
 
 #: Every process the harness ever started in this pytest run, for the final check.
 STARTED_PIDS: list[int] = []
@@ -103,7 +103,7 @@ class RosProcess:
         if self.is_running():
             self.popen.send_signal(sig)
 
-    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 10.0) -> Optional[int]:
+    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 10.0) -> int | None:
         """Send ``sig``, wait up to ``timeout_s``, then SIGKILL the process group.
 
         Returns the exit code the process gave for ``sig``, or None if it had to be killed.
@@ -217,7 +217,7 @@ class RosGraph:
             'PYTHONUNBUFFERED': '1',
             'RCUTILS_COLORIZED_OUTPUT': '0',
         })
-        self._probe: Optional[GraphProbe] = None
+        self._probe: GraphProbe | None = None
 
     @property
     def probe(self) -> GraphProbe:

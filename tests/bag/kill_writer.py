@@ -13,9 +13,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_sim'))
 
-from bag_samples import LOAD_STATE, TOPIC, serialized_load_state  # noqa: E402
+from bag_samples import LOAD_STATE, TOPIC, serialized_load_state
 
-from slung_sim.bag.writer import BagWriter, BagWriterOptions  # noqa: E402
+from slung_sim.bag.writer import BagWriter, BagWriterOptions
 
 
 def main() -> None:

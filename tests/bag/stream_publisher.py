@@ -27,9 +27,9 @@ from rclpy.executors import ExternalShutdownException
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_sim'))
-from message_samples import PROJECT_MESSAGES, message_class, sample_message  # noqa: E402
+from message_samples import PROJECT_MESSAGES, message_class, sample_message
 
-from slung_sim.ros_common.qos import LOAD_STATE_TOPIC, STATE_QOS, WALL_FORCE_TOPIC  # noqa: E402
+from slung_sim.ros_common.qos import LOAD_STATE_TOPIC, STATE_QOS, WALL_FORCE_TOPIC
 
 #: Stamp of step 0 [s].
 STREAM_T0_S: float = 1000.0

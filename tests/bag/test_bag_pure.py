@@ -14,16 +14,29 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
-from bag_samples import (LOAD_STATE, TOPIC, expected_columns, load_state,
-                         serialized_load_state, write_stream)
+from bag_samples import (
+    LOAD_STATE,
+    TOPIC,
+    expected_columns,
+    load_state,
+    serialized_load_state,
+    write_stream,
+)
+
 from slung_sim.bag.compare import Trace, compare_traces
-from slung_sim.bag.playback import (SOURCE_PLAYBACK, PlaybackOptions, parse_remaps,
-                                    pass_duration_s, playback_window_ns, played_topics,
-                                    schedule_pass, with_playback_source)
+from slung_sim.bag.playback import (
+    SOURCE_PLAYBACK,
+    PlaybackOptions,
+    parse_remaps,
+    pass_duration_s,
+    playback_window_ns,
+    played_topics,
+    schedule_pass,
+    with_playback_source,
+)
 from slung_sim.bag.reader import BagReader, RawMessage, TopicInfo, read_topic_arrays
 from slung_sim.bag.recover import recover_bag
-from slung_sim.bag.typestore import (PROJECT_MESSAGE_NAMES, find_message_dir,
-                                     project_typestore)
+from slung_sim.bag.typestore import PROJECT_MESSAGE_NAMES, find_message_dir, project_typestore
 from slung_sim.bag.writer import BagWriter, BagWriterOptions
 from slung_sim.errors import SlungSimError
 from slung_sim.tools import compare_cli, recover_cli

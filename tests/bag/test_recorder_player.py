@@ -20,14 +20,14 @@ from scipy.stats import theilslopes
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
 from bag_samples import LOAD_STATE, serialized_load_state  # noqa: E402
-from message_samples import (PROJECT_MESSAGES, message_class, message_differences,  # noqa: E402
-                             sample_message)
-from slung_sim.ros_common.processes import find_executable  # noqa: E402
+from message_samples import PROJECT_MESSAGES, message_class, message_differences, sample_message  # noqa: E402
 from stream_publisher import SAMPLE_TOPIC_PREFIX, stream_values  # noqa: E402
 
 from slung_sim.bag.reader import BagReader, read_topic_arrays, unfinished_storage_files  # noqa: E402
 from slung_sim.bag.writer import BagWriter  # noqa: E402
 from slung_sim.errors import SlungSimError  # noqa: E402
+from slung_sim.ros_common.processes import find_executable  # noqa: E402
+
 
 def _workspace_sourced() -> bool:
     try:
@@ -292,6 +292,7 @@ def test_replayed_live_run_gets_the_live_verdict(ros_graph, tmp_path):
     the very statuses the live monitor published: same stamps, states, triggers and
     estimates, since it judges the same samples on their own (bag) stamps."""
     from rclpy.qos import QoSProfile
+
     from slung_interfaces.msg import DivergenceStatus
     from slung_sim.ros_common.qos import DIVERGENCE_TOPIC, STATUS_QOS
 

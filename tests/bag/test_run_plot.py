@@ -5,12 +5,11 @@ import math
 from pathlib import Path
 
 import numpy as np
+from bag.bag_samples import LOAD_STATE, load_state
 
 from slung_sim.bag.typestore import project_typestore
 from slung_sim.bag.writer import BagWriter
 from slung_sim.plots.run_plot import alert_times, plot_run, run_series_from_bag
-
-from bag.bag_samples import LOAD_STATE, load_state
 
 WALL_FORCE = 'slung_interfaces/msg/WallForce'
 DIVERGENCE = 'slung_interfaces/msg/DivergenceStatus'

@@ -7,10 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag.bag_samples import write_stream
 
 from slung_sim.ros_common.processes import find_executable
-
-from bag.bag_samples import write_stream
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 

@@ -7,8 +7,11 @@ from pathlib import Path
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.ros_arguments import (command_line_value, node_pattern_matches,
-                                                parameter_overrides)
+from slung_sim.ros_common.ros_arguments import (
+    command_line_value,
+    node_pattern_matches,
+    parameter_overrides,
+)
 
 
 @pytest.mark.parametrize('pattern, name, matches', [

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import pytest
 from ament_index_python.packages import get_package_prefix, get_resource
+from message_samples import PROJECT_MESSAGES, message_class, message_differences, sample_message
 
-from message_samples import (PROJECT_MESSAGES, message_class,
-                             message_differences, sample_message)
 from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, package_executables
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

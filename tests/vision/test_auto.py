@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from vision.vision_helpers import pendulum_trace, random_scene, small_geometry, truncated_video
+
 from slung_vision.render import RenderEffects, read_truth_csv, render_video
 from slung_vision.session import (
     TrackingSession,
@@ -16,7 +18,6 @@ from slung_vision.session import (
     read_measurements_csv,
 )
 from slung_vision.tools import track_cli
-from vision.vision_helpers import pendulum_trace, random_scene, small_geometry, truncated_video
 
 #: Targets of issue 12, on frames where the load is fully in view.
 RMS_TARGET_DEG = 0.3

@@ -5,13 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from vision.vision_helpers import pendulum_trace, render_and_track, small_geometry
 
 from slung_vision.calibration import calibrate_pivot, fit_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import RenderEffects, render_video
 from slung_vision.tracking import TrackerConfig
-
-from vision.vision_helpers import pendulum_trace, render_and_track, small_geometry
 
 
 @pytest.mark.parametrize('arc_deg', [12.0, 40.0, 120.0])

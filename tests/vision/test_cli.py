@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from slung_vision import params
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import read_truth_csv

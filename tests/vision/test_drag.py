@@ -5,14 +5,18 @@ import math
 
 import numpy as np
 import pytest
+from vision.vision_helpers import small_geometry
 
-from slung_vision.drag import (DragWindow, drag_coefficient, dynamic_pressure_pa, estimate_drag,
-                               trailing_angle_rad)
+from slung_vision.drag import (
+    DragWindow,
+    drag_coefficient,
+    dynamic_pressure_pa,
+    estimate_drag,
+    trailing_angle_rad,
+)
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import RenderEffects, render_video
 from slung_vision.tools import drag_cli
-
-from vision.vision_helpers import small_geometry
 
 
 def test_balance_of_moments_about_the_pivot() -> None:

@@ -5,14 +5,23 @@ import math
 
 import numpy as np
 import pytest
+from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (RenderEffects, SceneGeometry, SceneRenderer, check_trace,
-                                 frame_times_s, read_trace_csv, read_truth_csv, render_frames,
-                                 render_video, scene_geometry_for, truth_path_for)
+from slung_vision.render import (
+    RenderEffects,
+    SceneGeometry,
+    SceneRenderer,
+    check_trace,
+    frame_times_s,
+    read_trace_csv,
+    read_truth_csv,
+    render_frames,
+    render_video,
+    scene_geometry_for,
+    truth_path_for,
+)
 from slung_vision.video import probe_video
-
-from vision.vision_helpers import pendulum_trace, small_geometry
 
 
 def coverage_centroid(coverage: np.ndarray, box: tuple[int, int, int, int]) -> tuple[float, float, float]:

@@ -5,12 +5,11 @@ import math
 
 import numpy as np
 import pytest
+from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import RenderEffects, read_truth_csv, render_video
 from slung_vision.session import SwingRates, TrackingSession
-
-from vision.vision_helpers import pendulum_trace, small_geometry
 
 
 def states_of(angles, times):

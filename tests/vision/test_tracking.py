@@ -12,16 +12,33 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
+from vision.vision_helpers import (
+    BOX_HEIGHT_M,
+    BOX_WIDTH_M,
+    CENTRE_DISTANCE_M,
+    pendulum_trace,
+    render_and_track,
+    small_geometry,
+    track,
+)
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (RenderEffects, SceneRenderer, read_truth_csv, render_video,
-                                 scene_geometry_for)
-from slung_vision.tracking import (BackgroundDetection, FrameTracker, HsvDetection,
-                                   TemplateDetection, ThresholdDetection, TrackerConfig)
+from slung_vision.render import (
+    RenderEffects,
+    SceneRenderer,
+    read_truth_csv,
+    render_video,
+    scene_geometry_for,
+)
+from slung_vision.tracking import (
+    BackgroundDetection,
+    FrameTracker,
+    HsvDetection,
+    TemplateDetection,
+    ThresholdDetection,
+    TrackerConfig,
+)
 from slung_vision.video import iter_frames, learn_background
-
-from vision.vision_helpers import (BOX_HEIGHT_M, BOX_WIDTH_M, CENTRE_DISTANCE_M, pendulum_trace,
-                                   render_and_track, small_geometry, track)
 
 AMPLITUDE_RAD = math.radians(20.0)
 OMEGA0_RAD_S = 4.5

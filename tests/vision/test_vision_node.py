@@ -18,15 +18,14 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Image
+from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry
 
 from slung_interfaces.msg import DivergenceStatus, DragEstimate, LoadState, TrackedAngle
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import seconds_from_stamp
-from slung_vision.drag import drag_coefficient, dynamic_pressure_pa, trailing_angle_rad
 from slung_sim.ros_common.qos import IMAGE_QOS, IMAGE_TOPIC
+from slung_vision.drag import drag_coefficient, dynamic_pressure_pa, trailing_angle_rad
 from slung_vision.render import RenderEffects, read_truth_csv, render_video
-
-from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry
 
 pytestmark = pytest.mark.ros
 

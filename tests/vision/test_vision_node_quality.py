@@ -7,11 +7,11 @@ import pytest
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
 
 from diagnostic_msgs.msg import DiagnosticArray
+from vision.vision_helpers import CENTRE_DISTANCE_M, truncated_video
 
 from slung_interfaces.msg import TrackedAngle
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_values
-from vision.vision_helpers import CENTRE_DISTANCE_M, truncated_video
 
 pytestmark = pytest.mark.ros
 

@@ -14,11 +14,11 @@ import pytest
 
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
 
-from slung_interfaces.msg import LoadState, TrackedAngle  # noqa: E402
-from slung_sim.ros_common import qos  # noqa: E402
-from slung_vision.render import render_video  # noqa: E402
+from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry
 
-from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geometry  # noqa: E402
+from slung_interfaces.msg import LoadState, TrackedAngle
+from slung_sim.ros_common import qos
+from slung_vision.render import render_video
 
 pytestmark = pytest.mark.ros
 

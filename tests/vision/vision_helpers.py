@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import scipy.special
+
 from slung_vision.render import (
     RenderEffects,
     SceneGeometry,

@@ -6,8 +6,9 @@ node run and an offline run use the same configuration.
 """
 from __future__ import annotations
 
+from collections.abc import Collection
 from pathlib import Path
-from typing import Any, Collection, Dict, Type, Union
+from typing import Any, Union
 
 import yaml
 
@@ -17,7 +18,7 @@ PathLike = Union[str, Path]
 
 
 def read_parameter_file(path: PathLike, allowed_names: Collection[str],
-                        error_type: Type[ValueError] = SlungSimError) -> Dict[str, Any]:
+                        error_type: type[ValueError] = SlungSimError) -> dict[str, Any]:
     """Return the flat parameters of a ROS 2 parameter file.
 
     The ``<node or /**>: ros__parameters:`` wrapper is stripped; several node sections
@@ -49,7 +50,7 @@ def read_parameter_file(path: PathLike, allowed_names: Collection[str],
     if not isinstance(document, dict) or not document:
         raise error_type(f"parameter file {str(path)!r} must map a node name (e.g. '/**') "
                          f"to 'ros__parameters'")
-    params: Dict[str, Any] = {}
+    params: dict[str, Any] = {}
     for node, section in document.items():
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
             raise error_type(f"parameter file {str(path)!r}: section {node!r} has no "

@@ -9,9 +9,9 @@ fit is biased on a short arc.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 import scipy.optimize

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable, Optional
 
 import numpy as np
 
@@ -180,7 +180,7 @@ class DragWindow:
         while self._samples and self._samples[0][0] < time_s - self.window_s:
             self._samples.popleft()
 
-    def estimate(self) -> Optional[DragResult]:
+    def estimate(self) -> DragResult | None:
         """The estimate over the window, or None before the first frame."""
         if not self._samples:
             return None

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 from slung_sim.parameter_files import read_parameter_file
-
 from slung_vision.errors import SlungVisionError
 from slung_vision.tracking import (
     BackgroundDetection,

@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from typing import Any, Iterator, Optional
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -42,22 +43,27 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
-from slung_sim.ros_common import qos
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.conversions import (diagnostic_status, load_state_message,
-                                              stamp_from_seconds)
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
-                                             install_validation, parameter_values,
-                                             refuse_undeclared)
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import (
+    diagnostic_status,
+    load_state_message,
+    stamp_from_seconds,
+)
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    declare_parameters,
+    install_validation,
+    parameter_values,
+    refuse_undeclared,
+)
 from slung_sim.ros_common.runner import node_main, request_stop, side_publisher
-
 from slung_vision import params as vision_params
 from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
 from slung_vision.errors import SlungVisionError
 from slung_vision.session import SwingRates, SwingState, TrackingSession
 from slung_vision.tracking import FrameMeasurement, annotate
 from slung_vision.video import Frame
-
 
 #: How long the matched-subscription count must hold before the first frame [s].
 DISCOVERY_SETTLE_S: float = 0.25
@@ -74,7 +80,7 @@ FAST_BATCH_S: float = 0.02
 class VisionParameterSpec(ParameterSpec):
     """A slung_sim ParameterSpec whose value check is slung_vision's own (NaN pivot, arrays)."""
 
-    def check(self, value: Any) -> Optional[str]:
+    def check(self, value: Any) -> str | None:
         try:
             vision_params.check_value(self.name, _plain(value, self.default))
         except SlungVisionError as error:
@@ -124,7 +130,7 @@ class MessagePublisher:
     def __init__(self, node: Node, camera_frame_id: str = 'camera_optical',
                  tunnel_frame_id: str = 'tunnel', centre_distance_m: float = math.nan,
                  load_state: bool = True, publish_image: bool = False,
-                 drag_window: Optional[DragWindow] = None) -> None:
+                 drag_window: DragWindow | None = None) -> None:
         self.node = node
         self.camera_frame_id = camera_frame_id
         self.tunnel_frame_id = tunnel_frame_id
@@ -145,7 +151,7 @@ class MessagePublisher:
         self.lost = 0
 
     @classmethod
-    def standalone(cls, name: str) -> 'MessagePublisher':
+    def standalone(cls, name: str) -> MessagePublisher:
         """A publisher on a node of its own (for the benchmark); :meth:`close` destroys it."""
         publisher = cls(Node(name))
         publisher._own_node = True
@@ -158,7 +164,7 @@ class MessagePublisher:
             count += self.state_publisher.get_subscription_count()
         return count
 
-    def publish(self, measurement: FrameMeasurement, image: Optional[np.ndarray] = None) -> None:
+    def publish(self, measurement: FrameMeasurement, image: np.ndarray | None = None) -> None:
         """Publish one frame's messages (LoadState of the frame before: its rate needs this one)."""
         self.frames += 1
         self.lost += measurement.lost
@@ -183,7 +189,7 @@ class MessagePublisher:
             if measurement.time_s - self._last_drag_s >= 0.5 * self.drag_window.window_s:
                 self._publish_drag(measurement.time_s)
 
-    def finish(self, time_s: float) -> Optional[DragResult]:
+    def finish(self, time_s: float) -> DragResult | None:
         """Publish the last LoadState and the final drag estimate; return the latter."""
         if self.state_publisher is not None:
             self._publish_state(self.rates.flush())
@@ -196,7 +202,7 @@ class MessagePublisher:
         if self._own_node:
             self.node.destroy_node()
 
-    def _publish_state(self, state: Optional[SwingState]) -> None:
+    def _publish_state(self, state: SwingState | None) -> None:
         if state is None:
             return
         self.state_publisher.publish(load_state_message(
@@ -215,7 +221,7 @@ class MessagePublisher:
         message.data = image.tobytes()
         return message
 
-    def _publish_drag(self, time_s: float) -> Optional[DragResult]:
+    def _publish_drag(self, time_s: float) -> DragResult | None:
         try:
             result = self.drag_window.estimate()
         except SlungVisionError as error:
@@ -274,9 +280,9 @@ class VisionNode(Node):
         install_validation(self, self._specs, current=self._current_values,
                            check_consistency=self._check, apply=self._apply)
         self._frames: Iterator[Frame] = self._session.frames(prefetch=8)
-        self._pending: Optional[Frame] = None
+        self._pending: Frame | None = None
         self._last_time_s = 0.0
-        self._started_wall_s: Optional[float] = None
+        self._started_wall_s: float | None = None
         # Discovery bookkeeping for the start (see _ready_to_start).
         self._created_wall_s = time.monotonic()
         self._matched_count = 0
@@ -300,7 +306,7 @@ class VisionNode(Node):
 
     # -- parameters ------------------------------------------------------------------
     @staticmethod
-    def _drag_window(values: dict[str, Any]) -> Optional[DragWindow]:
+    def _drag_window(values: dict[str, Any]) -> DragWindow | None:
         if values['camera_view'] != 'side' or values['mass_kg'] <= 0.0:
             return None
         if values['freestream_speed_m_s'] <= 0.0 or values['reference_area_m2'] <= 0.0:
@@ -326,7 +332,7 @@ class VisionNode(Node):
         return replace(built, detection=detection, pivot_u_px=current.pivot_u_px,
                        pivot_v_px=current.pivot_v_px)
 
-    def _check(self, values: dict[str, Any]) -> Optional[str]:
+    def _check(self, values: dict[str, Any]) -> str | None:
         # The tracker's own configuration checks the thresholds and gates together.
         try:
             self._new_config(values)
@@ -341,7 +347,7 @@ class VisionNode(Node):
         self.get_logger().info('tracker thresholds and gates updated')
 
     # -- playback --------------------------------------------------------------------
-    def _next_frame(self) -> Optional[Frame]:
+    def _next_frame(self) -> Frame | None:
         if self._pending is None:
             self._pending = next(self._frames, None)
         return self._pending

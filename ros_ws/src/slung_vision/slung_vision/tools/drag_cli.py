@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -40,7 +40,7 @@ def build_parser() -> OneLineParser:
     return parser
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     arguments = build_parser().parse_args(argv)
     if (arguments.video is None) == (arguments.tracked is None):
         raise SlungVisionError('give either a video or --tracked CSV, not both or neither')
@@ -75,7 +75,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``slung-drag``."""
     return run_cli(_main, argv)
 

@@ -23,8 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from slung_sim.ros_common.cli import OneLineParser, run_cli
 
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import (
     RenderEffects,

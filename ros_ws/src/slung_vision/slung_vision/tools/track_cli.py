@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from slung_sim.ros_common.cli import OneLineParser, run_cli
-
 from slung_vision.params import add_arguments, values_from_arguments
 from slung_vision.plots import plot_path_for, plot_track
 from slung_vision.session import (

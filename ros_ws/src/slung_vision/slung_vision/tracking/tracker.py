@@ -32,7 +32,6 @@ from slung_vision.tracking.imaging import (
     upsample,
 )
 
-
 #: Coverage of a pixel on the frame's edge above which the load counts as reaching
 #: (and maybe cut by) the edge [-].
 EDGE_COVERAGE: float = 0.5
