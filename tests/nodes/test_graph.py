@@ -200,8 +200,10 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
     report = latest_simulator(probe)
     # Each step holds the latest force: the one for its own state (age 0) when wall_aero
     # answered within the tick, one step older for a step taken to catch up a late tick.
+    assert 0.0 <= float(report['force_age_steps_p50']) <= float(report['force_age_steps_p99']) \
+        <= float(report['force_age_steps_max'])
     assert 0.0 <= float(report['force_age_steps_mean']) <= float(report['force_age_steps_max'])
-    assert 0.0 <= float(report['force_age_s_max']) < 1.0
+    assert 0.0 <= float(report['time_since_arrival_s_max']) < 1.0
     assert float(report['tick_rate_hz']) > 0.0
     assert report['mode'] == 'realtime'
 
@@ -284,11 +286,12 @@ def test_wall_aero_answers_any_source_with_the_same_stamp_and_survives_nan(
     from slung_sim.physics.walls import make_wall_model
     model = make_wall_model(config.wall_model, config)
     angles = [0.3, math.nan, -0.2, math.inf]
+    # One at a time: wall_aero answers the newest state it has (qos.CONTROL_QOS).
     for k, angle in enumerate(angles):
         message = load_state_message(40 + k, 1.25 + k, angle, 0.0, config.centre_distance_m,
                                      source=LoadState.SOURCE_VISION)
         publisher.publish(message)
-    probe.wait_for_messages(remapped, len(angles), timeout_s=20)
+        probe.wait_for_messages(remapped, k + 1, timeout_s=20)
     for k, (angle, force) in enumerate(zip(angles, forces)):
         assert force.step_index == 40 + k
         assert seconds_from_stamp(force.header.stamp) == pytest.approx(1.25 + k, abs=1e-9)

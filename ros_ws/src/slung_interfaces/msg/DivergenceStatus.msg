@@ -12,6 +12,16 @@ uint8 STATE_STABLE=1
 uint8 STATE_GROWING=2
 uint8 STATE_DIVERGED=3
 
+# Health of the loop that produced the samples, from the simulator's /diagnostics
+# (its loop_health): UNKNOWN when no simulator reports one (a camera, an encoder, a
+# bag), OK while the loop kept its limits, OVERRUN once a real-time loop broke
+# max_force_age_steps or its least tick rate (or a lockstep loop held a stale force):
+# a verdict marked OVERRUN came from physics that was not the model's.
+# (Added with the real-time loop's health; older readers ignore it.)
+uint8 LOOP_HEALTH_UNKNOWN=0
+uint8 LOOP_HEALTH_OK=1
+uint8 LOOP_HEALTH_OVERRUN=2
+
 uint8 TRIGGER_NONE=0
 uint8 TRIGGER_AMPLITUDE=1
 uint8 TRIGGER_GROWTH_RATE=2
@@ -52,3 +62,5 @@ string source_topic
 uint32 window_sample_count
 # NaN samples skipped since the monitor started [-].
 uint64 nan_sample_count
+# Health of the source's loop (one of the LOOP_HEALTH_* constants).
+uint8 loop_health

@@ -16,6 +16,13 @@ wall time, on sim time (a lockstep simulator's /clock) and on bag time alike; a 
 whose time goes back (a simulator reset, a looping bag) clears the window. NaN
 samples (vision lost the load) are skipped and counted.
 
+Samples arrive raw (serialized CDR) and only the stamp, frame and angle are read
+(``monitor.cdr``): a full Python deserialization per sample cost more than the
+detector itself at 1 kHz. The subscription is lossless (``qos.STREAM_QOS``). The
+monitor also listens to /diagnostics for a simulator's ``loop_health`` and copies it
+onto every DivergenceStatus (``loop_health``), so a verdict from a loop that overran
+says so; each change of loop health is logged and published at once.
+
 The detector's settings (window, thresholds, hysteresis, minimum cycles; see
 ``DetectorConfig``) are runtime parameters, checked by ``DetectorConfig`` itself; a
 rejected change says why.
@@ -23,17 +30,20 @@ rejected change says why.
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, Union
+from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus as DiagnosticStatusMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import Header
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
+from slung_sim.errors import SlungSimError
+from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr
 from slung_sim.ros_common import qos
 from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING, DetectorConfig,
                                           DivergenceDetector, DivergenceVerdict)
-from slung_sim.ros_common.conversions import angle_sample, diagnostic_status
+from slung_sim.ros_common.conversions import diagnostic_status
 from slung_sim.ros_common.parameters import (ParameterSpec, dataclass_parameter_specs,
                                         declare_parameters, install_validation,
                                         parameter_values, rejection_reason)
@@ -67,6 +77,13 @@ MONITOR_SPECS: tuple[ParameterSpec, ...] = (
                               'each change of state) [s].'),
 )
 
+#: ``loop_health`` values of the simulator's /diagnostics, as DivergenceStatus constants.
+_LOOP_HEALTH: dict[str, int] = {'ok': DivergenceStatus.LOOP_HEALTH_OK,
+                                'overrun': DivergenceStatus.LOOP_HEALTH_OVERRUN}
+_LOOP_HEALTH_NAMES: dict[int, str] = {DivergenceStatus.LOOP_HEALTH_UNKNOWN: 'unknown',
+                                      DivergenceStatus.LOOP_HEALTH_OK: 'ok',
+                                      DivergenceStatus.LOOP_HEALTH_OVERRUN: 'overrun'}
+
 _DETECTOR_MINIMUMS = {'window_s': 0.0, 'evaluation_period_s': 0.0,
                       'min_sample_interval_s': 0.0, 'amplitude_threshold_rad': 0.0,
                       'amplitude_confirm_samples': 1, 'min_cycles': 0.0,
@@ -97,11 +114,16 @@ class MonitorNode(Node):
         self._last_diagnostics_s = -math.inf
         self._last_time_s = -math.inf
         self._sample_count = 0
+        self._bad_sample_count = 0
+        self._last_sample: AngleSample | None = None
+        self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
         self._subscription = None
         self._status_publisher = self.create_publisher(
             DivergenceStatus, qos.DIVERGENCE_TOPIC, qos.STATUS_QOS)
         self._diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                 qos.STATUS_QOS)
         self._discovery_timer = None
         if self._source_type == 'auto' and self._source_topic in _KNOWN_SOURCE_TOPICS:
             self._subscribe(_KNOWN_SOURCE_TOPICS[self._source_topic])
@@ -150,33 +172,64 @@ class MonitorNode(Node):
 
     def _subscribe(self, source_type: str) -> None:
         self._source_type = source_type
+        self._has_source_byte = source_type == 'LoadState'
         self._subscription = self.create_subscription(
-            SOURCE_TYPES[source_type], self._source_topic, self._on_sample, qos.STATE_QOS)
+            SOURCE_TYPES[source_type], self._source_topic, self._on_sample, qos.STREAM_QOS,
+            raw=True)
         self.get_logger().info(f'monitoring {source_type} on {self._source_topic}')
 
-    def _on_sample(self, message: Union[LoadState, TrackedAngle]) -> None:
-        time_s, angle_rad = angle_sample(message)
+    def _on_sample(self, data: bytes) -> None:
+        try:
+            sample = angle_sample_from_cdr(data, self._has_source_byte)
+        except SlungSimError as exc:
+            self._bad_sample_count += 1
+            self.get_logger().error(f'{self._source_topic}: unreadable sample ({exc}); '
+                                    f'skipped ({self._bad_sample_count} so far)',
+                                    throttle_duration_sec=1.0)
+            return
+        time_s = sample.time_s
         if time_s < self._last_time_s - self._detector.config.time_jump_s:
             self.get_logger().info(
                 f'source time went back from {self._last_time_s:.6g} s to {time_s:.6g} s '
                 f'(a reset or a replay): window cleared')
             self._last_status_s = self._last_diagnostics_s = -math.inf
         self._last_time_s = time_s
-        self._frame_id = message.header.frame_id
+        self._frame_id = sample.frame_id
+        self._last_sample = sample
         self._sample_count += 1
-        verdict = self._detector.update(time_s, angle_rad)
+        verdict = self._detector.update(time_s, sample.swing_angle_rad)
         if verdict.changed:
             self._log_change(verdict)
-            self._publish(verdict, message)
+            self._publish(verdict, sample)
             return
         if time_s - self._last_status_s >= self._status_period_s:
-            self._publish_status(verdict, message)
+            self._publish_status(verdict, sample)
         if time_s - self._last_diagnostics_s >= self._diagnostics_period_s:
-            self._publish_diagnostics(verdict, message)
+            self._publish_diagnostics(verdict, sample)
+
+    def _on_diagnostics(self, array: DiagnosticArray) -> None:
+        for status in array.status:
+            for pair in status.values:
+                if pair.key != 'loop_health':
+                    continue
+                health = _LOOP_HEALTH.get(pair.value, DivergenceStatus.LOOP_HEALTH_UNKNOWN)
+                if health != self._loop_health:
+                    self._loop_health = health
+                    line = (f'loop health of the source now {_LOOP_HEALTH_NAMES[health]} '
+                            f'({status.name}: {status.message})')
+                    if health == DivergenceStatus.LOOP_HEALTH_OVERRUN:
+                        self.get_logger().error(line + '; verdicts from here on come from '
+                                                       'a loop that overran')
+                    else:
+                        self.get_logger().info(line)
+                    self._publish(self._detector.verdict, self._last_sample)
+                return
 
     # -- output ----------------------------------------------------------------------
     def _log_change(self, verdict: DivergenceVerdict) -> None:
         line = f'{self._source_topic}: {verdict.describe()}'
+        if self._loop_health == DivergenceStatus.LOOP_HEALTH_OVERRUN:
+            line += ' [from a loop that overran: not the model\'s physics]'
         if verdict.state == STATE_DIVERGED:
             self.get_logger().error(line)
         elif verdict.state == STATE_GROWING:
@@ -184,15 +237,22 @@ class MonitorNode(Node):
         else:
             self.get_logger().info(line)
 
-    def _publish(self, verdict: DivergenceVerdict, source: Any) -> None:
+    @staticmethod
+    def _header(sample: AngleSample) -> Header:
+        header = Header(frame_id=sample.frame_id)
+        header.stamp.sec, header.stamp.nanosec = sample.sec, sample.nanosec
+        return header
+
+    def _publish(self, verdict: DivergenceVerdict, source: AngleSample | None) -> None:
         self._publish_status(verdict, source)
         self._publish_diagnostics(verdict, source)
 
-    def _publish_status(self, verdict: DivergenceVerdict, source: Any) -> None:
+    def _publish_status(self, verdict: DivergenceVerdict, source: AngleSample | None,
+                        ) -> None:
         config = self._detector.config
         message = DivergenceStatus()
         if source is not None:
-            message.header = source.header
+            message.header = self._header(source)
             self._last_status_s = self._last_time_s
         message.state = verdict.state
         message.trigger = verdict.trigger
@@ -209,9 +269,11 @@ class MonitorNode(Node):
         message.source_topic = self._source_topic
         message.window_sample_count = verdict.window_sample_count
         message.nan_sample_count = verdict.nan_sample_count
+        message.loop_health = self._loop_health
         self._status_publisher.publish(message)
 
-    def _publish_diagnostics(self, verdict: DivergenceVerdict, source: Any) -> None:
+    def _publish_diagnostics(self, verdict: DivergenceVerdict,
+                             source: AngleSample | None) -> None:
         level = {STATE_GROWING: DiagnosticStatusMsg.WARN,
                  STATE_DIVERGED: DiagnosticStatusMsg.ERROR}.get(verdict.state,
                                                                  DiagnosticStatusMsg.OK)
@@ -226,10 +288,12 @@ class MonitorNode(Node):
             'cycles_in_window': verdict.cycles_in_window,
             'window_sample_count': verdict.window_sample_count,
             'samples': self._sample_count, 'nan_samples': verdict.nan_sample_count,
-            'source_topic': self._source_topic, 'source_type': self._source_type}
+            'source_topic': self._source_topic, 'source_type': self._source_type,
+            'source_loop_health': _LOOP_HEALTH_NAMES[self._loop_health],
+            'unreadable_samples': self._bad_sample_count}
         array = DiagnosticArray()
         if source is not None:
-            array.header.stamp = source.header.stamp
+            array.header.stamp = self._header(source).stamp
             self._last_diagnostics_s = self._last_time_s
         array.status = [diagnostic_status(f'{self.get_name()}: divergence', level,
                                           verdict.state_name, values,

@@ -17,10 +17,16 @@ puts the load outside the tunnel) never stops the node. With ``nan_policy``
 
 Either way it logs a warning (throttled to one a second) and counts the samples in
 /diagnostics.
+
+It answers the newest state only (``qos.CONTROL_QOS``, KEEP_LAST(1)): a state that a
+newer one replaced before wall_aero got to it is dropped, never answered late, and
+counted from the gaps in ``step_index`` (``states_dropped`` in /diagnostics). In
+lockstep only one state is ever in flight, so nothing is dropped there.
 """
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -44,6 +50,9 @@ WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
                   description='For a state with no valid force (NaN angle, outside the '
                               'tunnel): publish_nan answers with an all-NaN WallForce, '
                               'skip publishes nothing.'),
+    ParameterSpec('test_delay_per_state_s', 0.0, minimum=0.0, maximum=10.0,
+                  description='For tests only: sleep this long before answering each '
+                              'state, as a CPU-starved wall_aero would [s]; 0 in use.'),
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
                   description='Period of the /diagnostics status, on the steady clock [s].'),
 )
@@ -62,14 +71,17 @@ class WallAeroNode(Node):
         self._model = make_wall_model(self._config.wall_model, self._config)
         self._publish_nan = options['nan_policy'] == 'publish_nan'
         self._answered_count = 0
+        self._dropped_count = 0
+        self._last_step_index: int | None = None
+        self._delay_s: float = options['test_delay_per_state_s']
         self._invalid_count = 0
         self._last_problem = ''
         self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
-                                                qos.STATE_QOS)
+                                                qos.STREAM_QOS)
         self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics',
                                            qos.STATUS_QOS)
         self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
-                                 qos.STATE_QOS)
+                                 qos.CONTROL_QOS)
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -78,6 +90,13 @@ class WallAeroNode(Node):
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
 
     def _on_state(self, message: LoadState) -> None:
+        step_index = message.step_index
+        last = self._last_step_index
+        if last is not None and step_index > last + 1:
+            self._dropped_count += step_index - last - 1
+        self._last_step_index = step_index
+        if self._delay_s > 0.0:
+            time.sleep(self._delay_s)
         angle = message.swing_angle_rad
         if math.isfinite(angle):
             try:
@@ -107,6 +126,7 @@ class WallAeroNode(Node):
     def _publish_diagnostics(self) -> None:
         values: dict[str, Any] = {
             'wall_model': self._model.name, 'answered': self._answered_count,
+            'states_dropped': self._dropped_count,
             'invalid_states': self._invalid_count, 'last_problem': self._last_problem,
             'nan_policy': 'publish_nan' if self._publish_nan else 'skip'}
         level = DiagnosticStatus.WARN if self._invalid_count else DiagnosticStatus.OK

@@ -1,13 +1,22 @@
-"""The project's QoS profiles, chosen once, here.
+"""The project's QoS profiles, chosen once, here, each with the measured reason.
 
-Every topic of the graph is recorded or closes a control loop, so every profile is
-RELIABLE: a lost LoadState or WallForce would stall a lockstep simulator, and a lost
-sample would leave a hole in a recording or in the monitor's window. RELIABLE with
-KEEP_LAST(10) was measured to lose 2.4% of messages at 1 kHz: under KEEP_LAST a
-reliable writer never blocks, so a reader that falls behind by more than its depth
-loses the oldest samples. The streaming depth is therefore ten seconds at 1 kHz, which
-rides out a subscriber (monitor, recorder) stalling for seconds during a lockstep run
-at 1-3 kHz, at a cost of a few MB per reader.
+Two kinds of reader, two kinds of profile:
+
+- **Logging** readers (recorder, monitor, tests, dashboards) must see every sample:
+  :data:`STREAM_QOS` is RELIABLE with ten seconds of history at 1 kHz. RELIABLE with
+  KEEP_LAST(10) was measured to lose 2.4% of messages at 1 kHz: under KEEP_LAST a
+  reliable writer never blocks, so a reader that falls behind by more than its depth
+  loses the oldest samples. Every publisher of a stream uses it too, so a reliable
+  reader that needs a resend finds it in the writer's history.
+- **Control-loop** readers (wall_aero's LoadState, the simulator's WallForce) must act
+  on the state the load is in *now*: :data:`CONTROL_QOS` is RELIABLE KEEP_LAST(1), so a
+  backlog is dropped by DDS, never worked through. With the 10 000-deep stream
+  history on these two subscriptions, a CPU-starved wall_aero answered states 17 s
+  old (force age mean 16 918 steps in a 30 s real-time run at 1 kHz). Lockstep has a
+  single state in flight (the next one is only sent when its force is back), so the
+  newest sample is the only one and the run stays bit for bit equal to ``simulate``;
+  in real time the readers drop what they did not get to and count the gaps in
+  ``step_index``. wall_aero needs no mode switch: it always answers the newest state.
 """
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
@@ -15,11 +24,24 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
 #: Depth of the streaming history: ten seconds of samples at 1 kHz.
 STREAM_DEPTH: int = 10000
 
-#: LoadState, WallForce, TrackedAngle: reliable, deep history, volatile.
-STATE_QOS = QoSProfile(
+#: LoadState, WallForce, TrackedAngle publishers and their logging readers: reliable,
+#: deep history, volatile.
+STREAM_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     history=HistoryPolicy.KEEP_LAST,
     depth=STREAM_DEPTH,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: The former name of :data:`STREAM_QOS`, kept for the other packages' readers.
+STATE_QOS = STREAM_QOS
+
+#: The control loop's readers (wall_aero on LoadState, the simulator on WallForce):
+#: reliable, the newest sample only, volatile. Compatible with STREAM_QOS writers.
+CONTROL_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
     durability=DurabilityPolicy.VOLATILE,
 )
 

@@ -44,7 +44,7 @@ PRIVATE_DOMAIN_IDS = range(101, 232)
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'slung-lab-domain-locks'
 
 PACKAGE = 'slung_sim'
-_SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up')
+_SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up', 'overrun')
 
 
 class ClosedLoopError(RuntimeError):

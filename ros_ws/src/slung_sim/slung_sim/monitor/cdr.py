@@ -1,0 +1,61 @@
+"""Read the stamp, frame and swing angle of a LoadState or TrackedAngle from raw CDR.
+
+The monitor needs three fields of each sample; deserializing the whole message in
+Python costs more than the detector's update at 1 kHz (docs/benchmarks.md). Both
+messages start ``std_msgs/Header header`` then an ``uint64`` index, then
+``float64 swing_angle_rad`` (LoadState has ``uint8 source`` before its index), so the
+fields are at offsets fixed by the frame_id's length (XCDR1, 8-byte alignment of
+64-bit fields, counted from the end of the 4-byte encapsulation header).
+"""
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+from slung_sim.errors import SlungSimError
+
+#: Encapsulation kinds (first two bytes): plain CDR, big and little endian.
+_BIG_ENDIAN = b'\x00\x00'
+_LITTLE_ENDIAN = b'\x00\x01'
+
+
+class AngleSample(NamedTuple):
+    """The fields the monitor reads from one sample."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    swing_angle_rad: float
+
+    @property
+    def time_s(self) -> float:
+        return self.sec + self.nanosec * 1e-9
+
+
+def angle_sample_from_cdr(data: bytes, has_source_byte: bool) -> AngleSample:
+    """Decode one serialized LoadState (``has_source_byte``) or TrackedAngle.
+
+    Raises
+    ------
+    SlungSimError
+        If the bytes are not a CDR message of that layout (too short, unknown
+        encapsulation).
+    """
+    kind = bytes(data[:2])
+    if kind == _LITTLE_ENDIAN:
+        order = '<'
+    elif kind == _BIG_ENDIAN:
+        order = '>'
+    else:
+        raise SlungSimError(f'not a plain CDR message (encapsulation {kind!r})')
+    try:
+        sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
+        body = 12 + length                      # offset after frame_id, from byte 4
+        frame_id = bytes(data[4 + 12:4 + body - 1]).decode('utf-8', errors='replace')
+        if has_source_byte:
+            body += 1
+        body = (body + 7) & ~7                  # align the uint64 index
+        (angle,) = struct.unpack_from(order + 'd', data, 4 + body + 8)
+    except struct.error as exc:
+        raise SlungSimError(f'CDR message too short ({len(data)} bytes): {exc}') from exc
+    return AngleSample(sec, nanosec, frame_id, angle)
