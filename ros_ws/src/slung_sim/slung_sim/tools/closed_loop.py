@@ -2,6 +2,9 @@
 
     ros2 run slung_sim slung-closed-loop [--case 4] [--preset conex_42in]
                                          [--duration-s 50] [--no-record]
+                                         [--mode lockstep|realtime]
+                                         [--overrun-policy warn|pause|stop]
+                                         [--latency-compensation]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
@@ -9,15 +12,16 @@ writes it as a ROS 2 parameter file into the run's directory ``./out/closed_loop
 and starts, each as a separate process found the way ``ros2 run`` finds it
 (``<prefix of the package>/lib/slung_sim/<exe>`` from the ament index):
 
-- ``wall_aero`` and ``simulator`` (lockstep, not started until everything listens),
+- ``wall_aero`` and ``simulator`` (lockstep by default, ``--mode realtime`` for the
+  1/dt wall-clock loop; not started until everything listens),
   both with ``--params-file <the case file>``;
 - ``monitor`` on /slung/load_state;
 - ``recorder`` into ``<run>/bag`` (unless ``--no-record``).
 
 It waits for each to be ready (with timeouts), starts the run through the simulator's
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
-end (frequency, growth rate, time of the alert, the simulator's steps per second, the
-bag), then stops every process (SIGINT, then SIGKILL of its process group) and exits 0.
+end (frequency, growth rate, time of the alert, the loop's health: force age, tick
+rate, overruns, wall time against simulated time; the bag), then stops every process (SIGINT, then SIGKILL of its process group) and exits 0.
 Ctrl-C or SIGTERM tear everything down too. A node that dies or a wait that runs out
 exits 1, with the tail of that node's log.
 
@@ -265,7 +269,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'Case {args.case} on {args.preset}: wall_model={config.wall_model}, '
         f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), start '
         f'{math.degrees(config.initial_angle_rad):.3g} deg, {config.duration_s:g} s at '
-        f'dt={config.dt_s:g} s, lockstep')
+        f'dt={config.dt_s:g} s, {args.mode}')
     say(f'run directory: {run_dir}')
 
     lease = None
@@ -319,7 +323,11 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         if record:
             report.bag_path = run_dir / 'bag'
             graph.start('recorder', ['-p', f'output:={report.bag_path}'])
-        graph.start('simulator', [*common, '-p', 'mode:=lockstep', '-p', 'autostart:=false'])
+        loop_args = ['-p', f'mode:={args.mode}', '-p', 'autostart:=false']
+        if args.mode == 'realtime':
+            loop_args += ['-p', f'overrun_policy:={args.overrun_policy}', '-p',
+                          f'latency_compensation:={str(args.latency_compensation).lower()}']
+        graph.start('simulator', [*common, *loop_args])
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
@@ -339,7 +347,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         future = client.call_async(SetBool.Request(data=False))
         graph.spin_until(future.done, args.ready_timeout_s, 'the simulator to start')
         started = time.monotonic()
-        say('running: simulator <-> wall_aero in lockstep, monitor watching')
+        say(f'running: simulator <-> wall_aero in {args.mode}, monitor watching')
         graph.spin_until(lambda: report.simulator.get('run_state') in _SIMULATOR_STOP_STATES,
                          args.run_timeout_s, 'the run to end')
         wall_s = time.monotonic() - started
@@ -366,8 +374,9 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
     say('summary')
     say(f'  run:        {simulator.get("run_state")} at t={float(simulator.get("time_s", "nan")):.3f} s '
         f'({simulator.get("step_index")} steps; {simulator.get("stop_reason", "")}) in '
-        f'{simulator.get("wall_time_s")} s wall time; '
-        f'timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}')
+        f'{simulator.get("wall_time_s")} s wall time'
+        + (f'; timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}'
+           if simulator.get('mode') == 'lockstep' else ''))
     if status is not None:
         say(f'  frequency:  {status.frequency_rad_s:.4f} rad/s')
         say(f'  growth:     {status.growth_rate_per_s:.5f} 1/s '
@@ -378,6 +387,10 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
             f'{status.amplitude_threshold_rad:g} rad, '
             f'{math.degrees(status.amplitude_threshold_rad):.1f} deg)')
         say(f'  verdict:    {_state_name(status.state)}')
+        if status.loop_health == status.LOOP_HEALTH_OVERRUN:
+            say('              (from a loop that OVERRAN: not the model\'s physics)')
+    for line in loop_health_lines(simulator):
+        say(line)
     if report.alerts:
         first = report.alerts[0]
         say(f'  alert:      {_state_name(first.state)} at t={_stamp_s(first.header.stamp):.3f} s'
@@ -387,6 +400,46 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         say('  alert:      none (the monitor saw no divergence)')
     if report.bag_path is not None:
         say(f'  bag:        {report.bag_path}')
+
+
+def _number(values: dict, key: str) -> float:
+    try:
+        return float(values.get(key, 'nan'))
+    except ValueError:
+        return math.nan
+
+
+def loop_health_lines(simulator: dict) -> list[str]:
+    """The summary's loop-health lines from the simulator's last diagnostics."""
+    wall_s = _number(simulator, 'wall_time_s')
+    sim_s = _number(simulator, 'time_s')
+    pace = (f'{sim_s:.3f} s simulated in {wall_s:.3f} s wall time '
+            f'({sim_s / wall_s:.3f}x real time)' if wall_s > 0 else 'no wall time')
+    healthy = simulator.get('loop_health') == 'ok'
+    if simulator.get('mode') == 'realtime':
+        lines = [
+            f'  loop:       realtime, {pace}',
+            f'  ticks:      {simulator.get("ticks")} at {_number(simulator, "tick_rate_hz"):.2f}'
+            f' Hz (asked {1.0 / _number(simulator, "dt_s"):.0f} Hz, least '
+            f'{_number(simulator, "min_tick_rate_hz"):.0f} Hz); catch-up steps '
+            f'{simulator.get("catch_up_steps")}',
+            f'  force age:  p50 {_number(simulator, "force_age_steps_p50"):.0f}, p99 '
+            f'{_number(simulator, "force_age_steps_p99"):.0f}, max '
+            f'{_number(simulator, "force_age_steps_max"):.0f} steps (limit '
+            f'{simulator.get("max_force_age_steps")}); forces superseded '
+            f'{simulator.get("forces_superseded")}',
+            f'  overruns:   {simulator.get("overruns")} (policy '
+            f'{simulator.get("overrun_policy")})'
+            + (f'; last: {simulator.get("last_overrun")}' if not healthy else ''),
+        ]
+    else:
+        lines = [f'  loop:       lockstep, {pace}',
+                 '  force age:  0 steps at every step (each step waits for its own force)'
+                 if healthy else
+                 f'  force age:  {simulator.get("held_steps")} steps held on an old force'
+                 f' (timeout_policy hold): not the exact run']
+    lines.append(f'  health:     {"ok" if healthy else "NOT HEALTHY: verdicts are marked"}')
+    return lines
 
 
 def main(argv: Optional[list[str]] = None) -> None:
@@ -406,6 +459,15 @@ def main(argv: Optional[list[str]] = None) -> None:
                         help='where the run directory is made (default ./out)')
     parser.add_argument('--no-record', dest='record', action='store_false',
                         help='do not record a bag')
+    parser.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                        help='lockstep (exact; as fast as the processes allow) or realtime '
+                             '(a 1/dt wall-clock loop holding the newest force)')
+    parser.add_argument('--overrun-policy', choices=('warn', 'pause', 'stop'),
+                        default='warn',
+                        help='realtime: what an overrun does (default warn: go on, marked)')
+    parser.add_argument('--latency-compensation', action='store_true',
+                        help='realtime: correct the held force with dF/dy for the state '
+                             'it came from')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,

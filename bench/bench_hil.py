@@ -1,0 +1,258 @@
+#!/usr/bin/env python3
+"""The whole graph in real time at 1 kHz against lockstep truth, side by side in one run.
+
+    source env.sh && python bench/run_all.py hil
+    python bench/bench_hil.py [--seconds 30] [--pingpong-steps 5000] [--rounds 2]
+
+Every measurement runs the main job, ``slung-closed-loop`` (simulator, wall_aero,
+monitor and recorder as separate processes, each on a private ROS_DOMAIN_ID), on
+Case 4 of the 42-inch preset at dt = 1 ms:
+
+1. **lockstep truth**: ``--duration-s S``; its verdict, alert time and growth rate are
+   the reference, its steps per second the main job's lockstep speed;
+2. **raw ping-pong**: two bare rclpy processes (``bench_lockstep``), measured in the
+   same run; target: the main job in lockstep at least 0.75 of it;
+3. **real time**: ``--mode realtime`` for S seconds, then again with
+   ``--latency-compensation``. Targets: real tick rate >= 0.95 kHz with no catch-up
+   step, force age p99 <= 2 steps, growth rate within 5% of lockstep, the same verdict
+   with the alert time within one evaluation period, every step in the bag;
+4. **latency offline**: ``slung_sim.loop.latency.delayed_force_run`` with a constant
+   force age of 0, 1, 2, 5 and 20 steps, compensation off and on, through the offline
+   detector: what a given age does to the verdict and the growth rate, without noise.
+
+Each node's CPU time per step (user + system, from /proc while it runs) is printed for
+the real-time and lockstep runs. Exit status 0 when every target is met, 1 otherwise;
+misses are listed with their figures.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_lockstep import REPO_ROOT, _Domain, measure_pingpong  # noqa: E402
+
+sys.path.insert(0, str(REPO_ROOT / 'tools'))
+
+_CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+
+class JobResult(NamedTuple):
+    """What one main-job run printed, and its processes' CPU time."""
+
+    output: str
+    cpu_s: dict[str, float]
+
+    def find(self, pattern: str, default: str = 'nan') -> str:
+        match = re.search(pattern, self.output)
+        return match.group(1) if match else default
+
+    def number(self, pattern: str) -> float:
+        return float(self.find(pattern))
+
+    @property
+    def steps(self) -> int:
+        return int(self.find(r'run:\s+\w+ at t=[0-9.]+ s \((\d+) steps', '0'))
+
+    @property
+    def wall_s(self) -> float:
+        return self.number(r'simulated in ([0-9.]+) s wall time')
+
+    @property
+    def verdict(self) -> str:
+        return self.find(r'verdict:\s+(\w+)', '?')
+
+    @property
+    def alert_s(self) -> float:
+        return self.number(r'alert:\s+\w+ at t=([0-9.]+) s')
+
+    @property
+    def growth_per_s(self) -> float:
+        return self.number(r'growth:\s+(-?[0-9.]+) 1/s')
+
+    @property
+    def bag(self) -> Path | None:
+        found = self.find(r'bag:\s+(\S+)', '')
+        return Path(found) if found else None
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / _CLK_TCK   # utime + stime
+
+
+def run_job(arguments: list[str], work: Path, timeout_s: float) -> JobResult:
+    """Run ``slung-closed-loop`` to its end, sampling its children's CPU time."""
+    from ros2_run import find_executable
+    domain = _Domain()
+    log = work / f'job{len(list(work.glob("job*.log")))}.log'
+    cpu: dict[str, float] = {}
+    try:
+        with open(log, 'w') as handle:
+            process = subprocess.Popen(
+                [str(find_executable('slung_sim', 'slung-closed-loop')), *arguments,
+                 '--out-dir', str(work)], env=domain.env, stdout=handle,
+                stderr=subprocess.STDOUT, start_new_session=True)
+        deadline = time.monotonic() + timeout_s
+        while process.poll() is None:
+            if time.monotonic() > deadline:
+                process.kill()
+                raise RuntimeError(f'slung-closed-loop {arguments} did not end within '
+                                   f'{timeout_s} s:\n{log.read_text()}')
+            text = log.read_text(errors='replace')
+            if 'summary' not in text:   # the nodes are stopped after the summary
+                for name, pid in re.findall(r'started (\w+) \(pid (\d+)\)', text):
+                    seconds = _cpu_seconds(int(pid))
+                    if seconds is not None:
+                        cpu[name] = seconds
+            time.sleep(0.25)
+        output = log.read_text(errors='replace')
+        if process.returncode != 0:
+            raise RuntimeError(f'slung-closed-loop {arguments} exited with '
+                               f'{process.returncode}:\n{output}')
+        return JobResult(output, cpu)
+    finally:
+        domain.close()
+
+
+def bag_step_count(bag: Path | None) -> tuple[int, int]:
+    """(distinct LoadState steps in the bag, their highest step_index + 1)."""
+    if bag is None:
+        return 0, 0
+    from slung_sim.bag.reader import read_topic_arrays
+    arrays = read_topic_arrays(bag, '/slung/load_state')
+    steps = arrays['step_index']
+    return len(set(steps.tolist())), int(steps.max()) + 1 if steps.size else 0
+
+
+def cpu_line(result: JobResult) -> str:
+    steps = max(result.steps, 1)
+    return ', '.join(f'{name} {seconds / steps * 1e6:.0f} us'
+                     for name, seconds in sorted(result.cpu_s.items()))
+
+
+def offline_latency(seconds: float) -> list[str]:
+    """Verdict and growth rate with a constant force age, compensation off and on."""
+    from slung_sim.loop.latency import delayed_force_run
+    from slung_sim.monitor.divergence import STATE_NAMES, detect_over_trace
+    from slung_sim.physics.cases import case_config
+    from slung_sim.physics.presets import load_preset
+    base = load_preset('conex_42in').replace(duration_s=float(seconds), dt_s=0.001)
+    config = case_config(4, base, gain_s=base.forcing_gain_s)
+    truth = delayed_force_run(config, 0)
+    lines = []
+    for delay in (0, 1, 2, 5, 20):
+        for compensate in ((False,) if delay == 0 else (False, True)):
+            run = delayed_force_run(config, delay, compensate)
+            trace = detect_over_trace(run.time_s, run.swing_angle_rad)
+            final = trace.transitions[-1] if trace.transitions else None
+            error = float(abs(run.swing_angle_rad - truth.swing_angle_rad[:run.time_s.size]
+                              ).max())
+            lines.append(
+                f'  age {delay:2d} steps, compensation {"on " if compensate else "off"}: '
+                f'verdict {STATE_NAMES.get(int(trace.state[-1]), "?")}, alert at '
+                f'{trace.alert_time_s:.3f} s, growth {trace.growth_rate_per_s[-1]:.5f} 1/s'
+                f', max angle error {error:.2e} rad'
+                + (f' (last change {final.state_name})' if final is not None else ''))
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seconds', type=float, default=30.0,
+                        help='simulated seconds of each main-job run (default 30)')
+    parser.add_argument('--pingpong-steps', type=int, default=5000)
+    parser.add_argument('--rounds', type=int, default=2,
+                        help='alternated ping-pong / lockstep rounds (default 2)')
+    args = parser.parse_args(argv)
+    from slung_sim.monitor.divergence import DetectorConfig
+    evaluation_period_s = DetectorConfig().evaluation_period_s
+    misses: list[str] = []
+    print(f'load average at start: {os.getloadavg()[0]:.2f} (2 cores)', flush=True)
+    timeout_s = 20.0 * args.seconds + 120.0
+    with tempfile.TemporaryDirectory(prefix='bench-hil-') as tmp:
+        work = Path(tmp)
+        pingpong: list[float] = []
+        lockstep: list[JobResult] = []
+        for round_index in range(args.rounds):
+            round_dir = work / f'round{round_index}'
+            round_dir.mkdir()
+            pingpong.append(measure_pingpong(args.pingpong_steps, round_dir))
+            lockstep.append(run_job(['--duration-s', str(args.seconds)], round_dir,
+                                    timeout_s))
+            rate = lockstep[-1].steps / lockstep[-1].wall_s
+            print(f'round {round_index + 1}: ping-pong {pingpong[-1]:.0f} round trips/s; '
+                  f'main job in lockstep {rate:.0f} steps/s (ratio {rate / pingpong[-1]:.3f}'
+                  f'); CPU per step: {cpu_line(lockstep[-1])}', flush=True)
+        truth = lockstep[-1]
+        realtime = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime'], work,
+                           timeout_s)
+        compensated = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime',
+                               '--latency-compensation'], work, timeout_s)
+        bag_steps = [bag_step_count(result.bag) for result in (truth, realtime)]
+        print(f'load average at end: {os.getloadavg()[0]:.2f}', flush=True)
+
+    best_ratio = max(r.steps / r.wall_s for r in lockstep) / max(pingpong)
+    print('\nmain job in lockstep against raw ping-pong (best of each): '
+          f'{max(r.steps / r.wall_s for r in lockstep):.0f} steps/s against '
+          f'{max(pingpong):.0f} round trips/s, ratio {best_ratio:.3f} (target >= 0.75); '
+          f'{args.seconds:g} s simulated in {truth.wall_s:.1f} s')
+    if best_ratio < 0.75:
+        misses.append(f'lockstep main job at {best_ratio:.3f} of the ping-pong')
+    print(f'\nlockstep truth: verdict {truth.verdict}, alert {truth.alert_s:.3f} s, growth '
+          f'{truth.growth_per_s:.5f} 1/s; bag {bag_steps[0][0]} of {truth.steps + 1} steps')
+    for label, result in (('real time', realtime), ('real time + compensation', compensated)):
+        tick_rate = result.number(r'ticks:\s+\d+ at ([0-9.]+) Hz')
+        catch_up = int(result.find(r'catch-up steps (\d+)', '-1'))
+        p99 = result.number(r'force age:\s+p50 \d+, p99 (\d+)')
+        growth = result.growth_per_s
+        growth_error = abs(growth - truth.growth_per_s) / abs(truth.growth_per_s) \
+            if truth.growth_per_s else math.inf
+        alert_shift = abs(result.alert_s - truth.alert_s)
+        print(f'\n{label}: verdict {result.verdict}, alert {result.alert_s:.3f} s '
+              f'(lockstep {truth.alert_s:.3f} s, shift {alert_shift:.3f} s, one evaluation '
+              f'period {evaluation_period_s:g} s), growth {growth:.5f} 1/s '
+              f'({growth_error * 100:.1f}% from lockstep)')
+        for line in result.output.splitlines():
+            if re.search(r'\] {2}(loop|ticks|force age|overruns|health):', line):
+                print('   ' + line.split('] ', 1)[1])
+        print(f'   CPU per step: {cpu_line(result)}')
+        checks = [
+            (tick_rate >= 950.0, f'tick rate {tick_rate:.1f} Hz (target >= 950)'),
+            (catch_up == 0, f'{catch_up} catch-up steps (target 0)'),
+            (p99 <= 2.0, f'force age p99 {p99:.0f} steps (target <= 2)'),
+            (growth_error <= 0.05, f'growth {growth_error * 100:.1f}% from lockstep '
+                                   f'(target <= 5%)'),
+            (result.verdict == truth.verdict, f'verdict {result.verdict} against '
+                                              f'{truth.verdict}'),
+            (alert_shift <= evaluation_period_s or (math.isnan(result.alert_s)
+                                                    and math.isnan(truth.alert_s)),
+             f'alert shifted {alert_shift:.3f} s (target <= {evaluation_period_s:g} s)'),
+        ]
+        if result is realtime:
+            checks.append((bag_steps[1][0] == result.steps + 1,
+                           f'bag holds {bag_steps[1][0]} of {result.steps + 1} steps'))
+        for ok, what in checks:
+            print(f'   {"met " if ok else "MISS"} {what}')
+            if not ok:
+                misses.append(f'{label}: {what}')
+    print('\nconstant force age, offline (no noise; the same detector as the monitor):')
+    for line in offline_latency(args.seconds):
+        print(line)
+    print(f'\n{len(misses)} target(s) missed' + (': ' + '; '.join(misses) if misses else ''))
+    return 1 if misses else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
