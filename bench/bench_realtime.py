@@ -32,8 +32,11 @@ sys.path.insert(0, str(REPO_ROOT / 'tools'))
 
 _REFERENCE = re.compile(r'reference: rate ([0-9.]+) Hz, p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, '
                         r'max ([0-9.]+) ms')
-_SIMULATOR = re.compile(r'(?P<steps>\d+) steps in (?P<elapsed>[0-9.]+) s \(\d+ steps/s\); tick rate ([0-9.]+) Hz, jitter p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, '
-                        r'max ([0-9.]+) ms; force age mean ([0-9.]+) steps, max ([0-9.]+) ms')
+_SIMULATOR = re.compile(
+    r'(?P<steps>\d+) steps in (?P<elapsed>[0-9.]+) s \(\d+ steps/s; [0-9.]+ s simulated\); '
+    r'ticks \d+, tick rate ([0-9.]+) Hz, catch-up steps \d+, jitter p50 ([0-9.]+) ms, '
+    r'p99 ([0-9.]+) ms, max ([0-9.]+) ms; force age p50 \d+, p99 \d+, max \d+ steps, '
+    r'mean ([0-9.]+) steps; .*time since arrival \(secondary\) max ([0-9.]+) ms')
 
 
 def _reference_main(rate_hz: float, seconds: float) -> int:
@@ -121,8 +124,8 @@ def main(argv: list[str] | None = None) -> int:
           f'jitter p50 {reference.group(2)} ms, p99 {ref_p99:.3f} ms, max {reference.group(4)} ms')
     print(f'realtime simulator + wall_aero:  steps {sim_rate:.2f} /s, ticks {tick_rate:.2f} '
           f'Hz, jitter p50 {simulator.group(4)} ms, p99 {sim_p99:.3f} ms, max '
-          f'{simulator.group(6)} ms; held force age mean {simulator.group(7)} steps, max '
-          f'{simulator.group(8)} ms')
+          f'{simulator.group(6)} ms; held force age mean {simulator.group(7)} steps; time since '
+          f'arrival max {simulator.group(8)} ms')
     print(f'p99 jitter ratio simulator / bare timer: {sim_p99 / max(ref_p99, 1e-6):.2f}')
     ok = abs(sim_rate - args.rate_hz) <= 0.01 * args.rate_hz
     print(f'step rate within 1% of {args.rate_hz:g} Hz: {"yes" if ok else "NO"}')

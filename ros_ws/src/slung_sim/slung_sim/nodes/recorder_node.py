@@ -123,6 +123,9 @@ class RecorderNode(Node):
         values = declare_parameters(self, RECORDER_SPECS)
         declare_string_array(self, 'topics', 'Topics to record; unset or empty: every '
                              '/slung/* topic plus /clock and /diagnostics.')
+        declare_string_array(self, 'exclude_topics', 'Topics never recorded, even when '
+                             'selected (e.g. /clock, which a simulator then need not '
+                             'publish: the states carry their sim time).')
         install_validation(self, RECORDER_SPECS,
                            current=lambda: parameter_values(self, RUNTIME_PARAMETERS),
                            check_consistency=lambda merged: None,
@@ -131,7 +134,8 @@ class RecorderNode(Node):
         output = values['output'] or str(default_output_path())
         topics = string_array_parameter(self, 'topics')
         self._wanted: tuple[str, ...] = tuple(topics) if topics else ()
-        for name in self._wanted:
+        self._excluded = frozenset(string_array_parameter(self, 'exclude_topics'))
+        for name in (*self._wanted, *self._excluded):
             if not name.startswith('/'):
                 raise SlungSimError(f'topics: {name!r} must be an absolute topic name')
         options = BagWriterOptions(
@@ -173,6 +177,8 @@ class RecorderNode(Node):
                                                   self._discover)
 
     def _wants(self, name: str) -> bool:
+        if name in self._excluded:
+            return False
         return name in self._wanted if self._wanted else is_default_topic(name)
 
     def _discover(self) -> None:
@@ -224,13 +230,17 @@ class RecorderNode(Node):
         assert writer is not None
         clock = self.get_clock()
         added = False
+        # The log time is the ROS clock's; without sim time that is the system clock,
+        # read directly (rclpy's Clock.now() builds a Time object per message).
+        use_system_time = not self.get_parameter('use_sim_time').value
 
         def on_message(data: bytes) -> None:
             nonlocal added
             if not added:
                 writer.add_topic(topic, msgtype)
                 added = True
-            writer.write(topic, clock.now().nanoseconds, data)
+            writer.write(topic, time.time_ns() if use_system_time
+                         else clock.now().nanoseconds, data)
 
         return on_message
 

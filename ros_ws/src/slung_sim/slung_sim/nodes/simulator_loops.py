@@ -54,6 +54,9 @@ class LoopHost(Protocol):
     def publish_state(self) -> tuple[int, int]:
         """Publish the current state; its (step_index, stamp ns)."""
 
+    def poll_forces(self) -> None:
+        """Hand the WallForce waiting, if any, to ``on_force`` (real time)."""
+
     def set_run_state(self, run_state: RunState, why: str = '') -> None: ...
 
     def publish_diagnostics(self) -> None: ...
@@ -373,6 +376,7 @@ class RealtimeLoop(SimulatorLoop):
     # -- the tick ----------------------------------------------------------------------
     def _on_tick(self) -> None:
         host = self.host
+        host.poll_forces()
         if host.run_state is not RunState.RUNNING or self.held is None \
                 or self.paused_for is not None:
             return
@@ -458,6 +462,7 @@ class RealtimeLoop(SimulatorLoop):
     def on_watchdog(self, now_s: float) -> None:
         if self.host.run_state is not RunState.RUNNING:
             return
+        self.host.poll_forces()
         waiting = self.awaiting_first is not None or self.paused_for is not None
         if waiting and now_s - self.sent_at_s >= self.options.timeout_s:
             # The state may be lost while discovery settles: send it again (wall_aero

@@ -87,10 +87,11 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('real_time_factor', 0.0, minimum=0.0, maximum=1e6,
                   description='lockstep: at most this many times real time; 0 = as fast '
                               'as the loop allows [-].'),
-    ParameterSpec('max_catch_up_steps', 50, minimum=0, maximum=10_000,
+    ParameterSpec('max_catch_up_steps', 2, minimum=0, maximum=10_000,
                   description='realtime: after a late tick, up to this many extra steps '
                               '(with the same held force; their ages count) so simulation '
-                              'time keeps up with the wall clock; 0 = never catch up [-].'),
+                              'time keeps up with the wall clock; 0 = never catch up. '
+                              'More lengthens a late tick and so the next one [-].'),
     ParameterSpec('max_force_age_steps', 2, minimum=0, maximum=1_000_000,
                   description='realtime: the oldest force (steps between the state it '
                               'answers and the step it is applied at) integrated without '
@@ -162,7 +163,14 @@ class SimulatorNode(Node):
             self, ClockMessage, '/clock', qos.CLOCK_QOS) if options['publish_clock'] else None
         self._diagnostics_publisher = side_publisher(
             self, DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
-        self._force_subscription = self.create_subscription(
+        # Lockstep is driven from the WallForce callback. The real-time loop takes the
+        # newest force itself at each tick (``poll_forces``), through a reader node that
+        # no executor spins: one wake-up per step (the timer's) instead of two.
+        self._force_reader: Node | None = None
+        if self._mode == 'realtime':
+            self._force_reader = Node(f'{self.get_name()}_force_reader',
+                                      context=self.context, start_parameter_services=False)
+        self._force_subscription = (self._force_reader or self).create_subscription(
             WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS)
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
         self.create_service(SetBool, PAUSE_SERVICE, self._on_pause)
@@ -266,6 +274,23 @@ class SimulatorNode(Node):
                 f'{health}'))
             return False
         return True
+
+    def poll_forces(self) -> None:
+        """Take every WallForce waiting (at most one: CONTROL_QOS keeps the newest)
+        and hand it on as the callback would."""
+        subscription = self._force_subscription
+        while True:
+            with subscription.handle:
+                taken = subscription.handle.take_message(WallForce, False)
+            if taken is None:
+                return
+            self._on_wall_force(taken[0])
+
+    def destroy_node(self) -> None:
+        if self._force_reader is not None:
+            self._force_reader.destroy_node()
+            self._force_reader = None
+        super().destroy_node()
 
     # -- callbacks ---------------------------------------------------------------------
     def _on_wall_force(self, message: WallForce) -> None:

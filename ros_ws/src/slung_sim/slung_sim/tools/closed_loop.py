@@ -322,7 +322,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         graph.start('monitor', [])
         if record:
             report.bag_path = run_dir / 'bag'
-            graph.start('recorder', ['-p', f'output:={report.bag_path}'])
+            # Not /clock: the states carry their sim time, and a /clock nobody else
+            # reads is a publish per step the simulator then skips.
+            graph.start('recorder', ['-p', f'output:={report.bag_path}',
+                                     '-p', 'exclude_topics:=[/clock]'])
         loop_args = ['-p', f'mode:={args.mode}', '-p', 'autostart:=false']
         if args.mode == 'realtime':
             loop_args += ['-p', f'overrun_policy:={args.overrun_policy}', '-p',
