@@ -18,7 +18,9 @@ samples (vision lost the load) are skipped and counted.
 
 Samples arrive raw (serialized CDR) and only the stamp, frame and angle are read
 (``monitor.cdr``): a full Python deserialization per sample cost more than the
-detector itself at 1 kHz. The subscription is lossless (``qos.STREAM_QOS``). The
+detector itself at 1 kHz. They are taken in batches, every ``sample_batch_period_s``
+(steady clock), through a reader node no executor spins: one wake-up per batch
+instead of one per sample. The subscription is lossless (``qos.STREAM_QOS``). The
 monitor also listens to /diagnostics for a simulator's ``loop_health`` and copies it
 onto every DivergenceStatus (``loop_health``), so a verdict from a loop that overran
 says so; each change of loop health is logged and published at once.
@@ -69,6 +71,9 @@ MONITOR_SPECS: tuple[ParameterSpec, ...] = (
                               "project's topic of that name (/slung/load_state, "
                               '/slung/tracked_angle), else the type the graph advertises '
                               'on source_topic.'),
+    ParameterSpec('sample_batch_period_s', 0.02, minimum=0.001, maximum=1.0, read_only=True,
+                  description='How often the samples waiting are taken and judged, on '
+                              'the steady clock; the verdict is at most this late [s].'),
     ParameterSpec('status_period_s', 0.1, minimum=0.0, maximum=3600.0,
                   description='Source time between DivergenceStatus messages (also sent '
                               'at each change of state); 0 = every sample [s].'),
@@ -118,6 +123,10 @@ class MonitorNode(Node):
         self._last_sample: AngleSample | None = None
         self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
         self._subscription = None
+        self._reader = Node(f'{self.get_name()}_sample_reader', context=self.context,
+                            start_parameter_services=False)
+        self.create_timer(options['sample_batch_period_s'], self._take_samples,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._status_publisher = self.create_publisher(
             DivergenceStatus, qos.DIVERGENCE_TOPIC, qos.STATUS_QOS)
         self._diagnostics_publisher = self.create_publisher(
@@ -173,10 +182,25 @@ class MonitorNode(Node):
     def _subscribe(self, source_type: str) -> None:
         self._source_type = source_type
         self._has_source_byte = source_type == 'LoadState'
-        self._subscription = self.create_subscription(
+        self._subscription = self._reader.create_subscription(
             SOURCE_TYPES[source_type], self._source_topic, self._on_sample, qos.STREAM_QOS,
             raw=True)
         self.get_logger().info(f'monitoring {source_type} on {self._source_topic}')
+
+    def _take_samples(self) -> None:
+        subscription = self._subscription
+        if subscription is None:
+            return
+        while True:
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+            if taken is None:
+                return
+            self._on_sample(taken[0])
+
+    def destroy_node(self) -> None:
+        self._reader.destroy_node()
+        super().destroy_node()
 
     def _on_sample(self, data: bytes) -> None:
         try:

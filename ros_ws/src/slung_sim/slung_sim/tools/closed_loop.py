@@ -355,11 +355,18 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                          args.run_timeout_s, 'the run to end')
         wall_s = time.monotonic() - started
         end_s = float(report.simulator.get('time_s', 'nan'))
-        # The monitor may trail the simulator by a few samples.
-        graph.spin_until(
-            lambda: report.last_status is not None
-            and _stamp_s(report.last_status.header.stamp) >= end_s - 0.5,
-            args.ready_timeout_s, 'the monitor to reach the end of the run')
+        # The monitor may trail the simulator (it is lossless, not real time): wait
+        # while it makes progress.
+        def monitor_time_s() -> float:
+            status = report.last_status
+            return _stamp_s(status.header.stamp) if status is not None else -1.0
+
+        while monitor_time_s() < end_s - 0.5:
+            reached_s = monitor_time_s()
+            graph.spin_until(lambda: monitor_time_s() >= min(reached_s + 1.0, end_s - 0.5),
+                             args.ready_timeout_s,
+                             f'the monitor to get on from t={reached_s:.3f} s to the end '
+                             f'of the run ({end_s:.3f} s)')
         report.simulator['wall_time_s'] = f'{wall_s:.3f}'
         return report
     finally:
