@@ -10,7 +10,7 @@ private ROS_DOMAIN_ID:
    ``--role pong``), SingleThreadedExecutor, callback-driven: ``ping`` publishes a
    LoadState, ``pong`` answers each with a WallForce copying its header, ``ping``
    publishes the next one from its callback. Same message types, topics and QoS as
-   the graph, no physics, no /clock. Round trips per second.
+   the graph (stream QoS publishers, control-loop QoS readers), no physics, no /clock. Round trips per second.
 2. **lockstep**: the real ``simulator`` and ``wall_aero`` executables (found as
    ``ros2 run`` finds them) in lockstep on the Case-4 configuration, as fast as the
    loop allows, with its defaults (/clock is published while it has a subscriber;
@@ -63,7 +63,7 @@ def _role_main(role: str, count: int) -> int:
     executor.add_node(node)
     try:
         if role == 'pong':
-            publisher = node.create_publisher(WallForce, qos.WALL_FORCE_TOPIC, qos.STATE_QOS)
+            publisher = node.create_publisher(WallForce, qos.WALL_FORCE_TOPIC, qos.STREAM_QOS)
 
             def answer(message: LoadState) -> None:
                 reply = WallForce()
@@ -72,11 +72,11 @@ def _role_main(role: str, count: int) -> int:
                 reply.lateral_force_n = message.swing_angle_rad
                 publisher.publish(reply)
 
-            node.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, answer, qos.STATE_QOS)
+            node.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, answer, qos.CONTROL_QOS)
             print('pong ready', flush=True)
             executor.spin()
             return 0
-        publisher = node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS)
+        publisher = node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STREAM_QOS)
         state = {'k': 0, 'start': 0.0}
         warmup = 200
 
@@ -101,7 +101,7 @@ def _role_main(role: str, count: int) -> int:
             send(state['k'])
 
         subscription = node.create_subscription(WallForce, qos.WALL_FORCE_TOPIC, on_reply,
-                                                qos.STATE_QOS)
+                                                qos.CONTROL_QOS)
         while publisher.get_subscription_count() == 0 \
                 or subscription.get_publisher_count() == 0:
             executor.spin_once(timeout_sec=0.05)

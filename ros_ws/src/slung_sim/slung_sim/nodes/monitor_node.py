@@ -23,7 +23,7 @@ detector itself at 1 kHz. They are taken in batches, every ``sample_batch_period
 instead of one per sample. The subscription is lossless (``qos.STREAM_QOS``). The
 monitor also listens to /diagnostics for a simulator's ``loop_health`` and copies it
 onto every DivergenceStatus (``loop_health``), so a verdict from a loop that overran
-says so; each change of loop health is logged and published at once.
+says so; each change of loop health is logged, and an overrun published at once.
 
 The detector's settings (window, thresholds, hysteresis, minimum cycles; see
 ``DetectorConfig``) are runtime parameters, checked by ``DetectorConfig`` itself; a
@@ -244,9 +244,11 @@ class MonitorNode(Node):
                     if health == DivergenceStatus.LOOP_HEALTH_OVERRUN:
                         self.get_logger().error(line + '; verdicts from here on come from '
                                                        'a loop that overran')
+                        # At once; a healthy loop rides on the next status, so that a
+                        # healthy run's statuses are those its replay gives.
+                        self._publish(self._detector.verdict, self._last_sample)
                     else:
                         self.get_logger().info(line)
-                    self._publish(self._detector.verdict, self._last_sample)
                 return
 
     # -- output ----------------------------------------------------------------------

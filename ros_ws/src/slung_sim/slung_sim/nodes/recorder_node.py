@@ -10,6 +10,11 @@ inside a write; the messages already delivered are written (``drain_on_stop``), 
 the bag is closed in ``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
 readable, losing at most the last ``flush_interval_s`` of data.
 
+Every ``status_period_s`` it publishes on ``~/diagnostics`` (``/recorder/diagnostics``,
+a DiagnosticArray ``recorder: bag``; not /diagnostics, which it records) how many
+messages of each topic it has written (``messages /slung/load_state`` ...), so a
+launcher can wait until the bag holds a whole run before it stops the recorder.
+
 Run: ``ros2 run slung_sim recorder --ros-args -p output:=/data/run1``.
 """
 from __future__ import annotations
@@ -20,7 +25,9 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,9 +38,14 @@ from slung_sim.bag.writer import (COMPRESSIONS, STORAGE_PLUGINS, BagWriter,
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
                                         install_validation, parameter_values)
-from slung_sim.ros_common.runner import node_main
+from slung_sim.ros_common.conversions import diagnostic_status
+from slung_sim.ros_common.qos import STATUS_QOS
+from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STATE_QOS, TRACKED_ANGLE_TOPIC,
                            WALL_FORCE_TOPIC)
+
+#: The recorder's own status (messages written per topic), relative to its name.
+STATUS_TOPIC: str = '~/diagnostics'
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
@@ -64,6 +76,9 @@ RECORDER_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('flush_interval_s', 1.0, read_only=True, minimum=0.01, maximum=60.0,
                   description='Longest time data stays in memory before reaching the '
                               'file, so the most a SIGKILL can lose [s].'),
+    ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
+                  description='Period of the /diagnostics status (messages written per '
+                              'topic), on the steady clock [s].'),
     ParameterSpec('discovery_period_s', 0.5, minimum=0.01, maximum=60.0,
                   description='How often the graph is polled for new topics [s].'),
 )
@@ -148,6 +163,10 @@ class RecorderNode(Node):
         self.writer.open()
         try:
             self._start(output, options, values['discovery_period_s'])
+            self._diagnostics = side_publisher(self, DiagnosticArray, STATUS_TOPIC,
+                                               STATUS_QOS)
+            self.create_timer(values['status_period_s'], self._publish_status,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         except BaseException:
             self.close()  # what was opened is closed, and stays a readable (empty) bag
             raise
@@ -243,6 +262,18 @@ class RecorderNode(Node):
                          else clock.now().nanoseconds, data)
 
         return on_message
+
+    def _publish_status(self) -> None:
+        if self.writer is None:
+            return
+        values = {f'messages {topic}': count
+                  for topic, count in self.writer.message_counts.items()}
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(
+            f'{self.get_name()}: bag', DiagnosticStatus.OK,
+            f'{sum(values.values())} messages in {self.writer.path}', values)]
+        self._diagnostics.publish(array)
 
     def destroy_node(self) -> None:
         """Close the bag first: ``runner.run_node`` calls this on every way out."""

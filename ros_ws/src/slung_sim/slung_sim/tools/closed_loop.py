@@ -21,7 +21,8 @@ and starts, each as a separate process found the way ``ros2 run`` finds it
 It waits for each to be ready (with timeouts), starts the run through the simulator's
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
 end (frequency, growth rate, time of the alert, the loop's health: force age, tick
-rate, overruns, wall time against simulated time; the bag), then stops every process (SIGINT, then SIGKILL of its process group) and exits 0.
+rate, overruns, wall time against simulated time; the bag), then stops every process
+(SIGINT, then SIGKILL of its process group) and exits 0.
 Ctrl-C or SIGTERM tear everything down too. A node that dies or a wait that runs out
 exits 1, with the tail of that node's log.
 
@@ -146,6 +147,7 @@ class RunReport:
     alerts: list = field(default_factory=list)        # DivergenceStatus at each alert
     last_status: object = None                        # the latest DivergenceStatus
     simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
+    recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
     bag_path: Optional[Path] = None
 
 
@@ -311,10 +313,15 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             for status in array.status:
                 if status.name.startswith('simulator'):
                     report.simulator = diagnostic_values(status)
+                elif status.name.startswith('recorder'):
+                    report.recorder = diagnostic_values(status)
 
         node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics,
+                                 qos.STATUS_QOS)
+        # The recorder's count of what it wrote (on its own topic: it records /diagnostics).
+        node.create_subscription(DiagnosticArray, '/recorder/diagnostics', on_diagnostics,
                                  qos.STATUS_QOS)
 
         common = ['--params-file', str(params_file)]
@@ -367,6 +374,19 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                              args.ready_timeout_s,
                              f'the monitor to get on from t={reached_s:.3f} s to the end '
                              f'of the run ({end_s:.3f} s)')
+        if record:
+            # The recorder is lossless, not real time: let it write the whole run first.
+            states = int(report.simulator.get('step_index', 0)) + 1
+
+            def recorded() -> int:
+                return int(report.recorder.get(f'messages {qos.LOAD_STATE_TOPIC}', 0))
+
+            while recorded() < states:
+                reached = recorded()
+                graph.spin_until(lambda: recorded() >= min(reached + 1000, states),
+                                 args.ready_timeout_s,
+                                 f'the recorder to get on from {reached} of {states} '
+                                 f'states')
         report.simulator['wall_time_s'] = f'{wall_s:.3f}'
         return report
     finally:
