@@ -8,6 +8,7 @@ watchdog tick and pause request to the loop of its ``mode``. The loop-health fig
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections import deque
 from typing import Any, NamedTuple, Protocol
@@ -25,6 +26,75 @@ from slung_sim.ros_common.conversions import stamp_nanoseconds
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
 _OFFSET_RING: int = 4096
+
+
+class ThreadTicker:
+    """A periodic tick on a thread of its own, with a timer's ``reset``/``cancel``.
+
+    The real-time loop ticks here rather than from an rclpy timer: each executor
+    iteration rebuilds and waits on the node's whole wait set (its services, parameter
+    services and timers), a cost paid once per step at 1 kHz. Ticks are due at
+    ``origin + k * period`` (a late one is not made up: the loop's catch-up does that);
+    each runs ``callback`` holding ``lock``, which the node's executor callbacks hold
+    too, so the loop never runs in two threads at once.
+    """
+
+    def __init__(self, period_s: float, callback: Any, lock: threading.RLock) -> None:
+        self._period_s = float(period_s)
+        self._callback = callback
+        self._lock = lock
+        self._wake = threading.Condition()
+        self._origin_s: float | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name='realtime-tick', daemon=True)
+        self._thread.start()
+
+    def reset(self) -> None:
+        """Tick from one period from now on."""
+        with self._wake:
+            self._origin_s = time.monotonic()
+            self._wake.notify()
+
+    def cancel(self) -> None:
+        with self._wake:
+            self._origin_s = None
+
+    def close(self) -> None:
+        with self._wake:
+            self._closed = True
+            self._origin_s = None
+            self._wake.notify()
+        self._thread.join(timeout=1.0)
+
+    def _run(self) -> None:
+        count = 0
+        origin: float | None = None
+        while True:
+            with self._wake:
+                while self._origin_s is None and not self._closed:
+                    self._wake.wait()
+                    count = 0
+                if self._closed:
+                    return
+                if self._origin_s != origin:
+                    origin, count = self._origin_s, 0
+            count += 1
+            due_s = origin + count * self._period_s
+            now_s = time.monotonic()
+            if due_s > now_s:
+                time.sleep(due_s - now_s)
+            else:
+                count = int((now_s - origin) / self._period_s)   # late: the next due one
+            with self._wake:
+                if self._origin_s != origin or self._closed:
+                    continue                  # cancelled or reset while asleep
+            with self._lock:
+                try:
+                    self._callback()
+                except Exception:             # the context went away at a stop
+                    if self._closed:
+                        return
+                    raise
 
 
 class LoopOptions(NamedTuple):
@@ -47,6 +117,8 @@ class LoopHost(Protocol):
     stepper: PendulumStepper
     run_state: RunState
     steady: Clock
+    #: Held by every entry into the loop (the real-time tick runs on its own thread).
+    lock: threading.RLock
 
     def integrate(self, force_n: float, stiffness_n_per_m: float) -> bool:
         """One step; False when the run stopped or finished (the host says why)."""
@@ -79,7 +151,8 @@ class SimulatorLoop:
     5. ``reset()``: forget the run's counters (``~/reset``);
     6. ``statistics()``: the loop's values for /diagnostics;
     7. ``summary()``: what the end-of-run line adds after the steps per second;
-    8. ``healthy``: False once the run integrated, or would have integrated, a force
+    8. ``close()``: release what the loop started (its thread), at the node's end;
+    9. ``healthy``: False once the run integrated, or would have integrated, a force
        that broke the loop's limits (the verdicts of such a run are marked).
 
     Shared here: the start of the run (``run_started_s``, set by the first force) and
@@ -116,6 +189,9 @@ class SimulatorLoop:
     def reset(self) -> None:
         self.run_started_s = time.monotonic()
         self.first_force_seen = False
+
+    def close(self) -> None:
+        pass
 
     def statistics(self) -> dict[str, Any]:
         raise NotImplementedError
@@ -297,8 +373,7 @@ class RealtimeLoop(SimulatorLoop):
 
     def __init__(self, host: LoopHost, options: LoopOptions) -> None:
         super().__init__(host, options)
-        self.timer = host.create_timer(options.dt_s, self._on_tick, clock=host.steady,
-                                       autostart=False)
+        self.timer = ThreadTicker(options.dt_s, self._on_tick, host.lock)
         self.reset()
 
     def reset(self) -> None:
@@ -329,6 +404,9 @@ class RealtimeLoop(SimulatorLoop):
     def apply(self, options: LoopOptions) -> None:
         super().apply(options)
         self.health.limits = options.limits
+
+    def close(self) -> None:
+        self.timer.close()
 
     # -- publishing and forces ---------------------------------------------------------
     def _publish(self) -> None:

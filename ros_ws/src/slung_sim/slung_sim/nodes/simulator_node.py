@@ -43,7 +43,9 @@ when ``autostart`` is false). Status: diagnostic_msgs/DiagnosticArray on /diagno
 """
 from __future__ import annotations
 
+import functools
 import math
+import threading
 import time
 from collections import deque
 from typing import Any
@@ -145,6 +147,9 @@ class SimulatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('simulator')
+        # The real-time loop ticks on a thread of its own; every other entry into the loop
+        # (executor callbacks) holds this lock too.
+        self.lock = threading.RLock()
         physics_values = declare_physics_parameters(self)
         self._physics_names = tuple(physics_values)
         self._physics_specs = physics_parameter_specs(physics_values)
@@ -155,7 +160,7 @@ class SimulatorNode(Node):
         self.stepper = PendulumStepper(self.config)
         install_validation(self, self._physics_specs + list(SIMULATOR_SPECS),
                            current=self._current_values, check_consistency=self._check,
-                           apply=self._apply)
+                           apply=self._locked(self._apply))
 
         self._state_publisher = self.create_publisher(
             LoadState, qos.LOAD_STATE_TOPIC, qos.STREAM_QOS)
@@ -172,8 +177,8 @@ class SimulatorNode(Node):
                                       context=self.context, start_parameter_services=False)
         self._force_subscription = (self._force_reader or self).create_subscription(
             WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS)
-        self.create_service(Trigger, RESET_SERVICE, self._on_reset)
-        self.create_service(SetBool, PAUSE_SERVICE, self._on_pause)
+        self.create_service(Trigger, RESET_SERVICE, self._locked(self._on_reset))
+        self.create_service(SetBool, PAUSE_SERVICE, self._locked(self._on_pause))
 
         # Timers run on the steady clock: the simulator is the source of sim time and
         # must never wait on it.
@@ -186,7 +191,8 @@ class SimulatorNode(Node):
         self._rate_window: deque[tuple[float, int]] = deque(maxlen=2)
         loop_type = RealtimeLoop if self._mode == 'realtime' else LockstepLoop
         self.loop: SimulatorLoop = loop_type(self, loop_options(options, self.config.dt_s))
-        self.create_timer(_WATCHDOG_PERIOD_S, self._on_watchdog, clock=self.steady)
+        self.create_timer(_WATCHDOG_PERIOD_S, self._locked(self._on_watchdog),
+                          clock=self.steady)
         # The status is sent from the watchdog (one timer fewer in every wait).
         self._status_period_s: float = options['status_period_s']
         self._last_status_s = -math.inf
@@ -194,6 +200,14 @@ class SimulatorNode(Node):
             f'{self._mode} simulator ready: wall_model={self.config.wall_model}, '
             f'forcing={self.config.forcing}, dt={self.config.dt_s} s, '
             f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
+
+    def _locked(self, callback: Any) -> Any:
+        """``callback`` holding the loop's lock (executor callbacks; see ``lock``)."""
+        @functools.wraps(callback)
+        def run(*args: Any) -> Any:
+            with self.lock:
+                return callback(*args)
+        return run
 
     # -- parameters ------------------------------------------------------------------
     def _current_values(self) -> dict[str, Any]:
@@ -287,6 +301,7 @@ class SimulatorNode(Node):
             self._on_wall_force(taken[0])
 
     def destroy_node(self) -> None:
+        self.loop.close()
         if self._force_reader is not None:
             self._force_reader.destroy_node()
             self._force_reader = None
