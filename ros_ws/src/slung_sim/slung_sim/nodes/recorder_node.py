@@ -41,7 +41,7 @@ from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
 from slung_sim.ros_common.conversions import diagnostic_status
 from slung_sim.ros_common.qos import STATUS_QOS
 from slung_sim.ros_common.runner import node_main, side_publisher
-from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STATE_QOS, TRACKED_ANGLE_TOPIC,
+from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STREAM_QOS, TRACKED_ANGLE_TOPIC,
                            WALL_FORCE_TOPIC)
 
 #: The recorder's own status (messages written per topic), relative to its name.
@@ -185,7 +185,7 @@ class RecorderNode(Node):
                                               self.writer.flush_if_due)
         for name, msgtype in KNOWN_STREAMS.items():
             if self._wants(name):
-                self._subscribe(name, msgtype, STATE_QOS)
+                self._subscribe(name, msgtype, STREAM_QOS)
         self._discover()
 
     def _apply_runtime_parameters(self, values: dict[str, Any]) -> None:
@@ -234,8 +234,8 @@ class RecorderNode(Node):
         recorded too); best effort when any publisher is (a reliable subscription
         would not match it).
         """
-        qos = QoSProfile(history=STATE_QOS.history, depth=STATE_QOS.depth,
-                         reliability=STATE_QOS.reliability, durability=STATE_QOS.durability)
+        qos = QoSProfile(history=STREAM_QOS.history, depth=STREAM_QOS.depth,
+                         reliability=STREAM_QOS.reliability, durability=STREAM_QOS.durability)
         if all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                for p in publishers):
             qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
