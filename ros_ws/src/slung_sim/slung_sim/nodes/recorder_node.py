@@ -10,6 +10,11 @@ inside a write; the messages already delivered are written (``drain_on_stop``), 
 the bag is closed in ``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
 readable, losing at most the last ``flush_interval_s`` of data.
 
+Every ``status_period_s`` it publishes on ``~/diagnostics`` (``/recorder/diagnostics``,
+a DiagnosticArray ``recorder: bag``; not /diagnostics, which it records) how many
+messages of each topic it has written (``messages /slung/load_state`` ...), so a
+launcher can wait until the bag holds a whole run before it stops the recorder.
+
 Run: ``ros2 run slung_sim recorder --ros-args -p output:=/data/run1``.
 """
 from __future__ import annotations
@@ -20,7 +25,9 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,9 +38,14 @@ from slung_sim.bag.writer import (COMPRESSIONS, STORAGE_PLUGINS, BagWriter,
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
                                         install_validation, parameter_values)
-from slung_sim.ros_common.runner import node_main
-from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STATE_QOS, TRACKED_ANGLE_TOPIC,
+from slung_sim.ros_common.conversions import diagnostic_status
+from slung_sim.ros_common.qos import STATUS_QOS
+from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STREAM_QOS, TRACKED_ANGLE_TOPIC,
                            WALL_FORCE_TOPIC)
+
+#: The recorder's own status (messages written per topic), relative to its name.
+STATUS_TOPIC: str = '~/diagnostics'
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
@@ -64,6 +76,9 @@ RECORDER_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('flush_interval_s', 1.0, read_only=True, minimum=0.01, maximum=60.0,
                   description='Longest time data stays in memory before reaching the '
                               'file, so the most a SIGKILL can lose [s].'),
+    ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
+                  description='Period of the /diagnostics status (messages written per '
+                              'topic), on the steady clock [s].'),
     ParameterSpec('discovery_period_s', 0.5, minimum=0.01, maximum=60.0,
                   description='How often the graph is polled for new topics [s].'),
 )
@@ -123,6 +138,9 @@ class RecorderNode(Node):
         values = declare_parameters(self, RECORDER_SPECS)
         declare_string_array(self, 'topics', 'Topics to record; unset or empty: every '
                              '/slung/* topic plus /clock and /diagnostics.')
+        declare_string_array(self, 'exclude_topics', 'Topics never recorded, even when '
+                             'selected (e.g. /clock, which a simulator then need not '
+                             'publish: the states carry their sim time).')
         install_validation(self, RECORDER_SPECS,
                            current=lambda: parameter_values(self, RUNTIME_PARAMETERS),
                            check_consistency=lambda merged: None,
@@ -131,7 +149,8 @@ class RecorderNode(Node):
         output = values['output'] or str(default_output_path())
         topics = string_array_parameter(self, 'topics')
         self._wanted: tuple[str, ...] = tuple(topics) if topics else ()
-        for name in self._wanted:
+        self._excluded = frozenset(string_array_parameter(self, 'exclude_topics'))
+        for name in (*self._wanted, *self._excluded):
             if not name.startswith('/'):
                 raise SlungSimError(f'topics: {name!r} must be an absolute topic name')
         options = BagWriterOptions(
@@ -144,6 +163,10 @@ class RecorderNode(Node):
         self.writer.open()
         try:
             self._start(output, options, values['discovery_period_s'])
+            self._diagnostics = side_publisher(self, DiagnosticArray, STATUS_TOPIC,
+                                               STATUS_QOS)
+            self.create_timer(values['status_period_s'], self._publish_status,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         except BaseException:
             self.close()  # what was opened is closed, and stays a readable (empty) bag
             raise
@@ -162,7 +185,7 @@ class RecorderNode(Node):
                                               self.writer.flush_if_due)
         for name, msgtype in KNOWN_STREAMS.items():
             if self._wants(name):
-                self._subscribe(name, msgtype, STATE_QOS)
+                self._subscribe(name, msgtype, STREAM_QOS)
         self._discover()
 
     def _apply_runtime_parameters(self, values: dict[str, Any]) -> None:
@@ -173,6 +196,8 @@ class RecorderNode(Node):
                                                   self._discover)
 
     def _wants(self, name: str) -> bool:
+        if name in self._excluded:
+            return False
         return name in self._wanted if self._wanted else is_default_topic(name)
 
     def _discover(self) -> None:
@@ -209,8 +234,8 @@ class RecorderNode(Node):
         recorded too); best effort when any publisher is (a reliable subscription
         would not match it).
         """
-        qos = QoSProfile(history=STATE_QOS.history, depth=STATE_QOS.depth,
-                         reliability=STATE_QOS.reliability, durability=STATE_QOS.durability)
+        qos = QoSProfile(history=STREAM_QOS.history, depth=STREAM_QOS.depth,
+                         reliability=STREAM_QOS.reliability, durability=STREAM_QOS.durability)
         if all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                for p in publishers):
             qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
@@ -224,15 +249,31 @@ class RecorderNode(Node):
         assert writer is not None
         clock = self.get_clock()
         added = False
+        # The log time is the ROS clock's; without sim time that is the system clock,
+        # read directly (rclpy's Clock.now() builds a Time object per message).
+        use_system_time = not self.get_parameter('use_sim_time').value
 
         def on_message(data: bytes) -> None:
             nonlocal added
             if not added:
                 writer.add_topic(topic, msgtype)
                 added = True
-            writer.write(topic, clock.now().nanoseconds, data)
+            writer.write(topic, time.time_ns() if use_system_time
+                         else clock.now().nanoseconds, data)
 
         return on_message
+
+    def _publish_status(self) -> None:
+        if self.writer is None:
+            return
+        values = {f'messages {topic}': count
+                  for topic, count in self.writer.message_counts.items()}
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(
+            f'{self.get_name()}: bag', DiagnosticStatus.OK,
+            f'{sum(values.values())} messages in {self.writer.path}', values)]
+        self._diagnostics.publish(array)
 
     def destroy_node(self) -> None:
         """Close the bag first: ``runner.run_node`` calls this on every way out."""

@@ -2,6 +2,9 @@
 
     ros2 run slung_sim slung-closed-loop [--case 4] [--preset conex_42in]
                                          [--duration-s 50] [--no-record]
+                                         [--mode lockstep|realtime]
+                                         [--overrun-policy warn|pause|stop]
+                                         [--latency-compensation]
                                          [--live [PORT]]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
@@ -10,7 +13,8 @@ writes it as a ROS 2 parameter file into the run's directory ``./out/closed_loop
 and starts, each as a separate process found the way ``ros2 run`` finds it
 (``<prefix of the package>/lib/slung_sim/<exe>`` from the ament index):
 
-- ``wall_aero`` and ``simulator`` (lockstep, not started until everything listens),
+- ``wall_aero`` and ``simulator`` (lockstep by default, ``--mode realtime`` for the
+  1/dt wall-clock loop; not started until everything listens),
   both with ``--params-file <the case file>``;
 - ``monitor`` on /slung/load_state;
 - ``recorder`` into ``<run>/bag`` (unless ``--no-record``);
@@ -19,8 +23,9 @@ and starts, each as a separate process found the way ``ros2 run`` finds it
 
 It waits for each to be ready (with timeouts), starts the run through the simulator's
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
-end (frequency, growth rate, time of the alert, the simulator's steps per second, the
-bag), then stops every process (SIGINT, then SIGKILL of its process group) and exits 0.
+end (frequency, growth rate, time of the alert, the loop's health: force age, tick
+rate, overruns, wall time against simulated time; the bag), then stops every process
+(SIGINT, then SIGKILL of its process group) and exits 0.
 Ctrl-C or SIGTERM tear everything down too (status 130). A node that dies or a wait
 that runs out is one ``error:`` line and status 2, after the tail of that node's log.
 With a bag, ``<run>/run.png`` shows the swing angle with the monitor's envelope, the
@@ -54,7 +59,7 @@ PRIVATE_DOMAIN_IDS = range(101, 232)
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'slung-lab-domain-locks'
 
 PACKAGE = 'slung_sim'
-_SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up')
+_SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up', 'overrun')
 
 
 class ClosedLoopError(SlungSimError):
@@ -135,6 +140,7 @@ class RunReport:
     alerts: list = field(default_factory=list)        # DivergenceStatus at each alert
     last_status: object = None                        # the latest DivergenceStatus
     simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
+    recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
     bag_path: Optional[Path] = None
 
 
@@ -258,7 +264,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'Case {args.case} on {args.preset}: wall_model={config.wall_model}, '
         f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), start '
         f'{math.degrees(config.initial_angle_rad):.3g} deg, {config.duration_s:g} s at '
-        f'dt={config.dt_s:g} s, lockstep')
+        f'dt={config.dt_s:g} s, {args.mode}')
     say(f'run directory: {run_dir}')
 
     lease = None
@@ -300,10 +306,15 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             for status in array.status:
                 if status.name.startswith('simulator'):
                     report.simulator = diagnostic_values(status)
+                elif status.name.startswith('recorder'):
+                    report.recorder = diagnostic_values(status)
 
         node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics,
+                                 qos.STATUS_QOS)
+        # The recorder's count of what it wrote (on its own topic: it records /diagnostics).
+        node.create_subscription(DiagnosticArray, '/recorder/diagnostics', on_diagnostics,
                                  qos.STATUS_QOS)
 
         common = ['--params-file', str(params_file)]
@@ -311,7 +322,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         graph.start('monitor', [])
         if record:
             report.bag_path = run_dir / 'bag'
-            graph.start('recorder', ['-p', f'output:={report.bag_path}'])
+            # Not /clock: the states carry their sim time, and a /clock nobody else
+            # reads is a publish per step the simulator then skips.
+            graph.start('recorder', ['-p', f'output:={report.bag_path}',
+                                     '-p', 'exclude_topics:=[/clock]'])
         if args.live is not None:
             live_view = graph.start('live_view', ['-p', f'port:={args.live}'])
             graph.spin_until(lambda: ' layout: ' in live_view.tail(), args.ready_timeout_s,
@@ -320,7 +334,11 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                                         live_view.tail()).groups()
             say(f'live view: connect Foxglove to {address} (Open connection > Foxglove '
                 f'WebSocket), then import the layout {layout}')
-        graph.start('simulator', [*common, '-p', 'mode:=lockstep', '-p', 'autostart:=false'])
+        loop_args = ['-p', f'mode:={args.mode}', '-p', 'autostart:=false']
+        if args.mode == 'realtime':
+            loop_args += ['-p', f'overrun_policy:={args.overrun_policy}', '-p',
+                          f'latency_compensation:={str(args.latency_compensation).lower()}']
+        graph.start('simulator', [*common, *loop_args])
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
@@ -340,16 +358,36 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         future = client.call_async(SetBool.Request(data=False))
         graph.spin_until(future.done, args.ready_timeout_s, 'the simulator to start')
         started = time.monotonic()
-        say('running: simulator <-> wall_aero in lockstep, monitor watching')
+        say(f'running: simulator <-> wall_aero in {args.mode}, monitor watching')
         graph.spin_until(lambda: report.simulator.get('run_state') in _SIMULATOR_STOP_STATES,
                          args.run_timeout_s, 'the run to end')
         wall_s = time.monotonic() - started
         end_s = float(report.simulator.get('time_s', 'nan'))
-        # The monitor may trail the simulator by a few samples.
-        graph.spin_until(
-            lambda: report.last_status is not None
-            and _stamp_s(report.last_status.header.stamp) >= end_s - 0.5,
-            args.ready_timeout_s, 'the monitor to reach the end of the run')
+        # The monitor may trail the simulator (it is lossless, not real time): wait
+        # while it makes progress.
+        def monitor_time_s() -> float:
+            status = report.last_status
+            return _stamp_s(status.header.stamp) if status is not None else -1.0
+
+        while monitor_time_s() < end_s - 0.5:
+            reached_s = monitor_time_s()
+            graph.spin_until(lambda: monitor_time_s() >= min(reached_s + 1.0, end_s - 0.5),
+                             args.ready_timeout_s,
+                             f'the monitor to get on from t={reached_s:.3f} s to the end '
+                             f'of the run ({end_s:.3f} s)')
+        if record:
+            # The recorder is lossless, not real time: let it write the whole run first.
+            states = int(report.simulator.get('step_index', 0)) + 1
+
+            def recorded() -> int:
+                return int(report.recorder.get(f'messages {qos.LOAD_STATE_TOPIC}', 0))
+
+            while recorded() < states:
+                reached = recorded()
+                graph.spin_until(lambda: recorded() >= min(reached + 1000, states),
+                                 args.ready_timeout_s,
+                                 f'the recorder to get on from {reached} of {states} '
+                                 f'states')
         report.simulator['wall_time_s'] = f'{wall_s:.3f}'
         return report
     finally:
@@ -367,8 +405,9 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
     say('summary')
     say(f'  run:        {simulator.get("run_state")} at t={float(simulator.get("time_s", "nan")):.3f} s '
         f'({simulator.get("step_index")} steps; {simulator.get("stop_reason", "")}) in '
-        f'{simulator.get("wall_time_s")} s wall time; '
-        f'timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}')
+        f'{simulator.get("wall_time_s")} s wall time'
+        + (f'; timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}'
+           if simulator.get('mode') == 'lockstep' else ''))
     if status is not None:
         say(f'  frequency:  {status.frequency_rad_s:.4f} rad/s')
         say(f'  growth:     {status.growth_rate_per_s:.5f} 1/s '
@@ -379,6 +418,10 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
             f'{status.amplitude_threshold_rad:g} rad, '
             f'{math.degrees(status.amplitude_threshold_rad):.1f} deg)')
         say(f'  verdict:    {_state_name(status.state)}')
+        if status.loop_health == status.LOOP_HEALTH_OVERRUN:
+            say('              (from a loop that OVERRAN: not the model\'s physics)')
+    for line in loop_health_lines(simulator):
+        say(line)
     if report.alerts:
         first = report.alerts[0]
         say(f'  alert:      {_state_name(first.state)} at t={_stamp_s(first.header.stamp):.3f} s'
@@ -390,11 +433,51 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         say(f'  bag:        {report.bag_path}')
 
 
+def _number(values: dict, key: str) -> float:
+    try:
+        return float(values.get(key, 'nan'))
+    except ValueError:
+        return math.nan
+
+
+def loop_health_lines(simulator: dict) -> list[str]:
+    """The summary's loop-health lines from the simulator's last diagnostics."""
+    wall_s = _number(simulator, 'wall_time_s')
+    sim_s = _number(simulator, 'time_s')
+    pace = (f'{sim_s:.3f} s simulated in {wall_s:.3f} s wall time '
+            f'({sim_s / wall_s:.3f}x real time)' if wall_s > 0 else 'no wall time')
+    healthy = simulator.get('loop_health') == 'ok'
+    if simulator.get('mode') == 'realtime':
+        lines = [
+            f'  loop:       realtime, {pace}',
+            f'  ticks:      {simulator.get("ticks")} at {_number(simulator, "tick_rate_hz"):.2f}'
+            f' Hz (asked {1.0 / _number(simulator, "dt_s"):.0f} Hz, least '
+            f'{_number(simulator, "min_tick_rate_hz"):.0f} Hz); catch-up steps '
+            f'{simulator.get("catch_up_steps")}',
+            f'  force age:  p50 {_number(simulator, "force_age_steps_p50"):.0f}, p99 '
+            f'{_number(simulator, "force_age_steps_p99"):.0f}, max '
+            f'{_number(simulator, "force_age_steps_max"):.0f} steps (limit '
+            f'{simulator.get("max_force_age_steps")}); forces superseded '
+            f'{simulator.get("forces_superseded")}',
+            f'  overruns:   {simulator.get("overruns")} (policy '
+            f'{simulator.get("overrun_policy")})'
+            + (f'; last: {simulator.get("last_overrun")}' if not healthy else ''),
+        ]
+    else:
+        lines = [f'  loop:       lockstep, {pace}',
+                 '  force age:  0 steps at every step (each step waits for its own force)'
+                 if healthy else
+                 f'  force age:  {simulator.get("held_steps")} steps held on an old force'
+                 f' (timeout_policy hold): not the exact run']
+    lines.append(f'  health:     {"ok" if healthy else "NOT HEALTHY: verdicts are marked"}')
+    return lines
+
+
 def build_parser() -> OneLineParser:
     """The argument parser of slung-closed-loop."""
     parser = OneLineParser(
         prog='slung-closed-loop',
-        description='Run a case in lockstep as a ROS 2 graph (simulator, wall_aero, '
+        description='Run a case in lockstep or real time as a ROS 2 graph (simulator, wall_aero, '
                     'monitor, recorder as separate processes) and summarise it.')
     parser.add_argument('--case', type=int, default=4, choices=(1, 2, 3, 4),
                         help='the paper\'s case (default 4: walls + the wall-derivative '
@@ -414,6 +497,15 @@ def build_parser() -> OneLineParser:
                         metavar='PORT',
                         help='serve the run to Foxglove (live_view) on ws://127.0.0.1:PORT '
                              '(default port 8765) and print the address')
+    parser.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                        help='lockstep (exact; as fast as the processes allow) or realtime '
+                             '(a 1/dt wall-clock loop holding the newest force)')
+    parser.add_argument('--overrun-policy', choices=('warn', 'pause', 'stop'),
+                        default='warn',
+                        help='realtime: what an overrun does (default warn: go on, marked)')
+    parser.add_argument('--latency-compensation', action='store_true',
+                        help='realtime: correct the held force with dF/dy for the state '
+                             'it came from')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
