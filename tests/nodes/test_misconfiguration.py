@@ -81,7 +81,7 @@ def verdict_bag(tmp_path_factory) -> Path:
                 time_to_threshold_s=math.inf, amplitude_threshold_rad=0.7,
                 growth_rate_threshold_per_s=0.004, growth_rate_clear_per_s=0.002,
                 min_cycles=5.0, source_topic='/slung/load_state', window_sample_count=k,
-                nan_sample_count=0)
+                nan_sample_count=0, loop_health=0)
             bag.write(qos.DIVERGENCE_TOPIC, stamp_ns,
                       bytes(store.serialize_cdr(message, DIVERGENCE_TYPE)))
     return path

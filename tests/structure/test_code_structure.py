@@ -24,7 +24,6 @@ MAX_SOURCE_LINES = 600
 #: entry is removed with the split that fixes it. (Lead: empty it once the simulator split
 #: and the tracking package are merged.)
 OVERLONG_ALLOWED = {
-    "slung_sim/slung_sim/nodes/simulator_node.py",   # the simulator-by-mode split (issue 14)
 }
 
 

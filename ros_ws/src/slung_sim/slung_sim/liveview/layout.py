@@ -26,6 +26,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from slung_sim import topics as qos
 from slung_sim.monitor.divergence import (
     STATE_DIVERGED,
     STATE_GROWING,
@@ -33,7 +34,6 @@ from slung_sim.monitor.divergence import (
     STATE_NAMES,
     STATE_STABLE,
 )
-from slung_sim.ros_common import qos
 
 #: The layout file in the package's config directory (installed to share/slung_sim/config).
 LAYOUT_FILE_NAME: str = 'slung_live_view.json'

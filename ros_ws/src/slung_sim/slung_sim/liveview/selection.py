@@ -10,8 +10,8 @@ import fnmatch
 import re
 from dataclasses import dataclass
 
+from slung_sim import topics as qos
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common import qos
 
 #: The default selection, as the ``topics`` parameter spells it.
 DEFAULT_TOPICS: str = f'/slung/*, {qos.DIAGNOSTICS_TOPIC}, {qos.CLOCK_TOPIC}'

@@ -9,13 +9,13 @@ returns an :class:`Overrun` when either is broken; the node decides what to do b
 from __future__ import annotations
 
 import math
-from enum import Enum
+from enum import StrEnum
 from typing import NamedTuple
 
 import numpy as np
 
 
-class RunState(str, Enum):
+class RunState(StrEnum):
     """The simulator's ``run_state`` (its value is what /diagnostics carries)."""
 
     WAITING = 'waiting_for_wall_aero'
@@ -37,7 +37,7 @@ _STOPPED = frozenset({RunState.FINISHED, RunState.WALL_CONTACT, RunState.BLEW_UP
                       RunState.OVERRUN})
 
 
-class OverrunPolicy(str, Enum):
+class OverrunPolicy(StrEnum):
     """What a real-time loop does when it overruns (parameter ``overrun_policy``)."""
 
     #: Go on stepping; the run is marked unhealthy and says so.
@@ -63,7 +63,7 @@ class HeldForce(NamedTuple):
     received_s: float
 
 
-class OverrunKind(str, Enum):
+class OverrunKind(StrEnum):
     """Which limit an overrun broke."""
 
     FORCE_AGE = 'force_age'
@@ -243,8 +243,8 @@ def tick_statistics(tick_intervals_s: np.ndarray, dt_s: float) -> dict[str, floa
         ``jitter_p99_s``, ``jitter_max_s`` (jitter = ``|interval - dt|``); NaN when empty.
     """
     if not tick_intervals_s.size:
-        return {name: math.nan for name in ('tick_rate_hz', 'jitter_p50_s', 'jitter_p99_s',
-                                            'jitter_max_s')}
+        names = ('tick_rate_hz', 'jitter_p50_s', 'jitter_p99_s', 'jitter_max_s')
+        return dict.fromkeys(names, math.nan)
     jitter = np.abs(tick_intervals_s - dt_s)
     return {'tick_rate_hz': float(1.0 / np.mean(tick_intervals_s)),
             'jitter_p50_s': float(np.percentile(jitter, 50)),

@@ -18,8 +18,19 @@ Two kinds of reader, two kinds of profile:
   in real time the readers drop what they did not get to and count the gaps in
   ``step_index``. wall_aero needs no mode switch: it always answers the newest state.
 """
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# The graph's topic names live in slung_sim.topics (no rclpy), re-exported here.
+from slung_sim.topics import (  # noqa: F401  (re-exported)
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    DIVERGENCE_TOPIC,
+    DRAG_TOPIC,
+    IMAGE_TOPIC,
+    LOAD_STATE_TOPIC,
+    TRACKED_ANGLE_TOPIC,
+    WALL_FORCE_TOPIC,
+)
 
 #: Depth of the streaming history: ten seconds of samples at 1 kHz.
 STREAM_DEPTH: int = 10000
@@ -70,16 +81,6 @@ CLOCK_QOS = QoSProfile(
     depth=10,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-#: Topic names of the graph, in one place.
-LOAD_STATE_TOPIC: str = '/slung/load_state'
-WALL_FORCE_TOPIC: str = '/slung/wall_force'
-TRACKED_ANGLE_TOPIC: str = '/slung/tracked_angle'
-DIVERGENCE_TOPIC: str = '/slung/divergence'
-DRAG_TOPIC: str = '/slung/drag_estimate'
-IMAGE_TOPIC: str = '/slung/camera/image'
-DIAGNOSTICS_TOPIC: str = '/diagnostics'
-CLOCK_TOPIC: str = '/clock'
 
 #: The live view's (a viewer's) subscription to a stream: best effort, so that the
 #: graph's writers never wait for, acknowledge or resend to it, and shallow, so that a

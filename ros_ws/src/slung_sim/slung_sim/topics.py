@@ -1,0 +1,13 @@
+"""The graph's topic names, in one place; imports no rclpy, so pure modules use it too.
+
+``slung_sim.ros_common.qos`` re-exports them beside the QoS profiles.
+"""
+
+LOAD_STATE_TOPIC: str = '/slung/load_state'
+WALL_FORCE_TOPIC: str = '/slung/wall_force'
+TRACKED_ANGLE_TOPIC: str = '/slung/tracked_angle'
+DIVERGENCE_TOPIC: str = '/slung/divergence'
+DRAG_TOPIC: str = '/slung/drag_estimate'
+IMAGE_TOPIC: str = '/slung/camera/image'
+DIAGNOSTICS_TOPIC: str = '/diagnostics'
+CLOCK_TOPIC: str = '/clock'
