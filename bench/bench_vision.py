@@ -13,8 +13,9 @@ mp4v in .mp4) it renders a noisy swing (sensor noise 4 grey levels, motion blur 
 * bare: ``cv2.VideoCapture.read()`` in a loop over the file, nothing else;
 * tracked: the vision pipeline as fast as possible (``realtime: false``) with the
   default ``detector: auto``: decoding with prefetch, :meth:`FrameTracker.analyse`,
-  the quality watch, the LoadState fields (SwingRates) and the messages. By default TrackedAngle and LoadState are built and published by an
-  rclpy node (the node's own publishing code, :mod:`slung_vision.nodes.vision_node`);
+  the quality watch, the LoadState fields (SwingRates) and the messages. By default
+  TrackedAngle and LoadState are built and published by an rclpy node (the node's own
+  publishing code, :mod:`slung_vision.nodes.vision_node`);
   with ``--no-publish`` they are built as plain tuples.
 
 It reports frames per second (best of the repeats) and the ratio tracked / bare; the

@@ -1,6 +1,7 @@
 """Shared pytest fixtures: the process harness (tests/ros_harness.py) as ``ros_graph``."""
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 from collections.abc import Iterator
@@ -58,9 +59,7 @@ def pytest_sessionfinish(session, exitstatus):
     alive = leftover_processes()
     if alive:
         for pid in alive:
-            try:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
         print(f'\nharness: processes left running after the tests (killed now): {alive}')
         session.exitstatus = 1

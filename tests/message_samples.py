@@ -71,7 +71,8 @@ def sample_message(cls: type, seed: str = 'seed') -> Any:
 
 def _same(a: Any, b: Any) -> bool:
     if isinstance(a, float) and isinstance(b, float):
-        return (math.isnan(a) and math.isnan(b)) or (a == b and math.copysign(1, a) == math.copysign(1, b))
+        return (math.isnan(a) and math.isnan(b)) or (
+            a == b and math.copysign(1, a) == math.copysign(1, b))
     return a == b
 
 
@@ -85,8 +86,9 @@ def message_differences(expected: Any, actual: Any, prefix: str = '') -> list[st
             diffs += message_differences(a, b, path + '.')
         elif isinstance(a, (list, tuple, array.array, np.ndarray)):
             a_list, b_list = list(a), list(b)
-            if len(a_list) != len(b_list) or not all(_same(float(x), float(y)) if isinstance(x, float) else x == y
-                                                     for x, y in zip(a_list, b_list)):
+            if len(a_list) != len(b_list) or not all(
+                    _same(float(x), float(y)) if isinstance(x, float) else x == y
+                    for x, y in zip(a_list, b_list)):
                 diffs.append(f'{path}: sent {a_list!r}, got {b_list!r}')
         elif not _same(a, b):
             diffs.append(f'{path}: sent {a!r}, got {b!r}')

@@ -53,7 +53,7 @@ class RosProcess:
         self.name = name
         self.argv = argv
         self.log_path = log_path
-        self._log = open(log_path, 'wb')
+        self._log = open(log_path, 'wb')  # noqa: SIM115 (open for the process's life)
         self.popen = subprocess.Popen(
             argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL, start_new_session=True)

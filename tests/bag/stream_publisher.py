@@ -11,7 +11,8 @@ WallForce on /slung/wall_force at ``rate_hz``, step_index = 0, 1, ..., with stam
 rebuild what was sent). ``samples`` publishes ``count`` samples of every project
 message (``message_samples.sample_message`` with seed ``<seed>/<k>``) on
 /slung/sample/<Name>. Both wait until every topic has ``--subscribers`` subscribers,
-log ``publishing ...`` when they have, ``published <n>`` when done, wait for every acknowledgement and spin until SIGINT.
+log ``publishing ...`` when they have, ``published <n>`` when done, wait for every
+acknowledgement and spin until SIGINT.
 """
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
-from bag_samples import (
+from bag_samples import (  # noqa: E402 (helpers path first)
     LOAD_STATE,
     TOPIC,
     expected_columns,
@@ -23,8 +23,8 @@ from bag_samples import (
     write_stream,
 )
 
-from slung_sim.bag.compare import Trace, compare_traces
-from slung_sim.bag.playback import (
+from slung_sim.bag.compare import Trace, compare_traces  # noqa: E402 (helpers path first)
+from slung_sim.bag.playback import (  # noqa: E402 (helpers path first)
     SOURCE_PLAYBACK,
     PlaybackOptions,
     parse_remaps,
@@ -34,12 +34,12 @@ from slung_sim.bag.playback import (
     schedule_pass,
     with_playback_source,
 )
-from slung_sim.bag.reader import BagReader, RawMessage, TopicInfo, read_topic_arrays
-from slung_sim.bag.recover import recover_bag
-from slung_sim.bag.typestore import PROJECT_MESSAGE_NAMES, find_message_dir, project_typestore
-from slung_sim.bag.writer import BagWriter, BagWriterOptions
-from slung_sim.errors import SlungSimError
-from slung_sim.tools import compare_cli, recover_cli
+from slung_sim.bag.reader import BagReader, RawMessage, TopicInfo, read_topic_arrays  # noqa: E402 (helpers path first)
+from slung_sim.bag.recover import recover_bag  # noqa: E402 (helpers path first)
+from slung_sim.bag.typestore import PROJECT_MESSAGE_NAMES, find_message_dir, project_typestore  # noqa: E402 (helpers path first)
+from slung_sim.bag.writer import BagWriter, BagWriterOptions  # noqa: E402 (helpers path first)
+from slung_sim.errors import SlungSimError  # noqa: E402 (helpers path first)
+from slung_sim.tools import compare_cli, recover_cli  # noqa: E402 (helpers path first)
 
 
 # -- typestore ----------------------------------------------------------------------------
@@ -152,7 +152,7 @@ def test_reader_errors_name_the_problem(tmp_path):
         BagReader(garbage)
     write_stream(tmp_path / 'bag', 10)
     (tmp_path / 'bag' / 'metadata.yaml').write_text('rosbag2_bagfile_information: [')
-    with pytest.raises(SlungSimError, match='corrupt or unreadable.*slung-bag-recover'):
+    with pytest.raises(SlungSimError, match=r'corrupt or unreadable.*slung-bag-recover'):
         BagReader(tmp_path / 'bag')
     # The storage file is intact, so recovery rebuilds the metadata from it.
     assert recover_bag(tmp_path / 'bag') == []

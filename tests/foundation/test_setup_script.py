@@ -17,7 +17,8 @@ def _path_without(tmp_path: Path, missing: set[str]) -> str:
     bin_dir = tmp_path / 'bin'
     bin_dir.mkdir()
     python = Path(os.environ.get('SLUNG_PYTHON_FOR_TEST', shutil.which('python3.11') or ''))
-    tools = {name: shutil.which(name) for name in BASICS + ['cmake', 'gcc', 'cc', 'g++', 'c++', 'make']}
+    tools = {name: shutil.which(name)
+             for name in [*BASICS, 'cmake', 'gcc', 'cc', 'g++', 'c++', 'make']}
     tools['python3.11'] = str(python.resolve()) if python.name else None
     for name, target in tools.items():
         if target and name not in missing:
@@ -30,7 +31,8 @@ def _path_without(tmp_path: Path, missing: set[str]) -> str:
     ({'gcc', 'cc'}, 'a C compiler (apt-get install build-essential)'),
     ({'python3.11'}, 'python3.11 (apt-get install python3.11 python3.11-venv python3.11-dev)'),
 ])
-def test_missing_tool_is_named_with_its_package(tmp_path: Path, missing: set[str], advice: str) -> None:
+def test_missing_tool_is_named_with_its_package(tmp_path: Path, missing: set[str],
+                                                advice: str) -> None:
     if shutil.which('python3.11') is None and 'python3.11' not in missing:
         pytest.skip('no python3.11 on PATH to keep')
     result = subprocess.run(

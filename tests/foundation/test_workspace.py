@@ -30,7 +30,7 @@ def declared_console_scripts(package: str) -> list[str]:
 @pytest.mark.parametrize('package', ['slung_sim', 'slung_vision'])
 def test_every_executable_is_where_ros2_run_looks(package: str) -> None:
     # ros2 run: the ament index 'packages' resource names the prefix...
-    content, prefix = get_resource('packages', package)
+    _content, prefix = get_resource('packages', package)
     assert Path(prefix) == Path(get_package_prefix(package))
     assert Path(prefix).name == package, 'a colcon isolated install: install/<pkg>'
     # ...and the executable is <prefix>/lib/<pkg>/<exe>.
@@ -68,7 +68,7 @@ def test_message_definition_documents_units_and_stamp(name: str) -> None:
         line = line.strip()
         if not line or line.startswith('#'):
             continue
-        field_type, rest = line.split(None, 1)
+        _field_type, rest = line.split(None, 1)
         if '=' in rest:
             constant = rest.split('=')[0]
             assert constant.isupper(), f'{name}: constant {constant} is not UPPER_CASE'

@@ -36,7 +36,8 @@ def test_noisy_points_give_the_centre_within_the_expected_spread() -> None:
     v = 20.0 + 150.0 * np.cos(angles) + rng.normal(0.0, sigma, angles.size)
     fit = fit_pivot(u, v)
     assert abs(fit.pivot_u_px - 160.0) < 0.05
-    assert abs(fit.pivot_v_px - 20.0) < 5 * sigma / (1 - math.cos(math.radians(20.0))) / math.sqrt(600)
+    assert abs(fit.pivot_v_px - 20.0) < (
+        5 * sigma / (1 - math.cos(math.radians(20.0))) / math.sqrt(600))
     assert fit.residual_rms_px == pytest.approx(sigma, rel=0.2)
 
 
@@ -62,7 +63,7 @@ def test_degenerate_centroids_are_refused(u, v, message) -> None:
 
 def test_a_short_arc_is_refused() -> None:
     angles = np.radians(np.linspace(-2.0, 2.0, 30))
-    with pytest.raises(SlungVisionError, match='span 4.0 deg'):
+    with pytest.raises(SlungVisionError, match=r'span 4\.0 deg'):
         fit_pivot(50.0 + 100.0 * np.sin(angles), 100.0 * np.cos(angles))
 
 
@@ -76,7 +77,8 @@ def test_calibrating_a_rendered_swing_finds_the_pivot_and_tracks_as_well(tmp_pat
     fit = calibrate_pivot(video, TrackerConfig())
     assert abs(fit.pivot_u_px - geometry.pivot_u_px) < 0.1
     assert abs(fit.pivot_v_px - geometry.pivot_v_px) < 0.25
-    assert fit.radius_px == pytest.approx(geometry.centre_distance_m * geometry.pixels_per_metre, abs=0.25)
+    assert fit.radius_px == pytest.approx(
+        geometry.centre_distance_m * geometry.pixels_per_metre, abs=0.25)
     run = render_and_track(tmp_path, 'calibrated', t, theta, geometry, effects,
                            pivot_u_px=fit.pivot_u_px, pivot_v_px=fit.pivot_v_px)
     assert run.rms_error_deg() < 0.3

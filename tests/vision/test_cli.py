@@ -128,7 +128,8 @@ def test_every_tracker_option_reaches_the_config() -> None:
         'template_path': 't.png', 'template_min_score': 0.9, 'roi': (1, 2, 3, 4),
         'pivot_u_px': 3.0, 'pivot_v_px': 4.0, 'camera_view': 'side', 'angle_sign': -1,
         'opening_px': 7, 'edge_margin_px': 2, 'min_area_px': 40.0, 'max_area_px': 900.0,
-        'expected_area_px': 500.0, 'expected_radius_px': 150.0, 'area_tolerance': 0.5, 'shape_tolerance': 0.3,
+        'expected_area_px': 500.0, 'expected_radius_px': 150.0, 'area_tolerance': 0.5,
+        'shape_tolerance': 0.3,
         'radius_tolerance': 0.0, 'max_jump_px': 20.0, 'min_confidence': 0.5}
     # What each parameter needs beside it to be meaningful (its reference point).
     references = {'hsv_lower': {'detector': 'hsv'}, 'hsv_upper': {'detector': 'hsv'},
@@ -142,7 +143,8 @@ def test_every_tracker_option_reaches_the_config() -> None:
     assert names == set(changed_values)
     for name, value in changed_values.items():
         reference = references.get(name, {})
-        assert params.tracker_config({**reference, name: value}) != params.tracker_config(reference), name
+        changed = params.tracker_config({**reference, name: value})
+        assert changed != params.tracker_config(reference), name
 
 
 def test_render_needs_one_trace_source(tmp_path, capsys) -> None:
@@ -165,9 +167,12 @@ def test_render_case_from_the_simulation(tmp_path, capsys) -> None:
     (['{video}'], 'pivot pixel is not given'),
     (['{video}', '--pivot-u-px', '1'], 'give both'),
     (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--roi', '1,2'], 'roi'),
-    (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--min-confidence', '3'], 'min_confidence'),
-    (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--detector', 'magic'], 'invalid choice'),
-    (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--detector', 'template'], 'template_path'),
+    (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--min-confidence', '3'],
+     'min_confidence'),
+    (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--detector', 'magic'],
+     'invalid choice'),
+    (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--detector', 'template'],
+     'template_path'),
     (['{junk}', '--pivot-u-px', '1', '--pivot-v-px', '1'], 'not a video or corrupt|no decodable'),
 ])
 def test_track_errors_are_one_line_and_status_2(tmp_path, capsys, argv, message) -> None:

@@ -24,7 +24,8 @@ def test_balance_of_moments_about_the_pivot() -> None:
     mass, g, q, area = 1.37, 9.80665, 27.5, 0.0276
     for phi in np.radians([0.0, 3.0, 10.0, 30.0, 60.0]):
         drag = mass * g * math.tan(phi)
-        assert drag_coefficient(mass, phi, q, area, g) == pytest.approx(drag / (q * area), rel=1e-12)
+        assert drag_coefficient(mass, phi, q, area, g) == pytest.approx(drag / (q * area),
+                                                                        rel=1e-12)
 
 
 def test_dynamic_pressure() -> None:
@@ -86,7 +87,8 @@ def test_drag_from_a_rendered_side_view(tmp_path, capsys) -> None:
     render_video(video, t, angle, geometry, RenderEffects(noise_std=3.0), fps=30.0)
     status = drag_cli.main([str(video), '--pivot-u-px', str(geometry.pivot_u_px),
                             '--pivot-v-px', str(geometry.pivot_v_px), '--mass-kg', str(mass),
-                            '--freestream-speed-m-s', str(speed), '--air-density-kg-m3', str(density),
+                            '--freestream-speed-m-s', str(speed),
+                            '--air-density-kg-m3', str(density),
                             '--reference-area-m2', str(area)])
     assert status == 0
     lines = dict(line.split(' ', 1) for line in capsys.readouterr().out.splitlines())

@@ -24,7 +24,8 @@ from slung_vision.render import (
 from slung_vision.video import probe_video
 
 
-def coverage_centroid(coverage: np.ndarray, box: tuple[int, int, int, int]) -> tuple[float, float, float]:
+def coverage_centroid(coverage: np.ndarray,
+                      box: tuple[int, int, int, int]) -> tuple[float, float, float]:
     """(u, v, area) of a coverage patch whose top-left pixel is (box[0], box[1])."""
     rows, cols = np.indices(coverage.shape)
     area = coverage.sum()
@@ -33,7 +34,8 @@ def coverage_centroid(coverage: np.ndarray, box: tuple[int, int, int, int]) -> t
 
 @pytest.mark.parametrize('angle_deg', [-37.0, -12.3, -0.4, 0.0, 3.7, 21.9, 44.0])
 @pytest.mark.parametrize('pivot_u_px', [100.0, 100.37, 100.81])
-def test_drawn_box_centroid_and_area_match_the_geometry(angle_deg: float, pivot_u_px: float) -> None:
+def test_drawn_box_centroid_and_area_match_the_geometry(angle_deg: float,
+                                                        pivot_u_px: float) -> None:
     # The coverage of the drawn box has its centroid at the box centre and its area
     # equal to width x height, at any angle and any sub-pixel position.
     geometry = SceneGeometry(width_px=200, height_px=200, pivot_u_px=pivot_u_px, pivot_v_px=10.25,
@@ -110,8 +112,8 @@ def test_effects_change_the_frame_and_clean_frames_are_noise_free() -> None:
     assert np.all(clean[0][200:, :40] == 200)
     noisy = next(render_frames(t, theta, geometry, RenderEffects(noise_std=5.0), 30.0))[0]
     assert 4.0 < float(np.std(noisy[200:, :40].astype(float))) < 6.0
-    flicker = [f for f, _ in render_frames(t, theta, geometry,
-                                           RenderEffects(flicker_amplitude=0.2, flicker_hz=7.0), 30.0)]
+    flickering = RenderEffects(flicker_amplitude=0.2, flicker_hz=7.0)
+    flicker = [f for f, _ in render_frames(t, theta, geometry, flickering, 30.0)]
     levels = [float(f[200:, :40].mean()) for f in flicker]
     assert max(levels) - min(levels) > 20.0
 
@@ -123,10 +125,12 @@ def test_motion_blur_spreads_the_box_but_keeps_its_mass() -> None:
     geometry = small_geometry(0.6, sling_width_px=0.0)
     index = 4
     sharp = list(render_frames(t, theta, geometry, RenderEffects(), 30.0))[index][0]
-    blurred = list(render_frames(t, theta, geometry, RenderEffects(exposure_fraction=0.8), 30.0))[index][0]
+    blurred = list(render_frames(t, theta, geometry, RenderEffects(exposure_fraction=0.8),
+                                 30.0))[index][0]
     darkness = [float((200.0 - f[:, :, 0].astype(float)).sum()) for f in (sharp, blurred)]
     assert darkness[1] == pytest.approx(darkness[0], rel=5e-3)
-    partial = [int(np.count_nonzero((f[:, :, 0] > 45) & (f[:, :, 0] < 195))) for f in (sharp, blurred)]
+    partial = [int(np.count_nonzero((f[:, :, 0] > 45) & (f[:, :, 0] < 195)))
+               for f in (sharp, blurred)]
     assert partial[1] > 2 * partial[0]
 
 
@@ -134,7 +138,8 @@ def test_distractor_crosses_the_view_once() -> None:
     renderer = SceneRenderer(small_geometry(0.2),
                              RenderEffects(distractor=True, distractor_start_s=1.0,
                                            distractor_duration_s=2.0, distractor_size_px=30.0))
-    assert renderer.distractor_centre_px(0.99) is None and renderer.distractor_centre_px(3.01) is None
+    assert renderer.distractor_centre_px(0.99) is None
+    assert renderer.distractor_centre_px(3.01) is None
     start, end = renderer.distractor_centre_px(1.0), renderer.distractor_centre_px(3.0)
     assert start[0] < 0.0 and end[0] > 320.0
 

@@ -16,7 +16,7 @@ def states_of(angles, times):
     rates = SwingRates()
     states = [rates.push(k, t, a) for k, (t, a) in enumerate(zip(times, angles))]
     assert states[0] is None
-    return [s for s in states[1:]] + [rates.flush()]
+    return [*states[1:], rates.flush()]
 
 
 def test_central_difference_rate_of_a_sine() -> None:

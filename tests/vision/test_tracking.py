@@ -62,7 +62,8 @@ def test_clean_video_rms_error_below_0p3_deg(workdir, swing, suffix) -> None:
     assert np.all(run.tracked), 'no frame of a clean video may be lost'
     assert run.rms_error_deg() < 0.3
     # The sub-pixel centroid itself: well below a tenth of a pixel.
-    centroid_error = np.hypot(run.u_px - run.truth['centroid_u_px'], run.v_px - run.truth['centroid_v_px'])
+    centroid_error = np.hypot(run.u_px - run.truth['centroid_u_px'],
+                              run.v_px - run.truth['centroid_v_px'])
     assert np.sqrt(np.mean(centroid_error ** 2)) < 0.1
     assert np.all((run.confidence > 0.5) & (run.confidence <= 1.0))
     assert np.allclose(run.time_s, run.truth['time_s'], atol=1e-3)
@@ -87,7 +88,8 @@ def test_vga_video_measured_from_candidates_found_on_every_4th_pixel(workdir) ->
                            geometry, effects, suffix='.avi')
     assert np.all(run.tracked)
     assert run.rms_error_deg() < 0.3
-    centroid_error = np.hypot(run.u_px - run.truth['centroid_u_px'], run.v_px - run.truth['centroid_v_px'])
+    centroid_error = np.hypot(run.u_px - run.truth['centroid_u_px'],
+                              run.v_px - run.truth['centroid_v_px'])
     assert np.sqrt(np.mean(centroid_error ** 2)) < 0.5
 
 
@@ -121,7 +123,8 @@ def test_frames_out_of_view_are_lost_and_the_track_is_reacquired(workdir, swing)
     assert np.all(np.isnan(run.u_px[out_of_view])) and np.all(run.confidence[out_of_view] == 0.0)
     # Frames whose box is clear of the edges by a few pixels are all tracked again.
     corners = np.array([geometry.box_corners_px(a) for a in run.truth['swing_angle_rad']])
-    clearance = np.minimum(corners[:, :, 0].min(axis=1), geometry.width_px - 1 - corners[:, :, 0].max(axis=1))
+    clearance = np.minimum(corners[:, :, 0].min(axis=1),
+                           geometry.width_px - 1 - corners[:, :, 0].max(axis=1))
     assert np.all(run.tracked[clearance > 5.0])
     reacquisitions = np.count_nonzero(~run.tracked[:-1] & run.tracked[1:])
     assert reacquisitions >= 8
@@ -198,7 +201,8 @@ def test_background_subtraction_against_a_given_empty_view(workdir, swing) -> No
     geometry = small_geometry(AMPLITUDE_RAD)
     effects = RenderEffects(clutter_count=30, seed=7)
     empty = workdir / 'empty_view.png'
-    cv2.imwrite(str(empty), np.clip(SceneRenderer(geometry, effects).background + 0.5, 0, 255).astype(np.uint8))
+    background = SceneRenderer(geometry, effects).background
+    cv2.imwrite(str(empty), np.clip(background + 0.5, 0, 255).astype(np.uint8))
     run = render_and_track(workdir, 'bgstatic', *swing, geometry, effects,
                            detection=BackgroundDetection(background_path=str(empty)))
     assert np.all(run.tracked) and run.rms_error_deg() < 0.3
@@ -214,11 +218,13 @@ def test_background_learned_as_the_median_of_the_video(workdir) -> None:
     video = workdir / 'bglearned.mkv'
     truth = read_truth_csv(render_video(video, *trace, geometry, effects))
     learned = learn_background(video, 60)
-    true_background = np.clip(SceneRenderer(geometry, effects).background + 0.5, 0, 255).astype(np.uint8)
-    assert np.percentile(np.abs(learned.astype(int) - cv2.cvtColor(true_background, cv2.COLOR_BGR2GRAY)),
-                         99) <= 3
+    true_background = np.clip(SceneRenderer(geometry, effects).background + 0.5,
+                              0, 255).astype(np.uint8)
+    true_grey = cv2.cvtColor(true_background, cv2.COLOR_BGR2GRAY)
+    assert np.percentile(np.abs(learned.astype(int) - true_grey), 99) <= 3
     result = track(video, TrackerConfig(detection=BackgroundDetection(background_image=learned),
-                                        pivot_u_px=geometry.pivot_u_px, pivot_v_px=geometry.pivot_v_px))
+                                        pivot_u_px=geometry.pivot_u_px,
+                                        pivot_v_px=geometry.pivot_v_px))
     assert np.all(np.isfinite(result['swing_angle_rad']))
     error = np.degrees(result['swing_angle_rad'] - truth['swing_angle_rad'])
     assert np.sqrt(np.mean(error ** 2)) < 0.3
@@ -235,8 +241,8 @@ def test_template_match(workdir) -> None:
     u, v = geometry.centre_px(0.0)
     half = int(geometry.box_size_px[0] / 2) + 6
     template = workdir / 'template.png'
-    cv2.imwrite(str(template), frame[int(round(v)) - half:int(round(v)) + half + 1,
-                                     int(round(u)) - half:int(round(u)) + half + 1])
+    cv2.imwrite(str(template), frame[round(v) - half:round(v) + half + 1,
+                                     round(u) - half:round(u) + half + 1])
     result = track(video, TrackerConfig(detection=TemplateDetection(str(template)),
                                         pivot_u_px=geometry.pivot_u_px + (round(u) - u),
                                         pivot_v_px=geometry.pivot_v_px + (round(v) - v)))
@@ -287,7 +293,8 @@ def test_unknown_pivot_gives_centroids_but_no_angle(workdir, swing) -> None:
     video = workdir / 'nopivot.mkv'
     render_video(video, *swing, geometry)
     result = track(video, TrackerConfig())
-    assert np.all(np.isfinite(result['centroid_u_px'])) and np.all(np.isnan(result['swing_angle_rad']))
+    assert np.all(np.isfinite(result['centroid_u_px']))
+    assert np.all(np.isnan(result['swing_angle_rad']))
 
 
 def test_side_view_gives_the_trailing_angle(workdir) -> None:
@@ -343,7 +350,7 @@ def test_bad_configuration_is_refused(make, message) -> None:
 
 
 def test_missing_template_or_background_image(tmp_path) -> None:
-    with pytest.raises(SlungVisionError, match='template image .* does not exist'):
+    with pytest.raises(SlungVisionError, match=r'template image .* does not exist'):
         FrameTracker(TrackerConfig(detection=TemplateDetection(str(tmp_path / 'none.png'))))
     junk = tmp_path / 'junk.png'
     junk.write_bytes(b'not an image')

@@ -56,7 +56,8 @@ def test_empty_file_is_refused(tmp_path) -> None:
 def test_junk_bytes_are_not_a_video(tmp_path, suffix) -> None:
     path = tmp_path / f'junk{suffix}'
     path.write_bytes(bytes(range(256)) * 40)
-    with pytest.raises(SlungVisionError, match=f'junk\\{suffix}.*(not a video or corrupt|no decodable frame)'):
+    pattern = f'junk\\{suffix}.*(not a video or corrupt|no decodable frame)'
+    with pytest.raises(SlungVisionError, match=pattern):
         open_video(path)
 
 
@@ -71,10 +72,10 @@ def test_video_without_frames_is_refused(tmp_path) -> None:
     path = tmp_path / 'noframes.avi'
     write_video(path, 0)
     if path.exists() and path.stat().st_size > 0:
-        with pytest.raises(SlungVisionError, match='no decodable frame|not a video'):
+        with pytest.raises(SlungVisionError, match=r'no decodable frame|not a video'):
             open_video(path)
     else:
-        with pytest.raises(SlungVisionError, match='empty|does not exist'):
+        with pytest.raises(SlungVisionError, match=r'empty|does not exist'):
             open_video(path)
 
 

@@ -25,12 +25,12 @@ from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import seconds_from_stamp
 from slung_sim.ros_common.qos import IMAGE_QOS, IMAGE_TOPIC
 from slung_vision.drag import drag_coefficient, dynamic_pressure_pa, trailing_angle_rad
-from slung_vision.render import RenderEffects, read_truth_csv, render_video
+from slung_vision.render import CLEAN_EFFECTS, RenderEffects, read_truth_csv, render_video
 
 pytestmark = pytest.mark.ros
 
 
-def render(tmp_path, name, t, theta, geometry, effects=RenderEffects()):
+def render(tmp_path, name, t, theta, geometry, effects=CLEAN_EFFECTS):
     video = tmp_path / f'{name}.mkv'
     truth = read_truth_csv(render_video(video, t, theta, geometry, effects))
     return video, truth
@@ -94,7 +94,8 @@ def test_publishes_tracked_angle_and_load_state_for_every_frame(ros_graph, tmp_p
     omega, dt = 4.5, 1.0 / 30.0
     timing = np.abs(exact_rate) * 1e-3
     error = np.abs(rate - exact_rate)
-    assert np.all(error[central] < 1.5 * amplitude * omega ** 3 * dt ** 2 / 6 + timing[central] / (2 * dt))
+    assert np.all(error[central]
+                  < 1.5 * amplitude * omega ** 3 * dt ** 2 / 6 + timing[central] / (2 * dt))
     assert np.all(error[one_sided] < amplitude * omega ** 2 * dt / 2 + timing[one_sided] / dt)
     y = np.array([m.centre_position_m.y for m in states])
     assert np.allclose(y[good], CENTRE_DISTANCE_M * np.sin(angle[good]))
@@ -124,7 +125,8 @@ def test_a_recorder_started_first_keeps_every_frame(ros_graph, tmp_path) -> None
                            else 'step_index']) == list(range(frames)), topic
 
 
-def test_closed_chain_case4_video_monitor_verdict_equals_the_simulation(ros_graph, tmp_path) -> None:
+def test_closed_chain_case4_video_monitor_verdict_equals_the_simulation(ros_graph,
+                                                                      tmp_path) -> None:
     from slung_sim.monitor.divergence import detect_over_trace
     from slung_sim.physics.cases import case_config
     from slung_sim.physics.integrate import simulate
@@ -189,7 +191,7 @@ def test_side_view_publishes_the_drag_estimate(ros_graph, tmp_path) -> None:
 def test_annotated_images_when_asked(ros_graph, tmp_path) -> None:
     t, theta = pendulum_trace(0.3, 4.5, 1.0)
     geometry = small_geometry(0.3)
-    video, truth = render(tmp_path, 'images', t, theta, geometry)
+    video, _truth = render(tmp_path, 'images', t, theta, geometry)
     probe = ros_graph.probe
     images = probe.subscribe(IMAGE_TOPIC, Image, IMAGE_QOS)
     probe.subscribe(qos.TRACKED_ANGLE_TOPIC, TrackedAngle, qos.STATE_QOS)

@@ -14,6 +14,7 @@ import numpy as np
 import scipy.special
 
 from slung_vision.render import (
+    CLEAN_EFFECTS,
     RenderEffects,
     SceneGeometry,
     read_truth_csv,
@@ -93,7 +94,7 @@ def track(video: Path, config: TrackerConfig) -> dict[str, np.ndarray]:
 
 
 def render_and_track(directory: Path, name: str, time_s: np.ndarray, angle_rad: np.ndarray,
-                     geometry: SceneGeometry, effects: RenderEffects = RenderEffects(),
+                     geometry: SceneGeometry, effects: RenderEffects = CLEAN_EFFECTS,
                      fps: float = 30.0, suffix: str = '.mkv', **tracker_options: Any) -> TrackedRun:
     """Render a trace, then track the video with the true pivot (unless options say)."""
     video = directory / f'{name}{suffix}'
@@ -145,7 +146,7 @@ def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomS
     amplitude = math.radians(rng.uniform(26.0, 32.0) if leave else rng.uniform(12.0, 30.0))
     phase_s = float(rng.uniform(0.0, 1.4))
     t, theta = pendulum_trace(amplitude, 4.5, duration_s + phase_s)
-    theta = theta[int(round(phase_s * 1000.0)):]
+    theta = theta[round(phase_s * 1000.0):]
     t = t[:theta.size]
     geometry = small_geometry(amplitude, leave_frame_rad=math.radians(rng.uniform(17.0, 20.0))
                               if leave else None)

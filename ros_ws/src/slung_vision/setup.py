@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='slung-load tunnel lab maintainers',
     maintainer_email='maintainers@slung-load-tunnel-lab.org',
-    description='Swing angles tracked from tunnel video, a renderer with ground truth, drag from trailing angle.',
+    description=('Swing angles tracked from tunnel video, a renderer with ground truth, '
+                 'drag from trailing angle.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

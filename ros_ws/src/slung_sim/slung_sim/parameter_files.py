@@ -8,13 +8,13 @@ from __future__ import annotations
 
 from collections.abc import Collection
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import yaml
 
 from slung_sim.errors import SlungSimError
 
-PathLike = Union[str, Path]
+PathLike = str | Path
 
 
 def read_parameter_file(path: PathLike, allowed_names: Collection[str],

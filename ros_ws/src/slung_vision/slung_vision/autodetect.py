@@ -158,7 +158,7 @@ def normalised_median(greys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 def _percentile_stack(stack: np.ndarray, percentile: float) -> np.ndarray:
     """Per-pixel percentile (nearest rank) along the first axis, as uint8-exact partition."""
-    rank = int(round(percentile / 100.0 * (stack.shape[0] - 1)))
+    rank = round(percentile / 100.0 * (stack.shape[0] - 1))
     return np.partition(stack, rank, axis=0)[rank]
 
 
@@ -176,8 +176,8 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
     when its blob is coloured. (Per colour channel, a load
     dark in one channel and bright in another leaves ghosts in both.) A pixel
     counts as moving above ``max(15, 5 x the robust scale)`` of the difference. Blobs
-    (after an opening of :data:`SURVEY_OPENING_PX`) are kept when their area is at least ``min_area_px``, at
-    most a quarter of the frame, and their rectangularity at least
+    (after an opening of :data:`SURVEY_OPENING_PX`) are kept when their area is at least
+    ``min_area_px``, at most a quarter of the frame, and their rectangularity at least
     :data:`MIN_RECTANGULARITY`. The survey runs on a grid shrunk to about 240 px.
     """
     frames = sample_frames(path, sample_count)
@@ -395,7 +395,7 @@ def learn_appearance(survey: MotionSurvey, track: PendulumTrack) -> Appearance:
         frame = survey.frames[blob.sample]
         gain = max(float(survey.gains[blob.sample]), 1e-6)
         height, width = frame.image.shape[:2]
-        u, v = int(round(blob.u_px)), int(round(blob.v_px))
+        u, v = round(blob.u_px), round(blob.v_px)
         x0, y0 = max(0, u - ring_outer), max(0, v - ring_outer)
         x1, y1 = min(width, u + ring_outer + 1), min(height, v + ring_outer + 1)
         patch = frame.image[y0:y1, x0:x1]
@@ -432,8 +432,8 @@ def learn_appearance(survey: MotionSurvey, track: PendulumTrack) -> Appearance:
     half = float(np.clip(np.percentile(spread, 95) + 6.0, 8.0, 30.0))
     low_s = int(np.clip(0.5 * np.percentile(saturation, 5), 40, 255))
     low_v = int(np.clip(0.5 * np.percentile(value, 5), 30, 255))
-    lower = (int(round(centre_hue - half)) % 180, low_s, low_v)
-    upper = (int(round(centre_hue + half)) % 180, 255, 255)
+    lower = (round(centre_hue - half) % 180, low_s, low_v)
+    upper = (round(centre_hue + half) % 180, 255, 255)
     median_s = float(np.median(saturation))
     # Saturation means nothing on dark pixels (noise on a small max(B, G, R)).
     coloured = median_s >= 70.0 and float(np.median(value)) >= 80.0 \
@@ -554,9 +554,11 @@ def choose_detection(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
     kind = next(k for k in PREFERENCE if k in scores and scores[k] >= best - SCORE_SLACK)
     detection = candidates[kind]
     seen = len(track.blobs)
+    origin = ('pivot' if base.pivot_known
+              else 'centre of a rough circle fit (the pivot is calibrated next)')
     reason = (f'a {appearance.polarity}{" coloured" if appearance.coloured else ""} blob of '
               f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the '
-              f'{"pivot" if base.pivot_known else "centre of a rough circle fit (the pivot is calibrated next)"} in '
+              f'{origin} in '
               f'{seen} of {len(survey.frames)} sampled frames (contrast '
               f'{appearance.contrast_grey:.0f} grey levels); scores '
               + ', '.join(f'{k} {v:.2f}' for k, v in scores.items())
@@ -575,9 +577,10 @@ def _at_rest_choice(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
     polarity = max(found, key=lambda p: found[p])
     detection = ThresholdDetection(polarity=polarity)
     moving = survey.moving_fraction
+    other = 'bright' if polarity == 'dark' else 'dark'
     reason = (f'nothing in view moves like a pendulum (moving blobs in {moving:.0%} of '
               f'{len(survey.frames)} sampled frames): the load is taken to be at rest; '
               f'threshold {polarity} finds it in the median view with confidence '
-              f'{found[polarity]:.2f} (other polarity {found["bright" if polarity == "dark" else "dark"]:.2f})')
+              f'{found[polarity]:.2f} (other polarity {found[other]:.2f})')
     return AutoChoice(detection, _describe('threshold', detection), reason,
                       {f'threshold {p}': c for p, c in found.items()}, 0.0, None)

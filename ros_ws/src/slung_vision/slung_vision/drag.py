@@ -47,7 +47,8 @@ def dynamic_pressure_pa(air_density_kg_m3: float, freestream_speed_m_s: float) -
 
 
 def _check_trailing_angle(trailing_angle_rad: float) -> float:
-    if not (isinstance(trailing_angle_rad, (int, float, np.floating)) and math.isfinite(trailing_angle_rad)
+    if not (isinstance(trailing_angle_rad, (int, float, np.floating))
+            and math.isfinite(trailing_angle_rad)
             and 0.0 <= trailing_angle_rad < 0.5 * math.pi):
         raise SlungVisionError(
             f'trailing_angle_rad={trailing_angle_rad!r} must be finite and in [0, pi/2): the load '
@@ -86,10 +87,12 @@ def drag_coefficient(mass_kg: float, trailing_angle_rad: float, dynamic_pressure
 
 
 def trailing_angle_rad(mass_kg: float, drag_coefficient_value: float, dynamic_pressure: float,
-                       reference_area_m2: float, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
+                       reference_area_m2: float,
+                       gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
     """The inverse: the trailing angle ``atan(C_D q S_ref / (m g))`` a given C_D gives [rad]."""
     if not (math.isfinite(drag_coefficient_value) and drag_coefficient_value >= 0.0):
-        raise SlungVisionError(f'drag_coefficient={drag_coefficient_value!r} must be finite and >= 0')
+        raise SlungVisionError(
+            f'drag_coefficient={drag_coefficient_value!r} must be finite and >= 0')
     weight = _positive('mass_kg', mass_kg) * _positive('gravity_m_s2', gravity_m_s2)
     return math.atan(drag_coefficient_value * _positive('dynamic_pressure_pa', dynamic_pressure)
                      * _positive('reference_area_m2', reference_area_m2) / weight)

@@ -218,7 +218,8 @@ def check_value(name: str, value: Any) -> Any:
             return number   # NaN is the "not given" of the pivot
         if not math.isfinite(number):
             raise SlungVisionError(f'{name}={value!r} must be finite')
-    if (spec.low is not None and number < spec.low) or (spec.high is not None and number > spec.high):
+    if ((spec.low is not None and number < spec.low)
+            or (spec.high is not None and number > spec.high)):
         raise SlungVisionError(f'{name}={value!r} must be in [{spec.low}, {spec.high}]')
     if name == 'angle_sign' and number == 0:
         raise SlungVisionError('angle_sign=0 must be +1 or -1')
@@ -258,7 +259,8 @@ def tracker_config(values: Mapping[str, Any]) -> TrackerConfig:
     detector = p['detector']
     if detector in ('threshold', 'auto'):
         # auto: a placeholder that the session replaces with the detector it chooses.
-        detection = ThresholdDetection(method=p['threshold_method'], polarity=p['threshold_polarity'],
+        detection = ThresholdDetection(method=p['threshold_method'],
+                                       polarity=p['threshold_polarity'],
                                        level=p['threshold_level'], min_contrast=p['min_contrast'])
     elif detector == 'hsv':
         detection = HsvDetection(lower=p['hsv_lower'], upper=p['hsv_upper'])
@@ -300,7 +302,8 @@ def _int_list(text: str) -> tuple[int, ...]:
     try:
         return tuple(int(part) for part in text.split(','))
     except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a comma-separated list of integers') from None
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a comma-separated list of integers') from None
 
 
 def add_arguments(parser: argparse.ArgumentParser, scopes: tuple[str, ...]) -> None:

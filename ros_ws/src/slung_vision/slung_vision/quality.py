@@ -147,7 +147,8 @@ class TrackQuality:
             if self.locked_from is not None:
                 self.found_at = measurement.frame_index
         if self.locked_from is not None and self.lock_centre is not None and math.hypot(
-                point[1] - self.lock_centre[0], point[2] - self.lock_centre[1]) <= 3.0 * STATIC_TOLERANCE_PX:
+                point[1] - self.lock_centre[0],
+                point[2] - self.lock_centre[1]) <= 3.0 * STATIC_TOLERANCE_PX:
             measurement = replace(measurement, confidence=measurement.confidence
                                   * STATIC_LOCK_CONFIDENCE_FACTOR)
         self.confidences.append(measurement.confidence)
@@ -178,7 +179,8 @@ class TrackQuality:
                           f'{STATIC_TOLERANCE_PX:g} px of ({centre[0]:.1f}, {centre[1]:.1f}) '
                           f'{where} (from frame {points[0][0]}) while something moves elsewhere '
                           f'in {fraction:.0%} of the sampled frames: the tracker is likely '
-                          f'locked onto the background; confidence x{STATIC_LOCK_CONFIDENCE_FACTOR:g}')
+                          f'locked onto the background; '
+                          f'confidence x{STATIC_LOCK_CONFIDENCE_FACTOR:g}')
 
     def finish(self) -> None:
         """At the end: a video shorter than the window is judged over all its frames."""

@@ -48,7 +48,7 @@ import numpy as np
 import scipy.interpolate
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.scene import RenderEffects, SceneGeometry, scene_geometry_for
+from slung_vision.scene import CLEAN_EFFECTS, RenderEffects, SceneGeometry, scene_geometry_for
 from slung_vision.video import open_writer
 
 #: Columns of the ground-truth CSV, in order.
@@ -116,7 +116,8 @@ def read_trace_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         try:
             rows = [(float(row['time_s']), float(row['swing_angle_rad'])) for row in reader]
         except (TypeError, ValueError) as error:
-            raise SlungVisionError(f'trace file {str(trace_path)!r}: bad number ({error})') from None
+            raise SlungVisionError(
+                f'trace file {str(trace_path)!r}: bad number ({error})') from None
     if not rows:
         raise SlungVisionError(f'trace file {str(trace_path)!r} has no rows')
     data = np.array(rows)
@@ -134,7 +135,7 @@ class SceneRenderer:
         Imaging effects.
     """
 
-    def __init__(self, geometry: SceneGeometry, effects: RenderEffects = RenderEffects()) -> None:
+    def __init__(self, geometry: SceneGeometry, effects: RenderEffects = CLEAN_EFFECTS) -> None:
         self.geometry = geometry
         self.effects = effects
         self._rng = np.random.default_rng(effects.seed)
@@ -176,7 +177,8 @@ class SceneRenderer:
         # than the background gets darker clutter), unless clutter_dark.
         brighter_load = sum(effects.load_bgr) / 3.0 > effects.background_grey
         if brighter_load:
-            low, high = 5.0, max(5.0, 0.5 * (effects.background_grey + min(effects.load_bgr)) - 20.0)
+            low = 5.0
+            high = max(5.0, 0.5 * (effects.background_grey + min(effects.load_bgr)) - 20.0)
         else:
             low, high = 0.5 * (effects.background_grey + max(effects.load_bgr)) + 20.0, 250.0
         if effects.clutter_dark:
@@ -213,10 +215,10 @@ class SceneRenderer:
                   rows: int | None = None) -> np.ndarray:
         """Area coverage in [0, 1] of each pixel of an integer pixel box by convex polygons.
 
-        Exact across each row: every one of ``rows`` (default ``supersample``) sub-rows of a pixel row cuts
-        a convex polygon in one interval, whose overlap with each pixel column is exact;
-        the sub-rows are averaged (the midpoint rule in v). Polygons are summed (they do
-        not overlap here).
+        Exact across each row: every one of ``rows`` (default ``supersample``) sub-rows of a
+        pixel row cuts a convex polygon in one interval, whose overlap with each pixel column
+        is exact; the sub-rows are averaged (the midpoint rule in v). Polygons are summed
+        (they do not overlap here).
         """
         x0, y0, x1, y1 = box
         rows = self.effects.supersample if rows is None else rows
@@ -246,10 +248,10 @@ class SceneRenderer:
 
     def _pixel_box(self, polygons: list[np.ndarray]) -> tuple[int, int, int, int] | None:
         points = np.vstack(polygons)
-        x0 = max(0, int(math.floor(points[:, 0].min())) - 1)
-        y0 = max(0, int(math.floor(points[:, 1].min())) - 1)
-        x1 = min(self.geometry.width_px, int(math.ceil(points[:, 0].max())) + 2)
-        y1 = min(self.geometry.height_px, int(math.ceil(points[:, 1].max())) + 2)
+        x0 = max(0, math.floor(points[:, 0].min()) - 1)
+        y0 = max(0, math.floor(points[:, 1].min()) - 1)
+        x1 = min(self.geometry.width_px, math.ceil(points[:, 0].max()) + 2)
+        y1 = min(self.geometry.height_px, math.ceil(points[:, 1].max()) + 2)
         if x1 <= x0 or y1 <= y0:
             return None
         return x0, y0, x1, y1
@@ -314,8 +316,9 @@ class SceneRenderer:
         angles = np.asarray(angle_at(times), dtype=float)
         shapes = []
         for angle in angles:
-            shapes.append((geometry.box_corners_px(float(angle)),
-                           geometry.sling_quad_px(float(angle)) if geometry.sling_width_px > 0 else None))
+            sling = (geometry.sling_quad_px(float(angle)) if geometry.sling_width_px > 0
+                     else None)
+            shapes.append((geometry.box_corners_px(float(angle)), sling))
         everything = [corners for corners, _ in shapes] + [q for _, q in shapes if q is not None]
         box = self._pixel_box(everything)
         if box is not None:
@@ -326,7 +329,8 @@ class SceneRenderer:
                 self._add_coverage(box_cover, box, corners, self.effects.supersample)
                 if quad is not None:
                     # The sling is removed by the tracker; a coarser sampling will do.
-                    self._add_coverage(sling_cover, box, quad, max(2, self.effects.supersample // 4))
+                    self._add_coverage(sling_cover, box, quad,
+                                       max(2, self.effects.supersample // 4))
             box_cover /= len(shapes)
             sling_cover /= len(shapes)
             sling_cover *= 1.0 - box_cover   # the sling ends under the box's top face
@@ -375,7 +379,7 @@ def frame_times_s(time_s: np.ndarray, fps: float) -> np.ndarray:
     """Frame times k / fps from the trace's start to its end [s], shape (n_frames,)."""
     if not (math.isfinite(fps) and 0.0 < fps <= 10000.0):
         raise SlungVisionError(f'fps={fps!r} must be finite and in (0, 10000]')
-    count = int(math.floor((time_s[-1] - time_s[0]) * fps + 1e-9)) + 1
+    count = math.floor((time_s[-1] - time_s[0]) * fps + 1e-9) + 1
     return time_s[0] + np.arange(count) / fps
 
 
@@ -445,7 +449,7 @@ def read_truth_csv(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def render_video(video_path: str | Path, time_s: np.ndarray, angle_rad: np.ndarray,
-                 geometry: SceneGeometry, effects: RenderEffects = RenderEffects(),
+                 geometry: SceneGeometry, effects: RenderEffects = CLEAN_EFFECTS,
                  fps: float = 30.0, quality: int = 95) -> Path:
     """Render a trace to a video file and write its ground truth beside it.
 
@@ -481,6 +485,7 @@ def render_video(video_path: str | Path, time_s: np.ndarray, angle_rad: np.ndarr
 
 
 
-__all__ = ['TRUTH_COLUMNS', 'RenderEffects', 'SceneGeometry', 'SceneRenderer', 'TruthRow',
-           'check_trace', 'frame_times_s', 'read_trace_csv', 'read_truth_csv', 'render_frames',
-           'render_video', 'scene_geometry_for', 'truth_path_for', 'write_truth_csv']
+__all__ = ['CLEAN_EFFECTS', 'TRUTH_COLUMNS', 'RenderEffects', 'SceneGeometry', 'SceneRenderer',
+           'TruthRow', 'check_trace', 'frame_times_s', 'read_trace_csv', 'read_truth_csv',
+           'render_frames', 'render_video', 'scene_geometry_for', 'truth_path_for',
+           'write_truth_csv']

@@ -82,7 +82,8 @@ class SceneGeometry:
     def box_corners_px(self, angle_rad: float) -> np.ndarray:
         """The four corners of the box silhouette, shape (4, 2), (u, v) [px]."""
         half_w, half_h = 0.5 * self.box_width_m, 0.5 * self.box_height_m
-        local = np.array([[-half_w, -half_h], [half_w, -half_h], [half_w, half_h], [-half_w, half_h]])
+        local = np.array([[-half_w, -half_h], [half_w, -half_h],
+                          [half_w, half_h], [-half_w, half_h]])
         return self._to_image(local, angle_rad)
 
     def sling_quad_px(self, angle_rad: float) -> np.ndarray:
@@ -90,7 +91,8 @@ class SceneGeometry:
         half = 0.5 * self.sling_width_px / self.pixels_per_metre
         top = self.centre_distance_m - 0.5 * self.box_height_m
         local = np.array([[-half, -self.centre_distance_m], [half, -self.centre_distance_m],
-                          [half, -self.centre_distance_m + top], [-half, -self.centre_distance_m + top]])
+                          [half, -self.centre_distance_m + top],
+                          [-half, -self.centre_distance_m + top]])
         return self._to_image(local, angle_rad)
 
     def _to_image(self, local_m: np.ndarray, angle_rad: float) -> np.ndarray:
@@ -108,8 +110,10 @@ class SceneGeometry:
     def in_view(self, angle_rad: float) -> bool:
         """True when the whole box lies inside the frame."""
         corners = self.box_corners_px(angle_rad)
-        return bool(np.all(corners[:, 0] >= -0.5) and np.all(corners[:, 0] <= self.width_px - 0.5)
-                    and np.all(corners[:, 1] >= -0.5) and np.all(corners[:, 1] <= self.height_px - 0.5))
+        return bool(np.all(corners[:, 0] >= -0.5)
+                    and np.all(corners[:, 0] <= self.width_px - 0.5)
+                    and np.all(corners[:, 1] >= -0.5)
+                    and np.all(corners[:, 1] <= self.height_px - 0.5))
 
 
 @dataclass(frozen=True)
@@ -210,6 +214,10 @@ class RenderEffects:
             raise SlungVisionError(f'distractor_start_s={self.distractor_start_s!r} must be finite')
 
 
+CLEAN_EFFECTS = RenderEffects()
+"""The default effects: a clean video (frozen, so safe as a shared default)."""
+
+
 
 def _extent_m(centre_distance_m: float, box_width_m: float, box_height_m: float,
               angle_rad: float) -> tuple[float, float]:
@@ -263,7 +271,8 @@ def scene_geometry_for(width_px: int, height_px: int, centre_distance_m: float,
         room_u = min(pivot_u, width_px - 1 - pivot_u)
         if leave_frame_rad is not None:
             if not (math.isfinite(leave_frame_rad) and 0.0 < leave_frame_rad < 0.5 * math.pi):
-                raise SlungVisionError(f'leave-frame angle {leave_frame_rad!r} rad must be in (0, pi/2)')
+                raise SlungVisionError(
+                    f'leave-frame angle {leave_frame_rad!r} rad must be in (0, pi/2)')
             pixels_per_metre = (room_u + 0.5) / _extent_m(
                 centre_distance_m, box_width_m, box_height_m, leave_frame_rad)[0]
         else:

@@ -97,8 +97,10 @@ class TrackingSession:
         else:
             self.detector_name = detector
             self.detector_reason = 'given by the detector parameter'
-        if isinstance(config.detection, BackgroundDetection) and not config.detection.background_path:
-            learned = learn_background(self.video_path, int(self.values.get('background_frames', 60)))
+        if (isinstance(config.detection, BackgroundDetection)
+                and not config.detection.background_path):
+            learned = learn_background(self.video_path,
+                                       int(self.values.get('background_frames', 60)))
             config = replace(config, detection=replace(config.detection, background_image=learned))
         self.pivot_fit: PivotFit | None = None
         if self.values.get('calibrate_pivot', False):
@@ -113,8 +115,8 @@ class TrackingSession:
             raise SlungVisionError(
                 f'video file {str(self.video_path)!r} declares no frame rate; set fps_fallback')
         self.fps = fps
-        self.quality = TrackQuality(self.survey, int(round(
-            float(self.values.get('static_window_s', 5.0)) * fps)))
+        self.quality = TrackQuality(self.survey, round(
+            float(self.values.get('static_window_s', 5.0)) * fps))
         self.truncation: Truncation | None = None
         self._writer = None
         annotate_path = str(self.values.get('annotate_path', ''))
@@ -238,7 +240,7 @@ class SwingRates:
 
     def push(self, frame_index: int, time_s: float, swing_angle_rad: float) -> SwingState | None:
         """Add a frame (NaN angle when lost); return the state of the frame before, if any."""
-        self._window = (self._window + [(frame_index, time_s, swing_angle_rad)])[-3:]
+        self._window = [*self._window, (frame_index, time_s, swing_angle_rad)][-3:]
         if len(self._window) < 2:
             return None
         before = self._window[-3] if len(self._window) == 3 else None

@@ -6,6 +6,7 @@ analysed, so that a run never starts on a file it cannot read.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import queue
 import threading
@@ -280,10 +281,8 @@ def _iter_prefetched(capture: cv2.VideoCapture, timer: FrameTimer,
         stop.set()
         # Drain so that a reader blocked on a full queue sees the stop flag.
         while reader.is_alive():
-            try:
+            with contextlib.suppress(queue.Empty):
                 frames.get(timeout=0.05)
-            except queue.Empty:
-                pass
         reader.join()
         capture.release()
 
@@ -367,7 +366,8 @@ def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
     total = info.frame_count if info.frame_count > 0 else None
     if total is None:
         total = sum(1 for _ in iter_frames(path, fps_fallback=1.0))
-    wanted = set(np.linspace(0, total - 1, min(int(sample_count), total)).round().astype(int).tolist())
+    wanted = set(np.linspace(0, total - 1, min(int(sample_count), total))
+                 .round().astype(int).tolist())
     samples = [cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
                for frame in iter_frames(path, fps_fallback=1.0) if frame.index in wanted]
     return np.median(np.stack(samples), axis=0).round().astype(np.uint8)

@@ -24,9 +24,10 @@ Stamps are the video's own frame times plus ``start_time_s``. Playback is real t
 (times ``playback_speed``) or, with ``realtime: false``, as fast as possible. With
 ``wait_for_subscribers: N`` it waits until N subscriptions match before the first
 frame; with 0 it still gives discovery up to ``discovery_wait_s`` to match the
-subscribers already running, so that a recorder started first gets every frame. At the end of the video it logs a summary and, with ``exit_when_done``, exits
-with status 0. A missing, corrupt or empty video, or a rejected parameter, stops it at
-start with one ``[ERROR]`` line and status 2.
+subscribers already running, so that a recorder started first gets every frame. At the
+end of the video it logs a summary and, with ``exit_when_done``, exits with status 0.
+A missing, corrupt or empty video, or a rejected parameter, stops it at start with one
+``[ERROR]`` line and status 2.
 """
 from __future__ import annotations
 
@@ -158,7 +159,7 @@ class MessagePublisher:
         return publisher
 
     def subscription_count(self) -> int:
-        """Matched subscriptions on TrackedAngle and LoadState together (``wait_for_subscribers``)."""
+        """Matched subscriptions on TrackedAngle and LoadState (``wait_for_subscribers``)."""
         count = self.tracked_publisher.get_subscription_count()
         if self.state_publisher is not None:
             count += self.state_publisher.get_subscription_count()
@@ -290,17 +291,19 @@ class VisionNode(Node):
         self._first_media_s = 0.0
         self._done = False
         info = self._session.info
+        pace = ('real time x' + format(values['playback_speed'], 'g') if values['realtime']
+                else 'as fast as possible')
         self.get_logger().info(
             f'tracking {info.path} ({info.width_px}x{info.height_px} px, {self._session.fps:g} '
-            f'fps, {info.fourcc}) with {type(config.detection).__name__}, '
-            f'{"real time x" + format(values["playback_speed"], "g") if values["realtime"] else "as fast as possible"}')
+            f'fps, {info.fourcc}) with {type(config.detection).__name__}, {pace}')
         self.get_logger().info(f'detector {self._session.detector_name}: '
                                f'{self._session.detector_reason}')
         self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
                                                     clock=steady)
-        period = 0.25 / (self._session.fps * values['playback_speed']) if values['realtime'] else 0.0
+        period = (0.25 / (self._session.fps * values['playback_speed']) if values['realtime']
+                  else 0.0)
         self._timer = self.create_timer(max(period, 1e-4) if values['realtime'] else 0.0,
                                         self._on_timer, clock=steady)
 

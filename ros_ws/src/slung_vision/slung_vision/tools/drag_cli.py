@@ -58,7 +58,8 @@ def _main(argv: Sequence[str] | None) -> int:
         time_s, trailing = table['time_s'], table['trailing_angle_rad']
     window = (time_s >= arguments.from_s) & (time_s <= arguments.to_s)
     if not np.any(window):
-        raise SlungVisionError(f'no frame between --from-s {arguments.from_s} and --to-s {arguments.to_s}')
+        raise SlungVisionError(
+            f'no frame between --from-s {arguments.from_s} and --to-s {arguments.to_s}')
     if values['mass_kg'] <= 0.0 or values['reference_area_m2'] <= 0.0:
         raise SlungVisionError('give --mass-kg and --reference-area-m2 (both > 0)')
     q = arguments.dynamic_pressure_pa if arguments.dynamic_pressure_pa is not None \
@@ -69,7 +70,8 @@ def _main(argv: Sequence[str] | None) -> int:
         raise SlungVisionError('no frame in the window has a trailing angle (all lost)')
     print(f'drag_coefficient {result.drag_coefficient:.6g}')
     print(f'trailing_angle_deg {math.degrees(result.trailing_angle_rad):.6g} '
-          f'+- {math.degrees(result.trailing_angle_std_rad):.3g} (std, {result.sample_count} frames)')
+          f'+- {math.degrees(result.trailing_angle_std_rad):.3g} '
+          f'(std, {result.sample_count} frames)')
     print(f'dynamic_pressure_pa {result.dynamic_pressure_pa:.6g}  reference_area_m2 '
           f'{result.reference_area_m2:.6g}  mass_kg {result.mass_kg:.6g}')
     return 0

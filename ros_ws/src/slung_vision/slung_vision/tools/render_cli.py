@@ -47,12 +47,14 @@ def build_parser() -> OneLineParser:
     parser.add_argument('video', help='output video: .mkv (FFV1), .avi (MJPG) or .mp4 (mp4v)')
     source = parser.add_argument_group('trace (one of)')
     source.add_argument('--trace', metavar='CSV', help='CSV with columns time_s, swing_angle_rad')
-    source.add_argument('--case', type=int, metavar='N', help='simulate case N of slung_sim.physics')
+    source.add_argument('--case', type=int, metavar='N',
+                        help='simulate case N of slung_sim.physics')
     source.add_argument('--trailing-angle-deg', type=float, metavar='PHI',
                         help='side view: a steady trailing angle [deg]')
     parser.add_argument('--preset', help='slung_sim preset name or parameter file for --case '
                         '(default: slung_sim\'s defaults, the 1/11 CONEX in the 42-inch tunnel)')
-    parser.add_argument('--duration-s', type=float, help='length to render (default: the whole trace; '
+    parser.add_argument('--duration-s', type=float,
+                        help='length to render (default: the whole trace; '
                         '5 s for --trailing-angle-deg) [s]')
     camera = parser.add_argument_group('camera')
     camera.add_argument('--width', type=int, default=640, help='frame width [px]')
@@ -62,8 +64,10 @@ def build_parser() -> OneLineParser:
                         help='along the tunnel axis (swing) or across it (trailing angle)')
     camera.add_argument('--camera-looks', choices=('upstream', 'downstream'), default='upstream',
                         help='axial view: upstream puts tunnel +y on the image right')
-    camera.add_argument('--pivot-u-px', type=float, help='pivot column (default: frame centre) [px]')
-    camera.add_argument('--pivot-v-px', type=float, help='pivot row (default: 8%% of the height) [px]')
+    camera.add_argument('--pivot-u-px', type=float,
+                        help='pivot column (default: frame centre) [px]')
+    camera.add_argument('--pivot-v-px', type=float,
+                        help='pivot row (default: 8%% of the height) [px]')
     camera.add_argument('--pixels-per-metre', type=float,
                         help='image scale (default: the whole swing fits the frame) [px/m]')
     camera.add_argument('--leave-frame-deg', type=float, metavar='A',
@@ -73,7 +77,8 @@ def build_parser() -> OneLineParser:
     load.add_argument('--centre-distance-m', type=float, help='pivot to box centre [m]')
     load.add_argument('--box-width-m', type=float, help='box width across the stream [m]')
     load.add_argument('--box-height-m', type=float, help='box height [m]')
-    load.add_argument('--box-length-m', type=float, help='box length along the stream (side view) [m]')
+    load.add_argument('--box-length-m', type=float,
+                      help='box length along the stream (side view) [m]')
     load.add_argument('--sling-width-px', type=float, default=1.5, help='drawn sling width [px]')
     effects = parser.add_argument_group('effects (off by default)')
     effects.add_argument('--noise-std', type=float, default=0.0, help='sensor noise [grey levels]')
@@ -181,7 +186,7 @@ def _main(argv: Sequence[str] | None) -> int:
         duration = arguments.duration_s if arguments.duration_s is not None else 5.0
         if not (math.isfinite(duration) and duration > 0.0):
             raise SlungVisionError(f'--duration-s={duration!r} must be > 0')
-        time_s = np.linspace(0.0, duration, max(4, int(round(duration * 1000.0)) + 1))
+        time_s = np.linspace(0.0, duration, max(4, round(duration * 1000.0) + 1))
         angle_rad = np.full_like(time_s, math.radians(arguments.trailing_angle_deg))
     box_width = box_width or DEFAULT_BOX_WIDTH_M
     box_height = box_height or DEFAULT_BOX_HEIGHT_M

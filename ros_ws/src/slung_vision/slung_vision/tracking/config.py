@@ -43,7 +43,8 @@ class ThresholdDetection:
         if self.method not in ('otsu', 'fixed'):
             raise SlungVisionError(f"threshold method={self.method!r}: expected 'otsu' or 'fixed'")
         if self.polarity not in ('dark', 'bright'):
-            raise SlungVisionError(f"threshold polarity={self.polarity!r}: expected 'dark' or 'bright'")
+            raise SlungVisionError(
+                f"threshold polarity={self.polarity!r}: expected 'dark' or 'bright'")
         check_range('threshold level', self.level, 0.0, 255.0)
         check_range('min_contrast', self.min_contrast, 0.0, 255.0)
 

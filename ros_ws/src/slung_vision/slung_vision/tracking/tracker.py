@@ -109,7 +109,7 @@ class FrameTracker:
         if blob is None or confidence < self.config.min_confidence:
             self._history.clear()
             return FrameMeasurement.lost_frame(frame_index, time_s)
-        self._history = (self._history + [(blob.u_px, blob.v_px)])[-2:]
+        self._history = [*self._history, (blob.u_px, blob.v_px)][-2:]
         self._update_reference(blob, confidence)
         angle = self._angle(blob.u_px, blob.v_px)
         axial = self.config.axial
@@ -185,7 +185,9 @@ class FrameTracker:
 
     def _load_size_px(self, unknown: float = math.nan) -> float:
         """Side of a square of the reference area [px]; ``unknown`` before the first detection."""
-        return math.sqrt(self.reference_area_px) if math.isfinite(self.reference_area_px) else unknown
+        if not math.isfinite(self.reference_area_px):
+            return unknown
+        return math.sqrt(self.reference_area_px)
 
     def _predict(self) -> tuple[float, float]:
         if len(self._history) == 2:
@@ -298,7 +300,8 @@ class FrameTracker:
         if math.isfinite(self.reference_area_px):
             # The opened binary area is within a wide factor of the weighted area.
             ratio = area / self.reference_area_px
-            if not 0.5 / (1.0 + config.area_tolerance) < ratio < 2.0 * (1.0 + config.area_tolerance):
+            widened = 1.0 + config.area_tolerance
+            if not 0.5 / widened < ratio < 2.0 * widened:
                 return False
         return True
 
@@ -491,15 +494,16 @@ class FrameTracker:
     def _score(self, blob: Blob, min_contrast: float) -> tuple[float, float]:
         """Confidence of a candidate and a cost to rank candidates (lower is better)."""
         config = self.config
-        if blob.area_px < config.min_area_px or (config.max_area_px and blob.area_px > config.max_area_px):
+        if blob.area_px < config.min_area_px or (
+                config.max_area_px and blob.area_px > config.max_area_px):
             return 0.0, math.inf
         factors = []
         if math.isfinite(self.reference_area_px):
             factors.append(_tolerance_factor(abs(math.log(blob.area_px / self.reference_area_px)),
                                              math.log1p(config.area_tolerance)))
         if math.isfinite(self.reference_rectangularity) and blob.scale == self._reference_scale:
-            factors.append(_tolerance_factor(abs(blob.rectangularity - self.reference_rectangularity),
-                                             config.shape_tolerance))
+            factors.append(_tolerance_factor(
+                abs(blob.rectangularity - self.reference_rectangularity), config.shape_tolerance))
         factors.append(min(1.0, (blob.contrast - min_contrast) / max(min_contrast, 1e-9)))
         factors.append(self._radius_factor(blob))
         factors.append(blob.isolation)
@@ -532,7 +536,8 @@ class FrameTracker:
         if confidence < 0.5:
             return  # only confident frames move the reference
         self.reference_area_px += weight * (blob.area_px - self.reference_area_px)
-        self.reference_rectangularity += weight * (blob.rectangularity - self.reference_rectangularity)
+        self.reference_rectangularity += weight * (
+            blob.rectangularity - self.reference_rectangularity)
         if math.isfinite(radius):
             self.reference_radius_px += weight * (radius - self.reference_radius_px)
 
