@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lockstep import REPO_ROOT, _Domain, measure_pingpong  # noqa: E402
+from bench_lockstep import REPO_ROOT, _Domain, measure_pingpong
 
 sys.path.insert(0, str(REPO_ROOT / 'tools'))
 

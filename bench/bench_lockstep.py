@@ -10,7 +10,8 @@ private ROS_DOMAIN_ID:
    ``--role pong``), SingleThreadedExecutor, callback-driven: ``ping`` publishes a
    LoadState, ``pong`` answers each with a WallForce copying its header, ``ping``
    publishes the next one from its callback. Same message types, topics and QoS as
-   the graph (stream QoS publishers, control-loop QoS readers), no physics, no /clock. Round trips per second.
+   the graph (stream QoS publishers, control-loop QoS readers), no physics, no /clock.
+   Round trips per second.
 2. **lockstep**: the real ``simulator`` and ``wall_aero`` executables (found as
    ``ros2 run`` finds them) in lockstep on the Case-4 configuration, as fast as the
    loop allows, with its defaults (/clock is published while it has a subscriber;

@@ -9,11 +9,18 @@ import pytest
 from slung_interfaces.msg import DivergenceStatus
 from slung_sim.errors import SlungSimError
 from slung_sim.monitor import divergence
-from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING,
-                                          STATE_INSUFFICIENT_DATA, STATE_STABLE,
-                                          TRIGGER_AMPLITUDE, TRIGGER_GROWTH_RATE,
-                                          DetectorConfig, DivergenceDetector,
-                                          detect_over_trace, time_to_threshold_s)
+from slung_sim.monitor.divergence import (
+    STATE_DIVERGED,
+    STATE_GROWING,
+    STATE_INSUFFICIENT_DATA,
+    STATE_STABLE,
+    TRIGGER_AMPLITUDE,
+    TRIGGER_GROWTH_RATE,
+    DetectorConfig,
+    DivergenceDetector,
+    detect_over_trace,
+    time_to_threshold_s,
+)
 from slung_sim.physics.cases import case_config
 from slung_sim.physics.integrate import simulate
 from slung_sim.physics.presets import load_preset
@@ -34,7 +41,7 @@ def test_state_and_trigger_codes_are_the_message_constants() -> None:
 def exponential_swing(growth_rate_per_s: float, amplitude_rad: float = 0.2,
                       frequency_rad_s: float = 4.5, duration_s: float = 40.0,
                       dt_s: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
-    t = np.arange(int(round(duration_s / dt_s)) + 1) * dt_s
+    t = np.arange(round(duration_s / dt_s) + 1) * dt_s
     return t, amplitude_rad * np.exp(growth_rate_per_s * t) * np.cos(frequency_rad_s * t)
 
 

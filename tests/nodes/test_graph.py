@@ -24,13 +24,17 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, WallForce
-from slung_sim.ros_common import qos
-from slung_sim.ros_common.conversions import (diagnostic_values, load_state_message,
-                                              seconds_from_stamp, stamp_from_seconds,
-                                              stamp_nanoseconds)
 from slung_sim.physics.cases import case_config
 from slung_sim.physics.integrate import simulate
 from slung_sim.physics.presets import format_parameter_file, load_preset
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import (
+    diagnostic_values,
+    load_state_message,
+    seconds_from_stamp,
+    stamp_from_seconds,
+    stamp_nanoseconds,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -161,7 +165,7 @@ def test_wall_aero_restart_mid_run_times_out_then_carries_on_exactly(
 
 
 def test_hold_policy_steps_on_with_the_last_force(ros_graph, tmp_path: Path) -> None:
-    params, config = case_file(tmp_path, 4, duration_s=30.0)
+    params, _config = case_file(tmp_path, 4, duration_s=30.0)
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     wall_aero = ros_graph.start('slung_sim', 'wall_aero', params_file=params)
@@ -186,7 +190,7 @@ def test_hold_policy_steps_on_with_the_last_force(ros_graph, tmp_path: Path) -> 
 # -- realtime ----------------------------------------------------------------------------
 def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: Path) -> None:
     dt_s = 0.005
-    params, config = case_file(tmp_path, 4, dt_s=dt_s, duration_s=20.0)
+    params, _config = case_file(tmp_path, 4, dt_s=dt_s, duration_s=20.0)
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     ros_graph.start('slung_sim', 'wall_aero', params_file=params)
@@ -262,7 +266,8 @@ def test_monitor_verdict_on_the_cases(ros_graph, tmp_path: Path, case: int, star
 
 def test_monitor_skips_and_counts_nan_samples(ros_graph) -> None:
     probe = ros_graph.probe
-    statuses = probe.subscribe(qos.DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
+    # Subscribed before the monitor starts; wait_for_messages reads what it got.
+    probe.subscribe(qos.DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     ros_graph.start('slung_sim', 'monitor', parameters={'source_type': 'LoadState',
                                                         'status_period_s': 0.0})
     publisher = probe.node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS)
@@ -313,7 +318,7 @@ def test_wall_aero_answers_any_source_with_the_same_stamp_and_survives_nan(
 
 
 def test_simulator_rejects_a_nan_wall_force(ros_graph, tmp_path: Path) -> None:
-    params, config = case_file(tmp_path, 4, duration_s=0.01)
+    params, _config = case_file(tmp_path, 4, duration_s=0.01)
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     publisher = probe.node.create_publisher(WallForce, qos.WALL_FORCE_TOPIC, qos.STATE_QOS)
@@ -407,7 +412,7 @@ def test_pause_resume_and_reset(ros_graph, tmp_path: Path) -> None:
 
 def test_simulator_stops_on_wall_contact_and_says_so(ros_graph, tmp_path: Path) -> None:
     # A strong wall-derivative gain drives the box into the wall.
-    params, config = case_file(tmp_path, 4, duration_s=60.0)
+    params, _config = case_file(tmp_path, 4, duration_s=60.0)
     probe = ros_graph.probe
     ros_graph.start('slung_sim', 'wall_aero', params_file=params)
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,

@@ -11,8 +11,14 @@ import pytest
 from rclpy.serialization import serialize_message
 
 from slung_interfaces.msg import TrackedAngle
-from slung_sim.loop.health import (ForceAgeHistogram, HeldForce, LoopHealth, LoopLimits,
-                                   OverrunKind, RunState)
+from slung_sim.loop.health import (
+    ForceAgeHistogram,
+    HeldForce,
+    LoopHealth,
+    LoopLimits,
+    OverrunKind,
+    RunState,
+)
 from slung_sim.loop.latency import compensated_force_n, delayed_force_run
 from slung_sim.monitor.cdr import angle_sample_from_cdr
 from slung_sim.physics.cases import case_config

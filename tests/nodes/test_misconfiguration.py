@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_interfaces.msg import DivergenceStatus
 from slung_sim.bag.typestore import project_typestore
@@ -25,8 +26,6 @@ from slung_sim.nodes.player_node import RECORDED_DIVERGENCE_TOPIC
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.runner import ACK_WAIT_S
 from slung_vision.render import render_video
-
-from vision.vision_helpers import pendulum_trace, small_geometry
 
 pytestmark = pytest.mark.ros
 

@@ -16,9 +16,15 @@ from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import stamp_from_seconds, stamp_nanoseconds
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_graph import (  # noqa: E402
-    PROBE_STATE_QOS, case_file, latest_simulator, simulator_diagnostics,
-                        start_when_listening, unique_states, wait_for_output)
+from test_graph import (
+    PROBE_STATE_QOS,
+    case_file,
+    latest_simulator,
+    simulator_diagnostics,
+    start_when_listening,
+    unique_states,
+    wait_for_output,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -53,7 +59,7 @@ def test_a_starved_loop_overruns_within_one_status_period_and_honours_the_policy
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     verdicts = probe.subscribe(qos.DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     ros_graph.start('slung_sim', 'monitor')
-    simulator, config = start_starved_loop(ros_graph, tmp_path, policy)
+    simulator, _config = start_starved_loop(ros_graph, tmp_path, policy)
     start_when_listening(probe, listeners=3)
     wait_for_output(probe, simulator, r'OVERRUN: ', 30)
     # Seen within one status period of the run's (simulated) start, and said at once

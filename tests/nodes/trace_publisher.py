@@ -20,10 +20,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, TrackedAngle
-from slung_sim.ros_common import qos
-from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
 from slung_sim.physics.integrate import simulate
 from slung_sim.physics.presets import ExperimentConfig, load_parameter_file
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
 
 #: Samples per second published (well within what the monitor takes).
 PUBLISH_RATE_HZ = 2000.0
@@ -33,7 +33,7 @@ def main() -> int:
     params_file, kind, topic, interval, noise, seed = sys.argv[1:7]
     config = ExperimentConfig.from_parameters(load_parameter_file(params_file))
     trajectory = simulate(config)
-    stride = max(1, int(round(float(interval) / config.dt_s)))
+    stride = max(1, round(float(interval) / config.dt_s))
     t = trajectory.time_s[::stride]
     angle = trajectory.swing_angle_rad[::stride] + np.random.default_rng(int(seed)).normal(
         0.0, float(noise), t.size)

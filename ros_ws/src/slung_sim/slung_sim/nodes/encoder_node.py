@@ -31,9 +31,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from slung_interfaces.msg import LoadState
 from std_srvs.srv import Trigger
 
+from slung_interfaces.msg import LoadState
 from slung_sim.encoder.csv_log import read_encoder_log
 from slung_sim.encoder.lines import DEFAULT_LINE_FORMAT, LineFormat, RawSample
 from slung_sim.encoder.serial_reader import SerialLineReader, open_port

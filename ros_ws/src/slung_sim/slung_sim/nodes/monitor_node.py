@@ -32,9 +32,10 @@ rejected change says why.
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus as DiagnosticStatusMsg
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus as DiagnosticStatusMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
@@ -42,13 +43,23 @@ from std_msgs.msg import Header
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
 from slung_sim.errors import SlungSimError
 from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr
+from slung_sim.monitor.divergence import (
+    STATE_DIVERGED,
+    STATE_GROWING,
+    DetectorConfig,
+    DivergenceDetector,
+    DivergenceVerdict,
+)
 from slung_sim.ros_common import qos
-from slung_sim.monitor.divergence import (STATE_DIVERGED, STATE_GROWING, DetectorConfig,
-                                          DivergenceDetector, DivergenceVerdict)
 from slung_sim.ros_common.conversions import diagnostic_status
-from slung_sim.ros_common.parameters import (ParameterSpec, dataclass_parameter_specs,
-                                        declare_parameters, install_validation,
-                                        parameter_values, rejection_reason)
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    dataclass_parameter_specs,
+    declare_parameters,
+    install_validation,
+    parameter_values,
+    rejection_reason,
+)
 from slung_sim.ros_common.runner import node_main
 
 #: Source message types by ``source_type`` name.
@@ -154,7 +165,7 @@ class MonitorNode(Node):
     def _detector_values(self, values: dict[str, Any]) -> dict[str, Any]:
         return {spec.name: values[spec.name] for spec in self._detector_specs}
 
-    def _check(self, values: dict[str, Any]) -> Optional[str]:
+    def _check(self, values: dict[str, Any]) -> str | None:
         return rejection_reason(DetectorConfig.from_parameters, self._detector_values(values))
 
     def _apply(self, values: dict[str, Any]) -> None:

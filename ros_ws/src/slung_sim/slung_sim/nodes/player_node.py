@@ -23,19 +23,26 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
-from slung_sim.bag.playback import (CLOCK_TOPIC, PlaybackOptions, ScheduledMessage,
-                                    parse_remaps, pass_duration_s, playback_window_ns,
-                                    played_topics, schedule_pass)
+from slung_sim.bag.playback import (
+    CLOCK_TOPIC,
+    PlaybackOptions,
+    ScheduledMessage,
+    parse_remaps,
+    pass_duration_s,
+    playback_window_ns,
+    played_topics,
+    schedule_pass,
+)
 from slung_sim.bag.reader import BagReader
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
-                                             refuse_undeclared)
-from slung_sim.nodes.recorder_node import (declare_string_array, message_class,
-                                           string_array_parameter)
+from slung_sim.nodes.recorder_node import (
+    declare_string_array,
+    message_class,
+    string_array_parameter,
+)
+from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters, refuse_undeclared
+from slung_sim.ros_common.qos import CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS, STATUS_QOS
 from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
-from slung_sim.ros_common.qos import (CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS,
-                                      STATUS_QOS)
-
 
 #: Where a recorded /slung/divergence is played unless ``remap`` says otherwise: the live
 #: monitor publishes its verdicts on /slung/divergence, and the two must not mix.

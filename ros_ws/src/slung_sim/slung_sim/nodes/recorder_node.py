@@ -22,8 +22,9 @@ from __future__ import annotations
 import importlib
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
@@ -33,16 +34,29 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from slung_sim.bag.writer import (COMPRESSIONS, STORAGE_PLUGINS, BagWriter,
-                                  BagWriterOptions, refuse_existing)
+from slung_sim.bag.writer import (
+    COMPRESSIONS,
+    STORAGE_PLUGINS,
+    BagWriter,
+    BagWriterOptions,
+    refuse_existing,
+)
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
-                                        install_validation, parameter_values)
 from slung_sim.ros_common.conversions import diagnostic_status
-from slung_sim.ros_common.qos import STATUS_QOS
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    declare_parameters,
+    install_validation,
+    parameter_values,
+)
+from slung_sim.ros_common.qos import (
+    LOAD_STATE_TOPIC,
+    STATUS_QOS,
+    STREAM_QOS,
+    TRACKED_ANGLE_TOPIC,
+    WALL_FORCE_TOPIC,
+)
 from slung_sim.ros_common.runner import node_main, side_publisher
-from slung_sim.ros_common.qos import (LOAD_STATE_TOPIC, STREAM_QOS, TRACKED_ANGLE_TOPIC,
-                           WALL_FORCE_TOPIC)
 
 #: The recorder's own status (messages written per topic), relative to its name.
 STATUS_TOPIC: str = '~/diagnostics'

@@ -58,18 +58,26 @@ from std_srvs.srv import SetBool, Trigger
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.loop.health import LoopLimits, OverrunPolicy, RunState
-from slung_sim.nodes.simulator_loops import (LockstepLoop, LoopOptions, RealtimeLoop,
-                                             SimulatorLoop)
+from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
 from slung_sim.physics.integrate import PendulumStepper, StepStatus
 from slung_sim.ros_common import qos
-from slung_sim.ros_common.conversions import (TUNNEL_FRAME_ID, diagnostic_status,
-                                              load_state_message, stamp_nanoseconds,
-                                              wall_force_floats)
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
-                                             declare_physics_parameters, install_validation,
-                                             parameter_values, physics_parameter_specs,
-                                             rejection_reason)
+from slung_sim.ros_common.conversions import (
+    TUNNEL_FRAME_ID,
+    diagnostic_status,
+    load_state_message,
+    stamp_nanoseconds,
+    wall_force_floats,
+)
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    declare_parameters,
+    declare_physics_parameters,
+    install_validation,
+    parameter_values,
+    physics_parameter_specs,
+    rejection_reason,
+)
 from slung_sim.ros_common.runner import node_main, side_publisher
 
 #: The simulator's own parameters (the physics ones come from the presets' table).

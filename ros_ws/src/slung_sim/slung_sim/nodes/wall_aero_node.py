@@ -34,15 +34,21 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, WallForce
-from slung_sim.ros_common import qos
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.conversions import (diagnostic_status, nan_wall_force_message,
-                                         wall_force_message)
-from slung_sim.ros_common.parameters import (ParameterSpec, declare_parameters,
-                                        declare_physics_parameters)
-from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
+from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import (
+    diagnostic_status,
+    nan_wall_force_message,
+    wall_force_message,
+)
+from slung_sim.ros_common.parameters import (
+    ParameterSpec,
+    declare_parameters,
+    declare_physics_parameters,
+)
+from slung_sim.ros_common.runner import node_main, side_publisher
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('nan_policy', 'publish_nan', read_only=True,

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Callable, NoReturn, Optional, Sequence
-
+from collections.abc import Callable, Sequence
+from typing import NoReturn
 
 #: Exit status for bad input (argparse's convention).
 EXIT_BAD_INPUT = 2
@@ -18,8 +18,8 @@ class OneLineParser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
-def run_cli(body: Callable[[Optional[Sequence[str]]], int],
-            argv: Optional[Sequence[str]]) -> int:
+def run_cli(body: Callable[[Sequence[str] | None], int],
+            argv: Sequence[str] | None) -> int:
     """Run a tool's body; bad input is reported as one line and status 2, no traceback.
 
     The project's errors (SlungSimError and SlungVisionError both derive from

@@ -19,7 +19,8 @@ Nothing here does physics: the numbers come from the physics modules or the sour
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Optional, Union
+from collections.abc import Mapping
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -38,7 +39,7 @@ def stamp_from_seconds(time_s: float) -> Time:
     """A ``builtin_interfaces/Time`` for ``time_s`` seconds (>= 0), rounded to 1 ns."""
     if not (math.isfinite(time_s) and time_s >= 0.0):
         raise ValueError(f'time_s={time_s!r}: a stamp needs a finite time >= 0 s')
-    total_ns = int(round(time_s * _NANOSECONDS_PER_SECOND))
+    total_ns = round(time_s * _NANOSECONDS_PER_SECOND)
     seconds, nanoseconds = divmod(total_ns, _NANOSECONDS_PER_SECOND)
     return Time(sec=seconds, nanosec=nanoseconds)
 
@@ -59,7 +60,7 @@ def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,
                        frame_id: str = TUNNEL_FRAME_ID,
                        yaw_angle_rad: float = math.nan,
                        yaw_rate_rad_s: float = math.nan,
-                       stamp: Optional[Time] = None) -> LoadState:
+                       stamp: Time | None = None) -> LoadState:
     """A LoadState at one instant.
 
     Parameters
@@ -159,7 +160,7 @@ def nan_wall_force_message(header: Header, step_index: int, model_code: int,
     return message
 
 
-def wall_force_floats(message: WallForce) -> Optional[tuple[float, float]]:
+def wall_force_floats(message: WallForce) -> tuple[float, float] | None:
     """``(lateral_force_n, stiffness_n_per_m)`` to integrate, or None if not finite."""
     force = message.lateral_force_n
     stiffness = message.stiffness_n_per_m
@@ -168,7 +169,7 @@ def wall_force_floats(message: WallForce) -> Optional[tuple[float, float]]:
     return None
 
 
-def angle_sample(message: Union[LoadState, TrackedAngle]) -> tuple[float, float]:
+def angle_sample(message: LoadState | TrackedAngle) -> tuple[float, float]:
     """``(time_s, swing_angle_rad)`` of a LoadState or TrackedAngle (angle may be NaN)."""
     return seconds_from_stamp(message.header.stamp), float(message.swing_angle_rad)
 

@@ -18,13 +18,18 @@ from __future__ import annotations
 import difflib
 import math
 import weakref
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
+from typing import Any
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
-                                ParameterDescriptor, ParameterType, SetParametersResult)
-from rclpy.exceptions import (InvalidParameterTypeException,
-                               InvalidParameterValueException)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -58,8 +63,8 @@ class ParameterSpec:
     default: Any
     description: str
     read_only: bool = False
-    minimum: Optional[float] = None
-    maximum: Optional[float] = None
+    minimum: float | None = None
+    maximum: float | None = None
     choices: tuple[str, ...] = ()
     exclusive_minimum: bool = False
 
@@ -94,11 +99,11 @@ class ParameterSpec:
             return float(value)
         return value
 
-    def type_problem(self, value: Any) -> Optional[str]:
+    def type_problem(self, value: Any) -> str | None:
         """Why ``value`` is not of this parameter's type, or None if it is."""
         return value_type_problem(self.name, self.default, value)
 
-    def check(self, value: Any) -> Optional[str]:
+    def check(self, value: Any) -> str | None:
         """Why ``value`` is not acceptable for this parameter, or None if it is.
 
         A range message is worded from the real bound: ``must be >= 0`` for an
@@ -152,7 +157,7 @@ def _scalar_fits(default: Any, value: Any) -> bool:
     return True
 
 
-def value_type_problem(name: str, default: Any, value: Any) -> Optional[str]:
+def value_type_problem(name: str, default: Any, value: Any) -> str | None:
     """Why ``value`` cannot be the value of parameter ``name``, whose type is that of
     ``default`` (a list's elements that of its first element), or None if it can."""
     if isinstance(default, (list, tuple)):
@@ -213,7 +218,7 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, 
 
 #: The specs each node declared through :func:`declare_parameters`, for the type check
 #: of :func:`reject_unknown_parameters`.
-_DECLARED_SPECS: 'weakref.WeakKeyDictionary[Node, dict[str, ParameterSpec]]' = \
+_DECLARED_SPECS: weakref.WeakKeyDictionary[Node, dict[str, ParameterSpec]] = \
     weakref.WeakKeyDictionary()
 
 #: The defaults standing for each rclpy ParameterType, for the parameters declared
@@ -330,7 +335,7 @@ def refuse_undeclared(node: Node) -> None:
 
 def install_validation(node: Node, specs: Sequence[ParameterSpec],
                        current: Callable[[], Mapping[str, Any]],
-                       check_consistency: Callable[[dict[str, Any]], Optional[str]],
+                       check_consistency: Callable[[dict[str, Any]], str | None],
                        apply: Callable[[dict[str, Any]], None]) -> None:
     """Validate runtime parameter changes and apply the accepted ones.
 
@@ -378,7 +383,7 @@ def install_validation(node: Node, specs: Sequence[ParameterSpec],
 
 
 def rejection_reason(build: Callable[[Mapping[str, Any]], Any],
-                     values: Mapping[str, Any]) -> Optional[str]:
+                     values: Mapping[str, Any]) -> str | None:
     """Why ``build(values)`` (a pure module's validating constructor, such as
     ``ExperimentConfig.from_parameters``) refuses ``values``, or None if it accepts them."""
     try:
@@ -410,7 +415,7 @@ def physics_parameter_descriptions() -> dict[str, str]:
     from slung_sim.physics import presets
 
     descriptions: dict[str, str] = {}
-    current: Optional[str] = None
+    current: str | None = None
     for line in (presets.__doc__ or '').splitlines():
         stripped = line.strip()
         if stripped.startswith('``') and '``' in stripped[2:]:
@@ -522,7 +527,7 @@ def numpydoc_attribute_descriptions(cls: type) -> dict[str, str]:
 
 
 def dataclass_parameter_specs(cls: type, defaults: Any, read_only: bool = False,
-                              minimums: Optional[Mapping[str, float]] = None,
+                              minimums: Mapping[str, float] | None = None,
                               ) -> list[ParameterSpec]:
     """Specs for every field of a (frozen) dataclass of flat, unit-named settings.
 

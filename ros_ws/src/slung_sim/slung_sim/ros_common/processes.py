@@ -11,11 +11,11 @@ started process (SIGINT, a bounded wait, then SIGKILL of its process group), sha
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 from pathlib import Path
-from typing import Optional
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
@@ -63,7 +63,7 @@ def find_executable(package: str, executable: str) -> Path:
 
 
 def stop_process(popen: subprocess.Popen, sig: int = signal.SIGINT,
-                 timeout_s: float = 10.0) -> Optional[int]:
+                 timeout_s: float = 10.0) -> int | None:
     """Stop a process started with ``start_new_session=True``; return its exit status.
 
     Sends ``sig`` if it still runs, waits up to ``timeout_s``, then SIGKILLs its whole
@@ -75,19 +75,15 @@ def stop_process(popen: subprocess.Popen, sig: int = signal.SIGINT,
         The exit status the process gave (for ``sig``, or earlier by itself), or None
         if it had to be killed.
     """
-    code: Optional[int] = popen.poll()
+    code: int | None = popen.poll()
     if code is None:
         popen.send_signal(sig)
         try:
             code = popen.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             code = None
-    try:
+    with contextlib.suppress(ProcessLookupError, PermissionError):
         os.killpg(popen.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    try:
+    with contextlib.suppress(subprocess.TimeoutExpired):
         popen.wait(timeout=5.0)
-    except subprocess.TimeoutExpired:
-        pass
     return code

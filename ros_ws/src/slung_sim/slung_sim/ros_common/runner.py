@@ -38,18 +38,17 @@ import signal
 import sys
 import threading
 import time
-from typing import Callable, Optional, Sequence
+from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.executors import (ExternalShutdownException, SingleThreadedExecutor,
-                             TimeoutException)
-from rclpy.signals import SignalHandlerOptions
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
-from rclpy._rclpy_pybind11 import RCLError
+from rclpy.signals import SignalHandlerOptions
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.parameters import refuse_undeclared, use_command_line
@@ -235,7 +234,7 @@ def _wait_for_acknowledgements(node: Node) -> None:
                                   + '; '.join(problems))
 
 
-def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
+def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None,
              ) -> int:
     """Create the node, spin it until shutdown, clean up; return the exit status.
 
@@ -255,9 +254,9 @@ def run_node(node_factory: Callable[[], Node], args: Optional[Sequence[str]] = N
     signal.signal(signal.SIGINT, _terminate_as_interrupt)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     status = 0
-    node: Optional[Node] = None
-    executor: Optional[SingleThreadedExecutor] = None
-    watcher: Optional[_SignalWatcher] = None
+    node: Node | None = None
+    executor: SingleThreadedExecutor | None = None
+    watcher: _SignalWatcher | None = None
     argv = list(sys.argv if args is None else args)
     try:
         # Before rcl's parser, whose message names neither the file nor the problem.
@@ -315,11 +314,11 @@ def side_publisher(node: Node, message_type: type, topic: str,
         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
 
-def node_main(node_factory: Callable[[], Node]) -> Callable[[Optional[Sequence[str]]], None]:
+def node_main(node_factory: Callable[[], Node]) -> Callable[[Sequence[str] | None], None]:
     """Make a console-script ``main(args=None)`` for ``node_factory``; it exits with
     ``run_node``'s status."""
 
-    def main(args: Optional[Sequence[str]] = None) -> None:
+    def main(args: Sequence[str] | None = None) -> None:
         sys.exit(run_node(node_factory, args))
 
     return main

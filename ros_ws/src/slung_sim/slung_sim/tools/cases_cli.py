@@ -18,21 +18,21 @@ import csv
 import dataclasses
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import List, Optional, Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from slung_sim.errors import SlungSimError  # noqa: E402
-from slung_sim.physics import cases  # noqa: E402
-from slung_sim.physics.integrate import Trajectory, simulate  # noqa: E402
-from slung_sim.physics.presets import MEASURED_FREQUENCY_42IN_RAD_S, load_preset  # noqa: E402
-from slung_sim.physics.walls import parse_wall_model_name  # noqa: E402
-from slung_sim.ros_common.cli import OneLineParser, run_cli  # noqa: E402
+from slung_sim.errors import SlungSimError
+from slung_sim.physics import cases
+from slung_sim.physics.integrate import Trajectory, simulate
+from slung_sim.physics.presets import MEASURED_FREQUENCY_42IN_RAD_S, load_preset
+from slung_sim.physics.walls import parse_wall_model_name
+from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 #: Run length of ``--quick`` [s].
 QUICK_DURATION_S: float = 10.0
@@ -65,7 +65,7 @@ def plot_angles(path: Path, title: str, series: Sequence) -> None:
     plt.close(figure)
 
 
-def plot_sweeps(out: Path, sweeps_by_model: dict, duration_s: float) -> List[Path]:
+def plot_sweeps(out: Path, sweeps_by_model: dict, duration_s: float) -> list[Path]:
     """Case 5: amplitude at the end against each swept quantity, one line per wall model."""
     written = []
     labels = {"tunnel_width_m": "tunnel width [m]", "box_width_m": "box width [m]",
@@ -126,7 +126,7 @@ def run(out: Path, preset: str, harper_preset: str, wall_models: Sequence[str],
         harper = harper.replace(duration_s=QUICK_DURATION_S)
     duration = base.step_count * base.dt_s
     out.mkdir(parents=True, exist_ok=True)
-    rows: List[cases.RunSummary] = []
+    rows: list[cases.RunSummary] = []
     sweeps_by_model = {}
 
     def record(label: str, run_: cases.CaseRun, stem: str, title: str) -> None:
@@ -173,14 +173,14 @@ def run(out: Path, preset: str, harper_preset: str, wall_models: Sequence[str],
              f"{free:.4f} rad/s"]
     for row in walled:
         lines.append(f"  with {row.wall_model} walls (Case 2): {row.frequency_rad_s:.4f} rad/s")
+    excess = base.small_angle_frequency_rad_s / MEASURED_FREQUENCY_42IN_RAD_S - 1
     lines.append(f"  measured in the 42-inch tunnel: {MEASURED_FREQUENCY_42IN_RAD_S} rad/s; the "
-                 f"small-angle value is {100 * (base.small_angle_frequency_rad_s / MEASURED_FREQUENCY_42IN_RAD_S - 1):.1f}% "
-                 f"higher")
+                 f"small-angle value is {100 * excess:.1f}% higher")
     lines.append(f"files: {out.resolve()}")
     return "\n".join(lines)
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineParser(prog="slung-cases", description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/cases"),
                         help="output directory (default ./out/cases)")
@@ -205,7 +205,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point: 0 done, 2 on bad input (one ``error:`` line)."""
     return run_cli(_main, argv)
 

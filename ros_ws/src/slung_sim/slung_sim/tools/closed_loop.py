@@ -46,9 +46,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Callable, Optional, Sequence
+from typing import IO
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.cli import OneLineParser, run_cli
@@ -94,14 +95,15 @@ class DomainLease:
         start = os.getpid() % len(PRIVATE_DOMAIN_IDS)
         for k in range(len(PRIVATE_DOMAIN_IDS)):
             domain_id = PRIVATE_DOMAIN_IDS[(start + k) % len(PRIVATE_DOMAIN_IDS)]
-            handle = open(DOMAIN_LOCK_DIR / f'{domain_id}.lock', 'w')
+            # Held open until release(): the lock lives as long as the handle.
+            handle = open(DOMAIN_LOCK_DIR / f'{domain_id}.lock', 'w')  # noqa: SIM115
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 handle.close()
                 continue
             self.domain_id = domain_id
-            self._handle: Optional[IO[str]] = handle
+            self._handle: IO[str] | None = handle
             return
         raise ClosedLoopError(f'every ROS domain id in {PRIVATE_DOMAIN_IDS} is in use; '
                               f'set ROS_DOMAIN_ID')
@@ -128,7 +130,7 @@ class NodeProcess:
         text = self.log_path.read_text(errors='replace') if self.log_path.exists() else ''
         return '\n'.join(text.splitlines()[-lines:])
 
-    def stop(self, timeout_s: float = 10.0) -> Optional[int]:
+    def stop(self, timeout_s: float = 10.0) -> int | None:
         """SIGINT, wait, then SIGKILL the process group; the exit code (None if killed)."""
         return stop_process(self.popen, signal.SIGINT, timeout_s)
 
@@ -141,7 +143,7 @@ class RunReport:
     last_status: object = None                        # the latest DivergenceStatus
     simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
     recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
-    bag_path: Optional[Path] = None
+    bag_path: Path | None = None
 
 
 def _stamp_s(stamp) -> float:
@@ -160,7 +162,7 @@ class Graph:
         self.run_dir = run_dir
         self.env = env
         self.processes: list[NodeProcess] = []
-        self.on_start: Optional[Callable[[NodeProcess], None]] = None
+        self.on_start: Callable[[NodeProcess], None] | None = None
         self.context = None
         self.node = None
         self.executor = None
@@ -208,7 +210,7 @@ class Graph:
                 raise ClosedLoopError(f'timed out after {timeout_s} s waiting for {what}')
             self.executor.spin_once(timeout_sec=min(0.05, remaining))
 
-    def close(self) -> dict[str, Optional[int]]:
+    def close(self) -> dict[str, int | None]:
         codes = {}
         # The recorder last, so that it sees the end of the run.
         for process in sorted(self.processes, key=lambda p: p.name == 'recorder'):
@@ -231,7 +233,7 @@ def recorder_available() -> bool:
     return importlib.util.find_spec('slung_sim.nodes.recorder_node') is not None
 
 
-def case_parameter_file(case: int, preset: str, duration_s: Optional[float],
+def case_parameter_file(case: int, preset: str, duration_s: float | None,
                         run_dir: Path) -> tuple[Path, object]:
     """Write the case's configuration as a ROS 2 parameter file; return it and the config."""
     from slung_sim.physics import presets
@@ -250,9 +252,9 @@ def case_parameter_file(case: int, preset: str, duration_s: Optional[float],
 
 def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     from diagnostic_msgs.msg import DiagnosticArray
-    from slung_interfaces.msg import DivergenceStatus
     from std_srvs.srv import SetBool
 
+    from slung_interfaces.msg import DivergenceStatus
     from slung_sim.ros_common import qos
     from slung_sim.ros_common.conversions import diagnostic_values
 
@@ -371,7 +373,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         while monitor_time_s() < end_s - 0.5:
             reached_s = monitor_time_s()
-            graph.spin_until(lambda: monitor_time_s() >= min(reached_s + 1.0, end_s - 0.5),
+            graph.spin_until(lambda reached_s=reached_s: monitor_time_s()
+                             >= min(reached_s + 1.0, end_s - 0.5),
                              args.ready_timeout_s,
                              f'the monitor to get on from t={reached_s:.3f} s to the end '
                              f'of the run ({end_s:.3f} s)')
@@ -384,7 +387,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
             while recorded() < states:
                 reached = recorded()
-                graph.spin_until(lambda: recorded() >= min(reached + 1000, states),
+                graph.spin_until(lambda reached=reached: recorded() >= min(reached + 1000, states),
                                  args.ready_timeout_s,
                                  f'the recorder to get on from {reached} of {states} '
                                  f'states')
@@ -403,7 +406,8 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
     simulator = report.simulator
     status = report.last_status
     say('summary')
-    say(f'  run:        {simulator.get("run_state")} at t={float(simulator.get("time_s", "nan")):.3f} s '
+    end_time_s = float(simulator.get("time_s", "nan"))
+    say(f'  run:        {simulator.get("run_state")} at t={end_time_s:.3f} s '
         f'({simulator.get("step_index")} steps; {simulator.get("stop_reason", "")}) in '
         f'{simulator.get("wall_time_s")} s wall time'
         + (f'; timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}'
@@ -529,7 +533,7 @@ def plot_report(report: RunReport, args: argparse.Namespace,
     say(f'  plot:       {path}')
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
 
     def say(line: str) -> None:
@@ -553,7 +557,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``slung-closed-loop``: 0 done, 2 on an error (one line), 130 on
     Ctrl-C or SIGTERM (every process stopped either way)."""
     return run_cli(_main, argv)

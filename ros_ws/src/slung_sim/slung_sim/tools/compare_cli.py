@@ -20,6 +20,7 @@ the two traces like the paper's Fig. 2, with their difference below.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import sys

@@ -8,13 +8,13 @@ flushed when the recorder died (at most its ``flush_interval_s``) is lost.
 from __future__ import annotations
 
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from slung_sim.bag.recover import recover_bag
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 
-def _main(argv: Optional[Sequence[str]]) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineParser(
         prog='slung-bag-recover',
         description='Make a bag left by a killed recorder readable again.')
@@ -32,7 +32,7 @@ def _main(argv: Optional[Sequence[str]]) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Console script; returns the exit code (0 done, 2 error, one ``error:`` line)."""
     return run_cli(_main, argv)
 
