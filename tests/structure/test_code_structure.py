@@ -8,8 +8,6 @@ import ast
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
 SOURCE_ROOT = Path(__file__).resolve().parents[2] / "ros_ws" / "src"
 #: The project's Python packages: (import name, directory).
 PACKAGES = {
@@ -19,12 +17,6 @@ PACKAGES = {
 
 #: The guide's limit: a module longer than this is usually several.
 MAX_SOURCE_LINES = 600
-#: Files still over the limit while their split is under way on other branches. It only
-#: shrinks: a file listed here that is no longer over the limit fails the test, so the
-#: entry is removed with the split that fixes it. (Lead: empty it once the simulator split
-#: and the tracking package are merged.)
-OVERLONG_ALLOWED = {
-}
 
 
 def module_files() -> Iterator[tuple[str, Path]]:
@@ -147,12 +139,5 @@ def test_no_source_file_is_over_600_lines():
     counts = source_line_counts()
     assert len(counts) > 30, counts   # the walk found the packages
     over = {path: lines for path, lines in counts.items()
-            if lines > MAX_SOURCE_LINES and path not in OVERLONG_ALLOWED}
+            if lines > MAX_SOURCE_LINES}
     assert not over, f"over {MAX_SOURCE_LINES} lines (split them by job): {over}"
-
-
-@pytest.mark.parametrize("path", sorted(OVERLONG_ALLOWED))
-def test_the_overlong_allow_list_only_shrinks(path):
-    lines = source_line_counts().get(path)
-    assert lines is not None and lines > MAX_SOURCE_LINES, (
-        f"{path} is {lines} lines now: remove it from OVERLONG_ALLOWED")
