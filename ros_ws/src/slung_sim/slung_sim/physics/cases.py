@@ -110,6 +110,23 @@ def case_config(case: int, base: ExperimentConfig, *, wall_model: str | None = N
     raise SlungSimError(f"case={case!r} must be 1, 2, 3 or 4 (Case 5 is run_case5)")
 
 
+def case_on_preset(case: int, preset: str | None,
+                   duration_s: float | None = None) -> ExperimentConfig:
+    """Case ``case`` on a preset name or file (None: the defaults, the 1/11 CONEX in the
+    42-inch tunnel), its run length optionally overridden [s].
+
+    The one recipe of ``slung-render --case`` and ``slung-encoder-log --case``, so that a
+    video and an encoder log of the same case show the same motion.
+    """
+    from slung_sim.physics import presets
+
+    base = (presets.load_preset(preset) if preset
+            else presets.ExperimentConfig.from_parameters({}))
+    if duration_s is not None:
+        base = base.replace(duration_s=float(duration_s))
+    return case_config(case, base)
+
+
 def verdict(status: int, growth_factor: float) -> str:
     """``blew up``, ``wall contact``, ``amplifying`` or ``stable``."""
     if status == StepStatus.BLEW_UP:

@@ -65,13 +65,9 @@ def build_parser() -> OneLineParser:
 def simulated_case(case: int, preset: str | None, duration_s: float | None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """``(time_s, swing_angle_rad)`` of case ``case`` on ``preset`` (None: defaults)."""
-    from slung_sim.physics import cases, integrate, presets
+    from slung_sim.physics import cases, integrate
 
-    base = presets.load_preset(preset) if preset else \
-        presets.ExperimentConfig.from_parameters({})
-    if duration_s is not None:
-        base = base.replace(duration_s=float(duration_s))
-    trajectory = integrate.simulate(cases.case_config(case, base))
+    trajectory = integrate.simulate(cases.case_on_preset(case, preset, duration_s))
     if not trajectory.ok:
         print(f'note: case {case} stopped early at {trajectory.end_time_s:.3f} s '
               f'({trajectory.message})', file=sys.stderr)

@@ -144,13 +144,10 @@ def simulated_trace(case: int, preset: str | None, duration_s: float | None):
         ExperimentConfig (for the box and sling geometry).
     """
     try:
-        from slung_sim.physics import cases, integrate, presets
+        from slung_sim.physics import cases, integrate
     except ImportError as error:
         raise SlungVisionError(f'--case needs the slung_sim package ({error})') from None
-    base = presets.load_preset(preset) if preset else presets.ExperimentConfig.from_parameters({})
-    if duration_s is not None:
-        base = base.replace(duration_s=float(duration_s))
-    config = cases.case_config(case, base)
+    config = cases.case_on_preset(case, preset, duration_s)
     trajectory = integrate.simulate(config)
     if not trajectory.ok:
         print(f'note: case {case} stopped early at {trajectory.end_time_s:.3f} s '
