@@ -310,6 +310,10 @@ def test_wall_aero_answers_any_source_with_the_same_stamp_and_survives_nan(
             assert force.stiffness_n_per_m == expected.stiffness_n_per_m
             assert list(force.image_positions_m) == list(expected.image_positions_m)
             assert force.model_name == config.wall_model
+            # Yaw locked (the default): contract version 2's yaw fields are NaN.
+            assert force.contract_version == WallForce.CONTRACT_VERSION
+            assert math.isnan(force.yaw_moment_n_m)
+            assert math.isnan(force.airload_side_force_n)
         else:
             assert math.isnan(force.lateral_force_n) and math.isnan(force.stiffness_n_per_m)
             assert list(force.image_positions_m) == []

@@ -30,9 +30,11 @@ uint64 step_index
 float64 swing_angle_rad
 # Swing (roll) rate [rad/s]; NaN when not measured.
 float64 swing_rate_rad_s
-# Yaw angle of the box about the sling (z) axis [rad]; NaN when not measured.
+# Yaw angle of the box about the sling (z) axis, 0 with the box's length along the
+# stream, positive counter-clockwise seen from above [rad]; NaN when not measured
+# (vision, the encoder). The simulator fills it: 0 with yaw locked.
 float64 yaw_angle_rad
-# Yaw rate [rad/s]; NaN when not measured.
+# Yaw rate [rad/s]; NaN when not measured, 0 from a simulator with yaw locked.
 float64 yaw_rate_rad_s
 
 # Position of the load centre relative to the pivot [m]; y is the lateral offset.

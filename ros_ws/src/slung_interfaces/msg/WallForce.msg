@@ -8,6 +8,20 @@
 #
 # The walls are at y = +W/2 (port, "positive wall") and y = -W/2 (starboard,
 # "negative wall") about the pivot's line.
+#
+# Contract version 2 (yaw as a degree of freedom) added contract_version,
+# yaw_moment_n_m and airload_side_force_n at the end; version 1 had neither. Bags keep
+# the definition they were written with; docs/interfaces.md says how each version is
+# read and played back.
+#
+# With yaw locked (wall_aero's yaw_mode locked, the default) the force is the chosen
+# wall model's at the swing angle, and the yaw fields are NaN. With yaw free the force
+# is the yawed section's exact image series (plus an airload map's side force) at the
+# state's swing angle, swing rate, yaw angle and yaw rate; positive_wall_force_n and
+# negative_wall_force_n are then NaN (the yawed series is summed whole).
+
+# The version of this contract the publisher wrote (contract_version carries it).
+uint8 CONTRACT_VERSION=2
 
 uint8 MODEL_NONE=0
 uint8 MODEL_PAPER=1
@@ -29,9 +43,9 @@ uint32 image_count
 float64 lateral_force_n
 # Moment about the pivot, about +x (positive drives theta up) [N m].
 float64 pivot_moment_n_m
-# Part of lateral_force_n due to the positive (+W/2) wall's images [N].
+# Part of lateral_force_n due to the positive (+W/2) wall's images [N]; NaN with yaw free.
 float64 positive_wall_force_n
-# Part of lateral_force_n due to the negative (-W/2) wall's images [N].
+# Part of lateral_force_n due to the negative (-W/2) wall's images [N]; NaN with yaw free.
 float64 negative_wall_force_n
 
 # Lateral (y) positions of the images used [m]; for the closed form, the nearest
@@ -45,3 +59,13 @@ float64 blockage_velocity_ratio
 # walls pull the load toward the nearer wall, a negative spring (restoring constant
 # -dF/dy < 0) that lowers the swing frequency slightly.
 float64 stiffness_n_per_m
+
+# -- contract version 2 --------------------------------------------------------------
+# CONTRACT_VERSION of the publisher [-]; a version-1 message has no such field.
+uint8 contract_version
+# Yaw moment on the box about the sling (z) axis, positive increasing the yaw angle
+# (LoadState.yaw_angle_rad) [N m]; NaN when wall_aero runs with yaw locked.
+float64 yaw_moment_n_m
+# Part of lateral_force_n from the quasi-steady airload map (separated flow), along +y
+# [N]; 0 with potential flow alone, NaN with yaw locked.
+float64 airload_side_force_n

@@ -48,6 +48,17 @@ class OverrunPolicy(StrEnum):
     STOP = 'stop'
 
 
+class WallLoads(NamedTuple):
+    """What the simulator integrates from one WallForce (all finite)."""
+
+    #: Lateral force on the load [N].
+    force_n: float
+    #: dF/dy at the state it answers [N/m].
+    stiffness_n_per_m: float
+    #: Yaw moment about the sling axis [N m]; 0 with yaw locked.
+    yaw_moment_n_m: float = 0.0
+
+
 class HeldForce(NamedTuple):
     """The wall force a loop holds, with the state it was computed from."""
 
@@ -61,6 +72,8 @@ class HeldForce(NamedTuple):
     lateral_offset_m: float
     #: When it arrived, on the steady clock [s] (secondary: the age in steps is exact).
     received_s: float
+    #: Yaw moment about the sling axis [N m]; 0 with yaw locked.
+    yaw_moment_n_m: float = 0.0
 
 
 class OverrunKind(StrEnum):

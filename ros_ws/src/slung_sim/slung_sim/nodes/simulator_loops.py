@@ -26,11 +26,13 @@ from slung_sim.loop.health import (
     OverrunKind,
     OverrunPolicy,
     RunState,
+    WallLoads,
     arrival_statistics,
     tick_statistics,
 )
 from slung_sim.loop.latency import compensated_force_n
 from slung_sim.loop.ticker import ThreadTicker
+from slung_sim.physics.coupled_stepper import CoupledStepper
 from slung_sim.physics.integrate import PendulumStepper
 from slung_sim.ros_common.conversions import stamp_nanoseconds
 
@@ -55,13 +57,14 @@ class LoopOptions(NamedTuple):
 class LoopHost(Protocol):
     """What the simulator node gives its loop."""
 
-    stepper: PendulumStepper
+    stepper: PendulumStepper | CoupledStepper
     run_state: RunState
     steady: Clock
     #: Held by every entry into the loop (the real-time tick runs on its own thread).
     lock: threading.RLock
 
-    def integrate(self, force_n: float, stiffness_n_per_m: float) -> bool:
+    def integrate(self, force_n: float, stiffness_n_per_m: float,
+                  yaw_moment_n_m: float = 0.0) -> bool:
         """One step; False when the run stopped or finished (the host says why)."""
 
     def publish_state(self) -> tuple[int, int]:
@@ -85,8 +88,8 @@ class SimulatorLoop:
 
     1. ``start()``: begin (or resume after ``~/reset``) a run at the stepper's current
        step: publish that state and wait for its force;
-    2. ``on_force(message, floats)``: take a finite WallForce (``floats`` = force N,
-       stiffness N/m); the node has already rejected non-finite ones;
+    2. ``on_force(message, loads)``: take a finite WallForce (``loads``: force N,
+       stiffness N/m, yaw moment N m); the node has already rejected non-finite ones;
     3. ``on_watchdog(now_s)``: a steady-clock tick every 20 ms, off the hot path;
     4. ``pause()`` and ``resume()``: the ``~/pause`` service (the host sets run_state);
     5. ``reset()``: forget the run's counters (``~/reset``);
@@ -115,7 +118,7 @@ class SimulatorLoop:
     def start(self) -> None:
         raise NotImplementedError
 
-    def on_force(self, message: WallForce, floats: tuple[float, float]) -> None:
+    def on_force(self, message: WallForce, loads: WallLoads) -> None:
         raise NotImplementedError
 
     def on_watchdog(self, now_s: float) -> None:
@@ -172,8 +175,8 @@ class LockstepLoop(SimulatorLoop):
         self.held_step_count = 0
         self.stale_force_count = 0
         self.outage_started_s: float | None = None
-        self.stashed: tuple[int, tuple[float, float]] | None = None
-        self.last_force: tuple[float, float] | None = None
+        self.stashed: tuple[int, WallLoads] | None = None
+        self.last_force: WallLoads | None = None
         self.anchor_pace()
 
     def anchor_pace(self) -> None:
@@ -196,14 +199,14 @@ class LockstepLoop(SimulatorLoop):
         self.anchor_pace()
         self.begin_wait()
 
-    def on_force(self, message: WallForce, floats: tuple[float, float]) -> None:
+    def on_force(self, message: WallForce, loads: WallLoads) -> None:
         awaited = self.awaited
         if awaited is None or message.step_index != awaited[0] \
                 or stamp_nanoseconds(message.header.stamp) != awaited[1]:
             self.stale_force_count += 1
             return
         if self.host.run_state is RunState.PAUSED:
-            self.stashed = (message.step_index, floats)
+            self.stashed = (message.step_index, loads)
             return
         if self.host.run_state is not RunState.RUNNING:
             return
@@ -213,12 +216,12 @@ class LockstepLoop(SimulatorLoop):
             self.run_started_s = time.monotonic()
         if self.outage_started_s is not None:
             self._report_recovery()
-        self._advance(floats)
+        self._advance(loads)
 
-    def _advance(self, floats: tuple[float, float]) -> None:
+    def _advance(self, loads: WallLoads) -> None:
         self.awaited = None
-        self.last_force = floats
-        if not self.host.integrate(*floats):
+        self.last_force = loads
+        if not self.host.integrate(*loads):
             return
         if self.options.real_time_factor > 0.0:
             due_s = self.pace_origin_s + self.host.stepper.time_s / self.options.real_time_factor
@@ -359,7 +362,7 @@ class RealtimeLoop(SimulatorLoop):
         self.awaiting_first = self.host.stepper.step_index
         self._publish()
 
-    def on_force(self, message: WallForce, floats: tuple[float, float]) -> None:
+    def on_force(self, message: WallForce, loads: WallLoads) -> None:
         step_index = int(message.step_index)
         now_s = time.monotonic()
         last = self.last_force_step
@@ -373,7 +376,8 @@ class RealtimeLoop(SimulatorLoop):
         current = self.host.stepper.step_index
         offset = (self.offsets_m[step_index % _OFFSET_RING]
                   if 0 <= current - step_index < _OFFSET_RING else math.nan)
-        self.held = HeldForce(floats[0], floats[1], step_index, float(offset), now_s)
+        self.held = HeldForce(loads.force_n, loads.stiffness_n_per_m, step_index,
+                              float(offset), now_s, loads.yaw_moment_n_m)
         if self.host.run_state is not RunState.RUNNING:
             return
         if self.awaiting_first is not None and step_index == self.awaiting_first:
@@ -432,7 +436,7 @@ class RealtimeLoop(SimulatorLoop):
             if self.options.latency_compensation and age > 0:
                 force_n = compensated_force_n(held, stepper.lateral_offset_m)
                 self.compensated_step_count += 1
-            if not host.integrate(force_n, held.stiffness_n_per_m):
+            if not host.integrate(force_n, held.stiffness_n_per_m, held.yaw_moment_n_m):
                 self.timer.cancel()
                 return
             self._publish()

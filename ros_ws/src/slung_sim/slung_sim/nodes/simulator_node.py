@@ -33,6 +33,14 @@ Modes (parameter ``mode``, structural), each a loop of ``simulator_loops``:
     ends the run (run_state ``overrun``). ``latency_compensation`` corrects the held
     force for the state it came from (``slung_sim.loop.latency``).
 
+Yaw (``yaw_mode``, structural, from ``slung_sim.physics.yaw_parameters``): ``locked``
+(the default) steps the pendulum (``PendulumStepper``) and publishes yaw 0; ``free``
+steps roll and yaw (``physics.coupled_stepper.CoupledStepper``) with the lateral force
+and the yaw moment of each WallForce held over the step, publishes the yaw angle and
+rate, and needs ``forcing: none`` and a wall_aero with ``yaw_mode: free`` (a WallForce
+without a yaw moment is rejected, with the fix named). Lockstep with yaw free equals
+``simulate_coupled(config, yaw, Scheme.HELD)`` bit for bit.
+
 Both modes stop on wall contact or blow-up and say which; the node stays up so
 ``~/reset`` can start again. A NaN wall force is rejected with a warning, never
 integrated. Services: ``~/reset`` (std_srvs/Trigger) back to step 0; ``~/pause``
@@ -57,17 +65,20 @@ from rosgraph_msgs.msg import Clock as ClockMessage
 from std_srvs.srv import SetBool, Trigger
 
 from slung_interfaces.msg import LoadState, WallForce
+from slung_sim.errors import SlungSimError
 from slung_sim.loop.health import LoopLimits, OverrunPolicy, RunState
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
+from slung_sim.physics.coupled_stepper import CoupledStepper
 from slung_sim.physics.integrate import PendulumStepper, StepStatus
+from slung_sim.physics.yaw_dynamics import YawConfig
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     TUNNEL_FRAME_ID,
     diagnostic_status,
     load_state_message,
     stamp_nanoseconds,
-    wall_force_floats,
+    wall_force_loads,
 )
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
@@ -79,6 +90,7 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
 
 #: The simulator's own parameters (the physics ones come from the presets' table).
 SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
@@ -162,11 +174,18 @@ class SimulatorNode(Node):
         self._physics_names = tuple(physics_values)
         self._physics_specs = physics_parameter_specs(physics_values)
         options = declare_parameters(self, SIMULATOR_SPECS)
+        self.yaw, _ = declare_yaw_parameters(self)
         self.config = presets.ExperimentConfig.from_parameters(physics_values)
+        problem = free_yaw_problem(self.config, self.yaw)
+        if problem:
+            raise SlungSimError(problem)
         self._mode: str = options['mode']
         self._frame_id: str = options['frame_id']
-        self.stepper = PendulumStepper(self.config)
-        install_validation(self, self._physics_specs + list(SIMULATOR_SPECS),
+        self.stepper: PendulumStepper | CoupledStepper = (
+            PendulumStepper(self.config) if self.yaw.locked
+            else CoupledStepper(self.config, self.yaw))
+        self._ignored_yaw_moment = False
+        install_validation(self, self._physics_specs + list(SIMULATOR_SPECS) + list(YAW_SPECS),
                            current=self._current_values, check_consistency=self._check,
                            apply=self._locked(self._apply))
 
@@ -206,7 +225,8 @@ class SimulatorNode(Node):
         self._last_status_s = -math.inf
         self.get_logger().info(
             f'{self._mode} simulator ready: wall_model={self.config.wall_model}, '
-            f'forcing={self.config.forcing}, dt={self.config.dt_s} s, '
+            f'forcing={self.config.forcing}, yaw {"locked" if self.yaw.locked else "free"}, '
+            f'dt={self.config.dt_s} s, '
             f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
 
     def _locked(self, callback: Any) -> Any:
@@ -223,8 +243,11 @@ class SimulatorNode(Node):
                                        *(spec.name for spec in SIMULATOR_SPECS)])
 
     def _check(self, values: dict[str, Any]) -> str | None:
-        return rejection_reason(presets.ExperimentConfig.from_parameters,
-                                {name: values[name] for name in self._physics_names})
+        physics = {name: values[name] for name in self._physics_names}
+        reason = rejection_reason(presets.ExperimentConfig.from_parameters, physics)
+        if reason is not None:
+            return reason
+        return free_yaw_problem(presets.ExperimentConfig.from_parameters(physics), self.yaw)
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.loop.apply(loop_options(values, self.config.dt_s))
@@ -266,7 +289,8 @@ class SimulatorNode(Node):
         message = load_state_message(
             stepper.step_index, stepper.time_s, stepper.swing_angle_rad,
             stepper.swing_rate_rad_s, self.config.centre_distance_m,
-            source=LoadState.SOURCE_SIM, frame_id=self._frame_id)
+            source=LoadState.SOURCE_SIM, frame_id=self._frame_id,
+            yaw_angle_rad=stepper.yaw_angle_rad, yaw_rate_rad_s=stepper.yaw_rate_rad_s)
         self._state_publisher.publish(message)
         # Only when someone listens: a /clock nobody reads costs the loop 7-20% of its
         # rate (measured with the simulator and wall_aero alone).
@@ -275,9 +299,14 @@ class SimulatorNode(Node):
             clock.publish(ClockMessage(clock=message.header.stamp))
         return message.step_index, stamp_nanoseconds(message.header.stamp)
 
-    def integrate(self, force_n: float, stiffness_n_per_m: float) -> bool:
+    def integrate(self, force_n: float, stiffness_n_per_m: float,
+                  yaw_moment_n_m: float = 0.0) -> bool:
         """One stepper step; True if the run goes on (not stopped or finished)."""
-        outcome = self.stepper.step(force_n, stiffness_n_per_m)
+        stepper = self.stepper
+        if isinstance(stepper, CoupledStepper):
+            outcome = stepper.step(force_n, stiffness_n_per_m, yaw_moment_n_m)
+        else:
+            outcome = stepper.step(force_n, stiffness_n_per_m)
         if outcome.status is not StepStatus.OK:
             self.publish_state()
             self.set_run_state(RunState.WALL_CONTACT if outcome.status is
@@ -317,16 +346,33 @@ class SimulatorNode(Node):
 
     # -- callbacks ---------------------------------------------------------------------
     def _on_wall_force(self, message: WallForce) -> None:
-        floats = wall_force_floats(message)
-        if floats is None:
+        yaw_free = not self.yaw.locked
+        loads = wall_force_loads(message, yaw_free)
+        if loads is None:
             self._nan_force_count += 1
+            if yaw_free and wall_force_loads(message) is not None:
+                self.get_logger().error(
+                    f'rejected the wall force for step {message.step_index}: it has no yaw '
+                    f'moment (yaw_moment_n_m={message.yaw_moment_n_m}), so wall_aero runs '
+                    f'with yaw locked while this simulator has yaw_mode free; start '
+                    f'wall_aero with the same parameter file (yaw_mode: free) '
+                    f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                return
             self.get_logger().warning(
                 f'rejected a non-finite wall force for step {message.step_index} '
                 f'(lateral_force_n={message.lateral_force_n}, stiffness_n_per_m='
                 f'{message.stiffness_n_per_m}); not integrated '
                 f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
             return
-        self.loop.on_force(message, floats)
+        if not yaw_free and not self._ignored_yaw_moment \
+                and math.isfinite(message.yaw_moment_n_m):
+            self._ignored_yaw_moment = True
+            self.get_logger().warning(
+                f'wall_aero sends a yaw moment ({message.yaw_moment_n_m:.6g} N m at step '
+                f'{message.step_index}: its yaw_mode is free) but this simulator has yaw '
+                f'locked: the moment is ignored and the force is that of the yawed '
+                f'section at psi = 0; give both nodes the same yaw_mode')
+        self.loop.on_force(message, loads)
 
     def _graph_ready(self) -> bool:
         return (self._state_publisher.get_subscription_count() > 0
@@ -417,6 +463,8 @@ class SimulatorNode(Node):
             'steps_per_s': steps_per_s,
             'wall_time_s': now_s - self.loop.run_started_s,
             'swing_angle_rad': stepper.swing_angle_rad,
+            'yaw_mode': 'locked' if self.yaw.locked else 'free',
+            'yaw_angle_rad': stepper.yaw_angle_rad,
             'nan_forces_rejected': self._nan_force_count,
             'waiting_for_force': self.loop.waiting_for_force,
             'loop_health': 'ok' if healthy else 'overrun',
@@ -439,6 +487,15 @@ class SimulatorNode(Node):
         array.header.stamp = self.get_clock().now().to_msg()
         array.status = [diagnostic_status(f'{self.get_name()}: run', level, message, values)]
         self._diagnostics_publisher.publish(array)
+
+
+def free_yaw_problem(config: presets.ExperimentConfig, yaw: YawConfig) -> str | None:
+    """Why ``config`` cannot run with this yaw, or None (free yaw replaces the stand-ins)."""
+    if yaw.locked or config.forcing == 'none':
+        return None
+    return (f'forcing={config.forcing!r} with yaw_mode free: the yaw stand-ins (Cases 3 '
+            f'to 5) are for a locked yaw, and a free yaw is the physics they stand in for; '
+            f'set forcing: none')
 
 
 main = node_main(SimulatorNode)

@@ -7,6 +7,13 @@ step_index, computed by ``physics.walls.make_wall_model(wall_model, config)`` at
 state's swing angle. The configuration (geometry, flow, ``wall_model``) comes from the
 same physics parameters as the simulator's, normally the same preset file.
 
+With ``yaw_mode: free`` (the yaw parameters of ``slung_sim.physics.yaw_parameters``,
+read from the same file as the simulator's) it answers with the yawed section's loads
+instead (``physics.coupled_stepper.coupled_wall_loads`` at the state's swing angle and
+rate, yaw angle and rate): the exact image series (free air with ``wall_model: none``),
+an airload map's side force, and the yaw moment, in WallForce's contract-version-2
+fields. A state without a yaw (a source that does not measure it) then has no force.
+
 A state it cannot evaluate (a NaN angle, e.g. vision lost the load, or an angle that
 puts the load outside the tunnel) never stops the node. With ``nan_policy``
 
@@ -35,10 +42,13 @@ from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
+from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.yaw_dynamics import CoupledModel, State
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
+    coupled_wall_force_message,
     diagnostic_status,
     nan_wall_force_message,
     wall_force_message,
@@ -49,6 +59,7 @@ from slung_sim.ros_common.parameters import (
     declare_physics_parameters,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('nan_policy', 'publish_nan', read_only=True,
@@ -75,6 +86,16 @@ class WallAeroNode(Node):
         # ones (forcing, damping, duration) do not enter the wall force.
         self._config = ExperimentConfig.from_parameters(physics_values)
         self._model = make_wall_model(self._config.wall_model, self._config)
+        yaw, _ = declare_yaw_parameters(self)
+        self._coupled = None if yaw.locked else CoupledModel(self._config, yaw)
+        # What the yawed answers say they are (CoupledModel: exact images or free air).
+        self._yawed_model = ((WallForce.MODEL_NONE, 'none') if self._config.wall_model == 'none'
+                             else (WallForce.MODEL_IMAGES, 'images'))
+        if self._coupled is not None and self._config.wall_model not in ('none', 'images'):
+            self.get_logger().warning(
+                f'yaw_mode free with wall_model={self._config.wall_model!r}: the yawed '
+                f'section is modelled by the exact image series (the paper\'s face formula '
+                f'and a truncated series have no yaw), so the walls are "images"')
         self._publish_nan = options['nan_policy'] == 'publish_nan'
         self._answered_count = 0
         self._dropped_count = 0
@@ -91,7 +112,8 @@ class WallAeroNode(Node):
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f'wall_aero ready: wall_model={self._model.name}, tunnel '
+            f'wall_aero ready: wall_model={self._model.name}, yaw '
+            f'{"locked" if self._coupled is None else "free"}, tunnel '
             f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
 
@@ -103,6 +125,9 @@ class WallAeroNode(Node):
         self._last_step_index = step_index
         if self._delay_s > 0.0:
             time.sleep(self._delay_s)
+        if self._coupled is not None:
+            self._answer_yawed(message, self._coupled)
+            return
         angle = message.swing_angle_rad
         if math.isfinite(angle):
             try:
@@ -116,6 +141,31 @@ class WallAeroNode(Node):
             return
         self._invalid(message, f'swing_angle_rad={angle!r} is not a number '
                                '(the source lost the load)')
+
+    def _answer_yawed(self, message: LoadState, model: CoupledModel) -> None:
+        state = State(message.swing_angle_rad, message.swing_rate_rad_s,
+                      message.yaw_angle_rad, message.yaw_rate_rad_s)
+        missing = [name for name, value in zip(State._fields, state) if not math.isfinite(value)]
+        if missing:
+            self._invalid(message, f'{", ".join(missing)} not a number (yaw_mode free needs '
+                                   f'the whole state; a source that does not measure yaw '
+                                   f'cannot drive the yawed model)')
+            return
+        limit_m = 0.5 * float(self._config.tunnel_width_m) - model.half_extent_m(
+            state.yaw_angle_rad)
+        offset_m = model.length_m * math.sin(state.swing_angle_rad)
+        if self._config.wall_model != 'none' and abs(offset_m) >= limit_m:
+            self._invalid(message, f'the box reaches a wall (|y| = {abs(offset_m):.6g} m at '
+                                   f'yaw {state.yaw_angle_rad:.6g} rad)')
+            return
+        loads = coupled_wall_loads(model, state)
+        if not all(math.isfinite(value) for value in loads[:5]):
+            self._invalid(message, f'the yawed loads are not finite: {loads}')
+            return
+        self._publisher.publish(coupled_wall_force_message(
+            loads, message.header, message.step_index, *self._yawed_model,
+            model.length_m, state.swing_angle_rad))
+        self._answered_count += 1
 
     def _invalid(self, message: LoadState, problem: str) -> None:
         self._invalid_count += 1

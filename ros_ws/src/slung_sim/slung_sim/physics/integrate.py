@@ -188,6 +188,16 @@ class PendulumStepper:
         return self._rate
 
     @property
+    def yaw_angle_rad(self) -> float:
+        """psi: 0, the yaw is locked here (free yaw: ``coupled_stepper``) [rad]."""
+        return 0.0
+
+    @property
+    def yaw_rate_rad_s(self) -> float:
+        """psi': 0 with the yaw locked [rad/s]."""
+        return 0.0
+
+    @property
     def status(self) -> StepStatus:
         """OK until the run stops."""
         return self._status

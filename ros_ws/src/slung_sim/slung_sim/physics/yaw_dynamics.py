@@ -130,12 +130,14 @@ class YawConfig:
 class AeroLoads(NamedTuple):
     """Airloads at one state: lateral force [N] at the box centre, yaw moment [N m],
     the potential-flow potential [J] (0 reference: centred, narrow side windward, in
-    this stream) and the blockage ratio [-]."""
+    this stream), the blockage ratio [-] and the airload map's part of the lateral
+    force [N] (0 with potential flow alone)."""
 
     lateral_force_n: complex
     yaw_moment_n_m: complex
     potential_j: complex
     blockage_velocity_ratio: complex
+    airload_side_force_n: complex = 0.0
 
 
 class State(NamedTuple):
@@ -238,7 +240,7 @@ class CoupledModel:
                        + coefficients.side * np.cos(wind_angle))
         moment = load * airload.reference_length_m * coefficients.yaw_moment
         return AeroLoads(span * flow.force_y_n_per_m + side, moment, potential,
-                         flow.blockage_velocity_ratio)
+                         flow.blockage_velocity_ratio, side)
 
     def accelerations(self, state: State, lateral_force_n: complex,
                       yaw_moment_n_m: complex) -> tuple[complex, complex]:
@@ -309,6 +311,41 @@ def _rk4(state: State, dt: float, derivative: Callable[[State], State]) -> State
                    for x, a, b, c, d in zip(state, k1, k2, k3, k4)))
 
 
+def held_free_step(model: CoupledModel, state: State, dt: float, lateral_force_n: float,
+                   yaw_moment_n_m: float) -> State:
+    """One RK4 step of free roll and yaw with the loads held over it (the nodes' scheme)."""
+    def derivative(s: State) -> State:
+        roll, yaw_acc = model.accelerations(s, lateral_force_n, yaw_moment_n_m)
+        return State(s.swing_rate_rad_s, roll, s.yaw_rate_rad_s, yaw_acc)
+    return _rk4(state, dt, derivative)
+
+
+def held_loads(aero: AeroLoads) -> tuple[float, float]:
+    """(lateral force [N], yaw moment [N m]) of a state's airloads, as held over a step."""
+    return float(np.real(aero.lateral_force_n)), float(np.real(aero.yaw_moment_n_m))
+
+
+def free_loads(model: CoupledModel, state: State) -> tuple[float, float]:
+    """(lateral force [N], yaw moment [N m]) at a state, as held over a free step."""
+    return held_loads(model.aero(state))
+
+
+def free_contact_limit_m(model: CoupledModel, yaw_rad: float) -> float:
+    """The largest |offset| of the box centre before a corner reaches a wall at yaw psi [m]."""
+    return 0.5 * float(model.config.tunnel_width_m) - model.half_extent_m(yaw_rad)
+
+
+def step_end(new: State, steps_taken: int, dt: float, offset_m: float,
+             limit_m: float) -> tuple[StepStatus, str]:
+    """How a step that reached ``new`` ends: OK, BLEW_UP (not finite) or WALL_CONTACT."""
+    if not all(math.isfinite(value.real) and value.imag == 0.0 for value in new):
+        return (StepStatus.BLEW_UP,
+                f"the state became non-finite at step {steps_taken}: the run blew up")
+    if abs(offset_m) >= limit_m:
+        return StepStatus.WALL_CONTACT, f"wall contact at t = {steps_taken * dt:.6g} s"
+    return StepStatus.OK, ""
+
+
 def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
                      scheme: Scheme = Scheme.STAGED) -> CoupledTrajectory:
     """Run roll and yaw for ``config.step_count`` steps of ``dt_s``.
@@ -354,14 +391,7 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
                                 f"are for a locked yaw; use forcing: none")
 
         def loads(s: State, step: int) -> tuple[float, float]:
-            result = model.aero(s)
-            return float(np.real(result.lateral_force_n)), float(np.real(result.yaw_moment_n_m))
-
-        def held_free(force: float, moment: float) -> Callable[[State], State]:
-            def derivative(s: State) -> State:
-                roll, yaw_acc = model.accelerations(s, force, moment)
-                return State(s.swing_rate_rad_s, roll, s.yaw_rate_rad_s, yaw_acc)
-            return derivative
+            return free_loads(model, s)
 
         def staged(s: State) -> State:
             return State(*(float(np.real(value)) for value in model.derivative(s)))
@@ -373,22 +403,20 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
         if yaw.locked:
             new = _rk4(state, dt, held(force))
         elif scheme is Scheme.HELD:
-            new = _rk4(state, dt, held_free(force, moment))
+            new = held_free_step(model, state, dt, force, moment)
         else:
             new = _rk4(state, dt, staged)
-        if not all(math.isfinite(value.real) and value.imag == 0.0 for value in new):
-            status = StepStatus.BLEW_UP
-            message = f"the state became non-finite at step {index + 1}: the run blew up"
+        finite = all(math.isfinite(value.real) for value in new)
+        offset = model.length_m * math.sin(new.swing_angle_rad.real) if finite else 0.0
+        limit = (max_offset if yaw.locked else
+                 free_contact_limit_m(model, new.yaw_angle_rad.real) if finite else 0.0)
+        status, message = step_end(new, index + 1, dt, offset, limit)
+        if status is StepStatus.BLEW_UP:
             break
         state = new
         last = index + 1
         columns[:4, last] = state
-        offset = model.length_m * math.sin(state.swing_angle_rad.real)
-        limit = max_offset if yaw.locked else \
-            0.5 * config.tunnel_width_m - model.half_extent_m(state.yaw_angle_rad.real)
-        if abs(offset) >= limit:
-            status = StepStatus.WALL_CONTACT
-            message = f"wall contact at t = {last * dt:.6g} s"
+        if status is StepStatus.WALL_CONTACT:
             break
     if status is StepStatus.OK:
         columns[4, last], columns[5, last] = loads(state, last)

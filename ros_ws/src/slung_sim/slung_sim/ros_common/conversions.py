@@ -10,7 +10,8 @@ wall_aero, the monitor, the recorder and player, the vision node):
   distance (centre position and velocity follow; NaN inputs give NaN fields).
 - :func:`wall_force_message`, :func:`nan_wall_force_message`: a WallForce from a
   ``physics.walls.WallForceResult``, or the documented "no force for this sample".
-- :func:`wall_force_floats`: the two floats the stepper integrates, checked finite.
+- :func:`coupled_wall_force_message`: the same for a free yaw (``CoupledWallLoads``).
+- :func:`wall_force_loads`: the loads the stepper integrates, checked finite.
 - :func:`angle_sample`: ``(time_s, swing_angle_rad)`` from a LoadState or TrackedAngle.
 - :func:`diagnostic_status`: a diagnostic_msgs/DiagnosticStatus from key/values.
 
@@ -27,6 +28,8 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
 
 from slung_interfaces.msg import LoadState, TrackedAngle, WallForce
+from slung_sim.loop.health import WallLoads
+from slung_sim.physics.coupled_stepper import CoupledWallLoads
 from slung_sim.physics.load import centre_kinematics
 
 #: Default frame of the tunnel (origin at the pivot, REP 103), as in LoadState.msg.
@@ -133,6 +136,37 @@ def wall_force_message(result: Any, header: Header, step_index: int) -> WallForc
     message.image_positions_m = [float(y) for y in result.image_positions_m]
     message.blockage_velocity_ratio = float(result.blockage_velocity_ratio)
     message.stiffness_n_per_m = float(result.stiffness_n_per_m)
+    message.contract_version = WallForce.CONTRACT_VERSION
+    message.yaw_moment_n_m = math.nan
+    message.airload_side_force_n = math.nan
+    return message
+
+
+def coupled_wall_force_message(loads: CoupledWallLoads, header: Header, step_index: int,
+                               model_code: int, model_name: str,
+                               centre_distance_m: float, swing_angle_rad: float) -> WallForce:
+    """A WallForce answering a LoadState with yaw free (contract version 2's yaw fields).
+
+    ``pivot_moment_n_m`` is ``l cos(theta) F``; the per-wall parts are NaN (the yawed
+    section's image series is summed whole); ``image_count`` is 0 (closed form).
+    """
+    message = WallForce()
+    message.header = header
+    message.step_index = int(step_index)
+    message.model = int(model_code)
+    message.model_name = str(model_name)
+    message.image_count = 0
+    message.lateral_force_n = loads.lateral_force_n
+    message.pivot_moment_n_m = (float(centre_distance_m) * math.cos(swing_angle_rad)
+                                * loads.lateral_force_n)
+    message.positive_wall_force_n = math.nan
+    message.negative_wall_force_n = math.nan
+    message.image_positions_m = [float(y) for y in loads.image_positions_m]
+    message.blockage_velocity_ratio = loads.blockage_velocity_ratio
+    message.stiffness_n_per_m = loads.stiffness_n_per_m
+    message.contract_version = WallForce.CONTRACT_VERSION
+    message.yaw_moment_n_m = loads.yaw_moment_n_m
+    message.airload_side_force_n = loads.airload_side_force_n
     return message
 
 
@@ -157,16 +191,26 @@ def nan_wall_force_message(header: Header, step_index: int, model_code: int,
     message.image_positions_m = []
     message.blockage_velocity_ratio = math.nan
     message.stiffness_n_per_m = math.nan
+    message.contract_version = WallForce.CONTRACT_VERSION
+    message.yaw_moment_n_m = math.nan
+    message.airload_side_force_n = math.nan
     return message
 
 
-def wall_force_floats(message: WallForce) -> tuple[float, float] | None:
-    """``(lateral_force_n, stiffness_n_per_m)`` to integrate, or None if not finite."""
+def wall_force_loads(message: WallForce, yaw_free: bool = False) -> WallLoads | None:
+    """The loads to integrate, or None if one of them is not finite.
+
+    With ``yaw_free`` the yaw moment must be finite too (a wall_aero with yaw locked
+    sends NaN); with yaw locked it is not read and counts as 0.
+    """
     force = message.lateral_force_n
     stiffness = message.stiffness_n_per_m
-    if math.isfinite(force) and math.isfinite(stiffness):
-        return force, stiffness
-    return None
+    if not (math.isfinite(force) and math.isfinite(stiffness)):
+        return None
+    if not yaw_free:
+        return WallLoads(force, stiffness)
+    moment = message.yaw_moment_n_m
+    return WallLoads(force, stiffness, moment) if math.isfinite(moment) else None
 
 
 def angle_sample(message: LoadState | TrackedAngle) -> tuple[float, float]:

@@ -233,11 +233,13 @@ _TYPE_EXAMPLES: dict[int, Any] = {
 
 def shared_parameter_names() -> frozenset[str]:
     """Names a node accepts from a wildcard (``/**``) section without declaring them:
-    the presets' physics set and ``preset``, which a preset file shares between the
+    the presets' physics set, the yaw set and ``preset``, which a case file shares between the
     simulator and wall_aero (and which, say, the monitor has no use for)."""
     from slung_sim.physics import presets
+    from slung_sim.physics.yaw_parameters import YAW_PARAMETER_NAMES
 
-    return frozenset(presets.PARAMETER_NAMES) | {PRESET_SPEC.name}
+    return frozenset(presets.PARAMETER_NAMES) | frozenset(YAW_PARAMETER_NAMES) \
+        | {PRESET_SPEC.name}
 
 
 def reject_unknown_parameters(node: Node, argv: Sequence[str]) -> list[str]:
