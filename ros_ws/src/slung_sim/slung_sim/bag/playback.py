@@ -7,7 +7,7 @@ offset, duration, loop) and routing (topic filter, remapping) is here, without r
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -196,7 +196,8 @@ def playback_window_ns(bag_start_ns: int, bag_end_ns: int,
 
 
 def schedule_pass(messages: Iterable[RawMessage], window_start_ns: int,
-                  options: PlaybackOptions, pass_offset_s: float = 0.0
+                  options: PlaybackOptions, pass_offset_s: float = 0.0,
+                  upgrades: Mapping[str, Callable[[bytes], bytes]] | None = None,
                   ) -> Iterator[ScheduledMessage]:
     """Schedule one pass over the messages of the playback window.
 
@@ -211,6 +212,9 @@ def schedule_pass(messages: Iterable[RawMessage], window_start_ns: int,
         Rate, as fast as possible, remapping and mark_playback.
     pass_offset_s
         Wall offset at which this pass starts (loops add one pass duration each) [s].
+    upgrades
+        ``{msgtype: convert}`` for types recorded with an older definition
+        (``bag.upgrade.MessageUpgrade``): their bytes are converted before publishing.
 
     Yields
     ------
@@ -224,6 +228,9 @@ def schedule_pass(messages: Iterable[RawMessage], window_start_ns: int,
         else:
             offset = pass_offset_s + (message.log_time_ns - window_start_ns) * 1e-9 / options.rate
         data = message.data
+        upgrade = upgrades.get(message.msgtype) if upgrades else None
+        if upgrade is not None:
+            data = upgrade(data)
         if options.mark_playback and message.msgtype == LOAD_STATE_TYPE:
             data = with_playback_source(data)
         yield ScheduledMessage(offset, message.log_time_ns,

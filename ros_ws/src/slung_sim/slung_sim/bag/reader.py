@@ -19,6 +19,7 @@ from rosbags.typesys import get_types_from_idl
 from rosbags.typesys.store import Typestore
 
 from slung_sim.bag.typestore import project_typestore, register_message_definition
+from slung_sim.bag.upgrade import outdated_definitions, typestore_for_bag
 from slung_sim.bag.writer import METADATA_FILE, load_metadata
 from slung_sim.errors import SlungSimError
 
@@ -193,6 +194,14 @@ class BagReader:
             raise SlungSimError(
                 f'bag {str(self.path)!r}: corrupt or unreadable: {one_line(exc)}{hint}') from exc
         try:
+            #: ``{msgtype: the bag's definition}`` of project types recorded with another
+            #: definition than the installed one (an older contract): decoded with the
+            #: bag's own (``bag.upgrade``), so this reader's typestore is the bag's.
+            self.outdated_types: dict[str, str] = outdated_definitions({
+                c.msgtype: c.msgdef.data for c in self._reader.connections
+                if c.msgdef.format == MessageDefinitionFormat.MSG}, self.typestore)
+            if self.outdated_types:
+                self.typestore = typestore_for_bag(self.outdated_types, self.typestore)
             for connection in self._reader.connections:
                 self._ensure_type(connection)
         except SlungSimError:

@@ -34,6 +34,8 @@ from slung_sim.bag.playback import (
     schedule_pass,
 )
 from slung_sim.bag.reader import BagReader
+from slung_sim.bag.typestore import project_typestore
+from slung_sim.bag.upgrade import MessageUpgrade
 from slung_sim.errors import SlungSimError
 from slung_sim.nodes.recorder_node import (
     declare_string_array,
@@ -132,6 +134,18 @@ class PlayerNode(Node):
                                     'player; set clock_rate_hz:=0.0 to replay the recorded one')
             del topics[CLOCK_TOPIC]
         self.topics = topics
+        # Types recorded with an older definition (an older contract) are converted to
+        # the installed one, which is all a live subscriber can decode.
+        played_types = {info.msgtype for info in topics.values()}
+        self.upgrades = {msgtype: MessageUpgrade(msgtype, self.bag.typestore,
+                                                 project_typestore())
+                         for msgtype in self.bag.outdated_types if msgtype in played_types}
+        for msgtype, upgrade in self.upgrades.items():
+            self.get_logger().warning(
+                f'{path} recorded {msgtype} with an older definition: each message is '
+                f'converted to the installed one, with {upgrade.added} not given (NaN '
+                f'for a float; docs/interfaces.md)'
+                + (f' and {upgrade.dropped} dropped' if upgrade.dropped else ''))
         self.publishers_by_topic: dict[str, Any] = {}
         for name, info in topics.items():
             target = self.options.remap.get(name, name)
@@ -201,7 +215,8 @@ class PlayerNode(Node):
         self._origin_s = origin_s
         while self._active():
             messages = self.bag.messages(recorded, start_ns, stop_ns)
-            for item in schedule_pass(messages, start_ns, self.options, pass_offset_s):
+            for item in schedule_pass(messages, start_ns, self.options, pass_offset_s,
+                                      self.upgrades):
                 if not self._wait_until(origin_s, item, pass_offset_s):
                     return
                 self._publish(item, origin_s)

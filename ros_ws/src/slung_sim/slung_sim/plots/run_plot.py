@@ -1,8 +1,9 @@
 """The picture of a closed-loop run, from its recorded bag.
 
 Three panels on the run's (simulation) time: the swing angle with the monitor's
-amplitude envelope and its threshold, the wall force, and the monitor's verdict over
-time; every alert (a change into GROWING or DIVERGED) is marked on all three.
+amplitude envelope and its threshold (and the yaw angle when the run had a free yaw),
+the wall force (and the yaw moment), and the monitor's verdict over time; every alert
+(a change into GROWING or DIVERGED) is marked on all three.
 :func:`run_series_from_bag` reads what it needs from the bag, :func:`plot_run` draws it.
 """
 from __future__ import annotations
@@ -32,6 +33,14 @@ class RunSeries(NamedTuple):
     verdict: np.ndarray                 # DivergenceStatus.state per status
     amplitude_rad: np.ndarray           # the monitor's envelope
     amplitude_threshold_rad: float      # NaN when no status was recorded
+    yaw_angle_rad: np.ndarray = np.zeros(0)   # per state; NaN or 0 when yaw is not free
+    yaw_moment_n_m: np.ndarray = np.zeros(0)  # per force; NaN with yaw locked
+
+    @property
+    def has_yaw(self) -> bool:
+        """True when the states carry a yaw that moved (a free yaw)."""
+        yaw = self.yaw_angle_rad
+        return bool(yaw.size and np.any(np.isfinite(yaw) & (yaw != 0.0)))
 
 
 def _empty() -> np.ndarray:
@@ -53,16 +62,19 @@ def run_series_from_bag(bag: Path | str) -> RunSeries:
             if topic not in topics:
                 return [_empty() for _ in ('stamp_s', *names)]
             arrays = reader.read_topic_arrays(topic)
-            return [np.asarray(arrays[name], dtype=float) for name in ('stamp_s', *names)]
+            size = arrays['stamp_s'].size
+            # A field an older contract lacks (WallForce 1: no yaw) is not given: NaN.
+            return [np.asarray(arrays[name], dtype=float) if name in arrays
+                    else np.full(size, np.nan) for name in ('stamp_s', *names)]
 
-        state_t, angle = columns(LOAD_STATE_TOPIC, 'swing_angle_rad')
-        force_t, force = columns(WALL_FORCE_TOPIC, 'lateral_force_n')
+        state_t, angle, yaw = columns(LOAD_STATE_TOPIC, 'swing_angle_rad', 'yaw_angle_rad')
+        force_t, force, moment = columns(WALL_FORCE_TOPIC, 'lateral_force_n', 'yaw_moment_n_m')
         status_t, verdict, amplitude, threshold = columns(
             DIVERGENCE_TOPIC, 'state', 'amplitude_rad', 'amplitude_threshold_rad')
     order = np.argsort(status_t, kind='stable')
     return RunSeries(state_t, angle, force_t, force, status_t[order],
                      verdict[order].astype(int), amplitude[order],
-                     float(threshold[-1]) if threshold.size else float('nan'))
+                     float(threshold[-1]) if threshold.size else float('nan'), yaw, moment)
 
 
 def alert_times(series: RunSeries) -> list[tuple[float, int]]:
@@ -91,8 +103,15 @@ def plot_run(series: RunSeries, path: Path | str, title: str) -> Path:
         for sign in (1.0, -1.0):
             angle_axis.axhline(sign * np.degrees(series.amplitude_threshold_rad),
                                color='k', ls=':', lw=0.8,
-                               label='amplitude threshold' if sign > 0 else None)
-    angle_axis.set_ylabel('swing angle [deg]')
+                               label='swing amplitude threshold' if sign > 0 else None)
+    if series.has_yaw:
+        angle_axis.plot(series.state_time_s, np.degrees(series.yaw_angle_rad), lw=0.7,
+                        color='tab:purple', label='yaw angle')
+        moment_axis = force_axis.twinx()
+        moment_axis.plot(series.force_time_s, series.yaw_moment_n_m, lw=0.7,
+                         color='tab:purple')
+        moment_axis.set_ylabel('yaw moment [N m]', color='tab:purple')
+    angle_axis.set_ylabel('angle [deg]' if series.has_yaw else 'swing angle [deg]')
     fig.suptitle(title)
     force_axis.plot(series.force_time_s, series.lateral_force_n, lw=0.7, color='tab:green')
     force_axis.set_ylabel('wall force [N]')

@@ -6,10 +6,14 @@
                                          [--overrun-policy warn|pause|stop]
                                          [--latency-compensation]
                                          [--live [PORT]]
+                                         [--yaw free [--sling-yaw-stiffness K]
+                                          [--initial-yaw-deg D] [--airload-map CSV]]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
-writes it as a ROS 2 parameter file into the run's directory ``./out/closed_loop_<time>/``
+(with ``--yaw free``: the same case with the box free to yaw in place of its yaw
+stand-in, and a second monitor watching the yaw), writes it as a ROS 2 parameter file
+into the run's directory ``./out/closed_loop_<time>/``
 and starts, each as a separate process found the way ``ros2 run`` finds it
 (``<prefix of the package>/lib/slung_sim/<exe>`` from the ament index):
 
@@ -47,13 +51,20 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, stop_process
+from slung_sim.tools.closed_loop_summary import (
+    RunReport,
+    plot_report,
+    print_summary,
+    stamp_seconds,
+    state_name,
+)
 
 #: Domain ids used when the user has not set ROS_DOMAIN_ID (the test harness' range).
 PRIVATE_DOMAIN_IDS = range(101, 232)
@@ -135,26 +146,6 @@ class NodeProcess:
         return stop_process(self.popen, signal.SIGINT, timeout_s)
 
 
-@dataclass
-class RunReport:
-    """What the main job saw."""
-
-    alerts: list = field(default_factory=list)        # DivergenceStatus at each alert
-    last_status: object = None                        # the latest DivergenceStatus
-    simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
-    recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
-    bag_path: Path | None = None
-
-
-def _stamp_s(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def _state_name(state: int) -> str:
-    from slung_sim.monitor.divergence import STATE_NAMES
-    return STATE_NAMES.get(state, str(state))
-
-
 class Graph:
     """The started processes and the tool's own rclpy node, torn down together."""
 
@@ -233,21 +224,42 @@ def recorder_available() -> bool:
     return importlib.util.find_spec('slung_sim.nodes.recorder_node') is not None
 
 
-def case_parameter_file(case: int, preset: str, duration_s: float | None,
-                        run_dir: Path) -> tuple[Path, object]:
-    """Write the case's configuration as a ROS 2 parameter file; return it and the config."""
+def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
+    """Write the case's configuration (and yaw) as one ROS 2 parameter file, which the
+    simulator and wall_aero both read; return it, the config and the YawConfig.
+
+    With ``--yaw free`` the yaw is the physics the stand-ins of Cases 3 and 4 stand in
+    for, so ``forcing`` is none, and walls are the exact image series (the paper's face
+    formula has no yaw).
+    """
     from slung_sim.physics import presets
     from slung_sim.physics.cases import CASE_TITLES, case_config
-    base = presets.load_preset(preset)
-    if duration_s is not None:
-        base = base.replace(duration_s=float(duration_s))
+    from slung_sim.physics.yaw_dynamics import YawConfig
+    from slung_sim.physics.yaw_parameters import yaw_config_from_parameters, yaw_parameters
+    base = presets.load_preset(args.preset)
+    if args.duration_s is not None:
+        base = base.replace(duration_s=float(args.duration_s))
     # Case 4 keeps the preset's gain (the matched one the presets store).
-    config = case_config(case, base, gain_s=base.forcing_gain_s if case == 4 else None)
-    path = run_dir / f'case{case}.yaml'
+    config = case_config(args.case, base,
+                         gain_s=base.forcing_gain_s if args.case == 4 else None)
+    yaw = YawConfig(locked=True)
+    map_file = ''
+    if args.yaw == 'free':
+        config = config.replace(forcing='none', wall_model='none' if config.wall_model
+                                == 'none' else 'images')
+        map_file = str(Path(args.airload_map).resolve()) if args.airload_map else ''
+        yaw = yaw_config_from_parameters({
+            'yaw_mode': 'free', 'sling_yaw_stiffness_n_m_per_rad': args.sling_yaw_stiffness,
+            'yaw_damping_n_m_s_per_rad': args.yaw_damping,
+            'initial_yaw_rad': math.radians(args.initial_yaw_deg),
+            'airload_map_file': map_file})
+    path = run_dir / f'case{args.case}.yaml'
+    title = f'Case {args.case} ({CASE_TITLES[args.case]})' + (
+        ' with free yaw in place of its stand-in' if not yaw.locked else '')
     path.write_text(presets.format_parameter_file(
-        config.to_parameters(), header=f'Case {case} ({CASE_TITLES[case]}) on preset '
-                                       f'{preset}, written by slung-closed-loop'))
-    return path, config
+        {**config.to_parameters(), **yaw_parameters(yaw, map_file)},
+        header=f'{title} on preset {args.preset}, written by slung-closed-loop'))
+    return path, config, yaw
 
 
 def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
@@ -261,10 +273,14 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = Path(args.out_dir).resolve() / f'closed_loop_{stamp}'
     run_dir.mkdir(parents=True, exist_ok=False)
-    params_file, config = case_parameter_file(args.case, args.preset, args.duration_s,
-                                              run_dir)
+    params_file, config, yaw = case_parameter_file(args, run_dir)
+    yaw_text = ('yaw locked' if yaw.locked else
+                f'yaw free (start {args.initial_yaw_deg:g} deg, sling '
+                f'{yaw.sling_yaw_stiffness_n_m_per_rad:g} N m/rad'
+                + (f', airload map {args.airload_map}' if args.airload_map else
+                   ', potential flow') + ')')
     say(f'Case {args.case} on {args.preset}: wall_model={config.wall_model}, '
-        f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), start '
+        f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), {yaw_text}, start '
         f'{math.degrees(config.initial_angle_rad):.3g} deg, {config.duration_s:g} s at '
         f'dt={config.dt_s:g} s, {args.mode}')
     say(f'run directory: {run_dir}')
@@ -295,8 +311,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             alerting = message.state >= DivergenceStatus.STATE_GROWING
             if alerting and (previous is None or previous.state != message.state):
                 report.alerts.append(message)
-                say(f'ALERT t={_stamp_s(message.header.stamp):.3f} s (sim time): '
-                    f'{_state_name(message.state)} '
+                say(f'ALERT t={stamp_seconds(message.header.stamp):.3f} s (sim time): '
+                    f'{state_name(message.state)} '
                     f'(trigger {"amplitude" if message.trigger == 1 else "growth rate"}): '
                     f'amplitude {message.amplitude_rad:.4f} rad '
                     f'({math.degrees(message.amplitude_rad):.1f} deg), growth '
@@ -369,7 +385,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         # while it makes progress.
         def monitor_time_s() -> float:
             status = report.last_status
-            return _stamp_s(status.header.stamp) if status is not None else -1.0
+            return stamp_seconds(status.header.stamp) if status is not None else -1.0
 
         while monitor_time_s() < end_s - 0.5:
             reached_s = monitor_time_s()
@@ -400,81 +416,6 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         unclean = {name: code for name, code in codes.items() if code not in (0,)}
         if unclean:
             say(f'warning: processes that did not exit cleanly: {unclean}')
-
-
-def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
-    simulator = report.simulator
-    status = report.last_status
-    say('summary')
-    end_time_s = float(simulator.get("time_s", "nan"))
-    say(f'  run:        {simulator.get("run_state")} at t={end_time_s:.3f} s '
-        f'({simulator.get("step_index")} steps; {simulator.get("stop_reason", "")}) in '
-        f'{simulator.get("wall_time_s")} s wall time'
-        + (f'; timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}'
-           if simulator.get('mode') == 'lockstep' else ''))
-    if status is not None:
-        say(f'  frequency:  {status.frequency_rad_s:.4f} rad/s')
-        say(f'  growth:     {status.growth_rate_per_s:.5f} 1/s '
-            f'({status.growth_factor_per_cycle:.4f} per cycle, damping ratio '
-            f'{status.damping_ratio:.5f})')
-        say(f'  amplitude:  {status.amplitude_rad:.4f} rad '
-            f'({math.degrees(status.amplitude_rad):.1f} deg) at the end (threshold '
-            f'{status.amplitude_threshold_rad:g} rad, '
-            f'{math.degrees(status.amplitude_threshold_rad):.1f} deg)')
-        say(f'  verdict:    {_state_name(status.state)}')
-        if status.loop_health == status.LOOP_HEALTH_OVERRUN:
-            say('              (from a loop that OVERRAN: not the model\'s physics)')
-    for line in loop_health_lines(simulator):
-        say(line)
-    if report.alerts:
-        first = report.alerts[0]
-        say(f'  alert:      {_state_name(first.state)} at t={_stamp_s(first.header.stamp):.3f} s'
-            + ''.join(f'; {_state_name(a.state)} at t={_stamp_s(a.header.stamp):.3f} s'
-                      for a in report.alerts[1:]))
-    else:
-        say('  alert:      none (the monitor saw no divergence)')
-    if report.bag_path is not None:
-        say(f'  bag:        {report.bag_path}')
-
-
-def _number(values: dict, key: str) -> float:
-    try:
-        return float(values.get(key, 'nan'))
-    except ValueError:
-        return math.nan
-
-
-def loop_health_lines(simulator: dict) -> list[str]:
-    """The summary's loop-health lines from the simulator's last diagnostics."""
-    wall_s = _number(simulator, 'wall_time_s')
-    sim_s = _number(simulator, 'time_s')
-    pace = (f'{sim_s:.3f} s simulated in {wall_s:.3f} s wall time '
-            f'({sim_s / wall_s:.3f}x real time)' if wall_s > 0 else 'no wall time')
-    healthy = simulator.get('loop_health') == 'ok'
-    if simulator.get('mode') == 'realtime':
-        lines = [
-            f'  loop:       realtime, {pace}',
-            f'  ticks:      {simulator.get("ticks")} at {_number(simulator, "tick_rate_hz"):.2f}'
-            f' Hz (asked {1.0 / _number(simulator, "dt_s"):.0f} Hz, least '
-            f'{_number(simulator, "min_tick_rate_hz"):.0f} Hz); catch-up steps '
-            f'{simulator.get("catch_up_steps")}',
-            f'  force age:  p50 {_number(simulator, "force_age_steps_p50"):.0f}, p99 '
-            f'{_number(simulator, "force_age_steps_p99"):.0f}, max '
-            f'{_number(simulator, "force_age_steps_max"):.0f} steps (limit '
-            f'{simulator.get("max_force_age_steps")}); forces superseded '
-            f'{simulator.get("forces_superseded")}',
-            f'  overruns:   {simulator.get("overruns")} (policy '
-            f'{simulator.get("overrun_policy")})'
-            + (f'; last: {simulator.get("last_overrun")}' if not healthy else ''),
-        ]
-    else:
-        lines = [f'  loop:       lockstep, {pace}',
-                 '  force age:  0 steps at every step (each step waits for its own force)'
-                 if healthy else
-                 f'  force age:  {simulator.get("held_steps")} steps held on an old force'
-                 f' (timeout_policy hold): not the exact run']
-    lines.append(f'  health:     {"ok" if healthy else "NOT HEALTHY: verdicts are marked"}')
-    return lines
 
 
 def build_parser() -> OneLineParser:
@@ -510,6 +451,20 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--latency-compensation', action='store_true',
                         help='realtime: correct the held force with dF/dy for the state '
                              'it came from')
+    parser.add_argument('--yaw', choices=('locked', 'free'), default='locked',
+                        help='free: the box yaws about the sling (potential flow, or '
+                             '--airload-map), in place of the case\'s yaw stand-in; '
+                             'default locked (the paper\'s cases)')
+    parser.add_argument('--sling-yaw-stiffness', type=float, default=0.0,
+                        metavar='N_M_PER_RAD',
+                        help='--yaw free: the sling\'s yaw spring (default 0: a swivel)')
+    parser.add_argument('--yaw-damping', type=float, default=0.0, metavar='N_M_S_PER_RAD',
+                        help='--yaw free: a linear yaw damper (default 0)')
+    parser.add_argument('--initial-yaw-deg', type=float, default=5.0,
+                        help='--yaw free: the yaw at t = 0 [deg] (default 5: psi = 0 '
+                             'exactly is an equilibrium)')
+    parser.add_argument('--airload-map', default=None, metavar='CSV',
+                        help='--yaw free: a quasi-steady airload map (docs/physics.md)')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
@@ -517,24 +472,17 @@ def build_parser() -> OneLineParser:
     return parser
 
 
-def plot_report(report: RunReport, args: argparse.Namespace,
-                say: Callable[[str], None]) -> None:
-    """Draw ``<run>/run.png`` from the run's bag (``slung_sim.plots.run_plot``)."""
-    if not args.plot:
-        return
-    if report.bag_path is None:
-        say('  plot:       none (no bag recorded)')
-        return
-    from slung_sim.plots.run_plot import plot_run, run_series_from_bag
-    title = (f'slung-closed-loop: Case {args.case} on {args.preset}, verdict '
-             f'{_state_name(report.last_status.state) if report.last_status else "none"}')
-    path = plot_run(run_series_from_bag(report.bag_path),
-                    report.bag_path.parent / 'run.png', title)
-    say(f'  plot:       {path}')
-
-
 def _main(argv: Sequence[str] | None) -> int:
-    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.yaw == 'locked':
+        given = [flag for flag, value, default in (
+            ('--sling-yaw-stiffness', args.sling_yaw_stiffness, 0.0),
+            ('--yaw-damping', args.yaw_damping, 0.0),
+            ('--initial-yaw-deg', args.initial_yaw_deg, 5.0),
+            ('--airload-map', args.airload_map, None)) if value != default]
+        if given:
+            parser.error(f'{", ".join(given)} need --yaw free (the yaw is locked by default)')
 
     def say(line: str) -> None:
         print(f'[slung-closed-loop] {line}', flush=True)

@@ -1,0 +1,124 @@
+"""The main job's report: what it saw of a run, its summary lines and its plot.
+
+``slung-closed-loop`` (``closed_loop``) fills a :class:`RunReport` while the graph runs;
+:func:`print_summary` prints it and :func:`plot_report` draws ``<run>/run.png``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass
+class RunReport:
+    """What the main job saw."""
+
+    alerts: list = field(default_factory=list)        # DivergenceStatus at each alert
+    last_status: object = None                        # the latest DivergenceStatus
+    simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
+    recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
+    bag_path: Path | None = None
+
+
+def stamp_seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def state_name(state: int) -> str:
+    from slung_sim.monitor.divergence import STATE_NAMES
+    return STATE_NAMES.get(state, str(state))
+
+
+def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
+    simulator = report.simulator
+    status = report.last_status
+    say('summary')
+    end_time_s = float(simulator.get("time_s", "nan"))
+    say(f'  run:        {simulator.get("run_state")} at t={end_time_s:.3f} s '
+        f'({simulator.get("step_index")} steps; {simulator.get("stop_reason", "")}) in '
+        f'{simulator.get("wall_time_s")} s wall time'
+        + (f'; timeouts {simulator.get("timeouts")}, held steps {simulator.get("held_steps")}'
+           if simulator.get('mode') == 'lockstep' else ''))
+    if status is not None:
+        say(f'  frequency:  {status.frequency_rad_s:.4f} rad/s')
+        say(f'  growth:     {status.growth_rate_per_s:.5f} 1/s '
+            f'({status.growth_factor_per_cycle:.4f} per cycle, damping ratio '
+            f'{status.damping_ratio:.5f})')
+        say(f'  amplitude:  {status.amplitude_rad:.4f} rad '
+            f'({math.degrees(status.amplitude_rad):.1f} deg) at the end (threshold '
+            f'{status.amplitude_threshold_rad:g} rad, '
+            f'{math.degrees(status.amplitude_threshold_rad):.1f} deg)')
+        say(f'  verdict:    {state_name(status.state)}')
+        if status.loop_health == status.LOOP_HEALTH_OVERRUN:
+            say('              (from a loop that OVERRAN: not the model\'s physics)')
+    for line in loop_health_lines(simulator):
+        say(line)
+    if report.alerts:
+        first = report.alerts[0]
+        say(f'  alert:      {state_name(first.state)} at '
+            f't={stamp_seconds(first.header.stamp):.3f} s'
+            + ''.join(f'; {state_name(a.state)} at t={stamp_seconds(a.header.stamp):.3f} s'
+                      for a in report.alerts[1:]))
+    else:
+        say('  alert:      none (the monitor saw no divergence)')
+    if report.bag_path is not None:
+        say(f'  bag:        {report.bag_path}')
+
+
+def _number(values: dict, key: str) -> float:
+    try:
+        return float(values.get(key, 'nan'))
+    except ValueError:
+        return math.nan
+
+
+def loop_health_lines(simulator: dict) -> list[str]:
+    """The summary's loop-health lines from the simulator's last diagnostics."""
+    wall_s = _number(simulator, 'wall_time_s')
+    sim_s = _number(simulator, 'time_s')
+    pace = (f'{sim_s:.3f} s simulated in {wall_s:.3f} s wall time '
+            f'({sim_s / wall_s:.3f}x real time)' if wall_s > 0 else 'no wall time')
+    healthy = simulator.get('loop_health') == 'ok'
+    if simulator.get('mode') == 'realtime':
+        lines = [
+            f'  loop:       realtime, {pace}',
+            f'  ticks:      {simulator.get("ticks")} at {_number(simulator, "tick_rate_hz"):.2f}'
+            f' Hz (asked {1.0 / _number(simulator, "dt_s"):.0f} Hz, least '
+            f'{_number(simulator, "min_tick_rate_hz"):.0f} Hz); catch-up steps '
+            f'{simulator.get("catch_up_steps")}',
+            f'  force age:  p50 {_number(simulator, "force_age_steps_p50"):.0f}, p99 '
+            f'{_number(simulator, "force_age_steps_p99"):.0f}, max '
+            f'{_number(simulator, "force_age_steps_max"):.0f} steps (limit '
+            f'{simulator.get("max_force_age_steps")}); forces superseded '
+            f'{simulator.get("forces_superseded")}',
+            f'  overruns:   {simulator.get("overruns")} (policy '
+            f'{simulator.get("overrun_policy")})'
+            + (f'; last: {simulator.get("last_overrun")}' if not healthy else ''),
+        ]
+    else:
+        lines = [f'  loop:       lockstep, {pace}',
+                 '  force age:  0 steps at every step (each step waits for its own force)'
+                 if healthy else
+                 f'  force age:  {simulator.get("held_steps")} steps held on an old force'
+                 f' (timeout_policy hold): not the exact run']
+    lines.append(f'  health:     {"ok" if healthy else "NOT HEALTHY: verdicts are marked"}')
+    return lines
+
+
+def plot_report(report: RunReport, args: argparse.Namespace,
+                say: Callable[[str], None]) -> None:
+    """Draw ``<run>/run.png`` from the run's bag (``slung_sim.plots.run_plot``)."""
+    if not args.plot:
+        return
+    if report.bag_path is None:
+        say('  plot:       none (no bag recorded)')
+        return
+    from slung_sim.plots.run_plot import plot_run, run_series_from_bag
+    title = (f'slung-closed-loop: Case {args.case} on {args.preset}, verdict '
+             f'{state_name(report.last_status.state) if report.last_status else "none"}')
+    path = plot_run(run_series_from_bag(report.bag_path),
+                    report.bag_path.parent / 'run.png', title)
+    say(f'  plot:       {path}')

@@ -1,0 +1,118 @@
+"""A bag recorded with WallForce contract version 1 (before yaw) is read and played today.
+
+The version-1 definition is the installed WallForce.msg without its version-2 block
+(the three fields after ``# -- contract version 2``): the fields are what a decoder
+compares, so the comments that changed with it do not matter.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap_ros2.reader import read_ros2_messages
+
+from slung_sim.bag.reader import BagReader, read_topic_arrays
+from slung_sim.bag.typestore import find_message_dir, project_typestore
+from slung_sim.bag.upgrade import MessageUpgrade, outdated_definitions, typestore_for_bag
+from slung_sim.bag.writer import BagWriter
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from test_recorder_player import _workspace_sourced  # noqa: E402
+
+WALL_FORCE = 'slung_interfaces/msg/WallForce'
+TOPIC = '/slung/wall_force'
+COUNT = 5
+
+
+def version_1_definition() -> str:
+    text = (find_message_dir() / 'WallForce.msg').read_text()
+    marker = '# -- contract version 2'
+    assert marker in text
+    return text[:text.index(marker)]
+
+
+def write_version_1_bag(path: Path) -> list[float]:
+    """COUNT version-1 WallForces with known floats; their lateral forces."""
+    store = typestore_for_bag({WALL_FORCE: version_1_definition()})
+    cls = store.types[WALL_FORCE]
+    header_cls = store.types['std_msgs/msg/Header']
+    time_cls = store.types['builtin_interfaces/msg/Time']
+    forces = [0.01 * (k + 1) for k in range(COUNT)]
+    with BagWriter(path, typestore=store) as bag:
+        bag.add_topic(TOPIC, WALL_FORCE)
+        for k, force in enumerate(forces):
+            message = cls(header=header_cls(stamp=time_cls(sec=1, nanosec=k * 1000),
+                                            frame_id='tunnel'),
+                          step_index=k, model=1, model_name='paper', image_count=0,
+                          lateral_force_n=force, pivot_moment_n_m=0.5 * force,
+                          positive_wall_force_n=force, negative_wall_force_n=0.0,
+                          image_positions_m=np.array([-1.0, 1.0]),
+                          blockage_velocity_ratio=0.01, stiffness_n_per_m=2.0)
+            bag.write(TOPIC, 10**9 + k * 10**6, store.serialize_cdr(message, WALL_FORCE))
+    return forces
+
+
+def test_the_version_1_definition_differs_from_the_installed_one():
+    outdated = outdated_definitions({WALL_FORCE: version_1_definition()})
+    assert list(outdated) == [WALL_FORCE]
+    installed = (find_message_dir() / 'WallForce.msg').read_text()
+    assert outdated_definitions({WALL_FORCE: installed}) == {}
+
+
+def test_the_reader_decodes_a_version_1_bag_with_its_own_definition(tmp_path):
+    path = tmp_path / 'v1'
+    forces = write_version_1_bag(path)
+    with BagReader(path) as bag:
+        assert list(bag.outdated_types) == [WALL_FORCE]
+    arrays = read_topic_arrays(path, TOPIC)
+    np.testing.assert_array_equal(arrays['lateral_force_n'], forces)
+    assert 'yaw_moment_n_m' not in arrays
+    # And an independent reader agrees on the same bytes.
+    mcap = next(path.glob('*.mcap'))
+    decoded = [m.ros_msg.lateral_force_n for m in read_ros2_messages(str(mcap))]
+    assert decoded == forces
+
+
+def test_an_upgraded_message_is_the_old_one_with_the_new_fields_not_given(tmp_path):
+    path = tmp_path / 'v1'
+    forces = write_version_1_bag(path)
+    installed = project_typestore()
+    with BagReader(path) as bag:
+        upgrade = MessageUpgrade(WALL_FORCE, bag.typestore, installed)
+        assert upgrade.added == ['contract_version', 'yaw_moment_n_m', 'airload_side_force_n']
+        assert upgrade.dropped == []
+        for raw, force in zip(bag.messages([TOPIC]), forces):
+            old = bag.deserialize(raw)
+            new = installed.deserialize_cdr(upgrade(raw.data), WALL_FORCE)
+            assert new.lateral_force_n == force
+            for name in ('step_index', 'model_name', 'pivot_moment_n_m',
+                         'stiffness_n_per_m', 'blockage_velocity_ratio'):
+                assert getattr(new, name) == getattr(old, name)
+            assert new.header.stamp.nanosec == old.header.stamp.nanosec
+            assert list(new.image_positions_m) == [-1.0, 1.0]
+            assert new.contract_version == 0
+            assert math.isnan(new.yaw_moment_n_m) and math.isnan(new.airload_side_force_n)
+
+
+@pytest.mark.ros
+@pytest.mark.skipif(not _workspace_sourced(), reason='needs the built workspace: '
+                                                     'source env.sh')
+def test_the_player_plays_a_version_1_bag_to_todays_subscribers(ros_graph, tmp_path):
+    from slung_interfaces.msg import WallForce
+
+    path = tmp_path / 'v1'
+    forces = write_version_1_bag(path)
+    probe = ros_graph.probe
+    received = probe.subscribe(TOPIC, WallForce, 100)
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(path), 'wait_for_subscribers': [TOPIC]})
+    assert player.wait_for_exit(timeout_s=60) == 0, player.output()
+    probe.wait_for_messages(TOPIC, COUNT, timeout_s=20)
+    assert [m.lateral_force_n for m in received] == forces
+    assert all(math.isnan(m.yaw_moment_n_m) for m in received)
+    assert 'recorded slung_interfaces/msg/WallForce with an older definition' in \
+        player.output()
