@@ -41,7 +41,8 @@ def write_run(path: Path) -> None:
                 image_count=2, lateral_force_n=math.sin(0.01 * step), pivot_moment_n_m=0.0,
                 positive_wall_force_n=0.0, negative_wall_force_n=0.0,
                 image_positions_m=np.zeros(2), blockage_velocity_ratio=1.0,
-                stiffness_n_per_m=0.0)
+                stiffness_n_per_m=0.0, contract_version=2, yaw_moment_n_m=math.nan,
+                airload_side_force_n=math.nan)
             bag.write('/slung/wall_force', stamp_ns, bytes(store.serialize_cdr(force,
                                                                               WALL_FORCE)))
         for k, state in enumerate(VERDICTS):
@@ -78,3 +79,17 @@ def test_a_bag_without_the_force_and_the_verdicts_still_plots(tmp_path: Path) ->
     assert series.lateral_force_n.size == 0 and alert_times(series) == []
     assert math.isnan(series.amplitude_threshold_rad)
     assert plot_run(series, tmp_path / 'run.png', 'angle only').is_file()
+
+
+def test_a_free_yaw_run_plots_its_yaw_and_a_locked_one_does_not(tmp_path: Path) -> None:
+    write_run(tmp_path / 'bag')
+    locked = run_series_from_bag(tmp_path / 'bag')
+    # The states' yaw is NaN or 0 and the forces' yaw moment NaN: no yaw drawn.
+    assert not locked.has_yaw
+    time_s = locked.state_time_s
+    yawed = locked._replace(yaw_angle_rad=0.5 * np.sin(time_s),
+                            yaw_moment_n_m=np.cos(locked.force_time_s))
+    assert yawed.has_yaw
+    figures = [plot_run(series, tmp_path / f'{name}.png', name).read_bytes()
+               for name, series in (('locked', locked), ('yawed', yawed))]
+    assert figures[0] != figures[1]
