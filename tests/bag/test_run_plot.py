@@ -83,10 +83,15 @@ def test_a_bag_without_the_force_and_the_verdicts_still_plots(tmp_path: Path) ->
 
 def test_a_free_yaw_run_plots_its_yaw_and_a_locked_one_does_not(tmp_path: Path) -> None:
     write_run(tmp_path / 'bag')
-    locked = run_series_from_bag(tmp_path / 'bag')
-    # The states' yaw is NaN or 0 and the forces' yaw moment NaN: no yaw drawn.
+    recorded = run_series_from_bag(tmp_path / 'bag')
+    # The sample states carry a measured yaw of -0.5 rad.
+    np.testing.assert_array_equal(recorded.yaw_angle_rad, -0.5)
+    assert recorded.has_yaw and np.isnan(recorded.yaw_moment_n_m).all()
+    # A locked simulator's yaw is 0, a camera's NaN: no yaw drawn.
+    time_s = recorded.state_time_s
+    locked = recorded._replace(yaw_angle_rad=np.zeros_like(time_s))
     assert not locked.has_yaw
-    time_s = locked.state_time_s
+    assert not recorded._replace(yaw_angle_rad=np.full_like(time_s, np.nan)).has_yaw
     yawed = locked._replace(yaw_angle_rad=0.5 * np.sin(time_s),
                             yaw_moment_n_m=np.cos(locked.force_time_s))
     assert yawed.has_yaw
