@@ -45,6 +45,22 @@ def yaw_case_file(tmp_path: Path, yaw: YawConfig = YAW, **changes):
     return path, config
 
 
+def start_pair(ros_graph, wall_aero_file: Path, simulator_file: Path, listeners: int):
+    """wall_aero and an autostart:=false simulator, started once ``listeners`` listen."""
+    ros_graph.start('slung_sim', 'wall_aero', params_file=wall_aero_file)
+    simulator = ros_graph.start('slung_sim', 'simulator', params_file=simulator_file,
+                                parameters={'autostart': False})
+    start_when_listening(ros_graph.probe, listeners=listeners)
+    return simulator
+
+
+def locked_file(tmp_path: Path, config) -> Path:
+    """The same case with the yaw parameters left at their defaults (yaw locked)."""
+    path = tmp_path / 'locked.yaml'
+    path.write_text(format_parameter_file(config.to_parameters()))
+    return path
+
+
 def test_lockstep_with_free_yaw_equals_the_offline_coupled_run(ros_graph, tmp_path):
     params, config = yaw_case_file(tmp_path, duration_s=2.0)
     offline = simulate_coupled(config, YAW, Scheme.HELD)
@@ -52,10 +68,7 @@ def test_lockstep_with_free_yaw_equals_the_offline_coupled_run(ros_graph, tmp_pa
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     forces = probe.subscribe(qos.WALL_FORCE_TOPIC, WallForce, PROBE_STATE_QOS)
-    ros_graph.start('slung_sim', 'wall_aero', params_file=params)
-    simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
-                                parameters={'autostart': False})
-    start_when_listening(probe, listeners=2)
+    simulator = start_pair(ros_graph, params, params, listeners=2)
     wait_for_output(probe, simulator, rf'run_state finished at step {config.step_count}', 120)
     probe.wait_for_messages(qos.LOAD_STATE_TOPIC, config.step_count + 1, timeout_s=30)
     unique = unique_states(states)
@@ -83,13 +96,8 @@ def test_lockstep_with_free_yaw_equals_the_offline_coupled_run(ros_graph, tmp_pa
 
 def test_a_free_simulator_refuses_a_wall_aero_with_yaw_locked(ros_graph, tmp_path):
     params, config = yaw_case_file(tmp_path, duration_s=1.0)
-    locked = tmp_path / 'locked.yaml'
-    locked.write_text(format_parameter_file(config.to_parameters()))
     probe = ros_graph.probe
-    ros_graph.start('slung_sim', 'wall_aero', params_file=locked)
-    simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
-                                parameters={'autostart': False})
-    start_when_listening(probe, listeners=1)
+    simulator = start_pair(ros_graph, locked_file(tmp_path, config), params, listeners=1)
     wait_for_output(probe, simulator, r'it has no yaw moment', 30)
     line = next(text for text in simulator.output().splitlines() if 'no yaw moment' in text)
     assert 'yaw_mode free' in line and 'start wall_aero with the same parameter file' in line
@@ -99,14 +107,9 @@ def test_a_free_simulator_refuses_a_wall_aero_with_yaw_locked(ros_graph, tmp_pat
 def test_a_locked_simulator_publishes_yaw_zero_and_says_it_ignores_a_yaw_moment(
         ros_graph, tmp_path):
     params, config = yaw_case_file(tmp_path, yaw=YawConfig(), duration_s=0.5)
-    locked = tmp_path / 'locked.yaml'
-    locked.write_text(format_parameter_file(config.to_parameters()))
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
-    ros_graph.start('slung_sim', 'wall_aero', params_file=params)
-    simulator = ros_graph.start('slung_sim', 'simulator', params_file=locked,
-                                parameters={'autostart': False})
-    start_when_listening(probe, listeners=2)
+    simulator = start_pair(ros_graph, params, locked_file(tmp_path, config), listeners=2)
     wait_for_output(probe, simulator, r'run_state finished', 60)
     assert 'the moment is ignored' in simulator.output()
     assert simulator.output().count('the moment is ignored') == 1

@@ -32,8 +32,7 @@ from slung_sim.loop.health import (
 )
 from slung_sim.loop.latency import compensated_force_n
 from slung_sim.loop.ticker import ThreadTicker
-from slung_sim.physics.coupled_stepper import CoupledStepper
-from slung_sim.physics.integrate import PendulumStepper
+from slung_sim.physics.stepper import FixedStepper
 from slung_sim.ros_common.conversions import stamp_nanoseconds
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
@@ -57,7 +56,7 @@ class LoopOptions(NamedTuple):
 class LoopHost(Protocol):
     """What the simulator node gives its loop."""
 
-    stepper: PendulumStepper | CoupledStepper
+    stepper: FixedStepper
     run_state: RunState
     steady: Clock
     #: Held by every entry into the loop (the real-time tick runs on its own thread).

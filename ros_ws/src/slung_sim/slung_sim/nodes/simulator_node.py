@@ -70,7 +70,8 @@ from slung_sim.loop.health import LoopLimits, OverrunPolicy, RunState
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
 from slung_sim.physics.coupled_stepper import CoupledStepper
-from slung_sim.physics.integrate import PendulumStepper, StepStatus
+from slung_sim.physics.integrate import PendulumStepper
+from slung_sim.physics.stepper import FixedStepper, StepStatus
 from slung_sim.physics.yaw_dynamics import YawConfig
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
@@ -181,7 +182,7 @@ class SimulatorNode(Node):
             raise SlungSimError(problem)
         self._mode: str = options['mode']
         self._frame_id: str = options['frame_id']
-        self.stepper: PendulumStepper | CoupledStepper = (
+        self.stepper: FixedStepper = (
             PendulumStepper(self.config) if self.yaw.locked
             else CoupledStepper(self.config, self.yaw))
         self._ignored_yaw_moment = False

@@ -14,8 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from slung_sim.physics.integrate import StepOutcome, StepStatus
 from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.stepper import FixedStepper, StepOutcome, StepStatus
 from slung_sim.physics.yaw_dynamics import (
     CoupledModel,
     State,
@@ -73,7 +73,7 @@ def coupled_wall_loads(model: CoupledModel, state: State) -> CoupledWallLoads:
                             float(np.real(aero.blockage_velocity_ratio)), images)
 
 
-class CoupledStepper:
+class CoupledStepper(FixedStepper):
     """Fixed-step RK4 of roll and yaw, loads held over the step.
 
     Parameters
@@ -115,16 +115,6 @@ class CoupledStepper:
 
     # -- state -------------------------------------------------------------------------
     @property
-    def step_index(self) -> int:
-        """Steps taken since the start [-]."""
-        return self._step_index
-
-    @property
-    def time_s(self) -> float:
-        """``step_index * dt_s`` [s]."""
-        return self._step_index * self._dt
-
-    @property
     def state(self) -> State:
         """(theta, theta', psi, psi') now."""
         return self._state
@@ -150,16 +140,6 @@ class CoupledStepper:
         return float(self._state.yaw_rate_rad_s.real)
 
     @property
-    def status(self) -> StepStatus:
-        """OK until the run stops."""
-        return self._status
-
-    @property
-    def message(self) -> str:
-        """Why the run stopped; empty while OK."""
-        return self._message
-
-    @property
     def lateral_offset_m(self) -> float:
         """Box-centre offset ``y = l sin(theta)`` [m]."""
         return self.model.length_m * math.sin(self.swing_angle_rad)
@@ -178,7 +158,7 @@ class CoupledStepper:
             return self._last
         force, moment = float(lateral_force_n), float(yaw_moment_n_m)
         if not (math.isfinite(force) and math.isfinite(moment)):
-            return self._stop(StepStatus.BLEW_UP, force,
+            return self._stop(StepStatus.BLEW_UP, force, 0.0,
                               f"non-finite load at step {self._step_index}: lateral_force_n="
                               f"{force!r}, yaw_moment_n_m={moment!r}")
         new = held_free_step(self.model, self._state, self._dt, force, moment)
@@ -187,18 +167,11 @@ class CoupledStepper:
         limit = free_contact_limit_m(self.model, new.yaw_angle_rad.real) if finite else 0.0
         status, message = step_end(new, self._step_index + 1, self._dt, offset, limit)
         if status is StepStatus.BLEW_UP:
-            return self._stop(status, force, message)
+            return self._stop(status, force, 0.0, message)
         self._state = new
         self._step_index += 1
         if status is StepStatus.WALL_CONTACT:
-            return self._stop(status, force, message)
+            return self._stop(status, force, 0.0, message)
         self._last = StepOutcome(StepStatus.OK, self._step_index, self.time_s,
                                  self.swing_angle_rad, self.swing_rate_rad_s, force, 0.0)
-        return self._last
-
-    def _stop(self, status: StepStatus, force: float, message: str) -> StepOutcome:
-        self._status = status
-        self._message = message
-        self._last = StepOutcome(status, self._step_index, self.time_s, self.swing_angle_rad,
-                                 self.swing_rate_rad_s, force, 0.0, message)
         return self._last

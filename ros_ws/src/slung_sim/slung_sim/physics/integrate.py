@@ -11,7 +11,6 @@ first-order wall coupling: docs/physics.md, "Integration".
 """
 from __future__ import annotations
 
-import enum
 import functools
 import math
 import os
@@ -25,6 +24,11 @@ import numpy.typing as npt
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.arrays import FloatArray
 from slung_sim.physics.forcing import YawForcing, make_forcing
+
+# StepStatus and StepOutcome are part of this module's interface (simulate returns them).
+from slung_sim.physics.stepper import FixedStepper
+from slung_sim.physics.stepper import StepOutcome as StepOutcome
+from slung_sim.physics.stepper import StepStatus as StepStatus
 from slung_sim.physics.walls import WallModel, make_batch_wall_model, make_wall_model
 
 if TYPE_CHECKING:
@@ -74,50 +78,7 @@ def resolve_forcing(config: ExperimentConfig) -> YawForcing:
                         else None)
 
 
-class StepStatus(enum.IntEnum):
-    """How a step or a run ended."""
-
-    OK = 0
-    WALL_CONTACT = 1
-    BLEW_UP = 2
-
-    @property
-    def label(self) -> str:
-        """``ok``, ``wall_contact`` or ``blew_up``."""
-        return self.name.lower()
-
-
-@dataclass(frozen=True)
-class StepOutcome:
-    """The result of one :meth:`PendulumStepper.step`.
-
-    Attributes
-    ----------
-    status : StepStatus
-        OK, WALL_CONTACT or BLEW_UP.
-    step_index : int
-        Index of the state after the step [-].
-    time_s : float
-        ``step_index * dt_s`` [s].
-    swing_angle_rad, swing_rate_rad_s : float
-        State after the step (the last finite one after a blow-up).
-    wall_force_n, yaw_force_n : float
-        The forces held over the step [N].
-    message : str
-        Why the run stopped; empty while OK.
-    """
-
-    status: StepStatus
-    step_index: int
-    time_s: float
-    swing_angle_rad: float
-    swing_rate_rad_s: float
-    wall_force_n: float
-    yaw_force_n: float
-    message: str = ""
-
-
-class PendulumStepper:
+class PendulumStepper(FixedStepper):
     """Fixed-step RK4 for the compound pendulum, forces held over the step.
 
     Parameters
@@ -168,16 +129,6 @@ class PendulumStepper:
 
     # -- state -------------------------------------------------------------------------
     @property
-    def step_index(self) -> int:
-        """Steps taken since the start [-]."""
-        return self._step_index
-
-    @property
-    def time_s(self) -> float:
-        """``step_index * dt_s`` [s]."""
-        return self._step_index * self._dt
-
-    @property
     def swing_angle_rad(self) -> float:
         """theta [rad]."""
         return self._angle
@@ -196,16 +147,6 @@ class PendulumStepper:
     def yaw_rate_rad_s(self) -> float:
         """psi': 0 with the yaw locked [rad/s]."""
         return 0.0
-
-    @property
-    def status(self) -> StepStatus:
-        """OK until the run stops."""
-        return self._status
-
-    @property
-    def message(self) -> str:
-        """Why the run stopped; empty while OK."""
-        return self._message
 
     @property
     def lateral_offset_m(self) -> float:
@@ -291,12 +232,6 @@ class PendulumStepper:
                                  new_rate, wall, yaw)
         return self._last
 
-    def _stop(self, status: StepStatus, wall: float, yaw: float, message: str) -> StepOutcome:
-        self._status = status
-        self._message = message
-        self._last = StepOutcome(status, self._step_index, self.time_s, self._angle, self._rate,
-                                 wall, yaw, message)
-        return self._last
 
 
 @dataclass
