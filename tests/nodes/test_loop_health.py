@@ -11,6 +11,7 @@ import pytest
 from rclpy.serialization import serialize_message
 
 from slung_interfaces.msg import TrackedAngle
+from slung_sim.errors import SlungSimError
 from slung_sim.loop.health import (
     ForceAgeHistogram,
     HeldForce,
@@ -124,21 +125,26 @@ def test_compensated_error_is_second_order_in_the_age_uncompensated_first() -> N
 @pytest.mark.parametrize('frame_id', ['', 'a', 'tunnel', 'abcdefg', 'abcdefgh', 'camera_1'])
 def test_raw_cdr_reading_matches_the_deserialized_fields(frame_id: str) -> None:
     state = load_state_message(123456789, 4242.125, -0.3141, 1.5, 0.47, frame_id=frame_id)
+    state.yaw_angle_rad, state.yaw_rate_rad_s = -1.234, 7.5
     sample = angle_sample_from_cdr(serialize_message(state), has_source_byte=True)
-    assert sample.swing_angle_rad == state.swing_angle_rad
+    assert sample.angle_rad == state.swing_angle_rad
     assert sample.frame_id == frame_id
     assert sample.time_s == seconds_from_stamp(state.header.stamp)
+    yaw = angle_sample_from_cdr(serialize_message(state), True, 'yaw_angle_rad')
+    assert yaw.angle_rad == state.yaw_angle_rad
+    assert (yaw.sec, yaw.nanosec, yaw.frame_id) == (sample.sec, sample.nanosec, frame_id)
     tracked = TrackedAngle()
     tracked.header.frame_id, tracked.frame_index = frame_id, 2**40 + 3
     tracked.header.stamp.sec, tracked.header.stamp.nanosec = 17, 999_999_999
     tracked.swing_angle_rad = math.nan
     sample = angle_sample_from_cdr(serialize_message(tracked), has_source_byte=False)
     assert (sample.sec, sample.nanosec, sample.frame_id) == (17, 999_999_999, frame_id)
-    assert math.isnan(sample.swing_angle_rad)
+    assert math.isnan(sample.angle_rad)
+    with pytest.raises(SlungSimError, match='TrackedAngle has no yaw_angle_rad'):
+        angle_sample_from_cdr(serialize_message(tracked), False, 'yaw_angle_rad')
 
 
 def test_bytes_that_are_not_the_message_are_refused_with_a_reason() -> None:
-    from slung_sim.errors import SlungSimError
     data = serialize_message(load_state_message(1, 1.0, 0.1, 0.0, 0.47))
     with pytest.raises(SlungSimError, match='too short'):
         angle_sample_from_cdr(data[:20], has_source_byte=True)

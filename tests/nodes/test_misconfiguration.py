@@ -80,7 +80,7 @@ def verdict_bag(tmp_path_factory) -> Path:
                 time_to_threshold_s=math.inf, amplitude_threshold_rad=0.7,
                 growth_rate_threshold_per_s=0.004, growth_rate_clear_per_s=0.002,
                 min_cycles=5.0, source_topic='/slung/load_state', window_sample_count=k,
-                nan_sample_count=0, loop_health=0)
+                nan_sample_count=0, loop_health=0, watched_angle=0)
             bag.write(qos.DIVERGENCE_TOPIC, stamp_ns,
                       bytes(store.serialize_cdr(message, DIVERGENCE_TYPE)))
     return path
@@ -205,6 +205,35 @@ def test_range_messages_are_worded_from_the_real_bound(ros_graph, name, value,
                               parameters={name: value})
     line = refused(process)
     assert line == f'[ERROR] wall_aero: rejected parameters: {message}', line
+
+
+_SWING_TOPIC_IS_TAKEN = (f"status_topic {qos.DIVERGENCE_TOPIC} is the swing verdicts' "
+                        f"topic, and this monitor watches the yaw (watched_angle); leave "
+                        f"status_topic empty for {qos.YAW_DIVERGENCE_TOPIC}")
+
+
+@pytest.mark.parametrize('parameters, ros_args, message', [
+    ({'watched_angle': 'roll'}, [], "watched_angle='roll' must be one of swing, yaw"),
+    ({'watched_angle': 'Yaw'}, [], "watched_angle='Yaw' must be one of swing, yaw"),
+    ({'watched_angle': 'yaw', 'source_type': 'TrackedAngle'}, [],
+     f'watched_angle=yaw needs a LoadState source, and {qos.LOAD_STATE_TOPIC} carries '
+     f'TrackedAngle, which has no yaw_angle_rad (the vision tracker measures the swing only)'),
+    ({'watched_angle': 'yaw', 'source_topic': qos.TRACKED_ANGLE_TOPIC}, [],
+     f'watched_angle=yaw needs a LoadState source, and {qos.TRACKED_ANGLE_TOPIC} carries '
+     f'TrackedAngle, which has no yaw_angle_rad (the vision tracker measures the swing only)'),
+    ({'watched_angle': 'yaw', 'status_topic': qos.DIVERGENCE_TOPIC}, [], _SWING_TOPIC_IS_TAKEN),
+    ({'watched_angle': 'yaw'}, ['-r', f'{qos.YAW_DIVERGENCE_TOPIC}:={qos.DIVERGENCE_TOPIC}'],
+     _SWING_TOPIC_IS_TAKEN),
+    ({'status_topic': qos.YAW_DIVERGENCE_TOPIC}, [],
+     f"status_topic {qos.YAW_DIVERGENCE_TOPIC} is the yaw verdicts' topic, and this monitor "
+     f"watches the swing (watched_angle); leave status_topic empty for "
+     f"{qos.DIVERGENCE_TOPIC}"),
+])
+def test_the_monitor_refuses_an_angle_it_cannot_watch_or_a_verdict_topic_it_would_mix(
+        ros_graph, parameters, ros_args, message) -> None:
+    process = ros_graph.start('slung_sim', 'monitor', parameters=parameters,
+                              ros_args=['-r', '__node:=yaw_monitor', *ros_args])
+    assert refused(process) == f'[ERROR] yaw_monitor: rejected parameters: {message}'
 
 
 def test_the_shared_preset_starts_simulator_and_wall_aero_and_use_sim_time_works(

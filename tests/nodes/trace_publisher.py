@@ -1,13 +1,17 @@
 """Test helper process: publish one of the paper's cases as an angle source.
 
     python trace_publisher.py <params.yaml> <LoadState|TrackedAngle> <topic>
-                              <sample_interval_s> <noise_rad> <seed>
+                              <sample_interval_s> <noise_rad> <seed> [<yaw trace>
+                              [<subscribers>]]
 
 Simulates the configuration offline (physics.integrate.simulate), decimates it to one
 sample per ``sample_interval_s`` (a camera), adds Gaussian noise, waits for a
 subscriber and publishes every sample with its simulation-time stamp, paced so that a
 reliable KEEP_LAST(1000) reader never overflows, then prints 'published N samples'
-and stays up until SIGINT (so late joiners still match).
+and stays up until SIGINT (so late joiners still match). A LoadState's yaw is NaN (not
+measured, as from a camera) unless a yaw trace of ``yaw_traces`` is named
+(``oscillation``, ``turn``), whose exact values (no noise) it then carries. It waits
+for ``subscribers`` (default 1) before the first sample, so that each reader gets all.
 """
 from __future__ import annotations
 
@@ -18,6 +22,7 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from yaw_traces import yaw_trace
 
 from slung_interfaces.msg import LoadState, TrackedAngle
 from slung_sim.physics.integrate import simulate
@@ -37,6 +42,8 @@ def main() -> int:
     t = trajectory.time_s[::stride]
     angle = trajectory.swing_angle_rad[::stride] + np.random.default_rng(int(seed)).normal(
         0.0, float(noise), t.size)
+    yaw = yaw_trace(sys.argv[7] if len(sys.argv) > 7 else 'none', t)
+    subscribers = int(sys.argv[8]) if len(sys.argv) > 8 else 1
     rclpy.init()
     node = Node('trace_publisher')
     executor = SingleThreadedExecutor()
@@ -44,14 +51,15 @@ def main() -> int:
     message_type = LoadState if kind == 'LoadState' else TrackedAngle
     publisher = node.create_publisher(message_type, topic, qos.STATE_QOS)
     try:
-        while publisher.get_subscription_count() == 0:
+        while publisher.get_subscription_count() < subscribers:
             executor.spin_once(timeout_sec=0.05)
         start = time.monotonic()
         for k in range(t.size):
             if message_type is LoadState:
                 message = load_state_message(k, float(t[k]), float(angle[k]), float('nan'),
                                              config.centre_distance_m,
-                                             source=LoadState.SOURCE_VISION)
+                                             source=LoadState.SOURCE_VISION,
+                                             yaw_angle_rad=float(yaw[k]))
             else:
                 message = TrackedAngle(frame_index=k, swing_angle_rad=float(angle[k]),
                                        confidence=1.0)

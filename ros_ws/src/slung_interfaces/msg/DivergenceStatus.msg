@@ -1,4 +1,8 @@
-# The divergence monitor's verdict on one angle source, over a sliding window.
+# The divergence monitor's verdict on one angle of one angle source, over a sliding
+# window. A monitor watches one angle (watched_angle, one of the WATCHED_* constants):
+# the swing (roll) angle on /slung/divergence, or the yaw of the box on
+# /slung/divergence/yaw (a second monitor, watched_angle:=yaw); every angle, rate and
+# amplitude below is of that watched angle.
 #
 # header.stamp: the time of the newest sample in the window (the source's time base,
 #   so a replayed run is judged on bag time).
@@ -26,6 +30,17 @@ uint8 TRIGGER_NONE=0
 uint8 TRIGGER_AMPLITUDE=1
 uint8 TRIGGER_GROWTH_RATE=2
 
+# The angle the verdict is about. SWING: the source's swing_angle_rad (LoadState or
+# TrackedAngle), as it is. YAW: LoadState's yaw_angle_rad, the box's yaw about the sling
+# axis from the stream direction, reduced modulo pi into [-pi/2, pi/2) (the box looks
+# the same turned by 180 deg), so |yaw| -> pi/2 is the turn from narrow side windward
+# to broadside. A source that does not measure yaw (a camera, an encoder: NaN) gives
+# only NaN samples, counted in nan_sample_count, and INSUFFICIENT_DATA.
+# (Added with the yaw monitor, after loop_health; 0 = SWING is what every verdict
+# before it was about.)
+uint8 WATCHED_SWING=0
+uint8 WATCHED_YAW=1
+
 std_msgs/Header header
 
 # The verdict (one of the STATE_* constants).
@@ -33,7 +48,7 @@ uint8 state
 # The trigger that set the state (one of the TRIGGER_* constants).
 uint8 trigger
 
-# Peak-envelope amplitude of the swing angle at the newest sample [rad].
+# Peak-envelope amplitude of the watched angle (watched_angle) at the newest sample [rad].
 float64 amplitude_rad
 # Exponential growth rate of the envelope; negative when decaying [1/s].
 float64 growth_rate_per_s
@@ -41,7 +56,7 @@ float64 growth_rate_per_s
 float64 growth_factor_per_cycle
 # Damping ratio from the logarithmic decrement; negative when growing [-].
 float64 damping_ratio
-# Dominant swing frequency [rad/s].
+# Dominant frequency of the watched angle [rad/s].
 float64 frequency_rad_s
 # Predicted time until the amplitude reaches amplitude_threshold_rad [s].
 float64 time_to_threshold_s
@@ -64,3 +79,5 @@ uint32 window_sample_count
 uint64 nan_sample_count
 # Health of the source's loop (one of the LOOP_HEALTH_* constants).
 uint8 loop_health
+# The angle this verdict is about (one of the WATCHED_* constants).
+uint8 watched_angle

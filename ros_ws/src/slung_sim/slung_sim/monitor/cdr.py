@@ -1,11 +1,12 @@
-"""Read the stamp, frame and swing angle of a LoadState or TrackedAngle from raw CDR.
+"""Read the stamp, frame and one angle of a LoadState or TrackedAngle from raw CDR.
 
 The monitor needs three fields of each sample; deserializing the whole message in
 Python costs more than the detector's update at 1 kHz (docs/benchmarks.md). Both
 messages start ``std_msgs/Header header`` then an ``uint64`` index, then
 ``float64 swing_angle_rad`` (LoadState has ``uint8 source`` before its index), so the
 fields are at offsets fixed by the frame_id's length (XCDR1, 8-byte alignment of
-64-bit fields, counted from the end of the 4-byte encapsulation header).
+64-bit fields, counted from the end of the 4-byte encapsulation header). LoadState's
+``yaw_angle_rad`` is two float64 after the swing angle (past ``swing_rate_rad_s``).
 """
 from __future__ import annotations
 
@@ -18,6 +19,11 @@ from slung_sim.errors import SlungSimError
 _BIG_ENDIAN = b'\x00\x00'
 _LITTLE_ENDIAN = b'\x00\x01'
 
+#: The angles that can be read, by field name: their offset past the index [bytes], and
+#: whether TrackedAngle has them (it carries the swing only).
+ANGLE_FIELDS: dict[str, tuple[int, bool]] = {'swing_angle_rad': (8, True),
+                                              'yaw_angle_rad': (24, False)}
+
 
 class AngleSample(NamedTuple):
     """The fields the monitor reads from one sample."""
@@ -25,22 +31,36 @@ class AngleSample(NamedTuple):
     sec: int
     nanosec: int
     frame_id: str
-    swing_angle_rad: float
+    angle_rad: float
 
     @property
     def time_s(self) -> float:
         return self.sec + self.nanosec * 1e-9
 
 
-def angle_sample_from_cdr(data: bytes, has_source_byte: bool) -> AngleSample:
+def angle_sample_from_cdr(data: bytes, has_source_byte: bool,
+                          field: str = 'swing_angle_rad') -> AngleSample:
     """Decode one serialized LoadState (``has_source_byte``) or TrackedAngle.
+
+    Parameters
+    ----------
+    data : bytes
+        The serialized message.
+    has_source_byte : bool
+        True for LoadState, False for TrackedAngle.
+    field : str
+        The angle read (a key of :data:`ANGLE_FIELDS`); TrackedAngle has only
+        ``swing_angle_rad``.
 
     Raises
     ------
     SlungSimError
         If the bytes are not a CDR message of that layout (too short, unknown
-        encapsulation).
+        encapsulation), or the message type has no such field.
     """
+    offset, in_tracked_angle = ANGLE_FIELDS[field]
+    if not (has_source_byte or in_tracked_angle):
+        raise SlungSimError(f'TrackedAngle has no {field}')
     kind = bytes(data[:2])
     if kind == _LITTLE_ENDIAN:
         order = '<'
@@ -55,7 +75,7 @@ def angle_sample_from_cdr(data: bytes, has_source_byte: bool) -> AngleSample:
         if has_source_byte:
             body += 1
         body = (body + 7) & ~7                  # align the uint64 index
-        (angle,) = struct.unpack_from(order + 'd', data, 4 + body + 8)
+        (angle,) = struct.unpack_from(order + 'd', data, 4 + body + offset)
     except struct.error as exc:
         raise SlungSimError(f'CDR message too short ({len(data)} bytes): {exc}') from exc
     return AngleSample(sec, nanosec, frame_id, angle)

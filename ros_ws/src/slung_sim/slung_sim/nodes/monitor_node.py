@@ -1,12 +1,18 @@
-"""The monitor node: divergence alerts from any angle source.
+"""The monitor node: divergence alerts from any angle source, on the swing or the yaw.
 
 It subscribes to ``source_topic`` (default /slung/load_state), of type LoadState or
 TrackedAngle (``source_type``; ``auto`` waits for the topic to appear in the graph and
-takes its type), and feeds every sample's (stamp, swing angle) to the pure
-``monitor.divergence.DivergenceDetector``. It publishes
+takes its type), and feeds every sample's (stamp, watched angle) to the pure
+``monitor.divergence.DivergenceDetector``. ``watched_angle`` (``monitor.watched_angle``)
+chooses the angle: ``swing`` (swing_angle_rad) or ``yaw`` (LoadState's yaw_angle_rad,
+modulo half a turn), and with it the detector's defaults and the verdict topic; a yaw
+monitor is a second instance beside the swing one:
+``ros2 run slung_sim monitor --ros-args -r __node:=yaw_monitor -p watched_angle:=yaw``.
+It publishes
 
-- DivergenceStatus on /slung/divergence (transient local): at each change of state
-  and every ``status_period_s`` of source time;
+- DivergenceStatus on ``status_topic`` (default /slung/divergence for the swing,
+  /slung/divergence/yaw for the yaw; transient local): at each change of state and
+  every ``status_period_s`` of source time;
 - diagnostic_msgs/DiagnosticArray on /diagnostics: at each change of state and every
   ``diagnostics_period_s`` of source time;
 
@@ -14,7 +20,9 @@ and logs one line at each change of state (a warning for GROWING, an error for
 DIVERGED). Times are the messages' stamps, never the node's clock, so it works on
 wall time, on sim time (a lockstep simulator's /clock) and on bag time alike; a source
 whose time goes back (a simulator reset, a looping bag) clears the window. NaN
-samples (vision lost the load) are skipped and counted.
+samples (vision lost the load) are skipped and counted; a yaw monitor whose source has
+sent only NaN yaw for ``not_measured_notice_s`` (a camera, an encoder: they do not
+measure yaw) says so in one line, and its diagnostics warn.
 
 Samples arrive raw (serialized CDR) and only the stamp, frame and angle are read
 (``monitor.cdr``): a full Python deserialization per sample cost more than the
@@ -50,6 +58,12 @@ from slung_sim.monitor.divergence import (
     DivergenceDetector,
     DivergenceVerdict,
 )
+from slung_sim.monitor.watched_angle import (
+    WATCHED_ANGLE_NAMES,
+    MeasurementNotice,
+    MeasurementWatch,
+    WatchedAngle,
+)
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_status
 from slung_sim.ros_common.parameters import (
@@ -58,6 +72,7 @@ from slung_sim.ros_common.parameters import (
     declare_parameters,
     install_validation,
     parameter_values,
+    refuse_undeclared,
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main
@@ -74,6 +89,17 @@ _KNOWN_SOURCE_TOPICS: dict[str, str] = {qos.LOAD_STATE_TOPIC: 'LoadState',
                                         qos.TRACKED_ANGLE_TOPIC: 'TrackedAngle'}
 
 MONITOR_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('watched_angle', WatchedAngle.SWING.parameter_name, read_only=True,
+                  choices=WATCHED_ANGLE_NAMES,
+                  description='The angle judged: swing (swing_angle_rad) or yaw '
+                              "(LoadState's yaw_angle_rad modulo half a turn). It sets the "
+                              "detector's defaults and the default status_topic; run a yaw "
+                              'monitor as a second node (-r __node:=yaw_monitor).'),
+    ParameterSpec('status_topic', '', read_only=True,
+                  description='Topic of the DivergenceStatus verdicts; empty: the watched '
+                              "angle's (/slung/divergence for the swing, "
+                              '/slung/divergence/yaw for the yaw). Never the other '
+                              "angle's topic."),
     ParameterSpec('source_topic', qos.LOAD_STATE_TOPIC, read_only=True,
                   description='Topic of the angle source (remappings apply).'),
     ParameterSpec('source_type', 'auto', read_only=True,
@@ -91,6 +117,11 @@ MONITOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('diagnostics_period_s', 1.0, minimum=0.0, maximum=3600.0,
                   description='Source time between /diagnostics messages (also sent at '
                               'each change of state) [s].'),
+    ParameterSpec('not_measured_notice_s', 2.0, minimum=0.0, exclusive_minimum=True,
+                  maximum=3600.0, read_only=True,
+                  description='A yaw monitor whose source sends only NaN yaw for this '
+                              'long (source time) says once that the source does not '
+                              'measure yaw [s].'),
 )
 
 #: ``loop_health`` values of the simulator's /diagnostics, as DivergenceStatus constants.
@@ -114,8 +145,11 @@ class MonitorNode(Node):
     def __init__(self) -> None:
         super().__init__('monitor')
         options = declare_parameters(self, MONITOR_SPECS)
+        self._watched = WatchedAngle.from_name(options['watched_angle'])
+        # The watched angle's own defaults (a yaw monitor's threshold is the turn toward
+        # broadside); a params file or -p overrides each as for the swing.
         self._detector_specs = dataclass_parameter_specs(
-            DetectorConfig, DetectorConfig(), minimums=_DETECTOR_MINIMUMS)
+            DetectorConfig, self._watched.detector_defaults, minimums=_DETECTOR_MINIMUMS)
         detector_values = declare_parameters(self, self._detector_specs)
         self._detector = DivergenceDetector(DetectorConfig.from_parameters(detector_values))
         self._status_period_s: float = options['status_period_s']
@@ -125,6 +159,19 @@ class MonitorNode(Node):
                            apply=self._apply)
         self._source_topic = self.resolve_topic_name(options['source_topic'])
         self._source_type: str = options['source_type']
+        # Everything is declared: a misspelt name is named before the checks below.
+        refuse_undeclared(self)
+        self._status_topic = self._checked_status_topic(options['status_topic'])
+        self._refuse_a_source_without_the_angle()
+        self._measurement = (MeasurementWatch(options['not_measured_notice_s'])
+                             if self._watched is WatchedAngle.YAW else None)
+        self._not_measured: MeasurementNotice | None = None
+        if self._watched is not WatchedAngle.SWING and self.get_name() == 'monitor':
+            self.get_logger().warning(
+                f"watched_angle={self._watched.parameter_name} under the swing monitor's "
+                f"node name 'monitor': start it with -r __node:="
+                f"{self._watched.parameter_name}_monitor, so that the two do not share "
+                f"parameters and services")
         self._frame_id = ''
         self._last_status_s = -math.inf
         self._last_diagnostics_s = -math.inf
@@ -134,12 +181,15 @@ class MonitorNode(Node):
         self._last_sample: AngleSample | None = None
         self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
         self._subscription = None
+        # Not under the command line's remappings: ``-r __node:=yaw_monitor`` would name
+        # it yaw_monitor too (two nodes of one name), and the source topic it is given
+        # is already remapped.
         self._reader = Node(f'{self.get_name()}_sample_reader', context=self.context,
-                            start_parameter_services=False)
+                            start_parameter_services=False, use_global_arguments=False)
         self.create_timer(options['sample_batch_period_s'], self._take_samples,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._status_publisher = self.create_publisher(
-            DivergenceStatus, qos.DIVERGENCE_TOPIC, qos.STATUS_QOS)
+            DivergenceStatus, self._status_topic, qos.STATUS_QOS)
         self._diagnostics_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
@@ -158,6 +208,32 @@ class MonitorNode(Node):
         self._publish(self._detector.verdict, None)
 
     # -- parameters ------------------------------------------------------------------
+    def _checked_status_topic(self, given: str) -> str:
+        """The verdict topic: ``status_topic`` or the watched angle's, remapped; never
+        another angle's topic, so that swing and yaw verdicts cannot mix."""
+        topic = self.resolve_topic_name(given or self._watched.status_topic)
+        for other in WatchedAngle:
+            if other is not self._watched and topic == other.status_topic:
+                raise SlungSimError(
+                    f'{self.get_name()}: rejected parameters: status_topic {topic} is the '
+                    f'{other.parameter_name} verdicts\' topic, and this monitor watches '
+                    f'the {self._watched.parameter_name} (watched_angle); leave '
+                    f'status_topic empty for {self._watched.status_topic}')
+        return topic
+
+    def _refuse_a_source_without_the_angle(self) -> None:
+        """TrackedAngle carries the swing only: a yaw monitor on it has nothing to watch."""
+        if self._watched is WatchedAngle.SWING:
+            return
+        known = (_KNOWN_SOURCE_TOPICS.get(self._source_topic)
+                 if self._source_type == 'auto' else self._source_type)
+        if known == 'TrackedAngle':
+            raise SlungSimError(
+                f'{self.get_name()}: rejected parameters: watched_angle='
+                f'{self._watched.parameter_name} needs a LoadState source, and '
+                f'{self._source_topic} carries TrackedAngle, which has no '
+                f'{self._watched.message_field} (the vision tracker measures the swing only)')
+
     def _current_values(self) -> dict[str, Any]:
         return parameter_values(self, [*(spec.name for spec in self._detector_specs),
                                        *(spec.name for spec in MONITOR_SPECS)])
@@ -182,6 +258,16 @@ class MonitorNode(Node):
             if name != self._source_topic:
                 continue
             known = [_GRAPH_TYPE_NAMES[t] for t in types if t in _GRAPH_TYPE_NAMES]
+            if known and known[0] == 'TrackedAngle' and self._watched is not WatchedAngle.SWING:
+                self._discovery_timer.cancel()
+                self._not_measured = MeasurementNotice(False, False, math.nan, math.nan, 0)
+                self.get_logger().error(
+                    f'{self._source_topic} carries TrackedAngle, which has no '
+                    f'{self._watched.message_field}: this {self._watched.parameter_name} '
+                    f'monitor has nothing to watch (the vision tracker measures the swing '
+                    f'only); watch a LoadState source')
+                self._publish_diagnostics(self._detector.verdict, None)
+                return
             if known:
                 self._discovery_timer.cancel()
                 self._subscribe(known[0])
@@ -196,7 +282,10 @@ class MonitorNode(Node):
         self._subscription = self._reader.create_subscription(
             SOURCE_TYPES[source_type], self._source_topic, self._on_sample, qos.STREAM_QOS,
             raw=True)
-        self.get_logger().info(f'monitoring {source_type} on {self._source_topic}')
+        self._angle_field = self._watched.message_field
+        self.get_logger().info(f'monitoring {source_type} on {self._source_topic}'
+                               + ('' if self._watched is WatchedAngle.SWING else
+                                  f' ({self._angle_field}, verdicts on {self._status_topic})'))
 
     def _take_samples(self) -> None:
         subscription = self._subscription
@@ -215,7 +304,7 @@ class MonitorNode(Node):
 
     def _on_sample(self, data: bytes) -> None:
         try:
-            sample = angle_sample_from_cdr(data, self._has_source_byte)
+            sample = angle_sample_from_cdr(data, self._has_source_byte, self._angle_field)
         except SlungSimError as exc:
             self._bad_sample_count += 1
             self.get_logger().error(f'{self._source_topic}: unreadable sample ({exc}); '
@@ -232,7 +321,12 @@ class MonitorNode(Node):
         self._frame_id = sample.frame_id
         self._last_sample = sample
         self._sample_count += 1
-        verdict = self._detector.update(time_s, sample.swing_angle_rad)
+        angle_rad = self._watched.reduce(sample.angle_rad)
+        verdict = self._detector.update(time_s, angle_rad)
+        if self._measurement is not None:
+            notice = self._measurement.update(time_s, math.isfinite(angle_rad))
+            if notice is not None:
+                self._on_measurement_notice(notice, verdict, sample)
         if verdict.changed:
             self._log_change(verdict)
             self._publish(verdict, sample)
@@ -262,9 +356,22 @@ class MonitorNode(Node):
                         self.get_logger().info(line)
                 return
 
+    def _on_measurement_notice(self, notice: MeasurementNotice, verdict: DivergenceVerdict,
+                               sample: AngleSample) -> None:
+        line = notice.describe(self._source_topic, self._angle_field,
+                               self._watched.parameter_name)
+        if notice.measured:
+            self._not_measured = None
+            self.get_logger().info(line)
+        else:
+            self._not_measured = notice
+            self.get_logger().warning(line)
+        self._publish_diagnostics(verdict, sample)
+
     # -- output ----------------------------------------------------------------------
     def _log_change(self, verdict: DivergenceVerdict) -> None:
-        line = f'{self._source_topic}: {verdict.describe()}'
+        angle = '' if self._watched is WatchedAngle.SWING else f' {self._watched.parameter_name}'
+        line = f'{self._source_topic}{angle}: {verdict.describe()}'
         if self._loop_health == DivergenceStatus.LOOP_HEALTH_OVERRUN:
             line += ' [from a loop that overran: not the model\'s physics]'
         if verdict.state == STATE_DIVERGED:
@@ -307,6 +414,7 @@ class MonitorNode(Node):
         message.window_sample_count = verdict.window_sample_count
         message.nan_sample_count = verdict.nan_sample_count
         message.loop_health = self._loop_health
+        message.watched_angle = int(self._watched)
         self._status_publisher.publish(message)
 
     def _publish_diagnostics(self, verdict: DivergenceVerdict,
@@ -314,6 +422,10 @@ class MonitorNode(Node):
         level = {STATE_GROWING: DiagnosticStatusMsg.WARN,
                  STATE_DIVERGED: DiagnosticStatusMsg.ERROR}.get(verdict.state,
                                                                  DiagnosticStatusMsg.OK)
+        summary = verdict.state_name
+        if self._not_measured is not None:
+            level = max(level, DiagnosticStatusMsg.WARN)
+            summary += f' (the source does not measure {self._watched.parameter_name})'
         values = {
             'state': verdict.state_name, 'trigger': verdict.trigger_name,
             'time_s': verdict.time_s, 'amplitude_rad': verdict.amplitude_rad,
@@ -326,15 +438,20 @@ class MonitorNode(Node):
             'window_sample_count': verdict.window_sample_count,
             'samples': self._sample_count, 'nan_samples': verdict.nan_sample_count,
             'source_topic': self._source_topic, 'source_type': self._source_type,
+            'watched_angle': self._watched.parameter_name,
             'source_loop_health': _LOOP_HEALTH_NAMES[self._loop_health],
             'unreadable_samples': self._bad_sample_count}
+        if self._measurement is not None:
+            values['angle_measured'] = 'no' if self._not_measured is not None else 'yes'
         array = DiagnosticArray()
         if source is not None:
             array.header.stamp = self._header(source).stamp
             self._last_diagnostics_s = self._last_time_s
-        array.status = [diagnostic_status(f'{self.get_name()}: divergence', level,
-                                          verdict.state_name, values,
-                                          hardware_id=self._frame_id)]
+        # The yaw monitor's status has its own name, so a dashboard keeps both.
+        what = ('divergence' if self._watched is WatchedAngle.SWING
+                else f'{self._watched.parameter_name} divergence')
+        array.status = [diagnostic_status(f'{self.get_name()}: {what}', level, summary,
+                                          values, hardware_id=self._frame_id)]
         self._diagnostics_publisher.publish(array)
 
 

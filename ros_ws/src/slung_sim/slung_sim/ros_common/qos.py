@@ -29,7 +29,9 @@ from slung_sim.topics import (  # noqa: F401  (re-exported)
     IMAGE_TOPIC,
     LOAD_STATE_TOPIC,
     TRACKED_ANGLE_TOPIC,
+    VERDICT_TOPICS,
     WALL_FORCE_TOPIC,
+    YAW_DIVERGENCE_TOPIC,
 )
 
 #: Depth of the streaming history: ten seconds of samples at 1 kHz.

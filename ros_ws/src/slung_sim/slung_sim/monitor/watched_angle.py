@@ -1,0 +1,211 @@
+"""Which angle a monitor watches: the swing (roll) angle or the yaw of the box.
+
+One :class:`DivergenceDetector` judges one angle. :class:`WatchedAngle` names it
+(DivergenceStatus' WATCHED_* values) and carries what differs between the two: the
+LoadState field read, the verdict topic, the detector's default thresholds and how a
+sample is reduced before the detector sees it (the yaw modulo half a turn: the box
+looks the same turned by 180 deg). :class:`MeasurementWatch` tells once that a source
+has measured none of the watched angle for a while (a camera or an encoder sends NaN
+yaw), rather than leaving a silent INSUFFICIENT_DATA. Nothing here imports rclpy.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from slung_sim import topics
+from slung_sim.errors import SlungSimError
+from slung_sim.monitor.divergence import DetectorConfig, DivergenceTrace, detect_over_trace
+
+#: Past this yaw the long side of the box faces the stream more than its narrow side
+#: does: the turn from narrow side windward toward broadside (90 deg) has happened [rad].
+YAW_TURN_THRESHOLD_RAD: float = math.pi / 4.0
+
+#: The yaw monitor's detector defaults. The amplitude threshold is the turn toward
+#: broadside; the window is longer because the paper's yaw oscillation runs at about
+#: half the roll frequency (about 1.85 rad/s in the 42-inch tunnel: 40 s hold about 12
+#: cycles, so ``min_cycles`` 5 is reached as for the swing in 20 s), and 100 samples/s
+#: are plenty for it. The growth thresholds are the swing's.
+YAW_DETECTOR_DEFAULTS: DetectorConfig = DetectorConfig(
+    window_s=40.0, min_sample_interval_s=0.01,
+    amplitude_threshold_rad=YAW_TURN_THRESHOLD_RAD)
+
+
+class WatchedAngle(enum.IntEnum):
+    """The angle a monitor judges; the values are DivergenceStatus' WATCHED_* constants."""
+
+    SWING = 0
+    YAW = 1
+
+    @classmethod
+    def from_name(cls, name: str) -> WatchedAngle:
+        """``'swing'`` or ``'yaw'`` (the ``watched_angle`` parameter's values).
+
+        Raises
+        ------
+        SlungSimError
+            For any other name, naming the choices.
+        """
+        for angle in cls:
+            if angle.parameter_name == name:
+                return angle
+        raise SlungSimError(f'watched_angle={name!r} must be one of '
+                            f'{", ".join(WATCHED_ANGLE_NAMES)}')
+
+    @property
+    def parameter_name(self) -> str:
+        """``swing`` or ``yaw``."""
+        return self.name.lower()
+
+    @property
+    def message_field(self) -> str:
+        """The LoadState field holding this angle."""
+        return {WatchedAngle.SWING: 'swing_angle_rad',
+                WatchedAngle.YAW: 'yaw_angle_rad'}[self]
+
+    @property
+    def status_topic(self) -> str:
+        """The default topic of this angle's verdicts (``/slung/divergence[/yaw]``)."""
+        return {WatchedAngle.SWING: topics.DIVERGENCE_TOPIC,
+                WatchedAngle.YAW: topics.YAW_DIVERGENCE_TOPIC}[self]
+
+    @property
+    def detector_defaults(self) -> DetectorConfig:
+        """The detector's default thresholds and window for this angle."""
+        return DetectorConfig() if self is WatchedAngle.SWING else YAW_DETECTOR_DEFAULTS
+
+    def reduce(self, angle_rad: float) -> float:
+        """The sample the detector sees: the swing as it is; the yaw modulo half a turn,
+        in [-pi/2, pi/2) (:func:`yaw_from_stream_rad`). NaN stays NaN."""
+        return angle_rad if self is WatchedAngle.SWING else yaw_from_stream_rad(angle_rad)
+
+
+#: The ``watched_angle`` parameter's values, in WATCHED_* order.
+WATCHED_ANGLE_NAMES: tuple[str, ...] = tuple(angle.parameter_name for angle in WatchedAngle)
+
+
+def yaw_from_stream_rad(yaw_rad: float) -> float:
+    """The yaw of the box from the nearest narrow-side-windward orientation [rad].
+
+    ``psi = 0`` is the box's length along the stream; the box has the same shape turned
+    by pi, so ``psi`` and ``psi + pi`` are the same orientation, and what divergence means
+    (a turn toward broadside, ``|psi| -> pi/2``, or a yaw oscillation growing) is read from
+    ``psi`` modulo pi, in [-pi/2, pi/2). A source reporting yaw in [0, 2 pi) (an encoder
+    convention), or a box that has spun round, is judged like one in that range; a value
+    already in it is returned unchanged (bit for bit). NaN (not measured) stays NaN.
+    """
+    if -0.5 * math.pi <= yaw_rad < 0.5 * math.pi or not math.isfinite(yaw_rad):
+        return yaw_rad
+    reduced = (yaw_rad + 0.5 * math.pi) % math.pi - 0.5 * math.pi
+    # The modulo can round up to pi itself; that is the orientation -pi/2.
+    return reduced if reduced < 0.5 * math.pi else -0.5 * math.pi
+
+
+def detect_angle_over_trace(time_s: npt.ArrayLike, angle_rad: npt.ArrayLike,
+                            watched: WatchedAngle,
+                            config: DetectorConfig | None = None) -> DivergenceTrace:
+    """:func:`detect_over_trace` as a monitor watching ``watched`` runs it.
+
+    Each sample is reduced (:meth:`WatchedAngle.reduce`) and the default configuration
+    is that angle's (:attr:`WatchedAngle.detector_defaults`).
+
+    Parameters
+    ----------
+    time_s, angle_rad : array_like, shape (n,)
+        Sample times [s] and the watched angle (LoadState's swing_angle_rad or
+        yaw_angle_rad) [rad]; NaN samples are skipped and counted.
+    watched : WatchedAngle
+    config : DetectorConfig, optional
+    """
+    angles = np.asarray(angle_rad, dtype=float)
+    reduced = np.fromiter((watched.reduce(a) for a in angles.ravel().tolist()), dtype=float,
+                          count=angles.size).reshape(angles.shape)
+    return detect_over_trace(time_s, reduced,
+                             config if config is not None else watched.detector_defaults)
+
+
+@dataclass(frozen=True)
+class MeasurementNotice:
+    """What :class:`MeasurementWatch` has to say, once per unmeasured stretch.
+
+    Attributes
+    ----------
+    measured : bool
+        False: the source has sent only unmeasured (NaN) samples for the notice time;
+        True: it measures again after such a notice.
+    ever_measured : bool
+        Whether the source measured the angle at all before this stretch.
+    since_s : float
+        Time of the first unmeasured sample of the stretch [s].
+    time_s : float
+        Time of the sample that gave the notice [s].
+    unmeasured_samples : int
+        Unmeasured samples in the stretch so far [-].
+    """
+
+    measured: bool
+    ever_measured: bool
+    since_s: float
+    time_s: float
+    unmeasured_samples: int
+
+    def describe(self, source_topic: str, field: str, angle: str) -> str:
+        """One line for a log (``angle`` is the watched angle's name, ``yaw``)."""
+        if self.measured:
+            return (f'{source_topic}: {field} measured again at t={self.time_s:.6g} s, after '
+                    f'{self.unmeasured_samples} NaN samples since t={self.since_s:.6g} s')
+        span = f'{self.unmeasured_samples} samples over {self.time_s - self.since_s:.3g} s'
+        if not self.ever_measured:
+            return (f'{source_topic}: every {field} is NaN ({span}): this source does not '
+                    f'measure {angle} (a camera or an encoder measures the swing only); the '
+                    f'{angle} verdict stays INSUFFICIENT_DATA until one that does is watched')
+        return (f'{source_topic}: {field} not measured since t={self.since_s:.6g} s ({span}'
+                f' NaN): the {angle} verdict holds what the window had until it is again')
+
+
+class MeasurementWatch:
+    """Notices, once, a stretch of samples in which the watched angle is never measured.
+
+    ``update(t_s, measured)`` takes every sample. A stretch of unmeasured samples spanning
+    at least ``notice_after_s`` of source time gives one notice (``measured=False``);
+    the next measured sample gives one more (``measured=True``) and ends the stretch.
+    A stretch shorter than that (vision losing the load for a few frames) says nothing.
+
+    Parameters
+    ----------
+    notice_after_s : float
+        Source time of unmeasured samples before the notice [s] (> 0).
+    """
+
+    def __init__(self, notice_after_s: float) -> None:
+        if not (math.isfinite(notice_after_s) and notice_after_s > 0.0):
+            raise SlungSimError(f'notice_after_s={notice_after_s!r} must be a finite time > 0')
+        self.notice_after_s = float(notice_after_s)
+        self.ever_measured = False
+        self.noticed = False
+        self._since_s = math.nan
+        self._unmeasured = 0
+
+    def update(self, t_s: float, measured: bool) -> MeasurementNotice | None:
+        """Take one sample; return a notice when there is one to give, else None."""
+        if measured:
+            notice = (MeasurementNotice(True, self.ever_measured, self._since_s, t_s,
+                                        self._unmeasured) if self.noticed else None)
+            self.ever_measured = True
+            self.noticed = False
+            self._since_s = math.nan
+            self._unmeasured = 0
+            return notice
+        if self._unmeasured == 0 or t_s < self._since_s:
+            # A new stretch, or the source's time went back (a reset): count from here.
+            self._since_s = t_s
+        self._unmeasured += 1
+        if not self.noticed and t_s - self._since_s >= self.notice_after_s:
+            self.noticed = True
+            return MeasurementNotice(False, self.ever_measured, self._since_s, t_s,
+                                     self._unmeasured)
+        return None
