@@ -175,6 +175,8 @@ def message_paths(layout: dict) -> list[str]:
 TOPIC_TYPES = {qos.LOAD_STATE_TOPIC: 'slung_interfaces/msg/LoadState',
                qos.WALL_FORCE_TOPIC: 'slung_interfaces/msg/WallForce',
                qos.DIVERGENCE_TOPIC: 'slung_interfaces/msg/DivergenceStatus',
+               # Published by a yaw monitor (watched_angle yaw) beside the swing one.
+               qos.YAW_DIVERGENCE_TOPIC: 'slung_interfaces/msg/DivergenceStatus',
                qos.TRACKED_ANGLE_TOPIC: 'slung_interfaces/msg/TrackedAngle',
                qos.DRAG_TOPIC: 'slung_interfaces/msg/DragEstimate',
                qos.IMAGE_TOPIC: 'sensor_msgs/msg/Image',
@@ -201,18 +203,21 @@ def test_every_topic_and_field_the_layout_names_exists() -> None:
                 msgtype = kind[1]
     # What the issue asks the layout to show.
     assert {qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC, qos.DIVERGENCE_TOPIC,
-            qos.IMAGE_TOPIC, qos.DIAGNOSTICS_TOPIC} <= topics_used
+            qos.YAW_DIVERGENCE_TOPIC, qos.IMAGE_TOPIC, qos.DIAGNOSTICS_TOPIC} <= topics_used
     for needed in ('swing_angle_rad', 'yaw_angle_rad', 'amplitude_rad', 'lateral_force_n',
                    'stiffness_n_per_m', 'divergence.state', 'growth_rate_per_s',
                    'time_to_threshold_s'):
         assert any(needed in path for path in paths), needed
 
 
-def test_state_indicator_rules_are_the_message_constants() -> None:
+@pytest.mark.parametrize('panel_id, topic', [('Indicator!state', qos.DIVERGENCE_TOPIC),
+                                             ('Indicator!yaw_state', qos.YAW_DIVERGENCE_TOPIC)])
+def test_state_indicator_rules_are_the_message_constants(panel_id: str, topic: str) -> None:
     pytest.importorskip('slung_interfaces.msg')
     from slung_interfaces.msg import DivergenceStatus
-    rules = committed_layout()['configById']['Indicator!state']['rules']
-    by_label = {rule['label']: int(rule['rawValue']) for rule in rules}
+    panel = committed_layout()['configById'][panel_id]
+    assert panel['path'] == f'{topic}.state'
+    by_label = {rule['label']: int(rule['rawValue']) for rule in panel['rules']}
     assert by_label == {name[len('STATE_'):]: getattr(DivergenceStatus, name)
                         for name in dir(DivergenceStatus) if name.startswith('STATE_')}
 

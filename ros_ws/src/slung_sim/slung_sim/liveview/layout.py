@@ -6,11 +6,13 @@ one "Import from file..." in the app's layout menu reads. (The SDK's
 ``foxglove.layouts`` classes serialize a different document, for the SDK's notebook
 viewer, which the app does not import.) The panels:
 
-- swing angle (and yaw, when the source measures it) with the monitor's envelope
-  (+/- amplitude) and the amplitude threshold;
+- swing angle with the monitor's envelope (+/- amplitude) and the amplitude threshold;
+- yaw (when the source measures it) with the yaw monitor's envelope and its turn
+  threshold (+/-), from /slung/divergence/yaw (a second monitor, watched_angle yaw;
+  the yaw panels stay empty without one);
 - the wall force (and each wall's share), and the wall stiffness;
-- the monitor's state (an indicator and its transitions), growth rate with its
-  thresholds, and time to threshold;
+- the swing and yaw monitors' states (an indicator each, and their transitions),
+  growth rates with the swing thresholds, and times to threshold;
 - the annotated camera image, when vision runs;
 - the diagnostics (summary and detail) and the latest DivergenceStatus in full.
 
@@ -76,19 +78,35 @@ def stack(direction: str, nodes: list[Node]) -> Node:
     return split(direction, nodes[0], stack(direction, nodes[1:]), 100.0 / len(nodes))
 
 
+def state_indicator(title: str, topic: str, fallback_label: str) -> dict[str, Any]:
+    """An Indicator panel on a monitor's ``state``, coloured by STATE_COLOURS."""
+    return {'foxglovePanelTitle': title, 'path': f'{topic}.state',
+            'style': 'background', 'fallbackColor': '#616161', 'fallbackLabel': fallback_label,
+            'rules': [{'operator': '=', 'rawValue': str(code), 'color': STATE_COLOURS[code],
+                       'label': STATE_NAMES[code]}
+                      for code in (STATE_DIVERGED, STATE_GROWING, STATE_STABLE,
+                                   STATE_INSUFFICIENT_DATA)]}
+
+
 def build_layout() -> dict[str, Any]:
     """The live-view layout, as the JSON document the Foxglove app imports."""
-    state, force, divergence = (qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC,
-                                qos.DIVERGENCE_TOPIC)
+    state, force, divergence, yaw = (qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC,
+                                     qos.DIVERGENCE_TOPIC, qos.YAW_DIVERGENCE_TOPIC)
     panels: dict[str, dict[str, Any]] = {
         'Plot!swing': plot('Swing angle and envelope [rad]', [
             series(f'{state}.swing_angle_rad', 'swing (state)', '#1e88e5'),
             series(f'{qos.TRACKED_ANGLE_TOPIC}.swing_angle_rad', 'swing (vision)', '#8e24aa'),
-            series(f'{state}.yaw_angle_rad', 'yaw', '#00897b'),
             series(f'{divergence}.amplitude_rad', 'envelope +', '#fb8c00'),
             series(f'{divergence}.amplitude_rad.@negative', 'envelope -', '#fb8c00'),
             series(f'{divergence}.amplitude_threshold_rad', 'threshold', '#e53935'),
         ], 'angle [rad]'),
+        'Plot!yaw': plot('Yaw angle and envelope [rad]', [
+            series(f'{state}.yaw_angle_rad', 'yaw (state)', '#00897b'),
+            series(f'{yaw}.amplitude_rad', 'yaw envelope +', '#fb8c00'),
+            series(f'{yaw}.amplitude_rad.@negative', 'yaw envelope -', '#fb8c00'),
+            series(f'{yaw}.amplitude_threshold_rad', 'turn threshold +', '#e53935'),
+            series(f'{yaw}.amplitude_threshold_rad.@negative', 'turn threshold -', '#e53935'),
+        ], 'yaw [rad]'),
         'Plot!wall_force': plot('Wall force [N]', [
             series(f'{force}.lateral_force_n', 'lateral force', '#1e88e5'),
             series(f'{force}.positive_wall_force_n', 'port (+W/2) wall', '#43a047'),
@@ -98,24 +116,25 @@ def build_layout() -> dict[str, Any]:
             series(f'{force}.stiffness_n_per_m', 'stiffness', '#6d4c41'),
         ], 'stiffness [N/m]'),
         'Plot!growth': plot('Envelope growth rate [1/s]', [
-            series(f'{divergence}.growth_rate_per_s', 'growth rate', '#1e88e5'),
-            series(f'{divergence}.growth_rate_threshold_per_s', 'GROWING above', '#fb8c00'),
-            series(f'{divergence}.growth_rate_clear_per_s', 'STABLE below', '#43a047'),
+            series(f'{divergence}.growth_rate_per_s', 'swing growth rate', '#1e88e5'),
+            series(f'{yaw}.growth_rate_per_s', 'yaw growth rate', '#00897b'),
+            series(f'{divergence}.growth_rate_threshold_per_s', 'swing GROWING above',
+                   '#fb8c00'),
+            series(f'{divergence}.growth_rate_clear_per_s', 'swing STABLE below', '#43a047'),
         ], 'growth rate [1/s]'),
         'Plot!time_to_threshold': plot('Time to the amplitude threshold [s]', [
-            series(f'{divergence}.time_to_threshold_s', 'time to threshold', '#e53935'),
+            series(f'{divergence}.time_to_threshold_s', 'swing', '#e53935'),
+            series(f'{yaw}.time_to_threshold_s', 'yaw', '#00897b'),
         ], 'time [s]'),
-        'Indicator!state': {
-            'foxglovePanelTitle': 'Monitor state', 'path': f'{divergence}.state',
-            'style': 'background', 'fallbackColor': '#616161', 'fallbackLabel': 'no verdict',
-            'rules': [{'operator': '=', 'rawValue': str(code), 'color': STATE_COLOURS[code],
-                       'label': STATE_NAMES[code]}
-                      for code in (STATE_DIVERGED, STATE_GROWING, STATE_STABLE,
-                                   STATE_INSUFFICIENT_DATA)]},
+        'Indicator!state': state_indicator('Swing monitor state', divergence, 'no verdict'),
+        'Indicator!yaw_state': state_indicator('Yaw monitor state', yaw,
+                                               'no yaw verdict (no yaw monitor)'),
         'StateTransitions!state': {
-            'foxglovePanelTitle': 'Monitor state over time', 'isSynced': True,
+            'foxglovePanelTitle': 'Monitor states over time', 'isSynced': True,
             'paths': [{'value': f'{divergence}.state', 'timestampMethod': 'headerStamp',
-                       'label': 'state'}]},
+                       'label': 'swing'},
+                      {'value': f'{yaw}.state', 'timestampMethod': 'headerStamp',
+                       'label': 'yaw'}]},
         'RawMessages!divergence': {
             'foxglovePanelTitle': 'Latest verdict', 'topicPath': divergence,
             'diffEnabled': False, 'diffMethod': 'custom', 'diffTopicPath': '',
@@ -132,9 +151,11 @@ def build_layout() -> dict[str, Any]:
             'foxglovePanelTitle': 'Diagnostic detail', 'topicToRender': qos.DIAGNOSTICS_TOPIC,
             'collapsedSections': [], 'selectedHardwareId': ''},
     }
-    left = split('column', split('column', 'Plot!swing', 'Plot!growth', 62.0),
-                 split('row', 'Plot!wall_force', 'Plot!stiffness', 60.0), 70.0)
-    monitor = split('column', split('row', 'Indicator!state', 'Plot!time_to_threshold', 35.0),
+    angles = split('column', 'Plot!swing', 'Plot!yaw', 55.0)
+    left = split('column', split('column', angles, 'Plot!growth', 72.0),
+                 split('row', 'Plot!wall_force', 'Plot!stiffness', 60.0), 76.0)
+    indicators = split('column', 'Indicator!state', 'Indicator!yaw_state', 50.0)
+    monitor = split('column', split('row', indicators, 'Plot!time_to_threshold', 35.0),
                     'StateTransitions!state', 65.0)
     right = split('column', monitor,
                   split('column', 'Image!camera',
