@@ -63,13 +63,15 @@ def video(tmp_path_factory) -> tuple[Path, object]:
 
 @pytest.fixture(scope='module')
 def verdict_bag(tmp_path_factory) -> Path:
-    """A bag of 20 DivergenceStatus messages, one every 50 ms."""
+    """A bag of 20 DivergenceStatus messages, one every 50 ms, on each verdict topic
+    (the swing monitor's and the yaw monitor's)."""
     path = tmp_path_factory.mktemp('bags') / 'verdicts'
     store = project_typestore()
     types = store.types
     with BagWriter(path) as bag:
-        bag.add_topic(qos.DIVERGENCE_TOPIC, DIVERGENCE_TYPE)
-        for k in range(20):
+        for topic in qos.VERDICT_TOPICS:
+            bag.add_topic(topic, DIVERGENCE_TYPE)
+        for k, topic in ((k, topic) for k in range(20) for topic in qos.VERDICT_TOPICS):
             stamp_ns = 10**9 + k * 50_000_000
             message = types[DIVERGENCE_TYPE](
                 header=types['std_msgs/msg/Header'](
@@ -80,8 +82,9 @@ def verdict_bag(tmp_path_factory) -> Path:
                 time_to_threshold_s=math.inf, amplitude_threshold_rad=0.7,
                 growth_rate_threshold_per_s=0.004, growth_rate_clear_per_s=0.002,
                 min_cycles=5.0, source_topic='/slung/load_state', window_sample_count=k,
-                nan_sample_count=0, loop_health=0, watched_angle=0)
-            bag.write(qos.DIVERGENCE_TOPIC, stamp_ns,
+                nan_sample_count=0, loop_health=0,
+                watched_angle=qos.VERDICT_TOPICS.index(topic))
+            bag.write(topic, stamp_ns,
                       bytes(store.serialize_cdr(message, DIVERGENCE_TYPE)))
     return path
 
@@ -269,16 +272,24 @@ def test_a_section_for_another_node_does_not_apply(ros_graph) -> None:
 
 def test_playback_keeps_recorded_verdicts_off_the_live_topic(ros_graph, verdict_bag) -> None:
     probe = ros_graph.probe
+    yaw_recorded_topic = qos.YAW_DIVERGENCE_TOPIC + '/recorded'
     live = probe.subscribe(qos.DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     recorded = probe.subscribe(RECORDED_DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
+    live_yaw = probe.subscribe(qos.YAW_DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
+    recorded_yaw = probe.subscribe(yaw_recorded_topic, DivergenceStatus, qos.STATUS_QOS)
     player = ros_graph.start('slung_sim', 'player', parameters={
-        'bag': str(verdict_bag), 'wait_for_subscribers': [RECORDED_DIVERGENCE_TOPIC]})
+        'bag': str(verdict_bag),
+        'wait_for_subscribers': [RECORDED_DIVERGENCE_TOPIC, yaw_recorded_topic]})
     probe.wait_for_messages(RECORDED_DIVERGENCE_TOPIC, 20, timeout_s=60)
+    probe.wait_for_messages(yaw_recorded_topic, 20, timeout_s=60)
     assert player.wait_for_exit(60) == 0, player.output()
     probe.spin_for(0.5)
     assert len(recorded) == 20 and not live, (len(recorded), len(live))
+    assert len(recorded_yaw) == 20 and not live_yaw, (len(recorded_yaw), len(live_yaw))
     assert [m.window_sample_count for m in recorded] == list(range(20))
+    assert {m.watched_angle for m in recorded_yaw} == {DivergenceStatus.WATCHED_YAW}
     assert f'{qos.DIVERGENCE_TOPIC} -> {RECORDED_DIVERGENCE_TOPIC}' in player.output()
+    assert f'{qos.YAW_DIVERGENCE_TOPIC} -> {yaw_recorded_topic}' in player.output()
 
 
 def test_a_dead_reader_is_noticed_not_waited_out(ros_graph) -> None:

@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from nodes.yaw_traces import (
     OSCILLATION_FREQUENCY_RAD_S,
     OSCILLATION_GROWTH_PER_S,
@@ -159,3 +161,21 @@ def test_a_short_loss_says_nothing_and_a_long_one_says_it_and_its_end() -> None:
 def test_the_notice_time_must_be_a_positive_time(bad: float) -> None:
     with pytest.raises(SlungSimError, match='notice_after_s'):
         MeasurementWatch(bad)
+
+
+
+MONITOR_FILE = (Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_sim' / 'config'
+                / 'monitor.yaml')
+
+
+@pytest.mark.parametrize('section, watched', [('/monitor', WatchedAngle.SWING),
+                                              ('/yaw_monitor', WatchedAngle.YAW)])
+def test_the_monitor_file_writes_out_each_watched_angle_s_defaults(
+        section: str, watched: WatchedAngle) -> None:
+    values = yaml.safe_load(MONITOR_FILE.read_text())[section]['ros__parameters']
+    assert values['watched_angle'] == watched.parameter_name
+    detector = {name: values[name] for name in values
+                if name in DetectorConfig.__dataclass_fields__}
+    assert detector, values
+    defaults = watched.detector_defaults.to_parameters()
+    assert detector == {name: defaults[name] for name in detector}

@@ -1,14 +1,38 @@
-# The divergence monitor on the simulator's (or any) LoadState stream.
-# The thresholds are DetectorConfig's defaults (slung_sim/monitor/divergence.py), written
-# out so that a tunnel run can change them here; every one is also a runtime parameter.
-# For the vision tracker: source_topic: '/slung/tracked_angle', source_type: 'TrackedAngle'.
+# The divergence monitors on the simulator's (or any) LoadState stream: the swing
+# monitor (/monitor) and, beside it, the yaw monitor (/yaw_monitor). Each node takes its
+# own section, so one file starts both.
+# The thresholds are each watched angle's defaults (WatchedAngle.detector_defaults in
+# slung_sim/monitor/watched_angle.py), written out so that a tunnel run can change them
+# here; every one is also a runtime parameter.
+# For the vision tracker: source_topic: '/slung/tracked_angle', source_type: 'TrackedAngle'
+# (the swing monitor only: a camera does not measure yaw).
 # Usage: ros2 run slung_sim monitor --ros-args --params-file <this file>
+#        ros2 run slung_sim monitor --ros-args -r __node:=yaw_monitor --params-file <this file>
 /monitor:
   ros__parameters:
+    watched_angle: 'swing'
     source_topic: '/slung/load_state'
     source_type: 'auto'
     window_s: 20.0
     amplitude_threshold_rad: 0.7
+    growth_rate_threshold_per_s: 0.004
+    growth_rate_clear_per_s: 0.002
+    min_cycles: 5.0
+    min_amplitude_rad: 0.05
+# The yaw of the box (LoadState's yaw_angle_rad, modulo half a turn), on
+# /slung/divergence/yaw. The amplitude threshold is the turn toward broadside: 45 deg,
+# past which the long side faces the stream more than the narrow side. The window is
+# longer than the swing's: the paper's yaw oscillation runs at about half the roll
+# frequency.
+/yaw_monitor:
+  ros__parameters:
+    watched_angle: 'yaw'
+    source_topic: '/slung/load_state'
+    source_type: 'auto'
+    not_measured_notice_s: 2.0
+    window_s: 40.0
+    min_sample_interval_s: 0.01
+    amplitude_threshold_rad: 0.7853981633974483
     growth_rate_threshold_per_s: 0.004
     growth_rate_clear_per_s: 0.002
     min_cycles: 5.0

@@ -6,9 +6,9 @@ recorded topic name), sleeps until each message's time and publishes its recorde
 bytes unchanged (with ``mark_playback``, a LoadState's ``source`` byte becomes
 SOURCE_PLAYBACK). With ``clock_rate_hz > 0`` it publishes ``/clock`` in bag (log) time,
 so nodes with ``use_sim_time`` run on the bag's clock; a ``/clock`` recorded in the bag
-is then not replayed (two clocks would fight). Recorded verdicts (/slung/divergence)
-are played on /slung/divergence/recorded, never into the live monitor's topic, unless
-``remap`` names /slung/divergence itself.
+is then not replayed (two clocks would fight). Recorded verdicts (/slung/divergence,
+and the yaw monitor's /slung/divergence/yaw) are played on ``<topic>/recorded``, never
+into a live monitor's topic, unless ``remap`` names the verdict topic itself.
 
 Run: ``ros2 run slung_sim player --ros-args -p bag:=/data/run1 -p rate:=2.0``.
 """
@@ -41,17 +41,25 @@ from slung_sim.nodes.recorder_node import (
     string_array_parameter,
 )
 from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters, refuse_undeclared
-from slung_sim.ros_common.qos import CLOCK_QOS, DIVERGENCE_TOPIC, DRAG_TOPIC, STATE_QOS, STATUS_QOS
+from slung_sim.ros_common.qos import (
+    CLOCK_QOS,
+    DIVERGENCE_TOPIC,
+    DRAG_TOPIC,
+    STATE_QOS,
+    STATUS_QOS,
+    VERDICT_TOPICS,
+)
 from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
 
-#: Where a recorded /slung/divergence is played unless ``remap`` says otherwise: the live
-#: monitor publishes its verdicts on /slung/divergence, and the two must not mix.
-RECORDED_DIVERGENCE_TOPIC: str = DIVERGENCE_TOPIC + '/recorded'
+#: Where a recorded verdict topic is played unless ``remap`` says otherwise: a live
+#: monitor publishes its verdicts on that topic, and the two must not mix.
+RECORDED_SUFFIX: str = '/recorded'
+RECORDED_DIVERGENCE_TOPIC: str = DIVERGENCE_TOPIC + RECORDED_SUFFIX
 
 
 def qos_for_topic(recorded_topic: str) -> QoSProfile:
     """The project's QoS for a recorded topic (status topics are transient-local)."""
-    if recorded_topic in (DIVERGENCE_TOPIC, DRAG_TOPIC):
+    if recorded_topic in (*VERDICT_TOPICS, DRAG_TOPIC):
         return STATUS_QOS
     if recorded_topic == CLOCK_TOPIC:
         return CLOCK_QOS
@@ -115,10 +123,11 @@ class PlayerNode(Node):
         if not path:
             raise SlungSimError("bag: no bag given; set -p bag:=<bag directory>")
         self.bag = BagReader(path)
-        if DIVERGENCE_TOPIC in self.bag.topics and DIVERGENCE_TOPIC not in remap \
-                and (not topic_filter or DIVERGENCE_TOPIC in topic_filter):
-            # Recorded verdicts never mix with the live monitor's (see the docstring).
-            remap[DIVERGENCE_TOPIC] = RECORDED_DIVERGENCE_TOPIC
+        for verdicts in VERDICT_TOPICS:
+            if verdicts in self.bag.topics and verdicts not in remap \
+                    and (not topic_filter or verdicts in topic_filter):
+                # Recorded verdicts never mix with a live monitor's (see the docstring).
+                remap[verdicts] = verdicts + RECORDED_SUFFIX
         self.options = PlaybackOptions(
             rate=values['rate'], as_fast_as_possible=values['as_fast_as_possible'],
             start_offset_s=values['start_offset_s'], duration_s=values['duration_s'],
