@@ -88,6 +88,13 @@ def state_indicator(title: str, topic: str, fallback_label: str) -> dict[str, An
                                    STATE_INSUFFICIENT_DATA)]}
 
 
+def envelope_series(topic: str, label: str, field: str = 'amplitude_rad',
+                    colour: str = '#fb8c00') -> list[dict[str, Any]]:
+    """A monitor's ``field`` (its envelope amplitude) as a +/- pair of series."""
+    return [series(f'{topic}.{field}', f'{label} +', colour),
+            series(f'{topic}.{field}.@negative', f'{label} -', colour)]
+
+
 def build_layout() -> dict[str, Any]:
     """The live-view layout, as the JSON document the Foxglove app imports."""
     state, force, divergence, yaw = (qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC,
@@ -96,16 +103,13 @@ def build_layout() -> dict[str, Any]:
         'Plot!swing': plot('Swing angle and envelope [rad]', [
             series(f'{state}.swing_angle_rad', 'swing (state)', '#1e88e5'),
             series(f'{qos.TRACKED_ANGLE_TOPIC}.swing_angle_rad', 'swing (vision)', '#8e24aa'),
-            series(f'{divergence}.amplitude_rad', 'envelope +', '#fb8c00'),
-            series(f'{divergence}.amplitude_rad.@negative', 'envelope -', '#fb8c00'),
+            *envelope_series(divergence, 'envelope'),
             series(f'{divergence}.amplitude_threshold_rad', 'threshold', '#e53935'),
         ], 'angle [rad]'),
         'Plot!yaw': plot('Yaw angle and envelope [rad]', [
             series(f'{state}.yaw_angle_rad', 'yaw (state)', '#00897b'),
-            series(f'{yaw}.amplitude_rad', 'yaw envelope +', '#fb8c00'),
-            series(f'{yaw}.amplitude_rad.@negative', 'yaw envelope -', '#fb8c00'),
-            series(f'{yaw}.amplitude_threshold_rad', 'turn threshold +', '#e53935'),
-            series(f'{yaw}.amplitude_threshold_rad.@negative', 'turn threshold -', '#e53935'),
+            *envelope_series(yaw, 'yaw envelope'),
+            *envelope_series(yaw, 'turn threshold', 'amplitude_threshold_rad', '#e53935'),
         ], 'yaw [rad]'),
         'Plot!wall_force': plot('Wall force [N]', [
             series(f'{force}.lateral_force_n', 'lateral force', '#1e88e5'),
