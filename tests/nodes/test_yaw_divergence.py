@@ -30,6 +30,7 @@ from slung_sim.monitor.divergence import (
 from slung_sim.monitor.watched_angle import (
     YAW_DETECTOR_DEFAULTS,
     MeasurementWatch,
+    Stretch,
     WatchedAngle,
     detect_angle_over_trace,
     yaw_from_stream_rad,
@@ -132,29 +133,55 @@ def test_a_source_without_yaw_gives_only_nan_and_one_notice() -> None:
     assert trace.nan_sample_count == t.size
     assert np.all(trace.state == STATE_INSUFFICIENT_DATA)
     assert np.all(np.isnan(trace.amplitude_rad))
-    watch = MeasurementWatch(2.0)
-    notices = [(k, n) for k, ti in enumerate(t)
-               if (n := watch.update(float(ti), math.isfinite(yaw[k]))) is not None]
+    notices = watch_notices(t, yaw)
     assert len(notices) == 1
     k, notice = notices[0]
-    assert t[k] >= 2.0 > t[k - 1] and notice.unmeasured_samples == k + 1
-    assert not notice.measured and not notice.ever_measured
+    assert t[k] >= 2.0 > t[k - 1] and notice.samples == k + 1
+    assert notice.stretch is Stretch.NOT_MEASURED and not notice.ever_measured
     line = notice.describe('/slung/load_state', 'yaw_angle_rad', 'yaw')
     assert 'this source does not measure yaw' in line and '\n' not in line
     assert f'{k + 1} samples over' in line
 
 
+def watch_notices(t: np.ndarray, yaw: np.ndarray, notice_after_s: float = 2.0) -> list:
+    """(index, notice) of every notice a MeasurementWatch gives on the trace."""
+    watch = MeasurementWatch(notice_after_s)
+    return [(k, n) for k in range(t.size)
+            if (n := watch.update(float(t[k]), float(yaw[k]))) is not None]
+
+
 def test_a_short_loss_says_nothing_and_a_long_one_says_it_and_its_end() -> None:
-    watch = MeasurementWatch(2.0)
-    assert watch.update(0.0, True) is None
-    assert all(watch.update(0.1 * k, False) is None for k in range(1, 20))   # 1.8 s
-    assert watch.update(2.0, True) is None
-    said = [n for k in range(21, 60) if (n := watch.update(0.1 * k, False)) is not None]
-    assert len(said) == 1 and said[0].ever_measured and not said[0].measured
-    assert 'not measured since t=2.1 s' in said[0].describe('/s', 'yaw_angle_rad', 'yaw')
-    back = watch.update(6.0, True)
-    assert back is not None and back.measured and back.unmeasured_samples == 39
-    assert watch.update(6.1, True) is None
+    t = 0.1 * np.arange(70)
+    yaw = 0.01 * np.sin(t)
+    yaw[1:20] = np.nan                   # 1.8 s: nothing said
+    yaw[21:60] = np.nan                  # 3.8 s: said once, and its end
+    notices = watch_notices(t, yaw)
+    assert [(k, n.stretch) for k, n in notices] == [(41, Stretch.NOT_MEASURED),
+                                                    (60, Stretch.RESUMED)]
+    lost, back = notices[0][1], notices[1][1]
+    assert lost.ever_measured
+    assert 'not measured since t=2.1 s' in lost.describe('/s', 'yaw_angle_rad', 'yaw')
+    assert back.ended is Stretch.NOT_MEASURED and back.samples == 39
+    assert 'yaw_angle_rad measured again at t=6 s' in back.describe('/s', 'yaw_angle_rad',
+                                                                     'yaw')
+
+
+def test_a_yaw_that_does_not_move_is_said_once_and_so_is_its_first_move() -> None:
+    t = np.arange(500) / 100.0
+    yaw = np.zeros(t.size)                # a simulator with yaw locked
+    yaw[400:] = 1e-3 * (t[400:] - t[399])
+    notices = watch_notices(t, yaw)
+    assert [(k, n.stretch) for k, n in notices] == [(200, Stretch.HELD),
+                                                    (400, Stretch.RESUMED)]
+    line = notices[0][1].describe('/slung/load_state', 'yaw_angle_rad', 'yaw')
+    assert 'every yaw_angle_rad is exactly 0.0 (201 samples over 2 s): the yaw does not ' \
+           'move' in line, line
+    assert 'yaw_angle_rad moving again at t=4 s' in notices[1][1].describe(
+        '/slung/load_state', 'yaw_angle_rad', 'yaw')
+    # A moving yaw, however slow, and a restarted source say nothing.
+    assert watch_notices(t, 1e-9 * t) == []
+    assert watch_notices(np.concatenate([t[:150], t[:150]]),
+                         np.zeros(300)) == []
 
 
 @pytest.mark.parametrize('bad', [0.0, -1.0, math.nan, math.inf])

@@ -86,8 +86,13 @@ def test_a_yaw_monitor_beside_the_swing_one_judges_the_yaw_on_its_own_topic(
     assert 'GROWING' not in swing_monitor.output()
 
 
-def test_a_yaw_monitor_on_a_source_without_yaw_says_so_once(ros_graph, tmp_path: Path
-                                                            ) -> None:
+@pytest.mark.parametrize('yaw_kind, said, measured, summary', [
+    ('none', f'{TOPIC}: every yaw_angle_rad is NaN', 'no', 'the source does not measure yaw'),
+    ('locked', f'{TOPIC}: every yaw_angle_rad is exactly 0.0', 'held', 'the yaw does not move'),
+])
+def test_a_yaw_monitor_says_once_when_there_is_no_yaw_to_judge(
+        ros_graph, tmp_path: Path, yaw_kind: str, said: str, measured: str, summary: str
+        ) -> None:
     params, config = case_file(tmp_path, 1, duration_s=10.0)
     probe = ros_graph.probe
     yaw = probe.subscribe(qos.YAW_DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
@@ -97,23 +102,24 @@ def test_a_yaw_monitor_on_a_source_without_yaw_says_so_once(ros_graph, tmp_path:
                                           'status_period_s': 0.0},
                               name='yaw_monitor')
     wait_for_output(probe, monitor, rf'monitoring LoadState on {TOPIC}', 30)
-    source = start_source(ros_graph, params, 'none')
+    source = start_source(ros_graph, params, yaw_kind)
     wait_for_output(probe, source, r'published \d+ samples', 120)
     published = int(re.search(r'published (\d+) samples', source.output()).group(1))
     wait_for_the_end(probe, qos.YAW_DIVERGENCE_TOPIC, config.duration_s)
-    probe.spin_until(lambda: yaw[-1].nan_sample_count == published, 20, 'every sample')
+    nan_samples = published if yaw_kind == 'none' else 0
+    probe.spin_until(lambda: yaw[-1].nan_sample_count == nan_samples
+                     and seconds_from_stamp(yaw[-1].header.stamp) == pytest.approx(
+                         config.duration_s), 20, 'every sample')
 
-    notices = [line for line in monitor.output().splitlines()
-               if 'does not measure yaw' in line]
+    notices = [line for line in monitor.output().splitlines() if said in line]
     assert len(notices) == 1, monitor.output()
     assert notices[0].startswith('[WARN]'), notices[0]
-    assert f'{TOPIC}: every yaw_angle_rad is NaN' in notices[0], notices[0]
     assert {m.state for m in yaw} == {DivergenceStatus.STATE_INSUFFICIENT_DATA}
-    assert yaw[-1].window_sample_count == 0 and yaw[-1].watched_angle == \
-        DivergenceStatus.WATCHED_YAW
+    assert yaw[-1].watched_angle == DivergenceStatus.WATCHED_YAW
+    assert (yaw[-1].window_sample_count == 0) == (yaw_kind == 'none')
     assert math.isnan(yaw[-1].amplitude_rad)
     ours = [s for array in diagnostics for s in array.status
             if s.name == 'yaw_monitor: yaw divergence']
     assert ours and ours[-1].level == DiagnosticStatusMsg.WARN
-    assert ours[-1].message == 'INSUFFICIENT_DATA (the source does not measure yaw)'
-    assert diagnostic_values(ours[-1])['angle_measured'] == 'no'
+    assert ours[-1].message == f'INSUFFICIENT_DATA ({summary})'
+    assert diagnostic_values(ours[-1])['angle_measured'] == measured

@@ -10,7 +10,7 @@ subscriber and publishes every sample with its simulation-time stamp, paced so t
 reliable KEEP_LAST(1000) reader never overflows, then prints 'published N samples'
 and stays up until SIGINT (so late joiners still match). A LoadState's yaw is NaN (not
 measured, as from a camera) unless a yaw trace of ``yaw_traces`` is named
-(``oscillation``, ``turn``), whose exact values (no noise) it then carries. It waits
+(``oscillation``, ``turn``, ``locked``), whose exact values (no noise) it then carries. It waits
 for ``subscribers`` (default 1) before the first sample, so that each reader gets all.
 """
 from __future__ import annotations

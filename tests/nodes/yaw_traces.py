@@ -9,7 +9,8 @@ LoadState's yaw_angle_rad), so the live test knows the trace it judges.
   ``tan psi = tan(psi0) exp(sigma t)``: ``psi0 exp(sigma t)`` at small yaw (the static
   divergence), ``pi/2`` as ``t -> inf``; it crosses ``psi_c`` at
   ``ln(tan psi_c / tan psi0) / sigma``;
-- ``none``: NaN throughout (a camera or an encoder: no yaw measured).
+- ``none``: NaN throughout (a camera or an encoder: no yaw measured);
+- ``locked``: 0 throughout (a simulator with yaw locked).
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ OSCILLATION_FREQUENCY_RAD_S = 1.85
 TURN_START_RAD = 0.01
 TURN_GROWTH_PER_S = 0.5
 
-YAW_KINDS = ('oscillation', 'turn', 'none')
+YAW_KINDS = ('oscillation', 'turn', 'none', 'locked')
 
 
 def yaw_trace(kind: str, time_s: np.ndarray) -> np.ndarray:
@@ -36,6 +37,8 @@ def yaw_trace(kind: str, time_s: np.ndarray) -> np.ndarray:
         return np.arctan(math.tan(TURN_START_RAD) * np.exp(TURN_GROWTH_PER_S * time_s))
     if kind == 'none':
         return np.full(time_s.shape, math.nan)
+    if kind == 'locked':
+        return np.zeros(time_s.shape)
     raise ValueError(f'yaw trace {kind!r}: one of {YAW_KINDS}')
 
 

@@ -29,7 +29,7 @@
     watched_angle: 'yaw'
     source_topic: '/slung/load_state'
     source_type: 'auto'
-    not_measured_notice_s: 2.0
+    no_yaw_notice_s: 2.0
     window_s: 40.0
     min_sample_interval_s: 0.01
     amplitude_threshold_rad: 0.7853981633974483

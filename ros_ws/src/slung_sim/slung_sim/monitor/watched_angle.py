@@ -6,7 +6,8 @@ LoadState field read, the verdict topic, the detector's default thresholds and h
 sample is reduced before the detector sees it (the yaw modulo half a turn: the box
 looks the same turned by 180 deg). :class:`MeasurementWatch` tells once that a source
 has measured none of the watched angle for a while (a camera or an encoder sends NaN
-yaw), rather than leaving a silent INSUFFICIENT_DATA. Nothing here imports rclpy.
+yaw), or that the angle does not move at all (a simulator with yaw locked sends 0),
+rather than leaving a silent INSUFFICIENT_DATA. Nothing here imports rclpy.
 """
 from __future__ import annotations
 
@@ -128,37 +129,61 @@ def detect_angle_over_trace(time_s: npt.ArrayLike, angle_rad: npt.ArrayLike,
                              config if config is not None else watched.detector_defaults)
 
 
+class Stretch(enum.Enum):
+    """What a stretch of samples says about the watched angle (:class:`MeasurementWatch`)."""
+
+    #: Only NaN: the source does not measure the angle (a camera, an encoder: no yaw).
+    NOT_MEASURED = 'not measured'
+    #: One exact value, repeated: the angle does not move (a simulator with yaw locked
+    #: publishes 0; a free yaw resting exactly at its equilibrium too).
+    HELD = 'held'
+    #: Measured and moving again after one of those.
+    RESUMED = 'resumed'
+
+
 @dataclass(frozen=True)
 class MeasurementNotice:
-    """What :class:`MeasurementWatch` has to say, once per unmeasured stretch.
+    """What :class:`MeasurementWatch` has to say, once per stretch.
 
     Attributes
     ----------
-    measured : bool
-        False: the source has sent only unmeasured (NaN) samples for the notice time;
-        True: it measures again after such a notice.
+    stretch : Stretch
+        NOT_MEASURED or HELD when such a stretch reached the notice time; RESUMED at the
+        first sample after it (``ended`` says which it was).
+    ended : Stretch or None
+        For RESUMED, the stretch that ended; else None.
     ever_measured : bool
-        Whether the source measured the angle at all before this stretch.
+        Whether the source measured the angle (a finite sample) before this stretch.
     since_s : float
-        Time of the first unmeasured sample of the stretch [s].
+        Time of the first sample of the stretch [s].
     time_s : float
         Time of the sample that gave the notice [s].
-    unmeasured_samples : int
-        Unmeasured samples in the stretch so far [-].
+    samples : int
+        Samples in the stretch so far [-].
+    held_value : float
+        The repeated value of a HELD stretch [rad]; NaN otherwise.
     """
 
-    measured: bool
+    stretch: Stretch
+    ended: Stretch | None
     ever_measured: bool
     since_s: float
     time_s: float
-    unmeasured_samples: int
+    samples: int
+    held_value: float = math.nan
 
     def describe(self, source_topic: str, field: str, angle: str) -> str:
         """One line for a log (``angle`` is the watched angle's name, ``yaw``)."""
-        if self.measured:
-            return (f'{source_topic}: {field} measured again at t={self.time_s:.6g} s, after '
-                    f'{self.unmeasured_samples} NaN samples since t={self.since_s:.6g} s')
-        span = f'{self.unmeasured_samples} samples over {self.time_s - self.since_s:.3g} s'
+        span = f'{self.samples} samples over {self.time_s - self.since_s:.3g} s'
+        if self.stretch is Stretch.RESUMED:
+            again = 'measured' if self.ended is Stretch.NOT_MEASURED else 'moving'
+            return (f'{source_topic}: {field} {again} again at t={self.time_s:.6g} s, after '
+                    f'{self.samples} samples since t={self.since_s:.6g} s')
+        if self.stretch is Stretch.HELD:
+            return (f'{source_topic}: every {field} is exactly {self.held_value!r} ({span}): '
+                    f'the {angle} does not move (locked, as a simulator with yaw_mode locked '
+                    f'publishes it, or resting exactly at its equilibrium); the {angle} '
+                    f'verdict stays INSUFFICIENT_DATA while it does not')
         if not self.ever_measured:
             return (f'{source_topic}: every {field} is NaN ({span}): this source does not '
                     f'measure {angle} (a camera or an encoder measures the swing only); the '
@@ -168,17 +193,18 @@ class MeasurementNotice:
 
 
 class MeasurementWatch:
-    """Notices, once, a stretch of samples in which the watched angle is never measured.
+    """Notices, once, a stretch of samples that give the detector nothing to judge.
 
-    ``update(t_s, measured)`` takes every sample. A stretch of unmeasured samples spanning
-    at least ``notice_after_s`` of source time gives one notice (``measured=False``);
-    the next measured sample gives one more (``measured=True``) and ends the stretch.
-    A stretch shorter than that (vision losing the load for a few frames) says nothing.
+    ``update(t_s, angle_rad)`` takes every sample. A stretch of NaN samples
+    (NOT_MEASURED), or of one exact value repeated (HELD), spanning at least
+    ``notice_after_s`` of source time gives one notice; the first sample that ends it
+    gives one more (RESUMED). A shorter stretch (vision losing the load for a few
+    frames) says nothing. A source whose time goes back starts a new stretch.
 
     Parameters
     ----------
     notice_after_s : float
-        Source time of unmeasured samples before the notice [s] (> 0).
+        Source time of the stretch before the notice [s] (> 0).
     """
 
     def __init__(self, notice_after_s: float) -> None:
@@ -186,26 +212,35 @@ class MeasurementWatch:
             raise SlungSimError(f'notice_after_s={notice_after_s!r} must be a finite time > 0')
         self.notice_after_s = float(notice_after_s)
         self.ever_measured = False
-        self.noticed = False
+        self.noticed: Stretch | None = None
+        self._stretch: Stretch | None = None
+        self._value = math.nan
         self._since_s = math.nan
-        self._unmeasured = 0
+        self._samples = 0
+        self._measured_before = False
 
-    def update(self, t_s: float, measured: bool) -> MeasurementNotice | None:
+    def update(self, t_s: float, angle_rad: float) -> MeasurementNotice | None:
         """Take one sample; return a notice when there is one to give, else None."""
-        if measured:
-            notice = (MeasurementNotice(True, self.ever_measured, self._since_s, t_s,
-                                        self._unmeasured) if self.noticed else None)
+        stretch = Stretch.HELD if math.isfinite(angle_rad) else Stretch.NOT_MEASURED
+        continues = (stretch is self._stretch and t_s >= self._since_s
+                     and (stretch is Stretch.NOT_MEASURED or angle_rad == self._value))
+        notice = None
+        if continues:
+            self._samples += 1
+        else:
+            if self.noticed is not None:
+                notice = MeasurementNotice(Stretch.RESUMED, self.noticed,
+                                           self._measured_before, self._since_s, t_s,
+                                           self._samples)
+            self.noticed = None
+            self._stretch, self._value = stretch, angle_rad
+            self._since_s, self._samples = t_s, 1
+            self._measured_before = self.ever_measured
+        if stretch is Stretch.HELD:
             self.ever_measured = True
-            self.noticed = False
-            self._since_s = math.nan
-            self._unmeasured = 0
-            return notice
-        if self._unmeasured == 0 or t_s < self._since_s:
-            # A new stretch, or the source's time went back (a reset): count from here.
-            self._since_s = t_s
-        self._unmeasured += 1
-        if not self.noticed and t_s - self._since_s >= self.notice_after_s:
-            self.noticed = True
-            return MeasurementNotice(False, self.ever_measured, self._since_s, t_s,
-                                     self._unmeasured)
-        return None
+        if notice is None and self.noticed is None \
+                and t_s - self._since_s >= self.notice_after_s:
+            self.noticed = stretch
+            notice = MeasurementNotice(stretch, None, self._measured_before, self._since_s,
+                                       t_s, self._samples, self._value)
+        return notice

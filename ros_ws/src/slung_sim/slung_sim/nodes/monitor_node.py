@@ -21,8 +21,9 @@ DIVERGED). Times are the messages' stamps, never the node's clock, so it works o
 wall time, on sim time (a lockstep simulator's /clock) and on bag time alike; a source
 whose time goes back (a simulator reset, a looping bag) clears the window. NaN
 samples (vision lost the load) are skipped and counted; a yaw monitor whose source has
-sent only NaN yaw for ``not_measured_notice_s`` (a camera, an encoder: they do not
-measure yaw) says so in one line, and its diagnostics warn.
+sent only NaN yaw for ``no_yaw_notice_s`` (a camera, an encoder: they do not measure
+yaw), or one exact yaw repeated (a simulator with yaw locked sends 0), says so in one
+line, and its diagnostics warn.
 
 Samples arrive raw (serialized CDR) and only the stamp, frame and angle are read
 (``monitor.cdr``): a full Python deserialization per sample cost more than the
@@ -62,6 +63,7 @@ from slung_sim.monitor.watched_angle import (
     WATCHED_ANGLE_NAMES,
     MeasurementNotice,
     MeasurementWatch,
+    Stretch,
     WatchedAngle,
 )
 from slung_sim.ros_common import qos
@@ -117,11 +119,11 @@ MONITOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('diagnostics_period_s', 1.0, minimum=0.0, maximum=3600.0,
                   description='Source time between /diagnostics messages (also sent at '
                               'each change of state) [s].'),
-    ParameterSpec('not_measured_notice_s', 2.0, minimum=0.0, exclusive_minimum=True,
+    ParameterSpec('no_yaw_notice_s', 2.0, minimum=0.0, exclusive_minimum=True,
                   maximum=3600.0, read_only=True,
-                  description='A yaw monitor whose source sends only NaN yaw for this '
-                              'long (source time) says once that the source does not '
-                              'measure yaw [s].'),
+                  description='A yaw monitor whose source sends, for this long (source '
+                              'time), only NaN yaw (not measured: a camera, an encoder) or '
+                              'one exact yaw repeated (locked) says so once [s].'),
 )
 
 #: ``loop_health`` values of the simulator's /diagnostics, as DivergenceStatus constants.
@@ -163,9 +165,10 @@ class MonitorNode(Node):
         refuse_undeclared(self)
         self._status_topic = self._checked_status_topic(options['status_topic'])
         self._refuse_a_source_without_the_angle()
-        self._measurement = (MeasurementWatch(options['not_measured_notice_s'])
+        self._measurement = (MeasurementWatch(options['no_yaw_notice_s'])
                              if self._watched is WatchedAngle.YAW else None)
-        self._not_measured: MeasurementNotice | None = None
+        #: The standing NOT_MEASURED or HELD notice (None while the angle is judged).
+        self._standing: MeasurementNotice | None = None
         if self._watched is not WatchedAngle.SWING and self.get_name() == 'monitor':
             self.get_logger().warning(
                 f"watched_angle={self._watched.parameter_name} under the swing monitor's "
@@ -260,7 +263,8 @@ class MonitorNode(Node):
             known = [_GRAPH_TYPE_NAMES[t] for t in types if t in _GRAPH_TYPE_NAMES]
             if known and known[0] == 'TrackedAngle' and self._watched is not WatchedAngle.SWING:
                 self._discovery_timer.cancel()
-                self._not_measured = MeasurementNotice(False, False, math.nan, math.nan, 0)
+                self._standing = MeasurementNotice(Stretch.NOT_MEASURED, None, False,
+                                                   math.nan, math.nan, 0)
                 self.get_logger().error(
                     f'{self._source_topic} carries TrackedAngle, which has no '
                     f'{self._watched.message_field}: this {self._watched.parameter_name} '
@@ -324,7 +328,7 @@ class MonitorNode(Node):
         angle_rad = self._watched.reduce(sample.angle_rad)
         verdict = self._detector.update(time_s, angle_rad)
         if self._measurement is not None:
-            notice = self._measurement.update(time_s, math.isfinite(angle_rad))
+            notice = self._measurement.update(time_s, angle_rad)
             if notice is not None:
                 self._on_measurement_notice(notice, verdict, sample)
         if verdict.changed:
@@ -360,11 +364,11 @@ class MonitorNode(Node):
                                sample: AngleSample) -> None:
         line = notice.describe(self._source_topic, self._angle_field,
                                self._watched.parameter_name)
-        if notice.measured:
-            self._not_measured = None
+        if notice.stretch is Stretch.RESUMED:
+            self._standing = None
             self.get_logger().info(line)
         else:
-            self._not_measured = notice
+            self._standing = notice
             self.get_logger().warning(line)
         self._publish_diagnostics(verdict, sample)
 
@@ -423,9 +427,11 @@ class MonitorNode(Node):
                  STATE_DIVERGED: DiagnosticStatusMsg.ERROR}.get(verdict.state,
                                                                  DiagnosticStatusMsg.OK)
         summary = verdict.state_name
-        if self._not_measured is not None:
+        if self._standing is not None:
             level = max(level, DiagnosticStatusMsg.WARN)
-            summary += f' (the source does not measure {self._watched.parameter_name})'
+            summary += (f' (the source does not measure {self._watched.parameter_name})'
+                        if self._standing.stretch is Stretch.NOT_MEASURED else
+                        f' (the {self._watched.parameter_name} does not move)')
         values = {
             'state': verdict.state_name, 'trigger': verdict.trigger_name,
             'time_s': verdict.time_s, 'amplitude_rad': verdict.amplitude_rad,
@@ -442,7 +448,9 @@ class MonitorNode(Node):
             'source_loop_health': _LOOP_HEALTH_NAMES[self._loop_health],
             'unreadable_samples': self._bad_sample_count}
         if self._measurement is not None:
-            values['angle_measured'] = 'no' if self._not_measured is not None else 'yes'
+            values['angle_measured'] = {None: 'yes', Stretch.NOT_MEASURED: 'no',
+                                        Stretch.HELD: 'held'}[
+                self._standing.stretch if self._standing is not None else None]
         array = DiagnosticArray()
         if source is not None:
             array.header.stamp = self._header(source).stamp
