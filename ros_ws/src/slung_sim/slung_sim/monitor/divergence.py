@@ -1,9 +1,11 @@
-"""The divergence detector: a sliding window of swing angles and a verdict.
+"""The divergence detector: a sliding window of one angle and a verdict.
 
 :class:`DivergenceDetector` takes samples one at a time, ``update(t_s, angle_rad)``,
 from any angle source (the simulator, vision, an encoder, a bag) and keeps the verdict
-that the monitor node publishes as DivergenceStatus. :func:`detect_over_trace` runs it
-over a whole recorded trace, so an offline verdict can be compared with a live one.
+that the monitor node publishes as DivergenceStatus. The angle is the swing, or the yaw
+of the box (``monitor.watched_angle`` says which, with its reduction and defaults).
+:func:`detect_over_trace` runs it over a whole recorded trace, so an offline verdict can
+be compared with a live one.
 Nothing here imports rclpy; the estimates are ``slung_sim.physics.analysis``'s.
 """
 from __future__ import annotations
@@ -288,7 +290,8 @@ class DivergenceDetector:
         t_s : float
             Sample time in the source's time base [s].
         angle_rad : float
-            Swing angle [rad]; NaN means not measured (skipped and counted).
+            The watched angle (the swing, or the reduced yaw) [rad]; NaN means not
+            measured (skipped and counted).
 
         Returns
         -------
