@@ -10,6 +10,7 @@ import re
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus as DiagnosticStatusMsg
@@ -18,10 +19,13 @@ from nodes.yaw_traces import (
     OSCILLATION_FREQUENCY_RAD_S,
     OSCILLATION_GROWTH_PER_S,
     oscillation_crossing_s,
+    turn_crossing_s,
+    yaw_trace,
 )
 
 from slung_interfaces.msg import DivergenceStatus
 from slung_sim.monitor.watched_angle import YAW_DETECTOR_DEFAULTS
+from slung_sim.physics.integrate import simulate
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_values, seconds_from_stamp
 
@@ -84,6 +88,37 @@ def test_a_yaw_monitor_beside_the_swing_one_judges_the_yaw_on_its_own_topic(
     assert swing[-1].frequency_rad_s == pytest.approx(config.small_angle_frequency_rad_s,
                                                       rel=0.05)
     assert 'GROWING' not in swing_monitor.output()
+
+
+def test_a_yaw_monitor_flags_the_turn_to_broadside_at_the_sample_past_the_threshold(
+        ros_graph, tmp_path: Path) -> None:
+    params, config = case_file(tmp_path, 1, duration_s=15.0)
+    probe = ros_graph.probe
+    yaw = probe.subscribe(qos.YAW_DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
+    monitor = ros_graph.start('slung_sim', 'monitor', ros_args=YAW_MONITOR_ARGS,
+                              parameters={'watched_angle': 'yaw', 'source_type': 'LoadState'},
+                              name='yaw_monitor')
+    wait_for_output(probe, monitor, rf'monitoring LoadState on {TOPIC}', 30)
+    source = start_source(ros_graph, params, 'turn')
+    wait_for_output(probe, source, r'published \d+ samples', 120)
+    wait_for_the_end(probe, qos.YAW_DIVERGENCE_TOPIC, config.duration_s)
+
+    # The samples are the publisher's (every 0.01 s of the case's time grid); DIVERGED
+    # comes at the amplitude_confirm_samples-th past the threshold, as offline.
+    threshold = YAW_DETECTOR_DEFAULTS.amplitude_threshold_rad
+    times = simulate(config).time_s[::round(0.01 / config.dt_s)]
+    first_over = int(np.searchsorted(times, turn_crossing_s(threshold)))
+    before, after = yaw_trace('turn', times[first_over - 1:first_over + 1])
+    assert before < threshold <= after
+    diverged_s = times[first_over + YAW_DETECTOR_DEFAULTS.amplitude_confirm_samples - 1]
+    diverged = [m for m in yaw if m.state == DivergenceStatus.STATE_DIVERGED]
+    assert diverged, monitor.output()
+    assert seconds_from_stamp(diverged[0].header.stamp) == pytest.approx(diverged_s, abs=1e-9)
+    assert diverged[0].trigger == DivergenceStatus.TRIGGER_AMPLITUDE
+    assert all(m.state == DivergenceStatus.STATE_INSUFFICIENT_DATA for m in yaw
+               if seconds_from_stamp(m.header.stamp) < diverged_s - 1e-9)
+    assert yaw[-1].state == DivergenceStatus.STATE_DIVERGED       # latched
+    assert f'{TOPIC} yaw: DIVERGED (trigger amplitude)' in monitor.output()
 
 
 @pytest.mark.parametrize('yaw_kind, said, measured, summary', [
