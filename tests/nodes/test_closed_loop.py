@@ -77,3 +77,44 @@ def test_main_job_tears_everything_down_on_ctrl_c(ros_graph, tmp_path: Path) -> 
     pids = started_pids(output)
     assert len(pids) == 3
     assert not [name for name, pid in pids.items() if alive(pid)]
+
+
+def test_main_job_with_free_yaw_reports_the_yaw_monitors_alert_as_offline(
+        ros_graph, tmp_path: Path) -> None:
+    """``--yaw free``: the case file carries the yaw, a second monitor judges it, and its
+    alert comes at the time the offline detector gives on the offline coupled run."""
+    import math
+
+    from slung_sim.monitor.divergence import STATE_DIVERGED
+    from slung_sim.monitor.watched_angle import WatchedAngle, detect_angle_over_trace
+    from slung_sim.physics.presets import load_preset
+    from slung_sim.physics.yaw_dynamics import Scheme, YawConfig, simulate_coupled
+
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--yaw', 'free', '--case', '2',
+                          '--duration-s', '3', '--out-dir', str(tmp_path))
+    assert job.wait_for_exit(240) == 0, job.output()
+    output = job.output()
+    assert 'Traceback' not in output
+    assert {'simulator', 'wall_aero', 'monitor', 'yaw_monitor'} <= set(started_pids(output))
+    case_file = next(tmp_path.glob('closed_loop_*/case2.yaml')).read_text()
+    assert "yaw_mode: 'free'" in case_file and "forcing: 'none'" in case_file
+    config = load_preset('conex_42in').replace(wall_model='images', forcing='none',
+                                               duration_s=3.0)
+    offline = simulate_coupled(config, YawConfig(initial_yaw_rad=math.radians(5.0)),
+                               Scheme.HELD)
+    trace = detect_angle_over_trace(offline.time_s, offline.yaw_angle_rad, WatchedAngle.YAW)
+    expected = next(v for v in trace.transitions if v.state == STATE_DIVERGED)
+    alert = re.search(r'YAW ALERT t=([0-9.]+) s \(sim time\): DIVERGED', output)
+    assert alert, output
+    assert float(alert.group(1)) == pytest.approx(expected.time_s, abs=5e-4)
+    assert re.search(r'yaw alert:  DIVERGED at t=', output), output
+    assert 'yaw:        DIVERGED' in output
+
+
+def test_yaw_options_without_free_yaw_are_one_error_line(ros_graph, tmp_path: Path) -> None:
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--sling-yaw-stiffness', '0.1',
+                          '--out-dir', str(tmp_path))
+    assert job.wait_for_exit(60) == 2, job.output()
+    errors = [line for line in job.output().splitlines() if 'error:' in line]
+    assert len(errors) == 1 and '--sling-yaw-stiffness need --yaw free' in errors[0], \
+        job.output()

@@ -60,6 +60,7 @@ from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, stop_process
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
+    alert_estimates,
     plot_report,
     print_summary,
     stamp_seconds,
@@ -158,15 +159,18 @@ class Graph:
         self.node = None
         self.executor = None
 
-    def start(self, executable: str, ros_args: list[str]) -> NodeProcess:
+    def start(self, executable: str, ros_args: list[str], name: str = '') -> NodeProcess:
+        """Start ``executable`` with ``ros_args``; ``name`` (default: the executable)
+        names its log and its lines."""
         path = executable_path(PACKAGE, executable)
-        log_path = self.run_dir / 'logs' / f'{executable}.log'
+        name = name or executable
+        log_path = self.run_dir / 'logs' / f'{name}.log'
         log_path.parent.mkdir(parents=True, exist_ok=True)
         argv = [str(path), '--ros-args', *ros_args]
         with open(log_path, 'wb') as log:
             popen = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
-        process = NodeProcess(executable, popen, log_path)
+        process = NodeProcess(name, popen, log_path)
         self.processes.append(process)
         if self.on_start is not None:
             self.on_start(process)
@@ -306,19 +310,19 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             say('recording skipped: the recorder node is not installed')
 
         def on_status(message) -> None:
-            previous = report.last_status
-            report.last_status = message
+            yaw = message.watched_angle == DivergenceStatus.WATCHED_YAW
+            previous = report.yaw_last_status if yaw else report.last_status
+            if yaw:
+                report.yaw_last_status = message
+            else:
+                report.last_status = message
             alerting = message.state >= DivergenceStatus.STATE_GROWING
             if alerting and (previous is None or previous.state != message.state):
-                report.alerts.append(message)
-                say(f'ALERT t={stamp_seconds(message.header.stamp):.3f} s (sim time): '
-                    f'{state_name(message.state)} '
+                (report.yaw_alerts if yaw else report.alerts).append(message)
+                say(f'{"YAW " if yaw else ""}ALERT t={stamp_seconds(message.header.stamp):.3f}'
+                    f' s (sim time): {state_name(message.state)} '
                     f'(trigger {"amplitude" if message.trigger == 1 else "growth rate"}): '
-                    f'amplitude {message.amplitude_rad:.4f} rad '
-                    f'({math.degrees(message.amplitude_rad):.1f} deg), growth '
-                    f'{message.growth_rate_per_s:.5f} 1/s, frequency '
-                    f'{message.frequency_rad_s:.4f} rad/s, time to threshold '
-                    f'{message.time_to_threshold_s:.3g} s')
+                    + alert_estimates(message))
 
         def on_diagnostics(array) -> None:
             for status in array.status:
@@ -329,6 +333,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
+        if not yaw.locked:
+            node.create_subscription(DivergenceStatus, qos.YAW_DIVERGENCE_TOPIC, on_status,
+                                     qos.STATUS_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics,
                                  qos.STATUS_QOS)
         # The recorder's count of what it wrote (on its own topic: it records /diagnostics).
@@ -338,6 +345,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         common = ['--params-file', str(params_file)]
         graph.start('wall_aero', common)
         graph.start('monitor', [])
+        if not yaw.locked:
+            # A second monitor on the same states, judging the yaw.
+            graph.start('monitor', ['-r', '__node:=yaw_monitor', '-p', 'watched_angle:=yaw'],
+                        name='yaw_monitor')
         if record:
             report.bag_path = run_dir / 'bag'
             # Not /clock: the states carry their sim time, and a /clock nobody else
@@ -360,7 +371,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
-        listeners = 2 + (1 if record else 0)   # wall_aero, monitor(, recorder)
+        # wall_aero, monitor(, yaw monitor)(, recorder)
+        listeners = 2 + (0 if yaw.locked else 1) + (1 if record else 0)
         graph.spin_until(lambda: node.count_subscribers(qos.LOAD_STATE_TOPIC) >= listeners,
                          args.ready_timeout_s,
                          f'{listeners} subscribers on {qos.LOAD_STATE_TOPIC}')
@@ -384,8 +396,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         # The monitor may trail the simulator (it is lossless, not real time): wait
         # while it makes progress.
         def monitor_time_s() -> float:
-            status = report.last_status
-            return stamp_seconds(status.header.stamp) if status is not None else -1.0
+            statuses = [report.last_status] + ([] if yaw.locked else [report.yaw_last_status])
+            return min(stamp_seconds(status.header.stamp) if status is not None else -1.0
+                       for status in statuses)
 
         while monitor_time_s() < end_s - 0.5:
             reached_s = monitor_time_s()

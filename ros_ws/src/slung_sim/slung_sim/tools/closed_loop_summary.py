@@ -21,6 +21,8 @@ class RunReport:
     simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
     recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
     bag_path: Path | None = None
+    yaw_alerts: list = field(default_factory=list)    # the yaw monitor's alerts (yaw free)
+    yaw_last_status: object = None                    # its latest DivergenceStatus
 
 
 def stamp_seconds(stamp) -> float:
@@ -30,6 +32,24 @@ def stamp_seconds(stamp) -> float:
 def state_name(state: int) -> str:
     from slung_sim.monitor.divergence import STATE_NAMES
     return STATE_NAMES.get(state, str(state))
+
+
+def alert_estimates(message) -> str:
+    """An alert's estimates, each one the monitor has (a verdict from the raw samples,
+    before the envelope has a peak, has none yet)."""
+    parts = []
+    if math.isfinite(message.amplitude_rad):
+        parts.append(f'amplitude {message.amplitude_rad:.4f} rad '
+                     f'({math.degrees(message.amplitude_rad):.1f} deg)')
+    if math.isfinite(message.growth_rate_per_s):
+        parts.append(f'growth {message.growth_rate_per_s:.5f} 1/s')
+    if math.isfinite(message.frequency_rad_s):
+        parts.append(f'frequency {message.frequency_rad_s:.4f} rad/s')
+    if not math.isnan(message.time_to_threshold_s):
+        parts.append(f'time to threshold {message.time_to_threshold_s:.3g} s')
+    return ', '.join(parts) or ('the angle passed the threshold '
+                                f'({math.degrees(message.amplitude_threshold_rad):.1f} deg); '
+                                'no envelope estimate yet')
 
 
 def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
@@ -64,6 +84,15 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
                       for a in report.alerts[1:]))
     else:
         say('  alert:      none (the monitor saw no divergence)')
+    yaw = report.yaw_last_status
+    if yaw is not None:
+        say(f'  yaw:        {state_name(yaw.state)}; amplitude '
+            f'{math.degrees(yaw.amplitude_rad):.1f} deg (threshold '
+            f'{math.degrees(yaw.amplitude_threshold_rad):.1f} deg), frequency '
+            f'{yaw.frequency_rad_s:.4f} rad/s, growth {yaw.growth_rate_per_s:.5f} 1/s')
+        say('  yaw alert:  ' + ('; '.join(
+            f'{state_name(a.state)} at t={stamp_seconds(a.header.stamp):.3f} s'
+            for a in report.yaw_alerts) or 'none (the yaw monitor saw no divergence)'))
     if report.bag_path is not None:
         say(f'  bag:        {report.bag_path}')
 
