@@ -163,3 +163,27 @@ def test_a_free_wall_aero_answers_a_source_without_yaw_with_a_nan_force(ros_grap
     assert math.isfinite(by_step[2].yaw_moment_n_m) and by_step[2].yaw_moment_n_m != 0.0
     wait_for_output(probe, wall_aero, r'state 1 has no wall force', 10)
     assert 'a source that does not measure yaw' in wall_aero.output()
+
+
+def test_realtime_with_free_yaw_holds_the_newest_force_and_moment(ros_graph, tmp_path):
+    """The real-time loop holds the yaw moment with the force: the yaw moves as the
+    moments it was given say (its health is the real-time loop's, measured elsewhere)."""
+    params, config = yaw_case_file(tmp_path, duration_s=1.0)
+    probe = ros_graph.probe
+    states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
+    ros_graph.start('slung_sim', 'wall_aero', params_file=params)
+    simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
+                                parameters={'autostart': False, 'mode': 'realtime'})
+    start_when_listening(probe, listeners=2)
+    wait_for_output(probe, simulator, r'run_state finished', 60)
+    probe.wait_for_messages(qos.LOAD_STATE_TOPIC, config.step_count, timeout_s=30)
+    yaw = np.array([m.yaw_angle_rad for m in unique_states(states)])
+    assert np.isfinite(yaw).all() and yaw[0] == YAW.initial_yaw_rad
+    # Started at 0.25 rad turning at 0.1 rad/s on a soft sling: without the moment the
+    # yaw would drift to 0.35 rad in 1 s; the lockstep run's Munk moment turns it to
+    # 1.8 rad. Held forces a few steps old move it nearly as far, never to the drift.
+    drift = YAW.initial_yaw_rad + YAW.initial_yaw_rate_rad_s * config.duration_s
+    lockstep = simulate_coupled(config, YAW, Scheme.HELD).yaw_angle_rad[-1]
+    assert lockstep > drift + 1.0
+    assert yaw[-1] > 0.5 * (drift + lockstep)
+    assert latest_simulator(probe)['yaw_mode'] == 'free'
