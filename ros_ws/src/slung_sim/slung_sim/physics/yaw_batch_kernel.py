@@ -84,41 +84,43 @@ def _compiled(function: _Function) -> _Function:
 
 
 @_compiled
-def _spline(column: int, angle: float, breaks: FloatArray, count: int,
-            table: FloatArray) -> float:
-    """The periodic spline of airload_map._PeriodicSpline at a real angle [rad]."""
-    turns = math.floor((angle - breaks[0]) / _FULL_TURN)
+def _spline(column: int, angle: float, breaks: FloatArray, row: int, count: int,
+            tables: FloatArray) -> float:
+    """The periodic spline of airload_map._PeriodicSpline at a real angle [rad]
+    (configuration ``row`` of the padded breaks and tables)."""
+    turns = math.floor((angle - breaks[row, 0]) / _FULL_TURN)
     shifted = angle - turns * _FULL_TURN
     # searchsorted(breaks[:count], shifted, side="right") - 1, clipped to the pieces.
     low, high = 0, count
     while low < high:
         middle = (low + high) // 2
-        if breaks[middle] <= shifted:
+        if breaks[row, middle] <= shifted:
             low = middle + 1
         else:
             high = middle
     index = min(max(low - 1, 0), count - 2)
-    local = shifted - breaks[index]
-    value: float = ((table[column, 0, index] * local + table[column, 1, index]) * local
-                    + table[column, 2, index]) * local + table[column, 3, index]
+    local = shifted - breaks[row, index]
+    value: float = ((tables[row, column, 0, index] * local + tables[row, column, 1, index])
+                    * local + tables[row, column, 2, index]) * local \
+        + tables[row, column, 3, index]
     return value
 
 
 @_compiled
-def _loads(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, angle: float,
-           rate: float, yaw: float) -> tuple[float, float]:
-    """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state."""
-    offset = p[P_LENGTH] * math.sin(angle)
-    cos_yaw = math.cos(yaw)
-    sin_yaw = math.sin(yaw)
-    scale = p[P_SCALE]
-    xx = scale * (p[P_ALONG] * (cos_yaw * cos_yaw) + p[P_ACROSS] * (sin_yaw * sin_yaw)
-                  + p[P_AREA])
-    xy = p[P_CROSS] * sin_yaw * cos_yaw
-    yy = scale * (p[P_ALONG] * (sin_yaw * sin_yaw) + p[P_ACROSS] * (cos_yaw * cos_yaw)
-                  + p[P_AREA])
-    alpha_sq = p[P_ALPHA_SQ]
-    tangent = math.tan(math.pi * offset / p[P_WIDTH])
+def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatArray,
+           rate: float, yaw: float, sin_angle: float, cos_angle: float, sin_yaw: float,
+           cos_yaw: float) -> tuple[float, float]:
+    """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state of row ``i``
+    of the parameter table ``p``, given sin and cos of theta and psi."""
+    offset = p[i, P_LENGTH] * sin_angle
+    scale = p[i, P_SCALE]
+    xx = scale * (p[i, P_ALONG] * (cos_yaw * cos_yaw) + p[i, P_ACROSS] * (sin_yaw * sin_yaw)
+                  + p[i, P_AREA])
+    xy = p[i, P_CROSS] * sin_yaw * cos_yaw
+    yy = scale * (p[i, P_ALONG] * (sin_yaw * sin_yaw) + p[i, P_ACROSS] * (cos_yaw * cos_yaw)
+                  + p[i, P_AREA])
+    alpha_sq = p[i, P_ALPHA_SQ]
+    tangent = math.tan(math.pi * offset / p[i, P_WIDTH])
     sec_sq = 1.0 + tangent * tangent
     gain_u = alpha_sq * (1.0 / 3.0 + sec_sq)
     gain_v = alpha_sq * (sec_sq - 1.0 / 3.0)
@@ -126,7 +128,7 @@ def _loads(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, ang
     a12 = -xy * gain_v
     a21 = -xy * gain_u
     a22 = 1.0 - yy * gain_v
-    stream = p[P_STREAM]
+    stream = p[i, P_STREAM]
     rhs_x = xx * stream
     rhs_y = xy * stream
     determinant = a11 * a22 - a12 * a21
@@ -134,64 +136,61 @@ def _loads(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, ang
     mu_y = (a11 * rhs_y - a21 * rhs_x) / determinant
     u = stream + gain_u * mu_x
     v = gain_v * mu_y
-    force = p[P_FORCE_CONSTANT] * (1.0 + tangent * tangent) * tangent \
+    force = p[i, P_FORCE_CONSTANT] * (1.0 + tangent * tangent) * tangent \
         * (mu_x * mu_x + mu_y * mu_y)
-    moment = p[P_MOMENT_CONSTANT] * (u * mu_y - v * mu_x)
-    span = p[P_SPAN]
-    if p[P_MAP] == 0.0:
+    moment = p[i, P_MOMENT_CONSTANT] * (u * mu_y - v * mu_x)
+    span = p[i, P_SPAN]
+    if p[i, P_MAP] == 0.0:
         return span * force, span * moment
-    swing_velocity = p[P_LENGTH] * math.cos(angle) * rate
+    swing_velocity = p[i, P_LENGTH] * cos_angle * rate
     wind_u = u
     wind_v = v - swing_velocity
     wind_angle = math.atan(wind_v / wind_u)
     sideslip = yaw - wind_angle
-    side = _spline(MAP_SIDE, sideslip, breaks, count, table)
-    yaw_moment = _spline(MAP_MOMENT, sideslip, breaks, count, table)
-    drag = _spline(MAP_DRAG, sideslip, breaks, count, table)
-    dynamic_pressure = 0.5 * p[P_RHO] * (wind_u * wind_u + wind_v * wind_v)
-    load = dynamic_pressure * p[P_MAP_AREA]
+    side = _spline(MAP_SIDE, sideslip, breaks, i, count, tables)
+    yaw_moment = _spline(MAP_MOMENT, sideslip, breaks, i, count, tables)
+    drag = _spline(MAP_DRAG, sideslip, breaks, i, count, tables)
+    dynamic_pressure = 0.5 * p[i, P_RHO] * (wind_u * wind_u + wind_v * wind_v)
+    load = dynamic_pressure * p[i, P_MAP_AREA]
     side_force = load * (drag * math.sin(wind_angle) + side * math.cos(wind_angle))
-    map_moment = load * p[P_MAP_LENGTH] * yaw_moment
+    map_moment = load * p[i, P_MAP_LENGTH] * yaw_moment
     return span * force + side_force, map_moment
 
 
 @_compiled
-def _accelerations(p: FloatArray, angle: float, rate: float, yaw: float, yaw_rate: float,
+def _accelerations(p: FloatArray, i: int, rate: float, yaw: float, yaw_rate: float,
+                   sin_angle: float, cos_angle: float, sin_yaw: float, cos_yaw: float,
                    force: float, moment: float) -> tuple[float, float]:
     """(theta'', psi'') of CoupledModel.accelerations [rad/s^2]."""
-    sine = math.sin(yaw)
-    gain = p[P_INERTIA_GAIN]
-    inertia = p[P_ROLL_INERTIA] + gain * sine * sine
+    gain = p[i, P_INERTIA_GAIN]
+    inertia = p[i, P_ROLL_INERTIA] + gain * sin_yaw * sin_yaw
     slope = gain * math.sin(2.0 * yaw)
-    roll_moment = (-p[P_GRAVITY] * math.sin(angle) - p[P_ROLL_DAMPING] * rate
-                   + p[P_LENGTH] * math.cos(angle) * force - slope * yaw_rate * rate)
-    if p[P_LEGS] != 0.0:
-        height = math.sqrt(p[P_LEG_HEIGHT_SQ] - p[P_LEG_TWIST] * (1.0 - math.cos(yaw)))
-        sling = p[P_LEG_MOMENT] * sine / height
+    roll_moment = (-p[i, P_GRAVITY] * sin_angle - p[i, P_ROLL_DAMPING] * rate
+                   + p[i, P_LENGTH] * cos_angle * force - slope * yaw_rate * rate)
+    if p[i, P_LEGS] != 0.0:
+        height = math.sqrt(p[i, P_LEG_HEIGHT_SQ] - p[i, P_LEG_TWIST] * (1.0 - cos_yaw))
+        sling = p[i, P_LEG_MOMENT] * sin_yaw / height
     else:
-        sling = -p[P_SLING_STIFFNESS] * yaw
-    yaw_total = (0.5 * slope * rate * rate + moment + sling - p[P_YAW_DAMPING] * yaw_rate)
-    return roll_moment / inertia, yaw_total / p[P_YAW_INERTIA]
-
-
-@_compiled
-def _derivative(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, staged: bool,
-                held_force: float, held_moment: float, angle: float, rate: float, yaw: float,
-                yaw_rate: float) -> tuple[float, float]:
-    """(theta'', psi''): loads at this state (staged) or the step's held loads."""
-    force, moment = held_force, held_moment
-    if staged:
-        force, moment = _loads(p, breaks, count, table, angle, rate, yaw)
-    return _accelerations(p, angle, rate, yaw, yaw_rate, force, moment)
+        sling = -p[i, P_SLING_STIFFNESS] * yaw
+    yaw_total = (0.5 * slope * rate * rate + moment + sling - p[i, P_YAW_DAMPING] * yaw_rate)
+    return roll_moment / inertia, yaw_total / p[i, P_YAW_INERTIA]
 
 
 @_compiled
 def derivative(p: FloatArray, breaks: FloatArray, count: int, table: FloatArray, angle: float,
                rate: float, yaw: float, yaw_rate: float) -> tuple[float, float, float, float]:
     """d(theta, theta', psi, psi')/dt of one configuration (the continuous equations);
-    compiled, callable from Python (a fast right-hand side for solve_ivp)."""
-    roll, yaw_acc = _derivative(p, breaks, count, table, True, 0.0, 0.0, angle, rate, yaw,
-                                yaw_rate)
+    compiled, callable from Python (a fast right-hand side for solve_ivp). The arguments
+    are one row of run_yaw_batch's: ``p`` of shape (PARAMETER_COUNT,), ``breaks`` (k,),
+    ``table`` (3, 4, k - 1)."""
+    sin_angle, cos_angle = math.sin(angle), math.cos(angle)
+    sin_yaw, cos_yaw = math.sin(yaw), math.cos(yaw)
+    rows, row_breaks = p.reshape(1, p.size), breaks.reshape(1, breaks.size)
+    row_table = table.reshape(1, *table.shape)
+    force, moment = _loads(rows, 0, row_breaks, count, row_table, rate, yaw, sin_angle,
+                           cos_angle, sin_yaw, cos_yaw)
+    roll, yaw_acc = _accelerations(rows, 0, rate, yaw, yaw_rate, sin_angle, cos_angle, sin_yaw,
+                                   cos_yaw, force, moment)
     return rate, roll, yaw_rate, yaw_acc
 
 
@@ -199,68 +198,113 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
                counts: IntArray, tables: FloatArray, state: FloatArray, status: IntArray,
                stop_step: IntArray, max_abs_swing: FloatArray, max_yaw_change: FloatArray,
                history: FloatArray) -> None:
-    """Advance each configuration of a chunk ``steps`` steps, in place (see run_yaw_batch)."""
+    """Advance each configuration of a chunk ``steps`` steps, in place (see run_yaw_batch).
+
+    Steps outside, configurations inside: each RK4 stage is one loop over the chunk's
+    configurations, whose iterations are independent, so the processor overlaps one
+    configuration's libm calls and divisions with the next one's (a single
+    configuration is one long chain of dependent calls). The sin and cos of a step's
+    end state serve both its contact test and the next step's first stage.
+    """
+    n = state.shape[0]
     keep = history.shape[1] > 0
     half = 0.5 * dt
     sixth = dt / 6.0
-    for i in range(state.shape[0]):
-        p = parameters[i]
-        br = breaks[i]
-        count = counts[i]
-        table = tables[i]
-        x0, x1, x2, x3 = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
-        start_yaw = x2
-        largest_swing = abs(x0)
-        largest_turn = 0.0
-        code = STATUS_OK
-        last = steps
-        length = p[P_LENGTH]
-        for index in range(steps):
-            force, moment = _loads(p, br, count, table, x0, x1, x2)
-            a1, c1 = _accelerations(p, x0, x1, x2, x3, force, moment)
-            y0, y1, y2, y3 = x0 + half * x1, x1 + half * a1, x2 + half * x3, x3 + half * c1
-            a2, c2 = _derivative(p, br, count, table, staged, force, moment, y0, y1, y2, y3)
-            r2, s2 = y1, y3
-            y0, y1, y2, y3 = x0 + half * r2, x1 + half * a2, x2 + half * s2, x3 + half * c2
-            a3, c3 = _derivative(p, br, count, table, staged, force, moment, y0, y1, y2, y3)
-            r3, s3 = y1, y3
-            y0, y1, y2, y3 = x0 + dt * r3, x1 + dt * a3, x2 + dt * s3, x3 + dt * c3
-            a4, c4 = _derivative(p, br, count, table, staged, force, moment, y0, y1, y2, y3)
-            r4, s4 = y1, y3
-            n0 = x0 + sixth * (x1 + 2.0 * r2 + 2.0 * r3 + r4)
-            n1 = x1 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            n2 = x2 + sixth * (x3 + 2.0 * s2 + 2.0 * s3 + s4)
-            n3 = x3 + sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    x = np.ascontiguousarray(state.T)        # (theta, theta', psi, psi') of each configuration
+    trig = np.empty((4, n))                  # sin theta, cos theta, sin psi, cos psi of x
+    previous = np.empty((4, n))              # the last stage's d(state)/dt
+    sums = np.empty((4, n))                  # k1 + 2 k2 + 2 k3 + k4, as it builds up
+    held = np.empty((2, n))                  # the step's loads (held over it: Scheme.HELD)
+    running = np.ones(n, dtype=np.bool_)
+    start_yaw = x[2].copy()
+    largest_swing = np.abs(x[0])
+    largest_turn = np.zeros(n)
+    code = np.full(n, STATUS_OK, dtype=np.int64)
+    last = np.full(n, steps, dtype=np.int64)
+    for i in range(n):
+        trig[0, i], trig[1, i] = math.sin(x[0, i]), math.cos(x[0, i])
+        trig[2, i], trig[3, i] = math.sin(x[2, i]), math.cos(x[2, i])
+    active = n
+    for index in range(steps):
+        if active == 0:
+            break
+        for i in range(n):
+            if not running[i]:
+                continue
+            rate, yaw, yaw_rate = x[1, i], x[2, i], x[3, i]
+            force, moment = _loads(parameters, i, breaks, counts[i], tables, rate, yaw,
+                                   trig[0, i], trig[1, i], trig[2, i], trig[3, i])
+            roll, yaw_acc = _accelerations(parameters, i, rate, yaw, yaw_rate, trig[0, i],
+                                           trig[1, i], trig[2, i], trig[3, i], force, moment)
+            held[0, i], held[1, i] = force, moment
+            previous[0, i], previous[1, i] = rate, roll
+            previous[2, i], previous[3, i] = yaw_rate, yaw_acc
+            sums[0, i], sums[1, i], sums[2, i], sums[3, i] = rate, roll, yaw_rate, yaw_acc
+        for stage in range(3):
+            h = dt if stage == 2 else half
+            weight = 1.0 if stage == 2 else 2.0
+            for i in range(n):
+                if not running[i]:
+                    continue
+                angle = x[0, i] + h * previous[0, i]
+                rate = x[1, i] + h * previous[1, i]
+                yaw = x[2, i] + h * previous[2, i]
+                yaw_rate = x[3, i] + h * previous[3, i]
+                sin_angle, cos_angle = math.sin(angle), math.cos(angle)
+                sin_yaw, cos_yaw = math.sin(yaw), math.cos(yaw)
+                force, moment = held[0, i], held[1, i]
+                if staged:
+                    force, moment = _loads(parameters, i, breaks, counts[i], tables, rate,
+                                           yaw, sin_angle, cos_angle, sin_yaw, cos_yaw)
+                roll, yaw_acc = _accelerations(parameters, i, rate, yaw, yaw_rate, sin_angle,
+                                               cos_angle, sin_yaw, cos_yaw, force, moment)
+                previous[0, i], previous[1, i] = rate, roll
+                previous[2, i], previous[3, i] = yaw_rate, yaw_acc
+                sums[0, i] = sums[0, i] + weight * rate
+                sums[1, i] = sums[1, i] + weight * roll
+                sums[2, i] = sums[2, i] + weight * yaw_rate
+                sums[3, i] = sums[3, i] + weight * yaw_acc
+        for i in range(n):
+            if not running[i]:
+                continue
+            n0 = x[0, i] + sixth * sums[0, i]
+            n1 = x[1, i] + sixth * sums[1, i]
+            n2 = x[2, i] + sixth * sums[2, i]
+            n3 = x[3, i] + sixth * sums[3, i]
             if not (math.isfinite(n0) and math.isfinite(n1) and math.isfinite(n2)
                     and math.isfinite(n3)):
-                code = STATUS_BLEW_UP
-                last = index
-                break
-            x0, x1, x2, x3 = n0, n1, n2, n3
-            largest_swing = max(largest_swing, abs(x0))
-            largest_turn = max(largest_turn, abs(x2 - start_yaw))
+                code[i], last[i], running[i] = STATUS_BLEW_UP, index, False
+                active -= 1
+                continue
+            x[0, i], x[1, i], x[2, i], x[3, i] = n0, n1, n2, n3
+            largest_swing[i] = max(largest_swing[i], abs(n0))
+            largest_turn[i] = max(largest_turn[i], abs(n2 - start_yaw[i]))
             if keep:
-                history[0, index + 1, i] = x0
-                history[1, index + 1, i] = x1
-                history[2, index + 1, i] = x2
-                history[3, index + 1, i] = x3
-            extent = 0.5 * (p[P_BOX_LENGTH] * abs(math.sin(x2))
-                            + p[P_BOX_WIDTH] * abs(math.cos(x2)))
-            if abs(length * math.sin(x0)) >= p[P_CONTACT_HALF_WIDTH] - extent:
-                code = STATUS_WALL_CONTACT
-                last = index + 1
-                break
+                history[0, index + 1, i] = n0
+                history[1, index + 1, i] = n1
+                history[2, index + 1, i] = n2
+                history[3, index + 1, i] = n3
+            sin_angle, sin_yaw, cos_yaw = math.sin(n0), math.sin(n2), math.cos(n2)
+            trig[0, i], trig[1, i], trig[2, i], trig[3, i] = (sin_angle, math.cos(n0), sin_yaw,
+                                                              cos_yaw)
+            extent = 0.5 * (parameters[i, P_BOX_LENGTH] * abs(sin_yaw)
+                            + parameters[i, P_BOX_WIDTH] * abs(cos_yaw))
+            if abs(parameters[i, P_LENGTH] * sin_angle) \
+                    >= parameters[i, P_CONTACT_HALF_WIDTH] - extent:
+                code[i], last[i], running[i] = STATUS_WALL_CONTACT, index + 1, False
+                active -= 1
+    for i in range(n):
         if keep:
-            for later in range(last + 1, steps + 1):
-                history[0, later, i] = x0
-                history[1, later, i] = x1
-                history[2, later, i] = x2
-                history[3, later, i] = x3
-        state[i, 0], state[i, 1], state[i, 2], state[i, 3] = x0, x1, x2, x3
-        status[i] = code
-        stop_step[i] = last
-        max_abs_swing[i] = largest_swing
-        max_yaw_change[i] = largest_turn
+            for later in range(last[i] + 1, steps + 1):
+                history[0, later, i] = x[0, i]
+                history[1, later, i] = x[1, i]
+                history[2, later, i] = x[2, i]
+                history[3, later, i] = x[3, i]
+        state[i, 0], state[i, 1], state[i, 2], state[i, 3] = x[0, i], x[1, i], x[2, i], x[3, i]
+        status[i] = code[i]
+        stop_step[i] = last[i]
+        max_abs_swing[i] = largest_swing[i]
+        max_yaw_change[i] = largest_turn[i]
 
 
 # nogil: the chunks run in threads.
