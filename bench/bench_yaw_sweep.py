@@ -16,19 +16,21 @@ What it measures, in one run:
    against a DOP853 reference at rtol = 1e-13 (atol 1e-15). The error is
    ``sqrt(dtheta^2 + (dtheta'/omega_0)^2 + dpsi^2 + (dpsi'/omega_0)^2)`` [rad], the
    largest over the subset.
-3. solve_ivp at the same accuracy: the fastest of DOP853 (rtol at half decades
-   1e-5..1e-12) and RK45 (decades 1e-5..1e-9) whose subset error is no larger than the
-   batch's, for each batch step ``--dts-ms`` (1 ms is the preset's, the node's rate; a
-   sweep may take a coarser step for the accuracy it needs, and the loop its rtol).
-   The search uses the
-   compiled right-hand side (the same function to rounding); the chosen tolerance is
-   then timed with two right-hand sides: ``CoupledModel.derivative`` (the scalar model
-   as the library gives it) and the kernel's compiled ``derivative`` (the loop's
-   Python overhead only: the strictest baseline). The per-configuration time times
-   ``--configs`` gives the loop's time (timed on the subset and scaled; said in the
-   report). The batch and the matched loop are each timed ``--repeats`` (3) times and
-   the best kept, against the shared machine's noise. When no tolerance tried is as
-   accurate as the batch, the most accurate one (still less accurate) gives a lower
+3. solve_ivp at the same accuracy: of DOP853 (rtol at half decades 1e-5..1e-12) and
+   RK45 (decades 1e-5..1e-9), the one with the fewest right-hand-side evaluations whose
+   subset error is no larger than the batch's, for each batch step ``--dts-ms`` (1 ms
+   is the preset's, the node's rate; a sweep may take a coarser step for the accuracy
+   it needs, and the loop its rtol). The search uses the compiled right-hand side (the
+   same function to rounding); the chosen tolerance is then timed with two right-hand
+   sides: ``CoupledModel.derivative`` (the scalar model as the library gives it) and
+   the kernel's compiled ``derivative`` (the loop's Python overhead only: the strictest
+   baseline). The per-configuration time times ``--configs`` gives the loop's time
+   (timed on the subset and scaled; said in the report). The batch (on one thread and
+   on every core) and the matched loop (both right-hand sides) are timed in
+   ``--repeats`` (3) alternating rounds and the best of each kept, so that both sides
+   see the shared machine's load alike; the load average over the rounds is printed
+   beside each ratio. When no tolerance tried is as accurate as the batch, the most
+   accurate one (still less accurate) gives a lower
    bound on the ratio, marked ``>=``.
 
 The target (issue 11) is a batch at least 30 times faster than the loop at the same
@@ -89,14 +91,19 @@ def model_rhs(config, yaw):
     return rhs
 
 
-def solve(rhs, config, yaw, rtol: float, method: str) -> np.ndarray:
+def solve_counted(rhs, config, yaw, rtol: float, method: str) -> tuple[np.ndarray, int]:
     """The continuous equations by solve_ivp; the state at the end."""
     start = (config.initial_angle_rad, config.initial_rate_rad_s, yaw.initial_yaw_rad,
              yaw.initial_yaw_rate_rad_s)
     end = config.step_count * config.dt_s
     solution = scipy.integrate.solve_ivp(rhs, (0.0, end), start, method=method, rtol=rtol,
                                          atol=rtol * 1e-2)
-    return solution.y[:, -1]
+    return solution.y[:, -1], int(solution.nfev)
+
+
+def solve(rhs, config, yaw, rtol: float, method: str) -> np.ndarray:
+    """The state at the end (solve_counted without the count)."""
+    return solve_counted(rhs, config, yaw, rtol, method)[0]
 
 
 def state_error(finals: np.ndarray, reference: np.ndarray, omega: np.ndarray) -> float:
@@ -137,23 +144,18 @@ def main() -> None:
           f"{time.perf_counter() - start:.2f} s")
 
     cores = len(os.sched_getaffinity(0))
-    rows = []
-    for dt in dts:
-        stepped = [c.replace(dt_s=dt) for c in configs]
-        for threads in sorted({1, cores}):
-            best = math.inf
-            for _ in range(args.repeats):
-                start = time.perf_counter()
-                batch = simulate_yaw_batch(stepped, yaws, threads=threads)
-                best = min(best, time.perf_counter() - start)
-            rows.append((dt, threads, best, batch))
+    thread_counts = sorted({1, cores})
+    stepped = {dt: [c.replace(dt_s=dt) for c in configs] for dt in dts}
+    # The results first (they do not depend on the threads: tests/physics/test_yaw_batch.py);
+    # the timings below alternate with the loop's, so that both see the same machine load.
+    results = {dt: simulate_yaw_batch(stepped[dt], yaws) for dt in dts}
     # The accuracy subset: runs that reach the end at every dt.
-    ran = np.flatnonzero(np.all([row[3].status == 0 for row in rows], axis=0))
+    ran = np.flatnonzero(np.all([batch.status == 0 for batch in results.values()], axis=0))
     chosen = ran[:args.subset]
     pairs = [(configs[i], yaws[i]) for i in chosen]
     omega = np.array([configs[i].small_angle_frequency_rad_s for i in chosen])
     print(f"runs that ended at a wall (dt = {args.dts_ms.split(',')[0]} ms): "
-          f"{int(np.count_nonzero(rows[0][3].status))}; accuracy subset: {chosen.size} "
+          f"{int(np.count_nonzero(results[dts[0]].status))}; accuracy subset: {chosen.size} "
           f"that ran to the end")
 
     reference = np.array([solve(compiled_rhs(c, y), c, y, 1e-13, "DOP853") for c, y in pairs])
@@ -167,17 +169,20 @@ def main() -> None:
     grid += [(10.0 ** -e, "RK45") for e in range(5, 10)]
     for rtol, method in grid:
         per_config, finals = timed_loop(compiled_rhs, pairs, rtol, method)
-        candidates.append((rtol, method, per_config, state_error(finals, reference, omega)))
+        evaluations = np.mean([solve_counted(compiled_rhs(c, y), c, y, rtol, method)[1]
+                               for c, y in pairs])
+        candidates.append((rtol, method, per_config, state_error(finals, reference, omega),
+                           float(evaluations)))
     print("\nsolve_ivp on the subset, compiled rhs (per configuration):")
-    for rtol, method, per_config, error in candidates:
-        print(f"  {method:6s} rtol {rtol:.1e}: {per_config * 1e3:8.1f} ms, error {error:.2e} rad")
+    for rtol, method, per_config, error, evaluations in candidates:
+        print(f"  {method:6s} rtol {rtol:.1e}: {per_config * 1e3:8.1f} ms, error {error:.2e} "
+              f"rad, {evaluations:8.0f} rhs evaluations")
 
-    loop_times: dict[tuple[float, str], tuple[float, ...]] = {}
+    loop_times: dict[tuple[float, str], list[float]] = {}
     print("\n dt [ms] threads batch [s] error [rad] | solve_ivp match              "
-          "loop rhs                 loop [s]  ratio")
-    for dt, threads, batch_s, batch in rows:
-        error = state_error(batch.final_state[chosen], reference, omega)
-        head = f"{dt * 1e3:8g} {threads:7d} {batch_s:9.2f}  {error:.2e} |"
+          "loop rhs                 loop [s]  ratio  load")
+    for dt in dts:
+        error = state_error(results[dt].final_state[chosen], reference, omega)
         matching = [c for c in candidates if c[3] <= error]
         bound = ""
         if not matching:
@@ -185,16 +190,32 @@ def main() -> None:
             # the batch and still slower, gives a lower bound on the ratio.
             matching = [min(candidates, key=lambda c: c[3])]
             bound = ">="
-        rtol, method, _, ivp_error = min(matching, key=lambda c: c[2])
-        if (rtol, method) not in loop_times:
-            loop_times[(rtol, method)] = tuple(
-                min(timed_loop(make, pairs, rtol, method)[0] for _ in range(args.repeats))
-                for make in (model_rhs, compiled_rhs))
-        for name, per_config in zip(("CoupledModel.derivative", "compiled derivative"),
-                                    loop_times[(rtol, method)]):
-            loop_s = per_config * args.configs
-            print(f"{head} {method:6s} rtol {rtol:.1e} ({ivp_error:.1e})  {name:23s} "
-                  f"{loop_s:8.1f} {bound:>2s}{loop_s / batch_s:5.1f}x")
+        # The fewest right-hand-side evaluations (a count, not a time: one timing of
+        # each candidate on the shared machine is too noisy to pick by).
+        rtol, method, _, ivp_error, _ = min(matching, key=lambda c: (c[4], c[2]))
+        # Rounds of (the batch on each thread count, then the loop with each rhs): the
+        # best of each over the rounds, so that a burst of load on the shared machine
+        # does not favour either side.
+        batch_s = dict.fromkeys(thread_counts, math.inf)
+        time_loop = (rtol, method) not in loop_times
+        loop_s = loop_times.setdefault((rtol, method), [math.inf, math.inf])
+        loads = []
+        for _ in range(args.repeats):
+            for threads in thread_counts:
+                start = time.perf_counter()
+                simulate_yaw_batch(stepped[dt], yaws, threads=threads)
+                batch_s[threads] = min(batch_s[threads], time.perf_counter() - start)
+            if time_loop:
+                for index, make in enumerate((model_rhs, compiled_rhs)):
+                    per_config = timed_loop(make, pairs, rtol, method)[0]
+                    loop_s[index] = min(loop_s[index], per_config * args.configs)
+            loads.append(os.getloadavg()[0])
+        load = f"{min(loads):.1f}-{max(loads):.1f}"
+        for threads in thread_counts:
+            head = f"{dt * 1e3:8g} {threads:7d} {batch_s[threads]:9.2f}  {error:.2e} |"
+            for name, loop in zip(("CoupledModel.derivative", "compiled derivative"), loop_s):
+                print(f"{head} {method:6s} rtol {rtol:.1e} ({ivp_error:.1e})  {name:23s} "
+                      f"{loop:8.1f} {bound:>2s}{loop / batch_s[threads]:5.1f}x  {load}")
     print(f"(the solve_ivp loop was timed on {chosen.size} configurations and scaled to "
           f"{args.configs}; the loop is one thread, the batch is shown on one thread and on "
           f"all {cores} cores; load average at the end: "

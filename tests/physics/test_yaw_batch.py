@@ -84,15 +84,20 @@ def test_batch_equals_the_scalar_integrator_step_for_step(base, scheme):
         assert batch.max_yaw_change_rad[i] == np.max(np.abs(got[2] - got[2, 0]))
 
 
-def test_the_result_does_not_depend_on_threads_or_neighbours(base):
+@pytest.mark.parametrize("scheme", [Scheme.STAGED, Scheme.HELD])
+def test_the_result_does_not_depend_on_threads_or_neighbours(base, scheme):
+    """The kernel steps a chunk's configurations side by side (one loop over them per
+    RK4 stage), some stopping early: each one's run is still its own, bit for bit."""
     variants = _variants(base)
     configs, yaws = [c for c, _ in variants], [y for _, y in variants]
-    one = simulate_yaw_batch(configs, yaws, threads=1)
-    two = simulate_yaw_batch(configs, yaws, threads=2)
-    alone = simulate_yaw_batch(configs[2:3], yaws[2:3])
-    assert np.array_equal(one.final_state, two.final_state)
+    one = simulate_yaw_batch(configs, yaws, scheme, threads=1, keep_steps=True)
+    two = simulate_yaw_batch(configs, yaws, scheme, threads=2, keep_steps=True)
+    assert np.array_equal(one.history, two.history)
     assert np.array_equal(one.status, two.status)
-    assert np.array_equal(alone.final_state[0], one.final_state[2])
+    for i in range(len(configs)):
+        alone = simulate_yaw_batch(configs[i:i + 1], yaws[i:i + 1], scheme, keep_steps=True)
+        assert np.array_equal(alone.history[:, :, 0], one.history[:, :, i]), i
+        assert alone.status[0] == one.status[i] and alone.stop_step[0] == one.stop_step[i]
 
 
 @pytest.mark.parametrize("case,wall_model", [(4, "paper"), (4, "images"), (4, "images-4"),
@@ -175,6 +180,13 @@ def test_a_blow_up_stops_as_the_scalar_run_does(base):
     assert run.status is StepStatus.BLEW_UP and batch.status[0] == StepStatus.BLEW_UP
     assert batch.stop_step[0] == 0 and batch.messages[0] == run.message
     np.testing.assert_array_equal(batch.final_state[0], _scalar_history(run)[:, -1])
+    # Beside a run that goes on, in the same chunk: neither disturbs the other.
+    calm = config.replace(initial_rate_rad_s=0.5)
+    pair = simulate_yaw_batch([config, calm], yaw, threads=1)
+    assert list(pair.status) == [StepStatus.BLEW_UP, StepStatus.OK]
+    np.testing.assert_array_equal(pair.final_state[0], batch.final_state[0])
+    np.testing.assert_array_equal(pair.final_state[1],
+                                  simulate_yaw_batch([calm], yaw).final_state[0])
 
 
 def test_time_domain_sweep_points_are_those_of_the_scalar_runs(base):

@@ -12,9 +12,13 @@ constants that the scalar model computes in Python (``alpha^2``, ``4 pi rho alph
 difference from the scalar run is the last bit of the transcendental functions (numba's
 libm against numpy's): see docs/benchmarks.md, "Yaw batch", for the measured agreement.
 
-Configurations are independent: each is integrated over all its steps in turn
-(its four state variables stay in registers), chunks of configurations in parallel
-threads (the loop releases the GIL). Nothing here imports rclpy.
+Configurations are independent. Steps run outside and configurations inside: each RK4
+stage is one loop over a chunk's configurations, so that the processor overlaps one
+configuration's libm calls with the next one's, and the sin and cos of a step's end
+state serve both its contact test and the next step's first stage (16 libm calls a
+step: sin 2psi and tan at the first stage, sin/cos of theta and psi, sin 2psi and tan at
+each of the other three, sin/cos of theta and psi at the end). Chunks of configurations
+run in parallel threads (the loop releases the GIL). Nothing here imports rclpy.
 """
 from __future__ import annotations
 
