@@ -10,8 +10,9 @@ What it measures, in one run:
    (image walls; random tunnel width between the 42-inch and the 9-ft tunnel, stream
    3..9 m/s, box width 0.75..1.25 x the CONEX's, sling yaw stiffness 0.02..0.2 N m/rad,
    initial yaw 0.05..0.5 rad), ``--duration`` (50) s at each dt of ``--dts-ms``, by
-   :func:`simulate_yaw_batch` (loads at every RK4 stage, the default scheme), on one
-   thread and on every core; the kernel's one-time compilation is timed apart.
+   :func:`simulate_yaw_batch` (loads at every RK4 stage, the default scheme): its
+   default SIMD loop on one thread and on every core, and its ``exact`` loop (bit for
+   bit with simulate_coupled) on one thread; the one-time compilation is timed apart.
 2. Accuracy: on ``--subset`` (5) configurations that ran to the end, the final state
    against a DOP853 reference at rtol = 1e-13 (atol 1e-15). The error is
    ``sqrt(dtheta^2 + (dtheta'/omega_0)^2 + dpsi^2 + (dpsi'/omega_0)^2)`` [rad], the
@@ -138,24 +139,28 @@ def main() -> None:
           f"walls, loads at every RK4 stage, at dt = {args.dts_ms} ms")
 
     short = [c.replace(duration_s=c.dt_s * 10) for c in configs[:4]]
-    start = time.perf_counter()
-    simulate_yaw_batch(short, yaws[:4])
-    print(f"kernel compilation (first call, once per process): "
-          f"{time.perf_counter() - start:.2f} s")
+    for exact in (False, True):
+        start = time.perf_counter()
+        simulate_yaw_batch(short, yaws[:4], exact=exact)
+        print(f"{'exact' if exact else 'SIMD'} loop compilation (first call, once per "
+              f"process): {time.perf_counter() - start:.2f} s")
 
     cores = len(os.sched_getaffinity(0))
-    thread_counts = sorted({1, cores})
+    # (exact, threads): the SIMD loop on one thread and on every core, the exact one.
+    variants = [(False, threads) for threads in sorted({1, cores})] + [(True, 1)]
     stepped = {dt: [c.replace(dt_s=dt) for c in configs] for dt in dts}
     # The results first (they do not depend on the threads: tests/physics/test_yaw_batch.py);
     # the timings below alternate with the loop's, so that both see the same machine load.
-    results = {dt: simulate_yaw_batch(stepped[dt], yaws) for dt in dts}
+    results = {(dt, exact): simulate_yaw_batch(stepped[dt], yaws, exact=exact)
+               for dt in dts for exact in (False, True)}
     # The accuracy subset: runs that reach the end at every dt.
     ran = np.flatnonzero(np.all([batch.status == 0 for batch in results.values()], axis=0))
     chosen = ran[:args.subset]
     pairs = [(configs[i], yaws[i]) for i in chosen]
     omega = np.array([configs[i].small_angle_frequency_rad_s for i in chosen])
     print(f"runs that ended at a wall (dt = {args.dts_ms.split(',')[0]} ms): "
-          f"{int(np.count_nonzero(results[dts[0]].status))}; accuracy subset: {chosen.size} "
+          f"{int(np.count_nonzero(results[(dts[0], False)].status))}; accuracy subset: "
+          f"{chosen.size} "
           f"that ran to the end")
 
     reference = np.array([solve(compiled_rhs(c, y), c, y, 1e-13, "DOP853") for c, y in pairs])
@@ -179,10 +184,13 @@ def main() -> None:
               f"rad, {evaluations:8.0f} rhs evaluations")
 
     loop_times: dict[tuple[float, str], list[float]] = {}
-    print("\n dt [ms] threads batch [s] error [rad] | solve_ivp match              "
+    print("\n dt [ms] loop  threads batch [s] error [rad] | solve_ivp match              "
           "loop rhs                 loop [s]  ratio  load")
     for dt in dts:
-        error = state_error(results[dt].final_state[chosen], reference, omega)
+        errors = {exact: state_error(results[(dt, exact)].final_state[chosen], reference,
+                                     omega) for exact in (False, True)}
+        # The looser of the two (they differ at the rounding level) sets the match.
+        error = max(errors.values())
         matching = [c for c in candidates if c[3] <= error]
         bound = ""
         if not matching:
@@ -196,29 +204,32 @@ def main() -> None:
         # Rounds of (the batch on each thread count, then the loop with each rhs): the
         # best of each over the rounds, so that a burst of load on the shared machine
         # does not favour either side.
-        batch_s = dict.fromkeys(thread_counts, math.inf)
+        batch_s = dict.fromkeys(variants, math.inf)
         time_loop = (rtol, method) not in loop_times
         loop_s = loop_times.setdefault((rtol, method), [math.inf, math.inf])
         loads = []
         for _ in range(args.repeats):
-            for threads in thread_counts:
+            for exact, threads in variants:
                 start = time.perf_counter()
-                simulate_yaw_batch(stepped[dt], yaws, threads=threads)
-                batch_s[threads] = min(batch_s[threads], time.perf_counter() - start)
+                simulate_yaw_batch(stepped[dt], yaws, threads=threads, exact=exact)
+                batch_s[(exact, threads)] = min(batch_s[(exact, threads)],
+                                                time.perf_counter() - start)
             if time_loop:
                 for index, make in enumerate((model_rhs, compiled_rhs)):
                     per_config = timed_loop(make, pairs, rtol, method)[0]
                     loop_s[index] = min(loop_s[index], per_config * args.configs)
             loads.append(os.getloadavg()[0])
         load = f"{min(loads):.1f}-{max(loads):.1f}"
-        for threads in thread_counts:
-            head = f"{dt * 1e3:8g} {threads:7d} {batch_s[threads]:9.2f}  {error:.2e} |"
+        for exact, threads in variants:
+            seconds = batch_s[(exact, threads)]
+            head = (f"{dt * 1e3:8g} {'exact' if exact else 'SIMD':5s} {threads:7d} "
+                    f"{seconds:9.2f}  {errors[exact]:.2e} |")
             for name, loop in zip(("CoupledModel.derivative", "compiled derivative"), loop_s):
                 print(f"{head} {method:6s} rtol {rtol:.1e} ({ivp_error:.1e})  {name:23s} "
-                      f"{loop:8.1f} {bound:>2s}{loop / batch_s[threads]:5.1f}x  {load}")
+                      f"{loop:8.1f} {bound:>2s}{loop / seconds:5.1f}x  {load}")
     print(f"(the solve_ivp loop was timed on {chosen.size} configurations and scaled to "
-          f"{args.configs}; the loop is one thread, the batch is shown on one thread and on "
-          f"all {cores} cores; load average at the end: "
+          f"{args.configs}; the loop is one thread, the SIMD batch is shown on one thread and "
+          f"on all {cores} cores, the exact one on one thread; load average at the end: "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())})")
 
 

@@ -56,16 +56,19 @@ def _scalar_history(run):
                      run.yaw_rate_rad_s])
 
 
+@pytest.mark.parametrize("exact", [True, False])
 @pytest.mark.parametrize("scheme", [Scheme.STAGED, Scheme.HELD])
-def test_batch_equals_the_scalar_integrator_step_for_step(base, scheme):
+def test_batch_equals_the_scalar_integrator_step_for_step(base, scheme, exact):
     """Same equations, same RK4, every expression in the same order, so the only possible
-    difference is the last bit of a libm function (numba's against numpy's). Such a
-    1-ulp difference at one step stays O(eps) per step in these stable runs and adds up
-    at most linearly: the bound is steps * eps * (1 + |state|). (On the reference machine
-    the two agree bit for bit: docs/benchmarks.md.)"""
+    difference is the last bit of sin, cos and tan: numba's libm against numpy's
+    (exact=True), or the SIMD loop's polynomials, within 2 ulp of libm, and its
+    2 sin(psi) cos(psi) for sin(2 psi) (exact=False). Such a few-ulp difference at one
+    step stays O(eps) per step in these runs and adds up at most linearly: the bound is
+    steps * eps * (1 + |state|), 6.7e-13 relative over these 3000 steps. (The exact
+    path agrees bit for bit on the reference machine: docs/benchmarks.md.)"""
     variants = _variants(base)
     batch = simulate_yaw_batch([c for c, _ in variants], [y for _, y in variants], scheme,
-                               keep_steps=True)
+                               keep_steps=True, exact=exact)
     steps = variants[0][0].step_count
     assert batch.status[-1] == StepStatus.WALL_CONTACT  # the stop branch is exercised
     for i, (config, yaw) in enumerate(variants):
@@ -84,20 +87,39 @@ def test_batch_equals_the_scalar_integrator_step_for_step(base, scheme):
         assert batch.max_yaw_change_rad[i] == np.max(np.abs(got[2] - got[2, 0]))
 
 
+@pytest.mark.parametrize("exact", [True, False])
 @pytest.mark.parametrize("scheme", [Scheme.STAGED, Scheme.HELD])
-def test_the_result_does_not_depend_on_threads_or_neighbours(base, scheme):
-    """The kernel steps a chunk's configurations side by side (one loop over them per
-    RK4 stage), some stopping early: each one's run is still its own, bit for bit."""
+def test_the_result_does_not_depend_on_threads_or_neighbours(base, scheme, exact):
+    """Both loops step configurations side by side (the exact one a loop over them per
+    RK4 stage, the SIMD one in vector lanes), some stopping early: each one's run is
+    still its own, bit for bit."""
     variants = _variants(base)
     configs, yaws = [c for c, _ in variants], [y for _, y in variants]
-    one = simulate_yaw_batch(configs, yaws, scheme, threads=1, keep_steps=True)
-    two = simulate_yaw_batch(configs, yaws, scheme, threads=2, keep_steps=True)
+    one = simulate_yaw_batch(configs, yaws, scheme, threads=1, keep_steps=True, exact=exact)
+    two = simulate_yaw_batch(configs, yaws, scheme, threads=2, keep_steps=True, exact=exact)
     assert np.array_equal(one.history, two.history)
     assert np.array_equal(one.status, two.status)
     for i in range(len(configs)):
-        alone = simulate_yaw_batch(configs[i:i + 1], yaws[i:i + 1], scheme, keep_steps=True)
+        alone = simulate_yaw_batch(configs[i:i + 1], yaws[i:i + 1], scheme, keep_steps=True,
+                                   exact=exact)
         assert np.array_equal(alone.history[:, :, 0], one.history[:, :, i]), i
         assert alone.status[0] == one.status[i] and alone.stop_step[0] == one.stop_step[i]
+
+
+def test_the_simd_sin_and_cos_are_within_two_ulp_of_libm():
+    """yaw_batch_vector.sin_cos against libm over the angles a run can reach (1e6 rad is
+    160 000 turns), at the quadrant boundaries and at 0: 2 ulp, and next to a zero of
+    sin or cos 1e-25 absolutely (pi/2 is carried to 99 bits in the reduction)."""
+    from slung_sim.physics.yaw_batch_vector import sin_cos
+
+    rng = np.random.default_rng(3)
+    angles = np.concatenate([rng.uniform(-4.0, 4.0, 20000), rng.uniform(-1e6, 1e6, 5000),
+                             np.arange(-40, 41) * (math.pi / 4.0), [0.0, -0.0, 1e-300]])
+    for angle in angles:
+        sine, cosine = sin_cos(float(angle))
+        for got, want in ((sine, math.sin(angle)), (cosine, math.cos(angle))):
+            assert abs(got - want) <= 2.0 * math.ulp(want) + 1e-25, (angle, got, want)
+    assert sin_cos(0.0) == (0.0, 1.0)
 
 
 @pytest.mark.parametrize("case,wall_model", [(4, "paper"), (4, "images"), (4, "images-4"),

@@ -1,8 +1,9 @@
 """Many roll-yaw runs at once: :func:`simulate_yaw_batch`, the batch form of
 :func:`~slung_sim.physics.yaw_dynamics.simulate_coupled` (for sweeps).
 
-Free yaw runs in the compiled loop of :mod:`slung_sim.physics.yaw_batch_kernel` (the
-same equations and RK4 scheme, expression for expression); locked yaw is today's
+Free yaw runs in the compiled loops of :mod:`slung_sim.physics.yaw_batch_kernel` (the
+same equations and RK4 scheme, expression for expression; bit for bit with ``exact``)
+or :mod:`slung_sim.physics.yaw_batch_vector` (SIMD, equal to rounding); locked yaw is today's
 pendulum, and runs in :func:`~slung_sim.physics.integrate.simulate_batch` with forces
 held over the step, as ``simulate_coupled`` holds them. Agreement with the scalar run
 and the benchmark: docs/benchmarks.md, "Yaw batch".
@@ -147,7 +148,7 @@ def pack_kernel_inputs(configs: Sequence[ExperimentConfig],
 
 def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawConfig] | YawConfig,
                        scheme: Scheme = Scheme.STAGED, *, keep_steps: bool = False,
-                       threads: int | None = None) -> YawBatchResult:
+                       threads: int | None = None, exact: bool = False) -> YawBatchResult:
     """Run many roll-yaw configurations at once, each as :func:`simulate_coupled` would.
 
     Parameters
@@ -163,6 +164,12 @@ def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawCo
     threads : int, optional
         Chunks run in parallel; by default the cores this process may use. The result
         does not depend on it.
+    exact : bool
+        Free yaw: True runs the scalar loop with libm's sin, cos and tan, equal to
+        simulate_coupled bit for bit (where numba's libm is numpy's); False (the
+        default) the SIMD loop of :mod:`yaw_batch_vector`, several times faster, equal
+        to simulate_coupled to rounding (docs/benchmarks.md, "Yaw batch"). Either way the
+        result does not depend on ``threads`` or on the other configurations.
 
     Raises
     ------
@@ -219,7 +226,7 @@ def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawCo
         yaw_batch_kernel.run_yaw_batch(
             scheme is Scheme.STAGED, steps, dt, min(threads, free_rows.size), inputs.parameters,
             inputs.breaks, inputs.counts, inputs.tables, state, part_status, part_stop,
-            part_swing, part_turn, part_history)
+            part_swing, part_turn, part_history, exact=exact)
         status[free_rows], stop_step[free_rows] = part_status, part_stop
         final[free_rows], max_swing[free_rows], max_turn[free_rows] = state, part_swing, part_turn
         if history is not None:

@@ -1,4 +1,6 @@
-"""The compiled inner loop of :func:`slung_sim.physics.yaw_batch.simulate_yaw_batch`.
+"""The exact compiled loop of :func:`slung_sim.physics.yaw_batch.simulate_yaw_batch`
+(``exact=True``; the default SIMD loop, :mod:`yaw_batch_vector`, shares its parameter
+table, its airload-map code and :func:`run_yaw_batch`).
 
 It integrates the free roll-yaw equations of :class:`~slung_sim.physics.yaw_dynamics.CoupledModel`
 (potential flow of :mod:`~slung_sim.physics.potential_yaw` between the walls or in free air,
@@ -146,6 +148,16 @@ def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatA
     span = p[i, P_SPAN]
     if p[i, P_MAP] == 0.0:
         return span * force, span * moment
+    return _with_map(p, i, breaks, count, tables, rate, yaw, cos_angle, span * force, u, v)
+
+
+@_compiled
+def _with_map(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatArray,
+              rate: float, yaw: float, cos_angle: float, image_force: float, u: float,
+              v: float) -> tuple[float, float]:
+    """(lateral force [N], yaw moment [N m]) with the airload map, from the image force
+    and the local flow (u, v) [m/s] of the potential flow: the image force plus the
+    map's side force, and the map's moment (yaw_batch_vector applies it lane by lane)."""
     swing_velocity = p[i, P_LENGTH] * cos_angle * rate
     wind_u = u
     wind_v = v - swing_velocity
@@ -158,7 +170,7 @@ def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatA
     load = dynamic_pressure * p[i, P_MAP_AREA]
     side_force = load * (drag * math.sin(wind_angle) + side * math.cos(wind_angle))
     map_moment = load * p[i, P_MAP_LENGTH] * yaw_moment
-    return span * force + side_force, map_moment
+    return image_force + side_force, map_moment
 
 
 @_compiled
@@ -319,7 +331,7 @@ _compiled_chunk = cast(Callable[..., None],
 def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters: FloatArray,
                   breaks: FloatArray, counts: IntArray, tables: FloatArray, state: FloatArray,
                   status: IntArray, stop_step: IntArray, max_abs_swing: FloatArray,
-                  max_yaw_change: FloatArray, history: FloatArray) -> None:
+                  max_yaw_change: FloatArray, history: FloatArray, exact: bool = True) -> None:
     """Advance every configuration ``steps`` steps of ``dt`` [s], in place, in ``threads`` chunks.
 
     Parameters
@@ -344,20 +356,33 @@ def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters:
     history : ndarray, shape (4, steps + 1, n) or (4, 0, n)
         Every step's state when it has rows (row 0 filled by the caller; rows after a
         stop repeat the last state).
+    exact : bool
+        True: this module's loop, libm's sin, cos and tan (simulate_coupled bit for
+        bit); False: :mod:`yaw_batch_vector`'s SIMD loop (equal to rounding).
     """
+    chunk, granule = _compiled_chunk, 1
+    if not exact:
+        from slung_sim.physics import yaw_batch_vector  # it imports this module
+
+        # Whole blocks of vector lanes per thread.
+        chunk, granule = yaw_batch_vector.compiled_chunk, yaw_batch_vector.LANES
+
     def run(part: slice) -> None:
-        _compiled_chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
+        chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
                         counts[part], tables[part], state[part], status[part], stop_step[part],
                         max_abs_swing[part], max_yaw_change[part], history[:, :, part])
 
-    run_in_chunks(run, state.shape[0], threads)
+    run_in_chunks(run, state.shape[0], threads, granule)
 
 
-def run_in_chunks(run: Callable[[slice], None], count: int, threads: int) -> None:
-    """``run(part)`` over ``threads`` contiguous slices of ``range(count)``, each in its own
-    thread (the compiled loops release the GIL); in this thread when there is one slice.
-    An exception in any slice is raised here."""
+def run_in_chunks(run: Callable[[slice], None], count: int, threads: int,
+                  granule: int = 1) -> None:
+    """``run(part)`` over ``threads`` contiguous slices of ``range(count)`` (each a multiple
+    of ``granule`` long but the last), each in its own thread (the compiled loops release
+    the GIL); in this thread when there is one slice. An exception in any slice is
+    raised here."""
     size = -(-count // max(1, threads))
+    size = -(-size // granule) * granule
     parts = [slice(lo, min(count, lo + size)) for lo in range(0, count, size)]
     if len(parts) == 1:
         run(parts[0])

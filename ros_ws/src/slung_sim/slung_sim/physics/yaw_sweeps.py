@@ -145,9 +145,9 @@ def time_domain_point(task: SweepTask) -> TimeDomainPoint:
         status, all_time = run.status.label, run.time_s
         all_swing, all_yaw = run.swing_angle_rad, run.yaw_angle_rad
     else:
-        # The compiled batch of one: simulate_coupled's trajectory step for step
+        # The compiled batch of one, exact: simulate_coupled's trajectory step for step
         # (tests/physics/test_yaw_batch.py), tens of times faster.
-        batch = simulate_yaw_batch([task.config], task.yaw, keep_steps=True)
+        batch = simulate_yaw_batch([task.config], task.yaw, keep_steps=True, exact=True)
         count = int(batch.stop_step[0]) + 1
         status = StepStatus(int(batch.status[0])).label
         assert batch.time_s is not None and batch.history is not None
