@@ -148,16 +148,6 @@ def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatA
     span = p[i, P_SPAN]
     if p[i, P_MAP] == 0.0:
         return span * force, span * moment
-    return _with_map(p, i, breaks, count, tables, rate, yaw, cos_angle, span * force, u, v)
-
-
-@_compiled
-def _with_map(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatArray,
-              rate: float, yaw: float, cos_angle: float, image_force: float, u: float,
-              v: float) -> tuple[float, float]:
-    """(lateral force [N], yaw moment [N m]) with the airload map, from the image force
-    and the local flow (u, v) [m/s] of the potential flow: the image force plus the
-    map's side force, and the map's moment (yaw_batch_vector applies it lane by lane)."""
     swing_velocity = p[i, P_LENGTH] * cos_angle * rate
     wind_u = u
     wind_v = v - swing_velocity
@@ -170,7 +160,7 @@ def _with_map(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: Flo
     load = dynamic_pressure * p[i, P_MAP_AREA]
     side_force = load * (drag * math.sin(wind_angle) + side * math.cos(wind_angle))
     map_moment = load * p[i, P_MAP_LENGTH] * yaw_moment
-    return image_force + side_force, map_moment
+    return span * force + side_force, map_moment
 
 
 @_compiled

@@ -16,7 +16,8 @@ LLVM vectorizes a loop over configurations only when it can prove that its store
 not overlap its loads. So a block of ``LANES`` configurations keeps all its numbers in
 one flat work array with rows of the compile-time length ``LANES``: every access is
 ``work[row * LANES + lane]``, at distances LLVM can check. The airload map (a table
-search per configuration) is applied lane by lane between the vector loops.
+search per configuration) is applied lane by lane between the vector loops, by the
+exact loop's code.
 Nothing here imports rclpy.
 """
 from __future__ import annotations
@@ -220,14 +221,15 @@ def _step_end(w: FloatArray, sixth: float) -> None:
 @numba.njit(error_model="numpy")
 def _apply_maps(w: FloatArray, map_lanes: IntArray, start: int, parameters: FloatArray,
                 breaks: FloatArray, counts: IntArray, tables: FloatArray) -> None:
-    """The airload map's loads, lane by lane, over _LOADS (yaw_batch_kernel._with_map)."""
+    """The loads of the lanes with an airload map, one by one, over _LOADS: the exact
+    loop's (yaw_batch_kernel._loads, whose image force has libm's tan)."""
     b = LANES
     for i in map_lanes:
         row = start + i
-        force, moment = k._with_map(
+        force, moment = k._loads(
             parameters, row, breaks, counts[row], tables, w[(_Y + 1) * b + i],
-            w[(_Y + 2) * b + i], w[(_YTRIG + 1) * b + i], w[_LOADS * b + i],
-            w[(_LOADS + 2) * b + i], w[(_LOADS + 3) * b + i])
+            w[(_Y + 2) * b + i], w[_YTRIG * b + i], w[(_YTRIG + 1) * b + i],
+            w[(_YTRIG + 2) * b + i], w[(_YTRIG + 3) * b + i])
         w[_LOADS * b + i], w[(_LOADS + 1) * b + i] = force, moment
 
 
