@@ -112,21 +112,23 @@ def _spline(column: int, angle: float, breaks: FloatArray, row: int, count: int,
     return value
 
 
-@_compiled
-def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatArray,
-           rate: float, yaw: float, sin_angle: float, cos_angle: float, sin_yaw: float,
-           cos_yaw: float) -> tuple[float, float]:
-    """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state of row ``i``
-    of the parameter table ``p``, given sin and cos of theta and psi."""
-    offset = p[i, P_LENGTH] * sin_angle
-    scale = p[i, P_SCALE]
-    xx = scale * (p[i, P_ALONG] * (cos_yaw * cos_yaw) + p[i, P_ACROSS] * (sin_yaw * sin_yaw)
-                  + p[i, P_AREA])
-    xy = p[i, P_CROSS] * sin_yaw * cos_yaw
-    yy = scale * (p[i, P_ALONG] * (sin_yaw * sin_yaw) + p[i, P_ACROSS] * (cos_yaw * cos_yaw)
-                  + p[i, P_AREA])
-    alpha_sq = p[i, P_ALPHA_SQ]
-    tangent = math.tan(math.pi * offset / p[i, P_WIDTH])
+def inlined(function: _Function) -> _Function:
+    """As _compiled, and inlined by numba itself into every caller (a loop LLVM is to
+    vectorize must see no calls)."""
+    return cast(_Function, numba.njit(function, error_model="numpy", inline="always"))
+
+
+@inlined
+def image_flow(sin_yaw: float, cos_yaw: float, tangent: float, scale: float, along: float,
+               across: float, area: float, cross: float, alpha_sq: float, stream: float,
+               force_constant: float, moment_constant: float
+               ) -> tuple[float, float, float, float]:
+    """(lateral force [N/m], yaw moment [N m/m], local u, v [m/s]) of the yawed section's
+    dipole and its images (potential_yaw.section_flow), given psi's sin and cos and
+    ``tan(pi y / h)``; the P_* constants as arguments."""
+    xx = scale * (along * (cos_yaw * cos_yaw) + across * (sin_yaw * sin_yaw) + area)
+    xy = cross * sin_yaw * cos_yaw
+    yy = scale * (along * (sin_yaw * sin_yaw) + across * (cos_yaw * cos_yaw) + area)
     sec_sq = 1.0 + tangent * tangent
     gain_u = alpha_sq * (1.0 / 3.0 + sec_sq)
     gain_v = alpha_sq * (sec_sq - 1.0 / 3.0)
@@ -134,7 +136,6 @@ def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatA
     a12 = -xy * gain_v
     a21 = -xy * gain_u
     a22 = 1.0 - yy * gain_v
-    stream = p[i, P_STREAM]
     rhs_x = xx * stream
     rhs_y = xy * stream
     determinant = a11 * a22 - a12 * a21
@@ -142,9 +143,23 @@ def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatA
     mu_y = (a11 * rhs_y - a21 * rhs_x) / determinant
     u = stream + gain_u * mu_x
     v = gain_v * mu_y
-    force = p[i, P_FORCE_CONSTANT] * (1.0 + tangent * tangent) * tangent \
-        * (mu_x * mu_x + mu_y * mu_y)
-    moment = p[i, P_MOMENT_CONSTANT] * (u * mu_y - v * mu_x)
+    force = force_constant * (1.0 + tangent * tangent) * tangent * (mu_x * mu_x + mu_y * mu_y)
+    moment = moment_constant * (u * mu_y - v * mu_x)
+    return force, moment, u, v
+
+
+@_compiled
+def _loads(p: FloatArray, i: int, breaks: FloatArray, count: int, tables: FloatArray,
+           rate: float, yaw: float, sin_angle: float, cos_angle: float, sin_yaw: float,
+           cos_yaw: float) -> tuple[float, float]:
+    """(lateral force [N], yaw moment [N m]) of CoupledModel.aero at a state of row ``i``
+    of the parameter table ``p``, given sin and cos of theta and psi."""
+    offset = p[i, P_LENGTH] * sin_angle
+    tangent = math.tan(math.pi * offset / p[i, P_WIDTH])
+    force, moment, u, v = image_flow(
+        sin_yaw, cos_yaw, tangent, p[i, P_SCALE], p[i, P_ALONG], p[i, P_ACROSS], p[i, P_AREA],
+        p[i, P_CROSS], p[i, P_ALPHA_SQ], p[i, P_STREAM], p[i, P_FORCE_CONSTANT],
+        p[i, P_MOMENT_CONSTANT])
     span = p[i, P_SPAN]
     if p[i, P_MAP] == 0.0:
         return span * force, span * moment

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, TypeVar, cast
+from typing import cast
 
 import numba
 import numpy as np
@@ -32,8 +32,6 @@ import numpy as np
 from slung_sim.physics import yaw_batch_kernel as k
 from slung_sim.physics.arrays import FloatArray
 from slung_sim.physics.yaw_batch_kernel import IntArray
-
-_Function = TypeVar("_Function", bound=Callable[..., Any])
 
 #: Configurations per block: one row of the work array (a multiple of any vector width).
 LANES = 32
@@ -70,12 +68,7 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, \
     -1.13596475577881948265e-11
 
 
-def _inlined(function: _Function) -> _Function:
-    """numba.njit, inlined by numba into its callers (the loops must see no calls)."""
-    return cast(_Function, numba.njit(function, error_model="numpy", inline="always"))
-
-
-@_inlined
+@k.inlined
 def sin_cos(x: float) -> tuple[float, float]:
     """(sin x, cos x) without branches (so that a loop of them vectorizes): within
     2 ulp of libm, or 1e-25 absolutely next to a zero, for |x| < 1e6 rad."""
@@ -98,7 +91,7 @@ def sin_cos(x: float) -> tuple[float, float]:
             sign_cos * (odd * sine + even * cosine))
 
 
-@_inlined
+@k.inlined
 def _stage_loads(w: FloatArray) -> None:
     """Potential-flow loads of every lane at the stage state (_Y, _YTRIG) into _LOADS:
     yaw_batch_kernel._loads without the map, expression for expression."""
@@ -107,33 +100,12 @@ def _stage_loads(w: FloatArray) -> None:
     for i in range(b):
         sin_yaw, cos_yaw = w[(_YTRIG + 2) * b + i], w[(_YTRIG + 3) * b + i]
         offset = w[q + k.P_LENGTH * b + i] * w[_YTRIG * b + i]
-        scale = w[q + k.P_SCALE * b + i]
-        along, across, area = (w[q + k.P_ALONG * b + i], w[q + k.P_ACROSS * b + i],
-                               w[q + k.P_AREA * b + i])
-        xx = scale * (along * (cos_yaw * cos_yaw) + across * (sin_yaw * sin_yaw) + area)
-        xy = w[q + k.P_CROSS * b + i] * sin_yaw * cos_yaw
-        yy = scale * (along * (sin_yaw * sin_yaw) + across * (cos_yaw * cos_yaw) + area)
-        alpha_sq = w[q + k.P_ALPHA_SQ * b + i]
         sine, cosine = sin_cos(math.pi * offset / w[q + k.P_WIDTH * b + i])
-        tangent = sine / cosine
-        sec_sq = 1.0 + tangent * tangent
-        gain_u = alpha_sq * (1.0 / 3.0 + sec_sq)
-        gain_v = alpha_sq * (sec_sq - 1.0 / 3.0)
-        a11 = 1.0 - xx * gain_u
-        a12 = -xy * gain_v
-        a21 = -xy * gain_u
-        a22 = 1.0 - yy * gain_v
-        stream = w[q + k.P_STREAM * b + i]
-        rhs_x = xx * stream
-        rhs_y = xy * stream
-        determinant = a11 * a22 - a12 * a21
-        mu_x = (a22 * rhs_x - a12 * rhs_y) / determinant
-        mu_y = (a11 * rhs_y - a21 * rhs_x) / determinant
-        u = stream + gain_u * mu_x
-        v = gain_v * mu_y
-        force = w[q + k.P_FORCE_CONSTANT * b + i] * (1.0 + tangent * tangent) * tangent \
-            * (mu_x * mu_x + mu_y * mu_y)
-        moment = w[q + k.P_MOMENT_CONSTANT * b + i] * (u * mu_y - v * mu_x)
+        force, moment, u, v = k.image_flow(
+            sin_yaw, cos_yaw, sine / cosine, w[q + k.P_SCALE * b + i],
+            w[q + k.P_ALONG * b + i], w[q + k.P_ACROSS * b + i], w[q + k.P_AREA * b + i],
+            w[q + k.P_CROSS * b + i], w[q + k.P_ALPHA_SQ * b + i], w[q + k.P_STREAM * b + i],
+            w[q + k.P_FORCE_CONSTANT * b + i], w[q + k.P_MOMENT_CONSTANT * b + i])
         span = w[q + k.P_SPAN * b + i]
         w[_LOADS * b + i] = span * force
         w[(_LOADS + 1) * b + i] = span * moment
@@ -141,7 +113,7 @@ def _stage_loads(w: FloatArray) -> None:
         w[(_LOADS + 3) * b + i] = v
 
 
-@_inlined
+@k.inlined
 def _stage_accelerations(w: FloatArray, weight: float, first: bool) -> None:
     """theta'', psi'' of every lane at the stage state with _LOADS (or, with the map,
     whatever _apply_maps left there); then the stage's derivative into _PREVIOUS and
@@ -188,7 +160,7 @@ def _stage_accelerations(w: FloatArray, weight: float, first: bool) -> None:
             w[(_SUMS + 3) * b + i] = w[(_SUMS + 3) * b + i] + weight * yaw_acc
 
 
-@_inlined
+@k.inlined
 def _stage_state(w: FloatArray, h: float) -> None:
     """The stage's state ``x + h k`` of every lane, and the sin/cos of its angles."""
     b = LANES
@@ -199,7 +171,7 @@ def _stage_state(w: FloatArray, h: float) -> None:
         w[(_YTRIG + 2) * b + i], w[(_YTRIG + 3) * b + i] = sin_cos(w[(_Y + 2) * b + i])
 
 
-@_inlined
+@k.inlined
 def _step_end(w: FloatArray, sixth: float) -> None:
     """The step's end state of every lane, the sin/cos of its angles, its contact test."""
     b = LANES
