@@ -60,7 +60,7 @@ class YawBatchResult(NamedTuple):
 
 
 class KernelInputs(NamedTuple):
-    """The free-yaw rows packed for :func:`yaw_batch_kernel.run_yaw_batch`."""
+    """The free-yaw rows packed for :func:`yaw_batch_run.run_yaw_batch`."""
 
     parameters: np.ndarray
     breaks: np.ndarray
@@ -208,7 +208,7 @@ def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawCo
     free_rows = np.flatnonzero(~locked)
     locked_rows = np.flatnonzero(locked)
     if free_rows.size:
-        from slung_sim.physics import yaw_batch_kernel
+        from slung_sim.physics import yaw_batch_run
 
         chosen_configs = [configs[i] for i in free_rows]
         chosen_yaws = [yaws[i] for i in free_rows]
@@ -223,7 +223,7 @@ def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawCo
         part_history = np.empty((4, steps + 1 if keep_steps else 0, free_rows.size))
         if keep_steps:
             part_history[:, 0, :] = state.T
-        yaw_batch_kernel.run_yaw_batch(
+        yaw_batch_run.run_yaw_batch(
             scheme is Scheme.STAGED, steps, dt, min(threads, free_rows.size), inputs.parameters,
             inputs.breaks, inputs.counts, inputs.tables, state, part_status, part_stop,
             part_swing, part_turn, part_history, exact=exact)

@@ -1,6 +1,6 @@
 """The exact compiled loop of :func:`slung_sim.physics.yaw_batch.simulate_yaw_batch`
 (``exact=True``; the default SIMD loop, :mod:`yaw_batch_vector`, shares its parameter
-table, its airload-map code and :func:`run_yaw_batch`).
+table, its airload-map code; :func:`yaw_batch_run.run_yaw_batch` runs it).
 
 It integrates the free roll-yaw equations of :class:`~slung_sim.physics.yaw_dynamics.CoupledModel`
 (potential flow of :mod:`~slung_sim.physics.potential_yaw` between the walls or in free air,
@@ -24,7 +24,6 @@ run in parallel threads (the loop releases the GIL). Nothing here imports rclpy.
 """
 from __future__ import annotations
 
-import concurrent.futures
 import math
 from collections.abc import Callable
 from typing import Any, TypeAlias, TypeVar, cast
@@ -219,7 +218,7 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
                counts: IntArray, tables: FloatArray, state: FloatArray, status: IntArray,
                stop_step: IntArray, max_abs_swing: FloatArray, max_yaw_change: FloatArray,
                history: FloatArray) -> None:
-    """Advance each configuration of a chunk ``steps`` steps, in place (see run_yaw_batch).
+    """Advance each configuration of a chunk ``steps`` steps, in place (yaw_batch_run).
 
     Steps outside, configurations inside: each RK4 stage is one loop over the chunk's
     configurations, whose iterations are independent, so the processor overlaps one
@@ -329,69 +328,5 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
 
 
 # nogil: the chunks run in threads.
-_compiled_chunk = cast(Callable[..., None],
+compiled_chunk = cast(Callable[..., None],
                        numba.njit(_run_chunk, nogil=True, error_model="numpy"))
-
-
-def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters: FloatArray,
-                  breaks: FloatArray, counts: IntArray, tables: FloatArray, state: FloatArray,
-                  status: IntArray, stop_step: IntArray, max_abs_swing: FloatArray,
-                  max_yaw_change: FloatArray, history: FloatArray, exact: bool = True) -> None:
-    """Advance every configuration ``steps`` steps of ``dt`` [s], in place, in ``threads`` chunks.
-
-    Parameters
-    ----------
-    staged : bool
-        Loads at every RK4 stage (Scheme.STAGED) or held over the step (Scheme.HELD).
-    parameters : ndarray, shape (n, PARAMETER_COUNT)
-        The columns P_* above.
-    breaks : ndarray, shape (n, k)
-        Airload-map spline breaks [rad] (padded; ``counts[i]`` are used).
-    counts : ndarray of int64, shape (n,)
-        Breaks used per configuration (>= 2).
-    tables : ndarray, shape (n, 3, 4, k - 1)
-        Spline coefficients of C_Y, C_N, C_D, highest power first.
-    state : ndarray, shape (n, 4)
-        (theta, theta', psi, psi') at the start; the last state reached on return (a
-        stopped run keeps the touching state, or the last finite one).
-    status, stop_step : ndarray of int64, shape (n,)
-        Set: STATUS_* and the index of the last state reached.
-    max_abs_swing, max_yaw_change : ndarray, shape (n,)
-        Set: the largest |theta| and |psi - psi_0| reached [rad].
-    history : ndarray, shape (4, steps + 1, n) or (4, 0, n)
-        Every step's state when it has rows (row 0 filled by the caller; rows after a
-        stop repeat the last state).
-    exact : bool
-        True: this module's loop, libm's sin, cos and tan (simulate_coupled bit for
-        bit); False: :mod:`yaw_batch_vector`'s SIMD loop (equal to rounding).
-    """
-    chunk, granule = _compiled_chunk, 1
-    if not exact:
-        from slung_sim.physics import yaw_batch_vector  # it imports this module
-
-        # Whole blocks of vector lanes per thread.
-        chunk, granule = yaw_batch_vector.compiled_chunk, yaw_batch_vector.LANES
-
-    def run(part: slice) -> None:
-        chunk(bool(staged), int(steps), float(dt), parameters[part], breaks[part],
-                        counts[part], tables[part], state[part], status[part], stop_step[part],
-                        max_abs_swing[part], max_yaw_change[part], history[:, :, part])
-
-    run_in_chunks(run, state.shape[0], threads, granule)
-
-
-def run_in_chunks(run: Callable[[slice], None], count: int, threads: int,
-                  granule: int = 1) -> None:
-    """``run(part)`` over ``threads`` contiguous slices of ``range(count)`` (each a multiple
-    of ``granule`` long but the last), each in its own thread (the compiled loops release
-    the GIL); in this thread when there is one slice. An exception in any slice is
-    raised here."""
-    size = -(-count // max(1, threads))
-    size = -(-size // granule) * granule
-    parts = [slice(lo, min(count, lo + size)) for lo in range(0, count, size)]
-    if len(parts) == 1:
-        run(parts[0])
-        return
-    with concurrent.futures.ThreadPoolExecutor(len(parts)) as pool:
-        for _ in pool.map(run, parts):
-            pass

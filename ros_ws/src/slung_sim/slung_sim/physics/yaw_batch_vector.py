@@ -209,7 +209,7 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
                counts: IntArray, tables: FloatArray, state: FloatArray, status: IntArray,
                stop_step: IntArray, max_abs_swing: FloatArray, max_yaw_change: FloatArray,
                history: FloatArray) -> None:
-    """yaw_batch_kernel's chunk, ``LANES`` configurations at a time (see run_yaw_batch)."""
+    """yaw_batch_kernel's chunk, ``LANES`` configurations at a time (yaw_batch_run)."""
     n = state.shape[0]
     keep = history.shape[1] > 0
     half = 0.5 * dt
@@ -297,5 +297,5 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
             max_yaw_change[row] = largest_turn[i]
 
 
-# nogil: the chunks run in threads (yaw_batch_kernel.run_in_chunks).
+# nogil: the chunks run in threads (yaw_batch_run.run_in_chunks).
 compiled_chunk = cast(Callable[..., None], numba.njit(_run_chunk, nogil=True, error_model="numpy"))
