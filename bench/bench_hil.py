@@ -46,10 +46,15 @@ _CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
 class JobResult(NamedTuple):
-    """What one main-job run printed, and its processes' CPU time."""
+    """What one main-job run printed, and its processes' CPU time: over the whole job
+    (``cpu_s``) and while the loop ran (``run_cpu_s``: from the job's ``running:`` line
+    to the simulator's log of the run's end, sampled every 0.1 s; start-up and shut-down
+    left out). A viewer's (``liveview_viewer``) is ``viewer``."""
 
     output: str
     cpu_s: dict[str, float]
+    run_cpu_s: dict[str, float]
+    viewer_output: str = ''
 
     def find(self, pattern: str, default: str = 'nan') -> str:
         match = re.search(pattern, self.output)
@@ -83,6 +88,11 @@ class JobResult(NamedTuple):
         found = self.find(r'bag:\s+(\S+)', '')
         return Path(found) if found else None
 
+    @property
+    def run_dir(self) -> Path | None:
+        found = self.find(r'run directory: (\S+)', '')
+        return Path(found) if found else None
+
 
 def _cpu_seconds(pid: int) -> float | None:
     try:
@@ -92,18 +102,43 @@ def _cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / _CLK_TCK   # utime + stime
 
 
-def run_job(arguments: list[str], work: Path, timeout_s: float) -> JobResult:
-    """Run ``slung-closed-loop`` to its end, sampling its children's CPU time."""
+#: A viewer for ``run_job``: ``read`` (every channel, keeping up) or ``stall`` (the state
+#: and the verdict, never read); see ``liveview_viewer.py``.
+VIEWER_SCRIPT = Path(__file__).resolve().parent / 'liveview_viewer.py'
+
+
+def run_job(arguments: list[str], work: Path, timeout_s: float,
+            viewer: str | None = None) -> JobResult:
+    """Run ``slung-closed-loop`` to its end, sampling its children's CPU time.
+
+    With ``viewer`` (``read`` or ``stall``) the job gets ``--live 0`` and a
+    ``liveview_viewer`` process connects to the address it prints as soon as it prints
+    it; the viewer's CPU time is sampled as ``viewer`` and it is stopped after the job.
+    """
     from ros2_run import find_executable
     domain = _Domain()
-    log = work / f'job{len(list(work.glob("job*.log")))}.log'
+    index = len(list(work.glob('job*.log')))
+    log = work / f'job{index}.log'
     cpu: dict[str, float] = {}
+    at_start: dict[str, float] = {}
+    at_end: dict[str, float] = {}
+    run_ended = False
+    viewer_process: subprocess.Popen | None = None
+    viewer_log = work / f'job{index}.viewer.log'
+    if viewer is not None:
+        arguments = [*arguments, '--live', '0']
     try:
         with open(log, 'w') as handle:
             process = subprocess.Popen(
                 [str(find_executable('slung_sim', 'slung-closed-loop')), *arguments,
                  '--out-dir', str(work)], env=domain.env, stdout=handle,
                 stderr=subprocess.STDOUT, start_new_session=True)
+        if viewer is not None:
+            with open(viewer_log, 'w') as handle:
+                viewer_process = subprocess.Popen(
+                    [sys.executable, str(VIEWER_SCRIPT), '--address-from', str(log),
+                     '--mode', viewer], stdout=handle, stderr=subprocess.STDOUT,
+                    start_new_session=True)
         deadline = time.monotonic() + timeout_s
         while process.poll() is None:
             if time.monotonic() > deadline:
@@ -111,19 +146,79 @@ def run_job(arguments: list[str], work: Path, timeout_s: float) -> JobResult:
                 raise RuntimeError(f'slung-closed-loop {arguments} did not end within '
                                    f'{timeout_s} s:\n{log.read_text()}')
             text = log.read_text(errors='replace')
-            if 'summary' not in text:   # the nodes are stopped after the summary
-                for name, pid in re.findall(r'started (\w+) \(pid (\d+)\)', text):
-                    seconds = _cpu_seconds(int(pid))
-                    if seconds is not None:
-                        cpu[name] = seconds
-            time.sleep(0.25)
+            pids = [(name, int(pid)) for name, pid
+                    in re.findall(r'started (\w+) \(pid (\d+)\)', text)]
+            if viewer_process is not None:
+                pids.append(('viewer', viewer_process.pid))
+            running = 'running:' in text
+            if running and not run_ended:
+                run_ended = _simulator_stopped(text)
+            for name, pid in pids:
+                seconds = _cpu_seconds(pid)
+                if seconds is None:   # stopped (the nodes are, before the summary)
+                    continue
+                cpu[name] = seconds
+                if not running:
+                    at_start[name] = seconds
+                elif not run_ended:
+                    at_end[name] = seconds
+            time.sleep(0.1)
         output = log.read_text(errors='replace')
         if process.returncode != 0:
             raise RuntimeError(f'slung-closed-loop {arguments} exited with '
                                f'{process.returncode}:\n{output}')
-        return JobResult(output, cpu)
+        run_cpu = {name: seconds - at_start.get(name, 0.0) for name, seconds in at_end.items()}
+        return JobResult(output, cpu, run_cpu, _stop_viewer(viewer_process, viewer_log))
     finally:
+        if viewer_process is not None and viewer_process.poll() is None:
+            viewer_process.kill()
         domain.close()
+
+
+def _simulator_stopped(job_output: str) -> bool:
+    """Whether the simulator's log says the run has stopped (finished or otherwise)."""
+    found = re.search(r'run directory: (\S+)', job_output)
+    log = Path(found.group(1)) / 'logs' / 'simulator.log' if found else None
+    if log is None or not log.exists():
+        return False
+    return re.search(r'\]: run_state (finished|wall_contact|blew_up|overrun) ',
+                     log.read_text(errors='replace')) is not None
+
+
+def _stop_viewer(process: subprocess.Popen | None, log: Path) -> str:
+    """SIGTERM the viewer (it prints what it read and exits 0); its output."""
+    if process is None:
+        return ''
+    process.terminate()
+    try:
+        code = process.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        code = process.wait()
+    output = log.read_text(errors='replace')
+    if code != 0:
+        raise RuntimeError(f'the viewer exited with {code}:\n{output}')
+    return output
+
+
+_LOG_STAMP = r'\[(\d+\.\d+)\] \[{node}\]: {text}'
+
+
+def viewer_lead_s(result: JobResult) -> float:
+    """How long before the run started the bridge subscribed to the state for a viewer
+    [s] (from the stamps of the live_view and simulator logs); negative: the viewer
+    joined the run late; nan: it never subscribed."""
+    logs = result.run_dir / 'logs' if result.run_dir is not None else None
+    if logs is None or not (logs / 'live_view.log').exists():
+        return math.nan
+    subscribed = re.search(_LOG_STAMP.format(node='live_view',
+                                             text='a viewer subscribed to /slung/load_state'),
+                           (logs / 'live_view.log').read_text(errors='replace'))
+    started = re.search(_LOG_STAMP.format(node='simulator', text='run_state running'),
+                        (logs / 'simulator.log').read_text(errors='replace'))
+    if subscribed is None or started is None:
+        return math.nan
+    return float(started.group(1)) - float(subscribed.group(1))
 
 
 def bag_step_count(bag: Path | None) -> tuple[int, int]:
@@ -139,7 +234,7 @@ def bag_step_count(bag: Path | None) -> tuple[int, int]:
 def cpu_line(result: JobResult) -> str:
     steps = max(result.steps, 1)
     return ', '.join(f'{name} {seconds / steps * 1e6:.0f} us'
-                     for name, seconds in sorted(result.cpu_s.items()))
+                     for name, seconds in sorted(result.run_cpu_s.items()))
 
 
 def offline_latency(seconds: float) -> list[str]:
@@ -225,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
               f'period {evaluation_period_s:g} s), growth {growth:.5f} 1/s '
               f'({growth_error * 100:.1f}% from lockstep)')
         for line in result.output.splitlines():
-            if re.search(r'\] {2}(loop|ticks|force age|overruns|health):', line):
+            if re.search(r'\] +(loop|ticks|force age|overruns|health):', line):
                 print('   ' + line.split('] ', 1)[1])
         print(f'   CPU per step: {cpu_line(result)}')
         checks = [

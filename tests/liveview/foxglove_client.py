@@ -37,10 +37,11 @@ def parse_message_data(frame: bytes) -> MessageData:
     return MessageData(subscription_id, log_time_ns, bytes(frame[13:]))
 
 
-async def open_client(port: int, host: str = '127.0.0.1') -> ClientConnection:
-    """Connect with the protocol's subprotocol; the server must have chosen it."""
+async def open_client(port: int, host: str = '127.0.0.1', **options: Any) -> ClientConnection:
+    """Connect with the protocol's subprotocol; the server must have chosen it.
+    ``options`` go to ``websockets``' ``connect`` (``ping_interval=None``: no keep-alive)."""
     ws = await connect(f'ws://{host}:{port}', subprotocols=[SUBPROTOCOL], max_size=None,
-                       open_timeout=20)
+                       open_timeout=20, **options)
     assert ws.subprotocol == SUBPROTOCOL, ws.subprotocol
     return ws
 

@@ -20,9 +20,11 @@ It never slows the loop it watches:
   on a stream, best effort and shallow (``qos.VIEWER_STREAM_QOS``): the graph's writers
   never wait for, or resend to, the bridge, and a starved bridge skips to the newest;
 - the subscriptions belong to a second node that no executor spins: every
-  ``poll_period_s`` a steady timer takes what has arrived and forwards it, so the bridge
-  wakes 50 times a second however fast the loop runs (a callback per message cost
-  ~0.45 ms of CPU each on the test machine, as much as a step of the loop);
+  ``poll_period_s`` a thread of the bridge's own takes what has arrived and forwards
+  it, so the bridge wakes 50 times a second however fast the loop runs (a callback per
+  message cost ~0.45 ms of CPU each on the test machine, as much as a step of the loop;
+  a wake-up of the rclpy executor for a timer ~0.34 ms, against ~13 us a message
+  forwarded: hence a plain thread, not a timer);
 - handing a message to the SDK never blocks: the SDK queues up to
   ``message_backlog_size`` messages per viewer and drops the oldest for a viewer that
   does not read;
@@ -40,6 +42,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,7 +54,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
-from rclpy.timer import Timer
 
 from slung_sim.errors import SlungSimError
 from slung_sim.liveview.layout import LAYOUT_FILE_NAME
@@ -204,7 +206,12 @@ class LiveViewNode(Node):
         self._topics: dict[str, ForwardedTopic] = {}
         self._refused: set[str] = set()
         self._poll_period_s: float = values['poll_period_s']
-        self._poll_timer: Timer | None = None
+        # The poll thread takes from the subscriptions while the executor's thread makes
+        # and destroys them: the lock keeps a subscription alive while it is taken from.
+        self._subscriptions_lock = threading.Lock()
+        self._polling = threading.Event()      # set while some subscription exists
+        self._stopping = threading.Event()
+        self._poll_thread: threading.Thread | None = None
         # Holds the subscriptions; never spun (see the module docstring).
         self._readers = Node(f'{self.get_name()}_readers', namespace=self.get_namespace(),
                              context=self.context, start_parameter_services=False)
@@ -225,6 +232,10 @@ class LiveViewNode(Node):
             values['discovery_period_s'], self._discover,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
         priority = lower_priority(values['nice_increment'], values['idle_priority'])
+        # Started after lower_priority: it inherits the main thread's scheduling.
+        self._poll_thread = threading.Thread(target=self._poll_loop, name='live_view_poll',
+                                             daemon=True)
+        self._poll_thread.start()
         self._discover()
         self.get_logger().info(
             f'serving {", ".join(self._selection.patterns)} on {self._address} '
@@ -268,6 +279,14 @@ class LiveViewNode(Node):
     # -- viewers ---------------------------------------------------------------------
     def _follow_viewers(self) -> None:
         """Subscribe to the topics some viewer wants, and leave the others."""
+        with self._subscriptions_lock:
+            self._follow_viewers_locked()
+            if any(f.subscription is not None for f in self._topics.values()):
+                self._polling.set()
+            else:
+                self._polling.clear()
+
+    def _follow_viewers_locked(self) -> None:
         for forwarded in self._topics.values():
             wanted = self._viewers.count(forwarded.channel.id()) > 0
             if wanted and forwarded.subscription is None:
@@ -282,27 +301,37 @@ class LiveViewNode(Node):
                 forwarded.subscription = None
                 self.get_logger().info(f'no viewer on {forwarded.topic} any more '
                                        f'({forwarded.forwarded} messages forwarded)')
-        polling = any(f.subscription is not None for f in self._topics.values())
-        if polling and self._poll_timer is None:
-            self._poll_timer = self.create_timer(
-                self._poll_period_s, self._poll,
-                clock=Clock(clock_type=ClockType.STEADY_TIME))
-        elif not polling and self._poll_timer is not None:
-            self.destroy_timer(self._poll_timer)
-            self._poll_timer = None
+
+    def _poll_loop(self) -> None:
+        """The poll thread: every ``poll_period_s`` (steady clock), while some viewer
+        subscribes, forward what has arrived; ends when the node is destroyed."""
+        next_poll = time.monotonic()
+        while not self._stopping.is_set():
+            if not self._polling.wait(timeout=0.5):
+                next_poll = time.monotonic()
+                continue
+            next_poll += self._poll_period_s
+            delay = next_poll - time.monotonic()
+            if delay < 0.0:     # starved (SCHED_IDLE on a busy machine): no catching up
+                next_poll, delay = time.monotonic(), 0.0
+            if self._stopping.wait(delay):
+                return
+            self._poll()
 
     def _poll(self) -> None:
         """Forward what has arrived on every subscription (a bounded batch each)."""
-        for forwarded in self._topics.values():
-            subscription = forwarded.subscription
-            if subscription is None:
-                continue
-            with subscription.handle:
-                for _ in range(MAX_BATCH):
-                    taken = subscription.handle.take_message(subscription.msg_type, True)
-                    if taken is None:
-                        break
-                    forwarded.forward(taken[0])
+        with self._subscriptions_lock:
+            for forwarded in list(self._topics.values()):
+                subscription = forwarded.subscription
+                if subscription is None:
+                    continue
+                with subscription.handle:
+                    for _ in range(MAX_BATCH):
+                        taken = subscription.handle.take_message(subscription.msg_type,
+                                                                 True)
+                        if taken is None:
+                            break
+                        forwarded.forward(taken[0])
 
     def _forwarder(self, forwarded: ForwardedTopic) -> Callable[[bytes], None]:
         channel = forwarded.channel
@@ -325,6 +354,9 @@ class LiveViewNode(Node):
     def destroy_node(self) -> None:
         """Stop the server first: ``runner.run_node`` calls this on every way out."""
         self._viewers.close()
+        self._stopping.set()
+        if self._poll_thread is not None:
+            self._poll_thread.join(timeout=5.0)
         server = self._server
         if server is not None:
             server.stop()
