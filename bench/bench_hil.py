@@ -3,6 +3,7 @@
 
     source env.sh && python bench/run_all.py hil
     python bench/bench_hil.py [--seconds 30] [--pingpong-steps 5000] [--rounds 2]
+                              [--no-viewer] [--viewer-rounds 1]
 
 Every measurement runs the main job, ``slung-closed-loop`` (simulator, wall_aero,
 monitor and recorder as separate processes, each on a private ROS_DOMAIN_ID), on
@@ -15,7 +16,12 @@ Case 4 of the 42-inch preset at dt = 1 ms:
 3. **real time**: ``--mode realtime`` for S seconds, then again with
    ``--latency-compensation``. Targets: real tick rate >= 0.95 kHz with no catch-up
    step, force age p99 <= 2 steps, growth rate within 5% of lockstep, the same verdict
-   with the alert time within one evaluation period, every step in the bag;
+   with the alert time within one evaluation period, every step in the bag. Between
+   the two, the plain real-time run again with ``--live`` and a Foxglove viewer that
+   reads every channel (``liveview_viewer.py --mode read``; ``--no-viewer`` leaves it
+   out; ``--viewer-rounds N``: N alternated pairs): tick rate, catch-up steps and
+   force age p99 printed beside the run without; target: each viewer joined before its
+   run and the median tick rate ratio with / without is at least 0.95 (issue 13);
 4. **latency offline**: ``slung_sim.loop.latency.delayed_force_run`` with a constant
    force age of 0, 1, 2, 5 and 20 steps, compensation off and on, through the offline
    detector: what a given age does to the verdict and the growth rate, without noise.
@@ -30,6 +36,7 @@ import argparse
 import math
 import os
 import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -55,6 +62,9 @@ class JobResult(NamedTuple):
     cpu_s: dict[str, float]
     run_cpu_s: dict[str, float]
     viewer_output: str = ''
+    #: How long before the run the bridge subscribed to the state for the viewer [s]
+    #: (``viewer_lead_s``); nan without a viewer.
+    viewer_lead_s: float = math.nan
 
     def find(self, pattern: str, default: str = 'nan') -> str:
         match = re.search(pattern, self.output)
@@ -168,11 +178,26 @@ def run_job(arguments: list[str], work: Path, timeout_s: float,
             raise RuntimeError(f'slung-closed-loop {arguments} exited with '
                                f'{process.returncode}:\n{output}')
         run_cpu = {name: seconds - at_start.get(name, 0.0) for name, seconds in at_end.items()}
-        return JobResult(output, cpu, run_cpu, _stop_viewer(viewer_process, viewer_log))
+        result = JobResult(output, cpu, run_cpu, _stop_viewer(viewer_process, viewer_log))
+        return result._replace(viewer_lead_s=viewer_lead_s(result)) if viewer else result
     finally:
         if viewer_process is not None and viewer_process.poll() is None:
             viewer_process.kill()
         domain.close()
+
+
+def run_viewed_job(arguments: list[str], work: Path, timeout_s: float, viewer: str,
+                   attempts: int = 3) -> JobResult:
+    """``run_job`` with ``viewer``, run again (up to ``attempts`` runs) while the viewer
+    joined the run late: the main job does not wait for viewers, and a viewer that
+    joins during the run is not the measurement (nor is the DDS matching it costs)."""
+    for attempt in range(1, attempts + 1):
+        result = run_job(arguments, work, timeout_s, viewer=viewer)
+        if result.viewer_lead_s > 0.0 or attempt == attempts:
+            return result
+        print(f'   (the viewer subscribed {-result.viewer_lead_s:.2f} s after the run '
+              f'started: run again)', flush=True)
+    raise AssertionError('unreachable')
 
 
 def _simulator_stopped(job_output: str) -> bool:
@@ -237,6 +262,58 @@ def cpu_line(result: JobResult) -> str:
                      for name, seconds in sorted(result.run_cpu_s.items()))
 
 
+def realtime_figures(result: JobResult) -> tuple[float, int, float]:
+    """A real-time run's tick rate [Hz], catch-up steps and force age p99 [steps]."""
+    return (result.number(r'ticks:\s+\d+ at ([0-9.]+) Hz'),
+            int(result.find(r'catch-up steps (\d+)', '-1')),
+            result.number(r'force age:\s+p50 \d+, p99 (\d+)'))
+
+
+#: Least tick rate with a viewer connected, as a share of the one without (issue 13).
+VIEWER_TICK_RATIO = 0.95
+
+
+def viewer_checks(pairs: list[tuple[JobResult, JobResult]]) -> list[tuple[bool, str]]:
+    """The viewer-connected runs against those without, pair by pair: each viewer joined
+    before its run and read states, and the median ratio of tick rates is at least
+    ``VIEWER_TICK_RATIO``."""
+    checks = []
+    ratios = []
+    for alone, viewed in pairs:
+        read = re.search(r"'/slung/load_state': (\d+)", viewed.viewer_output)
+        checks += [(viewed.viewer_lead_s > 0.0,
+                    f'the viewer subscribed {viewed.viewer_lead_s:.2f} s before the run'),
+                   (read is not None and int(read.group(1)) > 0,
+                    f'the viewer read {read.group(1) if read else 0} of '
+                    f'{viewed.steps + 1} states')]
+        ratios.append(realtime_figures(viewed)[0] / realtime_figures(alone)[0])
+    ratio = statistics.median(ratios)
+    checks.append((ratio >= VIEWER_TICK_RATIO,
+                   f'tick rate with the viewer {ratio:.3f} of without (median of '
+                   f'{", ".join(f"{r:.3f}" for r in ratios)}; target >= '
+                   f'{VIEWER_TICK_RATIO:g})'))
+    return checks
+
+
+def print_side_by_side(alone: JobResult, viewed: JobResult) -> None:
+    """Real time without and with a viewer, one column each."""
+    rows = [('tick rate [Hz]', *(f'{realtime_figures(r)[0]:.1f}' for r in (alone, viewed))),
+            ('catch-up steps', *(str(realtime_figures(r)[1]) for r in (alone, viewed))),
+            ('force age p99 [steps]', *(f'{realtime_figures(r)[2]:.0f}'
+                                        for r in (alone, viewed))),
+            ('verdict, alert [s]', *(f'{r.verdict} {r.alert_s:.3f}' for r in (alone, viewed)))]
+    for result in (alone, viewed):
+        steps = max(result.steps, 1)
+        result_cpu = {name: seconds / steps * 1e6 for name, seconds in result.run_cpu_s.items()}
+        rows.append(('CPU per step [us]', ', '.join(f'{name} {us:.0f}' for name, us
+                                                    in sorted(result_cpu.items()))))
+    print('\nreal time without and with a viewer reading every channel:')
+    for label, *values in rows[:4]:
+        print(f'   {label:24s} {values[0]:>18s}   {values[1]:>18s}')
+    print(f'   CPU per step without: {rows[4][1]}')
+    print(f'   CPU per step with:    {rows[5][1]}')
+
+
 def offline_latency(seconds: float) -> list[str]:
     """Verdict and growth rate with a constant force age, compensation off and on."""
     from slung_sim.loop.latency import delayed_force_run
@@ -270,6 +347,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--pingpong-steps', type=int, default=5000)
     parser.add_argument('--rounds', type=int, default=2,
                         help='alternated ping-pong / lockstep rounds (default 2)')
+    parser.add_argument('--no-viewer', dest='viewer', action='store_false',
+                        help='leave out the real-time runs with a Foxglove viewer connected')
+    parser.add_argument('--viewer-rounds', type=int, default=1,
+                        help='alternated real-time pairs without / with a viewer (default 1)')
     args = parser.parse_args(argv)
     from slung_sim.monitor.divergence import DetectorConfig
     evaluation_period_s = DetectorConfig().evaluation_period_s
@@ -293,9 +374,21 @@ def main(argv: list[str] | None = None) -> int:
         truth = lockstep[-1]
         realtime = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime'], work,
                            timeout_s)
+        # The same run with a Foxglove viewer reading every channel (issue 13).
+        pairs: list[tuple[JobResult, JobResult]] = []
+        for pair in range(args.viewer_rounds if args.viewer else 0):
+            # Alternated (without, with; with, without; ...): a drift in load cancels.
+            plain = ['--duration-s', str(args.seconds), '--mode', 'realtime']
+            alone = realtime if pair == 0 else None
+            if alone is None and pair % 2 == 0:
+                alone = run_job(plain, work, timeout_s)
+            viewed = run_viewed_job(plain, work, timeout_s, 'read')
+            pairs.append((alone or run_job(plain, work, timeout_s), viewed))
+        viewed = pairs[0][1] if pairs else None
         compensated = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime',
                                '--latency-compensation'], work, timeout_s)
-        bag_steps = [bag_step_count(result.bag) for result in (truth, realtime)]
+        bag_steps = {id(result): bag_step_count(result.bag)
+                     for result in (truth, realtime, viewed) if result is not None}
         print(f'load average at end: {os.getloadavg()[0]:.2f}', flush=True)
 
     best_ratio = max(r.steps / r.wall_s for r in lockstep) / max(pingpong)
@@ -306,11 +399,11 @@ def main(argv: list[str] | None = None) -> int:
     if best_ratio < 0.75:
         misses.append(f'lockstep main job at {best_ratio:.3f} of the ping-pong')
     print(f'\nlockstep truth: verdict {truth.verdict}, alert {truth.alert_s:.3f} s, growth '
-          f'{truth.growth_per_s:.5f} 1/s; bag {bag_steps[0][0]} of {truth.steps + 1} steps')
-    for label, result in (('real time', realtime), ('real time + compensation', compensated)):
-        tick_rate = result.number(r'ticks:\s+\d+ at ([0-9.]+) Hz')
-        catch_up = int(result.find(r'catch-up steps (\d+)', '-1'))
-        p99 = result.number(r'force age:\s+p50 \d+, p99 (\d+)')
+          f'{truth.growth_per_s:.5f} 1/s; bag {bag_steps[id(truth)][0]} of {truth.steps + 1} steps')
+    runs = [('real time', realtime), ('real time + viewer', viewed),
+            ('real time + compensation', compensated)]
+    for label, result in [(label, result) for label, result in runs if result is not None]:
+        tick_rate, catch_up, p99 = realtime_figures(result)
         growth = result.growth_per_s
         growth_error = abs(growth - truth.growth_per_s) / abs(truth.growth_per_s) \
             if truth.growth_per_s else math.inf
@@ -335,13 +428,18 @@ def main(argv: list[str] | None = None) -> int:
                                                     and math.isnan(truth.alert_s)),
              f'alert shifted {alert_shift:.3f} s (target <= {evaluation_period_s:g} s)'),
         ]
-        if result is realtime:
-            checks.append((bag_steps[1][0] == result.steps + 1,
-                           f'bag holds {bag_steps[1][0]} of {result.steps + 1} steps'))
+        if id(result) in bag_steps:
+            recorded = bag_steps[id(result)][0]
+            checks.append((recorded == result.steps + 1,
+                           f'bag holds {recorded} of {result.steps + 1} steps'))
+        if result is viewed:
+            checks += viewer_checks(pairs)
         for ok, what in checks:
             print(f'   {"met " if ok else "MISS"} {what}')
             if not ok:
                 misses.append(f'{label}: {what}')
+    for alone, with_viewer in pairs:
+        print_side_by_side(alone, with_viewer)
     print('\nconstant force age, offline (no noise; the same detector as the monitor):')
     for line in offline_latency(args.seconds):
         print(line)

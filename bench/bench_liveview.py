@@ -25,7 +25,8 @@ verdict, alert times, growth, amplitude and frequency, and the recorded bag's ev
 LoadState and DivergenceStatus (all fields but the receive time), bit for bit.
 
 A viewer run counts only if the bridge subscribed to the state for the viewer before
-the run started (the main job does not wait for viewers), checked from the nodes' logs.
+the run started (the main job does not wait for viewers), checked from the nodes' logs;
+one whose viewer joined late is run again (``bench_hil.run_viewed_job``, 3 tries).
 Targets: the reading and the stalled viewer each at least ``--target`` (0.95) of the
 no-viewer rate, every result equal. Exit status 0 when met, 1 otherwise, each miss
 printed with its figure and what the CPU figures say about its cause.
@@ -34,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import math
 import os
 import re
 import statistics
@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_hil import JobResult, run_job, viewer_lead_s
+from bench_hil import JobResult, run_job, run_viewed_job
 
 #: Variant name -> the viewer ``run_job`` starts for it.
 VARIANTS: dict[str, str | None] = {'none': None, 'reading': 'read', 'stalled': 'stall'}
@@ -151,11 +151,13 @@ def main(argv: list[str] | None = None) -> int:
             round_dir = Path(tmp) / f'round{round_index}'
             round_dir.mkdir(parents=True)
             for variant in order:
-                result = run_job(['--duration-s', str(args.seconds), '--no-plot'],
-                                 round_dir, timeout_s, viewer=VARIANTS[variant])
+                arguments = ['--duration-s', str(args.seconds), '--no-plot']
+                viewer = VARIANTS[variant]
+                result = (run_job(arguments, round_dir, timeout_s) if viewer is None
+                          else run_viewed_job(arguments, round_dir, timeout_s, viewer))
                 run = Run(variant, round_index, result, summary_outcome(result.output),
                           bag_digest(result.bag),
-                          viewer_lead_s(result) if VARIANTS[variant] else math.nan)
+                          result.viewer_lead_s)
                 runs.append(run)
                 viewer_read = re.search(r'frames read: (\{.*\})', result.viewer_output)
                 print(f'round {round_index + 1} {variant:8s} {run.rate:6.0f} steps/s '
