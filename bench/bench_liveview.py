@@ -113,10 +113,14 @@ def bridge_forwarded(result: JobResult) -> str:
     return match.group(1) if match else '?'
 
 
+#: The loop's own processes (the bridge and the viewer are what is measured).
+LOOP_PROCESSES = ('simulator', 'wall_aero', 'monitor', 'recorder')
+
+
 def format_cpu(cpu: dict[str, float]) -> str:
-    graph = sum(us for name, us in cpu.items() if name != 'viewer')
+    loop = sum(cpu.get(name, 0.0) for name in LOOP_PROCESSES)
     return (', '.join(f'{name} {us:.0f}' for name, us in sorted(cpu.items()))
-            + f' us; graph {graph:.0f} us')
+            + f' us; the loop\'s four {loop:.0f} us')
 
 
 def median_cpu(runs: list[Run]) -> dict[str, float]:
@@ -143,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
           f'{load_start[2]:.2f} (2 cores)', flush=True)
     timeout_s = 20.0 * args.seconds + 120.0
     runs: list[Run] = []
+    failures: list[str] = []
     with tempfile.TemporaryDirectory(prefix='bench-liveview-') as tmp:
         if args.work_dir is not None:
             tmp = str(args.work_dir.resolve())
@@ -153,8 +158,16 @@ def main(argv: list[str] | None = None) -> int:
             for variant in order:
                 arguments = ['--duration-s', str(args.seconds), '--no-plot']
                 viewer = VARIANTS[variant]
-                result = (run_job(arguments, round_dir, timeout_s) if viewer is None
-                          else run_viewed_job(arguments, round_dir, timeout_s, viewer))
+                try:
+                    result = (run_job(arguments, round_dir, timeout_s) if viewer is None
+                              else run_viewed_job(arguments, round_dir, timeout_s, viewer))
+                except RuntimeError as exc:   # the main job failed: a result changed
+                    lines = str(exc).splitlines()
+                    failures.append(f'round {round_index + 1} {variant}: the main job '
+                                    f'failed: {lines[-1] if lines else exc}')
+                    print(f'round {round_index + 1} {variant:8s} FAILED: {failures[-1]}',
+                          flush=True)
+                    continue
                 run = Run(variant, round_index, result, summary_outcome(result.output),
                           bag_digest(result.bag),
                           result.viewer_lead_s)
@@ -171,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     load_end = os.getloadavg()
     print(f'load average at end: {load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}')
 
-    misses: list[str] = []
+    misses: list[str] = list(failures)
     late = [r for r in runs if not r.valid]
     for run in late:
         misses.append(f'round {run.round_index + 1} {run.variant}: the viewer subscribed '
