@@ -187,12 +187,22 @@ def run_job(arguments: list[str], work: Path, timeout_s: float,
 
 
 def run_viewed_job(arguments: list[str], work: Path, timeout_s: float, viewer: str,
-                   attempts: int = 3) -> JobResult:
+                   attempts: int = 3, failures: list[str] | None = None) -> JobResult:
     """``run_job`` with ``viewer``, run again (up to ``attempts`` runs) while the viewer
     joined the run late: the main job does not wait for viewers, and a viewer that
-    joins during the run is not the measurement (nor is the DDS matching it costs)."""
+    joins during the run is not the measurement (nor is the DDS matching it costs).
+    With ``failures``, a main job that fails is recorded there (its last line) and run
+    again too; without, its RuntimeError propagates."""
     for attempt in range(1, attempts + 1):
-        result = run_job(arguments, work, timeout_s, viewer=viewer)
+        try:
+            result = run_job(arguments, work, timeout_s, viewer=viewer)
+        except RuntimeError as exc:
+            if failures is None or attempt == attempts:
+                raise
+            failures.append(str(exc).splitlines()[-1])
+            print(f'   (the main job failed with a viewer: {failures[-1]}; run again)',
+                  flush=True)
+            continue
         if result.viewer_lead_s > 0.0 or attempt == attempts:
             return result
         print(f'   (the viewer subscribed {-result.viewer_lead_s:.2f} s after the run '
@@ -355,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
     from slung_sim.monitor.divergence import DetectorConfig
     evaluation_period_s = DetectorConfig().evaluation_period_s
     misses: list[str] = []
+    failures: list[str] = []     # main jobs with a viewer that failed (and were rerun)
     print(f'load average at start: {os.getloadavg()[0]:.2f} (2 cores)', flush=True)
     timeout_s = 20.0 * args.seconds + 120.0
     with tempfile.TemporaryDirectory(prefix='bench-hil-') as tmp:
@@ -382,7 +393,8 @@ def main(argv: list[str] | None = None) -> int:
             alone = realtime if pair == 0 else None
             if alone is None and pair % 2 == 0:
                 alone = run_job(plain, work, timeout_s)
-            viewed = run_viewed_job(plain, work, timeout_s, 'read')
+            viewed = run_viewed_job(plain, work, timeout_s, 'read', attempts=5,
+                                    failures=failures)
             pairs.append((alone or run_job(plain, work, timeout_s), viewed))
         viewed = pairs[0][1] if pairs else None
         compensated = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime',
@@ -440,6 +452,9 @@ def main(argv: list[str] | None = None) -> int:
                 misses.append(f'{label}: {what}')
     for alone, with_viewer in pairs:
         print_side_by_side(alone, with_viewer)
+    for failure in failures:
+        print(f'   MISS a main job with a viewer failed: {failure}')
+        misses.append(f'real time + viewer: a main job failed: {failure}')
     print('\nconstant force age, offline (no noise; the same detector as the monitor):')
     for line in offline_latency(args.seconds):
         print(line)

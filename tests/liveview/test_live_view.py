@@ -268,7 +268,8 @@ def test_a_stalled_or_disconnected_viewer_neither_blocks_nor_changes_the_lockste
     socket would hold the loop once the socket's buffers filled, a few hundred states
     in) and equals the offline computation. The wall times are printed, not asserted:
     the 5 % target is a speed target, and a timed test on a shared 2-core machine swung
-    by -14 % to +34 % between runs of the same code (docs/nodes.md, live_view)."""
+    by -14 % to +34 % between runs of the same code (docs/nodes.md, live_view). The
+    figure is measured by bench/bench_liveview.py (docs/benchmarks.md, bench_liveview)."""
     base = load_preset('conex_42in').replace(duration_s=3.0)
     config = case_config(4, base, gain_s=base.forcing_gain_s)
     params = tmp_path / 'case4.yaml'
