@@ -344,9 +344,14 @@ def test_a_stalled_or_disconnected_viewer_neither_blocks_nor_changes_the_lockste
                 ws = loop.run_until_complete(stalled_viewer())
                 probe.spin_until(lambda pair=pair: live_view.output().count(subscribed) > pair, 20,
                                  'the bridge to subscribe for the viewer')
-                # Matched before the run (no discovery traffic during it).
-                probe.spin_until(lambda: state_readers() == listeners + 1, 30,
-                                 'the simulator to match the bridge')
+                # The bridge reads the simulator's thinned copy, never the 1 kHz stream
+                # (matched before the run: no discovery traffic during it).
+                assert 'served from its thinned copy /slung/live/load_state' in \
+                    live_view.output()
+                probe.spin_until(
+                    lambda: probe.node.count_subscribers(qos.LIVE_LOAD_STATE_TOPIC) == 1, 30,
+                    'the bridge to read the thinned copy')
+                assert state_readers() == listeners
                 one_run(first=False)
                 viewed_runs.append(run)
                 run += 1
@@ -354,9 +359,9 @@ def test_a_stalled_or_disconnected_viewer_neither_blocks_nor_changes_the_lockste
                 loop.run_until_complete(asyncio.sleep(0.1))   # (the loop closes the socket)
                 probe.spin_until(lambda pair=pair: live_view.output().count(left) > pair, 20,
                                  'the bridge to leave the topic')
-                probe.spin_until(lambda: state_readers() == listeners, 30,
-                                 f'the simulator to see the bridge go ({listeners} '
-                                 f'readers before, {state_readers()} at the start of the wait)')
+                probe.spin_until(
+                    lambda: probe.node.count_subscribers(qos.LIVE_LOAD_STATE_TOPIC) == 0, 30,
+                    'the bridge to leave the thinned copy')
     finally:
         loop.close()
 

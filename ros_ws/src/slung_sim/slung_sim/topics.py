@@ -17,3 +17,20 @@ CLOCK_TOPIC: str = '/clock'
 
 #: Every monitor verdict topic (DivergenceStatus, transient local), by watched angle.
 VERDICT_TOPICS: tuple[str, ...] = (DIVERGENCE_TOPIC, YAW_DIVERGENCE_TOPIC)
+
+#: Thinned copies of the 1 kHz streams for the live view (every ``live_view_period_steps``-th
+#: message, published only while someone listens): a viewer's reader on the full-rate
+#: topic costs the control loop's publisher a delivery per step (measured: a LoadState
+#: publish 41 -> 75 us), on its critical path. The live view serves them under the
+#: full-rate names; the recorder never records them.
+LIVE_PREFIX: str = '/slung/live'
+LIVE_LOAD_STATE_TOPIC: str = LIVE_PREFIX + '/load_state'
+LIVE_WALL_FORCE_TOPIC: str = LIVE_PREFIX + '/wall_force'
+#: The full-rate topic each thinned one stands in for.
+LIVE_SOURCES: dict[str, str] = {LOAD_STATE_TOPIC: LIVE_LOAD_STATE_TOPIC,
+                                WALL_FORCE_TOPIC: LIVE_WALL_FORCE_TOPIC}
+
+
+def is_live_copy(topic: str) -> bool:
+    """True for a thinned live-view copy (``/slung/live/...``)."""
+    return topic.startswith(LIVE_PREFIX + '/')

@@ -16,6 +16,12 @@ It never slows the loop it watches:
 
 - a topic is subscribed only while some viewer subscribes to its channel, so with no
   viewer (or one that left) the bridge is not a reader of anything;
+- the 1 kHz streams are read from their thinned copies while the simulator and
+  wall_aero publish them (``/slung/live/load_state`` and ``/slung/live/wall_force``,
+  every ``live_view_period_steps``-th message, 50 Hz by default; served under the
+  full-rate names, so the layout is the same): a reader of the full-rate topic costs
+  the loop's publisher a delivery at every step, on its critical path. A source with no
+  copy (a bag being played, vision) is read at its own rate;
 - a subscription is raw (the CDR bytes DDS delivers are forwarded, never decoded) and,
   on a stream, best effort and shallow (``qos.VIEWER_STREAM_QOS``): the graph's writers
   never wait for, or resend to, the bridge, and a starved bridge skips to the newest;
@@ -63,6 +69,7 @@ from slung_sim.nodes.recorder_node import message_class
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters
 from slung_sim.ros_common.runner import node_main
+from slung_sim.topics import LIVE_SOURCES, is_live_copy
 
 LIVE_VIEW_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('host', '127.0.0.1', read_only=True,
@@ -188,6 +195,8 @@ class ForwardedTopic:
     schema: MessageSchema
     channel: foxglove.Channel
     subscription: Subscription | None = None
+    #: The topic subscribed to: ``topic``, or its thinned live copy while one is published.
+    source: str = ''
     #: Hands one message to the channel (set when the subscription is made).
     forward: Callable[[bytes], None] = _never_called
     forwarded: int = 0
@@ -250,7 +259,7 @@ class LiveViewNode(Node):
     # -- graph -----------------------------------------------------------------------
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self._topics or name in self._refused \
+            if name in self._topics or name in self._refused or is_live_copy(name) \
                     or not self._selection.matches(name):
                 continue
             if not self.get_publishers_info_by_topic(name):
@@ -259,6 +268,18 @@ class LiveViewNode(Node):
                 self.get_logger().warning(f'{name} carries several types {types}; '
                                           f'serving {types[0]}')
             self._advertise(name, types[0])
+        # A thinned copy that appeared (a simulator started) or went (a bag plays now).
+        if any(f.subscription is not None and f.source != self._source(f.topic)
+               for f in self._topics.values()):
+            self._follow_viewers()
+
+    def _source(self, topic: str) -> str:
+        """What to subscribe to for ``topic``: its thinned live copy while one is
+        published (``slung_sim.topics.LIVE_SOURCES``), else the topic itself."""
+        live = LIVE_SOURCES.get(topic)
+        if live is not None and self.get_publishers_info_by_topic(live):
+            return live
+        return topic
 
     def _advertise(self, topic: str, msgtype: str) -> None:
         try:
@@ -289,13 +310,21 @@ class LiveViewNode(Node):
     def _follow_viewers_locked(self) -> None:
         for forwarded in self._topics.values():
             wanted = self._viewers.count(forwarded.channel.id()) > 0
+            source = self._source(forwarded.topic) if wanted else ''
+            if forwarded.subscription is not None and wanted and source != forwarded.source:
+                self._readers.destroy_subscription(forwarded.subscription)
+                forwarded.subscription = None
             if wanted and forwarded.subscription is None:
-                profile = viewer_qos(self.get_publishers_info_by_topic(forwarded.topic))
+                profile = viewer_qos(self.get_publishers_info_by_topic(source))
                 forwarded.subscription = self._readers.create_subscription(
-                    message_class(forwarded.msgtype), forwarded.topic, _never_called,
+                    message_class(forwarded.msgtype), source, _never_called,
                     profile, raw=True)
+                forwarded.source = source
                 forwarded.forward = self._forwarder(forwarded)
-                self.get_logger().info(f'a viewer subscribed to {forwarded.topic}')
+                self.get_logger().info(
+                    f'a viewer subscribed to {forwarded.topic}'
+                    + (f' (served from its thinned copy {source})' if source != forwarded.topic
+                       else ''))
             elif not wanted and forwarded.subscription is not None:
                 self._readers.destroy_subscription(forwarded.subscription)
                 forwarded.subscription = None

@@ -57,6 +57,7 @@ from slung_sim.ros_common.qos import (
     WALL_FORCE_TOPIC,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.topics import is_live_copy
 
 #: The recorder's own status (messages written per topic), relative to its name.
 STATUS_TOPIC: str = '~/diagnostics'
@@ -132,8 +133,11 @@ def string_array_parameter(node: Node, name: str) -> list[str]:
 
 
 def is_default_topic(name: str) -> bool:
-    """Whether the default selection records ``name``."""
-    return name.startswith(DEFAULT_PREFIX) or name in DEFAULT_EXTRA_TOPICS
+    """Whether the default selection records ``name`` (never the live view's thinned
+    copies: the full-rate topics are recorded, and recording a copy would make its
+    publisher send it)."""
+    return (name.startswith(DEFAULT_PREFIX) and not is_live_copy(name)) \
+        or name in DEFAULT_EXTRA_TOPICS
 
 
 def default_output_path() -> Path:

@@ -140,6 +140,10 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
                   description='Period of the /diagnostics status and of the tick-rate '
                               'check, on the steady clock [s].'),
+    ParameterSpec('live_view_period_steps', 20, minimum=0, maximum=1_000_000, read_only=True,
+                  description='Every this many steps, a copy of the state on '
+                              '/slung/live/load_state for the live view, while it listens '
+                              '(20: 50 Hz at dt = 1 ms); 0 = none [steps].'),
 )
 
 #: Services, relative to the node's name.
@@ -192,6 +196,11 @@ class SimulatorNode(Node):
 
         self._state_publisher = self.create_publisher(
             LoadState, qos.LOAD_STATE_TOPIC, qos.STREAM_QOS)
+        self._live_period_steps: int = options['live_view_period_steps']
+        self._live_publisher = side_publisher(
+            self, LoadState, qos.LIVE_LOAD_STATE_TOPIC, qos.STREAM_QOS) \
+            if self._live_period_steps else None
+        self._live_listened = False   # refreshed by the watchdog, off the hot path
         self._clock_publisher = side_publisher(
             self, ClockMessage, '/clock', qos.CLOCK_QOS) if options['publish_clock'] else None
         self._diagnostics_publisher = side_publisher(
@@ -298,6 +307,8 @@ class SimulatorNode(Node):
         clock = self._clock_publisher
         if clock is not None and clock.get_subscription_count() > 0:
             clock.publish(ClockMessage(clock=message.header.stamp))
+        if self._live_listened and message.step_index % self._live_period_steps == 0:
+            self._live_publisher.publish(message)
         return message.step_index, stamp_nanoseconds(message.header.stamp)
 
     def integrate(self, force_n: float, stiffness_n_per_m: float,
@@ -381,6 +392,8 @@ class SimulatorNode(Node):
 
     def _on_watchdog(self) -> None:
         now_s = time.monotonic()
+        live = self._live_publisher
+        self._live_listened = live is not None and live.get_subscription_count() > 0
         if now_s - self._last_status_s >= self._status_period_s:
             self.publish_diagnostics()
         if self.run_state is RunState.WAITING:

@@ -72,6 +72,10 @@ WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
                               'state, as a CPU-starved wall_aero would [s]; 0 in use.'),
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
                   description='Period of the /diagnostics status, on the steady clock [s].'),
+    ParameterSpec('live_view_period_steps', 20, minimum=0, maximum=1_000_000, read_only=True,
+                  description='A copy of the answer to every state whose step_index is a '
+                              'multiple of this on /slung/live/wall_force for the live view, '
+                              'while it listens; 0 = none [steps].'),
 )
 
 
@@ -107,6 +111,10 @@ class WallAeroNode(Node):
                                                 qos.STREAM_QOS)
         self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics',
                                            qos.STATUS_QOS)
+        self._live_period_steps: int = options['live_view_period_steps']
+        self._live_publisher = side_publisher(
+            self, WallForce, qos.LIVE_WALL_FORCE_TOPIC, qos.STREAM_QOS) \
+            if self._live_period_steps else None
         self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
                                  qos.CONTROL_QOS)
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
@@ -135,9 +143,7 @@ class WallAeroNode(Node):
             except SlungSimError as exc:
                 self._invalid(message, str(exc))
                 return
-            self._publisher.publish(wall_force_message(result, message.header,
-                                                       message.step_index))
-            self._answered_count += 1
+            self._publish(wall_force_message(result, message.header, message.step_index))
             return
         self._invalid(message, f'swing_angle_rad={angle!r} is not a number '
                                '(the source lost the load)')
@@ -162,10 +168,17 @@ class WallAeroNode(Node):
         if not all(math.isfinite(value) for value in loads[:5]):
             self._invalid(message, f'the yawed loads are not finite: {loads}')
             return
-        self._publisher.publish(coupled_wall_force_message(
+        self._publish(coupled_wall_force_message(
             loads, message.header, message.step_index, *self._yawed_model,
             model.length_m, state.swing_angle_rad))
+
+    def _publish(self, answer: WallForce) -> None:
+        self._publisher.publish(answer)
         self._answered_count += 1
+        live = self._live_publisher
+        if live is not None and answer.step_index % self._live_period_steps == 0 \
+                and live.get_subscription_count() > 0:
+            live.publish(answer)
 
     def _invalid(self, message: LoadState, problem: str) -> None:
         self._invalid_count += 1

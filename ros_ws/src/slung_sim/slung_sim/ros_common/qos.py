@@ -27,6 +27,8 @@ from slung_sim.topics import (  # noqa: F401  (re-exported)
     DIVERGENCE_TOPIC,
     DRAG_TOPIC,
     IMAGE_TOPIC,
+    LIVE_LOAD_STATE_TOPIC,
+    LIVE_WALL_FORCE_TOPIC,
     LOAD_STATE_TOPIC,
     TRACKED_ANGLE_TOPIC,
     VERDICT_TOPICS,
