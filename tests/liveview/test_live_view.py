@@ -389,7 +389,7 @@ def test_a_stalled_or_disconnected_viewer_neither_blocks_nor_changes_the_lockste
 def test_main_job_with_live_serves_the_run_it_prints_the_address_of(ros_graph,
                                                                      tmp_path: Path) -> None:
     job = ros_graph.start('slung_sim', 'slung-closed-loop', '--duration-s', '8', '--live', '0',
-                          '--no-record', '--out-dir', str(tmp_path))
+                          '--wait-for-viewer', '--out-dir', str(tmp_path))
     match = job.wait_for_output(r'live view: connect Foxglove to ws://127\.0\.0\.1:(\d+) '
                                 r'.*import the layout (\S+)', timeout_s=120)
     port, layout = int(match.group(1)), Path(match.group(2))
@@ -415,7 +415,20 @@ def test_main_job_with_live_serves_the_run_it_prints_the_address_of(ros_graph,
 
     steps = asyncio.run(watch())
     assert steps == sorted(steps) and len(set(steps)) == len(steps)
+    # The run waited for the viewer: it sees the run from its start (the thinned copy
+    # carries every 20th state, so the first it gets is one of the first two).
+    assert steps[0] <= 2 * 20, steps[:5]
     assert job.wait_for_exit(240) == 0, job.output()
     output = job.output()
+    assert 'waiting for a viewer to subscribe before the run starts' in output
+    # With a viewer connected the recorder still got every state (the bridge's reader
+    # is not counted as one of the graph's listeners).
+    bag = Path(re.search(r'bag:\s+(\S+)', output).group(1))
+    from slung_sim.bag.reader import BagReader
+    with BagReader(bag) as reader:
+        states = reader.read_topic_arrays(qos.LOAD_STATE_TOPIC)['step_index']
+        # The thinned copies are never recorded.
+        assert not [topic for topic in reader.topics if topic.startswith('/slung/live/')]
+    assert list(states) == list(range(8001)), (states[:3], states.size)
     assert 'started live_view' in output and 'did not exit cleanly' not in output, output
     assert 'Traceback' not in output

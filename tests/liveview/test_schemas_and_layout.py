@@ -124,9 +124,12 @@ def test_leading_stamp_is_the_header_stamp_of_the_cdr_bytes() -> None:
 
 
 # -- selection -----------------------------------------------------------------------
-def test_default_selection_is_every_graph_topic() -> None:
+def test_default_selection_is_every_graph_topic_but_the_clock() -> None:
     selection = TopicSelection.parse(DEFAULT_TOPICS)
-    assert all(selection.matches(topic) for topic in GRAPH_TOPICS)
+    # /clock is left out (a reader makes the simulator publish it at every step); the
+    # thinned live copies match, and the bridge serves them under the full-rate names.
+    assert all(selection.matches(topic) for topic in GRAPH_TOPICS - {qos.CLOCK_TOPIC})
+    assert not selection.matches(qos.CLOCK_TOPIC)
     assert not selection.matches('/rosout') and not selection.matches('/parameter_events')
 
 

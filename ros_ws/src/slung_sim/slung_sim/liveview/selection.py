@@ -2,7 +2,9 @@
 
 The default is the graph's topics: every ``/slung/*`` topic (state, wall force,
 divergence, tracked angle, drag estimate, camera image, and any a new source adds)
-plus ``/diagnostics`` and ``/clock``.
+plus ``/diagnostics``. Not ``/clock``: Foxglove places messages by their log time (the
+stamps), and the simulator publishes /clock at every step while anyone reads it, so a
+viewer of /clock would be a 1 kHz reader of the loop (add it with ``topics`` if wanted).
 """
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ from slung_sim import topics as qos
 from slung_sim.errors import SlungSimError
 
 #: The default selection, as the ``topics`` parameter spells it.
-DEFAULT_TOPICS: str = f'/slung/*, {qos.DIAGNOSTICS_TOPIC}, {qos.CLOCK_TOPIC}'
+DEFAULT_TOPICS: str = f'/slung/*, {qos.DIAGNOSTICS_TOPIC}'
 
 _PATTERN_CHARACTERS = re.compile(r'^/[A-Za-z0-9_/*?\[\]~{}-]*$')
 

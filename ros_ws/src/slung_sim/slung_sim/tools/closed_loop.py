@@ -5,7 +5,7 @@
                                          [--mode lockstep|realtime]
                                          [--overrun-policy warn|pause|stop]
                                          [--latency-compensation]
-                                         [--live [PORT]]
+                                         [--live [PORT] [--wait-for-viewer]]
                                          [--yaw free [--sling-yaw-stiffness K]
                                           [--initial-yaw-deg D] [--airload-map CSV]]
 
@@ -363,24 +363,38 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                                         live_view.tail()).groups()
             say(f'live view: connect Foxglove to {address} (Open connection > Foxglove '
                 f'WebSocket), then import the layout {layout}')
+
         loop_args = ['-p', f'mode:={args.mode}', '-p', 'autostart:=false']
         if args.mode == 'realtime':
             loop_args += ['-p', f'overrun_policy:={args.overrun_policy}', '-p',
                           f'latency_compensation:={str(args.latency_compensation).lower()}']
         graph.start('simulator', [*common, *loop_args])
+        if args.live is not None and args.wait_for_viewer:
+            # After the simulator is up (not stepping): its topic is advertised by then.
+            say('waiting for a viewer to subscribe before the run starts (Ctrl-C to give up)')
+            graph.spin_until(lambda: 'a viewer subscribed to' in live_view.tail(200),
+                             args.run_timeout_s, 'a viewer to connect to the live view')
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
         # wall_aero, monitor(, yaw monitor)(, recorder)
         listeners = 2 + (0 if yaw.locked else 1) + (1 if record else 0)
-        graph.spin_until(lambda: node.count_subscribers(qos.LOAD_STATE_TOPIC) >= listeners,
+
+        def graph_readers() -> tuple[int, int]:
+            """(the graph's LoadState readers, those of them that are a live view's: a
+            viewer that subscribed before the simulator's thinned copy existed)."""
+            infos = node.get_subscriptions_info_by_topic(qos.LOAD_STATE_TOPIC)
+            return len(infos), sum(info.node_name.startswith('live_view') for info in infos)
+
+        graph.spin_until(lambda: graph_readers()[0] - graph_readers()[1] >= listeners,
                          args.ready_timeout_s,
                          f'{listeners} subscribers on {qos.LOAD_STATE_TOPIC}')
         # Matched from the simulator's side (the graph can list a subscriber before
-        # the simulator's publisher has matched it, and its first states would be lost).
+        # the simulator's publisher has matched it, and its first states would be lost);
+        # a live view's reader counts there too, so it is waited for as well.
         graph.spin_until(lambda: report.simulator.get('run_state') == 'ready'
                          and int(report.simulator.get('load_state_subscribers', 0))
-                         >= listeners, args.ready_timeout_s,
+                         >= listeners + graph_readers()[1], args.ready_timeout_s,
                          f'the simulator to be connected to {listeners} listeners')
         client = node.create_client(SetBool, '/simulator/pause')
         graph.spin_until(client.service_is_ready, args.ready_timeout_s,
@@ -455,6 +469,9 @@ def build_parser() -> OneLineParser:
                         metavar='PORT',
                         help='serve the run to Foxglove (live_view) on ws://127.0.0.1:PORT '
                              '(default port 8765) and print the address')
+    parser.add_argument('--wait-for-viewer', action='store_true',
+                        help='with --live: start the run only once a viewer subscribes, so '
+                             'it sees the run from its first state')
     parser.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
                         help='lockstep (exact; as fast as the processes allow) or realtime '
                              '(a 1/dt wall-clock loop holding the newest force)')
@@ -488,6 +505,8 @@ def build_parser() -> OneLineParser:
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.wait_for_viewer and args.live is None:
+        parser.error('--wait-for-viewer needs --live')
     if args.yaw == 'locked':
         given = [flag for flag, value, default in (
             ('--sling-yaw-stiffness', args.sling_yaw_stiffness, 0.0),
