@@ -219,9 +219,16 @@ def test_model_codes_and_fields_match_the_wall_force_message():
         "MODEL_NONE": walls.MODEL_NONE, "MODEL_PAPER": walls.MODEL_PAPER,
         "MODEL_IMAGES": walls.MODEL_IMAGES,
         "MODEL_IMAGES_TRUNCATED": walls.MODEL_IMAGES_TRUNCATED}
-    message_fields = set(re.findall(r"^(?:float64|float64\[\]|uint32|string) (\w+)$", text, re.M))
+    # Contract version 1's fields come from WallForceResult (yaw locked); version 2's
+    # yaw fields from the yawed model's loads (physics.coupled_stepper).
+    version_1, version_2 = text.split("# -- contract version 2")
+    field_pattern = r"^(?:float64|float64\[\]|uint32|string) (\w+)$"
     result_fields = {f.name for f in fields(WallForceResult)}
-    assert message_fields <= result_fields
+    assert set(re.findall(field_pattern, version_1, re.M)) <= result_fields
+    from slung_sim.physics.coupled_stepper import CoupledWallLoads
+    yaw_fields = set(re.findall(field_pattern, version_2, re.M))
+    assert yaw_fields == {"yaw_moment_n_m", "airload_side_force_n"}
+    assert yaw_fields <= set(CoupledWallLoads._fields)
     assert parse_wall_model_name("images-40") == (walls.MODEL_IMAGES_TRUNCATED, 40)
 
 

@@ -49,6 +49,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -72,6 +73,8 @@ PRIVATE_DOMAIN_IDS = range(101, 232)
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'slung-lab-domain-locks'
 
 PACKAGE = 'slung_sim'
+#: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
+TERMINATION = threading.Event()
 _SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up', 'overrun')
 
 
@@ -204,6 +207,10 @@ class Graph:
             if remaining <= 0.0:
                 raise ClosedLoopError(f'timed out after {timeout_s} s waiting for {what}')
             self.executor.spin_once(timeout_sec=min(0.05, remaining))
+            # A Ctrl-C or SIGTERM whose KeyboardInterrupt was raised (and lost) inside
+            # rclpy's executor still ends the wait here (once seen under load in CI).
+            if TERMINATION.is_set():
+                raise KeyboardInterrupt
 
     def close(self) -> dict[str, int | None]:
         codes = {}
@@ -520,9 +527,11 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f'[slung-closed-loop] {line}', flush=True)
 
     def on_terminate(signum: int, frame: object) -> None:
+        TERMINATION.set()
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_terminate)
+    signal.signal(signal.SIGINT, on_terminate)
     try:
         report = run(args, say)
     except KeyboardInterrupt:
