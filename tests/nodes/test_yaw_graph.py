@@ -89,15 +89,20 @@ def test_lockstep_with_free_yaw_equals_the_offline_coupled_run(ros_graph, tmp_pa
     # Each step's WallForce carries the loads the offline run held over that step.
     probe.wait_for_messages(qos.WALL_FORCE_TOPIC, config.step_count, timeout_s=30)
     answered = {m.step_index: m for m in forces}
-    steps = range(config.step_count)
+    # A reliable, volatile reader misses only what came before wall_aero's writer matched
+    # it (the match is seen from the probe's side first): the steps it got are the run's
+    # last ones, without a gap.
+    first = min(answered)
+    steps = range(first, config.step_count)
+    assert sorted(answered) == list(steps) and first < config.step_count // 2, first
     assert all(answered[k].contract_version == WallForce.CONTRACT_VERSION for k in steps)
     np.testing.assert_array_equal([answered[k].lateral_force_n for k in steps],
-                                  offline.lateral_force_n[:-1])
+                                  offline.lateral_force_n[first:-1])
     np.testing.assert_array_equal([answered[k].yaw_moment_n_m for k in steps],
-                                  offline.yaw_moment_n_m[:-1])
+                                  offline.yaw_moment_n_m[first:-1])
     assert all(answered[k].airload_side_force_n == 0.0 for k in steps)
     assert all(math.isnan(answered[k].positive_wall_force_n) for k in steps)
-    assert answered[0].model == WallForce.MODEL_IMAGES
+    assert answered[first].model == WallForce.MODEL_IMAGES
     assert latest_simulator(probe)['yaw_mode'] == 'free'
 
 
