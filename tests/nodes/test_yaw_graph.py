@@ -87,21 +87,21 @@ def test_lockstep_with_free_yaw_equals_the_offline_coupled_run(ros_graph, tmp_pa
         np.testing.assert_array_equal(np.array([getattr(m, field) for m in unique]), column,
                                       err_msg=field)
     # Each step's WallForce carries the loads the offline run held over that step.
-    probe.wait_for_messages(qos.WALL_FORCE_TOPIC, config.step_count, timeout_s=30)
+    probe.wait_for_messages(qos.WALL_FORCE_TOPIC, config.step_count // 2 + 1, timeout_s=30)
     answered = {m.step_index: m for m in forces}
-    # A reliable, volatile reader misses only what came before wall_aero's writer matched
-    # it (the match is seen from the probe's side first): the steps it got are the run's
-    # last ones, without a gap.
-    first = min(answered)
-    steps = range(first, config.step_count)
-    assert sorted(answered) == list(steps) and first < config.step_count // 2, first
+    # The probe is not the loop: a starved probe can lose forces (a reliable writer's
+    # history is finite), so every force it got is compared with the offline one held
+    # over that step, and most steps must have been seen.
+    steps = sorted(answered)
+    assert len(steps) > config.step_count // 2, len(steps)
     assert all(answered[k].contract_version == WallForce.CONTRACT_VERSION for k in steps)
     np.testing.assert_array_equal([answered[k].lateral_force_n for k in steps],
-                                  offline.lateral_force_n[first:-1])
+                                  offline.lateral_force_n[steps])
     np.testing.assert_array_equal([answered[k].yaw_moment_n_m for k in steps],
-                                  offline.yaw_moment_n_m[first:-1])
+                                  offline.yaw_moment_n_m[steps])
     assert all(answered[k].airload_side_force_n == 0.0 for k in steps)
     assert all(math.isnan(answered[k].positive_wall_force_n) for k in steps)
+    first = steps[0]
     assert answered[first].model == WallForce.MODEL_IMAGES
     assert latest_simulator(probe)['yaw_mode'] == 'free'
 
