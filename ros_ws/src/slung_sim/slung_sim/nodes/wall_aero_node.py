@@ -45,7 +45,7 @@ from slung_sim.errors import SlungSimError
 from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
-from slung_sim.physics.yaw_dynamics import CoupledModel, State
+from slung_sim.physics.yaw_dynamics import CoupledModel, State, free_contact_limit_m
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     coupled_wall_force_message,
@@ -157,8 +157,7 @@ class WallAeroNode(Node):
                                    f'the whole state; a source that does not measure yaw '
                                    f'cannot drive the yawed model)')
             return
-        limit_m = 0.5 * float(self._config.tunnel_width_m) - model.half_extent_m(
-            state.yaw_angle_rad)
+        limit_m = free_contact_limit_m(model, state.yaw_angle_rad)
         offset_m = model.length_m * math.sin(state.swing_angle_rad)
         if self._config.wall_model != 'none' and abs(offset_m) >= limit_m:
             self._invalid(message, f'the box reaches a wall (|y| = {abs(offset_m):.6g} m at '
