@@ -1,34 +1,38 @@
 #!/usr/bin/env python3
-"""The whole graph in real time at 1 kHz against lockstep truth, side by side in one run.
+"""The whole graph in real time against lockstep truth, on each executor, side by side
+in one run.
 
     source env.sh && python bench/run_all.py hil
     python bench/bench_hil.py [--seconds 30] [--pingpong-steps 5000] [--rounds 2]
-                              [--no-viewer] [--viewer-rounds 1]
+                              [--executors events,single] [--no-viewer] [--no-yaw]
+                              [--no-fast]
 
 Every measurement runs the main job, ``slung-closed-loop`` (simulator, wall_aero,
 monitor and recorder as separate processes, each on a private ROS_DOMAIN_ID), on
-Case 4 of the 42-inch preset at dt = 1 ms:
+Case 4 of the 42-inch preset, once per executor (``--executor``:
+``slung_sim.ros_common.executors``; events is the default, single the fallback):
 
-1. **lockstep truth**: ``--duration-s S``; its verdict, alert time and growth rate are
-   the reference, its steps per second the main job's lockstep speed;
-2. **raw ping-pong**: two bare rclpy processes (``bench_lockstep``), measured in the
-   same run; target: the main job in lockstep at least 0.75 of it;
-3. **real time**: ``--mode realtime`` for S seconds, then again with
-   ``--latency-compensation``. Targets: real tick rate >= 0.95 kHz with no catch-up
-   step, force age p99 <= 2 steps, growth rate within 5% of lockstep, the same verdict
-   with the alert time within one evaluation period, every step in the bag. Between
-   the two, the plain real-time run again with ``--live`` and a Foxglove viewer that
-   reads every channel (``liveview_viewer.py --mode read``; ``--no-viewer`` leaves it
-   out; ``--viewer-rounds N``: N alternated pairs): tick rate, catch-up steps and
-   force age p99 printed beside the run without; target: each viewer joined before its
-   run and the median tick rate ratio with / without is at least 0.95 (issue 13);
-4. **latency offline**: ``slung_sim.loop.latency.delayed_force_run`` with a constant
+1. **lockstep truth** at dt = 1 ms: its verdict, alert time and growth rate are the
+   reference; its steps per second the main job's lockstep speed. Targets: >= 2000
+   steps/s, and >= 0.75 of the raw ping-pong (``bench_lockstep``) on the events
+   executor, measured in the same run (``--rounds`` alternated rounds);
+2. **real time** at dt = 1 ms for S seconds. Targets: ticks >= 990 Hz with no catch-up
+   step, force age p99 <= 1 and max <= 2 steps, health ok, growth rate within 2% of
+   lockstep, the same verdict with the alert time within one evaluation period, every
+   step in the bag, and the four nodes' CPU <= 0.6 ms per step together;
+3. the same **with a Foxglove viewer** reading every channel (``--live``;
+   ``liveview_viewer.py --mode read``), and **with ``--yaw free``** (Case 2, its own
+   lockstep truth): healthy; then **with ``--latency-compensation``** (reported);
+4. **real time at dt = 0.5 ms** (2 kHz; the preset with ``dt_s`` halved): reported, a
+   healthy run the stretch target;
+5. **latency offline**: ``slung_sim.loop.latency.delayed_force_run`` with a constant
    force age of 0, 1, 2, 5 and 20 steps, compensation off and on, through the offline
    detector: what a given age does to the verdict and the growth rate, without noise.
 
-Each node's CPU time per step (user + system, from /proc while it runs) is printed for
-the real-time and lockstep runs. Exit status 0 when every target is met, 1 otherwise;
-misses are listed with their figures.
+Each node's CPU time per step (user + system, from /proc while the loop runs) is
+printed for every run, with the load average. Exit status 0 when every target of the
+default executor is met, 1 otherwise; misses are listed with their figures (the
+fallback's are reported beside, not targets).
 """
 from __future__ import annotations
 
@@ -36,7 +40,6 @@ import argparse
 import math
 import os
 import re
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -50,6 +53,9 @@ from bench_lockstep import REPO_ROOT, _Domain, measure_pingpong
 sys.path.insert(0, str(REPO_ROOT / 'tools'))
 
 _CLK_TCK = os.sysconf('SC_CLK_TCK')
+#: The main job's exit status for a run whose results cannot be trusted (an overrun):
+#: a measurement, not a failure of the benchmark.
+EXIT_UNTRUSTED = 3
 
 
 class JobResult(NamedTuple):
@@ -174,7 +180,7 @@ def run_job(arguments: list[str], work: Path, timeout_s: float,
                     at_end[name] = seconds
             time.sleep(0.1)
         output = log.read_text(errors='replace')
-        if process.returncode != 0:
+        if process.returncode not in (0, EXIT_UNTRUSTED):
             raise RuntimeError(f'slung-closed-loop {arguments} exited with '
                                f'{process.returncode}:\n{output}')
         run_cpu = {name: seconds - at_start.get(name, 0.0) for name, seconds in at_end.items()}
@@ -279,51 +285,6 @@ def realtime_figures(result: JobResult) -> tuple[float, int, float]:
             result.number(r'force age:\s+p50 \d+, p99 (\d+)'))
 
 
-#: Least tick rate with a viewer connected, as a share of the one without (issue 13).
-VIEWER_TICK_RATIO = 0.95
-
-
-def viewer_checks(pairs: list[tuple[JobResult, JobResult]]) -> list[tuple[bool, str]]:
-    """The viewer-connected runs against those without, pair by pair: each viewer joined
-    before its run and read states, and the median ratio of tick rates is at least
-    ``VIEWER_TICK_RATIO``."""
-    checks = []
-    ratios = []
-    for alone, viewed in pairs:
-        read = re.search(r"'/slung/load_state': (\d+)", viewed.viewer_output)
-        checks += [(viewed.viewer_lead_s > 0.0,
-                    f'the viewer subscribed {viewed.viewer_lead_s:.2f} s before the run'),
-                   (read is not None and int(read.group(1)) > 0,
-                    f'the viewer read {read.group(1) if read else 0} of '
-                    f'{viewed.steps + 1} states')]
-        ratios.append(realtime_figures(viewed)[0] / realtime_figures(alone)[0])
-    ratio = statistics.median(ratios)
-    checks.append((ratio >= VIEWER_TICK_RATIO,
-                   f'tick rate with the viewer {ratio:.3f} of without (median of '
-                   f'{", ".join(f"{r:.3f}" for r in ratios)}; target >= '
-                   f'{VIEWER_TICK_RATIO:g})'))
-    return checks
-
-
-def print_side_by_side(alone: JobResult, viewed: JobResult) -> None:
-    """Real time without and with a viewer, one column each."""
-    rows = [('tick rate [Hz]', *(f'{realtime_figures(r)[0]:.1f}' for r in (alone, viewed))),
-            ('catch-up steps', *(str(realtime_figures(r)[1]) for r in (alone, viewed))),
-            ('force age p99 [steps]', *(f'{realtime_figures(r)[2]:.0f}'
-                                        for r in (alone, viewed))),
-            ('verdict, alert [s]', *(f'{r.verdict} {r.alert_s:.3f}' for r in (alone, viewed)))]
-    for result in (alone, viewed):
-        steps = max(result.steps, 1)
-        result_cpu = {name: seconds / steps * 1e6 for name, seconds in result.run_cpu_s.items()}
-        rows.append(('CPU per step [us]', ', '.join(f'{name} {us:.0f}' for name, us
-                                                    in sorted(result_cpu.items()))))
-    print('\nreal time without and with a viewer reading every channel:')
-    for label, *values in rows[:4]:
-        print(f'   {label:24s} {values[0]:>18s}   {values[1]:>18s}')
-    print(f'   CPU per step without: {rows[4][1]}')
-    print(f'   CPU per step with:    {rows[5][1]}')
-
-
 def offline_latency(seconds: float) -> list[str]:
     """Verdict and growth rate with a constant force age, compensation off and on."""
     from slung_sim.loop.latency import delayed_force_run
@@ -350,6 +311,93 @@ def offline_latency(seconds: float) -> list[str]:
     return lines
 
 
+def fast_preset(work: Path, dt_s: float) -> Path:
+    """The 42-inch preset with ``dt_s`` in place of its step, as a parameter file."""
+    from slung_sim.physics import presets
+    config = presets.load_preset('conex_42in').replace(dt_s=dt_s)
+    path = work / f'conex_42in_dt{dt_s:g}.yaml'
+    path.write_text(presets.format_parameter_file(
+        config.to_parameters(), header=f'conex_42in with dt_s {dt_s:g} (bench_hil)'))
+    return path
+
+
+#: Real-time targets (issue 19).
+TICK_RATE_HZ = 990.0
+FORCE_AGE_P99_STEPS = 1.0
+FORCE_AGE_MAX_STEPS = 2.0
+GROWTH_TOLERANCE = 0.02
+GRAPH_CPU_PER_STEP_S = 0.6e-3
+LOCKSTEP_STEPS_PER_S = 2000.0
+LOCKSTEP_PINGPONG_RATIO = 0.75
+
+
+def graph_cpu_per_step_s(result: JobResult) -> float:
+    """The four loop nodes' CPU per step together [s] (the bridge and viewer aside)."""
+    nodes = ('simulator', 'wall_aero', 'monitor', 'recorder', 'yaw_monitor')
+    return sum(seconds for name, seconds in result.run_cpu_s.items()
+               if name in nodes) / max(result.steps, 1)
+
+
+def realtime_checks(result: JobResult, truth: JobResult | None, evaluation_period_s: float,
+                    bag_steps: dict[int, tuple[int, int]], healthy_only: bool = False,
+                    ) -> list[tuple[bool, str]]:
+    """The real-time targets for ``result`` against the lockstep ``truth``."""
+    tick_rate, catch_up, p99 = realtime_figures(result)
+    age_max = result.number(r'force age:\s+p50 \d+, p99 \d+, max (\d+)')
+    healthy = 'health:     ok' in result.output
+    checks = [(healthy, 'health ok' if healthy else 'health NOT HEALTHY')]
+    if healthy_only:
+        return checks
+    checks += [
+        (tick_rate >= TICK_RATE_HZ, f'tick rate {tick_rate:.1f} Hz (target >= {TICK_RATE_HZ:g})'),
+        (catch_up == 0, f'{catch_up} catch-up steps (target 0)'),
+        (p99 <= FORCE_AGE_P99_STEPS, f'force age p99 {p99:.0f} steps (target <= '
+                                     f'{FORCE_AGE_P99_STEPS:g})'),
+        (age_max <= FORCE_AGE_MAX_STEPS, f'force age max {age_max:.0f} steps (target <= '
+                                         f'{FORCE_AGE_MAX_STEPS:g})'),
+        (graph_cpu_per_step_s(result) <= GRAPH_CPU_PER_STEP_S,
+         f'graph CPU {graph_cpu_per_step_s(result) * 1e3:.3f} ms per step (target <= '
+         f'{GRAPH_CPU_PER_STEP_S * 1e3:g})'),
+    ]
+    if truth is not None:
+        growth_error = (abs(result.growth_per_s - truth.growth_per_s) / abs(truth.growth_per_s)
+                        if truth.growth_per_s else math.inf)
+        alert_shift = abs(result.alert_s - truth.alert_s)
+        checks += [
+            (growth_error <= GROWTH_TOLERANCE, f'growth {result.growth_per_s:.5f} 1/s, '
+                                               f'{growth_error * 100:.1f}% from lockstep '
+                                               f'(target <= {GROWTH_TOLERANCE * 100:g}%)'),
+            (result.verdict == truth.verdict, f'verdict {result.verdict} against '
+                                              f'{truth.verdict}'),
+            (alert_shift <= evaluation_period_s or (math.isnan(result.alert_s)
+                                                    and math.isnan(truth.alert_s)),
+             f'alert at {result.alert_s:.3f} s, shifted {alert_shift:.3f} s (target <= '
+             f'{evaluation_period_s:g} s)'),
+        ]
+    if id(result) in bag_steps:
+        recorded = bag_steps[id(result)][0]
+        checks.append((recorded == result.steps + 1,
+                       f'bag holds {recorded} of {result.steps + 1} steps'))
+    return checks
+
+
+def print_run(label: str, result: JobResult, checks: list[tuple[bool, str]],
+              misses: list[str] | None) -> None:
+    """One run's lines, its CPU per step and its checks; misses are added to ``misses``
+    (None: reported only)."""
+    print(f'\n{label}:')
+    for line in result.output.splitlines():
+        if re.search(r'\] +(loop|ticks|force age|overruns|health|verdict|alert|growth):',
+                     line):
+            print('   ' + line.split('] ', 1)[1])
+    print(f'   CPU per step: {cpu_line(result)}; graph {graph_cpu_per_step_s(result) * 1e6:.0f}'
+          f' us')
+    for ok, what in checks:
+        print(f'   {"met " if ok else ("MISS" if misses is not None else "miss")} {what}')
+        if not ok and misses is not None:
+            misses.append(f'{label}: {what}')
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seconds', type=float, default=30.0,
@@ -357,104 +405,99 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--pingpong-steps', type=int, default=5000)
     parser.add_argument('--rounds', type=int, default=2,
                         help='alternated ping-pong / lockstep rounds (default 2)')
+    parser.add_argument('--executors', default='events,single',
+                        help='executors to measure, the first one\'s targets count '
+                             '(default events,single)')
     parser.add_argument('--no-viewer', dest='viewer', action='store_false',
                         help='leave out the real-time runs with a Foxglove viewer connected')
-    parser.add_argument('--viewer-rounds', type=int, default=1,
-                        help='alternated real-time pairs without / with a viewer (default 1)')
+    parser.add_argument('--no-yaw', dest='yaw', action='store_false',
+                        help='leave out the real-time run with --yaw free')
+    parser.add_argument('--no-fast', dest='fast', action='store_false',
+                        help='leave out the real-time run at dt = 0.5 ms')
     args = parser.parse_args(argv)
     from slung_sim.monitor.divergence import DetectorConfig
     evaluation_period_s = DetectorConfig().evaluation_period_s
+    kinds = [kind.strip() for kind in args.executors.split(',') if kind.strip()]
     misses: list[str] = []
-    failures: list[str] = []     # main jobs with a viewer that failed (and were rerun)
     print(f'load average at start: {os.getloadavg()[0]:.2f} (2 cores)', flush=True)
     timeout_s = 20.0 * args.seconds + 120.0
+    seconds = ['--duration-s', str(args.seconds)]
     with tempfile.TemporaryDirectory(prefix='bench-hil-') as tmp:
         work = Path(tmp)
-        pingpong: list[float] = []
-        lockstep: list[JobResult] = []
+        fast = fast_preset(work, 0.0005)
+        pingpong: dict[str, list[float]] = {kind: [] for kind in kinds}
+        lockstep: dict[str, list[JobResult]] = {kind: [] for kind in kinds}
         for round_index in range(args.rounds):
-            round_dir = work / f'round{round_index}'
-            round_dir.mkdir()
-            pingpong.append(measure_pingpong(args.pingpong_steps, round_dir))
-            lockstep.append(run_job(['--duration-s', str(args.seconds)], round_dir,
-                                    timeout_s))
-            rate = lockstep[-1].steps / lockstep[-1].wall_s
-            print(f'round {round_index + 1}: ping-pong {pingpong[-1]:.0f} round trips/s; '
-                  f'main job in lockstep {rate:.0f} steps/s (ratio {rate / pingpong[-1]:.3f}'
-                  f'); CPU per step: {cpu_line(lockstep[-1])}', flush=True)
-        truth = lockstep[-1]
-        realtime = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime'], work,
-                           timeout_s)
-        # The same run with a Foxglove viewer reading every channel (issue 13).
-        pairs: list[tuple[JobResult, JobResult]] = []
-        for pair in range(args.viewer_rounds if args.viewer else 0):
-            # Alternated (without, with; with, without; ...): a drift in load cancels.
-            plain = ['--duration-s', str(args.seconds), '--mode', 'realtime']
-            alone = realtime if pair == 0 else None
-            if alone is None and pair % 2 == 0:
-                alone = run_job(plain, work, timeout_s)
-            viewed = run_viewed_job(plain, work, timeout_s, 'read', attempts=5,
-                                    failures=failures)
-            pairs.append((alone or run_job(plain, work, timeout_s), viewed))
-        viewed = pairs[0][1] if pairs else None
-        compensated = run_job(['--duration-s', str(args.seconds), '--mode', 'realtime',
-                               '--latency-compensation'], work, timeout_s)
+            for kind in kinds:
+                round_dir = work / f'round{round_index}-{kind}'
+                round_dir.mkdir()
+                pingpong[kind].append(measure_pingpong(args.pingpong_steps, round_dir, kind))
+                lockstep[kind].append(run_job([*seconds, '--executor', kind], round_dir,
+                                              timeout_s))
+                rate = lockstep[kind][-1].steps / lockstep[kind][-1].wall_s
+                print(f'round {round_index + 1}, {kind:6s}: ping-pong {pingpong[kind][-1]:.0f} '
+                      f'round trips/s; main job in lockstep {rate:.0f} steps/s (ratio '
+                      f'{rate / pingpong[kind][-1]:.3f}); CPU per step: '
+                      f'{cpu_line(lockstep[kind][-1])} (load {os.getloadavg()[0]:.2f})',
+                      flush=True)
+        runs: dict[str, list[tuple[str, JobResult, JobResult | None, bool]]] = {}
+        for kind in kinds:
+            realtime = [*seconds, '--mode', 'realtime', '--executor', kind, '--allow-overrun']
+            truth = lockstep[kind][-1]
+            entries = [('real time', run_job(realtime, work, timeout_s), truth, False)]
+            if args.viewer:
+                entries.append(('real time + viewer', run_viewed_job(
+                    realtime, work, timeout_s, 'read', attempts=5), truth, True))
+            if args.yaw:
+                yaw = ['--case', '2', '--yaw', 'free']
+                yaw_truth = run_job([*seconds, '--executor', kind, *yaw], work, timeout_s)
+                entries.append(('real time, --yaw free (Case 2)',
+                                run_job([*realtime, *yaw], work, timeout_s), yaw_truth, True))
+            entries.append(('real time + --latency-compensation',
+                            run_job([*realtime, '--latency-compensation'], work, timeout_s),
+                            truth, True))
+            if args.fast:
+                entries.append(('real time at dt = 0.5 ms',
+                                run_job([*realtime, '--preset', str(fast)], work, timeout_s),
+                                None, True))
+            runs[kind] = entries
+            print(f'{kind}: real-time runs done (load {os.getloadavg()[0]:.2f})', flush=True)
         bag_steps = {id(result): bag_step_count(result.bag)
-                     for result in (truth, realtime, viewed) if result is not None}
+                     for kind in kinds for result in [lockstep[kind][-1]]
+                     + [entry[1] for entry in runs[kind]]}
         print(f'load average at end: {os.getloadavg()[0]:.2f}', flush=True)
 
-    best_ratio = max(r.steps / r.wall_s for r in lockstep) / max(pingpong)
-    print('\nmain job in lockstep against raw ping-pong (best of each): '
-          f'{max(r.steps / r.wall_s for r in lockstep):.0f} steps/s against '
-          f'{max(pingpong):.0f} round trips/s, ratio {best_ratio:.3f} (target >= 0.75); '
-          f'{args.seconds:g} s simulated in {truth.wall_s:.1f} s')
-    if best_ratio < 0.75:
-        misses.append(f'lockstep main job at {best_ratio:.3f} of the ping-pong')
-    print(f'\nlockstep truth: verdict {truth.verdict}, alert {truth.alert_s:.3f} s, growth '
-          f'{truth.growth_per_s:.5f} 1/s; bag {bag_steps[id(truth)][0]} of {truth.steps + 1} steps')
-    runs = [('real time', realtime), ('real time + viewer', viewed),
-            ('real time + compensation', compensated)]
-    for label, result in [(label, result) for label, result in runs if result is not None]:
-        tick_rate, catch_up, p99 = realtime_figures(result)
-        growth = result.growth_per_s
-        growth_error = abs(growth - truth.growth_per_s) / abs(truth.growth_per_s) \
-            if truth.growth_per_s else math.inf
-        alert_shift = abs(result.alert_s - truth.alert_s)
-        print(f'\n{label}: verdict {result.verdict}, alert {result.alert_s:.3f} s '
-              f'(lockstep {truth.alert_s:.3f} s, shift {alert_shift:.3f} s, one evaluation '
-              f'period {evaluation_period_s:g} s), growth {growth:.5f} 1/s '
-              f'({growth_error * 100:.1f}% from lockstep)')
-        for line in result.output.splitlines():
-            if re.search(r'\] +(loop|ticks|force age|overruns|health):', line):
-                print('   ' + line.split('] ', 1)[1])
-        print(f'   CPU per step: {cpu_line(result)}')
-        checks = [
-            (tick_rate >= 950.0, f'tick rate {tick_rate:.1f} Hz (target >= 950)'),
-            (catch_up == 0, f'{catch_up} catch-up steps (target 0)'),
-            (p99 <= 2.0, f'force age p99 {p99:.0f} steps (target <= 2)'),
-            (growth_error <= 0.05, f'growth {growth_error * 100:.1f}% from lockstep '
-                                   f'(target <= 5%)'),
-            (result.verdict == truth.verdict, f'verdict {result.verdict} against '
-                                              f'{truth.verdict}'),
-            (alert_shift <= evaluation_period_s or (math.isnan(result.alert_s)
-                                                    and math.isnan(truth.alert_s)),
-             f'alert shifted {alert_shift:.3f} s (target <= {evaluation_period_s:g} s)'),
-        ]
-        if id(result) in bag_steps:
-            recorded = bag_steps[id(result)][0]
-            checks.append((recorded == result.steps + 1,
-                           f'bag holds {recorded} of {result.steps + 1} steps'))
-        if result is viewed:
-            checks += viewer_checks(pairs)
-        for ok, what in checks:
-            print(f'   {"met " if ok else "MISS"} {what}')
-            if not ok:
-                misses.append(f'{label}: {what}')
-    for alone, with_viewer in pairs:
-        print_side_by_side(alone, with_viewer)
-    for failure in failures:
-        print(f'   MISS a main job with a viewer failed: {failure}')
-        misses.append(f'real time + viewer: a main job failed: {failure}')
+    for index, kind in enumerate(kinds):
+        counted = misses if index == 0 else None
+        print(f'\n===== executor {kind}' + (' (targets)' if index == 0 else ' (reported)'))
+        best_rate = max(r.steps / r.wall_s for r in lockstep[kind])
+        best_ratio = best_rate / max(pingpong[kinds[0]])
+        truth = lockstep[kind][-1]
+        print(f'main job in lockstep: best {best_rate:.0f} steps/s; against the {kinds[0]} '
+              f'ping-pong (best {max(pingpong[kinds[0]]):.0f} round trips/s) {best_ratio:.3f}; '
+              f'its own ping-pong {max(pingpong[kind]):.0f}; CPU per step {cpu_line(truth)}; '
+              f'graph {graph_cpu_per_step_s(truth) * 1e6:.0f} us')
+        print(f'lockstep truth: verdict {truth.verdict}, alert {truth.alert_s:.3f} s, growth '
+              f'{truth.growth_per_s:.5f} 1/s; bag {bag_steps[id(truth)][0]} of '
+              f'{truth.steps + 1} steps')
+        for ok, what in [(best_rate >= LOCKSTEP_STEPS_PER_S,
+                          f'lockstep {best_rate:.0f} steps/s (target >= '
+                          f'{LOCKSTEP_STEPS_PER_S:g})'),
+                         (best_ratio >= LOCKSTEP_PINGPONG_RATIO,
+                          f'lockstep at {best_ratio:.3f} of the {kinds[0]} ping-pong (target >= '
+                          f'{LOCKSTEP_PINGPONG_RATIO:g})'),
+                         (bag_steps[id(truth)][0] == truth.steps + 1,
+                          f'lockstep bag holds {bag_steps[id(truth)][0]} of {truth.steps + 1}')]:
+            print(f'   {"met " if ok else ("MISS" if counted is not None else "miss")} {what}')
+            if not ok and counted is not None:
+                counted.append(f'{kind} lockstep: {what}')
+        for label, result, reference, healthy_only in runs[kind]:
+            checks = realtime_checks(result, reference, evaluation_period_s, bag_steps,
+                                     healthy_only=healthy_only)
+            # Only the health of the viewer, yaw and dt runs is a target; compensation
+            # and 2 kHz are reported.
+            reported = 'compensation' in label or '0.5 ms' in label
+            print_run(f'{kind} {label}', result, checks, None if reported else counted)
     print('\nconstant force age, offline (no noise; the same detector as the monitor):')
     for line in offline_latency(args.seconds):
         print(line)

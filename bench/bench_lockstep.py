@@ -1,24 +1,28 @@
 #!/usr/bin/env python3
-"""Lockstep steps per second against the raw rclpy ping-pong rate, side by side.
+"""Lockstep steps per second against the raw rclpy ping-pong rate, side by side, on
+each executor.
 
     source env.sh && python bench/bench_lockstep.py [--steps 5000] [--rounds 7]
+                                                    [--executors events,single]
 
-Two measurements, alternated ``--rounds`` times in one run on one machine, each on a
-private ROS_DOMAIN_ID:
+Two measurements per executor (``slung_sim.ros_common.executors``: events, the default,
+and single, the fallback), alternated ``--rounds`` times in one run on one machine,
+each on a private ROS_DOMAIN_ID:
 
 1. **raw ping-pong**: two bare rclpy processes (this file with ``--role ping`` and
-   ``--role pong``), SingleThreadedExecutor, callback-driven: ``ping`` publishes a
+   ``--role pong``) on that executor, callback-driven: ``ping`` publishes a
    LoadState, ``pong`` answers each with a WallForce copying its header, ``ping``
    publishes the next one from its callback. Same message types, topics and QoS as
    the graph (stream QoS publishers, control-loop QoS readers), no physics, no /clock.
    Round trips per second.
 2. **lockstep**: the real ``simulator`` and ``wall_aero`` executables (found as
-   ``ros2 run`` finds them) in lockstep on the Case-4 configuration, as fast as the
-   loop allows, with its defaults (/clock is published while it has a subscriber;
-   here it has none). Steps per second, as the simulator reports it at the end
-   of the run (start-up and discovery excluded, like the ping-pong's warm-up).
+   ``ros2 run`` finds them) on that executor, in lockstep on the Case-4 configuration,
+   as fast as the loop allows, with its defaults (/clock is published while it has a
+   subscriber; here it has none). Steps per second, as the simulator reports it at
+   the end of the run (start-up and discovery excluded, like the ping-pong's warm-up).
 
-The ratio lockstep / ping-pong is the figure of merit; the target is >= 0.8. On a
+The ratio lockstep / ping-pong on the same executor is the figure of merit; the target
+is >= 0.8, on each executor. On a
 shared machine other processes slow either measurement at random (rates here vary by
 a factor of two from round to round), so the verdict uses the best rate of each kind
 over the rounds, the least disturbed estimate (as ``timeit`` takes the minimum); the
@@ -50,17 +54,19 @@ class _Done(Exception):
 
 
 def _role_main(role: str, count: int) -> int:
-    """One side of the raw ping-pong (runs in its own process)."""
+    """One side of the raw ping-pong (runs in its own process), on the executor
+    ``SLUNG_EXECUTOR`` names."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
     from slung_interfaces.msg import LoadState, WallForce
     from slung_sim.ros_common import qos
+    from slung_sim.ros_common.executors import environment_executor_kind, make_executor
 
     rclpy.init()
     node = Node(f'bench_{role}')
-    executor = SingleThreadedExecutor()
+    executor = make_executor(environment_executor_kind())
     executor.add_node(node)
     try:
         if role == 'pong':
@@ -126,14 +132,17 @@ def _role_main(role: str, count: int) -> int:
 
 
 class _Domain:
-    """A private ROS_DOMAIN_ID for one measurement (the test harness' leases)."""
+    """A private ROS_DOMAIN_ID for one measurement (the test harness' leases), with
+    ``executor`` (``events`` or ``single``) passed down as SLUNG_EXECUTOR when given."""
 
-    def __init__(self) -> None:
+    def __init__(self, executor: str | None = None) -> None:
         sys.path.insert(0, str(REPO_ROOT / 'tests'))
         from ros_harness import DomainLease
         self.lease = DomainLease()
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.lease.domain_id),
                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+        if executor is not None:
+            self.env['SLUNG_EXECUTOR'] = executor
 
     def close(self) -> None:
         self.lease.release()
@@ -175,9 +184,9 @@ def _wait_for(process: subprocess.Popen, log: Path, pattern: re.Pattern, timeout
                        f'{log.read_text(errors="replace")}')
 
 
-def measure_pingpong(count: int, work: Path) -> float:
-    """Raw rclpy round trips per second between two processes."""
-    domain = _Domain()
+def measure_pingpong(count: int, work: Path, executor: str | None = None) -> float:
+    """Raw rclpy round trips per second between two processes (on ``executor``)."""
+    domain = _Domain(executor)
     processes = []
     try:
         logs = {}
@@ -193,10 +202,11 @@ def measure_pingpong(count: int, work: Path) -> float:
         domain.close()
 
 
-def measure_lockstep(count: int, work: Path) -> float:
-    """Lockstep steps per second between the simulator and wall_aero processes."""
+def measure_lockstep(count: int, work: Path, executor: str | None = None) -> float:
+    """Lockstep steps per second between the simulator and wall_aero processes (on
+    ``executor``)."""
     from ros2_run import find_executable
-    domain = _Domain()
+    domain = _Domain(executor)
     processes = []
     try:
         # Case 4: the 42-inch preset (paper walls, the matched gain) with the
@@ -225,28 +235,44 @@ def main(argv: list[str] | None = None) -> int:
                         help='alternated measurements of each kind (default 7)')
     parser.add_argument('--target', type=float, default=0.8,
                         help='ratio lockstep / ping-pong to meet (default 0.8)')
+    parser.add_argument('--executors', default='events,single',
+                        help='comma-separated executors to measure (default events,single)')
     parser.add_argument('--role', choices=('ping', 'pong'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role:
         return _role_main(args.role, args.steps)
-    pingpong, lockstep = [], []
+    kinds = [kind.strip() for kind in args.executors.split(',') if kind.strip()]
+    pingpong: dict[str, list[float]] = {kind: [] for kind in kinds}
+    lockstep: dict[str, list[float]] = {kind: [] for kind in kinds}
+    print(f'load average at the start: {os.getloadavg()[0]:.2f}', flush=True)
     with tempfile.TemporaryDirectory(prefix='bench-lockstep-') as tmp:
         for round_index in range(args.rounds):
-            work = Path(tmp) / f'round{round_index}'
-            work.mkdir()
-            pingpong.append(measure_pingpong(args.steps, work))
-            lockstep.append(measure_lockstep(args.steps, work))
-            print(f'round {round_index + 1}: ping-pong {pingpong[-1]:8.0f} round trips/s, '
-                  f'lockstep {lockstep[-1]:8.0f} steps/s, ratio '
-                  f'{lockstep[-1] / pingpong[-1]:.3f}', flush=True)
-    ratios = [s / p for s, p in zip(lockstep, pingpong, strict=True)]
-    median_ratio = statistics.median(ratios)
-    best_ratio = max(lockstep) / max(pingpong)
-    print(f'median of the rounds: ping-pong {statistics.median(pingpong):.0f} round trips/s, '
-          f'lockstep {statistics.median(lockstep):.0f} steps/s, ratio {median_ratio:.3f}')
-    print(f'best of {args.rounds}: ping-pong {max(pingpong):.0f} round trips/s, lockstep '
-          f'{max(lockstep):.0f} steps/s, ratio {best_ratio:.3f} (target >= {args.target})')
-    return 0 if best_ratio >= args.target else 1
+            for kind in kinds:
+                work = Path(tmp) / f'round{round_index}-{kind}'
+                work.mkdir()
+                pingpong[kind].append(measure_pingpong(args.steps, work, kind))
+                lockstep[kind].append(measure_lockstep(args.steps, work, kind))
+                print(f'round {round_index + 1}, {kind:6s}: ping-pong {pingpong[kind][-1]:8.0f} '
+                      f'round trips/s, lockstep {lockstep[kind][-1]:8.0f} steps/s, ratio '
+                      f'{lockstep[kind][-1] / pingpong[kind][-1]:.3f} (load '
+                      f'{os.getloadavg()[0]:.2f})', flush=True)
+    met = True
+    for kind in kinds:
+        ratios = [s / p for s, p in zip(lockstep[kind], pingpong[kind], strict=True)]
+        best_ratio = max(lockstep[kind]) / max(pingpong[kind])
+        met = met and best_ratio >= args.target
+        print(f'{kind}: median of the rounds: ping-pong {statistics.median(pingpong[kind]):.0f} '
+              f'round trips/s, lockstep {statistics.median(lockstep[kind]):.0f} steps/s, '
+              f'ratio {statistics.median(ratios):.3f}; best of {args.rounds}: ping-pong '
+              f'{max(pingpong[kind]):.0f}, lockstep {max(lockstep[kind]):.0f}, ratio '
+              f'{best_ratio:.3f} (target >= {args.target})')
+    if len(kinds) > 1:
+        first, *others = kinds
+        for kind in others:
+            print(f'lockstep on {first} against {kind} (best of each): '
+                  f'{max(lockstep[first]) / max(lockstep[kind]):.2f}x')
+    print(f'load average at the end: {os.getloadavg()[0]:.2f}')
+    return 0 if met else 1
 
 
 if __name__ == '__main__':

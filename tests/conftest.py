@@ -21,10 +21,28 @@ def pytest_runtest_makereport(item, call):
     setattr(item, f'report_{report.when}', report)
 
 
+#: The executors a test marked ``both_executors`` runs its graph on, one run each.
+EXECUTOR_KINDS = ('events', 'single')
+
+
+def pytest_generate_tests(metafunc):
+    """A graph test marked ``both_executors`` runs once on each executor (the default
+    and the documented fallback, ``slung_sim.ros_common.executors``)."""
+    if metafunc.definition.get_closest_marker('both_executors') is not None \
+            and 'ros_graph' in metafunc.fixturenames:
+        metafunc.fixturenames.append('graph_executor')
+        metafunc.parametrize('graph_executor', EXECUTOR_KINDS)
+
+
 @pytest.fixture
 def ros_graph(request, tmp_path: Path) -> Iterator[RosGraph]:
-    """A private ROS 2 domain with started processes and a probe node; always torn down."""
-    graph = RosGraph(tmp_path / 'process-logs')
+    """A private ROS 2 domain with started processes and a probe node; always torn down.
+
+    Its processes spin ``SLUNG_EXECUTOR``'s executor (the default when unset), or, in
+    a test marked ``both_executors``, each kind in turn."""
+    callspec = getattr(request.node, 'callspec', None)
+    executor = callspec.params.get('graph_executor') if callspec is not None else None
+    graph = RosGraph(tmp_path / 'process-logs', executor=executor)
     graph.log_dir.mkdir()
     try:
         yield graph

@@ -30,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from slung_sim.ros_common.executors import EXECUTOR_ENVIRONMENT_VARIABLE
 from slung_sim.ros_common.processes import find_executable, stop_process
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -205,7 +206,7 @@ class GraphProbe:
 class RosGraph:
     """What a test gets from the ``ros_graph`` fixture."""
 
-    def __init__(self, log_dir: Path) -> None:
+    def __init__(self, log_dir: Path, executor: str | None = None) -> None:
         self.lease = DomainLease()
         self.domain_id = self.lease.domain_id
         self.log_dir = log_dir
@@ -217,6 +218,9 @@ class RosGraph:
             'PYTHONUNBUFFERED': '1',
             'RCUTILS_COLORIZED_OUTPUT': '0',
         })
+        if executor is not None:
+            # Every process of this graph spins it (slung_sim.ros_common.executors).
+            self.env[EXECUTOR_ENVIRONMENT_VARIABLE] = executor
         self._probe: GraphProbe | None = None
 
     @property

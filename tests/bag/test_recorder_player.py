@@ -107,6 +107,7 @@ def test_sqlite3_zstd_split_keeps_every_message_and_closes_on_sigterm(ros_graph,
                                   [v['lateral_force_n'] for v in expected])
 
 
+@pytest.mark.both_executors
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigterm_in_a_backlog_writes_every_delivered_message_and_closes(ros_graph, tmp_path,
                                                                         storage):

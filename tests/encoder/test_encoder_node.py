@@ -95,6 +95,7 @@ def _encoder_status(diagnostics) -> dict[str, str]:
     raise AssertionError('no encoder status on /diagnostics')
 
 
+@pytest.mark.both_executors
 @pytest.mark.ros
 def test_serial_angles_rates_and_stamps_match_the_truth(ros_graph, tmp_path):
     device, link, truth_path, go = _start_device(

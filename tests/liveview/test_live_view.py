@@ -78,6 +78,7 @@ def spin_probe(probe) -> None:
     probe.executor.spin_once(timeout_sec=0.0)
 
 
+@pytest.mark.both_executors
 def test_client_gets_the_channels_and_decodes_what_was_published(ros_graph) -> None:
     probe = ros_graph.probe
     states = probe.node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS)

@@ -1,10 +1,12 @@
 """A separate process that races a signal against a node's teardown, ROUNDS times.
 
-Usage: python signal_race.py ROUNDS. Each round builds a node and the runner's signal
-watcher, sends itself SIGINT and at once closes the watcher and destroys the node, as
-``run_node`` does when the Python-level handler has already stopped the spin. It prints
-how many exceptions the watcher thread raised (a trigger on the destroyed guard
-condition was one: ``InvalidHandle``) and whether the stop flag was set.
+Usage: python signal_race.py ROUNDS. Each round builds a node, an executor of the kind
+``SLUNG_EXECUTOR`` names and the runner's signal watcher, sends itself SIGINT and at
+once closes the watcher, shuts the executor down and destroys the node, as ``run_node``
+does when the Python-level handler has already stopped the spin. It prints how many
+exceptions the watcher thread raised (a wake-up of an executor already shut down, or
+before this runner a trigger on a destroyed guard condition: ``InvalidHandle``) and
+whether the stop flag was set.
 """
 import os
 import signal
@@ -15,6 +17,7 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from slung_sim.ros_common import runner
+from slung_sim.ros_common.executors import Spinner, environment_executor_kind
 
 
 def main() -> None:
@@ -22,12 +25,16 @@ def main() -> None:
     thread_errors: list[str] = []
     threading.excepthook = lambda hook: thread_errors.append(repr(hook.exc_value))
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    kind = environment_executor_kind()
     try:
         for index in range(rounds):
             node = rclpy.create_node(f'signal_race_{index}')
-            watcher = runner._SignalWatcher(node)
+            spinner = Spinner(kind)
+            node.executor = spinner.executor
+            watcher = runner._SignalWatcher(spinner)
             os.kill(os.getpid(), signal.SIGINT)
             watcher.close()
+            spinner.executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
         threading.Event().wait(0.2)   # time for a straggling thread to fail
     finally:

@@ -114,6 +114,7 @@ def assert_equals_offline(states: list[LoadState], config) -> None:
 
 
 # -- lockstep ----------------------------------------------------------------------------
+@pytest.mark.both_executors
 def test_lockstep_case4_equals_the_offline_computation(ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=5.0)
     probe = ros_graph.probe
@@ -188,6 +189,7 @@ def test_hold_policy_steps_on_with_the_last_force(ros_graph, tmp_path: Path) -> 
 
 
 # -- realtime ----------------------------------------------------------------------------
+@pytest.mark.both_executors
 def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: Path) -> None:
     dt_s = 0.005
     params, _config = case_file(tmp_path, 4, dt_s=dt_s, duration_s=20.0)
@@ -383,6 +385,7 @@ def test_invalid_parameters_are_rejected_with_their_reasons(ros_graph, tmp_path:
     assert accepted.successful, accepted.reason
 
 
+@pytest.mark.both_executors
 def test_pause_resume_and_reset(ros_graph, tmp_path: Path) -> None:
     params, config = case_file(tmp_path, 4, duration_s=2.0)
     probe = ros_graph.probe
@@ -426,6 +429,7 @@ def test_simulator_stops_on_wall_contact_and_says_so(ros_graph, tmp_path: Path) 
 
 
 # -- processes ---------------------------------------------------------------------------
+@pytest.mark.both_executors
 @pytest.mark.parametrize('executable', ['simulator', 'wall_aero', 'monitor'])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_every_node_stops_cleanly_on_sigint_and_sigterm(ros_graph, executable: str,

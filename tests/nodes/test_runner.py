@@ -10,6 +10,7 @@ pytestmark = pytest.mark.ros
 RACE_ROUNDS = 200
 
 
+@pytest.mark.both_executors
 def test_a_signal_racing_the_teardown_never_touches_the_destroyed_node(ros_graph) -> None:
     # A vision node that ended on SIGINT printed "Exception in thread stop-on-signal"
     # (InvalidHandle): the watcher thread triggered the guard condition of a node the

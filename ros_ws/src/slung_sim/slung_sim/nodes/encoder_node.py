@@ -51,6 +51,7 @@ from slung_sim.ros_common.conversions import (
     load_state_message,
     stamp_from_seconds,
 )
+from slung_sim.ros_common.executors import CrossThreadCall
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     dataclass_parameter_specs,
@@ -190,7 +191,7 @@ class EncoderNode(Node):
                                                 qos.STATE_QOS)
         self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics',
                                            qos.STATUS_QOS)
-        self._wake = self.create_guard_condition(self._publish_queued)
+        self._wake = CrossThreadCall(self, self._publish_queued)
         self.create_service(Trigger, '~/zero', self._on_zero)
         if self._input == 'serial':
             # A device that stops sending: its last samples still get their (cut) rate
@@ -224,12 +225,12 @@ class EncoderNode(Node):
             states = self._stream.push_line(text, arrival_s)
         if states:
             self._queue.extend(states)
-            self._wake.trigger()
+            self._wake.request()
 
     def _on_event(self, kind: str, text: str) -> None:
         self._connected = kind == 'connected'
         self._events.append((kind, text))
-        self._wake.trigger()
+        self._wake.request()
 
     def _play_log(self) -> None:
         log = self._log
@@ -263,11 +264,11 @@ class EncoderNode(Node):
                 states = self._stream.push_sample(sample, float(time_s))
             if states:
                 self._queue.extend(states)
-                self._wake.trigger()
+                self._wake.request()
         with self._lock:
             self._queue.extend(self._stream.flush())
         self._queue.append(None)   # the end of the log
-        self._wake.trigger()
+        self._wake.request()
 
     # -- executor side --------------------------------------------------------------
     def _publish_queued(self) -> None:
@@ -370,7 +371,8 @@ class EncoderNode(Node):
         self._diagnostics.publish(array)
 
     def destroy_node(self) -> None:
-        """End the input thread first: it triggers this node's guard condition."""
+        """End the input thread first: it hands work over to the executor."""
+        self._wake.close()
         self._stop_input.set()
         if self._reader is not None:
             self._reader.stop()

@@ -67,6 +67,7 @@ from slung_sim.liveview.schemas import MessageSchema, leading_stamp_ns, ros2msg_
 from slung_sim.liveview.selection import DEFAULT_TOPICS, TopicSelection
 from slung_sim.nodes.recorder_node import message_class
 from slung_sim.ros_common import qos
+from slung_sim.ros_common.executors import CrossThreadCall
 from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters
 from slung_sim.ros_common.runner import node_main
 from slung_sim.topics import LIVE_SOURCES, is_live_copy
@@ -181,7 +182,7 @@ class _ViewerSubscriptions(ServerListener):
             return self._counts.get(channel_id, 0)
 
     def close(self) -> None:
-        """No more wake-ups (before the node, and its guard condition, go)."""
+        """No more wake-ups (before the node goes)."""
         with self._lock:
             self._closed = True
 
@@ -224,8 +225,8 @@ class LiveViewNode(Node):
         # Holds the subscriptions; never spun (see the module docstring).
         self._readers = Node(f'{self.get_name()}_readers', namespace=self.get_namespace(),
                              context=self.context, start_parameter_services=False)
-        self._wake = self.create_guard_condition(self._follow_viewers)
-        self._viewers = _ViewerSubscriptions(self._wake.trigger)
+        self._wake = CrossThreadCall(self, self._follow_viewers)
+        self._viewers = _ViewerSubscriptions(self._wake.request)
         self._foxglove_context = foxglove.Context()
         address = f'ws://{values["host"]}:{values["port"]}'
         self._server: WebSocketServer | None = None
@@ -383,6 +384,7 @@ class LiveViewNode(Node):
     def destroy_node(self) -> None:
         """Stop the server first: ``runner.run_node`` calls this on every way out."""
         self._viewers.close()
+        self._wake.close()
         self._stopping.set()
         if self._poll_thread is not None:
             self._poll_thread.join(timeout=5.0)

@@ -78,6 +78,7 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main
+from slung_sim.ros_common.throttle import LogThrottle
 
 #: Source message types by ``source_type`` name.
 SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}
@@ -181,6 +182,7 @@ class MonitorNode(Node):
         self._last_time_s = -math.inf
         self._sample_count = 0
         self._bad_sample_count = 0
+        self._bad_sample_log = LogThrottle(1.0)
         self._last_sample: AngleSample | None = None
         self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
         self._subscription = None
@@ -311,9 +313,9 @@ class MonitorNode(Node):
             sample = angle_sample_from_cdr(data, self._has_source_byte, self._angle_field)
         except SlungSimError as exc:
             self._bad_sample_count += 1
-            self.get_logger().error(f'{self._source_topic}: unreadable sample ({exc}); '
-                                    f'skipped ({self._bad_sample_count} so far)',
-                                    throttle_duration_sec=1.0)
+            if self._bad_sample_log.due():
+                self.get_logger().error(f'{self._source_topic}: unreadable sample ({exc}); '
+                                        f'skipped ({self._bad_sample_count} so far)')
             return
         time_s = sample.time_s
         if time_s < self._last_time_s - self._detector.config.time_jump_s:

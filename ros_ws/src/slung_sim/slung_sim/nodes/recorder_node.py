@@ -2,13 +2,25 @@
 
 Message types come from the graph, polled every ``discovery_period_s`` so topics that
 appear later are picked up. Subscriptions are raw: the CDR bytes DDS delivers are
-written unchanged (no deserialize/serialize round trip). All bag logic is in
-``slung_sim.bag.writer``; this node holds parameters and wires subscriptions.
+written unchanged (no deserialize/serialize round trip), each with the time DDS
+received it as its log time (the ROS clock's time at the take with ``use_sim_time``).
+All bag logic is in ``slung_sim.bag.writer``; this node holds parameters and wires
+subscriptions.
 
-SIGINT and SIGTERM end the spin between callbacks (``slung_sim.ros_common.runner``), never
-inside a write; the messages already delivered are written (``drain_on_stop``), and
-the bag is closed in ``destroy_node``. After a SIGKILL, ``slung-bag-recover <bag>`` makes the bag
-readable, losing at most the last ``flush_interval_s`` of data.
+Off the loop's hot path: the subscriptions live on a reader node that no executor
+spins, and a timer takes everything they hold every ``take_period_s`` (10 ms: ten
+states of a 1 kHz loop per take), so the recorder wakes 100 times a second, not twice
+per step. Each reader's history is the stream QoS's ten seconds, so nothing is lost
+between takes.
+
+SIGINT and SIGTERM end the spin between callbacks (``slung_sim.ros_common.runner``),
+never inside a write. Then :meth:`RecorderNode.drain` writes every message DDS has
+delivered: it takes until the readers stay empty for ``DRAIN_IDLE_S``, however long
+messages published before the stop keep arriving (a reliable publisher resending a
+backlog); only messages published after the stop (a source still running) end it
+after ``DRAIN_AFTER_STOP_LIMIT_S``. The bag is closed in ``destroy_node``. After a
+SIGKILL, ``slung-bag-recover <bag>`` makes the bag readable, losing at most the last
+``flush_interval_s`` of data.
 
 Every ``status_period_s`` it publishes on ``~/diagnostics`` (``/recorder/diagnostics``,
 a DiagnosticArray ``recorder: bag``; not /diagnostics, which it records) how many
@@ -22,7 +34,7 @@ from __future__ import annotations
 import importlib
 import sys
 import time
-from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +45,7 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from slung_sim.bag.writer import (
     COMPRESSIONS,
@@ -96,7 +109,20 @@ RECORDER_SPECS: tuple[ParameterSpec, ...] = (
                               'topic), on the steady clock [s].'),
     ParameterSpec('discovery_period_s', 0.5, minimum=0.01, maximum=60.0,
                   description='How often the graph is polled for new topics [s].'),
+    ParameterSpec('take_period_s', 0.01, minimum=0.001, maximum=1.0, read_only=True,
+                  description='How often everything delivered is taken from the '
+                              'subscriptions and written (one wake-up per period, not '
+                              'per message) [s].'),
 )
+
+#: The drain at a stop ends once the readers have stayed empty this long [s].
+DRAIN_IDLE_S: float = 0.25
+#: ... or, while only messages published after the stop arrive (a source still
+#: running), this long after the stop [s]. Messages published before the stop are
+#: taken for as long as they keep coming.
+DRAIN_AFTER_STOP_LIMIT_S: float = 2.0
+#: The drain looks at the readers this often while they are empty [s].
+_DRAIN_POLL_S: float = 0.005
 #: The parameters that may change while recording.
 RUNTIME_PARAMETERS: tuple[str, ...] = ('discovery_period_s',)
 
@@ -140,6 +166,23 @@ def is_default_topic(name: str) -> bool:
         or name in DEFAULT_EXTRA_TOPICS
 
 
+def _never_called(data: bytes) -> None:
+    """The subscriptions' callback: their node is never spun (the take timer reads
+    them)."""
+
+
+@dataclass
+class _RecordedTopic:
+    """A recorded topic's subscription, and whether the bag has its topic yet (it gets
+    it with the first message, so a stream subscribed in advance that never comes
+    leaves no empty topic behind)."""
+
+    topic: str
+    msgtype: str
+    subscription: Subscription
+    declared: bool = False
+
+
 def default_output_path() -> Path:
     """``rosbag2_YYYY_MM_DD-HH_MM_SS`` in the working directory, as ``ros2 bag`` names it."""
     return Path(time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S'))
@@ -148,11 +191,11 @@ def default_output_path() -> Path:
 class RecorderNode(Node):
     """Subscribe raw to the selected topics and write every message to a bag."""
 
-    #: On SIGINT/SIGTERM, ``runner`` first writes the messages already delivered.
-    drain_on_stop: bool = True
-
     def __init__(self) -> None:
         super().__init__('recorder')
+        # The subscriptions' node: never spun; the take timer reads it.
+        self._reader = Node(f'{self.get_name()}_reader', context=self.context,
+                            start_parameter_services=False)
         values = declare_parameters(self, RECORDER_SPECS)
         declare_string_array(self, 'topics', 'Topics to record; unset or empty: every '
                              '/slung/* topic plus /clock and /diagnostics.')
@@ -180,7 +223,8 @@ class RecorderNode(Node):
         self.writer: BagWriter | None = BagWriter(output, options)
         self.writer.open()
         try:
-            self._start(output, options, values['discovery_period_s'])
+            self._start(output, options, values['discovery_period_s'],
+                        values['take_period_s'])
             self._diagnostics = side_publisher(self, DiagnosticArray, STATUS_TOPIC,
                                                STATUS_QOS)
             self.create_timer(values['status_period_s'], self._publish_status,
@@ -190,17 +234,21 @@ class RecorderNode(Node):
             raise
 
     def _start(self, output: str, options: BagWriterOptions,
-               discovery_period_s: float) -> None:
-        self._raw_subscriptions: dict[str, Any] = {}
+               discovery_period_s: float, take_period_s: float) -> None:
+        self._raw_subscriptions: dict[str, _RecordedTopic] = {}
         self._refused: set[str] = set()
+        self._use_sim_time: bool = self.get_parameter('use_sim_time').value
+        #: The stop request's system time [ns]; None while recording.
+        self._stop_ns: int | None = None
         self.get_logger().info(
             f'recording to {output} ({options.storage}, compression {options.compression}, '
             f'flush every {options.flush_interval_s} s); topics: '
             f'{list(self._wanted) or "every /slung/* plus /clock, /diagnostics"}')
         self._discovery_timer = self.create_timer(discovery_period_s, self._discover)
-        # Flush from a timer too, so data does not wait in memory while nothing arrives.
-        self._flush_timer = self.create_timer(options.flush_interval_s / 2.0,
-                                              self.writer.flush_if_due)
+        # The take also flushes when due, so data does not wait in memory while
+        # nothing arrives.
+        self._take_timer = self.create_timer(take_period_s, self._take_and_flush,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
         for name, msgtype in KNOWN_STREAMS.items():
             if self._wants(name):
                 self._subscribe(name, msgtype, STREAM_QOS)
@@ -240,8 +288,9 @@ class RecorderNode(Node):
             self._refused.add(name)
             self.get_logger().error(f'not recording {name}: {exc}')
             return
-        self._raw_subscriptions[name] = self.create_subscription(
-            cls, name, self._make_callback(name, msgtype), qos, raw=True)
+        subscription = self._reader.create_subscription(
+            cls, name, _never_called, qos, raw=True)
+        self._raw_subscriptions[name] = _RecordedTopic(name, msgtype, subscription)
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
 
     @staticmethod
@@ -262,24 +311,63 @@ class RecorderNode(Node):
             qos.reliability = ReliabilityPolicy.BEST_EFFORT
         return qos
 
-    def _make_callback(self, topic: str, msgtype: str) -> Callable[[bytes], None]:
+    def _take_all(self) -> tuple[int, int]:
+        """Write everything the subscriptions hold; (messages written, of which
+        published before ``self._stop_ns``)."""
         writer = self.writer
-        assert writer is not None
-        clock = self.get_clock()
-        added = False
-        # The log time is the ROS clock's; without sim time that is the system clock,
-        # read directly (rclpy's Clock.now() builds a Time object per message).
-        use_system_time = not self.get_parameter('use_sim_time').value
+        if writer is None:
+            return 0, 0
+        # The log time is DDS's reception time (the system clock), or with sim time
+        # the ROS clock's now (rclpy's Clock.now() builds a Time object: once a take).
+        sim_now_ns = (self.get_clock().now().nanoseconds if self._use_sim_time else None)
+        stop_ns = self._stop_ns
+        written = before_stop = 0
+        for recorded in self._raw_subscriptions.values():
+            handle = recorded.subscription.handle
+            msg_type = recorded.subscription.msg_type
+            while True:
+                with handle:
+                    taken = handle.take_message(msg_type, True)
+                if taken is None:
+                    break
+                data, info = taken
+                if not recorded.declared:
+                    writer.add_topic(recorded.topic, recorded.msgtype)
+                    recorded.declared = True
+                writer.write(recorded.topic, info['received_timestamp'] if sim_now_ns is None
+                             else sim_now_ns, data)
+                written += 1
+                if stop_ns is not None and info['source_timestamp'] <= stop_ns:
+                    before_stop += 1
+        return written, before_stop
 
-        def on_message(data: bytes) -> None:
-            nonlocal added
-            if not added:
-                writer.add_topic(topic, msgtype)
-                added = True
-            writer.write(topic, time.time_ns() if use_system_time
-                         else clock.now().nanoseconds, data)
+    def _take_and_flush(self) -> None:
+        self._take_all()
+        if self.writer is not None:
+            self.writer.flush_if_due()
 
-        return on_message
+    def drain(self) -> None:
+        """At a stop (``runner``): write every message DDS has delivered, and those
+        still coming that were published before the stop (module docstring)."""
+        self._stop_ns = time.time_ns()
+        stopped_s = last_s = last_before_stop_s = time.monotonic()
+        while self.writer is not None:
+            written, before_stop = self._take_all()
+            now_s = time.monotonic()
+            if written:
+                last_s = now_s
+            if before_stop:
+                last_before_stop_s = now_s
+            if now_s - last_s >= DRAIN_IDLE_S:
+                return
+            if now_s - stopped_s >= DRAIN_AFTER_STOP_LIMIT_S \
+                    and now_s - last_before_stop_s >= DRAIN_IDLE_S:
+                self.get_logger().info(
+                    f'stopped taking after {DRAIN_AFTER_STOP_LIMIT_S:g} s of messages '
+                    f'published after the stop (a source is still running)')
+                return
+            if not written:
+                time.sleep(_DRAIN_POLL_S)
 
     def _publish_status(self) -> None:
         if self.writer is None:
@@ -296,6 +384,7 @@ class RecorderNode(Node):
     def destroy_node(self) -> None:
         """Close the bag first: ``runner.run_node`` calls this on every way out."""
         self.close()
+        self._reader.destroy_node()
         super().destroy_node()
 
     def close(self) -> None:

@@ -34,6 +34,7 @@ from slung_sim.loop.latency import compensated_force_n
 from slung_sim.loop.ticker import ThreadTicker
 from slung_sim.physics.stepper import FixedStepper
 from slung_sim.ros_common.conversions import stamp_nanoseconds
+from slung_sim.ros_common.throttle import LogThrottle
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
 _OFFSET_RING: int = 4096
@@ -343,6 +344,7 @@ class RealtimeLoop(SimulatorLoop):
         self.paused_since_s = 0.0
         self.compensated_step_count = 0
         self.offsets_m = np.full(_OFFSET_RING, math.nan)
+        self.overrun_log = LogThrottle(1.0)
 
     def apply(self, options: LoopOptions) -> None:
         super().apply(options)
@@ -446,9 +448,10 @@ class RealtimeLoop(SimulatorLoop):
         logger = self.host.get_logger()
         first = self.health.overrun_count == 1
         if policy is OverrunPolicy.WARN:
-            logger.error(f'OVERRUN: {overrun.describe()}; overrun_policy warn: going on, '
-                         f'the run is marked unhealthy ({self.health.overrun_count} '
-                         f'overruns so far)', throttle_duration_sec=1.0)
+            if self.overrun_log.due():
+                logger.error(f'OVERRUN: {overrun.describe()}; overrun_policy warn: going '
+                             f'on, the run is marked unhealthy ({self.health.overrun_count} '
+                             f'overruns so far)')
             if first:
                 self.host.publish_diagnostics()
             return False

@@ -91,6 +91,7 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.throttle import LogThrottle
 from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
 
 #: The simulator's own parameters (the physics ones come from the presets' table).
@@ -225,6 +226,7 @@ class SimulatorNode(Node):
         self._autostart: bool = options['autostart']
         self._start_requested = self._autostart
         self._nan_force_count = 0
+        self._rejection_log = LogThrottle(1.0)
         self._rate_window: deque[tuple[float, int]] = deque(maxlen=2)
         loop_type = RealtimeLoop if self._mode == 'realtime' else LockstepLoop
         self.loop: SimulatorLoop = loop_type(self, loop_options(options, self.config.dt_s))
@@ -362,19 +364,21 @@ class SimulatorNode(Node):
         loads = wall_force_loads(message, yaw_free)
         if loads is None:
             self._nan_force_count += 1
+            if not self._rejection_log.due():
+                return
             if yaw_free and wall_force_loads(message) is not None:
                 self.get_logger().error(
                     f'rejected the wall force for step {message.step_index}: it has no yaw '
                     f'moment (yaw_moment_n_m={message.yaw_moment_n_m}), so wall_aero runs '
                     f'with yaw locked while this simulator has yaw_mode free; start '
                     f'wall_aero with the same parameter file (yaw_mode: free) '
-                    f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                    f'({self._nan_force_count} so far)')
                 return
             self.get_logger().warning(
                 f'rejected a non-finite wall force for step {message.step_index} '
                 f'(lateral_force_n={message.lateral_force_n}, stiffness_n_per_m='
                 f'{message.stiffness_n_per_m}); not integrated '
-                f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                f'({self._nan_force_count} so far)')
             return
         if not yaw_free and not self._ignored_yaw_moment \
                 and math.isfinite(message.yaw_moment_n_m):

@@ -59,6 +59,7 @@ from slung_sim.ros_common.parameters import (
     declare_physics_parameters,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.throttle import LogThrottle
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
@@ -106,6 +107,7 @@ class WallAeroNode(Node):
         self._last_step_index: int | None = None
         self._delay_s: float = options['test_delay_per_state_s']
         self._invalid_count = 0
+        self._invalid_log = LogThrottle(1.0)
         self._last_problem = ''
         self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
                                                 qos.STREAM_QOS)
@@ -182,10 +184,11 @@ class WallAeroNode(Node):
     def _invalid(self, message: LoadState, problem: str) -> None:
         self._invalid_count += 1
         self._last_problem = problem
-        action = 'answered with a NaN force' if self._publish_nan else 'skipped'
-        self.get_logger().warning(
-            f'state {message.step_index} has no wall force: {problem}; {action} '
-            f'({self._invalid_count} so far)', throttle_duration_sec=1.0)
+        if self._invalid_log.due():
+            action = 'answered with a NaN force' if self._publish_nan else 'skipped'
+            self.get_logger().warning(
+                f'state {message.step_index} has no wall force: {problem}; {action} '
+                f'({self._invalid_count} so far)')
         if self._publish_nan:
             self._publisher.publish(nan_wall_force_message(
                 message.header, message.step_index, self._model.code, self._model.name,

@@ -2,34 +2,38 @@
 
 ``run_node(MyNode, args)`` is the whole ``main`` of a node: it initialises rclpy with
 the command line (so ``--ros-args --params-file``, ``-p`` and ``-r`` remappings work as
-under ``ros2 run``), spins the node on a SingleThreadedExecutor (the MultiThreadedExecutor
-does 7 round trips/s here against ~3000), and shuts down cleanly on SIGINT or SIGTERM:
-no traceback, exit code 0.
+under ``ros2 run``), spins the node on the executor that ``ros_common.executors``
+chooses (``--executor events|single`` before ``--ros-args``, or ``SLUNG_EXECUTOR``;
+events by default, for the measured reason given there), and shuts down cleanly on
+SIGINT or SIGTERM: no traceback, exit code 0.
 
 Why our own signal handling: rclpy's handler shuts the context down at once and, by
 chaining to Python's, raises KeyboardInterrupt wherever the main thread happens to be,
 in the middle of a callback too (a recorder rotating its split files, say). Here a
 signal only sets a flag (:func:`stop_requested`) and wakes the executor: Python's
-wakeup fd carries it at once to a watcher thread, which triggers a guard condition of
-the node's (a Python-level handler would run only after the wait returns; the thread
-is ended before the node is destroyed), so the spin loop sees the flag between
-callbacks, with no timeout on the hot path's waits (a wait with a timeout builds a
-timer each time). Then a node with ``drain_on_stop = True``
-(the recorder) runs the callbacks already pending, the messages DDS had delivered to
-it, until a wait of ``DRAIN_IDLE_S`` finds nothing or ``DRAIN_LIMIT_S`` have passed;
-a node's ``finish_on_stop()``, if it has one, publishes its last messages; then one wait
-(``ACK_WAIT_S`` for all publishers together, a reader whose process is gone not waited
-for, one warning naming what was not acknowledged) lets reliable readers acknowledge
-what was sent, so that a recorder still behind gets it, and the node is destroyed and
-rclpy shut down. A callback that runs long (the player's playback) checks
-:func:`stop_requested` itself. Before the node exists (imports, construction) SIGTERM
-and SIGINT unwind as KeyboardInterrupt, which the same ``except`` catches.
+wakeup fd carries it at once to a watcher thread, which hands the executor an empty
+task (``executors.Spinner.wake``: thread-safe on both executors; the events executor
+has no guard conditions), so the spin loop sees the flag between callbacks. Then the
+node's stop hooks run, each only if the node has it:
+
+1. ``drain()``: take and handle what DDS had delivered to it before the stop (the
+   recorder writes every delivered message; it reads its subscriptions itself, so no
+   executor is involved);
+2. ``finish_on_stop()``: publish its last messages;
+
+then one wait (``ACK_WAIT_S`` for all publishers together, a reader whose process is
+gone not waited for, one warning naming what was not acknowledged) lets reliable
+readers acknowledge what was sent, so that a recorder still behind gets it, and the
+node is destroyed and rclpy shut down. A callback that runs long (the player's
+playback) checks :func:`stop_requested` itself. Before the node exists (imports,
+construction) SIGTERM and SIGINT unwind as KeyboardInterrupt, which the same
+``except`` catches.
 
 A node that cannot start (a missing parameter file, a rejected or unknown parameter:
 ``parameters.refuse_undeclared`` runs once the constructor has declared everything, or
-earlier where the node calls it before acting on a parameter) raises SlungSimError;
-that is logged as one line naming the reason and the process exits with status 2,
-never with a traceback.
+earlier where the node calls it before acting on a parameter; an unknown executor)
+raises SlungSimError; that is logged as one line naming the reason and the process
+exits with status 2, never with a traceback.
 """
 from __future__ import annotations
 
@@ -44,24 +48,20 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutException
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.executors import Spinner, take_executor_option
 from slung_sim.ros_common.parameters import refuse_undeclared, use_command_line
 from slung_sim.ros_common.ros_arguments import check_params_files
 
 #: Exit status of a node whose configuration was rejected.
 EXIT_BAD_CONFIGURATION: int = 2
 
-
-#: A drain ends after a wait this long with nothing delivered [s].
-DRAIN_IDLE_S: float = 0.05
-#: A drain ends after this long in all [s].
-DRAIN_LIMIT_S: float = 5.0
 #: Longest wait at a stop for reliable readers to acknowledge what was published, all
 #: publishers together [s]. Fast DDS sends its heartbeat, which acknowledgements answer,
 #: every 3 s when idle (a live reader acknowledged 2.7 s after the last message,
@@ -97,15 +97,13 @@ class _SignalWatcher:
     """Routes SIGINT and SIGTERM to the stop flag, waking the executor at once.
 
     CPython's C-level handler writes one byte per signal to the wakeup fd; a thread
-    blocked on its read end sets the flag and triggers a guard condition of the node.
-    :meth:`close` (main thread, before the node is destroyed) detaches the fd and ends
-    the thread, under a lock, so that a trigger never lands on a destroyed guard
-    condition (the Python-level handler can stop the spin first, and the node was
-    destroyed while the thread was still triggering).
+    blocked on its read end sets the flag and wakes the spinner. :meth:`close` (main
+    thread, before the executor and the node go) detaches the fd and ends the thread,
+    under a lock, so that a wake-up never lands on an executor that is shutting down.
     """
 
-    def __init__(self, node: Node) -> None:
-        self._wake = node.create_guard_condition(lambda: None)
+    def __init__(self, spinner: Spinner) -> None:
+        self._spinner = spinner
         self._lock = threading.Lock()
         self._closed = False
         self._read_fd, self._write_fd = os.pipe()
@@ -123,10 +121,10 @@ class _SignalWatcher:
                 if self._closed:
                     return
                 _stop.set()
-                self._wake.trigger()
+                self._spinner.wake()
 
     def close(self) -> None:
-        """Detach from the signals and end the thread; the node may then be destroyed."""
+        """Detach from the signals and end the thread; the executor may then go."""
         signal.set_wakeup_fd(-1)
         with self._lock:
             self._closed = True
@@ -134,25 +132,6 @@ class _SignalWatcher:
         self._thread.join(timeout=1.0)
         if not self._thread.is_alive():   # else its read would fail on a closed fd
             os.close(self._read_fd)
-
-
-def _drain(executor: SingleThreadedExecutor, node: Node) -> None:
-    """Let a node with ``drain_on_stop`` run the callbacks already pending at the stop."""
-    if not getattr(node, 'drain_on_stop', False) or not node.context.ok():
-        return
-    deadline = time.monotonic() + DRAIN_LIMIT_S
-    while time.monotonic() < deadline:
-        try:
-            # As SingleThreadedExecutor.spin_once, but telling an idle wait apart from a
-            # callback that ran (a slow flush timer must not end the drain).
-            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=DRAIN_IDLE_S)
-        except TimeoutException:
-            return
-        handler()
-        if handler.exception() is not None:
-            raise handler.exception()
-    node.get_logger().warning(f'stopped after draining for {DRAIN_LIMIT_S} s with '
-                              'callbacks still pending')
 
 
 def _local_process_ids() -> set[int]:
@@ -255,22 +234,28 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     status = 0
     node: Node | None = None
-    executor: SingleThreadedExecutor | None = None
+    spinner: Spinner | None = None
     watcher: _SignalWatcher | None = None
     argv = list(sys.argv if args is None else args)
     try:
+        # Before rclpy starts: the option is ours, not rcl's.
+        kind, argv = take_executor_option(argv)
         # Before rcl's parser, whose message names neither the file nor the problem.
         check_params_files(argv)
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         use_command_line(argv)
         node = node_factory()
         refuse_undeclared(node)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        watcher = _SignalWatcher(node)
+        spinner = Spinner(kind)
+        # Through the node's own property, so that the node can hand work over from
+        # its threads (executors.CrossThreadCall).
+        node.executor = spinner.executor
+        watcher = _SignalWatcher(spinner)
         while not _stop.is_set() and node.context.ok():
-            executor.spin_once()
-        _drain(executor, node)
+            spinner.spin_once()
+        drain = getattr(node, 'drain', None)
+        if drain is not None and node.context.ok():
+            drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SlungSimError as exc:
@@ -287,9 +272,9 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if watcher is not None:
             watcher.close()
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None and executor is not None:
+        if spinner is not None:
+            spinner.executor.shutdown(timeout_sec=1.0)
+        if node is not None and spinner is not None:
             finish = getattr(node, 'finish_on_stop', None)
             if finish is not None and node.context.ok():
                 finish()

@@ -8,6 +8,7 @@
                                          [--live [PORT] [--wait-for-viewer]]
                                          [--yaw free [--sling-yaw-stiffness K]
                                           [--initial-yaw-deg D] [--airload-map CSV]]
+                                         [--executor events|single] [--allow-overrun]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
@@ -29,9 +30,18 @@ It waits for each to be ready (with timeouts), starts the run through the simula
 ``~/pause`` service, prints the monitor's alert when it fires and a summary at the
 end (frequency, growth rate, time of the alert, the loop's health: force age, tick
 rate, overruns, wall time against simulated time; the bag), then stops every process
-(SIGINT, then SIGKILL of its process group) and exits 0.
-Ctrl-C or SIGTERM tear everything down too (status 130). A node that dies or a wait
-that runs out is one ``error:`` line and status 2, after the tail of that node's log.
+(SIGINT, then SIGKILL of its process group).
+
+Exit status: 0 when the run's results can be trusted; ``EXIT_UNTRUSTED`` (3) when they
+cannot: the loop overran (real time) or held steps (lockstep), so the verdicts are
+marked, or a node did not exit cleanly at the end (``--allow-overrun``: 0 after an
+overrun, as a rehearsal wants). Ctrl-C or SIGTERM tear everything down too (status
+130). A node that dies or a wait that runs out is one ``error:`` line and status 2,
+after the tail of that node's log.
+
+Every node spins the executor ``--executor`` names (default: ``SLUNG_EXECUTOR``, else
+events; ``slung_sim.ros_common.executors``), passed down as ``SLUNG_EXECUTOR``; the
+tool's own observer node spins the same kind.
 With a bag, ``<run>/run.png`` shows the swing angle with the monitor's envelope, the
 wall force and the verdict over time, each alert marked (``--no-plot``: none).
 
@@ -58,6 +68,12 @@ from typing import IO
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_sim.ros_common.executors import (
+    EXECUTOR_ENVIRONMENT_VARIABLE,
+    ExecutorKind,
+    environment_executor_kind,
+    parse_executor_kind,
+)
 from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, stop_process
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
@@ -76,6 +92,9 @@ PACKAGE = 'slung_sim'
 #: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
 TERMINATION = threading.Event()
 _SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up', 'overrun')
+#: Exit status of a run whose results cannot be trusted (an overrun, held steps, a node
+#: that did not exit cleanly).
+EXIT_UNTRUSTED: int = 3
 
 
 class ClosedLoopError(SlungSimError):
@@ -153,9 +172,13 @@ class NodeProcess:
 class Graph:
     """The started processes and the tool's own rclpy node, torn down together."""
 
-    def __init__(self, run_dir: Path, env: dict[str, str]) -> None:
+    def __init__(self, run_dir: Path, env: dict[str, str], executor_kind: ExecutorKind,
+                 ) -> None:
         self.run_dir = run_dir
         self.env = env
+        self.executor_kind = executor_kind
+        #: The exit codes of the processes, once closed.
+        self.exit_codes: dict[str, int | None] = {}
         self.processes: list[NodeProcess] = []
         self.on_start: Callable[[NodeProcess], None] | None = None
         self.context = None
@@ -182,15 +205,16 @@ class Graph:
     def open_node(self, domain_id: int):
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
+
+        from slung_sim.ros_common.executors import make_executor
         self.context = Context()
         # Python's own SIGINT (KeyboardInterrupt) tears the graph down.
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node('closed_loop', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.executor_kind, self.context)
         self.executor.add_node(self.node)
         return self.node
 
@@ -217,6 +241,7 @@ class Graph:
         # The recorder last, so that it sees the end of the run.
         for process in sorted(self.processes, key=lambda p: p.name == 'recorder'):
             codes[process.name] = process.stop()
+        self.exit_codes = codes
         if self.node is not None:
             import rclpy
             self.executor.shutdown(timeout_sec=1.0)
@@ -298,6 +323,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
     lease = None
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    env[EXECUTOR_ENVIRONMENT_VARIABLE] = args.executor.value
     if 'ROS_DOMAIN_ID' in os.environ and os.environ['ROS_DOMAIN_ID'].strip():
         domain_id = int(os.environ['ROS_DOMAIN_ID'])
     else:
@@ -307,7 +333,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     say(f'ROS_DOMAIN_ID={domain_id}' + (' (private)' if lease else ' (yours)'))
 
-    graph = Graph(run_dir, env)
+    graph = Graph(run_dir, env, args.executor)
     graph.on_start = lambda p: say(f'started {p.name} (pid {p.popen.pid}), log {p.log_path}')
     report = RunReport()
     try:
@@ -447,9 +473,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         codes = graph.close()
         if lease is not None:
             lease.release()
-        unclean = {name: code for name, code in codes.items() if code not in (0,)}
-        if unclean:
-            say(f'warning: processes that did not exit cleanly: {unclean}')
+        report.unclean_exits = {name: code for name, code in codes.items() if code != 0}
+        if report.unclean_exits:
+            say(f'warning: processes that did not exit cleanly: {report.unclean_exits}')
 
 
 def build_parser() -> OneLineParser:
@@ -502,6 +528,13 @@ def build_parser() -> OneLineParser:
                              'exactly is an equilibrium)')
     parser.add_argument('--airload-map', default=None, metavar='CSV',
                         help='--yaw free: a quasi-steady airload map (docs/physics.md)')
+    parser.add_argument('--executor', type=_executor_kind, default=None,
+                        metavar='events|single',
+                        help='the rclpy executor every node spins (default: $SLUNG_EXECUTOR, '
+                             'else events; single is the SingleThreadedExecutor fallback)')
+    parser.add_argument('--allow-overrun', action='store_true',
+                        help=f'exit 0 after a loop overrun too (default: status '
+                             f'{EXIT_UNTRUSTED}, the results cannot be trusted)')
     parser.add_argument('--ready-timeout-s', type=float, default=30.0,
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
@@ -509,9 +542,30 @@ def build_parser() -> OneLineParser:
     return parser
 
 
+def _executor_kind(value: str) -> ExecutorKind:
+    try:
+        return parse_executor_kind(value, '--executor')
+    except SlungSimError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix('--executor: ')) from None
+
+
+def trust_problems(report: RunReport, allow_overrun: bool) -> list[str]:
+    """Why the run's results cannot be trusted (empty: they can)."""
+    problems = []
+    if report.simulator.get('loop_health') != 'ok' and not allow_overrun:
+        problems.append('the loop overran (its verdicts are marked)'
+                        if report.simulator.get('mode') == 'realtime' else
+                        'the loop held steps (not the exact run)')
+    if report.unclean_exits:
+        problems.append(f'processes did not exit cleanly: {report.unclean_exits}')
+    return problems
+
+
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.executor is None:
+        args.executor = environment_executor_kind()
     if args.wait_for_viewer and args.live is None:
         parser.error('--wait-for-viewer needs --live')
     if args.yaw == 'locked':
@@ -543,12 +597,19 @@ def _main(argv: Sequence[str] | None) -> int:
         raise
     print_summary(report, say)
     plot_report(report, args, say)
+    problems = trust_problems(report, args.allow_overrun)
+    if problems:
+        say(f'exit status {EXIT_UNTRUSTED}: the results cannot be trusted: '
+            + '; '.join(problems))
+        return EXIT_UNTRUSTED
     return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``slung-closed-loop``: 0 done, 2 on an error (one line), 130 on
-    Ctrl-C or SIGTERM (every process stopped either way)."""
+    """Entry point of ``slung-closed-loop``: 0 done and trustworthy, 3 when the results
+    cannot be trusted (an overrun without --allow-overrun, held steps, a node that did
+    not exit cleanly), 2 on an error (one line), 130 on Ctrl-C or SIGTERM (every process
+    stopped either way)."""
     return run_cli(_main, argv)
 
 

@@ -23,6 +23,7 @@ class RunReport:
     bag_path: Path | None = None
     yaw_alerts: list = field(default_factory=list)    # the yaw monitor's alerts (yaw free)
     yaw_last_status: object = None                    # its latest DivergenceStatus
+    unclean_exits: dict = field(default_factory=dict)  # node -> exit code, when not 0
 
 
 def stamp_seconds(stamp) -> float:

@@ -1,0 +1,236 @@
+"""Which rclpy executor a node process spins: chosen here, once, with the measured reason.
+
+``events`` (the default) is ``rclpy.experimental.EventsExecutor``: its wait and dispatch
+are C++, with no wait set rebuilt per callback. Measured on the 2-core development
+machine with the pinned wheels (rclpy 7.1.6): a 1 kHz steady timer publishing one
+LoadState costs 13-14 % of a core on it against 53-57 % on the SingleThreadedExecutor,
+and a two-process ping-pong makes 3725-3958 round trips/s against 1487-1580. That is
+the difference between a graph that keeps 1 kHz on two cores and one that does not
+(``docs/benchmarks.md``). ``single`` (``SingleThreadedExecutor``) is the fallback: the
+reference implementation, for a bug of the experimental executor or a comparison.
+The MultiThreadedExecutor is not offered: about 7 round trips/s here.
+
+A process chooses with ``--executor events|single`` before ``--ros-args`` (the runner
+reads and removes it before rclpy starts), else with the environment variable
+``SLUNG_EXECUTOR``, which the main job and the test harness pass down to every node.
+
+What the events executor lacks, and what stands in (``docs/nodes.md``, "Executors"):
+
+- **guard conditions**: its ``spin_once`` raises "Guard conditions not supported" when
+  a node has one. Work handed over from another thread goes through
+  :class:`CrossThreadCall` (``Executor.create_task``, thread-safe on both kinds, and
+  it wakes a waiting ``spin_once``), never a guard condition;
+- **a wait without a timeout that another thread can end**: ``spin_once()`` with no
+  timeout ignores ``wake()`` and ``create_task`` from other threads (measured), so
+  :class:`Spinner` waits at most ``EVENTS_WAIT_S`` at a time (the events executor
+  builds no timer for a timeout; the single-threaded one does, so it waits without);
+- **wait_for_ready_callbacks**: a node that drains at the stop reads its own
+  subscriptions (the recorder's take-all loop), with no executor involved.
+"""
+from __future__ import annotations
+
+import enum
+import os
+import threading
+from collections.abc import Callable, Sequence
+
+from rclpy.clock import Clock, ClockType
+from rclpy.context import Context
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.timer import Timer
+
+from slung_sim.errors import SlungSimError
+
+#: The command-line option (before ``--ros-args``) that chooses the executor.
+EXECUTOR_OPTION: str = '--executor'
+#: The environment variable that chooses it when the option is not given.
+EXECUTOR_ENVIRONMENT_VARIABLE: str = 'SLUNG_EXECUTOR'
+#: Longest single wait of an events executor's ``spin_once`` [s]: another thread's
+#: ``create_task`` ends it at once; this bounds only a wait nothing else ends.
+EVENTS_WAIT_S: float = 0.5
+
+
+class ExecutorKind(enum.Enum):
+    """The executors a node process can spin."""
+
+    EVENTS = 'events'
+    SINGLE = 'single'
+
+
+#: The executor a process spins unless told otherwise.
+DEFAULT_EXECUTOR_KIND: ExecutorKind = ExecutorKind.EVENTS
+
+
+def parse_executor_kind(value: str, where: str) -> ExecutorKind:
+    """``value`` as an ExecutorKind; ``where`` names its origin in the error.
+
+    Raises
+    ------
+    SlungSimError
+        When ``value`` is not a known executor.
+    """
+    try:
+        return ExecutorKind(value.strip().lower())
+    except ValueError:
+        choices = ', '.join(kind.value for kind in ExecutorKind)
+        raise SlungSimError(f'{where}: {value!r} is not an executor (choose {choices})') \
+            from None
+
+
+def take_executor_option(argv: Sequence[str],
+                         environment: dict[str, str] | None = None,
+                         ) -> tuple[ExecutorKind, list[str]]:
+    """The executor this process asks for, and ``argv`` without the option.
+
+    ``--executor KIND`` or ``--executor=KIND`` is looked for before ``--ros-args``
+    only (what follows belongs to rcl); without it, ``SLUNG_EXECUTOR``; without that,
+    :data:`DEFAULT_EXECUTOR_KIND`.
+
+    Raises
+    ------
+    SlungSimError
+        An unknown executor, or the option without a value.
+    """
+    env = os.environ if environment is None else environment
+    arguments = list(argv)
+    end = arguments.index('--ros-args') if '--ros-args' in arguments else len(arguments)
+    chosen: ExecutorKind | None = None
+    kept: list[str] = []
+    k = 0
+    while k < len(arguments):
+        argument = arguments[k]
+        if k < end and argument == EXECUTOR_OPTION:
+            if k + 1 >= end:
+                raise SlungSimError(f'{EXECUTOR_OPTION} needs a value (events or single)')
+            chosen = parse_executor_kind(arguments[k + 1], EXECUTOR_OPTION)
+            k += 2
+            continue
+        if k < end and argument.startswith(EXECUTOR_OPTION + '='):
+            chosen = parse_executor_kind(argument.split('=', 1)[1], EXECUTOR_OPTION)
+            k += 1
+            continue
+        kept.append(argument)
+        k += 1
+    if chosen is None:
+        from_environment = env.get(EXECUTOR_ENVIRONMENT_VARIABLE, '')
+        chosen = (parse_executor_kind(from_environment, EXECUTOR_ENVIRONMENT_VARIABLE)
+                  if from_environment.strip() else DEFAULT_EXECUTOR_KIND)
+    return chosen, kept
+
+
+def environment_executor_kind() -> ExecutorKind:
+    """The executor ``SLUNG_EXECUTOR`` asks for (the default when unset).
+
+    Raises
+    ------
+    SlungSimError
+        When it names no executor.
+    """
+    return take_executor_option([])[0]
+
+
+def make_executor(kind: ExecutorKind, context: Context | None = None) -> Executor:
+    """A new executor of ``kind`` on ``context`` (the default context when None)."""
+    if kind is ExecutorKind.EVENTS:
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def _nothing() -> None:
+    """The task that only wakes an executor."""
+
+
+class Spinner:
+    """One executor of a process, and how to wait on it.
+
+    ``spin_once()`` runs at most one callback; ``wake()``, from any thread, ends a wait
+    under way so that the caller can look at a flag (a stop request).
+    """
+
+    def __init__(self, kind: ExecutorKind, context: Context | None = None) -> None:
+        self.kind = kind
+        self.executor = make_executor(kind, context)
+
+    def spin_once(self) -> None:
+        if self.kind is ExecutorKind.EVENTS:
+            self.executor.spin_once(timeout_sec=EVENTS_WAIT_S)
+        else:
+            # No timeout: a timed wait builds a timer each time, on the hot path.
+            self.executor.spin_once()
+
+    def spin_once_for(self, timeout_s: float) -> None:
+        """Run at most one callback, waiting ``timeout_s`` at the most."""
+        self.executor.spin_once(timeout_sec=max(timeout_s, 0.0))
+
+    def wake(self) -> None:
+        """End a wait under way (thread-safe)."""
+        self.executor.create_task(_nothing)
+
+
+#: Period of a CrossThreadCall's fallback timer, for requests made before the node had
+#: an executor [s].
+_FALLBACK_PERIOD_S: float = 0.1
+
+
+class CrossThreadCall:
+    """``callback`` run on a node's executor thread whenever another thread asks: what a
+    guard condition did, on either executor.
+
+    Requests coalesce: while one run is pending, more requests add nothing, so a
+    device thread at 1 kHz hands over batches, not one task a line. A request made
+    before the runner has given the node its executor (the constructor's threads start
+    first) is not lost: a steady timer of ``_FALLBACK_PERIOD_S`` runs it, then goes.
+    After :meth:`close` (or once the executor has shut down) requests do nothing.
+    """
+
+    def __init__(self, node: Node, callback: Callable[[], object]) -> None:
+        self._node = node
+        self._callback = callback
+        self._lock = threading.Lock()
+        self._pending = False
+        self._missed = False
+        self._closed = False
+        self._fallback: Timer | None = node.create_timer(
+            _FALLBACK_PERIOD_S, self._run_missed,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def request(self) -> None:
+        """Run the callback soon on the executor's thread (any thread may call this)."""
+        with self._lock:
+            if self._closed or self._pending:
+                return
+            executor = self._node.executor
+            if executor is None:
+                self._missed = True
+                return
+            self._pending = True
+            try:
+                executor.create_task(self._run)
+            except AttributeError:
+                # SingleThreadedExecutor after shutdown (its guard condition is gone).
+                self._pending = False
+                self._closed = True
+
+    def close(self) -> None:
+        """No more runs (call before the node goes)."""
+        with self._lock:
+            self._closed = True
+
+    def _run(self) -> None:
+        with self._lock:
+            self._pending = False
+            if self._closed:
+                return
+        self._callback()
+
+    def _run_missed(self) -> None:
+        with self._lock:
+            missed, self._missed = self._missed, False
+        if self._node.executor is not None and self._fallback is not None:
+            # From here every request reaches the executor directly.
+            self._node.destroy_timer(self._fallback)
+            self._fallback = None
+        if missed:
+            self._run()
