@@ -158,3 +158,60 @@ def test_lockstep_is_exact_with_the_whole_graph_attached(ros_graph, tmp_path: Pa
         recorded.setdefault(item.ros_msg.step_index, item.ros_msg.swing_angle_rad)
     assert sorted(recorded) == list(range(config.step_count + 1))
     assert np.array_equal([recorded[k] for k in sorted(recorded)], offline.swing_angle_rad)
+
+
+def _scheduler_policies(pid: int) -> set[int]:
+    """The scheduling policy of every thread of ``pid``."""
+    import os
+    policies = set()
+    for task in os.listdir(f'/proc/{pid}/task'):
+        try:
+            policies.add(os.sched_getscheduler(int(task)))
+        except ProcessLookupError:
+            continue
+    return policies
+
+
+@pytest.mark.skipif(not hasattr(__import__('os'), 'sched_setscheduler'),
+                    reason='no SCHED_FIFO on this operating system')
+def test_realtime_priority_puts_every_thread_of_the_loop_on_sched_fifo(ros_graph,
+                                                                      tmp_path: Path) -> None:
+    import os
+    params, _ = case_file(tmp_path, 4, dt_s=DT_S, duration_s=1.0)
+    simulator = ros_graph.start('slung_sim', 'simulator', params_file=params, parameters={
+        'mode': 'realtime', 'autostart': False, 'realtime_priority': 5})
+    wall_aero = ros_graph.start('slung_sim', 'wall_aero', params_file=params,
+                                parameters={'realtime_priority': 5})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        permitted = True
+    except PermissionError:
+        permitted = False
+    for process, line in ((simulator, 'the loop runs on SCHED_FIFO at priority 5'),
+                          (wall_aero, 'wall_aero runs on SCHED_FIFO at priority 5')):
+        if permitted:
+            wait_for_output(ros_graph.probe, process, line, 30.0)
+            assert _scheduler_policies(process.popen.pid) == {os.SCHED_FIFO}
+        else:
+            # Not permitted: one warning that says why, and the loop goes on.
+            wait_for_output(ros_graph.probe, process, 'realtime_priority 5: not permitted',
+                            30.0)
+            assert os.SCHED_FIFO not in _scheduler_policies(process.popen.pid)
+
+
+@pytest.mark.parametrize('mode, health, allow, unclean, expected', [
+    ('realtime', 'ok', False, {}, []),
+    ('realtime', 'overrun', False, {}, ['the loop overran (its verdicts are marked)']),
+    ('realtime', 'overrun', True, {}, []),
+    ('lockstep', 'overrun', False, {}, ['the loop held steps (not the exact run)']),
+    ('lockstep', 'ok', True, {'recorder': None},
+     ["processes did not exit cleanly: {'recorder': None}"]),
+])
+def test_the_main_job_says_when_its_results_cannot_be_trusted(mode, health, allow, unclean,
+                                                              expected) -> None:
+    from slung_sim.tools.closed_loop import trust_problems
+    from slung_sim.tools.closed_loop_summary import RunReport
+    report = RunReport(simulator={'mode': mode, 'loop_health': health},
+                       unclean_exits=unclean)
+    assert trust_problems(report, allow) == expected

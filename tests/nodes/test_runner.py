@@ -18,7 +18,8 @@ def test_a_signal_racing_the_teardown_never_touches_the_destroyed_node(ros_graph
     race = ros_graph.start_argv(
         [sys.executable, str(Path(__file__).with_name('signal_race.py')), str(RACE_ROUNDS)],
         'signal_race')
-    assert race.wait_for_exit(60) == 0, race.output()
+    # A watchdog, not a measurement: 200 rounds of node creation took 60 s at load 12.
+    assert race.wait_for_exit(300) == 0, race.output()
     summary = re.search(r'rounds (\d+) stop_requested (\w+) thread_errors (\d+)',
                         race.output())
     assert summary is not None, race.output()

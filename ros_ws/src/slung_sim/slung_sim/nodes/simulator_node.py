@@ -67,6 +67,11 @@ from std_srvs.srv import SetBool, Trigger
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.health import LoopLimits, OverrunPolicy, RunState
+from slung_sim.loop.scheduling import (
+    MAX_LOOP_PRIORITY,
+    shorten_gil_switch_interval,
+    use_realtime_priority,
+)
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
 from slung_sim.physics.coupled_stepper import CoupledStepper
@@ -130,6 +135,11 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('latency_compensation', False,
                   description='realtime: integrate F + dF/dy (y_now - y_k) instead of the '
                               'held F computed at state k [-].'),
+    ParameterSpec('realtime_priority', 0, minimum=0, maximum=MAX_LOOP_PRIORITY, read_only=True,
+                  description='realtime: the tick thread\'s SCHED_FIFO priority, ahead of '
+                              'ordinary work on the machine (needs CAP_SYS_NICE; without '
+                              'it, one warning and the ordinary scheduler); 0 = the '
+                              'ordinary scheduler [-].'),
     ParameterSpec('autostart', True, read_only=True,
                   description='Start stepping as soon as wall_aero is connected; if '
                               'false, wait for ~/pause with data=false.'),
@@ -228,6 +238,11 @@ class SimulatorNode(Node):
         self._nan_force_count = 0
         self._rejection_log = LogThrottle(1.0)
         self._rate_window: deque[tuple[float, int]] = deque(maxlen=2)
+        if self._mode == 'realtime':
+            # The tick thread shares the GIL with the executor's: a short switch
+            # interval bounds how long a due tick waits for it.
+            shorten_gil_switch_interval()
+            self._use_priority(options['realtime_priority'])
         loop_type = RealtimeLoop if self._mode == 'realtime' else LockstepLoop
         self.loop: SimulatorLoop = loop_type(self, loop_options(options, self.config.dt_s))
         self.create_timer(_WATCHDOG_PERIOD_S, self._locked(self._on_watchdog),
@@ -240,6 +255,20 @@ class SimulatorNode(Node):
             f'forcing={self.config.forcing}, yaw {"locked" if self.yaw.locked else "free"}, '
             f'dt={self.config.dt_s} s, '
             f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
+
+    def _use_priority(self, priority: int) -> None:
+        """Every thread of the process (the tick thread, started later, inherits it) on
+        SCHED_FIFO at ``priority``, or one warning why not."""
+        if priority <= 0:
+            return
+        problem = use_realtime_priority(priority)
+        if problem is None:
+            self.get_logger().info(f'the loop runs on SCHED_FIFO at priority {priority}')
+        else:
+            self.get_logger().warning(
+                f'realtime_priority {priority}: {problem}; the loop stays on the ordinary '
+                f'scheduler, so other work on this machine can make ticks late (the loop '
+                f'says so if they are)')
 
     def _locked(self, callback: Any) -> Any:
         """``callback`` holding the loop's lock (executor callbacks; see ``lock``)."""

@@ -42,6 +42,7 @@ from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
+from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
 from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
@@ -73,6 +74,11 @@ WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
                               'state, as a CPU-starved wall_aero would [s]; 0 in use.'),
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
                   description='Period of the /diagnostics status, on the steady clock [s].'),
+    ParameterSpec('realtime_priority', 0, minimum=0, maximum=MAX_LOOP_PRIORITY, read_only=True,
+                  description='The answering thread\'s SCHED_FIFO priority, ahead of '
+                              'ordinary work on the machine, for a real-time loop (needs '
+                              'CAP_SYS_NICE; without it, one warning); 0 = the ordinary '
+                              'scheduler [-].'),
     ParameterSpec('live_view_period_steps', 20, minimum=0, maximum=1_000_000, read_only=True,
                   description='A copy of the answer to every state whose step_index is a '
                               'multiple of this on /slung/live/wall_force for the live view, '
@@ -101,6 +107,13 @@ class WallAeroNode(Node):
                 f'yaw_mode free with wall_model={self._config.wall_model!r}: the yawed '
                 f'section is modelled by the exact image series (the paper\'s face formula '
                 f'and a truncated series have no yaw), so the walls are "images"')
+        priority = options['realtime_priority']
+        problem = use_realtime_priority(priority)
+        if priority and problem is not None:
+            self.get_logger().warning(f'realtime_priority {priority}: {problem}; wall_aero '
+                                      f'stays on the ordinary scheduler')
+        elif priority:
+            self.get_logger().info(f'wall_aero runs on SCHED_FIFO at priority {priority}')
         self._publish_nan = options['nan_policy'] == 'publish_nan'
         self._answered_count = 0
         self._dropped_count = 0

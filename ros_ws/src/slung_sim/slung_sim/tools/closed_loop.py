@@ -9,6 +9,7 @@
                                          [--yaw free [--sling-yaw-stiffness K]
                                           [--initial-yaw-deg D] [--airload-map CSV]]
                                          [--executor events|single] [--allow-overrun]
+                                         [--realtime-priority N]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
@@ -67,6 +68,7 @@ from pathlib import Path
 from typing import IO
 
 from slung_sim.errors import SlungSimError
+from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.ros_common.executors import (
     EXECUTOR_ENVIRONMENT_VARIABLE,
@@ -92,6 +94,9 @@ PACKAGE = 'slung_sim'
 #: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
 TERMINATION = threading.Event()
 _SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up', 'overrun')
+#: The simulator's and wall_aero's SCHED_FIFO priority in real time (slung_sim.loop.
+#: scheduling): above ordinary work, far below the kernel's own threads.
+DEFAULT_REALTIME_PRIORITY: int = 20
 #: Exit status of a run whose results cannot be trusted (an overrun, held steps, a node
 #: that did not exit cleanly).
 EXIT_UNTRUSTED: int = 3
@@ -376,7 +381,11 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                                  qos.STATUS_QOS)
 
         common = ['--params-file', str(params_file)]
-        graph.start('wall_aero', common)
+        # The loop's two processes ahead of ordinary work, in real time only (lockstep
+        # has no deadline).
+        priority = (['-p', f'realtime_priority:={args.realtime_priority}']
+                    if args.mode == 'realtime' else [])
+        graph.start('wall_aero', [*common, *priority])
         graph.start('monitor', [])
         if not yaw.locked:
             # A second monitor on the same states, judging the yaw.
@@ -397,7 +406,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             say(f'live view: connect Foxglove to {address} (Open connection > Foxglove '
                 f'WebSocket), then import the layout {layout}')
 
-        loop_args = ['-p', f'mode:={args.mode}', '-p', 'autostart:=false']
+        loop_args = ['-p', f'mode:={args.mode}', '-p', 'autostart:=false', *priority]
         if args.mode == 'realtime':
             loop_args += ['-p', f'overrun_policy:={args.overrun_policy}', '-p',
                           f'latency_compensation:={str(args.latency_compensation).lower()}']
@@ -511,6 +520,12 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--overrun-policy', choices=('warn', 'pause', 'stop'),
                         default='warn',
                         help='realtime: what an overrun does (default warn: go on, marked)')
+    parser.add_argument('--realtime-priority', type=_priority, default=DEFAULT_REALTIME_PRIORITY,
+                        metavar='N',
+                        help=f'realtime: run the simulator and wall_aero on SCHED_FIFO at '
+                             f'this priority, ahead of other work on the machine (needs '
+                             f'CAP_SYS_NICE, else a warning); 0 = the ordinary scheduler '
+                             f'(default {DEFAULT_REALTIME_PRIORITY})')
     parser.add_argument('--latency-compensation', action='store_true',
                         help='realtime: correct the held force with dF/dy for the state '
                              'it came from')
@@ -540,6 +555,17 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
                         help='longest wait for the run to end [s] (default 600)')
     return parser
+
+
+def _priority(value: str) -> int:
+    try:
+        priority = int(value)
+    except ValueError:
+        priority = -1
+    if not 0 <= priority <= MAX_LOOP_PRIORITY:
+        raise argparse.ArgumentTypeError(f'{value!r} is not a priority from 0 to '
+                                          f'{MAX_LOOP_PRIORITY}')
+    return priority
 
 
 def _executor_kind(value: str) -> ExecutorKind:
