@@ -16,7 +16,6 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from rclpy.clock import Clock
 
-from slung_interfaces.msg import WallForce
 from slung_sim.loop.health import (
     ForceAgeHistogram,
     HeldForce,
@@ -32,8 +31,8 @@ from slung_sim.loop.health import (
 )
 from slung_sim.loop.latency import compensated_force_n
 from slung_sim.loop.ticker import ThreadTicker
+from slung_sim.loop.wire import ForceOnWire
 from slung_sim.physics.stepper import FixedStepper
-from slung_sim.ros_common.conversions import stamp_nanoseconds
 from slung_sim.ros_common.throttle import LogThrottle
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
@@ -118,7 +117,7 @@ class SimulatorLoop:
     def start(self) -> None:
         raise NotImplementedError
 
-    def on_force(self, message: WallForce, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
         raise NotImplementedError
 
     def on_watchdog(self, now_s: float) -> None:
@@ -199,10 +198,10 @@ class LockstepLoop(SimulatorLoop):
         self.anchor_pace()
         self.begin_wait()
 
-    def on_force(self, message: WallForce, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
         awaited = self.awaited
         if awaited is None or message.step_index != awaited[0] \
-                or stamp_nanoseconds(message.header.stamp) != awaited[1]:
+                or message.stamp_ns != awaited[1]:
             self.stale_force_count += 1
             return
         if self.host.run_state is RunState.PAUSED:
@@ -363,7 +362,7 @@ class RealtimeLoop(SimulatorLoop):
         self.awaiting_first = self.host.stepper.step_index
         self._publish()
 
-    def on_force(self, message: WallForce, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
         step_index = int(message.step_index)
         now_s = time.monotonic()
         last = self.last_force_step

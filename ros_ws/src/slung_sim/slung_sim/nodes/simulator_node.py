@@ -58,6 +58,7 @@ import time
 from collections import deque
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -72,18 +73,18 @@ from slung_sim.loop.scheduling import (
     shorten_gil_switch_interval,
     use_realtime_priority,
 )
+from slung_sim.loop.wire import pack_load_state, read_wall_force, stamp_parts
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
 from slung_sim.physics.coupled_stepper import CoupledStepper
 from slung_sim.physics.integrate import PendulumStepper
+from slung_sim.physics.load import centre_kinematics
 from slung_sim.physics.stepper import FixedStepper, StepStatus
 from slung_sim.physics.yaw_dynamics import YawConfig
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     TUNNEL_FRAME_ID,
     diagnostic_status,
-    load_state_message,
-    stamp_nanoseconds,
     wall_force_loads,
 )
 from slung_sim.ros_common.parameters import (
@@ -197,6 +198,7 @@ class SimulatorNode(Node):
             raise SlungSimError(problem)
         self._mode: str = options['mode']
         self._frame_id: str = options['frame_id']
+        self._frame_id_bytes = self._frame_id.encode('utf-8')
         self.stepper: FixedStepper = (
             PendulumStepper(self.config) if self.yaw.locked
             else CoupledStepper(self.config, self.yaw))
@@ -224,7 +226,7 @@ class SimulatorNode(Node):
             self._force_reader = Node(f'{self.get_name()}_force_reader',
                                       context=self.context, start_parameter_services=False)
         self._force_subscription = (self._force_reader or self).create_subscription(
-            WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS)
+            WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS, raw=True)
         self.create_service(Trigger, RESET_SERVICE, self._locked(self._on_reset))
         self.create_service(SetBool, PAUSE_SERVICE, self._locked(self._on_pause))
 
@@ -327,20 +329,23 @@ class SimulatorNode(Node):
 
     def publish_state(self) -> tuple[int, int]:
         stepper = self.stepper
-        message = load_state_message(
-            stepper.step_index, stepper.time_s, stepper.swing_angle_rad,
-            stepper.swing_rate_rad_s, self.config.centre_distance_m,
-            source=LoadState.SOURCE_SIM, frame_id=self._frame_id,
-            yaw_angle_rad=stepper.yaw_angle_rad, yaw_rate_rad_s=stepper.yaw_rate_rad_s)
+        step_index = stepper.step_index
+        sec, nanosec = stamp_parts(stepper.time_s)
+        angle, rate = stepper.swing_angle_rad, stepper.swing_rate_rad_s
+        # Packed here, not built as a LoadState: the same bytes (slung_sim.loop.wire).
+        message = pack_load_state(
+            sec, nanosec, self._frame_id_bytes, LoadState.SOURCE_SIM, step_index, angle, rate,
+            stepper.yaw_angle_rad, stepper.yaw_rate_rad_s,
+            centre_kinematics(self.config.centre_distance_m, angle, rate))
         self._state_publisher.publish(message)
         # Only when someone listens: a /clock nobody reads costs the loop 7-20% of its
         # rate (measured with the simulator and wall_aero alone).
         clock = self._clock_publisher
         if clock is not None and clock.get_subscription_count() > 0:
-            clock.publish(ClockMessage(clock=message.header.stamp))
-        if self._live_listened and message.step_index % self._live_period_steps == 0:
+            clock.publish(ClockMessage(clock=Time(sec=sec, nanosec=nanosec)))
+        if self._live_listened and step_index % self._live_period_steps == 0:
             self._live_publisher.publish(message)
-        return message.step_index, stamp_nanoseconds(message.header.stamp)
+        return step_index, sec * 1_000_000_000 + nanosec
 
     def integrate(self, force_n: float, stiffness_n_per_m: float,
                   yaw_moment_n_m: float = 0.0) -> bool:
@@ -375,7 +380,7 @@ class SimulatorNode(Node):
         subscription = self._force_subscription
         while True:
             with subscription.handle:
-                taken = subscription.handle.take_message(WallForce, False)
+                taken = subscription.handle.take_message(WallForce, True)
             if taken is None:
                 return
             self._on_wall_force(taken[0])
@@ -388,7 +393,15 @@ class SimulatorNode(Node):
         super().destroy_node()
 
     # -- callbacks ---------------------------------------------------------------------
-    def _on_wall_force(self, message: WallForce) -> None:
+    def _on_wall_force(self, data: bytes) -> None:
+        try:
+            message = read_wall_force(data)
+        except SlungSimError as exc:
+            self._nan_force_count += 1
+            if self._rejection_log.due():
+                self.get_logger().error(f'rejected an unreadable wall force ({exc}); not '
+                                        f'integrated ({self._nan_force_count} so far)')
+            return
         yaw_free = not self.yaw.locked
         loads = wall_force_loads(message, yaw_free)
         if loads is None:

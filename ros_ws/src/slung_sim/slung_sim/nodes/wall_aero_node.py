@@ -29,6 +29,10 @@ It answers the newest state only (``qos.CONTROL_QOS``, KEEP_LAST(1)): a state th
 newer one replaced before wall_aero got to it is dropped, never answered late, and
 counted from the gaps in ``step_index`` (``states_dropped`` in /diagnostics). In
 lockstep only one state is ever in flight, so nothing is dropped there.
+
+On the wire: it reads each LoadState from its raw CDR and packs each answer itself
+(``slung_sim.loop.wire``), the same message rclpy's serializer makes, without building
+a message object on either side.
 """
 from __future__ import annotations
 
@@ -43,16 +47,17 @@ from rclpy.node import Node
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
+from slung_sim.loop.wire import StateOnWire, WallForceFields, pack_wall_force, read_load_state
 from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
 from slung_sim.physics.yaw_dynamics import CoupledModel, State, free_contact_limit_m
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
-    coupled_wall_force_message,
+    coupled_wall_force_fields,
     diagnostic_status,
-    nan_wall_force_message,
-    wall_force_message,
+    nan_wall_force_fields,
+    wall_force_fields,
 )
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
@@ -120,6 +125,7 @@ class WallAeroNode(Node):
         self._last_step_index: int | None = None
         self._delay_s: float = options['test_delay_per_state_s']
         self._invalid_count = 0
+        self._unreadable_count = 0
         self._invalid_log = LogThrottle(1.0)
         self._last_problem = ''
         self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
@@ -131,7 +137,7 @@ class WallAeroNode(Node):
             self, WallForce, qos.LIVE_WALL_FORCE_TOPIC, qos.STREAM_QOS) \
             if self._live_period_steps else None
         self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
-                                 qos.CONTROL_QOS)
+                                 qos.CONTROL_QOS, raw=True)
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -140,7 +146,15 @@ class WallAeroNode(Node):
             f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
 
-    def _on_state(self, message: LoadState) -> None:
+    def _on_state(self, data: bytes) -> None:
+        try:
+            message = read_load_state(data)
+        except SlungSimError as exc:
+            self._unreadable_count += 1
+            if self._invalid_log.due():
+                self.get_logger().error(f'{qos.LOAD_STATE_TOPIC}: unreadable state ({exc}); '
+                                        f'not answered ({self._unreadable_count} so far)')
+            return
         step_index = message.step_index
         last = self._last_step_index
         if last is not None and step_index > last + 1:
@@ -158,12 +172,12 @@ class WallAeroNode(Node):
             except SlungSimError as exc:
                 self._invalid(message, str(exc))
                 return
-            self._publish(wall_force_message(result, message.header, message.step_index))
+            self._publish(message, wall_force_fields(result, step_index))
             return
         self._invalid(message, f'swing_angle_rad={angle!r} is not a number '
                                '(the source lost the load)')
 
-    def _answer_yawed(self, message: LoadState, model: CoupledModel) -> None:
+    def _answer_yawed(self, message: StateOnWire, model: CoupledModel) -> None:
         state = State(message.swing_angle_rad, message.swing_rate_rad_s,
                       message.yaw_angle_rad, message.yaw_rate_rad_s)
         missing = [name for name, value in zip(State._fields, state) if not math.isfinite(value)]
@@ -182,19 +196,21 @@ class WallAeroNode(Node):
         if not all(math.isfinite(value) for value in loads[:5]):
             self._invalid(message, f'the yawed loads are not finite: {loads}')
             return
-        self._publish(coupled_wall_force_message(
-            loads, message.header, message.step_index, *self._yawed_model,
-            model.length_m, state.swing_angle_rad))
+        self._publish(message, coupled_wall_force_fields(
+            loads, message.step_index, *self._yawed_model, model.length_m,
+            state.swing_angle_rad))
 
-    def _publish(self, answer: WallForce) -> None:
+    def _publish(self, state: StateOnWire, fields: WallForceFields) -> None:
+        """Answer ``state`` with ``fields``, under its header (stamp and frame)."""
+        answer = pack_wall_force(state.stamp_sec, state.stamp_nanosec, state.frame_id, fields)
         self._publisher.publish(answer)
         self._answered_count += 1
         live = self._live_publisher
-        if live is not None and answer.step_index % self._live_period_steps == 0 \
+        if live is not None and fields.step_index % self._live_period_steps == 0 \
                 and live.get_subscription_count() > 0:
             live.publish(answer)
 
-    def _invalid(self, message: LoadState, problem: str) -> None:
+    def _invalid(self, message: StateOnWire, problem: str) -> None:
         self._invalid_count += 1
         self._last_problem = problem
         if self._invalid_log.due():
@@ -203,15 +219,17 @@ class WallAeroNode(Node):
                 f'state {message.step_index} has no wall force: {problem}; {action} '
                 f'({self._invalid_count} so far)')
         if self._publish_nan:
-            self._publisher.publish(nan_wall_force_message(
-                message.header, message.step_index, self._model.code, self._model.name,
-                self._model.image_count))
+            self._publisher.publish(pack_wall_force(
+                message.stamp_sec, message.stamp_nanosec, message.frame_id,
+                nan_wall_force_fields(message.step_index, self._model.code,
+                                      self._model.name, self._model.image_count)))
 
     def _publish_diagnostics(self) -> None:
         values: dict[str, Any] = {
             'wall_model': self._model.name, 'answered': self._answered_count,
             'states_dropped': self._dropped_count,
             'invalid_states': self._invalid_count, 'last_problem': self._last_problem,
+            'unreadable_states': self._unreadable_count,
             'nan_policy': 'publish_nan' if self._publish_nan else 'skip'}
         level = DiagnosticStatus.WARN if self._invalid_count else DiagnosticStatus.OK
         array = DiagnosticArray()
