@@ -207,6 +207,7 @@ class LoopHealth:
         """Count one tick; an Overrun when a full window ran below the least rate."""
         if self._window is None:
             self.restart_window(now_s)
+        assert self._window is not None
         started_s, ticks = self._window
         self._window = TickWindow(started_s, ticks + 1)
         return self.check_rate(now_s, step_index)

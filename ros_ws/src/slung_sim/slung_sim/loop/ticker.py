@@ -53,10 +53,11 @@ class ThreadTicker:
                 while self._origin_s is None and not self._closed:
                     self._wake.wait()
                     count = 0
-                if self._closed:
+                if self._closed or self._origin_s is None:
                     return
                 if self._origin_s != origin:
                     origin, count = self._origin_s, 0
+            assert origin is not None     # set above whenever the wait ends open
             count += 1
             due_s = origin + count * self._period_s
             now_s = time.monotonic()
@@ -71,6 +72,11 @@ class ThreadTicker:
                 try:
                     self._callback()
                 except Exception:             # the context went away at a stop
-                    if self._closed:
+                    if self.closed:
                         return
                     raise
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` has been called (read afresh, from any thread)."""
+        return self._closed

@@ -51,6 +51,7 @@ from std_msgs.msg import Header
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
 from slung_sim.errors import SlungSimError
+from slung_sim.loop.throttle import LogThrottle
 from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr
 from slung_sim.monitor.divergence import (
     STATE_DIVERGED,
@@ -78,7 +79,6 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main
-from slung_sim.ros_common.throttle import LogThrottle
 
 #: Source message types by ``source_type`` name.
 SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}

@@ -73,6 +73,7 @@ from slung_sim.loop.scheduling import (
     shorten_gil_switch_interval,
     use_realtime_priority,
 )
+from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.wire import pack_load_state, read_wall_force, stamp_parts
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
@@ -97,7 +98,6 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
-from slung_sim.ros_common.throttle import LogThrottle
 from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
 
 #: The simulator's own parameters (the physics ones come from the presets' table).

@@ -47,6 +47,7 @@ from rclpy.node import Node
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
+from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.wire import StateOnWire, WallForceFields, pack_wall_force, read_load_state
 from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
@@ -65,7 +66,6 @@ from slung_sim.ros_common.parameters import (
     declare_physics_parameters,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
-from slung_sim.ros_common.throttle import LogThrottle
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
