@@ -81,8 +81,10 @@ def _role_main(role: str, count: int) -> int:
 
             node.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, answer, qos.CONTROL_QOS)
             print('pong ready', flush=True)
-            executor.spin()
-            return 0
+            while True:
+                # As the nodes' runner does (ros_common.executors.Spinner): a bounded
+                # wait, which the events executor needs to deliver.
+                executor.spin_once(timeout_sec=0.5)
         publisher = node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STREAM_QOS)
         state = {'k': 0, 'start': 0.0}
         warmup = 200
@@ -115,13 +117,13 @@ def _role_main(role: str, count: int) -> int:
         time.sleep(0.5)
         send(0)
         # The first message may be lost while discovery settles: re-send it until the
-        # loop is going, then spin() exactly as the nodes do.
+        # loop is going, then spin as the nodes do.
         while state['k'] == 0:
             executor.spin_once(timeout_sec=0.5)
             if state['k'] == 0:
                 send(0)
-        executor.spin()
-        return 0
+        while True:
+            executor.spin_once(timeout_sec=0.5)
     except _Done:
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -88,6 +88,7 @@ from slung_sim.ros_common.conversions import (
     diagnostic_status,
     wall_force_loads,
 )
+from slung_sim.ros_common.executors import LostWakeupRescue
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
@@ -227,6 +228,10 @@ class SimulatorNode(Node):
                                       context=self.context, start_parameter_services=False)
         self._force_subscription = (self._force_reader or self).create_subscription(
             WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS, raw=True)
+        # Lockstep waits on this subscription's callback: the watchdog takes what it
+        # holds if the executor did not call it (executors.LostWakeupRescue).
+        self._force_rescue = (LostWakeupRescue(self._force_subscription, self._on_wall_force)
+                              if self._force_reader is None else None)
         self.create_service(Trigger, RESET_SERVICE, self._locked(self._on_reset))
         self.create_service(SetBool, PAUSE_SERVICE, self._locked(self._on_pause))
 
@@ -437,6 +442,8 @@ class SimulatorNode(Node):
                 and self._force_subscription.get_publisher_count() > 0)
 
     def _on_watchdog(self) -> None:
+        if self._force_rescue is not None:
+            self._force_rescue.rescue()
         now_s = time.monotonic()
         live = self._live_publisher
         self._live_listened = live is not None and live.get_subscription_count() > 0
@@ -526,6 +533,8 @@ class SimulatorNode(Node):
             'yaw_mode': 'locked' if self.yaw.locked else 'free',
             'yaw_angle_rad': stepper.yaw_angle_rad,
             'nan_forces_rejected': self._nan_force_count,
+            'lost_wakeups_rescued': (self._force_rescue.rescued
+                                     if self._force_rescue is not None else 0),
             'waiting_for_force': self.loop.waiting_for_force,
             'loop_health': 'ok' if healthy else 'overrun',
             # Matched subscriptions of the LoadState publisher: a launcher waits for

@@ -60,6 +60,7 @@ from slung_sim.ros_common.conversions import (
     nan_wall_force_fields,
     wall_force_fields,
 )
+from slung_sim.ros_common.executors import LostWakeupRescue
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
@@ -67,6 +68,10 @@ from slung_sim.ros_common.parameters import (
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
+
+#: How often the state subscription is checked for a state the executor did not hand
+#: over [s] (the simulator's watchdog does the same for its forces).
+RESCUE_PERIOD_S: float = 0.02
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('nan_policy', 'publish_nan', read_only=True,
@@ -136,8 +141,13 @@ class WallAeroNode(Node):
         self._live_publisher = side_publisher(
             self, WallForce, qos.LIVE_WALL_FORCE_TOPIC, qos.STREAM_QOS) \
             if self._live_period_steps else None
-        self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
-                                 qos.CONTROL_QOS, raw=True)
+        subscription = self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC,
+                                                self._on_state, qos.CONTROL_QOS, raw=True)
+        # A lockstep simulator waits for the answer to every state: what the executor
+        # did not hand over is taken here (executors.LostWakeupRescue).
+        self._rescue = LostWakeupRescue(subscription, self._on_state)
+        self.create_timer(RESCUE_PERIOD_S, self._rescue.rescue,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -230,6 +240,7 @@ class WallAeroNode(Node):
             'states_dropped': self._dropped_count,
             'invalid_states': self._invalid_count, 'last_problem': self._last_problem,
             'unreadable_states': self._unreadable_count,
+            'lost_wakeups_rescued': self._rescue.rescued,
             'nan_policy': 'publish_nan' if self._publish_nan else 'skip'}
         level = DiagnosticStatus.WARN if self._invalid_count else DiagnosticStatus.OK
         array = DiagnosticArray()

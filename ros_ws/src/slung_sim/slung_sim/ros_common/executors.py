@@ -25,7 +25,10 @@ What the events executor lacks, and what stands in (``docs/nodes.md``, "Executor
   :class:`Spinner` waits at most ``EVENTS_WAIT_S`` at a time (the events executor
   builds no timer for a timeout; the single-threaded one does, so it waits without);
 - **wait_for_ready_callbacks**: a node that drains at the stop reads its own
-  subscriptions (the recorder's take-all loop), with no executor involved.
+  subscriptions (the recorder's take-all loop), with no executor involved;
+- **a callback now and then not called** for a message that has arrived (measured:
+  :class:`LostWakeupRescue`): the loop's two subscriptions are also read from a 20 ms
+  timer, which finds nothing unless that happened.
 """
 from __future__ import annotations
 
@@ -39,6 +42,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 
 from slung_sim.errors import SlungSimError
@@ -234,3 +238,33 @@ class CrossThreadCall:
             self._fallback = None
         if missed:
             self._run()
+
+
+class LostWakeupRescue:
+    """Takes what a subscription holds when its callback was never called: the events
+    executor, measured, now and then does not call a subscription's callback for a
+    message that has arrived (two-process ping-pongs stalled after 120 to 400 round
+    trips, on either side, with the message waiting in the reader's history; the
+    single-threaded executor never did). A loop that waits for that message (lockstep)
+    would then stall until its timeout.
+
+    :meth:`rescue`, called from a timer of the node (on the executor's thread, so never
+    beside the callback), takes every message the subscription holds and hands each to
+    ``callback`` as the executor would have; ``rescued`` counts them for /diagnostics.
+    On a healthy subscription it finds nothing: one take, about a microsecond.
+    """
+
+    def __init__(self, subscription: Subscription, callback: Callable[[bytes], object]) -> None:
+        self._subscription = subscription
+        self._callback = callback
+        self.rescued = 0
+
+    def rescue(self) -> None:
+        subscription = self._subscription
+        while True:
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+            if taken is None:
+                return
+            self.rescued += 1
+            self._callback(taken[0])
