@@ -156,7 +156,9 @@ def test_wall_aero_restart_mid_run_times_out_then_carries_on_exactly(
     ros_graph.start('slung_sim', 'wall_aero', params_file=params, name='wall_aero_2')
     wait_for_output(probe, simulator, r'wall force back at step \d+ after [0-9.]+ s', 30)
     wait_for_output(probe, simulator, r'run_state finished at step 4000', 60)
-    probe.wait_for_messages(qos.LOAD_STATE_TOPIC, 1, timeout_s=5,
+    # The probe reads the log between messages, so on a loaded machine it trails the
+    # simulator by thousands of states (2214 of 4000 at load 12): a watchdog, not a bound.
+    probe.wait_for_messages(qos.LOAD_STATE_TOPIC, 1, timeout_s=120,
                             predicate=lambda m: m.step_index == config.step_count)
     probe.spin_for(0.5)
     # Paused, not held: the run is still the offline one, step for step.

@@ -35,6 +35,7 @@ from __future__ import annotations
 import enum
 import os
 import threading
+import time
 from collections.abc import Callable, Sequence
 
 from rclpy.clock import Clock, ClockType
@@ -173,6 +174,9 @@ class Spinner:
         self.executor.create_task(_nothing)
 
 
+#: A message taken by a LostWakeupRescue this long after DDS received it counts as
+#: left by the executor [s] (a callback normally runs within a fraction of a ms).
+RESCUE_AGE_S: float = 0.01
 #: Period of a CrossThreadCall's fallback timer, for requests made before the node had
 #: an executor [s].
 _FALLBACK_PERIOD_S: float = 0.1
@@ -250,8 +254,12 @@ class LostWakeupRescue:
 
     :meth:`rescue`, called from a timer of the node (on the executor's thread, so never
     beside the callback), takes every message the subscription holds and hands each to
-    ``callback`` as the executor would have; ``rescued`` counts them for /diagnostics.
-    On a healthy subscription it finds nothing: one take, about a microsecond.
+    ``callback`` as the executor would have (both executors then skip the event they
+    still had for it: checked). ``rescued`` counts those that had waited at least
+    ``RESCUE_AGE_S`` since DDS received them, the ones the executor had left, for
+    /diagnostics; a message taken just before its callback would have run is not
+    counted. On a healthy subscription it mostly finds nothing: one take, about a
+    microsecond.
     """
 
     def __init__(self, subscription: Subscription, callback: Callable[[bytes], object]) -> None:
@@ -266,5 +274,7 @@ class LostWakeupRescue:
                 taken = subscription.handle.take_message(subscription.msg_type, True)
             if taken is None:
                 return
-            self.rescued += 1
-            self._callback(taken[0])
+            data, info = taken
+            if time.time_ns() - info['received_timestamp'] >= RESCUE_AGE_S * 1e9:
+                self.rescued += 1
+            self._callback(data)
