@@ -37,6 +37,8 @@ setup(
             'slung-bag-recover = slung_sim.tools.recover_cli:main',
             'slung-stability = slung_sim.tools.stability_cli:main',
             'slung-yaw-sweep = slung_sim.tools.yaw_sweep_cli:main',
+            'slung-speed-sweep = slung_sim.tools.speed_sweep_cli:main',
+            'slung-margin = slung_sim.tools.margin_cli:main',
             'slung-encoder-log = slung_sim.tools.encoder_log_cli:main',
         ],
     },

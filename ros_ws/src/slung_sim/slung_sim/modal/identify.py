@@ -201,6 +201,11 @@ def matrix_pencil(data: np.ndarray, step_s: float, max_poles: int) -> np.ndarray
     return np.asarray(np.log(z.astype(complex)) / step_s)
 
 
+def _exp(exponent: np.ndarray) -> np.ndarray:
+    """exp, its argument clipped so that a trial step of the fit cannot overflow."""
+    return np.asarray(np.exp(np.clip(exponent, -700.0, 700.0)))
+
+
 class _Layout(NamedTuple):
     oscillatory: int
     real: int
@@ -215,11 +220,11 @@ def _model(parameters: np.ndarray, time: np.ndarray, layout: _Layout) -> np.ndar
     rates = parameters[2 * k:2 * k + r]
     amplitudes = parameters[2 * k + r:].reshape(c, 2 * k + r)
     for j in range(k):
-        envelope = np.exp(sigma[j] * time)
+        envelope = _exp(sigma[j] * time)
         cosine, sine = envelope * np.cos(omega[j] * time), envelope * np.sin(omega[j] * time)
         out += amplitudes[:, 2 * j:2 * j + 1] * cosine + amplitudes[:, 2 * j + 1:2 * j + 2] * sine
     for j in range(r):
-        out += amplitudes[:, 2 * k + j:2 * k + j + 1] * np.exp(rates[j] * time)
+        out += amplitudes[:, 2 * k + j:2 * k + j + 1] * _exp(rates[j] * time)
     return out
 
 
@@ -234,7 +239,7 @@ def _jacobian(parameters: np.ndarray, time: np.ndarray, layout: _Layout,
     out = np.zeros((c, n, parameters.size))
     base = 2 * k + r
     for j in range(k):
-        envelope = np.exp(sigma[j] * time)
+        envelope = _exp(sigma[j] * time)
         cosine, sine = envelope * np.cos(omega[j] * time), envelope * np.sin(omega[j] * time)
         a, b = amplitudes[:, 2 * j:2 * j + 1], amplitudes[:, 2 * j + 1:2 * j + 2]
         out[:, :, j] = time * (a * cosine + b * sine)
@@ -243,7 +248,7 @@ def _jacobian(parameters: np.ndarray, time: np.ndarray, layout: _Layout,
             out[channel, :, base + channel * base + 2 * j] = cosine
             out[channel, :, base + channel * base + 2 * j + 1] = sine
     for j in range(r):
-        growth = np.exp(rates[j] * time)
+        growth = _exp(rates[j] * time)
         out[:, :, 2 * k + j] = amplitudes[:, 2 * k + j:2 * k + j + 1] * time * growth
         for channel in range(c):
             out[channel, :, base + channel * base + 2 * k + j] = growth
@@ -255,9 +260,9 @@ def _linear_amplitudes(time: np.ndarray, data: np.ndarray, sigma: np.ndarray,
     """Each channel's amplitudes for fixed exponents (least squares)."""
     columns = []
     for s, w in zip(sigma, omega):
-        envelope = np.exp(s * time)
+        envelope = _exp(s * time)
         columns += [envelope * np.cos(w * time), envelope * np.sin(w * time)]
-    columns += [np.exp(rate * time) for rate in rates]
+    columns += [_exp(rate * time) for rate in rates]
     design = np.array(columns).T
     return np.asarray(np.linalg.lstsq(design, data.T, rcond=None)[0].T)
 

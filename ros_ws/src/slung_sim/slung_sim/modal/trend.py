@@ -126,19 +126,17 @@ def fit_margin(kind: MarginKind, speeds_m_s: Sequence[float], values: Sequence[f
     Raises
     ------
     SlungSimError
-        Fewer points than ``degree + 2`` (a fit needs one spare point for its error),
-        speeds that repeat, or non-finite values.
+        Fewer distinct speeds than ``degree + 2`` (a fit needs one spare point for its
+        error), or non-finite values.
     """
     speed = np.asarray(speeds_m_s, dtype=float)
     value = np.asarray(values, dtype=float)
     error = np.asarray(stderrs, dtype=float)
-    if speed.size < degree + 2:
+    if np.unique(speed).size < degree + 2:
         raise SlungSimError(f"a {kind.value} trend of degree {degree} needs at least "
-                            f"{degree + 2} speeds, not {speed.size}")
+                            f"{degree + 2} distinct speeds, not {np.unique(speed).size}")
     if not (np.all(np.isfinite(speed)) and np.all(np.isfinite(value))):
         raise SlungSimError(f"a {kind.value} trend needs finite speeds and values")
-    if np.unique(speed).size != speed.size:
-        raise SlungSimError(f"speeds {speed.tolist()} repeat: one estimate per speed")
     # An error of 0 (a noise-free fit) would be an infinite weight: floor it.
     floor = 1e-9 * max(float(np.max(np.abs(value))), 1e-300)
     error = np.where(np.isfinite(error) & (error > floor), error, floor)
