@@ -235,6 +235,17 @@ def recorder_available() -> bool:
     return importlib.util.find_spec('slung_sim.nodes.recorder_node') is not None
 
 
+def four_leg_parameters(text: str | None) -> dict[str, float]:
+    """``--four-leg TOP,BOTTOM,HEIGHT`` [m] as the yaw parameters (none without it)."""
+    if not text:
+        return {}
+    from slung_sim.tools.stability_cli import parse_four_leg
+    legs = parse_four_leg(text)
+    return {'four_leg_top_radius_m': legs.top_radius_m,
+            'four_leg_bottom_radius_m': legs.bottom_radius_m,
+            'four_leg_height_m': legs.vertical_height_m}
+
+
 def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
     """Write the case's configuration (and yaw) as one ROS 2 parameter file, which the
     simulator and wall_aero both read; return it, the config and the YawConfig.
@@ -263,7 +274,7 @@ def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, 
             'yaw_mode': 'free', 'sling_yaw_stiffness_n_m_per_rad': args.sling_yaw_stiffness,
             'yaw_damping_n_m_s_per_rad': args.yaw_damping,
             'initial_yaw_rad': math.radians(args.initial_yaw_deg),
-            'airload_map_file': map_file})
+            'airload_map_file': map_file, **four_leg_parameters(args.four_leg)})
     path = run_dir / f'case{args.case}.yaml'
     title = f'Case {args.case} ({CASE_TITLES[args.case]})' + (
         ' with free yaw in place of its stand-in' if not yaw.locked else '')
@@ -495,6 +506,9 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--sling-yaw-stiffness', type=float, default=0.0,
                         metavar='N_M_PER_RAD',
                         help='--yaw free: the sling\'s yaw spring (default 0: a swivel)')
+    parser.add_argument('--four-leg', default=None, metavar='TOP,BOTTOM,HEIGHT',
+                        help='--yaw free: a four-leg sling (radii and height [m]) in place '
+                             'of --sling-yaw-stiffness')
     parser.add_argument('--yaw-damping', type=float, default=0.0, metavar='N_M_S_PER_RAD',
                         help='--yaw free: a linear yaw damper (default 0)')
     parser.add_argument('--initial-yaw-deg', type=float, default=5.0,
@@ -519,6 +533,7 @@ def _main(argv: Sequence[str] | None) -> int:
             ('--sling-yaw-stiffness', args.sling_yaw_stiffness, 0.0),
             ('--yaw-damping', args.yaw_damping, 0.0),
             ('--initial-yaw-deg', args.initial_yaw_deg, 5.0),
+            ('--four-leg', args.four_leg, None),
             ('--airload-map', args.airload_map, None)) if value != default]
         if given:
             parser.error(f'{", ".join(given)} need --yaw free (the yaw is locked by default)')

@@ -125,6 +125,18 @@ def _model(args: argparse.Namespace) -> tuple[ExperimentConfig, YawConfig]:
     return config, yaw
 
 
+def _graph_yaw_flags(args: argparse.Namespace) -> list[str]:
+    """The yaw model as slung-closed-loop's flags."""
+    flags = ["--yaw-damping", repr(args.yaw_damping)]
+    if args.four_leg:
+        flags += ["--four-leg", args.four_leg]
+    else:
+        flags += ["--sling-yaw-stiffness", repr(args.sling_stiffness)]
+    if args.airload_map:
+        flags += ["--airload-map", str(args.airload_map)]
+    return flags
+
+
 def _body(argv: Sequence[str] | None) -> int:
     parser = OneLineParser(prog="slung-speed-sweep", description=__doc__.split("\n")[0])
     parser.add_argument("--preset", default="conex_42in")
@@ -150,6 +162,9 @@ def _body(argv: Sequence[str] | None) -> int:
                         help="one task per speed on an embedded dask cluster")
     parser.add_argument("--scheduler", default=None,
                         help="address of a running dask scheduler (implies --dask)")
+    parser.add_argument("--graph", choices=("lockstep", "realtime"), default=None,
+                        help="run each speed through the ROS graph (slung-closed-loop, "
+                             "recorded) in lockstep or real time instead of offline")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--save-runs", action="store_true",
@@ -171,8 +186,17 @@ def _body(argv: Sequence[str] | None) -> int:
     angle = math.radians(args.disturbance_deg)
     disturbance = Disturbance(angle, angle, args.duration, args.dt, args.second_amplitude)
     tasks = [SweepTask(config, yaw, float(s), disturbance) for s in speeds]
-    points, ending = run_sweep(tasks, args.stop_margin, args.dask or bool(args.scheduler),
-                               args.scheduler, not args.no_progress)
+    if args.graph:
+        if args.dask or args.scheduler or args.stop_margin is not None:
+            raise SlungSimError("--graph runs the speeds one by one through the graph: no "
+                                "--dask, --scheduler or --stop-margin with it")
+        from slung_sim.tools.speed_sweep_graph import graph_points
+        points = graph_points(tasks, args.out, args.graph, _graph_yaw_flags(args),
+                              args.free_air, not args.json)
+        ending = f"all speeds run through the graph ({args.graph})"
+    else:
+        points, ending = run_sweep(tasks, args.stop_margin, args.dask or bool(args.scheduler),
+                                   args.scheduler, not args.no_progress)
     if not points:
         raise SlungSimError(f"no speed could be identified ({ending})")
     steps: list[StepPrediction] = step_predictions(points, YAW, CHANNELS)
