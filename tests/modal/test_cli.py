@@ -133,7 +133,8 @@ def test_margin_from_bags(sweep, tmp_path):
 
 @pytest.mark.parametrize("tool,args,message", [
     ("sweep", ["--speeds", "1:3"], "must be A:B:N"),
-    ("sweep", ["--speeds", "0:3:5"], "0 < A < B and N >= 3"),
+    ("sweep", ["--speeds", "0:3:5"], "needs A > 0"),
+    ("sweep", ["--speeds", "3:1:5"], "needs 0 <= A < B"),
     ("sweep", ["--speeds", "1:3:5", "--stop-margin", "1.5"], "--stop-margin 1.5"),
     ("sweep", ["--speeds", "1:3:5", "--preset", "nowhere"], "preset 'nowhere' not found"),
     ("margin", ["nowhere.csv", "--speed", "1"], "does not exist"),

@@ -6,8 +6,10 @@ prediction of the speeds so far (the lowest predicted zero-margin speed and its 
 """
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NamedTuple
 
 from slung_sim.modal.identify import ModeEstimate
@@ -121,3 +123,18 @@ def format_table(points: Sequence[SpeedPoint], steps: Sequence[StepPrediction],
         lines.append(f"{point.speed_m_s:11.4f} {modes}  {margin}  "
                      f"{prediction_text(step.predicted)}")
     return "\n".join(lines)
+
+
+def write_results(path: Path, data: dict[str, object], as_json: bool, heading: str,
+                  points: Sequence[SpeedPoint], steps: Sequence[StepPrediction],
+                  channels: Sequence[str]) -> None:
+    """Write ``data`` to ``path`` (JSON) and print it, or print the heading, the table and
+    the final prediction."""
+    text = json.dumps(data, indent=1)
+    path.write_text(text)
+    if as_json:
+        print(text)
+        return
+    print(heading)
+    print(format_table(points, steps, channels))
+    print(f"predicted: {prediction_text(steps[-1].predicted if steps else None)}")

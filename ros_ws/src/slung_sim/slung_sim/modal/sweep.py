@@ -238,21 +238,6 @@ def linear_truth(config: ExperimentConfig, yaw: YawConfig,
     return LinearTruth(tuple(found))
 
 
-def sweep_speeds(text: str) -> np.ndarray:
-    """``A:B:N`` -> N speeds from A to B [m/s], A > 0 (a trend needs the flow on)."""
-    parts = text.split(":")
-    if len(parts) != 3:
-        raise SlungSimError(f"--speeds {text!r} must be A:B:N (from A to B m/s, N speeds)")
-    try:
-        low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise SlungSimError(f"--speeds {text!r}: A and B must be numbers, N an integer") from None
-    if not (math.isfinite(low) and math.isfinite(high) and 0.0 < low < high and count >= 3):
-        raise SlungSimError(f"--speeds {text!r} needs 0 < A < B and N >= 3 (a trend needs "
-                            f"three speeds)")
-    return np.linspace(low, high, count)
-
-
 KIND_LABELS: dict[MarginKind, str] = {MarginKind.STATIC: "static divergence",
                                       MarginKind.DAMPING: "oscillatory onset (damping)",
                                       MarginKind.FLUTTER: "flutter (ZW margin)"}

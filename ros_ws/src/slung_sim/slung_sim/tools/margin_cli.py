@@ -10,20 +10,13 @@ band. Prints the table (or ``--json``), writes ``margin.json`` and ``margin.png`
 """
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
 from slung_sim.errors import SlungSimError
 from slung_sim.modal.identify import identify_modes
 from slung_sim.modal.recorded import read_run
-from slung_sim.modal.report import (
-    format_table,
-    prediction_text,
-    results_json,
-    step_predictions,
-    trend_json,
-)
+from slung_sim.modal.report import results_json, step_predictions, trend_json, write_results
 from slung_sim.modal.sweep import SWING, YAW, SpeedPoint
 from slung_sim.plots.margin_plot import plot_margin
 from slung_sim.ros_common.cli import OneLineParser, run_cli
@@ -69,14 +62,11 @@ def _body(argv: Sequence[str] | None) -> int:
                       "channels": sorted(r.channels)} for r in runs],
             "speeds": results_json(points, steps, channels),
             "prediction": trend_json(final), "plot": str(plot)}
-    (args.out / "margin.json").write_text(json.dumps(data, indent=1))
-    if args.json:
-        print(json.dumps(data, indent=1))
-        return 0
-    print(f"slung-margin: {len(runs)} runs, channels {', '.join(channels)}")
-    print(format_table(points, steps, channels))
-    print(f"predicted: {prediction_text(final)}")
-    print(f"files: {args.out / 'margin.json'}, {plot}")
+    write_results(args.out / "margin.json", data, args.json,
+                  f"slung-margin: {len(runs)} runs, channels {', '.join(channels)}",
+                  points, steps, channels)
+    if not args.json:
+        print(f"files: {args.out / 'margin.json'}, {plot}")
     return 0
 
 

@@ -14,7 +14,6 @@ divergence".
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,11 +23,10 @@ import numpy as np
 from slung_sim.errors import SlungSimError
 from slung_sim.modal.report import (
     StepPrediction,
-    format_table,
-    prediction_text,
     results_json,
     step_predictions,
     trend_json,
+    write_results,
 )
 from slung_sim.modal.sweep import (
     SWING,
@@ -39,7 +37,6 @@ from slung_sim.modal.sweep import (
     run_speeds,
     speed_point,
     sweep_points,
-    sweep_speeds,
 )
 from slung_sim.physics.airload_map import load_airload_map
 from slung_sim.physics.presets import ExperimentConfig, load_preset
@@ -48,7 +45,7 @@ from slung_sim.physics.yaw_dynamics import YawConfig
 from slung_sim.physics.yaw_sweeps import run_tasks
 from slung_sim.plots.margin_plot import LinearCurve, plot_margin
 from slung_sim.ros_common.cli import OneLineParser, run_cli
-from slung_sim.tools.stability_cli import parse_four_leg
+from slung_sim.tools.stability_cli import parse_four_leg, parse_speeds
 
 CHANNELS: tuple[str, ...] = (SWING, YAW)
 #: Linear-model mode names -> the sweep's channels.
@@ -172,7 +169,10 @@ def _body(argv: Sequence[str] | None) -> int:
                              "swing_angle_rad, yaw_angle_rad), input for slung-margin")
     parser.add_argument("--out", type=Path, default=Path("out/speed_sweep"))
     args = parser.parse_args(argv)
-    speeds = sweep_speeds(args.speeds)
+    speeds = parse_speeds(args.speeds)
+    if speeds[0] <= 0.0 or speeds.size < 3:
+        raise SlungSimError(f"--speeds {args.speeds!r} needs A > 0 (a trend needs the flow "
+                            f"on) and N >= 3 (a trend needs three speeds)")
     if args.stop_margin is not None and not 0.0 < args.stop_margin < 1.0:
         raise SlungSimError(f"--stop-margin {args.stop_margin!r} must be between 0 and 1")
     if not 0.0 <= args.second_amplitude < 1.0:
@@ -217,13 +217,11 @@ def _body(argv: Sequence[str] | None) -> int:
                              if math.isfinite(truth.onset_speed_m_s) else None,
                              "onset": truth.onset_label or None},
             "plot": str(plot)}
-    (args.out / "speed_sweep.json").write_text(json.dumps(data, indent=1))
+    write_results(args.out / "speed_sweep.json", data, args.json,
+                  f"slung-speed-sweep: {args.preset}, {walls}; {len(points)} speeds; {ending}",
+                  points, steps, CHANNELS)
     if args.json:
-        print(json.dumps(data, indent=1))
         return 0
-    print(f"slung-speed-sweep: {args.preset}, {walls}; {len(points)} speeds; {ending}")
-    print(format_table(points, steps, CHANNELS))
-    print(f"predicted: {prediction_text(final)}")
     if math.isfinite(truth.onset_speed_m_s):
         error = ""
         if final is not None and math.isfinite(final.zero_speed_m_s):
