@@ -118,3 +118,11 @@ def test_yaw_options_without_free_yaw_are_one_error_line(ros_graph, tmp_path: Pa
     errors = [line for line in job.output().splitlines() if 'error:' in line]
     assert len(errors) == 1 and '--sling-yaw-stiffness need --yaw free' in errors[0], \
         job.output()
+
+
+def test_four_leg_without_free_yaw_is_one_error_line(ros_graph, tmp_path: Path) -> None:
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--four-leg', '0.02,0.05,0.25',
+                          '--out-dir', str(tmp_path))
+    assert job.wait_for_exit(60) == 2, job.output()
+    errors = [line for line in job.output().splitlines() if 'error:' in line]
+    assert len(errors) == 1 and '--four-leg need --yaw free' in errors[0], job.output()
