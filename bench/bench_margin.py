@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    source env.sh && python bench/bench_speed_sweep.py [--duration 20] [--speeds 1.0:3.0:8]
+    source env.sh && python bench/bench_margin.py [--duration 20] [--speeds 1.0:3.0:8]
 
 Both sides are ``slung-speed-sweep`` as a user runs it, each in a fresh process (so the
 offline side pays its numba compilation, as a user does), one after the other in this
