@@ -103,17 +103,20 @@ def basis(kind: MarginKind, degree: int, speed_m_s: float | np.ndarray) -> np.nd
     return np.vander(variable, degree + 1, increasing=True)
 
 
-def _roots(function: Callable[[float], float], low: float, high: float,
+def _roots(function: Callable[[np.ndarray], np.ndarray], low: float, high: float,
            count: int = 400) -> list[float]:
-    """Sign changes of ``function`` on [low, high], refined by brentq."""
+    """Sign changes of ``function`` (vectorised) on [low, high], refined by brentq."""
     grid = np.linspace(low, high, count)
-    values = np.array([function(x) for x in grid])
+    values = function(grid)
+
+    def scalar(x: float) -> float:
+        return float(function(np.array([x]))[0])
     found = []
     for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0.0):
         if values[i] == 0.0:
             found.append(float(grid[i]))
         elif values[i + 1] != 0.0:
-            found.append(float(scipy.optimize.brentq(function, grid[i], grid[i + 1],
+            found.append(float(scipy.optimize.brentq(scalar, grid[i], grid[i + 1],
                                                      xtol=1e-12)))
     return found
 
@@ -156,18 +159,19 @@ def fit_margin(kind: MarginKind, speeds_m_s: Sequence[float], values: Sequence[f
     trend = MarginTrend(kind, speed, value, error, coefficients, covariance, degree,
                         math.nan, (math.nan, math.inf), confidence, scale)
 
-    def centre(u: float) -> float:
-        return float(trend.value_at(u)[0])
+    def centre(u: np.ndarray) -> np.ndarray:
+        return trend.value_at(u)
 
-    def lower(u: float) -> float:
-        return centre(u) - quantile * float(trend.stderr_at(u)[0])
+    def lower(u: np.ndarray) -> np.ndarray:
+        return np.asarray(centre(u) - quantile * trend.stderr_at(u))
 
-    def upper(u: float) -> float:
-        return centre(u) + quantile * float(trend.stderr_at(u)[0])
+    def upper(u: np.ndarray) -> np.ndarray:
+        return np.asarray(centre(u) + quantile * trend.stderr_at(u))
     zeros = _roots(centre, low_speed, top)
-    zero = zeros[0] if zeros and centre(low_speed) > 0.0 else math.nan
+    zero = zeros[0] if zeros and float(centre(np.array([low_speed]))[0]) > 0.0 else math.nan
     low_roots, high_roots = _roots(lower, 0.0, top), _roots(upper, low_speed, top)
-    band_low = low_roots[0] if low_roots else (0.0 if lower(0.0) <= 0.0 else math.nan)
+    band_low = low_roots[0] if low_roots else (
+        0.0 if float(lower(np.array([0.0]))[0]) <= 0.0 else math.nan)
     band_high = high_roots[0] if high_roots else math.inf
     return trend._replace(zero_speed_m_s=zero, band_m_s=(band_low, band_high))
 
