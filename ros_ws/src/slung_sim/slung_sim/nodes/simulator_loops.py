@@ -16,7 +16,6 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from rclpy.clock import Clock
 
-from slung_interfaces.msg import WallForce
 from slung_sim.loop.health import (
     ForceAgeHistogram,
     HeldForce,
@@ -31,9 +30,10 @@ from slung_sim.loop.health import (
     tick_statistics,
 )
 from slung_sim.loop.latency import compensated_force_n
+from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.ticker import ThreadTicker
+from slung_sim.loop.wire import ForceOnWire
 from slung_sim.physics.stepper import FixedStepper
-from slung_sim.ros_common.conversions import stamp_nanoseconds
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
 _OFFSET_RING: int = 4096
@@ -117,7 +117,7 @@ class SimulatorLoop:
     def start(self) -> None:
         raise NotImplementedError
 
-    def on_force(self, message: WallForce, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
         raise NotImplementedError
 
     def on_watchdog(self, now_s: float) -> None:
@@ -198,10 +198,10 @@ class LockstepLoop(SimulatorLoop):
         self.anchor_pace()
         self.begin_wait()
 
-    def on_force(self, message: WallForce, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
         awaited = self.awaited
         if awaited is None or message.step_index != awaited[0] \
-                or stamp_nanoseconds(message.header.stamp) != awaited[1]:
+                or message.stamp_ns != awaited[1]:
             self.stale_force_count += 1
             return
         if self.host.run_state is RunState.PAUSED:
@@ -343,6 +343,7 @@ class RealtimeLoop(SimulatorLoop):
         self.paused_since_s = 0.0
         self.compensated_step_count = 0
         self.offsets_m = np.full(_OFFSET_RING, math.nan)
+        self.overrun_log = LogThrottle(1.0)
 
     def apply(self, options: LoopOptions) -> None:
         super().apply(options)
@@ -361,7 +362,7 @@ class RealtimeLoop(SimulatorLoop):
         self.awaiting_first = self.host.stepper.step_index
         self._publish()
 
-    def on_force(self, message: WallForce, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
         step_index = int(message.step_index)
         now_s = time.monotonic()
         last = self.last_force_step
@@ -446,9 +447,10 @@ class RealtimeLoop(SimulatorLoop):
         logger = self.host.get_logger()
         first = self.health.overrun_count == 1
         if policy is OverrunPolicy.WARN:
-            logger.error(f'OVERRUN: {overrun.describe()}; overrun_policy warn: going on, '
-                         f'the run is marked unhealthy ({self.health.overrun_count} '
-                         f'overruns so far)', throttle_duration_sec=1.0)
+            if self.overrun_log.due():
+                logger.error(f'OVERRUN: {overrun.describe()}; overrun_policy warn: going '
+                             f'on, the run is marked unhealthy ({self.health.overrun_count} '
+                             f'overruns so far)')
             if first:
                 self.host.publish_diagnostics()
             return False

@@ -58,6 +58,7 @@ import time
 from collections import deque
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -67,20 +68,27 @@ from std_srvs.srv import SetBool, Trigger
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.health import LoopLimits, OverrunPolicy, RunState
+from slung_sim.loop.scheduling import (
+    MAX_LOOP_PRIORITY,
+    shorten_gil_switch_interval,
+    use_realtime_priority,
+)
+from slung_sim.loop.throttle import LogThrottle
+from slung_sim.loop.wire import pack_load_state, read_wall_force, stamp_parts
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
 from slung_sim.physics.coupled_stepper import CoupledStepper
 from slung_sim.physics.integrate import PendulumStepper
+from slung_sim.physics.load import centre_kinematics
 from slung_sim.physics.stepper import FixedStepper, StepStatus
 from slung_sim.physics.yaw_dynamics import YawConfig
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     TUNNEL_FRAME_ID,
     diagnostic_status,
-    load_state_message,
-    stamp_nanoseconds,
     wall_force_loads,
 )
+from slung_sim.ros_common.executors import LostWakeupRescue
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
@@ -129,6 +137,11 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('latency_compensation', False,
                   description='realtime: integrate F + dF/dy (y_now - y_k) instead of the '
                               'held F computed at state k [-].'),
+    ParameterSpec('realtime_priority', 0, minimum=0, maximum=MAX_LOOP_PRIORITY, read_only=True,
+                  description='realtime: the tick thread\'s SCHED_FIFO priority, ahead of '
+                              'ordinary work on the machine (needs CAP_SYS_NICE; without '
+                              'it, one warning and the ordinary scheduler); 0 = the '
+                              'ordinary scheduler [-].'),
     ParameterSpec('autostart', True, read_only=True,
                   description='Start stepping as soon as wall_aero is connected; if '
                               'false, wait for ~/pause with data=false.'),
@@ -186,6 +199,7 @@ class SimulatorNode(Node):
             raise SlungSimError(problem)
         self._mode: str = options['mode']
         self._frame_id: str = options['frame_id']
+        self._frame_id_bytes = self._frame_id.encode('utf-8')
         self.stepper: FixedStepper = (
             PendulumStepper(self.config) if self.yaw.locked
             else CoupledStepper(self.config, self.yaw))
@@ -213,7 +227,11 @@ class SimulatorNode(Node):
             self._force_reader = Node(f'{self.get_name()}_force_reader',
                                       context=self.context, start_parameter_services=False)
         self._force_subscription = (self._force_reader or self).create_subscription(
-            WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS)
+            WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS, raw=True)
+        # Lockstep waits on this subscription's callback: the watchdog takes what it
+        # holds if the executor did not call it (executors.LostWakeupRescue).
+        self._force_rescue = (LostWakeupRescue(self._force_subscription, self._on_wall_force)
+                              if self._force_reader is None else None)
         self.create_service(Trigger, RESET_SERVICE, self._locked(self._on_reset))
         self.create_service(SetBool, PAUSE_SERVICE, self._locked(self._on_pause))
 
@@ -225,7 +243,13 @@ class SimulatorNode(Node):
         self._autostart: bool = options['autostart']
         self._start_requested = self._autostart
         self._nan_force_count = 0
+        self._rejection_log = LogThrottle(1.0)
         self._rate_window: deque[tuple[float, int]] = deque(maxlen=2)
+        if self._mode == 'realtime':
+            # The tick thread shares the GIL with the executor's: a short switch
+            # interval bounds how long a due tick waits for it.
+            shorten_gil_switch_interval()
+            self._use_priority(options['realtime_priority'])
         loop_type = RealtimeLoop if self._mode == 'realtime' else LockstepLoop
         self.loop: SimulatorLoop = loop_type(self, loop_options(options, self.config.dt_s))
         self.create_timer(_WATCHDOG_PERIOD_S, self._locked(self._on_watchdog),
@@ -238,6 +262,20 @@ class SimulatorNode(Node):
             f'forcing={self.config.forcing}, yaw {"locked" if self.yaw.locked else "free"}, '
             f'dt={self.config.dt_s} s, '
             f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
+
+    def _use_priority(self, priority: int) -> None:
+        """Every thread of the process (the tick thread, started later, inherits it) on
+        SCHED_FIFO at ``priority``, or one warning why not."""
+        if priority <= 0:
+            return
+        problem = use_realtime_priority(priority)
+        if problem is None:
+            self.get_logger().info(f'the loop runs on SCHED_FIFO at priority {priority}')
+        else:
+            self.get_logger().warning(
+                f'realtime_priority {priority}: {problem}; the loop stays on the ordinary '
+                f'scheduler, so other work on this machine can make ticks late (the loop '
+                f'says so if they are)')
 
     def _locked(self, callback: Any) -> Any:
         """``callback`` holding the loop's lock (executor callbacks; see ``lock``)."""
@@ -296,20 +334,23 @@ class SimulatorNode(Node):
 
     def publish_state(self) -> tuple[int, int]:
         stepper = self.stepper
-        message = load_state_message(
-            stepper.step_index, stepper.time_s, stepper.swing_angle_rad,
-            stepper.swing_rate_rad_s, self.config.centre_distance_m,
-            source=LoadState.SOURCE_SIM, frame_id=self._frame_id,
-            yaw_angle_rad=stepper.yaw_angle_rad, yaw_rate_rad_s=stepper.yaw_rate_rad_s)
+        step_index = stepper.step_index
+        sec, nanosec = stamp_parts(stepper.time_s)
+        angle, rate = stepper.swing_angle_rad, stepper.swing_rate_rad_s
+        # Packed here, not built as a LoadState: the same bytes (slung_sim.loop.wire).
+        message = pack_load_state(
+            sec, nanosec, self._frame_id_bytes, LoadState.SOURCE_SIM, step_index, angle, rate,
+            stepper.yaw_angle_rad, stepper.yaw_rate_rad_s,
+            centre_kinematics(self.config.centre_distance_m, angle, rate))
         self._state_publisher.publish(message)
         # Only when someone listens: a /clock nobody reads costs the loop 7-20% of its
         # rate (measured with the simulator and wall_aero alone).
         clock = self._clock_publisher
         if clock is not None and clock.get_subscription_count() > 0:
-            clock.publish(ClockMessage(clock=message.header.stamp))
-        if self._live_listened and message.step_index % self._live_period_steps == 0:
+            clock.publish(ClockMessage(clock=Time(sec=sec, nanosec=nanosec)))
+        if self._live_listened and step_index % self._live_period_steps == 0:
             self._live_publisher.publish(message)
-        return message.step_index, stamp_nanoseconds(message.header.stamp)
+        return step_index, sec * 1_000_000_000 + nanosec
 
     def integrate(self, force_n: float, stiffness_n_per_m: float,
                   yaw_moment_n_m: float = 0.0) -> bool:
@@ -344,7 +385,7 @@ class SimulatorNode(Node):
         subscription = self._force_subscription
         while True:
             with subscription.handle:
-                taken = subscription.handle.take_message(WallForce, False)
+                taken = subscription.handle.take_message(WallForce, True)
             if taken is None:
                 return
             self._on_wall_force(taken[0])
@@ -357,24 +398,34 @@ class SimulatorNode(Node):
         super().destroy_node()
 
     # -- callbacks ---------------------------------------------------------------------
-    def _on_wall_force(self, message: WallForce) -> None:
+    def _on_wall_force(self, data: bytes) -> None:
+        try:
+            message = read_wall_force(data)
+        except SlungSimError as exc:
+            self._nan_force_count += 1
+            if self._rejection_log.due():
+                self.get_logger().error(f'rejected an unreadable wall force ({exc}); not '
+                                        f'integrated ({self._nan_force_count} so far)')
+            return
         yaw_free = not self.yaw.locked
         loads = wall_force_loads(message, yaw_free)
         if loads is None:
             self._nan_force_count += 1
+            if not self._rejection_log.due():
+                return
             if yaw_free and wall_force_loads(message) is not None:
                 self.get_logger().error(
                     f'rejected the wall force for step {message.step_index}: it has no yaw '
                     f'moment (yaw_moment_n_m={message.yaw_moment_n_m}), so wall_aero runs '
                     f'with yaw locked while this simulator has yaw_mode free; start '
                     f'wall_aero with the same parameter file (yaw_mode: free) '
-                    f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                    f'({self._nan_force_count} so far)')
                 return
             self.get_logger().warning(
                 f'rejected a non-finite wall force for step {message.step_index} '
                 f'(lateral_force_n={message.lateral_force_n}, stiffness_n_per_m='
                 f'{message.stiffness_n_per_m}); not integrated '
-                f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                f'({self._nan_force_count} so far)')
             return
         if not yaw_free and not self._ignored_yaw_moment \
                 and math.isfinite(message.yaw_moment_n_m):
@@ -391,6 +442,8 @@ class SimulatorNode(Node):
                 and self._force_subscription.get_publisher_count() > 0)
 
     def _on_watchdog(self) -> None:
+        if self._force_rescue is not None:
+            self._force_rescue.rescue()
         now_s = time.monotonic()
         live = self._live_publisher
         self._live_listened = live is not None and live.get_subscription_count() > 0
@@ -480,6 +533,8 @@ class SimulatorNode(Node):
             'yaw_mode': 'locked' if self.yaw.locked else 'free',
             'yaw_angle_rad': stepper.yaw_angle_rad,
             'nan_forces_rejected': self._nan_force_count,
+            'lost_wakeups_rescued': (self._force_rescue.rescued
+                                     if self._force_rescue is not None else 0),
             'waiting_for_force': self.loop.waiting_for_force,
             'loop_health': 'ok' if healthy else 'overrun',
             # Matched subscriptions of the LoadState publisher: a launcher waits for

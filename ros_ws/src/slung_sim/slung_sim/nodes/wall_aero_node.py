@@ -29,6 +29,10 @@ It answers the newest state only (``qos.CONTROL_QOS``, KEEP_LAST(1)): a state th
 newer one replaced before wall_aero got to it is dropped, never answered late, and
 counted from the gaps in ``step_index`` (``states_dropped`` in /diagnostics). In
 lockstep only one state is ever in flight, so nothing is dropped there.
+
+On the wire: it reads each LoadState from its raw CDR and packs each answer itself
+(``slung_sim.loop.wire``), the same message rclpy's serializer makes, without building
+a message object on either side.
 """
 from __future__ import annotations
 
@@ -42,17 +46,21 @@ from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
+from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
+from slung_sim.loop.throttle import LogThrottle
+from slung_sim.loop.wire import StateOnWire, WallForceFields, pack_wall_force, read_load_state
 from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
 from slung_sim.physics.yaw_dynamics import CoupledModel, State, free_contact_limit_m
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
-    coupled_wall_force_message,
+    coupled_wall_force_fields,
     diagnostic_status,
-    nan_wall_force_message,
-    wall_force_message,
+    nan_wall_force_fields,
+    wall_force_fields,
 )
+from slung_sim.ros_common.executors import LostWakeupRescue
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
@@ -60,6 +68,10 @@ from slung_sim.ros_common.parameters import (
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
+
+#: How often the state subscription is checked for a state the executor did not hand
+#: over [s] (the simulator's watchdog does the same for its forces).
+RESCUE_PERIOD_S: float = 0.02
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('nan_policy', 'publish_nan', read_only=True,
@@ -72,6 +84,11 @@ WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
                               'state, as a CPU-starved wall_aero would [s]; 0 in use.'),
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
                   description='Period of the /diagnostics status, on the steady clock [s].'),
+    ParameterSpec('realtime_priority', 0, minimum=0, maximum=MAX_LOOP_PRIORITY, read_only=True,
+                  description='The answering thread\'s SCHED_FIFO priority, ahead of '
+                              'ordinary work on the machine, for a real-time loop (needs '
+                              'CAP_SYS_NICE; without it, one warning); 0 = the ordinary '
+                              'scheduler [-].'),
     ParameterSpec('live_view_period_steps', 20, minimum=0, maximum=1_000_000, read_only=True,
                   description='A copy of the answer to every state whose step_index is a '
                               'multiple of this on /slung/live/wall_force for the live view, '
@@ -100,12 +117,21 @@ class WallAeroNode(Node):
                 f'yaw_mode free with wall_model={self._config.wall_model!r}: the yawed '
                 f'section is modelled by the exact image series (the paper\'s face formula '
                 f'and a truncated series have no yaw), so the walls are "images"')
+        priority = options['realtime_priority']
+        problem = use_realtime_priority(priority)
+        if priority and problem is not None:
+            self.get_logger().warning(f'realtime_priority {priority}: {problem}; wall_aero '
+                                      f'stays on the ordinary scheduler')
+        elif priority:
+            self.get_logger().info(f'wall_aero runs on SCHED_FIFO at priority {priority}')
         self._publish_nan = options['nan_policy'] == 'publish_nan'
         self._answered_count = 0
         self._dropped_count = 0
         self._last_step_index: int | None = None
         self._delay_s: float = options['test_delay_per_state_s']
         self._invalid_count = 0
+        self._unreadable_count = 0
+        self._invalid_log = LogThrottle(1.0)
         self._last_problem = ''
         self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
                                                 qos.STREAM_QOS)
@@ -115,8 +141,13 @@ class WallAeroNode(Node):
         self._live_publisher = side_publisher(
             self, WallForce, qos.LIVE_WALL_FORCE_TOPIC, qos.STREAM_QOS) \
             if self._live_period_steps else None
-        self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC, self._on_state,
-                                 qos.CONTROL_QOS)
+        subscription = self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC,
+                                                self._on_state, qos.CONTROL_QOS, raw=True)
+        # A lockstep simulator waits for the answer to every state: what the executor
+        # did not hand over is taken here (executors.LostWakeupRescue).
+        self._rescue = LostWakeupRescue(subscription, self._on_state)
+        self.create_timer(RESCUE_PERIOD_S, self._rescue.rescue,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -125,7 +156,15 @@ class WallAeroNode(Node):
             f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
 
-    def _on_state(self, message: LoadState) -> None:
+    def _on_state(self, data: bytes) -> None:
+        try:
+            message = read_load_state(data)
+        except SlungSimError as exc:
+            self._unreadable_count += 1
+            if self._invalid_log.due():
+                self.get_logger().error(f'{qos.LOAD_STATE_TOPIC}: unreadable state ({exc}); '
+                                        f'not answered ({self._unreadable_count} so far)')
+            return
         step_index = message.step_index
         last = self._last_step_index
         if last is not None and step_index > last + 1:
@@ -143,12 +182,12 @@ class WallAeroNode(Node):
             except SlungSimError as exc:
                 self._invalid(message, str(exc))
                 return
-            self._publish(wall_force_message(result, message.header, message.step_index))
+            self._publish(message, wall_force_fields(result, step_index))
             return
         self._invalid(message, f'swing_angle_rad={angle!r} is not a number '
                                '(the source lost the load)')
 
-    def _answer_yawed(self, message: LoadState, model: CoupledModel) -> None:
+    def _answer_yawed(self, message: StateOnWire, model: CoupledModel) -> None:
         state = State(message.swing_angle_rad, message.swing_rate_rad_s,
                       message.yaw_angle_rad, message.yaw_rate_rad_s)
         missing = [name for name, value in zip(State._fields, state) if not math.isfinite(value)]
@@ -167,35 +206,41 @@ class WallAeroNode(Node):
         if not all(math.isfinite(value) for value in loads[:5]):
             self._invalid(message, f'the yawed loads are not finite: {loads}')
             return
-        self._publish(coupled_wall_force_message(
-            loads, message.header, message.step_index, *self._yawed_model,
-            model.length_m, state.swing_angle_rad))
+        self._publish(message, coupled_wall_force_fields(
+            loads, message.step_index, *self._yawed_model, model.length_m,
+            state.swing_angle_rad))
 
-    def _publish(self, answer: WallForce) -> None:
+    def _publish(self, state: StateOnWire, fields: WallForceFields) -> None:
+        """Answer ``state`` with ``fields``, under its header (stamp and frame)."""
+        answer = pack_wall_force(state.stamp_sec, state.stamp_nanosec, state.frame_id, fields)
         self._publisher.publish(answer)
         self._answered_count += 1
         live = self._live_publisher
-        if live is not None and answer.step_index % self._live_period_steps == 0 \
+        if live is not None and fields.step_index % self._live_period_steps == 0 \
                 and live.get_subscription_count() > 0:
             live.publish(answer)
 
-    def _invalid(self, message: LoadState, problem: str) -> None:
+    def _invalid(self, message: StateOnWire, problem: str) -> None:
         self._invalid_count += 1
         self._last_problem = problem
-        action = 'answered with a NaN force' if self._publish_nan else 'skipped'
-        self.get_logger().warning(
-            f'state {message.step_index} has no wall force: {problem}; {action} '
-            f'({self._invalid_count} so far)', throttle_duration_sec=1.0)
+        if self._invalid_log.due():
+            action = 'answered with a NaN force' if self._publish_nan else 'skipped'
+            self.get_logger().warning(
+                f'state {message.step_index} has no wall force: {problem}; {action} '
+                f'({self._invalid_count} so far)')
         if self._publish_nan:
-            self._publisher.publish(nan_wall_force_message(
-                message.header, message.step_index, self._model.code, self._model.name,
-                self._model.image_count))
+            self._publisher.publish(pack_wall_force(
+                message.stamp_sec, message.stamp_nanosec, message.frame_id,
+                nan_wall_force_fields(message.step_index, self._model.code,
+                                      self._model.name, self._model.image_count)))
 
     def _publish_diagnostics(self) -> None:
         values: dict[str, Any] = {
             'wall_model': self._model.name, 'answered': self._answered_count,
             'states_dropped': self._dropped_count,
             'invalid_states': self._invalid_count, 'last_problem': self._last_problem,
+            'unreadable_states': self._unreadable_count,
+            'lost_wakeups_rescued': self._rescue.rescued,
             'nan_policy': 'publish_nan' if self._publish_nan else 'skip'}
         level = DiagnosticStatus.WARN if self._invalid_count else DiagnosticStatus.OK
         array = DiagnosticArray()
