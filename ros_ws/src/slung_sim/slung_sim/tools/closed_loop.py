@@ -265,17 +265,6 @@ def recorder_available() -> bool:
     return importlib.util.find_spec('slung_sim.nodes.recorder_node') is not None
 
 
-def four_leg_parameters(text: str | None) -> dict[str, float]:
-    """``--four-leg TOP,BOTTOM,HEIGHT`` [m] as the yaw parameters (none without it)."""
-    if not text:
-        return {}
-    from slung_sim.tools.stability_cli import parse_four_leg
-    legs = parse_four_leg(text)
-    return {'four_leg_top_radius_m': legs.top_radius_m,
-            'four_leg_bottom_radius_m': legs.bottom_radius_m,
-            'four_leg_height_m': legs.vertical_height_m}
-
-
 def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
     """Write the case's configuration (and yaw) as one ROS 2 parameter file, which the
     simulator and wall_aero both read; return it, the config and the YawConfig.
@@ -288,6 +277,7 @@ def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, 
     from slung_sim.physics.cases import CASE_TITLES, case_config
     from slung_sim.physics.yaw_dynamics import YawConfig
     from slung_sim.physics.yaw_parameters import yaw_config_from_parameters, yaw_parameters
+    from slung_sim.tools.stability_cli import four_leg_parameters
     base = presets.load_preset(args.preset)
     if args.duration_s is not None:
         base = base.replace(duration_s=float(args.duration_s))

@@ -65,6 +65,16 @@ def parse_four_leg(text: str) -> FourLegSling:
     return FourLegSling(top, bottom, height)
 
 
+def four_leg_parameters(text: str | None) -> dict[str, float]:
+    """``TOP,BOTTOM,HEIGHT`` [m] as the nodes' four-leg yaw parameters (none for None)."""
+    if not text:
+        return {}
+    legs = parse_four_leg(text)
+    return {"four_leg_top_radius_m": legs.top_radius_m,
+            "four_leg_bottom_radius_m": legs.bottom_radius_m,
+            "four_leg_height_m": legs.vertical_height_m}
+
+
 def _speed_text(speed: float) -> str:
     return f"{speed:7.3f} m/s = {speed / MPH_M_S:6.2f} mph"
 
