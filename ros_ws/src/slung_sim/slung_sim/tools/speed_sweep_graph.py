@@ -9,6 +9,7 @@ identified like any recorded run. Each run's directory stays under ``<out>/graph
 from __future__ import annotations
 
 import math
+import signal
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -19,6 +20,9 @@ from slung_sim.modal.identify import Identification, identify_modes
 from slung_sim.modal.recorded import read_run
 from slung_sim.modal.sweep import Disturbance, SpeedPoint, SweepTask
 from slung_sim.physics import presets
+
+#: Longest wait for an interrupted slung-closed-loop to stop its graph [s].
+TEARDOWN_TIMEOUT_S: float = 60.0
 
 
 def _graph_run(task: SweepTask, disturbance: Disturbance, directory: Path, mode: str,
@@ -36,8 +40,22 @@ def _graph_run(task: SweepTask, disturbance: Disturbance, directory: Path, mode:
                "--out-dir", str(directory), "--no-plot", *yaw_flags]
     log = directory / "closed_loop.log"
     with log.open("w") as stream:
-        code = subprocess.run(command, stdout=stream, stderr=subprocess.STDOUT,
-                              check=False).returncode
+        # In its own session, so that a terminal's Ctrl-C reaches it once, from here: a
+        # second SIGINT during its teardown would cut the teardown short.
+        process = subprocess.Popen(command, stdout=stream, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        try:
+            code = process.wait()
+        except KeyboardInterrupt:
+            # Let slung-closed-loop stop its graph (SIGINT, then SIGKILL of each node's
+            # group) rather than kill it and orphan the nodes.
+            process.send_signal(signal.SIGINT)
+            try:
+                process.wait(TEARDOWN_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+            raise
     if code == 130:
         raise KeyboardInterrupt
     bags = sorted(directory.glob("closed_loop_*/bag"))
