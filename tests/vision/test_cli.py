@@ -80,9 +80,9 @@ def test_params_file_and_options_override_it(tmp_path, capsys) -> None:
     # The file says bright: nothing bright to find, every frame lost.
     assert track_cli.main([str(video), '--params', str(yaml_file), '-o', str(out), *pivot]) == 0
     assert np.all(np.isnan(read_measurements_csv(out)['swing_angle_rad']))
-    # An option overrides the file; the file's start time stays.
+    # An option overrides the file; the file's start time stays (--force: a rerun).
     assert track_cli.main([str(video), '--params', str(yaml_file), '--threshold-polarity', 'dark',
-                           '-o', str(out), *pivot]) == 0
+                           '-o', str(out), '--force', *pivot]) == 0
     table = read_measurements_csv(out)
     assert np.all(np.isfinite(table['swing_angle_rad']))
     assert np.allclose(table['time_s'], 100.0 + truth['time_s'], atol=1e-3)

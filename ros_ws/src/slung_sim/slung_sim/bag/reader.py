@@ -18,6 +18,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_types_from_idl
 from rosbags.typesys.store import Typestore
 
+from slung_sim.bag.lock import being_recorded_reason, live_writer
 from slung_sim.bag.typestore import project_typestore, register_message_definition
 from slung_sim.bag.upgrade import outdated_definitions, typestore_for_bag
 from slung_sim.bag.writer import METADATA_FILE, load_metadata
@@ -177,6 +178,9 @@ class BagReader:
         self.typestore = typestore if typestore is not None else project_typestore()
         if not self.path.exists():
             raise SlungSimError(f'bag {str(self.path)!r}: no such file or directory')
+        recorder = live_writer(self.path)
+        if recorder is not None:
+            raise SlungSimError(being_recorded_reason(self.path, recorder))
         unfinished = unfinished_storage_files(self.path)
         if unfinished:
             raise SlungSimError(

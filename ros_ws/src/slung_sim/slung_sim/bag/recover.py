@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +35,7 @@ from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.metadata import parse_qos
 
+from slung_sim.bag.lock import being_recorded_reason, live_writer, remove_lock
 from slung_sim.bag.reader import unfinished_storage_files
 from slung_sim.bag.typestore import project_typestore, register_message_definition
 from slung_sim.bag.writer import BAG_VERSION, promote_staged_file, write_combined_metadata
@@ -261,11 +263,33 @@ def _recover_single_mcap(file: Path) -> list[RecoveredFile]:
     if staging.exists():
         raise SlungSimError(f'recovery of {str(file)!r}: {str(staging)!r} exists and is '
                             'needed as a scratch directory; move it away')
+    recorder = live_writer(file.parent)
+    if recorder is not None:
+        raise SlungSimError(being_recorded_reason(file.parent, recorder))
     backup = file.parent / (file.name + KILLED_SUFFIX)
     os.replace(file, backup)
-    count, discarded = _rewrite_mcap(backup, staging)
+    count, discarded = _rewrite_mcap_or_restore(backup, staging, file)
     promote_staged_file(file.parent, staging)
     return [RecoveredFile(backup, file, count, discarded)]
+
+
+def _rewrite_mcap_or_restore(backup: Path, staging: Path, original: Path) -> tuple[int, int]:
+    """:func:`_rewrite_mcap`; if that fails (a full disk), the staging folder is removed
+    and the unclosed file put back where it was, so the bag is as before and recovery can
+    be run again once the cause is gone."""
+    try:
+        return _rewrite_mcap(backup, staging)
+    except BaseException as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        original.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(backup, original)
+        if isinstance(exc, OSError):
+            raise SlungSimError(
+                f'recovery of {str(original)!r}: cannot write the recovered copy: '
+                f'{exc.strerror or exc}; the bag is left as it was (free '
+                f'{backup.stat().st_size if backup.exists() else original.stat().st_size} '
+                'bytes beside it and run slung-bag-recover again)') from exc
+        raise
 
 
 def recover_bag(path: Path | str) -> list[RecoveredFile]:
@@ -292,8 +316,12 @@ def recover_bag(path: Path | str) -> list[RecoveredFile]:
         raise SlungSimError(f'bag {str(bag_dir)!r}: no such file or directory')
     if bag_dir.is_file():
         return _recover_single_mcap(bag_dir)
+    recorder = live_writer(bag_dir)
+    if recorder is not None:
+        raise SlungSimError(being_recorded_reason(bag_dir, recorder))
     unfinished = unfinished_storage_files(bag_dir)
     if not unfinished and _metadata_is_readable(bag_dir):
+        remove_lock(bag_dir)   # a recorder that died after closing its files
         return []
     results: list[RecoveredFile] = []
     for file in unfinished:
@@ -304,7 +332,7 @@ def recover_bag(path: Path | str) -> list[RecoveredFile]:
             staging = bag_dir / file.stem
             if staging.is_dir() and not any(staging.iterdir()):
                 staging.rmdir()
-            count, discarded = _rewrite_mcap(backup, staging)
+            count, discarded = _rewrite_mcap_or_restore(backup, staging, file)
             promote_staged_file(bag_dir, staging)
             original = backup
         else:
@@ -321,4 +349,5 @@ def recover_bag(path: Path | str) -> list[RecoveredFile]:
     if not complete:
         raise SlungSimError(f'bag {str(bag_dir)!r}: holds no mcap or db3 file to recover')
     write_combined_metadata(bag_dir, [file_metadata(bag_dir, f) for f in complete])
+    remove_lock(bag_dir)
     return results

@@ -38,6 +38,7 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
+from slung_sim.bag.lock import remove_lock, write_lock
 from slung_sim.bag.typestore import project_typestore
 from slung_sim.errors import SlungSimError
 
@@ -283,15 +284,25 @@ class BagWriter:
         except OSError as exc:
             raise SlungSimError(
                 f'bag output path: cannot create {str(self.path)!r}: {exc.strerror}') from exc
+        # While this process lives, recovery and readers leave the bag alone (bag.lock).
+        try:
+            write_lock(self.path)
+        except OSError as exc:
+            raise SlungSimError(
+                f'bag output path: cannot write in {str(self.path)!r}: {exc.strerror}') from exc
         self._is_open = True
         self._open_split()
 
     def close(self) -> None:
-        """Close the current file and write the bag's ``metadata.yaml``."""
+        """Close the current file and write the bag's ``metadata.yaml``; the lock goes
+        last, also when closing fails (a full disk): the bag is then for recovery."""
         if not self._is_open:
             return
-        self._close_split()
         self._is_open = False
+        try:
+            self._close_split()
+        finally:
+            remove_lock(self.path)
 
     def __enter__(self) -> BagWriter:
         self.open()

@@ -34,6 +34,7 @@ from slung_sim.bag.compare import (
     trace_from_csv,
 )
 from slung_sim.errors import SlungSimError
+from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 
@@ -72,11 +73,12 @@ def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
 def default_output(bag_a: str, bag_b: str) -> Path:
     """The overlay's path without ``-o``: beside BAG_A, named after both inputs
     (``out/run1`` and ``out/vision_run`` give ``out/run1_vs_vision_run.png``)."""
-    a, b = Path(bag_a), Path(bag_b)
+    # Resolved first: ``.`` inside a bag folder is named after that folder.
+    a, b = Path(bag_a).resolve(), Path(bag_b).resolve()
     name_a = a.stem if a.is_file() else a.name
     name_b = b.stem if b.is_file() else b.name
-    stem = f'{name_a}_compare' if a.resolve() == b.resolve() else f'{name_a}_vs_{name_b}'
-    return a.resolve().parent / f'{stem}.png'
+    stem = f'{name_a}_compare' if a == b else f'{name_a}_vs_{name_b}'
+    return a.parent / f'{stem}.png'
 
 
 def is_csv(path: str) -> bool:
@@ -123,6 +125,8 @@ def _main(argv: list[str] | None) -> int:
     parser.add_argument('--output', '-o',
                         help='PNG overlay to write (default: <BAG_A>_vs_<BAG_B>.png, or '
                              '<BAG_A>_compare.png for one bag, beside BAG_A)')
+    parser.add_argument('--force', action='store_true',
+                        help='replace a PNG that exists (never an input)')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
     csv_group = parser.add_argument_group('CSV inputs (encoder logs, slung-track output)')
     csv_group.add_argument('--counts-per-revolution', type=float,
@@ -153,10 +157,12 @@ def _main(argv: list[str] | None) -> int:
     time_field = 'stamp_s' if args.time == 'stamp' else 'log_s'
     output = Path(args.output) if args.output else default_output(args.bag_a, bag_b)
     try:
+        check_outputs([output], [args.bag_a, bag_b], force=args.force)
         a = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args)
         b = load_trace(bag_b, topic_b, field_b, time_field, args)
         comparison = compare_traces(a, b, step_s=args.step_s, max_lag_s=args.max_lag_s)
-        plot_overlay(comparison, output, args.field_a)
+        with replacing(output) as partial:
+            plot_overlay(comparison, partial, args.field_a)
     except SlungSimError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

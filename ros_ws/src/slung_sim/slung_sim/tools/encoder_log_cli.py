@@ -31,6 +31,7 @@ from slung_sim.encoder.emulator import DeviceSamples, device_samples
 from slung_sim.encoder.geometry import EncoderGeometry
 from slung_sim.encoder.lines import format_default_line
 from slung_sim.errors import SlungSimError
+from slung_sim.output_files import check_outputs, link_atomically, replacing, same_file
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 
@@ -58,8 +59,17 @@ def build_parser() -> OneLineParser:
                         help='device clock rate error [ppm], positive = fast')
     parser.add_argument('--serve-pty', metavar='LINK',
                         help='also send the lines in real time on a pseudo-terminal '
-                             'linked at LINK')
+                             'linked at LINK (a file there is refused unless --force; '
+                             'a stale link to a pseudo-terminal is replaced)')
+    parser.add_argument('--force', action='store_true',
+                        help='replace a log (and a file at LINK) that exists')
     return parser
+
+
+def is_stale_pty_link(path: Path) -> bool:
+    """Whether ``path`` is a link to a pseudo-terminal, as ``--serve-pty`` leaves when it
+    is killed: replacing it loses nothing."""
+    return path.is_symlink() and os.readlink(path).startswith('/dev/pts/')
 
 
 def simulated_case(case: int, preset: str | None, duration_s: float | None
@@ -82,10 +92,7 @@ def serve_pty(link: Path, samples: DeviceSamples, sample_rate_hz: float) -> None
     master, slave = os.openpty()
     tty.setraw(slave)
     slave_path = os.ttyname(slave)
-    if link.is_symlink() or link.exists():
-        link.unlink()
-    link.parent.mkdir(parents=True, exist_ok=True)
-    link.symlink_to(slave_path)
+    link_atomically(link, slave_path)   # checked by check_outputs before
     print(f'{link} -> {slave_path}: sending {samples.counts.size} lines at '
           f'{sample_rate_hz:g} Hz', flush=True)
     os.set_blocking(master, False)
@@ -114,19 +121,28 @@ def _main(argv: Sequence[str] | None) -> int:
     if arguments.duration_s is not None and not (math.isfinite(arguments.duration_s)
                                                  and arguments.duration_s > 0.0):
         raise SlungSimError(f'--duration-s={arguments.duration_s!r} must be > 0')
+    output = Path(arguments.output)
+    outputs = [output]
+    if arguments.serve_pty:
+        link = Path(arguments.serve_pty)
+        if is_stale_pty_link(link) and not same_file(link, output):
+            link.unlink()
+        outputs.append(link)
+    inputs = [arguments.preset] if arguments.preset and Path(arguments.preset).is_file() \
+        else []
+    check_outputs(outputs, inputs, force=arguments.force)
     geometry = EncoderGeometry(arguments.counts_per_revolution, arguments.sign,
                                arguments.zero_offset_counts)
     time_s, angle_rad = simulated_case(arguments.case, arguments.preset, arguments.duration_s)
     samples = device_samples(time_s, angle_rad, geometry, arguments.sample_rate_hz,
                              arguments.clock_offset_s, arguments.drift_ppm)
-    output = Path(arguments.output)
-    output.parent.mkdir(parents=True, exist_ok=True)
     comments = (
         (f'slung-encoder-log: case {arguments.case}, {arguments.counts_per_revolution:g} '
          f'counts/rev, sign {arguments.sign}, zero {arguments.zero_offset_counts:g} counts'),
         (f'device clock = {arguments.clock_offset_s!r} s + (1 + {arguments.drift_ppm!r} '
          'ppm) x motion time'))
-    write_encoder_log(output, samples.device_time_us, samples.counts, comments=comments)
+    with replacing(output) as partial:
+        write_encoder_log(partial, samples.device_time_us, samples.counts, comments=comments)
     resolution = math.degrees(geometry.resolution_rad)
     print(f'{output}: {samples.counts.size} samples at {arguments.sample_rate_hz:g} Hz, '
           f'{resolution:.4f} deg per count, device time {samples.device_time_us[0] * 1e-6:.6f}'

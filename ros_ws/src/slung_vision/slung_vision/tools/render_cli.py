@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.errors import SlungVisionError
 from slung_vision.render import (
@@ -31,6 +33,7 @@ from slung_vision.render import (
     read_trace_csv,
     render_video,
     scene_geometry_for,
+    truth_path_for,
 )
 
 #: Box and sling of the renderer when neither a case nor sizes are given: the
@@ -45,6 +48,8 @@ def build_parser() -> OneLineParser:
     """The argument parser of slung-render."""
     parser = OneLineParser(prog='slung-render', description=__doc__.split('\n\n')[0])
     parser.add_argument('video', help='output video: .mkv (FFV1), .avi (MJPG) or .mp4 (mp4v)')
+    parser.add_argument('--force', action='store_true',
+                        help='replace a video or truth that exists (never the trace)')
     source = parser.add_argument_group('trace (one of)')
     source.add_argument('--trace', metavar='CSV', help='CSV with columns time_s, swing_angle_rad')
     source.add_argument('--case', type=int, metavar='N',
@@ -163,6 +168,11 @@ def _main(argv: Sequence[str] | None) -> int:
         raise SlungVisionError('give exactly one of --trace, --case, --trailing-angle-deg')
     if arguments.view == 'axial' and arguments.trailing_angle_deg is not None:
         raise SlungVisionError('--trailing-angle-deg needs --view side')
+    video = Path(arguments.video)
+    inputs = [Path(arguments.trace)] if arguments.trace is not None else []
+    if arguments.preset is not None and Path(arguments.preset).is_file():
+        inputs.append(Path(arguments.preset))
+    check_outputs([video, truth_path_for(video)], inputs, force=arguments.force)
     box_width = arguments.box_width_m
     box_height = arguments.box_height_m
     box_length = arguments.box_length_m
@@ -214,10 +224,12 @@ def _main(argv: Sequence[str] | None) -> int:
         light_gradient=arguments.light_gradient, focus_blur_px=arguments.blur_px,
         clutter_dark=arguments.clutter_dark, background_grey=arguments.background_grey,
         load_bgr=arguments.load_bgr, seed=arguments.seed)
-    # A tool, unlike the library, makes the folder it is asked to write into.
-    Path(arguments.video).parent.mkdir(parents=True, exist_ok=True)
-    truth = render_video(arguments.video, time_s, angle_rad, geometry, effects, arguments.fps,
-                         arguments.quality)
+    # A tool, unlike the library, makes the folder it is asked to write into (replacing
+    # does); both files appear under their names only once complete.
+    truth = truth_path_for(video)
+    with replacing(video) as partial_video, replacing(truth) as partial_truth:
+        os.replace(render_video(partial_video, time_s, angle_rad, geometry, effects,
+                                arguments.fps, arguments.quality), partial_truth)
     print(f'{arguments.video}: {arguments.width}x{arguments.height} px at {arguments.fps:g} fps, '
           f'pivot ({geometry.pivot_u_px:.2f}, {geometry.pivot_v_px:.2f}) px, '
           f'{geometry.pixels_per_metre:.2f} px/m; truth {truth}')

@@ -21,6 +21,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.params import add_arguments, values_from_arguments
 from slung_vision.plots import plot_path_for, plot_track
@@ -38,6 +39,8 @@ def build_parser() -> OneLineParser:
     parser.add_argument('video', help='recorded video (.avi, .mp4 or .mkv)')
     parser.add_argument('-o', '--output', metavar='OUT.csv',
                         help='output CSV (default: <video>_tracked.csv beside the video)')
+    parser.add_argument('--force', action='store_true',
+                        help='replace outputs that exist (never the video itself)')
     parser.add_argument('--quiet', action='store_true', help='no summary on stdout')
     parser.add_argument('--no-plot', dest='plot', action='store_false',
                         help='do not write the <stem>.png plot beside the CSV')
@@ -51,16 +54,25 @@ def _main(argv: Sequence[str] | None) -> int:
     video = Path(arguments.video)
     output = Path(arguments.output) if arguments.output \
         else video.with_name(video.stem + '_tracked.csv')
+    outputs = [output, quality_path_for(output)]
+    if arguments.plot:
+        outputs.append(plot_path_for(output))
+    if values.get('annotate_path'):
+        outputs.append(Path(str(values['annotate_path'])))
+    # Before the (long) tracking: nothing of the video or earlier results is replaced.
+    check_outputs(outputs, [video], force=arguments.force)
     started = time.perf_counter()
     session = TrackingSession(video, values)
     measurements = session.run()
-    output.parent.mkdir(parents=True, exist_ok=True)
-    write_measurements_csv(output, measurements)
+    with replacing(output) as partial:
+        write_measurements_csv(partial, measurements)
     report = session.report()
-    write_quality_json(quality_path_for(output), report, video)
+    with replacing(quality_path_for(output)) as partial:
+        write_quality_json(partial, report, video)
     if arguments.plot:
-        plot_track(plot_path_for(output), measurements, session.config.camera_view, report,
-                   f'{video.name}: {session.detector_name}')
+        with replacing(plot_path_for(output)) as partial:
+            plot_track(partial, measurements, session.config.camera_view, report,
+                       f'{video.name}: {session.detector_name}')
     elapsed = time.perf_counter() - started
     if not arguments.quiet:
         lost = sum(1 for m in measurements if m.lost)
