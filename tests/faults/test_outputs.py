@@ -101,12 +101,13 @@ def test_track_refuses_its_video_as_output_and_an_existing_csv(tmp_path, rendere
     assert 'is the input' in capsys.readouterr().err
     assert snapshot(tmp_path) == before
     out = tmp_path / 'run_tracked.csv'
-    assert track_cli.main([str(rendered), '-o', str(out), '--quiet', '--calibrate-pivot']) == 0
+    track = [str(rendered), '-o', str(out), '--quiet', '--calibrate-pivot']
+    assert track_cli.main(track) == 0
     first = snapshot(tmp_path)
-    assert track_cli.main([str(rendered), '-o', str(out), '--quiet', '--calibrate-pivot']) == 2   # item 5
+    assert track_cli.main(track) == 2   # item 5
     assert 'already exists; give --force' in capsys.readouterr().err
     assert snapshot(tmp_path) == first
-    assert track_cli.main([str(rendered), '-o', str(out), '--quiet', '--calibrate-pivot', '--force']) == 0
+    assert track_cli.main([*track, '--force']) == 0
     # No temporary file is left beside the outputs.
     assert not [p for p in tmp_path.iterdir() if p.name.startswith('.')]
 

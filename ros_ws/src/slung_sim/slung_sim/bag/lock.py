@@ -65,27 +65,29 @@ def read_lock(bag_dir: Path | str) -> BagLock | None:
         return None
 
 
-def live_writer(bag_dir: Path | str) -> int | None:
-    """The id of the process still writing ``bag_dir``, or None if none is alive.
+def live_writer(bag_path: Path | str) -> int | None:
+    """The id of the process still writing the bag at ``bag_path``, or None.
 
-    A lock counts only while its process exists with the start time it recorded.
+    ``bag_path`` is a bag folder or one of its storage files (``<bag>/<bag>_0.mcap``,
+    or the split being written, ``<bag>/<bag>_1/<bag>_1.mcap``). A lock counts only
+    while its process exists with the start time it recorded.
     """
-    folder = Path(bag_dir)
-    if not folder.is_dir():
-        return None
-    lock = read_lock(folder)
-    if lock is None:
-        return None
-    ticks = process_start_ticks(lock.pid)
-    if ticks < 0 or (lock.start_ticks >= 0 and ticks != lock.start_ticks):
-        return None
-    return lock.pid
+    path = Path(bag_path)
+    folders = [path] if path.is_dir() else [path.parent, path.parent.parent]
+    for folder in folders:
+        lock = read_lock(folder)
+        if lock is None:
+            continue
+        ticks = process_start_ticks(lock.pid)
+        if ticks >= 0 and (lock.start_ticks < 0 or ticks == lock.start_ticks):
+            return lock.pid
+    return None
 
 
 def being_recorded_reason(bag_dir: Path | str, pid: int) -> str:
     """The one line that says why a bag cannot be touched yet."""
     return (f'bag {str(bag_dir)!r} is being recorded (recorder pid {pid} is running); '
-            'stop the recorder first (Ctrl-C), then read it')
+            'wait until it stops, or stop it with Ctrl-C: it closes the bag itself')
 
 
 __all__ = ['LOCK_FILE', 'BagLock', 'being_recorded_reason', 'live_writer',

@@ -263,9 +263,9 @@ def _recover_single_mcap(file: Path) -> list[RecoveredFile]:
     if staging.exists():
         raise SlungSimError(f'recovery of {str(file)!r}: {str(staging)!r} exists and is '
                             'needed as a scratch directory; move it away')
-    recorder = live_writer(file.parent)
+    recorder = live_writer(file)
     if recorder is not None:
-        raise SlungSimError(being_recorded_reason(file.parent, recorder))
+        raise SlungSimError(being_recorded_reason(file, recorder))
     backup = file.parent / (file.name + KILLED_SUFFIX)
     os.replace(file, backup)
     count, discarded = _rewrite_mcap_or_restore(backup, staging, file)

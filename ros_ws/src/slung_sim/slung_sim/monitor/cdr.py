@@ -61,21 +61,50 @@ def angle_sample_from_cdr(data: bytes, has_source_byte: bool,
     offset, in_tracked_angle = ANGLE_FIELDS[field]
     if not (has_source_byte or in_tracked_angle):
         raise SlungSimError(f'TrackedAngle has no {field}')
-    kind = bytes(data[:2])
-    if kind == _LITTLE_ENDIAN:
-        order = '<'
-    elif kind == _BIG_ENDIAN:
-        order = '>'
-    else:
-        raise SlungSimError(f'not a plain CDR message (encapsulation {kind!r})')
+    order = _byte_order(data)
     try:
         sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
         body = 12 + length                      # offset after frame_id, from byte 4
         frame_id = bytes(data[4 + 12:4 + body - 1]).decode('utf-8', errors='replace')
-        if has_source_byte:
-            body += 1
-        body = (body + 7) & ~7                  # align the uint64 index
-        (angle,) = struct.unpack_from(order + 'd', data, 4 + body + offset)
+        (angle,) = struct.unpack_from(order + 'd', data,
+                                      4 + _index_offset(length, has_source_byte) + offset)
     except struct.error as exc:
         raise SlungSimError(f'CDR message too short ({len(data)} bytes): {exc}') from exc
     return AngleSample(sec, nanosec, frame_id, angle)
+
+
+def index_from_cdr(data: bytes | memoryview, has_source_byte: bool) -> int:
+    """The ``uint64`` index after the header of a serialized LoadState
+    (``has_source_byte``: its ``step_index``), WallForce (``step_index``) or
+    TrackedAngle (``frame_index``).
+
+    Raises
+    ------
+    SlungSimError
+        As :func:`angle_sample_from_cdr`.
+    """
+    order = _byte_order(data)
+    try:
+        (length,) = struct.unpack_from(order + 'I', data, 4 + 8)
+        (index,) = struct.unpack_from(order + 'Q', data,
+                                      4 + _index_offset(length, has_source_byte))
+    except struct.error as exc:
+        raise SlungSimError(f'CDR message too short ({len(data)} bytes): {exc}') from exc
+    return int(index)
+
+
+def _byte_order(data: bytes | memoryview) -> str:
+    kind = bytes(data[:2])
+    if kind == _LITTLE_ENDIAN:
+        return '<'
+    if kind == _BIG_ENDIAN:
+        return '>'
+    raise SlungSimError(f'not a plain CDR message (encapsulation {kind!r})')
+
+
+def _index_offset(frame_id_length: int, has_source_byte: bool) -> int:
+    """Offset of the uint64 index past the encapsulation header [bytes]."""
+    body = 12 + frame_id_length                 # after the stamp and frame_id
+    if has_source_byte:
+        body += 1
+    return (body + 7) & ~7                      # 8-byte alignment

@@ -1,0 +1,69 @@
+"""Issue 25, items 6-9 (the pure part): gaps and reversals of a stream's step_index,
+read from the raw CDR bytes the recorder gets, for LoadState and WallForce."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bag'))
+from bag_samples import serialized_load_state  # noqa: E402 (helpers path first)
+
+from slung_sim.monitor.continuity import (  # noqa: E402
+    IndexContinuity,
+    IndexEvent,
+    TopicContinuity,
+)
+
+WALL_FORCE = 'slung_interfaces/msg/WallForce'
+
+
+def serialized_wall_force(step: int, frame_id: str = 'tunnel') -> bytes:
+    """A WallForce as DDS delivers it (rclpy's serializer, not the typestore's)."""
+    serialization = pytest.importorskip('rclpy.serialization')
+    from slung_interfaces.msg import WallForce
+
+    message = WallForce()
+    message.header.frame_id = frame_id
+    message.step_index = step
+    message.model_name = 'images'
+    return bytes(serialization.serialize_message(message))
+
+
+def test_one_run_of_one_source_is_complete():
+    stream = IndexContinuity()
+    assert [stream.observe(i) for i in range(3)] == [IndexEvent.FIRST, IndexEvent.NEXT,
+                                                     IndexEvent.NEXT]
+    assert stream.complete and stream.problems() == []
+
+
+def test_a_late_start_gaps_and_a_second_source_are_counted():
+    stream = IndexContinuity()
+    events = [stream.observe(i) for i in (33, 34, 40, 41, 5, 42, 42)]
+    assert events == [IndexEvent.FIRST, IndexEvent.NEXT, IndexEvent.GAP, IndexEvent.NEXT,
+                      IndexEvent.REVERSAL, IndexEvent.GAP, IndexEvent.REVERSAL]
+    # 35..39 missing, then 6..41 "missing" after the other source's 5: counted as seen.
+    assert (stream.first_index, stream.gaps, stream.missing, stream.reversals) \
+        == (33, 2, 5 + 36, 2)
+    problems = stream.problems()
+    assert not stream.complete
+    assert problems[0] == 'misses the start (first step_index 33)'
+    assert '2 gaps' in problems[1] and 'went back 2 times' in problems[2]
+
+
+@pytest.mark.parametrize('frame_id', ['', 'tunnel', 'a' * 61])
+def test_step_index_is_read_from_the_bytes_of_both_types(frame_id):
+    topics = TopicContinuity()
+    assert topics.follow('/slung/load_state', 'slung_interfaces/msg/LoadState')
+    assert topics.follow('/slung/wall_force', WALL_FORCE)
+    assert not topics.follow('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+    for step in (0, 1, 2, 7, 2**40):
+        topics.observe('/slung/wall_force', serialized_wall_force(step, frame_id))
+    for step in (0, 1, 2, 3):
+        topics.observe('/slung/load_state', serialized_load_state(step, 10**9))
+    assert topics.observe('/diagnostics', b'\x00\x01\x00\x00') is None
+    wall = topics.streams['/slung/wall_force']
+    assert (wall.last_index, wall.gaps, wall.missing) == (2**40, 2, 4 + 2**40 - 8)
+    assert topics.streams['/slung/load_state'].complete
+    assert list(topics.problems()) == ['/slung/wall_force']
