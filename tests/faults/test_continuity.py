@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bag'))
-from bag_samples import serialized_load_state  # noqa: E402 (helpers path first)
+from bag_samples import serialized_load_state
 
-from slung_sim.monitor.continuity import (  # noqa: E402
+from slung_sim.monitor.continuity import (
     IndexContinuity,
     IndexEvent,
     TopicContinuity,
