@@ -15,6 +15,23 @@ a DiagnosticArray ``recorder: bag``; not /diagnostics, which it records) how man
 messages of each topic it has written (``messages /slung/load_state`` ...), so a
 launcher can wait until the bag holds a whole run before it stops the recorder.
 
+Faults, reported where the user looks (docs/bags.md, "Faults"):
+
+- every parameter is checked (a misspelt name refused) before the bag folder is made,
+  so the corrected command is not refused as "already exists";
+- while it records, ``<bag>/recorder.lock`` holds its pid (``slung_sim.bag.lock``):
+  recovery and the player refuse the bag until it has stopped;
+- a write that fails (a full disk) stops the recording: one ERROR line, an ERROR
+  status on ``~/diagnostics`` and on ``/diagnostics`` (so the main job and a viewer see
+  it), the node stops and exits with status 1, and ``slung-bag-recover`` makes what
+  was flushed readable once there is space;
+- the ``step_index`` of every LoadState and WallForce topic is followed
+  (``slung_sim.monitor.continuity``, one call per message): a late start, gaps, and
+  an index going back (a second source on the topic) are logged as they happen,
+  counted in the status values (``gaps <topic>``, ``missing <topic>``, ``reversals
+  <topic>``, ``first step_index <topic>``, level WARN) and reported at the stop; two
+  publishers on one of those topics are logged too.
+
 Run: ``ros2 run slung_sim recorder --ros-args -p output:=/data/run1``.
 """
 from __future__ import annotations
@@ -42,12 +59,14 @@ from slung_sim.bag.writer import (
     refuse_existing,
 )
 from slung_sim.errors import SlungSimError
+from slung_sim.monitor.continuity import IndexEvent, TopicContinuity
 from slung_sim.ros_common.conversions import diagnostic_status
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
     install_validation,
     parameter_values,
+    refuse_undeclared,
 )
 from slung_sim.ros_common.qos import (
     LOAD_STATE_TOPIC,
@@ -56,11 +75,18 @@ from slung_sim.ros_common.qos import (
     TRACKED_ANGLE_TOPIC,
     WALL_FORCE_TOPIC,
 )
-from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.runner import request_stop, run_node, side_publisher
 from slung_sim.topics import is_live_copy
 
 #: The recorder's own status (messages written per topic), relative to its name.
 STATUS_TOPIC: str = '~/diagnostics'
+#: Where the graph's statuses go; the recorder publishes there only when it has stopped
+#: writing (it records that topic).
+GRAPH_DIAGNOSTICS_TOPIC: str = '/diagnostics'
+#: Exit status of a recorder that stopped because a write failed.
+EXIT_RECORDING_FAILED: int = 1
+#: Gaps logged per topic as they happen (every one is counted).
+GAPS_LOGGED: int = 5
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
@@ -171,18 +197,29 @@ class RecorderNode(Node):
         for name in (*self._wanted, *self._excluded):
             if not name.startswith('/'):
                 raise SlungSimError(f'topics: {name!r} must be an absolute topic name')
+        # Every parameter checked before the bag folder exists: a misspelt name must not
+        # leave a folder that the corrected command then refuses.
+        refuse_undeclared(self)
         options = BagWriterOptions(
             storage=values['storage'], compression=values['compression'],
             split_size_bytes=values['split_size_bytes'],
             split_duration_s=values['split_duration_s'],
             flush_interval_s=values['flush_interval_s'])
         refuse_existing(Path(output))
+        #: Why writing stopped (a full disk); None while recording.
+        self.failure: str | None = None
+        self._continuity = TopicContinuity()
+        self._gaps_logged: dict[str, int] = {}
+        self._reversal_logged: set[str] = set()
+        self._several_publishers: set[str] = set()
         self.writer: BagWriter | None = BagWriter(output, options)
         self.writer.open()
         try:
-            self._start(output, options, values['discovery_period_s'])
             self._diagnostics = side_publisher(self, DiagnosticArray, STATUS_TOPIC,
                                                STATUS_QOS)
+            self._graph_diagnostics = side_publisher(self, DiagnosticArray,
+                                                     GRAPH_DIAGNOSTICS_TOPIC, STATUS_QOS)
+            self._start(output, options, values['discovery_period_s'])
             self.create_timer(values['status_period_s'], self._publish_status,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         except BaseException:
@@ -200,7 +237,7 @@ class RecorderNode(Node):
         self._discovery_timer = self.create_timer(discovery_period_s, self._discover)
         # Flush from a timer too, so data does not wait in memory while nothing arrives.
         self._flush_timer = self.create_timer(options.flush_interval_s / 2.0,
-                                              self.writer.flush_if_due)
+                                              self._flush_if_due)
         for name, msgtype in KNOWN_STREAMS.items():
             if self._wants(name):
                 self._subscribe(name, msgtype, STREAM_QOS)
@@ -218,7 +255,71 @@ class RecorderNode(Node):
             return False
         return name in self._wanted if self._wanted else is_default_topic(name)
 
+    def _flush_if_due(self) -> None:
+        if self.writer is None or self.failure is not None:
+            return
+        try:
+            self.writer.flush_if_due()
+        except OSError as exc:
+            self._stop_writing(exc)
+
+    def _stop_writing(self, exc: OSError) -> None:
+        """A write failed (a full disk): stop recording, say so everywhere, stop the node."""
+        path = self.writer.path if self.writer is not None else '?'
+        self.failure = (f'recording stopped: cannot write to {path}: '
+                        f'{exc.strerror or exc}; the bag holds what was flushed before '
+                        f'(run slung-bag-recover {path} once there is space)')
+        self.get_logger().error(self.failure)
+        array = self._status_array()
+        self._diagnostics.publish(array)
+        self._graph_diagnostics.publish(array)
+        request_stop()
+
+    def _observe_index(self, topic: str, data: bytes) -> None:
+        """Follow the step_index of an indexed topic (one call per message written)."""
+        try:
+            event = self._continuity.observe(topic, data)
+        except SlungSimError:
+            return   # not the followed layout (an older contract): not followed
+        if event is None or event is IndexEvent.NEXT:
+            return
+        stream = self._continuity.streams[topic]
+        if event is IndexEvent.FIRST and stream.first_index > 0:
+            self.get_logger().warning(
+                f'{topic}: the bag misses the start of the run (first step_index '
+                f'{stream.first_index}; the recorder was not matched before it started)')
+        elif event is IndexEvent.GAP:
+            logged = self._gaps_logged.get(topic, 0)
+            if logged < GAPS_LOGGED:
+                self._gaps_logged[topic] = logged + 1
+                self.get_logger().warning(
+                    f'{topic}: gap in step_index before {stream.last_index} (gap '
+                    f'{stream.gaps}; {stream.missing} missing so far)'
+                    + (' (further gaps are counted, not logged)'
+                       if logged + 1 == GAPS_LOGGED else ''))
+        elif event is IndexEvent.REVERSAL and topic not in self._reversal_logged:
+            self._reversal_logged.add(topic)
+            self.get_logger().warning(
+                f'{topic}: step_index went back to {stream.last_index}: a second source '
+                'on this topic (another run on the domain, an orphaned node) or a '
+                'restarted one; the bag mixes them')
+
+    def _check_publishers(self) -> None:
+        """Log a second publisher on an indexed topic (once per topic)."""
+        for topic in self._continuity.streams:
+            if topic in self._several_publishers:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if len(publishers) > 1:
+                self._several_publishers.add(topic)
+                names = ', '.join(sorted(f'{p.node_namespace.rstrip("/")}/{p.node_name}'
+                                         for p in publishers))
+                self.get_logger().warning(
+                    f'{topic} has {len(publishers)} publishers ({names}): two sources '
+                    'on one topic, the bag mixes them')
+
     def _discover(self) -> None:
+        self._check_publishers()
         for name, types in self.get_topic_names_and_types():
             if name in self._raw_subscriptions or name in self._refused or not self._wants(name):
                 continue
@@ -240,6 +341,7 @@ class RecorderNode(Node):
             self._refused.add(name)
             self.get_logger().error(f'not recording {name}: {exc}')
             return
+        self._continuity.follow(name, msgtype)
         self._raw_subscriptions[name] = self.create_subscription(
             cls, name, self._make_callback(name, msgtype), qos, raw=True)
         self.get_logger().info(f'subscribed to {name} ({msgtype})')
@@ -270,28 +372,57 @@ class RecorderNode(Node):
         # The log time is the ROS clock's; without sim time that is the system clock,
         # read directly (rclpy's Clock.now() builds a Time object per message).
         use_system_time = not self.get_parameter('use_sim_time').value
+        indexed = topic in self._continuity.streams
 
         def on_message(data: bytes) -> None:
             nonlocal added
-            if not added:
-                writer.add_topic(topic, msgtype)
-                added = True
-            writer.write(topic, time.time_ns() if use_system_time
-                         else clock.now().nanoseconds, data)
+            if self.failure is not None:
+                return
+            try:
+                if not added:
+                    writer.add_topic(topic, msgtype)
+                    added = True
+                writer.write(topic, time.time_ns() if use_system_time
+                             else clock.now().nanoseconds, data)
+            except OSError as exc:
+                self._stop_writing(exc)
+                return
+            if indexed:
+                self._observe_index(topic, data)
 
         return on_message
 
     def _publish_status(self) -> None:
         if self.writer is None:
             return
-        values = {f'messages {topic}': count
-                  for topic, count in self.writer.message_counts.items()}
+        self._diagnostics.publish(self._status_array())
+
+    def _status_array(self) -> DiagnosticArray:
+        """The status: messages written per topic, the continuity of the indexed ones,
+        and ``error`` when writing stopped (level ERROR; WARN for continuity problems)."""
+        assert self.writer is not None
+        counts = dict(self.writer.message_counts)
+        values: dict[str, Any] = {f'messages {topic}': count for topic, count in counts.items()}
+        for topic, stream in self._continuity.streams.items():
+            if stream.messages:
+                values[f'first step_index {topic}'] = stream.first_index
+                values[f'gaps {topic}'] = stream.gaps
+                values[f'missing {topic}'] = stream.missing
+                values[f'reversals {topic}'] = stream.reversals
+        problems = self._continuity.problems()
+        message = f'{sum(counts.values())} messages in {self.writer.path}'
+        level = DiagnosticStatus.OK
+        if problems:
+            level = DiagnosticStatus.WARN
+            message += '; incomplete: ' + continuity_text(problems)
+        if self.failure is not None:
+            level = DiagnosticStatus.ERROR
+            values['error'] = self.failure
+            message = self.failure
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [diagnostic_status(
-            f'{self.get_name()}: bag', DiagnosticStatus.OK,
-            f'{sum(values.values())} messages in {self.writer.path}', values)]
-        self._diagnostics.publish(array)
+        array.status = [diagnostic_status(f'{self.get_name()}: bag', level, message, values)]
+        return array
 
     def destroy_node(self) -> None:
         """Close the bag first: ``runner.run_node`` calls this on every way out."""
@@ -302,9 +433,17 @@ class RecorderNode(Node):
         """Close the bag (idempotent) and report what it holds."""
         if self.writer is None:
             return
-        self.writer.close()
-        counts = dict(self.writer.message_counts)
-        report = f'closed bag {self.writer.path}: {sum(counts.values())} messages {counts}'
+        try:
+            self.writer.close()
+        except OSError as exc:
+            report = (f'could not close bag {self.writer.path}: {exc.strerror or exc}; run '
+                      f'slung-bag-recover {self.writer.path} once there is space')
+        else:
+            counts = dict(self.writer.message_counts)
+            report = f'closed bag {self.writer.path}: {sum(counts.values())} messages {counts}'
+            problems = self._continuity.problems()
+            if problems:
+                report += '; bag incomplete: ' + continuity_text(problems)
         if self.context.ok():
             self.get_logger().info(report)
         else:  # after a signal the context is gone and /rosout with it
@@ -312,9 +451,28 @@ class RecorderNode(Node):
         self.writer = None
 
 
-#: Console script ``recorder``: spin until SIGINT/SIGTERM, the bag closed in
-#: ``destroy_node``; a rejected parameter exits with status 2 (see ``runner``).
-main = node_main(RecorderNode)
+def continuity_text(problems: dict[str, list[str]]) -> str:
+    """``/slung/wall_force 25 missing in 1 gaps; /slung/load_state ...`` in one line."""
+    return '; '.join(f'{topic} {", ".join(found)}' for topic, found in problems.items())
+
+
+_NODES: list[RecorderNode] = []
+
+
+def _make_node() -> RecorderNode:
+    node = RecorderNode()
+    _NODES.append(node)
+    return node
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``recorder``: spin until SIGINT/SIGTERM, the bag closed in
+    ``destroy_node``; a rejected parameter exits with status 2 (see ``runner``), a
+    recording stopped by a failed write with :data:`EXIT_RECORDING_FAILED`."""
+    status = run_node(_make_node, args)
+    if status == 0 and any(node.failure is not None for node in _NODES):
+        status = EXIT_RECORDING_FAILED
+    sys.exit(status)
 
 
 if __name__ == '__main__':
