@@ -19,7 +19,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_sim'))
-from slung_sim.ros_common.qos import LOAD_STATE_TOPIC, STATE_QOS  # noqa: E402
+from slung_sim.ros_common.qos import LOAD_STATE_TOPIC, STATE_QOS
 
 
 def parse_steps(text: str) -> list[int]:
