@@ -31,6 +31,7 @@ from slung_interfaces.msg import LoadState, TrackedAngle, WallForce
 from slung_sim.loop.health import WallLoads
 from slung_sim.physics.coupled_stepper import CoupledWallLoads
 from slung_sim.physics.load import centre_kinematics
+from slung_sim.run_id import RUN_ID_KEY, current_run_id
 
 #: Default frame of the tunnel (origin at the pivot, REP 103), as in LoadState.msg.
 TUNNEL_FRAME_ID: str = 'tunnel'
@@ -237,6 +238,9 @@ def diagnostic_status(name: str, level: bytes, message: str,
                               hardware_id=hardware_id)
     status.values = [KeyValue(key=str(key), value=_diagnostic_value(value))
                      for key, value in values.items()]
+    run_id = current_run_id()
+    if run_id and RUN_ID_KEY not in values:   # the main job's run this node belongs to
+        status.values.append(KeyValue(key=RUN_ID_KEY, value=run_id))
     return status
 
 

@@ -12,9 +12,11 @@ started process (SIGINT, a bounded wait, then SIGKILL of its process group), sha
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
@@ -60,6 +62,32 @@ def find_executable(package: str, executable: str) -> Path:
             f"no executable '{executable}' in package '{package}'; "
             f"it has: {', '.join(available) or 'none'}")
     return Path(get_package_prefix(package)) / 'lib' / package / executable
+
+
+#: prctl(2) option: the signal a process gets when its parent dies.
+PR_SET_PDEATHSIG: int = 1
+
+
+def die_with_parent(sig: int = signal.SIGTERM) -> Callable[[], None]:
+    """A ``preexec_fn`` for ``subprocess.Popen``: the child gets ``sig`` when this
+    process dies, even by SIGKILL (Linux ``PR_SET_PDEATHSIG``), so a killed main job
+    leaves no orphaned node to mix its messages into the next run.
+
+    SIGTERM lets the node stop as on Ctrl-C (a recorder closes its bag). Call it in the
+    thread that starts the child and that lives as long as the child should (the
+    signal follows the death of that thread). If this process is already gone when the
+    child runs it, the child signals itself.
+    """
+    parent = os.getpid()
+    libc = ctypes.CDLL(None, use_errno=True)   # loaded before the fork, not in the child
+    prctl = libc.prctl
+
+    def preexec() -> None:
+        prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+        if os.getppid() != parent:
+            os.kill(os.getpid(), sig)
+
+    return preexec
 
 
 def stop_process(popen: subprocess.Popen, sig: int = signal.SIGINT,

@@ -58,7 +58,13 @@ from typing import IO
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.cli import OneLineParser, run_cli
-from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, stop_process
+from slung_sim.ros_common.processes import (
+    ExecutableNotFound,
+    die_with_parent,
+    find_executable,
+    stop_process,
+)
+from slung_sim.run_id import RUN_ID_KEY, RUN_ID_VARIABLE, new_run_id
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
     alert_estimates,
@@ -157,6 +163,9 @@ class Graph:
         self.run_dir = run_dir
         self.env = env
         self.processes: list[NodeProcess] = []
+        #: Names of processes whose exit does not end a wait (a recorder that reported
+        #: why it stopped: the run goes on, and the summary says the bag is incomplete).
+        self.may_exit: set[str] = set()
         self.on_start: Callable[[NodeProcess], None] | None = None
         self.context = None
         self.node = None
@@ -171,8 +180,11 @@ class Graph:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         argv = [str(path), '--ros-args', *ros_args]
         with open(log_path, 'wb') as log:
+            # The node dies with the main job, SIGKILL included (no orphan joins the next
+            # run on the domain).
             popen = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=die_with_parent())
         process = NodeProcess(name, popen, log_path)
         self.processes.append(process)
         if self.on_start is not None:
@@ -198,7 +210,7 @@ class Graph:
         deadline = time.monotonic() + timeout_s
         while not condition():
             for process in self.processes:
-                if not process.running():
+                if not process.running() and process.name not in self.may_exit:
                     raise ClosedLoopError(
                         f'{process.name} exited with {process.popen.returncode} while '
                         f'waiting for {what} (its log: {process.log_path})',
@@ -264,6 +276,8 @@ def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, 
             'yaw_damping_n_m_s_per_rad': args.yaw_damping,
             'initial_yaw_rad': math.radians(args.initial_yaw_deg),
             'airload_map_file': map_file})
+    # Only now, every flag accepted: a rejected one leaves no empty run folder behind.
+    run_dir.mkdir(parents=True, exist_ok=False)
     path = run_dir / f'case{args.case}.yaml'
     title = f'Case {args.case} ({CASE_TITLES[args.case]})' + (
         ' with free yaw in place of its stand-in' if not yaw.locked else '')
@@ -283,7 +297,6 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = Path(args.out_dir).resolve() / f'closed_loop_{stamp}'
-    run_dir.mkdir(parents=True, exist_ok=False)
     params_file, config, yaw = case_parameter_file(args, run_dir)
     yaw_text = ('yaw locked' if yaw.locked else
                 f'yaw free (start {args.initial_yaw_deg:g} deg, sling '
@@ -297,7 +310,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'run directory: {run_dir}')
 
     lease = None
-    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    report = RunReport(run_id=new_run_id())
+    # Every node stamps it in its /diagnostics: a status with another is another run's.
+    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0',
+               **{RUN_ID_VARIABLE: report.run_id})
     if 'ROS_DOMAIN_ID' in os.environ and os.environ['ROS_DOMAIN_ID'].strip():
         domain_id = int(os.environ['ROS_DOMAIN_ID'])
     else:
@@ -309,7 +325,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
     graph = Graph(run_dir, env)
     graph.on_start = lambda p: say(f'started {p.name} (pid {p.popen.pid}), log {p.log_path}')
-    report = RunReport()
+    say(f'run id: {report.run_id}')
     try:
         node = graph.open_node(domain_id)
         record = args.record and recorder_available()
@@ -333,10 +349,22 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         def on_diagnostics(array) -> None:
             for status in array.status:
-                if status.name.startswith('simulator'):
-                    report.simulator = diagnostic_values(status)
+                values = diagnostic_values(status)
+                other_run = values.get(RUN_ID_KEY, report.run_id)
+                if other_run != report.run_id:
+                    # A node of another run on this domain (an orphan of a killed main
+                    # job, a second graph): never taken for this run's, and reported.
+                    if status.name not in report.other_runs:
+                        say(f'warning: {status.name!r} of another run (run id {other_run}) '
+                            'publishes on this domain; its messages mix with this run\'s')
+                    report.other_runs[status.name] = other_run
+                elif status.name.startswith('simulator'):
+                    report.simulator = values
                 elif status.name.startswith('recorder'):
-                    report.recorder = diagnostic_values(status)
+                    report.recorder = values
+                    if 'error' in values and 'recorder' not in graph.may_exit:
+                        graph.may_exit.add('recorder')
+                        say(f'RECORDER ERROR: {values["error"]}')
 
         node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
@@ -435,9 +463,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             def recorded() -> int:
                 return int(report.recorder.get(f'messages {qos.LOAD_STATE_TOPIC}', 0))
 
-            while recorded() < states:
+            while recorded() < states and 'error' not in report.recorder:
                 reached = recorded()
-                graph.spin_until(lambda reached=reached: recorded() >= min(reached + 1000, states),
+                graph.spin_until(lambda reached=reached: recorded() >= min(reached + 1000, states)
+                                 or 'error' in report.recorder,
                                  args.ready_timeout_s,
                                  f'the recorder to get on from {reached} of {states} '
                                  f'states')

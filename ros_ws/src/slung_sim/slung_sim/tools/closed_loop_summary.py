@@ -23,6 +23,8 @@ class RunReport:
     bag_path: Path | None = None
     yaw_alerts: list = field(default_factory=list)    # the yaw monitor's alerts (yaw free)
     yaw_last_status: object = None                    # its latest DivergenceStatus
+    run_id: str = ''                                  # this run's (slung_sim.run_id)
+    other_runs: dict = field(default_factory=dict)    # status name -> another run's id
 
 
 def stamp_seconds(stamp) -> float:
@@ -93,8 +95,31 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         say('  yaw alert:  ' + ('; '.join(
             f'{state_name(a.state)} at t={stamp_seconds(a.header.stamp):.3f} s'
             for a in report.yaw_alerts) or 'none (the yaw monitor saw no divergence)'))
+    if report.other_runs:
+        say('  other runs: ' + ', '.join(f'{name} (run id {run_id})' for name, run_id
+                                         in sorted(report.other_runs.items()))
+            + ' published on this domain during the run: its topics may mix them')
     if report.bag_path is not None:
-        say(f'  bag:        {report.bag_path}')
+        problems = bag_problems(report.recorder)
+        say(f'  bag:        {report.bag_path}'
+            + (f' (bag incomplete: {"; ".join(problems)})' if problems else ''))
+
+
+def bag_problems(recorder: dict) -> list[str]:
+    """What the recorder's last status says is missing from the bag: its error, and
+    each indexed topic's late start, gaps and reversals (``recorder_node``)."""
+    problems = [str(recorder['error'])] if 'error' in recorder else []
+    for key, value in sorted(recorder.items()):
+        kind, _, topic = key.partition(' /')
+        topic = '/' + topic
+        if kind == 'first step_index' and value not in ('0', '-1'):
+            problems.append(f'{topic} starts at step {value}')
+        elif kind == 'missing' and value != '0':
+            problems.append(f'{topic} misses {value} messages in '
+                            f'{recorder.get(f"gaps {topic}", "?")} gaps')
+        elif kind == 'reversals' and value != '0':
+            problems.append(f'{topic} step_index went back {value} times (a second source)')
+    return problems
 
 
 def _number(values: dict, key: str) -> float:
