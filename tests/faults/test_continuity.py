@@ -52,6 +52,21 @@ def test_a_late_start_gaps_and_a_second_source_are_counted():
     assert '2 gaps' in problems[1] and 'went back 2 times' in problems[2]
 
 
+def test_two_sources_taking_turns_are_told_from_a_restart():
+    restarted = IndexContinuity()
+    for i in [*range(100), *range(50)]:   # a reset (or a looping replay): back, then on
+        restarted.observe(i)
+    assert (restarted.reversals, restarted.interleavings) == (1, 0)
+    assert not restarted.interleaved
+    mixed = IndexContinuity()
+    # An orphaned simulator at 3000 and a new one from 0, at about the same rate.
+    for a, b in zip(range(3000, 3010), range(10)):
+        mixed.observe(a)
+        mixed.observe(b)
+    assert mixed.interleaved and mixed.interleavings == 9 and mixed.reversals == 10
+    assert 'two sources interleave' in mixed.problems()[-1]
+
+
 @pytest.mark.parametrize('frame_id', ['', 'tunnel', 'a' * 61])
 def test_step_index_is_read_from_the_bytes_of_both_types(frame_id):
     topics = TopicContinuity()

@@ -131,3 +131,22 @@ def test_two_publishers_on_the_state_topic_are_named(ros_graph, tmp_path):
     recorder.wait_for_output(r'/slung/load_state has 2 publishers \(.*index_publisher',
                              timeout_s=60)
     assert recorder.stop() == 0
+
+
+def test_the_monitor_flags_two_sources_taking_turns(ros_graph):
+    # Item 7: an orphaned simulator at step 3000 and a new one from 0 on one topic.
+    steps = ','.join(f'{3000 + k},{k}' for k in range(200))
+    monitor = ros_graph.start('slung_sim', 'monitor')
+    monitor.wait_for_output('monitoring LoadState', timeout_s=60)
+    statuses = ros_graph.probe.subscribe('/diagnostics', DiagnosticArray, STATUS_QOS)
+    ros_graph.start_argv([sys.executable, INDEX_PUBLISHER, steps], 'publisher')
+    monitor.wait_for_output(r'/slung/load_state: two sources take turns on this topic',
+                            timeout_s=60)
+
+    def flagged(array) -> bool:
+        return any(s.name.startswith('monitor') and s.level == DiagnosticStatus.WARN
+                   and 'two sources take turns' in s.message for s in array.status)
+
+    ros_graph.probe.wait_for_messages('/diagnostics', predicate=flagged, timeout_s=60)
+    assert statuses
+    assert monitor.output().count('two sources take turns') == 1

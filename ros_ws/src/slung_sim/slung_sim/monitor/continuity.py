@@ -8,7 +8,9 @@ last one plus one. What else is seen means:
   matched late, a wall_aero killed and restarted);
 - a *late start* (the first index is not 0): the reader missed the run's start;
 - a *reversal* (the index goes back or repeats): a second source on the topic (an
-  orphaned graph of an earlier run, a second simulator on the domain), or a restart.
+  orphaned graph of an earlier run, a second simulator on the domain), or a restart;
+- an *interleaving* (after a reversal, the index jumps forward past where it was before
+  it): two sources taking turns, which a restart or a looping replay never does.
 
 :class:`IndexContinuity` follows one topic, one index at a time (the recorder calls it
 per message, from wherever it takes messages); :class:`TopicContinuity` holds one per
@@ -48,6 +50,8 @@ class IndexContinuity:
     gaps: int = 0                   #: forward jumps
     missing: int = 0                #: indices skipped by those jumps
     reversals: int = 0              #: indices that went back or repeated
+    interleavings: int = 0          #: jumps back ahead of the index before a reversal
+    _before_reversal: int = -1      #: the index just before the latest reversal
 
     def observe(self, index: int) -> IndexEvent:
         """Take the next index of the stream; say what it was."""
@@ -61,9 +65,17 @@ class IndexContinuity:
         if index > last + 1:
             self.gaps += 1
             self.missing += index - last - 1
+            if 0 <= self._before_reversal < index:
+                self.interleavings += 1
             return IndexEvent.GAP
         self.reversals += 1
+        self._before_reversal = last
         return IndexEvent.REVERSAL
+
+    @property
+    def interleaved(self) -> bool:
+        """Whether two sources have taken turns on the stream."""
+        return self.interleavings > 0
 
     @property
     def complete(self) -> bool:
@@ -77,7 +89,10 @@ class IndexContinuity:
             found.append(f'misses the start (first step_index {self.first_index})')
         if self.gaps:
             found.append(f'{self.missing} missing in {self.gaps} gaps')
-        if self.reversals:
+        if self.interleaved:
+            found.append(f'two sources interleave (step_index went back {self.reversals} '
+                         'times and ahead again)')
+        elif self.reversals:
             found.append(f'step_index went back {self.reversals} times (a second source '
                          'on the topic, or a restarted one)')
         return found

@@ -51,7 +51,8 @@ from std_msgs.msg import Header
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
 from slung_sim.errors import SlungSimError
-from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr
+from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr, index_from_cdr
+from slung_sim.monitor.continuity import IndexContinuity
 from slung_sim.monitor.divergence import (
     STATE_DIVERGED,
     STATE_GROWING,
@@ -181,6 +182,7 @@ class MonitorNode(Node):
         self._last_time_s = -math.inf
         self._sample_count = 0
         self._bad_sample_count = 0
+        self._continuity = IndexContinuity()
         self._last_sample: AngleSample | None = None
         self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
         self._subscription = None
@@ -315,6 +317,7 @@ class MonitorNode(Node):
                                     f'skipped ({self._bad_sample_count} so far)',
                                     throttle_duration_sec=1.0)
             return
+        self._follow_index(data)
         time_s = sample.time_s
         if time_s < self._last_time_s - self._detector.config.time_jump_s:
             self.get_logger().info(
@@ -339,6 +342,23 @@ class MonitorNode(Node):
             self._publish_status(verdict, sample)
         if time_s - self._last_diagnostics_s >= self._diagnostics_period_s:
             self._publish_diagnostics(verdict, sample)
+
+    def _follow_index(self, data: bytes) -> None:
+        """Follow the source's step_index (frame_index): two sources taking turns on
+        the topic (another run's orphan, a second simulator) are flagged once, in the
+        log and as WARN on /diagnostics; a restart or a replay's loop is not."""
+        try:
+            index = index_from_cdr(data, self._has_source_byte)
+        except SlungSimError:
+            return
+        continuity = self._continuity
+        was_interleaved = continuity.interleaved
+        continuity.observe(index)
+        if continuity.interleaved and not was_interleaved:
+            self.get_logger().warning(
+                f'{self._source_topic}: two sources take turns on this topic (the index '
+                f'went back to {index} and ahead again): another run or a second '
+                'simulator on this domain; the verdicts mix them')
 
     def _on_diagnostics(self, array: DiagnosticArray) -> None:
         for status in array.status:
@@ -427,6 +447,9 @@ class MonitorNode(Node):
                  STATE_DIVERGED: DiagnosticStatusMsg.ERROR}.get(verdict.state,
                                                                  DiagnosticStatusMsg.OK)
         summary = verdict.state_name
+        if self._continuity.interleaved:
+            level = max(level, DiagnosticStatusMsg.WARN)
+            summary += f' (two sources take turns on {self._source_topic})'
         if self._standing is not None:
             level = max(level, DiagnosticStatusMsg.WARN)
             summary += (f' (the source does not measure {self._watched.parameter_name})'
@@ -446,7 +469,9 @@ class MonitorNode(Node):
             'source_topic': self._source_topic, 'source_type': self._source_type,
             'watched_angle': self._watched.parameter_name,
             'source_loop_health': _LOOP_HEALTH_NAMES[self._loop_health],
-            'unreadable_samples': self._bad_sample_count}
+            'unreadable_samples': self._bad_sample_count,
+            'source_index_reversals': self._continuity.reversals,
+            'source_interleavings': self._continuity.interleavings}
         if self._measurement is not None:
             values['angle_measured'] = {None: 'yes', Stretch.NOT_MEASURED: 'no',
                                         Stretch.HELD: 'held'}[
