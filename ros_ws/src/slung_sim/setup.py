@@ -22,14 +22,14 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            # nodes
-            'simulator = slung_sim.nodes.simulator_node:main',
-            'wall_aero = slung_sim.nodes.wall_aero_node:main',
-            'monitor = slung_sim.nodes.monitor_node:main',
-            'recorder = slung_sim.nodes.recorder_node:main',
-            'player = slung_sim.nodes.player_node:main',
-            'encoder = slung_sim.nodes.encoder_node:main',
-            'live_view = slung_sim.nodes.live_view_node:main',
+            # nodes: signals handled before the node's module is imported (launch)
+            'simulator = slung_sim.ros_common.launch:simulator',
+            'wall_aero = slung_sim.ros_common.launch:wall_aero',
+            'monitor = slung_sim.ros_common.launch:monitor',
+            'recorder = slung_sim.ros_common.launch:recorder',
+            'player = slung_sim.ros_common.launch:player',
+            'encoder = slung_sim.ros_common.launch:encoder',
+            'live_view = slung_sim.ros_common.launch:live_view',
             # offline tools
             'slung-cases = slung_sim.tools.cases_cli:main',
             'slung-closed-loop = slung_sim.tools.closed_loop:main',

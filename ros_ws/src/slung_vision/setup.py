@@ -23,7 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'vision = slung_vision.nodes.vision_node:main',
+            'vision = slung_sim.ros_common.launch:vision',
             'slung-track = slung_vision.tools.track_cli:main',
             'slung-render = slung_vision.tools.render_cli:main',
             'slung-drag = slung_vision.tools.drag_cli:main',

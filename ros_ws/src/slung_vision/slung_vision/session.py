@@ -149,9 +149,11 @@ class TrackingSession:
         self.finish(len(measurements))
         return self.quality.apply_lock(measurements)
 
-    def finish(self, frames_decoded: int) -> None:
-        """The end of the video: the truncation check and the static guard's last look."""
-        self.truncation = find_truncation(self.info, frames_decoded)
+    def finish(self, frames_decoded: int, reached_end: bool = True) -> None:
+        """The end of the run: the static guard's last look, and the truncation check when
+        the video was read to its end (``reached_end``); a run stopped early (Ctrl-C) did
+        not decode every frame, and that says nothing about the file."""
+        self.truncation = find_truncation(self.info, frames_decoded) if reached_end else None
         self.quality.finish()
 
     def report(self) -> QualityReport:

@@ -442,7 +442,8 @@ class VisionNode(Node):
         self._frames.close()
         result = self._publisher.finish(self._last_time_s)
         self._session.close()
-        self._session.finish(self._publisher.frames)
+        # Stopped (Ctrl-C): the frames not decoded are not a truncated video.
+        self._session.finish(self._publisher.frames, reached_end=not stopped)
         report = self._session.report()
         for text in (report.static_lock, report.truncation):
             if text:
@@ -450,9 +451,10 @@ class VisionNode(Node):
         self._publish_diagnostics()
         elapsed = time.monotonic() - (self._started_wall_s or time.monotonic())
         frames, lost = self._publisher.frames, self._publisher.lost
-        rate = frames / elapsed if elapsed > 0.0 else math.inf
+        rate = f'{frames / elapsed:.0f} frames/s' if frames and elapsed > 0.0 \
+            else 'before the first frame'
         line = (f'{"stopped" if stopped else "done"}: {frames} frames, {lost} lost, '
-                f'{rate:.0f} frames/s; confidence p50 '
+                f'{rate}; confidence p50 '
                 f'{report.confidence_percentiles["p50"]:.2f}; flags '
                 f'{", ".join(report.flags) or "none"}')
         if result is not None:

@@ -1,0 +1,57 @@
+"""The console-script entry of every node: Ctrl-C from the first instant is a clean stop.
+
+A node's ``main`` lives in its module (``slung_sim.nodes.simulator_node:main``), and
+importing that module imports rclpy, numpy and scipy, which takes a second or more;
+until ``runner.run_node`` installs its handlers, Python's own turns a Ctrl-C into a
+40-line ``KeyboardInterrupt`` traceback and status 130, and a SIGTERM kills the process
+with no word. So the console scripts point here instead (``setup.py``): this module
+imports nothing heavy, installs SIGINT and SIGTERM handlers first, then imports the
+node's module and runs its ``main``. A signal before the node exists ends the process
+with status 0 and no traceback, as a signal later does (``runner``). No rclpy here.
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+from collections.abc import Callable
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def run_module_main(module: str, attribute: str = 'main') -> None:
+    """Import ``module`` and call its ``attribute()`` with SIGINT and SIGTERM already
+    handled: a signal during the import or before the node exists exits with status 0."""
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        main: Callable[[], object] = getattr(importlib.import_module(module), attribute)
+        main()
+    except KeyboardInterrupt:
+        # Stopped before the node existed (or after, by a path that re-raised): nothing
+        # to close. Later signals must not interrupt the exit either.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        sys.exit(0)
+
+
+def _entry(module: str) -> Callable[[], None]:
+    def entry() -> None:
+        run_module_main(module)
+
+    entry.__doc__ = f'Console script: ``{module}:main`` with signals handled first.'
+    return entry
+
+
+simulator = _entry('slung_sim.nodes.simulator_node')
+wall_aero = _entry('slung_sim.nodes.wall_aero_node')
+monitor = _entry('slung_sim.nodes.monitor_node')
+recorder = _entry('slung_sim.nodes.recorder_node')
+player = _entry('slung_sim.nodes.player_node')
+encoder = _entry('slung_sim.nodes.encoder_node')
+live_view = _entry('slung_sim.nodes.live_view_node')
+#: The vision node lives in slung_vision (which depends on slung_sim, not the reverse:
+#: only its module name is known here).
+vision = _entry('slung_vision.nodes.vision_node')
