@@ -45,6 +45,7 @@ from slung_sim.nodes.recorder_node import (
 from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters, refuse_undeclared
 from slung_sim.ros_common.qos import (
     CLOCK_QOS,
+    DIAGNOSTICS_TOPIC,
     DIVERGENCE_TOPIC,
     DRAG_TOPIC,
     STATE_QOS,
@@ -60,8 +61,10 @@ RECORDED_DIVERGENCE_TOPIC: str = DIVERGENCE_TOPIC + RECORDED_SUFFIX
 
 
 def qos_for_topic(recorded_topic: str) -> QoSProfile:
-    """The project's QoS for a recorded topic (status topics are transient-local)."""
-    if recorded_topic in (*VERDICT_TOPICS, DRAG_TOPIC):
+    """The project's QoS for a recorded topic (status topics are transient-local, as their
+    live publishers are: /diagnostics too, or its transient-local readers, the monitor
+    and the main job, would not match the player and warn of incompatible QoS)."""
+    if recorded_topic in (*VERDICT_TOPICS, DRAG_TOPIC, DIAGNOSTICS_TOPIC):
         return STATUS_QOS
     if recorded_topic == CLOCK_TOPIC:
         return CLOCK_QOS
