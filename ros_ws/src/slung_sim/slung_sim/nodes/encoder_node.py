@@ -135,6 +135,7 @@ ENCODER_SPECS: tuple[ParameterSpec, ...] = (
 STREAM_SPECS: tuple[ParameterSpec, ...] = tuple(
     ParameterSpec(spec.name, spec.default, spec.description,
                   read_only=spec.name != 'zero_offset_counts', minimum=spec.minimum,
+                  exclusive_minimum=spec.exclusive_minimum,
                   maximum=1 if spec.name in ('sign', 'yaw_sign') else None)
     for spec in dataclass_parameter_specs(
         EncoderStreamConfig, EncoderStreamConfig(), read_only=True,
@@ -143,7 +144,9 @@ STREAM_SPECS: tuple[ParameterSpec, ...] = tuple(
                   'time_wrap_ticks': 0, 'max_step_rad': 0.0, 'max_gap_s': 0.0,
                   'restart_after_samples': 1, 'rate_window_samples': 3,
                   'rate_polynomial_order': 1, 'clock_block_s': 0.0,
-                  'clock_window_s': 0.0, 'transport_latency_s': 0.0}))
+                  'clock_window_s': 0.0, 'transport_latency_s': 0.0},
+        # What EncoderStreamConfig requires to be > 0 (not >= 0).
+        exclusive_minimums=('counts_per_revolution', 'max_gap_s', 'clock_block_s')))
 
 
 class EncoderNode(Node):
@@ -151,11 +154,16 @@ class EncoderNode(Node):
 
     def __init__(self) -> None:
         super().__init__('encoder')
-        self._options = declare_parameters(self, ENCODER_SPECS)
-        stream_values = declare_parameters(self, STREAM_SPECS)
+        # In one call, so that every bad value is named in one refusal.
+        values = declare_parameters(self, (*ENCODER_SPECS, *STREAM_SPECS))
+        self._options = {spec.name: values[spec.name] for spec in ENCODER_SPECS}
+        stream_values = {spec.name: values[spec.name] for spec in STREAM_SPECS}
         # Before the port or the log is opened with a misspelt name's default.
         refuse_undeclared(self)
-        config = EncoderStreamConfig(**stream_values)
+        try:
+            config = EncoderStreamConfig(**stream_values)
+        except SlungSimError as exc:   # the consistency checks, under the usual prefix
+            raise SlungSimError(f'{self.get_name()}: rejected parameters: {exc}') from None
         self._input = self._options['input']
         self._lock = threading.Lock()
         self._queue: deque[EncoderState | None] = deque()

@@ -140,6 +140,9 @@ _DETECTOR_MINIMUMS = {'window_s': 0.0, 'evaluation_period_s': 0.0,
                       'min_amplitude_rad': 0.0, 'growth_significance': 0.0,
                       'hysteresis_fraction': 0.0, 'smoothing_cutoff_ratio': 0.0,
                       'time_jump_s': 0.0}
+#: The detector settings that must be above their minimum (DetectorConfig says > 0).
+_DETECTOR_EXCLUSIVE_MINIMUMS = ('window_s', 'evaluation_period_s', 'amplitude_threshold_rad',
+                                'time_jump_s')
 
 
 class MonitorNode(Node):
@@ -152,9 +155,14 @@ class MonitorNode(Node):
         # The watched angle's own defaults (a yaw monitor's threshold is the turn toward
         # broadside); a params file or -p overrides each as for the swing.
         self._detector_specs = dataclass_parameter_specs(
-            DetectorConfig, self._watched.detector_defaults, minimums=_DETECTOR_MINIMUMS)
+            DetectorConfig, self._watched.detector_defaults, minimums=_DETECTOR_MINIMUMS,
+            exclusive_minimums=_DETECTOR_EXCLUSIVE_MINIMUMS)
         detector_values = declare_parameters(self, self._detector_specs)
-        self._detector = DivergenceDetector(DetectorConfig.from_parameters(detector_values))
+        try:
+            config = DetectorConfig.from_parameters(detector_values)
+        except SlungSimError as exc:   # the consistency checks, under the usual prefix
+            raise SlungSimError(f'{self.get_name()}: rejected parameters: {exc}') from None
+        self._detector = DivergenceDetector(config)
         self._status_period_s: float = options['status_period_s']
         self._diagnostics_period_s: float = options['diagnostics_period_s']
         install_validation(self, [*self._detector_specs, *MONITOR_SPECS],

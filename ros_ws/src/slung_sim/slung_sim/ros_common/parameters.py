@@ -18,7 +18,7 @@ from __future__ import annotations
 import difflib
 import math
 import weakref
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -530,6 +530,7 @@ def numpydoc_attribute_descriptions(cls: type) -> dict[str, str]:
 
 def dataclass_parameter_specs(cls: type, defaults: Any, read_only: bool = False,
                               minimums: Mapping[str, float] | None = None,
+                              exclusive_minimums: Collection[str] = (),
                               ) -> list[ParameterSpec]:
     """Specs for every field of a (frozen) dataclass of flat, unit-named settings.
 
@@ -544,6 +545,9 @@ def dataclass_parameter_specs(cls: type, defaults: Any, read_only: bool = False,
         Whether the parameters are structural.
     minimums : mapping, optional
         Descriptor minimum of some fields (the dataclass' own validation decides).
+    exclusive_minimums : collection of str
+        The fields whose value must be above their minimum, not merely at it (so the
+        refusal says ``must be > 0`` for -1 and for 0 alike, as the dataclass does).
     """
     from dataclasses import fields
 
@@ -551,5 +555,6 @@ def dataclass_parameter_specs(cls: type, defaults: Any, read_only: bool = False,
     return [ParameterSpec(name=f.name, default=getattr(defaults, f.name),
                           description=descriptions.get(f.name, f.name),
                           read_only=read_only,
-                          minimum=(minimums or {}).get(f.name))
+                          minimum=(minimums or {}).get(f.name),
+                          exclusive_minimum=f.name in exclusive_minimums)
             for f in fields(cls)]
