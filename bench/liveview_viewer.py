@@ -74,6 +74,8 @@ async def view(log: Path, mode: str, topics: set[str], timeout_s: float) -> Coun
                 message = json.loads(frame)
                 if message.get('op') == 'advertise':
                     await take_advertisement(message)
+            elif frame[:1] == b'\x02':
+                continue   # a Time frame (the server's time capability)
             elif wanted is None or subscribed.keys():
                 data = parse_message_data(frame)
                 frames[subscribed.get(data.subscription_id, '?')] += 1

@@ -1,9 +1,11 @@
 """A Foxglove WebSocket client for the tests, on the ``websockets`` package.
 
-It speaks the protocol the SDK serves (subprotocol ``foxglove.sdk.v1``): JSON text
-frames for the server's ``serverInfo``/``advertise`` and the client's ``subscribe``,
-and binary ``MessageData`` frames (opcode 1, subscription id uint32, log time uint64
-[ns], then the message's bytes as the channel encodes them: CDR here).
+It speaks the protocol the live view serves (subprotocol ``foxglove.sdk.v1``, or its
+older name ``foxglove.websocket.v1``): JSON text frames for the server's
+``serverInfo``/``advertise`` and the client's ``subscribe``, binary ``MessageData``
+frames (opcode 1, subscription id uint32, log time uint64 [ns], then the message's
+bytes as the channel encodes them: CDR here) and binary ``Time`` frames (opcode 2,
+the server's time uint64 [ns]; the ``time`` capability).
 """
 from __future__ import annotations
 
@@ -17,8 +19,22 @@ from typing import Any
 from websockets.asyncio.client import ClientConnection, connect
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
-#: Opcode of a binary MessageData frame.
+#: The same protocol's older name (``@foxglove/ws-protocol``'s constant).
+LEGACY_SUBPROTOCOL = 'foxglove.websocket.v1'
+#: Opcodes of the binary MessageData and Time frames.
 MESSAGE_DATA = 0x01
+TIME = 0x02
+
+
+def is_message_data(frame: bytes | str) -> bool:
+    """Whether a frame is a binary MessageData frame (not JSON, not Time)."""
+    return isinstance(frame, bytes) and frame[:1] == bytes((MESSAGE_DATA,))
+
+
+def parse_time(frame: bytes) -> int:
+    """The time [ns] of a binary Time frame."""
+    assert frame[0] == TIME, f'binary opcode {frame[0]:#x}, not Time'
+    return struct.unpack_from('<Q', frame, 1)[0]
 
 
 @dataclass(frozen=True)
@@ -37,12 +53,13 @@ def parse_message_data(frame: bytes) -> MessageData:
     return MessageData(subscription_id, log_time_ns, bytes(frame[13:]))
 
 
-async def open_client(port: int, host: str = '127.0.0.1', **options: Any) -> ClientConnection:
+async def open_client(port: int, host: str = '127.0.0.1', subprotocol: str = SUBPROTOCOL,
+                      **options: Any) -> ClientConnection:
     """Connect with the protocol's subprotocol; the server must have chosen it.
     ``options`` go to ``websockets``' ``connect`` (``ping_interval=None``: no keep-alive)."""
-    ws = await connect(f'ws://{host}:{port}', subprotocols=[SUBPROTOCOL], max_size=None,
+    ws = await connect(f'ws://{host}:{port}', subprotocols=[subprotocol], max_size=None,
                        open_timeout=20, **options)
-    assert ws.subprotocol == SUBPROTOCOL, ws.subprotocol
+    assert ws.subprotocol == subprotocol, ws.subprotocol
     return ws
 
 

@@ -20,6 +20,7 @@ import pytest
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # --import-mode=importlib: the helpers beside this file
 from foxglove_client import (  # noqa: E402
+    is_message_data,
     open_client,
     parse_message_data,
     subscribe,
@@ -111,7 +112,7 @@ def test_client_gets_the_channels_and_decodes_what_was_published(ros_graph) -> N
                     frame = await asyncio.wait_for(ws.recv(), 0.01)
                 except TimeoutError:
                     continue
-                if isinstance(frame, bytes):
+                if is_message_data(frame):
                     frames.append(parse_message_data(frame))
                 ids = {f.subscription_id for f in frames}
                 if sum(f.subscription_id == 1 for f in frames) >= 50 and 2 in ids:
@@ -212,7 +213,7 @@ def test_playback_through_the_player_looks_as_live_under_sim_time(ros_graph,
             frames = []
             while len(frames) < 100:
                 frame = await asyncio.wait_for(ws.recv(), 60)
-                if isinstance(frame, bytes):
+                if is_message_data(frame):
                     frames.append(parse_message_data(frame))
             return frames
         finally:
@@ -404,7 +405,7 @@ def test_main_job_with_live_serves_the_run_it_prints_the_address_of(ros_graph,
             steps: list[int] = []
             while len(steps) < 100:
                 frame = await asyncio.wait_for(ws.recv(), 60)
-                if isinstance(frame, bytes):
+                if is_message_data(frame):
                     data = parse_message_data(frame)
                     assert data.subscription_id == 7
                     steps.append(store.deserialize_cdr(data.payload,

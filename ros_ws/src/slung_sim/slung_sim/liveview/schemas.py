@@ -195,6 +195,13 @@ def leading_stamp_ns(data: bytes | memoryview) -> int | None:
 
     Only meaningful for a :class:`MessageSchema` with ``stamped`` set.
     """
+    stamp_ns = leading_time_ns(data)
+    return stamp_ns if stamp_ns is not None and stamp_ns > 0 else None
+
+
+def leading_time_ns(data: bytes | memoryview) -> int | None:
+    """As :func:`leading_stamp_ns`, but a time of zero is a time (a simulation's first
+    state is stamped 0); None only when unreadable or negative."""
     if len(data) < 12:
         return None
     kind = bytes(data[0:2])
@@ -205,4 +212,4 @@ def leading_stamp_ns(data: bytes | memoryview) -> int | None:
     else:
         return None
     stamp_ns = sec * 1_000_000_000 + nanosec
-    return stamp_ns if stamp_ns > 0 else None
+    return stamp_ns if stamp_ns >= 0 else None

@@ -39,9 +39,19 @@ It never slows the loop it watches:
   waking loop process preempts it at once (the lockstep loop is bound by the latency of
   its wake-ups, which a normal-priority bridge, however nice, delayed).
 
-A message's log time is its header stamp (the simulation time of a state, the frame
-time of an image), or the node's clock (the sim clock under ``use_sim_time``) for a
-type without one, so a run replayed through the player looks as it did live.
+Every channel is logged on one clock, the run's (``slung_sim.liveview.run_clock``): a
+state, force, verdict, tracked angle or image at its header stamp (the simulation
+time, the frame time; 0 included), anything else (``/diagnostics``, whose publishers
+stamp different clocks, and types without a stamp) at the latest such stamp, or the
+node's clock before one has come; so a run replayed through the player looks as it did
+live. The server advertises the ``time`` capability and broadcasts that run time, so
+a viewer follows the run's time.
+
+Viewers connect to a gateway (``slung_sim.liveview.gateway``) in front of the SDK's
+server, which listens on a private loopback port: it accepts the subprotocol
+``foxglove.sdk.v1`` and its older name ``foxglove.websocket.v1``, never lets a
+connection that does not complete its handshake reach the SDK, and at the stop closes
+every viewer with close code 1001 within about 2 s, whatever the viewers do.
 SIGINT and SIGTERM stop it with exit status 0 (``slung_sim.ros_common.runner``).
 """
 from __future__ import annotations
@@ -55,15 +65,17 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
-from foxglove.websocket import ServerListener, WebSocketServer
+from foxglove.websocket import Capability, ServerListener, WebSocketServer
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
 from slung_sim.errors import SlungSimError
+from slung_sim.liveview.gateway import ViewerGateway
 from slung_sim.liveview.layout import LAYOUT_FILE_NAME
-from slung_sim.liveview.schemas import MessageSchema, leading_stamp_ns, ros2msg_schema
+from slung_sim.liveview.run_clock import RunClock, is_clocked
+from slung_sim.liveview.schemas import MessageSchema, ros2msg_schema
 from slung_sim.liveview.selection import DEFAULT_TOPICS, TopicSelection
 from slung_sim.nodes.recorder_node import message_class
 from slung_sim.ros_common import qos
@@ -214,6 +226,10 @@ class LiveViewNode(Node):
                                  if values['max_rate_hz'] > 0.0 else 0)
         self._topics: dict[str, ForwardedTopic] = {}
         self._refused: set[str] = set()
+        # One clock for every channel's log time, and the viewers' time (broadcast).
+        clock = self.get_clock()
+        self._run_clock = RunClock(lambda: clock.now().nanoseconds)
+        self._broadcast_ns: int | None = None
         self._poll_period_s: float = values['poll_period_s']
         # The poll thread takes from the subscriptions while the executor's thread makes
         # and destroys them: the lock keeps a subscription alive while it is taken from.
@@ -229,14 +245,22 @@ class LiveViewNode(Node):
         self._foxglove_context = foxglove.Context()
         address = f'ws://{values["host"]}:{values["port"]}'
         self._server: WebSocketServer | None = None
+        self._gateway: ViewerGateway | None = None
         try:
+            # The SDK's server on a private loopback port, the gateway in front of it
+            # on the public one (slung_sim.liveview.gateway: both subprotocol names, a
+            # stop that returns whatever viewers do, a close code).
             self._server = foxglove.start_server(
-                name='slung-load tunnel lab', host=values['host'], port=values['port'],
+                name='slung-load tunnel lab', host='127.0.0.1', port=0,
+                capabilities=[Capability.Time],
                 server_listener=self._viewers, context=self._foxglove_context,
                 message_backlog_size=values['message_backlog_size'])
+            self._gateway = ViewerGateway(values['host'], values['port'], self._server.port)
         except (RuntimeError, ValueError, OSError) as exc:
+            if self._server is not None:
+                self._stop_server()
             raise SlungSimError(f'live_view: cannot serve on {address}: {exc}') from exc
-        self._address = f'ws://{values["host"]}:{self._server.port}'
+        self._address = f'ws://{values["host"]}:{self._gateway.port}'
         self._discovery_timer = self.create_timer(
             values['discovery_period_s'], self._discover,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -361,17 +385,20 @@ class LiveViewNode(Node):
                         if taken is None:
                             break
                         forwarded.forward(taken[0])
+            run_ns = self._run_clock.latest_ns
+            server = self._server
+            if run_ns is not None and run_ns != self._broadcast_ns and server is not None:
+                self._broadcast_ns = run_ns
+                server.broadcast_time(run_ns)   # the viewers follow the run's time
 
     def _forwarder(self, forwarded: ForwardedTopic) -> Callable[[bytes], None]:
         channel = forwarded.channel
-        stamped = forwarded.schema.stamped
-        clock = self.get_clock()
+        clocked = is_clocked(forwarded.msgtype, forwarded.schema.stamped)
+        run_clock = self._run_clock
         min_interval_ns = self._min_interval_ns
 
         def forward(data: bytes) -> None:
-            log_ns = leading_stamp_ns(data) if stamped else None
-            if log_ns is None:
-                log_ns = clock.now().nanoseconds
+            log_ns = run_clock.log_time_ns(data, clocked)
             if min_interval_ns and 0 <= log_ns - forwarded.last_log_ns < min_interval_ns:
                 return
             forwarded.last_log_ns = log_ns
@@ -380,21 +407,45 @@ class LiveViewNode(Node):
 
         return forward
 
+    def _stop_server(self) -> None:
+        server, self._server = self._server, None
+        if server is not None and not _stop_sdk_server(server):
+            print(f'[live_view] the SDK server did not stop within '
+                  f'{SERVER_STOP_TIMEOUT_S} s; exiting anyway', flush=True)
+
     def destroy_node(self) -> None:
         """Stop the server first: ``runner.run_node`` calls this on every way out."""
         self._viewers.close()
         self._stopping.set()
         if self._poll_thread is not None:
             self._poll_thread.join(timeout=5.0)
-        server = self._server
-        if server is not None:
-            server.stop()
-            self._server = None
+        if self._gateway is not None:
+            closed = self._gateway.stop()
+            self._gateway = None
+            if closed:
+                print(f'[live_view] closed {closed} viewer connection(s)', flush=True)
+        if self._server is not None:
+            self._stop_server()
             counts = {t.topic: t.forwarded for t in self._topics.values() if t.forwarded}
             print(f'[live_view] stopped serving {self._address}; messages forwarded: '
                   f'{counts}', flush=True)
         self._readers.destroy_node()
         super().destroy_node()
+
+
+#: Longest wait for the SDK's server to stop [s]; past it the process goes on (the
+#: gateway has closed every viewer already, so this is a safety net, not the rule).
+SERVER_STOP_TIMEOUT_S: float = 0.5
+
+
+def _stop_sdk_server(server: WebSocketServer, timeout_s: float = SERVER_STOP_TIMEOUT_S,
+                     ) -> bool:
+    """Stop the SDK's server from a thread of its own, waiting ``timeout_s`` at most;
+    return whether it stopped in time."""
+    thread = threading.Thread(target=server.stop, name='live_view_sdk_stop', daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    return not thread.is_alive()
 
 
 def layout_path() -> Path:
