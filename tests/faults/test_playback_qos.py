@@ -11,12 +11,12 @@ import pytest
 
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.serialization import serialize_message
 
-from slung_sim.bag.writer import BagWriter  # noqa: E402
-from slung_sim.nodes.player_node import qos_for_topic  # noqa: E402
-from slung_sim.ros_common import qos  # noqa: E402
+from slung_sim.bag.writer import BagWriter
+from slung_sim.nodes.player_node import qos_for_topic
+from slung_sim.ros_common import qos
 
 pytestmark = pytest.mark.ros
 
