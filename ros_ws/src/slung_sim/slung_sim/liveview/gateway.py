@@ -276,6 +276,12 @@ class ViewerGateway:
             self._server.close()
         viewers = list(self._viewers)
         for viewer in viewers:
+            # The relays end first (at an await: never inside a frame, which write()
+            # queues whole), so that nothing follows the close frame.
+            for task in viewer.tasks:
+                task.cancel()
+        await asyncio.sleep(0)
+        for viewer in viewers:
             if viewer.tasks:   # past the handshake: a WebSocket, which gets a close frame
                 with contextlib.suppress(OSError, RuntimeError):
                     viewer.client.write(close_frame())

@@ -7,8 +7,9 @@ clock, the monitor with the run's. Logged by their own stamps, a viewer's timeli
 mixed 1970 and 2026, and a state stamped 0 (the run's first) was logged at the wall
 clock. :class:`RunClock` logs a *clocked* message (a stamped type other than those in
 :data:`UNCLOCKED_TYPES`) at its stamp, zero included, and keeps the latest as the
-run's time; every other message is logged at that run time (the node's clock until a
-clocked message has come). The latest run time is also what the live view broadcasts
+run's time; every other message is logged at that run time (before the first clocked
+message, at what ``fallback_ns`` says: the live view gives 0 while a viewer
+subscribes to a clocked channel, else its node's clock). The latest run time is also what the live view broadcasts
 as the viewer's time (the ``time`` capability). Pure: no rclpy.
 """
 from __future__ import annotations

@@ -42,8 +42,8 @@ It never slows the loop it watches:
 Every channel is logged on one clock, the run's (``slung_sim.liveview.run_clock``): a
 state, force, verdict, tracked angle or image at its header stamp (the simulation
 time, the frame time; 0 included), anything else (``/diagnostics``, whose publishers
-stamp different clocks, and types without a stamp) at the latest such stamp, or the
-node's clock before one has come; so a run replayed through the player looks as it did
+stamp different clocks, and types without a stamp) at the latest such stamp (0 before
+the first, while a viewer subscribes to such a channel; else the node's clock); so a run replayed through the player looks as it did
 live. The server advertises the ``time`` capability and broadcasts that run time, so
 a viewer follows the run's time.
 
@@ -228,7 +228,11 @@ class LiveViewNode(Node):
         self._refused: set[str] = set()
         # One clock for every channel's log time, and the viewers' time (broadcast).
         clock = self.get_clock()
-        self._run_clock = RunClock(lambda: clock.now().nanoseconds)
+        #: Whether a viewer subscribes to a channel stamped with the run's time: then
+        #: the run's time is 0 until its first message, else the node's clock.
+        self._serving_clocked = False
+        self._run_clock = RunClock(
+            lambda: 0 if self._serving_clocked else clock.now().nanoseconds)
         self._broadcast_ns: int | None = None
         self._poll_period_s: float = values['poll_period_s']
         # The poll thread takes from the subscriptions while the executor's thread makes
@@ -332,6 +336,9 @@ class LiveViewNode(Node):
                 self._polling.clear()
 
     def _follow_viewers_locked(self) -> None:
+        self._serving_clocked = any(
+            self._viewers.count(f.channel.id()) > 0
+            and is_clocked(f.msgtype, f.schema.stamped) for f in self._topics.values())
         for forwarded in self._topics.values():
             wanted = self._viewers.count(forwarded.channel.id()) > 0
             source = self._source(forwarded.topic) if wanted else ''
