@@ -9,8 +9,9 @@ clock. :class:`RunClock` logs a *clocked* message (a stamped type other than tho
 :data:`UNCLOCKED_TYPES`) at its stamp, zero included, and keeps the latest as the
 run's time; every other message is logged at that run time (before the first clocked
 message, at what ``fallback_ns`` says: the live view gives 0 while a viewer
-subscribes to a clocked channel, else its node's clock). The latest run time is also what the live view broadcasts
-as the viewer's time (the ``time`` capability). Pure: no rclpy.
+subscribes to a clocked channel, else its node's clock). The latest run time is also
+what the live view broadcasts as the viewer's time (the ``time`` capability). Pure: no
+rclpy.
 """
 from __future__ import annotations
 
