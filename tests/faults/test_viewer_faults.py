@@ -221,7 +221,7 @@ def test_every_channel_is_logged_on_the_runs_clock_which_is_broadcast(ros_graph)
     wall.header.stamp = probe.node.get_clock().now().to_msg()   # wall time, as wall_aero
     wall.status = [DiagnosticStatus(name='wall_aero: forces')]
     diagnostics.publish(wall)
-    live_view, port = start_live_view(ros_graph)
+    _, port = start_live_view(ros_graph)
 
     async def session():
         ws = await open_client(port)

@@ -44,8 +44,8 @@ state, force, verdict, tracked angle or image at its header stamp (the simulatio
 time, the frame time; 0 included), anything else (``/diagnostics``, whose publishers
 stamp different clocks, and types without a stamp) at the latest such stamp (0 before
 the first, while a viewer subscribes to such a channel; else the node's clock); so a
-run replayed through the player looks as it did live. The server advertises the ``time`` capability and broadcasts that run time, so
-a viewer follows the run's time.
+run replayed through the player looks as it did live. The server advertises the
+``time`` capability and broadcasts that run time, so a viewer follows the run's time.
 
 Viewers connect to a gateway (``slung_sim.liveview.gateway``) in front of the SDK's
 server, which listens on a private loopback port: it accepts the subprotocol
