@@ -15,6 +15,11 @@
    its schedule. Reference: a bare ``time.sleep`` loop on the same schedule in this
    process, the floor any sleeping player sits on. Reported: p50/p99/max of both, and
    the as-fast-as-possible throughput [messages/s].
+3. **Playback spacing** (moved here from tests/bag, where it failed at load 5 to 7): a
+   200-message bag at 100 Hz, every third message 3 ms late, played at rate 1 and 2
+   and recorded again. Reported: the Theil-Sen slope of replay time on recorded time
+   against its target 1 / rate (within 0.5 %), and the median error of one spacing
+   against half the recorded irregularity / rate. Always give the load average.
 
 Exit status 0 when no setting dropped a message, 1 otherwise.
 """
@@ -112,6 +117,52 @@ def measure_player(work: Path, bag: str, as_fast_as_possible: bool = False
     return result
 
 
+#: The timed bag of the playback-spacing figure: 100 Hz, every third message this late.
+SPACING_NS: int = 10_000_000
+IRREGULARITY_NS: int = 3_000_000
+
+
+def measure_playback_spacing(work: Path, rate: float, count: int = 200) -> dict[str, float]:
+    """Play a timed bag at ``rate`` into a recorder; return the slope of replay time on
+    recorded time (target 1 / rate) and the median error of one spacing [s]."""
+    from scipy.stats import theilslopes
+
+    sys.path.insert(0, str(REPO_ROOT / 'tests' / 'bag'))
+    from bag_samples import serialized_load_state
+
+    from slung_sim.bag.reader import read_topic_arrays
+    from slung_sim.bag.writer import BagWriter
+
+    original = work / f'timed-{rate:g}'
+    times = np.array([10**9 + SPACING_NS * k + (IRREGULARITY_NS if k % 3 == 1 else 0)
+                      for k in range(count)])
+    with BagWriter(original) as bag:
+        bag.add_topic('/slung/load_state', 'slung_interfaces/msg/LoadState')
+        for k, t in enumerate(times):
+            bag.write('/slung/load_state', int(t), serialized_load_state(k, int(t)))
+    replay = work / f'replay-{rate:g}'
+    graph = RosGraph(work / f'logs-spacing-{rate:g}')
+    graph.log_dir.mkdir(parents=True)
+    try:
+        recorder = graph.start('slung_sim', 'recorder', parameters={'output': str(replay)})
+        recorder.wait_for_output('recording to ', timeout_s=120)
+        player = graph.start('slung_sim', 'player', parameters={
+            'bag': str(original), 'rate': rate,
+            'wait_for_subscribers': ['/slung/load_state']})
+        if player.wait_for_exit(timeout_s=120) != 0:
+            raise RuntimeError(f'player failed:\n{player.output()}')
+        recorder.stop(signal.SIGINT, timeout_s=30)
+    finally:
+        graph.close()
+    replayed = read_topic_arrays(replay, '/slung/load_state')['log_time_ns']
+    recorded_s = (times - times[0]) * 1e-9
+    replay_s = (replayed - replayed[0]) * 1e-9
+    # Theil-Sen: a burst the machine delayed does not tilt it as it tilts least squares.
+    slope = float(theilslopes(replay_s, recorded_s)[0])
+    spacing_error_s = np.abs(np.diff(replay_s) - np.diff(recorded_s) / rate)
+    return {'slope': slope, 'median_spacing_error_s': float(np.median(spacing_error_s))}
+
+
 def measure_sleep_floor(bag: str) -> dict[str, float]:
     """Lateness of a bare sleep loop on the bag's own schedule (no ROS) [ms]."""
     with BagReader(bag) as reader:
@@ -163,6 +214,17 @@ def main(argv: list[str] | None = None) -> int:
         fast = measure_player(work, bag, as_fast_as_possible=True)
         print(f'player as fast as possible (no subscriber): {fast["messages"]} messages in '
               f'{fast["seconds"]:.3f} s, {fast["messages"] / fast["seconds"]:.0f} messages/s')
+        print(f'playback spacing (load average {os.getloadavg()[0]:.2f}):')
+        for rate in (1.0, 2.0):
+            spacing = measure_playback_spacing(work, rate)
+            slope_error = abs(spacing['slope'] * rate - 1.0)
+            limit_s = 0.5 * IRREGULARITY_NS * 1e-9 / rate
+            print(f'  rate {rate:g}: slope {spacing["slope"]:.5f} (target {1 / rate:.5f}, '
+                  f'error {100 * slope_error:.3f} %, {"met" if slope_error <= 5e-3 else "MISSED"}'
+                  f' at 0.5 %); median spacing error '
+                  f'{spacing["median_spacing_error_s"] * 1e3:.3f} ms (limit {limit_s * 1e3:.2f} '
+                  f'ms, {"met" if spacing["median_spacing_error_s"] < limit_s else "MISSED"})',
+                  flush=True)
     print('drops: none' if not failures else f'drops in {failures} setting(s)')
     return 1 if failures else 0
 

@@ -416,9 +416,9 @@ def test_main_job_with_live_serves_the_run_it_prints_the_address_of(ros_graph,
 
     steps = asyncio.run(watch())
     assert steps == sorted(steps) and len(set(steps)) == len(steps)
-    # The run waited for the viewer: it sees the run from its start (the thinned copy
-    # carries every 20th state, so the first it gets is one of the first two).
-    assert steps[0] <= 2 * 20, steps[:5]
+    # The run waited for the viewer, until the simulator had matched the live view's
+    # reader of the thinned copy (issue 25, item 21): it sees the run from step 0.
+    assert steps[0] == 0, steps[:5]
     assert job.wait_for_exit(240) == 0, job.output()
     output = job.output()
     assert 'waiting for a viewer to subscribe before the run starts' in output

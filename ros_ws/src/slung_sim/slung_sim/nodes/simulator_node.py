@@ -201,6 +201,7 @@ class SimulatorNode(Node):
             self, LoadState, qos.LIVE_LOAD_STATE_TOPIC, qos.STREAM_QOS) \
             if self._live_period_steps else None
         self._live_listened = False   # refreshed by the watchdog, off the hot path
+        self._live_subscribers = 0    # the count it was refreshed from
         self._clock_publisher = side_publisher(
             self, ClockMessage, '/clock', qos.CLOCK_QOS) if options['publish_clock'] else None
         self._diagnostics_publisher = side_publisher(
@@ -393,7 +394,8 @@ class SimulatorNode(Node):
     def _on_watchdog(self) -> None:
         now_s = time.monotonic()
         live = self._live_publisher
-        self._live_listened = live is not None and live.get_subscription_count() > 0
+        self._live_subscribers = live.get_subscription_count() if live is not None else 0
+        self._live_listened = self._live_subscribers > 0
         if now_s - self._last_status_s >= self._status_period_s:
             self.publish_diagnostics()
         if self.run_state is RunState.WAITING:
@@ -485,6 +487,9 @@ class SimulatorNode(Node):
             # Matched subscriptions of the LoadState publisher: a launcher waits for
             # every listener before it starts a run with autostart false.
             'load_state_subscribers': self._state_publisher.get_subscription_count(),
+            # Matched readers of the thinned live copy, as the loop sees them (it sends
+            # the copy only then): a launcher waiting for a viewer waits for this.
+            'live_load_state_subscribers': self._live_subscribers,
         }
         values.update(self.loop.statistics())
         level = DiagnosticStatus.OK

@@ -196,7 +196,11 @@ class WallAeroNode(Node):
             'wall_model': self._model.name, 'answered': self._answered_count,
             'states_dropped': self._dropped_count,
             'invalid_states': self._invalid_count, 'last_problem': self._last_problem,
-            'nan_policy': 'publish_nan' if self._publish_nan else 'skip'}
+            'nan_policy': 'publish_nan' if self._publish_nan else 'skip',
+            # Matched readers of the thinned live copy (a live view's): the main job's
+            # --wait-for-viewer waits for them before the run starts.
+            'live_wall_force_subscribers': self._live_publisher.get_subscription_count()
+            if self._live_publisher is not None else 0}
         level = DiagnosticStatus.WARN if self._invalid_count else DiagnosticStatus.OK
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()

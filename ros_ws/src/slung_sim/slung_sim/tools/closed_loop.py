@@ -360,6 +360,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                     report.other_runs[status.name] = other_run
                 elif status.name.startswith('simulator'):
                     report.simulator = values
+                elif status.name.startswith('wall_aero'):
+                    report.wall_aero = values
                 elif status.name.startswith('recorder'):
                     report.recorder = values
                     if 'error' in values and 'recorder' not in graph.may_exit:
@@ -409,6 +411,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             say('waiting for a viewer to subscribe before the run starts (Ctrl-C to give up)')
             graph.spin_until(lambda: 'a viewer subscribed to' in live_view.tail(200),
                              args.run_timeout_s, 'a viewer to connect to the live view')
+            wait_for_live_copies(graph, live_view, report, args.ready_timeout_s)
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
@@ -479,6 +482,29 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         unclean = {name: code for name, code in codes.items() if code not in (0,)}
         if unclean:
             say(f'warning: processes that did not exit cleanly: {unclean}')
+
+
+#: The thinned live copies a live view reads, each with the node that publishes it and
+#: the /diagnostics value counting the copy's matched readers, as that node sees them.
+LIVE_COPY_COUNTERS: dict[str, tuple[str, str]] = {
+    '/slung/live/load_state': ('simulator', 'live_load_state_subscribers'),
+    '/slung/live/wall_force': ('wall_aero', 'live_wall_force_subscribers'),
+}
+
+
+def wait_for_live_copies(graph: Graph, live_view: NodeProcess, report: RunReport,
+                         timeout_s: float) -> None:
+    """Wait until the publisher of every live copy the viewer's channels are served from
+    has matched the live view's reader (a reader the graph lists may not be matched yet,
+    and the states sent before it is are not the viewer's)."""
+    def counts() -> dict[str, dict]:
+        return {'simulator': report.simulator, 'wall_aero': report.wall_aero}
+
+    for copy, (node, key) in LIVE_COPY_COUNTERS.items():
+        if f'served from its thinned copy {copy}' not in live_view.tail(400):
+            continue
+        graph.spin_until(lambda node=node, key=key: int(counts()[node].get(key, 0)) >= 1,
+                         timeout_s, f'{node} to be matched with the live view on {copy}')
 
 
 def build_parser() -> OneLineParser:

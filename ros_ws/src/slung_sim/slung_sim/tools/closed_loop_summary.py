@@ -23,6 +23,7 @@ class RunReport:
     bag_path: Path | None = None
     yaw_alerts: list = field(default_factory=list)    # the yaw monitor's alerts (yaw free)
     yaw_last_status: object = None                    # its latest DivergenceStatus
+    wall_aero: dict = field(default_factory=dict)     # wall_aero's last diagnostics
     run_id: str = ''                                  # this run's (slung_sim.run_id)
     other_runs: dict = field(default_factory=dict)    # status name -> another run's id
 
