@@ -1,0 +1,51 @@
+"""The main job's case: the one parameter file the simulator and wall_aero both read.
+
+``slung-closed-loop`` (``closed_loop``) calls :func:`case_parameter_file` with its
+parsed flags; every flag is checked here before the run folder exists, so a rejected
+one leaves no empty folder behind.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+
+def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
+    """Write the case's configuration (and yaw) as one ROS 2 parameter file, which the
+    simulator and wall_aero both read; return it, the config and the YawConfig.
+
+    With ``--yaw free`` the yaw is the physics the stand-ins of Cases 3 and 4 stand in
+    for, so ``forcing`` is none, and walls are the exact image series (the paper's face
+    formula has no yaw).
+    """
+    from slung_sim.physics import presets
+    from slung_sim.physics.cases import CASE_TITLES, case_config
+    from slung_sim.physics.yaw_dynamics import YawConfig
+    from slung_sim.physics.yaw_parameters import yaw_config_from_parameters, yaw_parameters
+    base = presets.load_preset(args.preset)
+    if args.duration_s is not None:
+        base = base.replace(duration_s=float(args.duration_s))
+    # Case 4 keeps the preset's gain (the matched one the presets store).
+    config = case_config(args.case, base,
+                         gain_s=base.forcing_gain_s if args.case == 4 else None)
+    yaw = YawConfig(locked=True)
+    map_file = ''
+    if args.yaw == 'free':
+        config = config.replace(forcing='none', wall_model='none' if config.wall_model
+                                == 'none' else 'images')
+        map_file = str(Path(args.airload_map).resolve()) if args.airload_map else ''
+        yaw = yaw_config_from_parameters({
+            'yaw_mode': 'free', 'sling_yaw_stiffness_n_m_per_rad': args.sling_yaw_stiffness,
+            'yaw_damping_n_m_s_per_rad': args.yaw_damping,
+            'initial_yaw_rad': math.radians(args.initial_yaw_deg),
+            'airload_map_file': map_file})
+    # Only now, every flag accepted: a rejected one leaves no empty run folder behind.
+    run_dir.mkdir(parents=True, exist_ok=False)
+    path = run_dir / f'case{args.case}.yaml'
+    title = f'Case {args.case} ({CASE_TITLES[args.case]})' + (
+        ' with free yaw in place of its stand-in' if not yaw.locked else '')
+    path.write_text(presets.format_parameter_file(
+        {**config.to_parameters(), **yaw_parameters(yaw, map_file)},
+        header=f'{title} on preset {args.preset}, written by slung-closed-loop'))
+    return path, config, yaw
