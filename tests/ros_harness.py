@@ -284,14 +284,15 @@ def _yaml_scalar(value: Any) -> str:
     return repr(value)
 
 
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != 'Z'
+
+
 def leftover_processes() -> list[int]:
     """PIDs the harness started that are still alive (zombies excluded)."""
-    alive = []
-    for pid in STARTED_PIDS:
-        try:
-            state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
-        except (FileNotFoundError, ProcessLookupError):
-            continue
-        if state != 'Z':
-            alive.append(pid)
-    return alive
+    return [pid for pid in STARTED_PIDS if process_alive(pid)]

@@ -13,9 +13,9 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from ros_harness import process_alive as alive
 
 from slung_sim.ros_common.processes import die_with_parent
 from slung_sim.tools.closed_loop_summary import RunReport, bag_problems, print_summary
@@ -36,14 +36,6 @@ def test_a_rejected_flag_leaves_no_run_folder(tmp_path, flags, message):
     errors = [line for line in done.stderr.splitlines() if line.startswith('error:')]
     assert len(errors) == 1 and message in errors[0], done.stderr
     assert not out.exists() or not list(out.iterdir()), list(out.iterdir())
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-    return state != 'Z'
 
 
 def test_a_child_started_with_die_with_parent_dies_with_a_killed_parent(tmp_path):

@@ -7,20 +7,13 @@ import signal
 from pathlib import Path
 
 import pytest
+from ros_harness import process_alive as alive
 
 pytestmark = pytest.mark.ros
 
 
 def started_pids(output: str) -> dict[str, int]:
     return {name: int(pid) for name, pid in re.findall(r'started (\w+) \(pid (\d+)\)', output)}
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-    return state != 'Z'
 
 
 @pytest.mark.slow

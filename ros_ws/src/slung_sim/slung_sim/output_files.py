@@ -55,14 +55,14 @@ def check_outputs(outputs: Iterable[str | Path], inputs: Iterable[str | Path] = 
     SlungSimError
         Naming the output and why it is refused.
     """
-    outputs = [Path(path) for path in outputs]
-    inputs = [Path(path) for path in inputs]
-    for index, output in enumerate(outputs):
-        for source in inputs:
+    output_paths = [Path(path) for path in outputs]
+    input_paths = [Path(path) for path in inputs]
+    for index, output in enumerate(output_paths):
+        for source in input_paths:
             if same_file(output, source):
                 raise SlungSimError(f'output {str(output)!r} is the input {str(source)!r}; '
                                     'give another output name')
-        for other in outputs[:index]:
+        for other in output_paths[:index]:
             if same_file(output, other):
                 raise SlungSimError(f'outputs {str(other)!r} and {str(output)!r} are the '
                                     'same file; give another output name')
