@@ -99,3 +99,32 @@ def test_the_summary_says_bag_incomplete_from_the_recorders_status(tmp_path):
     (bag_line,) = [line for line in lines if 'bag:' in line]
     assert '(bag incomplete: recording stopped' in bag_line
     assert any(f'simulator: loop (run id {"b" * 12})' in line for line in lines)
+
+
+@pytest.mark.ros
+def test_statuses_of_another_run_are_reported_and_never_taken_for_this_runs(ros_graph,
+                                                                            tmp_path):
+    # Items 6 and 7: an orphan's (or a second graph's) simulator on the same domain.
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from slung_sim.ros_common import qos
+
+    other = 'f' * 12
+    publisher = ros_graph.probe.node.create_publisher(DiagnosticArray, '/diagnostics',
+                                                      qos.STATUS_QOS)
+    job = ros_graph.start('slung_sim', 'slung-closed-loop', '--duration-s', '2',
+                          '--out-dir', str(tmp_path), '--no-record', '--no-plot')
+    foreign = DiagnosticArray()
+    # Says the run has ended: taken for this run's simulator, it would end the wait.
+    foreign.status = [DiagnosticStatus(name='simulator: loop', message='finished', values=[
+        KeyValue(key='run_state', value='finished'), KeyValue(key='run_id', value=other)])]
+    deadline = time.monotonic() + 240.0
+    while job.is_running():
+        assert time.monotonic() < deadline, job.output()
+        publisher.publish(foreign)
+        ros_graph.probe.spin_for(0.1)
+    output = job.output()
+    assert job.wait_for_exit(10) == 0, output
+    assert f"'simulator: loop' of another run (run id {other})" in output, output
+    assert 'run:        finished at t=2.000 s' in output, output
+    assert f'other runs: simulator: loop (run id {other})' in output, output
