@@ -79,6 +79,7 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main
+from slung_sim.ros_common.throttle import LogThrottle
 
 #: Source message types by ``source_type`` name.
 SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}
@@ -190,6 +191,7 @@ class MonitorNode(Node):
         self._last_time_s = -math.inf
         self._sample_count = 0
         self._bad_sample_count = 0
+        self._bad_sample_log = LogThrottle(1.0)
         self._continuity = IndexContinuity()
         self._last_sample: AngleSample | None = None
         self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
@@ -321,9 +323,9 @@ class MonitorNode(Node):
             sample = angle_sample_from_cdr(data, self._has_source_byte, self._angle_field)
         except SlungSimError as exc:
             self._bad_sample_count += 1
-            self.get_logger().error(f'{self._source_topic}: unreadable sample ({exc}); '
-                                    f'skipped ({self._bad_sample_count} so far)',
-                                    throttle_duration_sec=1.0)
+            if self._bad_sample_log.due():
+                self.get_logger().error(f'{self._source_topic}: unreadable sample ({exc}); '
+                                        f'skipped ({self._bad_sample_count} so far)')
             return
         self._follow_index(data)
         time_s = sample.time_s

@@ -67,6 +67,11 @@ from std_srvs.srv import SetBool, Trigger
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.health import LoopLimits, OverrunPolicy, RunState
+from slung_sim.loop.scheduling import (
+    MAX_LOOP_PRIORITY,
+    shorten_gil_switch_interval,
+    use_realtime_priority,
+)
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.physics import presets
 from slung_sim.physics.coupled_stepper import CoupledStepper
@@ -91,6 +96,7 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.throttle import LogThrottle
 from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
 
 #: The simulator's own parameters (the physics ones come from the presets' table).
@@ -129,6 +135,11 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('latency_compensation', False,
                   description='realtime: integrate F + dF/dy (y_now - y_k) instead of the '
                               'held F computed at state k [-].'),
+    ParameterSpec('realtime_priority', 0, minimum=0, maximum=MAX_LOOP_PRIORITY, read_only=True,
+                  description='realtime: the tick thread\'s SCHED_FIFO priority, ahead of '
+                              'ordinary work on the machine (needs CAP_SYS_NICE; without '
+                              'it, one warning and the ordinary scheduler); 0 = the '
+                              'ordinary scheduler [-].'),
     ParameterSpec('autostart', True, read_only=True,
                   description='Start stepping as soon as wall_aero is connected; if '
                               'false, wait for ~/pause with data=false.'),
@@ -226,7 +237,13 @@ class SimulatorNode(Node):
         self._autostart: bool = options['autostart']
         self._start_requested = self._autostart
         self._nan_force_count = 0
+        self._rejection_log = LogThrottle(1.0)
         self._rate_window: deque[tuple[float, int]] = deque(maxlen=2)
+        if self._mode == 'realtime':
+            # The tick thread shares the GIL with the executor's: a short switch
+            # interval bounds how long a due tick waits for it.
+            shorten_gil_switch_interval()
+            self._use_priority(options['realtime_priority'])
         loop_type = RealtimeLoop if self._mode == 'realtime' else LockstepLoop
         self.loop: SimulatorLoop = loop_type(self, loop_options(options, self.config.dt_s))
         self.create_timer(_WATCHDOG_PERIOD_S, self._locked(self._on_watchdog),
@@ -239,6 +256,20 @@ class SimulatorNode(Node):
             f'forcing={self.config.forcing}, yaw {"locked" if self.yaw.locked else "free"}, '
             f'dt={self.config.dt_s} s, '
             f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
+
+    def _use_priority(self, priority: int) -> None:
+        """Every thread of the process (the tick thread, started later, inherits it) on
+        SCHED_FIFO at ``priority``, or one warning why not."""
+        if priority <= 0:
+            return
+        problem = use_realtime_priority(priority)
+        if problem is None:
+            self.get_logger().info(f'the loop runs on SCHED_FIFO at priority {priority}')
+        else:
+            self.get_logger().warning(
+                f'realtime_priority {priority}: {problem}; the loop stays on the ordinary '
+                f'scheduler, so other work on this machine can make ticks late (the loop '
+                f'says so if they are)')
 
     def _locked(self, callback: Any) -> Any:
         """``callback`` holding the loop's lock (executor callbacks; see ``lock``)."""
@@ -363,19 +394,21 @@ class SimulatorNode(Node):
         loads = wall_force_loads(message, yaw_free)
         if loads is None:
             self._nan_force_count += 1
+            if not self._rejection_log.due():
+                return
             if yaw_free and wall_force_loads(message) is not None:
                 self.get_logger().error(
                     f'rejected the wall force for step {message.step_index}: it has no yaw '
                     f'moment (yaw_moment_n_m={message.yaw_moment_n_m}), so wall_aero runs '
                     f'with yaw locked while this simulator has yaw_mode free; start '
                     f'wall_aero with the same parameter file (yaw_mode: free) '
-                    f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                    f'({self._nan_force_count} so far)')
                 return
             self.get_logger().warning(
                 f'rejected a non-finite wall force for step {message.step_index} '
                 f'(lateral_force_n={message.lateral_force_n}, stiffness_n_per_m='
                 f'{message.stiffness_n_per_m}); not integrated '
-                f'({self._nan_force_count} so far)', throttle_duration_sec=1.0)
+                f'({self._nan_force_count} so far)')
             return
         if not yaw_free and not self._ignored_yaw_moment \
                 and math.isfinite(message.yaw_moment_n_m):

@@ -42,6 +42,7 @@ from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.errors import SlungSimError
+from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
 from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
@@ -59,6 +60,7 @@ from slung_sim.ros_common.parameters import (
     declare_physics_parameters,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.throttle import LogThrottle
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
 
 WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
@@ -72,6 +74,11 @@ WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
                               'state, as a CPU-starved wall_aero would [s]; 0 in use.'),
     ParameterSpec('status_period_s', 1.0, minimum=0.01, maximum=3600.0, read_only=True,
                   description='Period of the /diagnostics status, on the steady clock [s].'),
+    ParameterSpec('realtime_priority', 0, minimum=0, maximum=MAX_LOOP_PRIORITY, read_only=True,
+                  description='The answering thread\'s SCHED_FIFO priority, ahead of '
+                              'ordinary work on the machine, for a real-time loop (needs '
+                              'CAP_SYS_NICE; without it, one warning); 0 = the ordinary '
+                              'scheduler [-].'),
     ParameterSpec('live_view_period_steps', 20, minimum=0, maximum=1_000_000, read_only=True,
                   description='A copy of the answer to every state whose step_index is a '
                               'multiple of this on /slung/live/wall_force for the live view, '
@@ -100,12 +107,20 @@ class WallAeroNode(Node):
                 f'yaw_mode free with wall_model={self._config.wall_model!r}: the yawed '
                 f'section is modelled by the exact image series (the paper\'s face formula '
                 f'and a truncated series have no yaw), so the walls are "images"')
+        priority = options['realtime_priority']
+        problem = use_realtime_priority(priority)
+        if priority and problem is not None:
+            self.get_logger().warning(f'realtime_priority {priority}: {problem}; wall_aero '
+                                      f'stays on the ordinary scheduler')
+        elif priority:
+            self.get_logger().info(f'wall_aero runs on SCHED_FIFO at priority {priority}')
         self._publish_nan = options['nan_policy'] == 'publish_nan'
         self._answered_count = 0
         self._dropped_count = 0
         self._last_step_index: int | None = None
         self._delay_s: float = options['test_delay_per_state_s']
         self._invalid_count = 0
+        self._invalid_log = LogThrottle(1.0)
         self._last_problem = ''
         self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
                                                 qos.STREAM_QOS)
@@ -182,10 +197,11 @@ class WallAeroNode(Node):
     def _invalid(self, message: LoadState, problem: str) -> None:
         self._invalid_count += 1
         self._last_problem = problem
-        action = 'answered with a NaN force' if self._publish_nan else 'skipped'
-        self.get_logger().warning(
-            f'state {message.step_index} has no wall force: {problem}; {action} '
-            f'({self._invalid_count} so far)', throttle_duration_sec=1.0)
+        if self._invalid_log.due():
+            action = 'answered with a NaN force' if self._publish_nan else 'skipped'
+            self.get_logger().warning(
+                f'state {message.step_index} has no wall force: {problem}; {action} '
+                f'({self._invalid_count} so far)')
         if self._publish_nan:
             self._publisher.publish(nan_wall_force_message(
                 message.header, message.step_index, self._model.code, self._model.name,
