@@ -37,7 +37,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # The main job and the harness lease domain ids from one pool of lock files, so a test
 # never shares a domain with another test or with a user's slung-closed-loop.
-from slung_sim.tools.closed_loop import DomainLease  # noqa: E402
+from slung_sim.ros_common.domains import DomainLease  # noqa: E402
 
 #: Every process the harness ever started in this pytest run, for the final check.
 STARTED_PIDS: list[int] = []

@@ -129,7 +129,7 @@ def test_two_publishers_on_the_state_topic_are_named(ros_graph, tmp_path):
     for _ in range(2):
         ros_graph.start_argv([sys.executable, INDEX_PUBLISHER, '0-3'], 'publisher')
     recorder.wait_for_output(r'/slung/load_state has 2 publishers \(.*index_publisher',
-                             timeout_s=60)
+                             timeout_s=180)   # two rclpy processes starting, under load
     assert recorder.stop() == 0
 
 

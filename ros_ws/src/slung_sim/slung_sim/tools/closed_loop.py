@@ -52,24 +52,22 @@ file (the same lock directory as the test harness', so they never share a domain
 from __future__ import annotations
 
 import argparse
-import fcntl
 import math
 import os
 import re
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
 
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_sim.ros_common.domains import DomainLease
 from slung_sim.ros_common.executors import (
     EXECUTOR_ENVIRONMENT_VARIABLE,
     ExecutorKind,
@@ -82,7 +80,7 @@ from slung_sim.ros_common.processes import (
     find_executable,
     stop_process,
 )
-from slung_sim.run_id import RUN_ID_KEY, RUN_ID_VARIABLE, new_run_id
+from slung_sim.run_id import RUN_ID_VARIABLE, new_run_id
 from slung_sim.tools.closed_loop_case import case_parameter_file
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
@@ -92,10 +90,7 @@ from slung_sim.tools.closed_loop_summary import (
     stamp_seconds,
     state_name,
 )
-
-#: Domain ids used when the user has not set ROS_DOMAIN_ID (the test harness' range).
-PRIVATE_DOMAIN_IDS = range(101, 232)
-DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'slung-lab-domain-locks'
+from slung_sim.tools.closed_loop_watch import take_status, wait_for_live_copies
 
 PACKAGE = 'slung_sim'
 #: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
@@ -131,34 +126,6 @@ def executable_path(package: str, executable: str) -> Path:
         return find_executable(package, executable)
     except ExecutableNotFound as exc:
         raise ClosedLoopError(str(exc)) from None
-
-
-class DomainLease:
-    """A ROS_DOMAIN_ID held exclusively (a lock file) until released."""
-
-    def __init__(self) -> None:
-        DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = os.getpid() % len(PRIVATE_DOMAIN_IDS)
-        for k in range(len(PRIVATE_DOMAIN_IDS)):
-            domain_id = PRIVATE_DOMAIN_IDS[(start + k) % len(PRIVATE_DOMAIN_IDS)]
-            # Held open until release(): the lock lives as long as the handle.
-            handle = open(DOMAIN_LOCK_DIR / f'{domain_id}.lock', 'w')  # noqa: SIM115
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id = domain_id
-            self._handle: IO[str] | None = handle
-            return
-        raise ClosedLoopError(f'every ROS domain id in {PRIVATE_DOMAIN_IDS} is in use; '
-                              f'set ROS_DOMAIN_ID')
-
-    def release(self) -> None:
-        if self._handle is not None:
-            fcntl.flock(self._handle, fcntl.LOCK_UN)
-            self._handle.close()
-            self._handle = None
 
 
 @dataclass
@@ -341,24 +308,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         def on_diagnostics(array) -> None:
             for status in array.status:
-                values = diagnostic_values(status)
-                other_run = values.get(RUN_ID_KEY, report.run_id)
-                if other_run != report.run_id:
-                    # A node of another run on this domain (an orphan of a killed main
-                    # job, a second graph): never taken for this run's, and reported.
-                    if status.name not in report.other_runs:
-                        say(f'warning: {status.name!r} of another run (run id {other_run}) '
-                            'publishes on this domain; its messages mix with this run\'s')
-                    report.other_runs[status.name] = other_run
-                elif status.name.startswith('simulator'):
-                    report.simulator = values
-                elif status.name.startswith('wall_aero'):
-                    report.wall_aero = values
-                elif status.name.startswith('recorder'):
-                    report.recorder = values
-                    if 'error' in values and 'recorder' not in graph.may_exit:
-                        graph.may_exit.add('recorder')
-                        say(f'RECORDER ERROR: {values["error"]}')
+                take_status(report, status.name, diagnostic_values(status), graph.may_exit,
+                            say)
 
         node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
@@ -478,29 +429,6 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         report.unclean_exits = {name: code for name, code in codes.items() if code != 0}
         if report.unclean_exits:
             say(f'warning: processes that did not exit cleanly: {report.unclean_exits}')
-
-
-#: The thinned live copies a live view reads, each with the node that publishes it and
-#: the /diagnostics value counting the copy's matched readers, as that node sees them.
-LIVE_COPY_COUNTERS: dict[str, tuple[str, str]] = {
-    '/slung/live/load_state': ('simulator', 'live_load_state_subscribers'),
-    '/slung/live/wall_force': ('wall_aero', 'live_wall_force_subscribers'),
-}
-
-
-def wait_for_live_copies(graph: Graph, live_view: NodeProcess, report: RunReport,
-                         timeout_s: float) -> None:
-    """Wait until the publisher of every live copy the viewer's channels are served from
-    has matched the live view's reader (a reader the graph lists may not be matched yet,
-    and the states sent before it is are not the viewer's)."""
-    def counts() -> dict[str, dict]:
-        return {'simulator': report.simulator, 'wall_aero': report.wall_aero}
-
-    for copy, (node, key) in LIVE_COPY_COUNTERS.items():
-        if f'served from its thinned copy {copy}' not in live_view.tail(400):
-            continue
-        graph.spin_until(lambda node=node, key=key: int(counts()[node].get(key, 0)) >= 1,
-                         timeout_s, f'{node} to be matched with the live view on {copy}')
 
 
 def build_parser() -> OneLineParser:
