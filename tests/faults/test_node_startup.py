@@ -118,8 +118,15 @@ def start_vision(ros_graph, video, geometry, **parameters):
 def test_the_vision_node_stopped_before_its_first_frame_gives_no_rate(ros_graph, short_video):
     video, geometry = short_video
     # Waits for 5 readers that never come: stopped before the first frame.
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from slung_sim.ros_common import qos
+
+    ros_graph.probe.subscribe('/diagnostics', DiagnosticArray, qos.STATUS_QOS)
     vision = start_vision(ros_graph, video, geometry, wait_for_subscribers=5)
-    vision.wait_for_output(r'\] \[vision\]: ', timeout_s=60)
+    # Its periodic status says it is spinning (constructed, waiting for its readers).
+    ros_graph.probe.wait_for_messages('/diagnostics', timeout_s=120, predicate=lambda a: any(
+        s.name.startswith('vision') for s in a.status))
     vision.send_signal(signal.SIGINT)
     assert vision.wait_for_exit(60) == 0, vision.output()
     output = vision.output()
