@@ -37,7 +37,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # The main job and the harness lease domain ids from one pool of lock files, so a test
 # never shares a domain with another test or with a user's slung-closed-loop.
-from slung_sim.tools.closed_loop import DomainLease  # noqa: E402
+from slung_sim.ros_common.domains import DomainLease  # noqa: E402
 
 #: Every process the harness ever started in this pytest run, for the final check.
 STARTED_PIDS: list[int] = []
@@ -288,14 +288,15 @@ def _yaml_scalar(value: Any) -> str:
     return repr(value)
 
 
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != 'Z'
+
+
 def leftover_processes() -> list[int]:
     """PIDs the harness started that are still alive (zombies excluded)."""
-    alive = []
-    for pid in STARTED_PIDS:
-        try:
-            state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
-        except (FileNotFoundError, ProcessLookupError):
-            continue
-        if state != 'Z':
-            alive.append(pid)
-    return alive
+    return [pid for pid in STARTED_PIDS if process_alive(pid)]

@@ -52,31 +52,36 @@ file (the same lock directory as the test harness', so they never share a domain
 from __future__ import annotations
 
 import argparse
-import fcntl
 import math
 import os
 import re
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
 
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_sim.ros_common.domains import DomainLease
 from slung_sim.ros_common.executors import (
     EXECUTOR_ENVIRONMENT_VARIABLE,
     ExecutorKind,
     environment_executor_kind,
     parse_executor_kind,
 )
-from slung_sim.ros_common.processes import ExecutableNotFound, find_executable, stop_process
+from slung_sim.ros_common.processes import (
+    ExecutableNotFound,
+    die_with_parent,
+    find_executable,
+    stop_process,
+)
+from slung_sim.run_id import RUN_ID_VARIABLE, new_run_id
+from slung_sim.tools.closed_loop_case import case_parameter_file
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
     alert_estimates,
@@ -85,10 +90,7 @@ from slung_sim.tools.closed_loop_summary import (
     stamp_seconds,
     state_name,
 )
-
-#: Domain ids used when the user has not set ROS_DOMAIN_ID (the test harness' range).
-PRIVATE_DOMAIN_IDS = range(101, 232)
-DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'slung-lab-domain-locks'
+from slung_sim.tools.closed_loop_watch import take_status, wait_for_live_copies
 
 PACKAGE = 'slung_sim'
 #: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
@@ -126,34 +128,6 @@ def executable_path(package: str, executable: str) -> Path:
         raise ClosedLoopError(str(exc)) from None
 
 
-class DomainLease:
-    """A ROS_DOMAIN_ID held exclusively (a lock file) until released."""
-
-    def __init__(self) -> None:
-        DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = os.getpid() % len(PRIVATE_DOMAIN_IDS)
-        for k in range(len(PRIVATE_DOMAIN_IDS)):
-            domain_id = PRIVATE_DOMAIN_IDS[(start + k) % len(PRIVATE_DOMAIN_IDS)]
-            # Held open until release(): the lock lives as long as the handle.
-            handle = open(DOMAIN_LOCK_DIR / f'{domain_id}.lock', 'w')  # noqa: SIM115
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id = domain_id
-            self._handle: IO[str] | None = handle
-            return
-        raise ClosedLoopError(f'every ROS domain id in {PRIVATE_DOMAIN_IDS} is in use; '
-                              f'set ROS_DOMAIN_ID')
-
-    def release(self) -> None:
-        if self._handle is not None:
-            fcntl.flock(self._handle, fcntl.LOCK_UN)
-            self._handle.close()
-            self._handle = None
-
-
 @dataclass
 class NodeProcess:
     """One started node: its process and its log file."""
@@ -185,6 +159,9 @@ class Graph:
         #: The exit codes of the processes, once closed.
         self.exit_codes: dict[str, int | None] = {}
         self.processes: list[NodeProcess] = []
+        #: Names of processes whose exit does not end a wait (a recorder that reported
+        #: why it stopped: the run goes on, and the summary says the bag is incomplete).
+        self.may_exit: set[str] = set()
         self.on_start: Callable[[NodeProcess], None] | None = None
         self.context = None
         self.node = None
@@ -199,8 +176,11 @@ class Graph:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         argv = [str(path), '--ros-args', *ros_args]
         with open(log_path, 'wb') as log:
+            # The node dies with the main job, SIGKILL included (no orphan joins the next
+            # run on the domain).
             popen = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=die_with_parent())
         process = NodeProcess(name, popen, log_path)
         self.processes.append(process)
         if self.on_start is not None:
@@ -227,7 +207,7 @@ class Graph:
         deadline = time.monotonic() + timeout_s
         while not condition():
             for process in self.processes:
-                if not process.running():
+                if not process.running() and process.name not in self.may_exit:
                     raise ClosedLoopError(
                         f'{process.name} exited with {process.popen.returncode} while '
                         f'waiting for {what} (its log: {process.log_path})',
@@ -265,45 +245,6 @@ def recorder_available() -> bool:
     return importlib.util.find_spec('slung_sim.nodes.recorder_node') is not None
 
 
-def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
-    """Write the case's configuration (and yaw) as one ROS 2 parameter file, which the
-    simulator and wall_aero both read; return it, the config and the YawConfig.
-
-    With ``--yaw free`` the yaw is the physics the stand-ins of Cases 3 and 4 stand in
-    for, so ``forcing`` is none, and walls are the exact image series (the paper's face
-    formula has no yaw).
-    """
-    from slung_sim.physics import presets
-    from slung_sim.physics.cases import CASE_TITLES, case_config
-    from slung_sim.physics.yaw_dynamics import YawConfig
-    from slung_sim.physics.yaw_parameters import yaw_config_from_parameters, yaw_parameters
-    from slung_sim.tools.stability_cli import four_leg_parameters
-    base = presets.load_preset(args.preset)
-    if args.duration_s is not None:
-        base = base.replace(duration_s=float(args.duration_s))
-    # Case 4 keeps the preset's gain (the matched one the presets store).
-    config = case_config(args.case, base,
-                         gain_s=base.forcing_gain_s if args.case == 4 else None)
-    yaw = YawConfig(locked=True)
-    map_file = ''
-    if args.yaw == 'free':
-        config = config.replace(forcing='none', wall_model='none' if config.wall_model
-                                == 'none' else 'images')
-        map_file = str(Path(args.airload_map).resolve()) if args.airload_map else ''
-        yaw = yaw_config_from_parameters({
-            'yaw_mode': 'free', 'sling_yaw_stiffness_n_m_per_rad': args.sling_yaw_stiffness,
-            'yaw_damping_n_m_s_per_rad': args.yaw_damping,
-            'initial_yaw_rad': math.radians(args.initial_yaw_deg),
-            'airload_map_file': map_file, **four_leg_parameters(args.four_leg)})
-    path = run_dir / f'case{args.case}.yaml'
-    title = f'Case {args.case} ({CASE_TITLES[args.case]})' + (
-        ' with free yaw in place of its stand-in' if not yaw.locked else '')
-    path.write_text(presets.format_parameter_file(
-        {**config.to_parameters(), **yaw_parameters(yaw, map_file)},
-        header=f'{title} on preset {args.preset}, written by slung-closed-loop'))
-    return path, config, yaw
-
-
 def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     from diagnostic_msgs.msg import DiagnosticArray
     from std_srvs.srv import SetBool
@@ -314,7 +255,6 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = Path(args.out_dir).resolve() / f'closed_loop_{stamp}'
-    run_dir.mkdir(parents=True, exist_ok=False)
     params_file, config, yaw = case_parameter_file(args, run_dir)
     yaw_text = ('yaw locked' if yaw.locked else
                 f'yaw free (start {args.initial_yaw_deg:g} deg, sling '
@@ -328,7 +268,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'run directory: {run_dir}')
 
     lease = None
-    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    report = RunReport(run_id=new_run_id())
+    # Every node stamps it in its /diagnostics: a status with another is another run's.
+    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0',
+               **{RUN_ID_VARIABLE: report.run_id})
     env[EXECUTOR_ENVIRONMENT_VARIABLE] = args.executor.value
     if 'ROS_DOMAIN_ID' in os.environ and os.environ['ROS_DOMAIN_ID'].strip():
         domain_id = int(os.environ['ROS_DOMAIN_ID'])
@@ -341,7 +284,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
     graph = Graph(run_dir, env, args.executor)
     graph.on_start = lambda p: say(f'started {p.name} (pid {p.popen.pid}), log {p.log_path}')
-    report = RunReport()
+    say(f'run id: {report.run_id}')
     try:
         node = graph.open_node(domain_id)
         record = args.record and recorder_available()
@@ -365,10 +308,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         def on_diagnostics(array) -> None:
             for status in array.status:
-                if status.name.startswith('simulator'):
-                    report.simulator = diagnostic_values(status)
-                elif status.name.startswith('recorder'):
-                    report.recorder = diagnostic_values(status)
+                take_status(report, status.name, diagnostic_values(status), graph.may_exit,
+                            say)
 
         node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
@@ -417,6 +358,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             say('waiting for a viewer to subscribe before the run starts (Ctrl-C to give up)')
             graph.spin_until(lambda: 'a viewer subscribed to' in live_view.tail(200),
                              args.run_timeout_s, 'a viewer to connect to the live view')
+            wait_for_live_copies(graph, live_view, report, args.ready_timeout_s)
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
@@ -471,9 +413,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             def recorded() -> int:
                 return int(report.recorder.get(f'messages {qos.LOAD_STATE_TOPIC}', 0))
 
-            while recorded() < states:
+            while recorded() < states and 'error' not in report.recorder:
                 reached = recorded()
-                graph.spin_until(lambda reached=reached: recorded() >= min(reached + 1000, states),
+                graph.spin_until(lambda reached=reached: recorded() >= min(reached + 1000, states)
+                                 or 'error' in report.recorder,
                                  args.ready_timeout_s,
                                  f'the recorder to get on from {reached} of {states} '
                                  f'states')
