@@ -162,6 +162,16 @@ def test_render_case_from_the_simulation(tmp_path, capsys) -> None:
     assert np.max(np.abs(truth['swing_angle_rad'])) > 0.0
 
 
+def test_a_phone_recording_named_MOV_is_tracked(tmp_path, capsys) -> None:
+    # The case: a .MOV was refused on its suffix though FFmpeg decodes it.
+    video, truth = render(tmp_path, 'phone.MOV')
+    options = pivot_options(capsys)
+    out = tmp_path / 'phone_tracked.csv'
+    assert track_cli.main([str(video), '-o', str(out), '--no-plot', *options]) == 0
+    error = np.degrees(read_measurements_csv(out)['swing_angle_rad'] - truth['swing_angle_rad'])
+    assert np.all(np.isfinite(error)) and np.sqrt(np.mean(error ** 2)) < 1.0
+
+
 @pytest.mark.parametrize('argv, message', [
     (['missing.mkv', '--pivot-u-px', '1', '--pivot-v-px', '1'], 'does not exist'),
     (['{video}'], 'pivot pixel is not given'),
@@ -173,7 +183,8 @@ def test_render_case_from_the_simulation(tmp_path, capsys) -> None:
      'invalid choice'),
     (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--detector', 'template'],
      'template_path'),
-    (['{junk}', '--pivot-u-px', '1', '--pivot-v-px', '1'], 'not a video or corrupt|no decodable'),
+    (['{junk}', '--pivot-u-px', '1', '--pivot-v-px', '1'],
+     'not a video FFmpeg decodes|no decodable'),
 ])
 def test_track_errors_are_one_line_and_status_2(tmp_path, capsys, argv, message) -> None:
     video, _ = render(tmp_path, 'ok.mkv')

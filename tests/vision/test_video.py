@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import threading
 
+import cv2
 import numpy as np
 import pytest
 
@@ -38,11 +39,35 @@ def test_a_directory_is_not_a_video(tmp_path) -> None:
         open_video(folder)
 
 
-def test_unsupported_suffix_is_refused(tmp_path) -> None:
-    path = tmp_path / 'clip.mov'
+def test_junk_is_refused_by_decoding_whatever_its_suffix(tmp_path) -> None:
+    path = tmp_path / 'clip.MOV'
     path.write_bytes(b'x' * 100)
-    with pytest.raises(SlungVisionError, match=r"suffix '\.mov'"):
+    with pytest.raises(SlungVisionError, match=r"clip\.MOV.*not a video FFmpeg decodes"):
         open_video(path)
+
+
+def write_with_codec(path, fourcc: str, frame_count: int = 12, size=(64, 48)) -> None:
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), 24.0, size)
+    assert writer.isOpened(), f'this OpenCV cannot write {fourcc} to {path.suffix}'
+    for index in range(frame_count):
+        writer.write(np.full((size[1], size[0], 3), 40 + 10 * index, np.uint8))
+    writer.release()
+
+
+@pytest.mark.parametrize(('name', 'fourcc'), [('phone.MOV', 'mp4v'), ('clip.mov', 'mp4v'),
+                                              ('clip.webm', 'VP80'), ('clip.mkv', 'FFV1')])
+def test_any_container_ffmpeg_decodes_is_read(tmp_path, name, fourcc) -> None:
+    path = tmp_path / name
+    write_with_codec(path, fourcc)
+    info = probe_video(path)
+    assert (info.width_px, info.height_px) == (64, 48)
+    assert len(list(iter_frames(path))) == 12
+
+
+def test_a_video_is_judged_by_its_bytes_not_its_suffix(tmp_path, good_video) -> None:
+    renamed = tmp_path / 'recording.bin'
+    renamed.write_bytes(good_video.read_bytes())
+    assert len(list(iter_frames(renamed))) == 12
 
 
 def test_empty_file_is_refused(tmp_path) -> None:
@@ -56,7 +81,7 @@ def test_empty_file_is_refused(tmp_path) -> None:
 def test_junk_bytes_are_not_a_video(tmp_path, suffix) -> None:
     path = tmp_path / f'junk{suffix}'
     path.write_bytes(bytes(range(256)) * 40)
-    pattern = f'junk\\{suffix}.*(not a video or corrupt|no decodable frame)'
+    pattern = f'junk\\{suffix}.*(not a video FFmpeg decodes|no decodable frame)'
     with pytest.raises(SlungVisionError, match=pattern):
         open_video(path)
 
@@ -143,7 +168,7 @@ def test_lossless_mkv_roundtrip(tmp_path) -> None:
 
 
 @pytest.mark.parametrize('name, fps, size, message', [
-    ('out.mov', 30.0, (64, 48), r"suffix '\.mov'"),
+    ('out.webm', 30.0, (64, 48), r"suffix '\.webm'"),
     ('out.mkv', 0.0, (64, 48), 'fps'),
     ('out.mkv', 30.0, (0, 48), 'frame size'),
     ('missing/out.mkv', 30.0, (64, 48), 'does not exist'),

@@ -231,7 +231,7 @@ def test_thresholds_change_at_runtime_structure_does_not(ros_graph, tmp_path) ->
 
 @pytest.mark.parametrize('make, message', [
     (lambda tmp: {'video_path': str(tmp / 'none.mkv')}, 'does not exist'),
-    (lambda tmp: {'video_path': str(tmp / 'junk.mkv')}, 'not a video or corrupt|no decodable'),
+    (lambda tmp: {'video_path': str(tmp / 'junk.mkv')}, 'not a video FFmpeg decodes|no decodable'),
     (lambda tmp: {'video_path': str(tmp / 'empty.avi')}, r'empty \(0 bytes\)'),
     (lambda tmp: {}, 'video_path is empty'),
     (lambda tmp: {'video_path': str(tmp / 'ok.mkv'), 'min_area_px': -1.0}, 'min_area_px'),

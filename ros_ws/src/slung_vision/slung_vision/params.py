@@ -133,8 +133,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               high=1e12),
     ParamSpec('fps_fallback', 0.0, 'Frame rate when the video declares none, 0 = none [1/s].',
               low=0.0, high=1e5),
-    ParamSpec('annotate_path', '', 'Write an annotated copy of the video here (.avi/.mp4/.mkv); '
-              'empty = off.'),
+    ParamSpec('annotate_path', '', 'Write an annotated copy of the video here '
+              '(.avi/.mp4/.mov/.mkv); empty = off.'),
     # -- drag from the trailing angle --
     ParamSpec('mass_kg', 0.0, 'Load mass m, 0 = no drag estimate [kg].', scope='drag',
               low=0.0, high=1e6),
@@ -149,7 +149,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('drag_window_s', 2.0, 'Averaging window of the drag estimate [s].', scope='drag',
               low=1e-3, high=1e6),
     # -- node only --
-    ParamSpec('video_path', '', 'The recorded video to track (.avi, .mp4 or .mkv).', scope='node'),
+    ParamSpec('video_path', '', 'The recorded video to track (any container FFmpeg '
+              'decodes: .avi, .mp4, .mkv, .mov, .webm).', scope='node'),
     ParamSpec('realtime', True, 'Play at the video frame rate (true) or as fast as possible.',
               scope='node'),
     ParamSpec('publish_image', False, 'Also publish each frame as sensor_msgs/Image.',

@@ -57,7 +57,7 @@ class TrackingSession:
     Parameters
     ----------
     video_path : str or Path
-        The video (.avi, .mp4 or .mkv); checked at once.
+        The video (any container FFmpeg decodes); checked at once by decoding it.
     values : mapping
         Parameter values by name (see :mod:`slung_vision.params`); missing ones take
         their defaults.

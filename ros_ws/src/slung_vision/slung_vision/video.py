@@ -2,7 +2,9 @@
 
 Pure OpenCV; no rclpy. A video that is missing, not a video, corrupt or empty raises
 :class:`~slung_vision.errors.SlungVisionError` naming the file, before any frame is
-analysed, so that a run never starts on a file it cannot read.
+analysed, so that a run never starts on a file it cannot read. Any container that
+OpenCV's FFmpeg decodes is read (.avi, .mp4, .mkv, .mov, .webm, a phone's .MOV):
+a file is judged by decoding its first frame, never by its suffix.
 """
 from __future__ import annotations
 
@@ -19,13 +21,11 @@ import numpy as np
 
 from slung_vision.errors import SlungVisionError
 
-#: Containers the tracker accepts (the issue names avi, mp4 and mkv).
-VIDEO_SUFFIXES: tuple[str, ...] = ('.avi', '.mp4', '.mkv')
-
 #: Codec written for each container. FFV1 (in .mkv) is lossless; MJPG (in .avi) is
 #: written by OpenCV's own MJPEG encoder, whose quality can be set; mp4v is what the
 #: OpenCV wheel can put in .mp4 (it has no avc1 encoder).
-CODEC_FOR_SUFFIX: dict[str, str] = {'.mkv': 'FFV1', '.avi': 'MJPG', '.mp4': 'mp4v'}
+CODEC_FOR_SUFFIX: dict[str, str] = {'.mkv': 'FFV1', '.avi': 'MJPG', '.mp4': 'mp4v',
+                                     '.mov': 'mp4v'}
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,8 @@ def _fourcc_text(code: float) -> str:
 
 
 def check_video_path(path: str | Path) -> Path:
-    """Check that ``path`` names an existing, non-empty file with a video suffix.
+    """Check that ``path`` names an existing, non-empty file (whatever its suffix: whether
+    it is a video is decided by decoding it, in :func:`open_video`).
 
     Parameters
     ----------
@@ -95,17 +96,13 @@ def check_video_path(path: str | Path) -> Path:
     Raises
     ------
     SlungVisionError
-        If the file is missing, a directory, empty, or has an unsupported suffix.
+        If the file is missing, a directory or empty.
     """
     video_path = Path(path)
     if not video_path.exists():
         raise SlungVisionError(f'video file {str(video_path)!r} does not exist')
     if not video_path.is_file():
         raise SlungVisionError(f'video path {str(video_path)!r} is not a file')
-    if video_path.suffix.lower() not in VIDEO_SUFFIXES:
-        raise SlungVisionError(
-            f'video file {str(video_path)!r} has suffix {video_path.suffix!r}; '
-            f'expected one of {", ".join(VIDEO_SUFFIXES)}')
     if video_path.stat().st_size == 0:
         raise SlungVisionError(f'video file {str(video_path)!r} is empty (0 bytes)')
     return video_path
@@ -117,7 +114,7 @@ def open_video(path: str | Path) -> tuple[cv2.VideoCapture, VideoInfo]:
     Parameters
     ----------
     path : str or Path
-        An .avi, .mp4 or .mkv file.
+        A video file of any container FFmpeg decodes (the suffix does not matter).
 
     Returns
     -------
@@ -135,7 +132,8 @@ def open_video(path: str | Path) -> tuple[cv2.VideoCapture, VideoInfo]:
     capture = cv2.VideoCapture(str(video_path))
     if not capture.isOpened():
         raise SlungVisionError(
-            f'video file {str(video_path)!r} cannot be opened: not a video or corrupt')
+            f'video file {str(video_path)!r} cannot be opened: not a video FFmpeg decodes, '
+            'or corrupt')
     ok, first = capture.read()
     if not ok or first is None or first.size == 0:
         capture.release()
@@ -294,7 +292,7 @@ def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
     Parameters
     ----------
     path : str or Path
-        .mkv (FFV1, lossless), .avi (MJPG at ``quality``) or .mp4 (mp4v).
+        .mkv (FFV1, lossless), .avi (MJPG at ``quality``), .mp4 or .mov (mp4v).
     fps : float
         Frame rate [1/s], > 0.
     width_px, height_px : int

@@ -260,7 +260,7 @@ class VisionNode(Node):
         values = self._values
         if not values['video_path']:
             raise SlungSimError('vision: rejected parameters: video_path is empty; give the '
-                                'recorded video (.avi, .mp4 or .mkv)')
+                                'recorded video (any container FFmpeg decodes)')
         try:
             self._session = TrackingSession(values['video_path'], values)
             drag_window = self._drag_window(values)

@@ -30,7 +30,7 @@ from slung_vision.session import TrackingSession, read_measurements_csv
 def build_parser() -> OneLineParser:
     """The argument parser of slung-drag."""
     parser = OneLineParser(prog='slung-drag', description=__doc__.split('\n\n')[0])
-    parser.add_argument('video', nargs='?', help='side-view video (.avi, .mp4 or .mkv)')
+    parser.add_argument('video', nargs='?', help='side-view video (any container FFmpeg decodes)')
     parser.add_argument('--tracked', metavar='CSV', help='a slung-track CSV instead of a video')
     parser.add_argument('--dynamic-pressure-pa', type=float,
                         help='q [Pa] (default: rho U^2 / 2 from the options below)')

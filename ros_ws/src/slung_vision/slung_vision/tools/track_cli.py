@@ -35,7 +35,7 @@ from slung_vision.session import (
 def build_parser() -> OneLineParser:
     """The argument parser of slung-track."""
     parser = OneLineParser(prog='slung-track', description=__doc__.split('\n\n')[0])
-    parser.add_argument('video', help='recorded video (.avi, .mp4 or .mkv)')
+    parser.add_argument('video', help='recorded video (any container FFmpeg decodes)')
     parser.add_argument('-o', '--output', metavar='OUT.csv',
                         help='output CSV (default: <video>_tracked.csv beside the video)')
     parser.add_argument('--quiet', action='store_true', help='no summary on stdout')
