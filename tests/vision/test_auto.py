@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from vision.vision_helpers import pendulum_trace, random_scene, small_geometry, truncated_video
 
+from slung_vision.autodetect import MIN_AUTO_SCORE
+from slung_vision.errors import EXIT_FLAGGED, EXIT_REFUSED
 from slung_vision.render import RenderEffects, read_truth_csv, render_video
 from slung_vision.session import (
     TrackingSession,
@@ -107,7 +109,7 @@ def test_auto_does_not_lock_on_the_static_clutter(tmp_path) -> None:
     assert np.sqrt(np.nanmean(error ** 2)) <= RMS_TARGET_DEG
 
 
-def test_a_load_at_rest_is_tracked_without_a_false_alarm(tmp_path) -> None:
+def test_a_load_at_rest_is_tracked_without_a_lock_alarm(tmp_path) -> None:
     t = np.linspace(0.0, 4.0, 401)
     theta = np.full_like(t, math.radians(3.0))
     geometry = small_geometry(math.radians(10.0))
@@ -117,7 +119,10 @@ def test_a_load_at_rest_is_tracked_without_a_false_alarm(tmp_path) -> None:
     session = TrackingSession(video, {**pivot_values(geometry), 'static_window_s': 1.0})
     measurements = session.run()
     report = session.report()
-    assert report.flags == ()
+    # Not a static lock; but a constant angle is said: from the track alone a load at
+    # rest and a static object look alike, so the confidence proves only a steady blob.
+    assert report.flags == ('constant_angle',)
+    assert 'not that it is the load' in report.constant_angle
     assert 'at rest' in session.detector_reason
     angle = np.array([m.swing_angle_rad for m in measurements])
     assert np.all(np.isfinite(angle))
@@ -158,3 +163,58 @@ def test_slung_track_writes_the_report_and_the_plot(tmp_path, capsys) -> None:
     assert 0.0 < report['confidence_percentiles']['p5'] <= report['confidence_percentiles']['p95']
     png = out.with_suffix('.png')
     assert png.stat().st_size > 10000 and png.read_bytes()[:4] == b'\x89PNG'
+
+
+def test_auto_refuses_when_nothing_moves_like_a_pendulum(tmp_path, capsys) -> None:
+    # The load has the background's grey (not there for any detector); a hand crosses.
+    t, theta = pendulum_trace(math.radians(20.0), 4.5, 3.0)
+    geometry = small_geometry(math.radians(20.0))
+    effects = RenderEffects(load_bgr=(200.0, 200.0, 200.0), sling_bgr=(200.0, 200.0, 200.0),
+                            noise_std=2.0, distractor=True, distractor_start_s=0.5, seed=4)
+    video = tmp_path / 'empty.avi'
+    render_video(video, t, theta, geometry, effects, 30.0, 90)
+    out = tmp_path / 'empty_tracked.csv'
+    status = track_cli.main([str(video), *pivot_options(geometry), '-o', str(out), '--no-plot'])
+    err = capsys.readouterr().err.strip()
+    assert status == EXIT_REFUSED
+    assert err.startswith('refused: detector auto found nothing') and '\n' not in err
+    assert f'below the floor {MIN_AUTO_SCORE}' in err and '--detector' in err
+    assert not out.exists()
+
+
+def pivot_options(geometry) -> list[str]:
+    return ['--pivot-u-px', str(geometry.pivot_u_px), '--pivot-v-px', str(geometry.pivot_v_px)]
+
+
+def test_many_lost_frames_raise_a_flag_and_fail_strict_mode(tmp_path, capsys) -> None:
+    # The box leaves the frame beyond 18 deg of a 25 deg swing: about half the frames.
+    amplitude = math.radians(25.0)
+    t, theta = pendulum_trace(amplitude, 4.5, 3.0)
+    geometry = small_geometry(amplitude, leave_frame_rad=math.radians(18.0))
+    video = tmp_path / 'leaves.mkv'
+    truth = read_truth_csv(render_video(video, t, theta, geometry, RenderEffects(noise_std=2.0)))
+    out = tmp_path / 'leaves_tracked.csv'
+    assert track_cli.main([str(video), *pivot_options(geometry), '-o', str(out),
+                           '--no-plot']) == 0
+    report = json.loads(quality_path_for(out).read_text())
+    lost = report['lost']
+    assert lost == np.count_nonzero(np.isnan(read_measurements_csv(out)['swing_angle_rad']))
+    assert lost > 0.1 * truth['frame_index'].size
+    assert 'lost_frames' in report['flags'] and f'{lost} of {report["frames"]}' in \
+        report['lost_frames']
+    assert 'WARNING: lost frames' in capsys.readouterr().out
+    assert track_cli.main([str(video), *pivot_options(geometry), '-o', str(out), '--no-plot',
+                           '--strict']) == EXIT_FLAGGED
+    err = capsys.readouterr().err.strip()
+    assert err.startswith('error: --strict') and 'lost_frames' in err
+    assert out.exists()   # written before the strict verdict
+
+
+def test_strict_mode_passes_a_clean_run(tmp_path) -> None:
+    amplitude = math.radians(15.0)
+    t, theta = pendulum_trace(amplitude, 4.5, 2.0)
+    geometry = small_geometry(amplitude)
+    video = tmp_path / 'clean.mkv'
+    render_video(video, t, theta, geometry, RenderEffects(noise_std=2.0))
+    assert track_cli.main([str(video), *pivot_options(geometry), '--no-plot', '--quiet',
+                           '--strict']) == 0

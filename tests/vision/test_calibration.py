@@ -8,7 +8,7 @@ import pytest
 from vision.vision_helpers import pendulum_trace, render_and_track, small_geometry
 
 from slung_vision.calibration import calibrate_pivot, fit_pivot
-from slung_vision.errors import SlungVisionError
+from slung_vision.errors import RefusedToGuess, SlungVisionError
 from slung_vision.render import RenderEffects, render_video
 from slung_vision.tracking import TrackerConfig
 
@@ -82,3 +82,40 @@ def test_calibrating_a_rendered_swing_finds_the_pivot_and_tracks_as_well(tmp_pat
     run = render_and_track(tmp_path, 'calibrated', t, theta, geometry, effects,
                            pivot_u_px=fit.pivot_u_px, pivot_v_px=fit.pivot_v_px)
     assert run.rms_error_deg() < 0.3
+
+
+def arc_points(angles_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    angles = np.radians(angles_deg)
+    return 160.0 + 150.0 * np.sin(angles), 20.0 + 150.0 * np.cos(angles)
+
+
+def test_a_load_seen_only_near_the_ends_of_its_swing_is_refused() -> None:
+    # The issue's disc found only near its extremes: two clusters fix no circle.
+    rng = np.random.default_rng(2)
+    angles = np.concatenate([rng.uniform(-7.0, -6.0, 25), rng.uniform(6.0, 7.0, 22)])
+    u, v = arc_points(angles)
+    with pytest.raises(RefusedToGuess, match=r'clusters.*--pivot-u-px/--pivot-v-px'):
+        fit_pivot(u, v)
+
+
+def test_a_one_sided_arc_is_refused_for_an_axial_camera() -> None:
+    # One side of every swing lost: the arc lies on one side of the vertical.
+    u, v = arc_points(20.0 * np.abs(np.sin(np.linspace(0.0, 30.0, 400))))
+    with pytest.raises(RefusedToGuess, match=r'one side of its vertical'):
+        fit_pivot(u, v, axial=True)
+    # A side camera's trailing load may well stay on one side.
+    assert fit_pivot(u, v, axial=False).pivot_u_px == pytest.approx(160.0, abs=1e-6)
+
+
+def test_a_load_tracked_in_under_half_of_the_frames_is_refused() -> None:
+    u, v = arc_points(20.0 * np.sin(np.linspace(0.0, 30.0, 400)))
+    u[::3] = np.nan
+    u[1::3] = np.nan
+    with pytest.raises(RefusedToGuess, match=r'tracked in 133 of 400'):
+        fit_pivot(u, v)
+
+
+def test_a_short_arc_is_a_refusal_too() -> None:
+    u, v = arc_points(np.linspace(-2.0, 2.0, 30))
+    with pytest.raises(RefusedToGuess, match=r'span 4\.0 deg.*--pivot-u-px'):
+        fit_pivot(u, v)

@@ -15,6 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from slung_vision.errors import RefusedToGuess
 from slung_vision.tracking import (
     BackgroundDetection,
     Detection,
@@ -43,6 +44,17 @@ MIN_RECTANGULARITY: float = 0.45
 #: A detector within this share of the best one's score is as good (then the faster
 #: or more specific one, in the order of :data:`PREFERENCE`, is taken) [-].
 SCORE_SLACK: float = 0.05
+
+#: ``auto`` never chooses a detector whose score (or, for a load at rest, whose
+#: confidence in the median view) is below this [-]: it refuses instead
+#: (:class:`~slung_vision.errors.RefusedToGuess`). A score of 0.5 is a detector that
+#: finds the load where it moved in at most half more samples than it finds something
+#: off the load's arc.
+MIN_AUTO_SCORE: float = 0.5
+
+#: What a refusal of ``auto`` suggests.
+GIVE_DETECTOR = ('check the pivot, or give the detector and its settings '
+                 '(--detector threshold|hsv|background|template)')
 
 
 @dataclass(frozen=True)
@@ -551,18 +563,22 @@ def choose_detection(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
                          expected_radius_px=track.radius_px)
         scores[kind] = _score(config, survey, track)
     best = max(scores.values())
-    kind = next(k for k in PREFERENCE if k in scores and scores[k] >= best - SCORE_SLACK)
-    detection = candidates[kind]
     seen = len(track.blobs)
     origin = ('pivot' if base.pivot_known
               else 'centre of a rough circle fit (the pivot is calibrated next)')
-    reason = (f'a {appearance.polarity}{" coloured" if appearance.coloured else ""} blob of '
-              f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the '
-              f'{origin} in '
-              f'{seen} of {len(survey.frames)} sampled frames (contrast '
-              f'{appearance.contrast_grey:.0f} grey levels); scores '
-              + ', '.join(f'{k} {v:.2f}' for k, v in scores.items())
-              + f'; {kind} is the first of {"/".join(PREFERENCE)} within {SCORE_SLACK} of the best')
+    found = (f'a {appearance.polarity}{" coloured" if appearance.coloured else ""} blob of '
+             f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the '
+             f'{origin} in {seen} of {len(survey.frames)} sampled frames (contrast '
+             f'{appearance.contrast_grey:.0f} grey levels); scores '
+             + ', '.join(f'{k} {v:.2f}' for k, v in scores.items()))
+    if best < MIN_AUTO_SCORE:
+        raise RefusedToGuess(
+            f'detector auto found nothing it can track like a pendulum: {found}, all below '
+            f'the floor {MIN_AUTO_SCORE}; {GIVE_DETECTOR}')
+    kind = next(k for k in PREFERENCE if k in scores and scores[k] >= best - SCORE_SLACK)
+    detection = candidates[kind]
+    reason = (found + f'; {kind} is the first of {"/".join(PREFERENCE)} within {SCORE_SLACK} '
+              'of the best')
     return AutoChoice(detection, _describe(kind, detection), reason, scores, track.radius_px, track)
 
 
@@ -578,6 +594,13 @@ def _at_rest_choice(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
     detection = ThresholdDetection(polarity=polarity)
     moving = survey.moving_fraction
     other = 'bright' if polarity == 'dark' else 'dark'
+    if found[polarity] < MIN_AUTO_SCORE:
+        raise RefusedToGuess(
+            f'detector auto found nothing that moves like a pendulum (moving blobs in '
+            f'{moving:.0%} of {len(survey.frames)} sampled frames, none on an arc about the '
+            f'pivot in {MIN_SUPPORT_FRACTION:.0%} of them) and no load at rest (a threshold '
+            f'finds a blob in the median view with confidence dark {found["dark"]:.2f}, '
+            f'bright {found["bright"]:.2f}, below the floor {MIN_AUTO_SCORE}); {GIVE_DETECTOR}')
     reason = (f'nothing in view moves like a pendulum (moving blobs in {moving:.0%} of '
               f'{len(survey.frames)} sampled frames): the load is taken to be at rest; '
               f'threshold {polarity} finds it in the median view with confidence '

@@ -16,12 +16,32 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from slung_vision.errors import SlungVisionError
+from slung_vision.errors import RefusedToGuess, SlungVisionError
 from slung_vision.tracking import FrameTracker, TrackerConfig
 from slung_vision.video import iter_frames
 
 #: Least arc, seen from the fitted pivot, that gives a usable pivot [deg].
 MIN_ARC_DEG: float = 8.0
+
+#: The arc the centroids span is cut into this many equal bins [-] ...
+ARC_BINS: int = 10
+
+#: ... of which at least this many must hold a centroid [-]: a load seen only near the
+#: ends of its swing (two clusters) leaves the circle free to pass through both at any
+#: radius, so its centre is a guess.
+MIN_OCCUPIED_BINS: int = 7
+
+#: Least share of the calibration frames in which the load must be tracked [-]: fewer,
+#: and the arc is only the part of the swing the detector could see (one side of it).
+MIN_TRACKED_FRACTION: float = 0.5
+
+#: Axial view: least share of the arc on the smaller side of the fitted pivot's
+#: vertical [-]. A swing seen from along the tunnel crosses the vertical; an arc on one
+#: side is one side of the swing (the other lost), and its centre is biased.
+MIN_SIDE_FRACTION: float = 0.2
+
+#: What the refusals of the calibration suggest.
+GIVE_PIVOT = 'give the pivot with --pivot-u-px/--pivot-v-px (pivot_u_px/pivot_v_px)'
 
 
 @dataclass(frozen=True)
@@ -51,16 +71,25 @@ class PivotFit:
 
 
 def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
-              min_arc_deg: float = MIN_ARC_DEG) -> PivotFit:
+              min_arc_deg: float = MIN_ARC_DEG, axial: bool = False) -> PivotFit:
     """Least-squares circle through centroids; its centre is the pivot.
+
+    The fit is refused (:class:`~slung_vision.errors.RefusedToGuess`) when the
+    centroids do not determine the centre: fewer than :data:`MIN_TRACKED_FRACTION` of
+    the frames tracked, an arc shorter than ``min_arc_deg``, centroids in clusters
+    (fewer than :data:`MIN_OCCUPIED_BINS` of :data:`ARC_BINS` equal parts of the arc
+    hold one), or, for an axial camera, an arc on one side of the vertical.
 
     Parameters
     ----------
     u_px, v_px : array_like
-        Centroids, shape (n,) each [px]; NaN entries (lost frames) are skipped.
+        Centroids, shape (n,) each [px], one per calibration frame; NaN entries (lost
+        frames) are skipped.
     min_arc_deg : float
         Least arc the centroids must span about the fitted centre [deg]; shorter arcs
         leave the centre ill-determined along the sling.
+    axial : bool
+        The camera looks along the tunnel axis (the swing crosses the vertical).
 
     Returns
     -------
@@ -70,17 +99,24 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
     Raises
     ------
     SlungVisionError
-        Too few finite centroids, collinear centroids, or an arc shorter than
-        ``min_arc_deg``.
+        Too few finite centroids, collinear centroids.
+    RefusedToGuess
+        Too few frames tracked, an arc too short, in clusters or one-sided.
     """
     u = np.asarray(list(u_px), dtype=float)
     v = np.asarray(list(v_px), dtype=float)
     if u.shape != v.shape or u.ndim != 1:
         raise SlungVisionError(f'centroid arrays u {u.shape} and v {v.shape} must be 1-D and equal')
     keep = np.isfinite(u) & np.isfinite(v)
+    frames = u.size
     u, v = u[keep], v[keep]
     if u.size < 5:
         raise SlungVisionError(f'pivot fit needs at least 5 tracked centroids, got {u.size}')
+    if u.size < MIN_TRACKED_FRACTION * frames:
+        raise RefusedToGuess(
+            f'pivot calibration refused: the load was tracked in {u.size} of {frames} '
+            f'calibration frames (less than {MIN_TRACKED_FRACTION:.0%}), so the arc is only '
+            f'the part of the swing the detector saw; {GIVE_PIVOT}')
     # Kasa: u^2 + v^2 + D u + E v + F = 0, linear in (D, E, F); centred for conditioning.
     u_mean, v_mean = u.mean(), v.mean()
     du, dv = u - u_mean, v - v_mean
@@ -103,9 +139,23 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
     # The load hangs below the pivot, so the angles stay well inside (-pi, pi).
     arc = math.degrees(float(np.ptp(angles)))
     if arc < min_arc_deg:
-        raise SlungVisionError(
-            f'pivot fit: the centroids span {arc:.1f} deg about the fitted pivot, less than '
-            f'{min_arc_deg} deg; use a larger swing or give the pivot pixel')
+        raise RefusedToGuess(
+            f'pivot calibration refused: the centroids span {arc:.1f} deg about the fitted '
+            f'pivot, less than {min_arc_deg} deg; use a larger swing or {GIVE_PIVOT}')
+    bins = np.floor((angles - angles.min()) / max(float(np.ptp(angles)), 1e-12) * ARC_BINS)
+    occupied = len(set(np.minimum(bins, ARC_BINS - 1).astype(int).tolist()))
+    if occupied < MIN_OCCUPIED_BINS:
+        raise RefusedToGuess(
+            f'pivot calibration refused: the {u.size} centroids lie in clusters ({occupied} '
+            f'of {ARC_BINS} equal parts of their {arc:.1f} deg arc hold one, fewer than '
+            f'{MIN_OCCUPIED_BINS}): the load was seen only on parts of its swing, which do '
+            f'not fix the circle; {GIVE_PIVOT}')
+    low, high = math.degrees(float(angles.min())), math.degrees(float(angles.max()))
+    if axial and min(max(high, 0.0), max(-low, 0.0)) < MIN_SIDE_FRACTION * arc:
+        raise RefusedToGuess(
+            f'pivot calibration refused: the centroids span {low:.1f}..{high:.1f} deg about '
+            f'the fitted pivot, mostly on one side of its vertical (an axial swing crosses '
+            f'it): one side of the swing was not tracked; {GIVE_PIVOT}')
     return PivotFit(pivot_u_px=float(cu + u_mean), pivot_v_px=float(cv + v_mean),
                     radius_px=float(abs(radius)),
                     residual_rms_px=float(np.sqrt(np.mean(residuals(result.x) ** 2))),
@@ -125,7 +175,8 @@ def calibrate_pivot(video_path: str | Path, config: TrackerConfig, max_frames: i
     max_frames : int
         Frames to use from the start; 0 for all.
     min_arc_deg : float
-        See :func:`fit_pivot`.
+        See :func:`fit_pivot` (which refuses what does not fix the pivot; the view is
+        ``config.camera_view``).
 
     Returns
     -------
@@ -140,4 +191,4 @@ def calibrate_pivot(video_path: str | Path, config: TrackerConfig, max_frames: i
         measurement = tracker.analyse(frame.image, frame.index, frame.time_s)
         u_values.append(measurement.centroid_u_px)
         v_values.append(measurement.centroid_v_px)
-    return fit_pivot(u_values, v_values, min_arc_deg)
+    return fit_pivot(u_values, v_values, min_arc_deg, config.axial)

@@ -32,6 +32,22 @@ STATIC_LOCK_CONFIDENCE_FACTOR: float = 0.1
 #: Percentiles of the confidence in the report.
 CONFIDENCE_PERCENTILES: tuple[int, ...] = (5, 25, 50, 75, 95)
 
+#: Share of the frames lost above which the report raises ``lost_frames`` [-].
+LOST_FLAG_FRACTION: float = 0.10
+
+#: A run whose tracked angles stay within this (p5 to p95) raises ``constant_angle``:
+#: the confidence then only says that a steady blob was found [deg].
+CONSTANT_ANGLE_DEG: float = 0.5
+
+#: Least tracked frames for the constant-angle check [-].
+CONSTANT_ANGLE_MIN_FRAMES: int = 10
+
+#: The flags that put the reported angles in doubt: ``slung-track --strict`` exits
+#: with :data:`~slung_vision.errors.EXIT_FLAGGED` when one is raised. (``frames_at_edge``
+#: is not one: the load leaving the view loses frames but biases none.)
+STRICT_FLAGS: tuple[str, ...] = ('static_lock', 'lost_frames', 'constant_angle', 'truncated',
+                                 'camera_motion_failed')
+
 
 @dataclass(frozen=True)
 class QualityReport:
@@ -53,8 +69,13 @@ class QualityReport:
         What the static-lock guard found ('' when nothing).
     truncation : str
         The truncation line ('' for a whole video).
+    lost_frames : str
+        What the lost-frames check found ('' when at most :data:`LOST_FLAG_FRACTION`).
+    constant_angle : str
+        What the constant-angle check found ('' when the angle varies).
     flags : tuple of str
-        ``'static_lock'``, ``'truncated'``, ``'frames_at_edge'``.
+        ``'static_lock'``, ``'lost_frames'``, ``'constant_angle'``, ``'truncated'``,
+        ``'frames_at_edge'``.
     """
 
     frames: int
@@ -67,7 +88,14 @@ class QualityReport:
     detector_reason: str
     static_lock: str = ''
     truncation: str = ''
+    lost_frames: str = ''
+    constant_angle: str = ''
     flags: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def doubts(self) -> tuple[str, ...]:
+        """The raised flags that put the angles in doubt (:data:`STRICT_FLAGS`)."""
+        return tuple(flag for flag in self.flags if flag in STRICT_FLAGS)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (NaN as None)."""
@@ -87,7 +115,8 @@ class QualityReport:
         values.update({'pivot_residual_px': self.pivot_residual_px, 'detector': self.detector,
                        'detector_reason': self.detector_reason,
                        'flags': ','.join(self.flags) or 'none',
-                       'static_lock': self.static_lock, 'truncation': self.truncation})
+                       'static_lock': self.static_lock, 'truncation': self.truncation,
+                       'lost_frames': self.lost_frames, 'constant_angle': self.constant_angle})
         return values
 
     def lines(self) -> list[str]:
@@ -99,7 +128,7 @@ class QualityReport:
         out = [counts, f'detector: {self.detector} ({self.detector_reason})']
         if not math.isnan(self.pivot_residual_px):
             out.append(f'pivot fit residual {self.pivot_residual_px:.3f} px')
-        for text in (self.static_lock, self.truncation):
+        for text in (self.static_lock, self.lost_frames, self.constant_angle, self.truncation):
             if text:
                 out.append(f'WARNING: {text}')
         out.append(f'flags: {", ".join(self.flags) or "none"}')
@@ -130,6 +159,7 @@ class TrackQuality:
         self.found_at: int | None = None      # frame at which observe() found it
         self.lock_centre: tuple[float, float] | None = None
         self.lock_text = ''
+        self._angles_deg: list[float] = []
 
     def observe(self, measurement: FrameMeasurement, at_edge: bool = False) -> FrameMeasurement:
         """Count a frame; return it with its confidence lowered when in a static lock."""
@@ -152,6 +182,10 @@ class TrackQuality:
             measurement = replace(measurement, confidence=measurement.confidence
                                   * STATIC_LOCK_CONFIDENCE_FACTOR)
         self.confidences.append(measurement.confidence)
+        angle = measurement.swing_angle_rad if math.isfinite(measurement.swing_angle_rad) \
+            else measurement.trailing_angle_rad
+        if math.isfinite(angle) and len(self._angles_deg) < 100000:
+            self._angles_deg.append(math.degrees(angle))
         return measurement
 
     def _static(self, points: list[tuple[int, float, float]]) -> tuple[float, float] | None:
@@ -208,14 +242,38 @@ class TrackQuality:
         tracked = int(confidences.size)
         percentiles = {f'p{q}': float(np.percentile(confidences, q)) if tracked else math.nan
                        for q in CONFIDENCE_PERCENTILES}
+        lost = self.frames - tracked
+        lost_text = ''
+        if self.frames and lost > LOST_FLAG_FRACTION * self.frames:
+            lost_text = (f'lost frames: {lost} of {self.frames} ({lost / self.frames:.0%}) '
+                         f'lost, more than {LOST_FLAG_FRACTION:.0%}; the angles of the rest '
+                         'may be those of what the detector could see')
+        constant_text = self._constant_angle_text(percentiles['p50'])
         flags = []
         if self.lock_text:
             flags.append('static_lock')
+        if lost_text:
+            flags.append('lost_frames')
+        if constant_text:
+            flags.append('constant_angle')
         if truncation is not None:
             flags.append('truncated')
         if self.lost_at_edge:
             flags.append('frames_at_edge')
-        return QualityReport(self.frames, tracked, self.frames - tracked, self.lost_at_edge,
+        return QualityReport(self.frames, tracked, lost, self.lost_at_edge,
                              percentiles, pivot_residual_px, detector, reason, self.lock_text,
                              truncation.describe() if truncation is not None else '',
-                             tuple(flags))
+                             lost_text, constant_text, tuple(flags))
+
+    def _constant_angle_text(self, median_confidence: float) -> str:
+        """The constant-angle line, or '' when the tracked angle varies."""
+        if len(self._angles_deg) < CONSTANT_ANGLE_MIN_FRAMES:
+            return ''
+        low, high = np.percentile(self._angles_deg, [5, 95])
+        if high - low >= CONSTANT_ANGLE_DEG:
+            return ''
+        return (f'constant angle: the angle stays within {high - low:.2f} deg (p5 to p95, '
+                f'about {0.5 * (low + high):.1f} deg) over {len(self._angles_deg)} tracked '
+                f'frames; the median confidence {median_confidence:.2f} says only that a '
+                'steady blob was found, not that it is the load (a load at rest, or a '
+                'static object)')

@@ -12,6 +12,13 @@ trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when 
 Beside it: ``<stem>_quality.json`` (the quality report: frames tracked and lost,
 confidence percentiles, pivot residual, the detector and why, flags) and
 ``<stem>.png`` (angle, confidence and lost frames against time; ``--no-plot`` skips it).
+
+Exit status: 0 done; 2 bad input (one ``error:`` line); 3 refused to guess (``auto``
+found nothing that moves like a pendulum, or the pivot calibration's centroids do
+not fix the pivot: one ``refused:`` line saying why and what to give instead); 4 with
+``--strict`` when the quality report raised a flag that puts the angles in doubt
+(lost frames, static lock, constant angle, truncation, camera motion not estimated);
+the CSV and the report are written first.
 """
 from __future__ import annotations
 
@@ -22,6 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_vision.errors import EXIT_FLAGGED, EXIT_REFUSED, RefusedToGuess
 from slung_vision.params import add_arguments, values_from_arguments
 from slung_vision.plots import plot_path_for, plot_track
 from slung_vision.session import (
@@ -41,6 +49,9 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--quiet', action='store_true', help='no summary on stdout')
     parser.add_argument('--no-plot', dest='plot', action='store_false',
                         help='do not write the <stem>.png plot beside the CSV')
+    parser.add_argument('--strict', action='store_true',
+                        help=f'exit with status {EXIT_FLAGGED} when the quality report raises '
+                             'a flag that puts the angles in doubt (after writing everything)')
     add_arguments(parser, ('track',))
     return parser
 
@@ -52,7 +63,11 @@ def _main(argv: Sequence[str] | None) -> int:
     output = Path(arguments.output) if arguments.output \
         else video.with_name(video.stem + '_tracked.csv')
     started = time.perf_counter()
-    session = TrackingSession(video, values)
+    try:
+        session = TrackingSession(video, values)
+    except RefusedToGuess as refusal:
+        print(f'refused: {refusal}', file=sys.stderr)
+        return EXIT_REFUSED
     measurements = session.run()
     output.parent.mkdir(parents=True, exist_ok=True)
     write_measurements_csv(output, measurements)
@@ -74,6 +89,10 @@ def _main(argv: Sequence[str] | None) -> int:
               f'{rate:.0f} frames/s')
         for line in report.lines():
             print(f'  {line}')
+    if arguments.strict and report.doubts:
+        print(f'error: --strict: the quality report raised {", ".join(report.doubts)} '
+              f'(see {quality_path_for(output)})', file=sys.stderr)
+        return EXIT_FLAGGED
     return 0
 
 
