@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 from vision.vision_helpers import pendulum_trace, small_geometry
@@ -192,3 +193,90 @@ def test_bad_effects_are_refused(changes, message) -> None:
 def test_scene_geometry_for_refuses_a_bad_leave_angle() -> None:
     with pytest.raises(SlungVisionError, match='leave-frame angle'):
         scene_geometry_for(320, 240, 0.5, 0.1, 0.1, 0.3, leave_frame_rad=2.0)
+
+
+# -- the real-footage looks (issue 24) ---------------------------------------------------
+
+def _frames_and_truth(effects, amplitude_deg: float = 20.0, duration_s: float = 2.0):
+    from slung_vision.render import render_frames
+    t, theta = pendulum_trace(math.radians(amplitude_deg), 4.5, duration_s)
+    geometry = small_geometry(math.radians(amplitude_deg))
+    pairs = list(render_frames(t, theta, geometry, effects, 30.0))
+    return geometry, [f for f, _ in pairs], [row for _, row in pairs]
+
+
+def test_shake_is_a_bounded_walk_from_rest_and_moves_the_whole_view() -> None:
+    effects = RenderEffects(texture_std=8.0, shake_px=20.0, shake_rotation_deg=1.0, seed=2)
+    geometry, frames, rows = _frames_and_truth(effects, duration_s=4.0)
+    shifts = np.array([(r.camera_shift_u_px, r.camera_shift_v_px, r.camera_roll_rad)
+                       for r in rows])
+    assert np.all(shifts[0] == 0.0)
+    assert np.all(np.abs(shifts[:, :2]) <= 20.0) and np.all(np.abs(shifts[:, 2])
+                                                             <= math.radians(1.0) + 1e-12)
+    assert np.max(np.abs(shifts[:, :2])) > 5.0   # it does shake
+    # The background of a shaken frame is the first frame's moved by the truth's motion:
+    # compare a patch far from the load after undoing the motion.
+    k = int(np.argmax(np.abs(shifts[:, 0])))
+    du, dv, roll = shifts[k]
+    centre = np.array([0.5 * (geometry.width_px - 1), 0.5 * (geometry.height_px - 1)])
+    rotation = np.array([[math.cos(roll), -math.sin(roll)], [math.sin(roll), math.cos(roll)]])
+    matrix = np.hstack([rotation, (centre + np.array([du, dv]) - rotation @ centre)[:, None]])
+    undone = cv2.warpAffine(frames[k], matrix, (geometry.width_px, geometry.height_px),
+                            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
+    patch = (slice(30, 60), slice(30, 60))     # top-left, away from the swing
+    assert np.mean(np.abs(undone[patch].astype(float) - frames[0][patch])) < 3.0
+    assert np.mean(np.abs(frames[k][patch].astype(float) - frames[0][patch])) > 3.0
+
+
+def test_occluders_hide_the_box_and_the_truth_says_when() -> None:
+    effects = RenderEffects(occluders=2, occluder_start_s=0.2, occluder_duration_s=0.8)
+    _geometry, frames, rows = _frames_and_truth(effects)
+    occluded = np.array([r.occluded for r in rows])
+    assert 0 < np.count_nonzero(occluded) < len(rows)
+    for frame, row in zip(frames, rows):
+        u, v = round(row.centroid_u_px), round(row.centroid_v_px)
+        seen_load = np.allclose(frame[v, u], effects.load_bgr, atol=2)
+        if not row.occluded:
+            assert seen_load
+        # The centre may show either (a partial occlusion); a covered centre is never the load.
+
+
+def test_decoys_are_in_the_load_colour_and_off_its_arc() -> None:
+    effects = RenderEffects(load_bgr=(200.0, 90.0, 30.0), decoys=4, seed=3)
+    geometry, frames, rows = _frames_and_truth(effects, duration_s=0.5)
+    mask = np.all(np.abs(frames[0].astype(float) - effects.load_bgr) < 3, axis=2)
+    count, labels = cv2.connectedComponents(mask.astype(np.uint8))
+    assert count - 1 == 5   # the box and four decoys
+    radius = geometry.centre_distance_m * geometry.pixels_per_metre
+    for label in range(1, count):
+        v, u = np.nonzero(labels == label)
+        distance = math.hypot(u.mean() - geometry.pivot_u_px, v.mean() - geometry.pivot_v_px)
+        is_box = math.hypot(u.mean() - rows[0].centroid_u_px, v.mean() - rows[0].centroid_v_px) < 2
+        assert is_box or abs(distance - radius) > 0.75 * max(geometry.box_size_px)
+
+
+def test_shadow_darkens_one_side_and_see_through_lets_the_background_show() -> None:
+    effects = RenderEffects(shadow=0.5, see_through_top=0.6)
+    geometry, frames, rows = _frames_and_truth(effects, duration_s=0.5)
+    frame = frames[0].astype(float)
+    left = frame[5, 5].mean()
+    right = frame[5, geometry.width_px - 5].mean()
+    assert right == pytest.approx(0.5 * left, abs=1.5)
+    # Below the centre the box is opaque, above it see-through (a blend with the view).
+    u, v = rows[0].centroid_u_px, rows[0].centroid_v_px
+    row = rows[0]
+    size = geometry.box_size_px[1]
+    angle = row.swing_angle_rad
+    down_v, down_u = 0.25 * size * math.cos(angle), -0.25 * size * math.sin(angle)
+    below = frame[round(v + down_v), round(u + down_u)]
+    above = frame[round(v - down_v), round(u - down_u)]
+    assert below.mean() < above.mean() < left
+
+
+def test_a_second_pendulum_swings_beside_the_first() -> None:
+    effects = RenderEffects(second_pendulum_px=120.0)
+    _geometry, frames, _ = _frames_and_truth(effects, amplitude_deg=10.0, duration_s=0.5)
+    dark = np.all(frames[0] < 100, axis=2).astype(np.uint8)
+    _count, _, stats, _ = cv2.connectedComponentsWithStats(cv2.morphologyEx(
+        dark, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)))
+    assert sum(1 for s in stats[1:] if s[cv2.CC_STAT_AREA] > 500) == 2

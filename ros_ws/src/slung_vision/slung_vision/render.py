@@ -40,7 +40,7 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -48,16 +48,32 @@ import numpy as np
 import scipy.interpolate
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.scene import CLEAN_EFFECTS, RenderEffects, SceneGeometry, scene_geometry_for
+from slung_vision.scene import (
+    CLEAN_EFFECTS,
+    RenderEffects,
+    SceneGeometry,
+    ShakeWalk,
+    decoy_rectangles,
+    occluder_polygons,
+    scene_geometry_for,
+)
 from slung_vision.video import open_writer
 
 #: Columns of the ground-truth CSV, in order.
 TRUTH_COLUMNS: tuple[str, ...] = (
     'frame_index', 'time_s', 'swing_angle_rad', 'centroid_u_px', 'centroid_v_px',
-    'in_view', 'distractor_near')
+    'in_view', 'distractor_near', 'occluded', 'camera_shift_u_px', 'camera_shift_v_px',
+    'camera_roll_rad')
+
 @dataclass(frozen=True)
 class TruthRow:
-    """Ground truth of one rendered frame (one row of the truth CSV)."""
+    """Ground truth of one rendered frame (one row of the truth CSV).
+
+    The centroid is in the coordinates of the first frame (the shaking camera's walk
+    starts at rest), where a stabilised tracker measures; ``occluded`` is true when an
+    occluder covers part of the box; the camera's motion maps a point p of the scene
+    to ``R(roll) (p - c) + c + shift`` in the frame, c the frame's centre.
+    """
 
     frame_index: int
     time_s: float
@@ -66,6 +82,10 @@ class TruthRow:
     centroid_v_px: float
     in_view: bool
     distractor_near: bool
+    occluded: bool = False
+    camera_shift_u_px: float = 0.0
+    camera_shift_v_px: float = 0.0
+    camera_roll_rad: float = 0.0
 
 
 def truth_path_for(video_path: str | Path) -> Path:
@@ -141,20 +161,40 @@ class SceneRenderer:
         self._rng = np.random.default_rng(effects.seed)
         self._flicker_phase = float(self._rng.uniform(0.0, 2.0 * math.pi))
         self.background = self._make_background()
+        self._draw_decoys()
         self._lighting = self._make_lighting()
+        self._second = (replace(geometry, pivot_u_px=geometry.pivot_u_px
+                                + effects.second_pendulum_px)
+                        if effects.second_pendulum_px else None)
+        self._walk = ShakeWalk(effects)
+        #: The camera's (shift u, shift v, roll) of the last frame drawn [px, px, rad].
+        self.camera: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def _make_lighting(self) -> np.ndarray | None:
-        """Per-pixel gain of the uneven lighting (float32, (h, w, 1)), or None."""
-        strength = self.effects.light_gradient
-        if strength <= 0.0:
+        """Per-pixel gain of the uneven lighting and the shadow (float32, (h, w, 1)), or None."""
+        strength, shadow = self.effects.light_gradient, self.effects.shadow
+        if strength <= 0.0 and shadow <= 0.0:
             return None
-        direction = float(np.random.default_rng(self.effects.seed + 2).uniform(0.0, 2.0 * math.pi))
         height, width = self.geometry.height_px, self.geometry.width_px
         v, u = np.mgrid[0:height, 0:width].astype(np.float32)
-        along = (u / max(width - 1, 1) - 0.5) * math.cos(direction) \
-            + (v / max(height - 1, 1) - 0.5) * math.sin(direction)
-        along /= max(float(np.ptp(along)), 1e-6)
-        return (1.0 + strength * along)[:, :, None].astype(np.float32)
+        gain = np.ones((height, width), np.float32)
+        if strength > 0.0:
+            direction = float(np.random.default_rng(self.effects.seed + 2)
+                              .uniform(0.0, 2.0 * math.pi))
+            along = (u / max(width - 1, 1) - 0.5) * math.cos(direction) \
+                + (v / max(height - 1, 1) - 0.5) * math.sin(direction)
+            along /= max(float(np.ptp(along)), 1e-6)
+            gain *= 1.0 + strength * along
+        if shadow > 0.0:
+            # Right of the pivot's column, with a soft edge of a few pixels.
+            inside = np.clip((u - self.geometry.pivot_u_px) / 4.0 + 0.5, 0.0, 1.0)
+            gain *= 1.0 - shadow * inside
+        return gain[:, :, None].astype(np.float32)
+
+    def _draw_decoys(self) -> None:
+        """Static shapes in the load's colour, off the load's arc, into the background."""
+        for corners in decoy_rectangles(self.geometry, self.effects):
+            self._paint(self.background, corners, self.effects.load_bgr)
 
     def _make_background(self) -> np.ndarray:
         """Static background, float32 BGR: the grey view plus clutter shapes."""
@@ -308,46 +348,23 @@ class SceneRenderer:
         numpy.ndarray
             BGR uint8 frame, shape (height, width, 3).
         """
-        effects, geometry = self.effects, self.geometry
+        effects = self.effects
         frame = self.background.copy()
         substeps = effects.blur_substeps if effects.exposure_fraction > 0.0 else 1
         offsets = (np.arange(substeps) + 0.5) / substeps - 0.5
         times = time_s + offsets * effects.exposure_fraction * frame_interval_s
-        angles = np.asarray(angle_at(times), dtype=float)
-        shapes = []
-        for angle in angles:
-            sling = (geometry.sling_quad_px(float(angle)) if geometry.sling_width_px > 0
-                     else None)
-            shapes.append((geometry.box_corners_px(float(angle)), sling))
-        everything = [corners for corners, _ in shapes] + [q for _, q in shapes if q is not None]
-        box = self._pixel_box(everything)
-        if box is not None:
-            x0, y0, x1, y1 = box
-            box_cover = np.zeros((y1 - y0, x1 - x0), np.float32)
-            sling_cover = np.zeros_like(box_cover)
-            for corners, quad in shapes:
-                self._add_coverage(box_cover, box, corners, self.effects.supersample)
-                if quad is not None:
-                    # The sling is removed by the tracker; a coarser sampling will do.
-                    self._add_coverage(sling_cover, box, quad,
-                                       max(2, self.effects.supersample // 4))
-            box_cover /= len(shapes)
-            sling_cover /= len(shapes)
-            sling_cover *= 1.0 - box_cover   # the sling ends under the box's top face
-            patch = frame[y0:y1, x0:x1]
-            rest = (1.0 - box_cover - sling_cover)[:, :, None]
-            patch[:] = (patch * rest + box_cover[:, :, None] * np.float32(effects.load_bgr)
-                        + sling_cover[:, :, None] * np.float32(effects.sling_bgr))
+        self._draw_pendulum(frame, self.geometry, np.asarray(angle_at(times), dtype=float))
+        if self._second is not None:
+            self._draw_pendulum(frame, self._second, self._second_angle_rad(times))
         hand = self._distractor_polygon(time_s)
         if hand is not None:
-            hand_box = self._pixel_box([hand])
-            if hand_box is not None:
-                x0, y0, x1, y1 = hand_box
-                cover = self._coverage([hand], hand_box)[:, :, None]
-                patch = frame[y0:y1, x0:x1]
-                patch[:] = patch * (1.0 - cover) + cover * np.float32((30.0, 35.0, 45.0))
+            self._paint(frame, hand, (30.0, 35.0, 45.0))
+        for person, colour in self._occluder_polygons(time_s):
+            self._paint(frame, person, colour)
         if self._lighting is not None:
             frame *= self._lighting
+        if effects.shake_px > 0.0 or effects.shake_rotation_deg > 0.0:
+            frame = self._shake(frame)
         if effects.focus_blur_px > 0.0:
             frame = cv2.GaussianBlur(frame, (0, 0), effects.focus_blur_px)
         if effects.flicker_amplitude > 0.0:
@@ -357,6 +374,87 @@ class SceneRenderer:
         if effects.noise_std > 0.0:
             frame += self._rng.normal(0.0, effects.noise_std, frame.shape).astype(np.float32)
         return np.clip(frame + 0.5, 0.0, 255.0).astype(np.uint8)
+
+    def _draw_pendulum(self, frame: np.ndarray, geometry: SceneGeometry,
+                       angles: np.ndarray) -> None:
+        """Draw a box on its sling at each angle of the exposure, averaged (motion blur)."""
+        effects = self.effects
+        clear = effects.see_through_top
+        shapes = []
+        for angle in angles:
+            sling = (geometry.sling_quad_px(float(angle)) if geometry.sling_width_px > 0
+                     else None)
+            shapes.append((geometry.box_corners_px(float(angle)),
+                           geometry.box_halves_px(float(angle)), sling))
+        everything = [corners for corners, _, _ in shapes] + [q for *_, q in shapes
+                                                              if q is not None]
+        box = self._pixel_box(everything)
+        if box is None:
+            return
+        x0, y0, x1, y1 = box
+        box_cover = np.zeros((y1 - y0, x1 - x0), np.float32)
+        top_cover = np.zeros_like(box_cover)
+        sling_cover = np.zeros_like(box_cover)
+        for corners, (top, bottom), quad in shapes:
+            if clear > 0.0:
+                # The halves drawn apart: the top one lets the background through.
+                self._add_coverage(top_cover, box, top, effects.supersample)
+                self._add_coverage(box_cover, box, bottom, effects.supersample)
+            else:
+                self._add_coverage(box_cover, box, corners, effects.supersample)
+            if quad is not None:
+                # The sling is removed by the tracker; a coarser sampling will do.
+                self._add_coverage(sling_cover, box, quad, max(2, effects.supersample // 4))
+        box_cover /= len(shapes)
+        top_cover /= len(shapes)
+        sling_cover /= len(shapes)
+        sling_cover *= 1.0 - box_cover - top_cover   # the sling ends under the box's top face
+        opaque = box_cover + (1.0 - clear) * top_cover
+        patch = frame[y0:y1, x0:x1]
+        rest = (1.0 - opaque - sling_cover)[:, :, None]
+        patch[:] = (patch * rest + opaque[:, :, None] * np.float32(effects.load_bgr)
+                    + sling_cover[:, :, None] * np.float32(effects.sling_bgr))
+
+    def _paint(self, frame: np.ndarray, polygon: np.ndarray,
+               colour: tuple[float, float, float]) -> None:
+        """Paint an opaque convex polygon over the frame, with its exact coverage."""
+        box = self._pixel_box([polygon])
+        if box is None:
+            return
+        x0, y0, x1, y1 = box
+        cover = self._coverage([polygon], box, max(2, self.effects.supersample // 4))[:, :, None]
+        patch = frame[y0:y1, x0:x1]
+        patch[:] = patch * (1.0 - cover) + cover * np.float32(colour)
+
+    def _second_angle_rad(self, times: np.ndarray) -> np.ndarray:
+        effects = self.effects
+        return math.radians(effects.second_amplitude_deg) * np.sin(
+            2.0 * math.pi * effects.second_frequency_hz * times)
+
+    def _occluder_polygons(self, time_s: float
+                           ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+        return occluder_polygons(self.geometry, self.effects, time_s)
+
+    def _shake(self, frame: np.ndarray) -> np.ndarray:
+        """The frame as the shaking camera sees it (the walk advances one frame)."""
+        geometry = self.geometry
+        self.camera = self._walk.step()
+        return cv2.warpAffine(frame, self._walk.matrix(geometry), (geometry.width_px,
+                                                                   geometry.height_px),
+                              flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+
+    def _occluded(self, angle_rad: float, time_s: float) -> bool:
+        """Whether an occluder covers part of the box at ``angle_rad``."""
+        people = self._occluder_polygons(time_s)
+        if not people:
+            return False
+        corners = self.geometry.box_corners_px(angle_rad)
+        box = self._pixel_box([corners])
+        if box is None:
+            return False
+        cover = self._coverage([corners], box, 4)
+        return any(float(np.sum(cover * self._coverage([person], box, 4))) > 0.01
+                   for person, _ in people)
 
     def truth(self, frame_index: int, time_s: float, angle_rad: float) -> TruthRow:
         """Ground truth of a frame drawn at ``time_s`` with the box at ``angle_rad``."""
@@ -372,7 +470,8 @@ class SceneRenderer:
                         and hand[:, 1].min() - gap < corners[:, 1].max()
                         and corners[:, 1].min() < hand[:, 1].max() + gap)
         return TruthRow(frame_index, float(time_s), float(angle_rad), float(u), float(v),
-                        geometry.in_view(angle_rad), near)
+                        geometry.in_view(angle_rad), near, self._occluded(angle_rad, time_s),
+                        *self.camera)
 
 
 def frame_times_s(time_s: np.ndarray, fps: float) -> np.ndarray:
@@ -429,7 +528,9 @@ def write_truth_csv(path: str | Path, rows: list[TruthRow]) -> None:
         for row in rows:
             writer.writerow([row.frame_index, repr(row.time_s), repr(row.swing_angle_rad),
                              repr(row.centroid_u_px), repr(row.centroid_v_px),
-                             int(row.in_view), int(row.distractor_near)])
+                             int(row.in_view), int(row.distractor_near), int(row.occluded),
+                             repr(row.camera_shift_u_px), repr(row.camera_shift_v_px),
+                             repr(row.camera_roll_rad)])
 
 
 def read_truth_csv(path: str | Path) -> dict[str, np.ndarray]:
@@ -443,7 +544,8 @@ def read_truth_csv(path: str | Path) -> dict[str, np.ndarray]:
         raise SlungVisionError(f'truth file {str(truth_path)!r} has no rows')
     out: dict[str, np.ndarray] = {}
     for column in TRUTH_COLUMNS:
-        kind = int if column in ('frame_index', 'in_view', 'distractor_near') else float
+        kind = int if column in ('frame_index', 'in_view', 'distractor_near', 'occluded') \
+            else float
         out[column] = np.array([kind(row[column]) for row in rows])
     return out
 

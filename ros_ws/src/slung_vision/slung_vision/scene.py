@@ -1,5 +1,7 @@
 """The scene the renderer draws: where the load hangs and how big (SceneGeometry, with
-the framing rule scene_geometry_for), and the imaging effects (RenderEffects).
+the framing rule scene_geometry_for), the imaging effects (RenderEffects), and where
+the moving parts of a look are at each frame (the people walking by, the hand-held
+camera's walk).
 
 Pure numpy; no rclpy. :mod:`slung_vision.render` draws frames of it; the camera model
 is in its module docstring.
@@ -86,6 +88,13 @@ class SceneGeometry:
                           [half_w, half_h], [-half_w, half_h]])
         return self._to_image(local, angle_rad)
 
+    def box_halves_px(self, angle_rad: float) -> tuple[np.ndarray, np.ndarray]:
+        """The top and the bottom half of the box silhouette, shape (4, 2) each [px]."""
+        half_w, half_h = 0.5 * self.box_width_m, 0.5 * self.box_height_m
+        top = np.array([[-half_w, -half_h], [half_w, -half_h], [half_w, 0.0], [-half_w, 0.0]])
+        bottom = np.array([[-half_w, 0.0], [half_w, 0.0], [half_w, half_h], [-half_w, half_h]])
+        return self._to_image(top, angle_rad), self._to_image(bottom, angle_rad)
+
     def sling_quad_px(self, angle_rad: float) -> np.ndarray:
         """The sling as a thin quadrilateral from the pivot to the top face, (4, 2) [px]."""
         half = 0.5 * self.sling_width_px / self.pixels_per_metre
@@ -163,8 +172,33 @@ class RenderEffects:
     supersample : int
         Sub-rows per pixel row of the sub-pixel drawing (>= 1); coverage is exact along
         each sub-row.
+    shake_px : float
+        Hand-held shake: the camera's offset is a random walk (mean-reverting, starting
+        at 0) that reaches about this far and never farther [px]; 0 = a fixed camera.
+    shake_rotation_deg : float
+        Largest roll of the shaking camera about the frame centre [deg].
+    second_pendulum_px : float
+        A second pendulum of the same load hangs this far right of the first (negative:
+        left) [px]; 0 = none. It swings at ``second_amplitude_deg`` and
+        ``second_frequency_hz``, from a pivot at the same height.
+    second_amplitude_deg, second_frequency_hz : float
+        Its swing: ``A sin(2 pi f t)`` [deg], [Hz].
+    decoys : int
+        Static shapes in the load's colour, 0.4 to 1 load sizes, placed off the load's
+        arc (a pen on a whiteboard ledge, a coloured sign).
+    occluders : int
+        People-sized shapes that walk across the frame in front of the load, one after
+        the other, each ``occluder_duration_s`` long, from ``occluder_start_s``.
+    occluder_start_s, occluder_duration_s : float
+        When the first enters and how long each takes to cross [s].
+    shadow : float
+        A static shadow over the half of the frame right of the pivot darkens the
+        scene there by this fraction (so one side of the swing is in shade), in [0, 0.8].
+    see_through_top : float
+        Transparency of the top half of the box (0 opaque, 0.9 nearly clear): the
+        background shows through it.
     seed : int
-        Seed of the noise, clutter and flicker phase.
+        Seed of the noise, clutter, flicker phase, shake and decoys.
     """
 
     background_grey: float = 200.0
@@ -186,10 +220,26 @@ class RenderEffects:
     clutter_dark: bool = False
     distractor_row_fraction: float = math.nan
     supersample: int = 16
+    shake_px: float = 0.0
+    shake_rotation_deg: float = 0.0
+    second_pendulum_px: float = 0.0
+    second_amplitude_deg: float = 12.0
+    second_frequency_hz: float = 0.55
+    decoys: int = 0
+    occluders: int = 0
+    occluder_start_s: float = 0.5
+    occluder_duration_s: float = 1.5
+    shadow: float = 0.0
+    see_through_top: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
-        checks = (('background_grey', 0.0, 255.0), ('noise_std', 0.0, 100.0),
+        checks = (('shake_px', 0.0, 100.0), ('shake_rotation_deg', 0.0, 10.0),
+                  ('second_pendulum_px', -1e4, 1e4), ('second_amplitude_deg', 0.0, 80.0),
+                  ('second_frequency_hz', 0.0, 100.0), ('occluder_duration_s', 1e-3, 1e6),
+                  ('occluder_start_s', -1e6, 1e6), ('shadow', 0.0, 0.8),
+                  ('see_through_top', 0.0, 0.9),
+                  ('background_grey', 0.0, 255.0), ('noise_std', 0.0, 100.0),
                   ('exposure_fraction', 0.0, 1.0), ('flicker_amplitude', 0.0, 0.5),
                   ('flicker_hz', 0.0, 1e4), ('distractor_duration_s', 1e-3, 1e6),
                   ('distractor_size_px', 1.0, 1e4), ('texture_std', 0.0, 100.0),
@@ -199,7 +249,8 @@ class RenderEffects:
             if not (math.isfinite(value) and low <= value <= high):
                 raise SlungVisionError(f'{name}={value!r} must be finite and in [{low}, {high}]')
         for name, low, high in (('blur_substeps', 1, 64), ('clutter_count', 0, 1000),
-                                ('supersample', 1, 64)):
+                                ('supersample', 1, 64), ('decoys', 0, 100),
+                                ('occluders', 0, 100)):
             value = getattr(self, name)
             if int(value) != value or not low <= value <= high:
                 raise SlungVisionError(f'{name}={value!r} must be an integer in [{low}, {high}]')
@@ -216,6 +267,92 @@ class RenderEffects:
 
 CLEAN_EFFECTS = RenderEffects()
 """The default effects: a clean video (frozen, so safe as a shared default)."""
+
+#: Clothes of the people-sized occluders (B, G, R).
+OCCLUDER_BGR: tuple[tuple[float, float, float], ...] = (
+    (70.0, 60.0, 50.0), (120.0, 110.0, 140.0), (50.0, 70.0, 100.0), (150.0, 150.0, 150.0))
+
+
+def occluder_polygons(geometry: SceneGeometry, effects: RenderEffects, time_s: float
+                      ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """The people in view at ``time_s`` and their colours: tall ellipses (a fifth of the
+    frame wide, as tall as it) walking across, alternately left to right and right to
+    left, one after the other."""
+    width, height = geometry.width_px, geometry.height_px
+    half_w, half_h = 0.09 * width, 0.5 * height
+    angles = np.linspace(0.0, 2.0 * math.pi, 48, endpoint=False)
+    out = []
+    for person in range(effects.occluders):
+        progress = (time_s - effects.occluder_start_s
+                    - person * effects.occluder_duration_s) / effects.occluder_duration_s
+        if not 0.0 <= progress <= 1.0:
+            continue
+        if person % 2:
+            progress = 1.0 - progress
+        u = -half_w + progress * (width + 2.0 * half_w)
+        polygon = np.column_stack([u + half_w * np.cos(angles),
+                                   0.6 * height + half_h * np.sin(angles)])
+        out.append((polygon, OCCLUDER_BGR[person % len(OCCLUDER_BGR)]))
+    return out
+
+
+def decoy_rectangles(geometry: SceneGeometry, effects: RenderEffects) -> list[np.ndarray]:
+    """The static decoys: ``effects.decoys`` axis-aligned rectangles, 0.4 to 1 box
+    widths wide (aspect 0.3 to 1), placed at random (seeded) clear of every load's arc
+    (its sling may cross them), corners (4, 2) each [px]."""
+    rng = np.random.default_rng(effects.seed + 6)
+    box_w, box_h = geometry.box_size_px
+    radius = geometry.centre_distance_m * geometry.pixels_per_metre
+    clear = 0.75 * math.hypot(box_w, box_h)
+    pivots = [geometry.pivot_u_px] + ([geometry.pivot_u_px + effects.second_pendulum_px]
+                                      if effects.second_pendulum_px else [])
+    out: list[np.ndarray] = []
+    for _ in range(200 * effects.decoys):
+        if len(out) == effects.decoys:
+            break
+        width = float(rng.uniform(0.4, 1.0)) * box_w
+        height = width * float(rng.uniform(0.3, 1.0))
+        u = float(rng.uniform(width, geometry.width_px - width))
+        v = float(rng.uniform(height, geometry.height_px - height))
+        reach = clear + 0.5 * math.hypot(width, height)
+        if any(abs(math.hypot(u - p, v - geometry.pivot_v_px) - radius) < reach for p in pivots):
+            continue
+        out.append(np.array([[u - width / 2, v - height / 2], [u + width / 2, v - height / 2],
+                             [u + width / 2, v + height / 2], [u - width / 2, v + height / 2]]))
+    return out
+
+
+class ShakeWalk:
+    """The hand-held camera's motion, frame by frame.
+
+    Each of shift u, shift v and roll is a mean-reverting random walk (an AR(1) of
+    coefficient 0.95 whose stationary spread is half the limit), clipped to the limit
+    (``shake_px``, ``shake_rotation_deg``); the first frame is at rest. A point p of the
+    scene is seen at ``R(roll) (p - c) + c + shift`` in the frame, c the frame's centre.
+    """
+
+    def __init__(self, effects: RenderEffects) -> None:
+        self._rng = np.random.default_rng(effects.seed + 5)
+        self._limits = np.array([effects.shake_px, effects.shake_px,
+                                 math.radians(effects.shake_rotation_deg)])
+        self._state = np.zeros(3)
+        self._steps = 0
+
+    def step(self) -> tuple[float, float, float]:
+        """The next frame's (shift u [px], shift v [px], roll [rad])."""
+        if self._steps:
+            noise = 0.5 * self._limits * math.sqrt(1.0 - 0.95 ** 2) * self._rng.normal(size=3)
+            self._state = np.clip(0.95 * self._state + noise, -self._limits, self._limits)
+        self._steps += 1
+        return float(self._state[0]), float(self._state[1]), float(self._state[2])
+
+    def matrix(self, geometry: SceneGeometry) -> np.ndarray:
+        """The 2x3 affine matrix from scene to frame pixels of the current frame."""
+        shift_u, shift_v, roll = self._state
+        centre = np.array([0.5 * (geometry.width_px - 1), 0.5 * (geometry.height_px - 1)])
+        rotation = np.array([[math.cos(roll), -math.sin(roll)], [math.sin(roll), math.cos(roll)]])
+        offset = centre + np.array([shift_u, shift_v]) - rotation @ centre
+        return np.hstack([rotation, offset[:, None]])
 
 
 

@@ -44,7 +44,7 @@ DEFAULT_CENTRE_DISTANCE_M = 0.47238
 def build_parser() -> OneLineParser:
     """The argument parser of slung-render."""
     parser = OneLineParser(prog='slung-render', description=__doc__.split('\n\n')[0])
-    parser.add_argument('video', help='output video: .mkv (FFV1), .avi (MJPG) or .mp4 (mp4v)')
+    parser.add_argument('video', help='output video: .mkv (FFV1), .avi (MJPG), .mp4 or .mov (mp4v)')
     source = parser.add_argument_group('trace (one of)')
     source.add_argument('--trace', metavar='CSV', help='CSV with columns time_s, swing_angle_rad')
     source.add_argument('--case', type=int, metavar='N',
@@ -110,6 +110,25 @@ def build_parser() -> OneLineParser:
                          help='grey level of the empty view, 0..255')
     effects.add_argument('--load-bgr', type=_bgr, default=(40.0, 40.0, 40.0), metavar='B,G,R',
                          help='colour of the box, e.g. 30,120,230 for orange')
+    looks = parser.add_argument_group('real-footage looks (off by default)')
+    looks.add_argument('--shake-px', type=float, default=0.0, metavar='PX',
+                       help='hand-held shake: random walk of the camera reaching this far [px]')
+    looks.add_argument('--shake-rotation-deg', type=float, default=0.0, metavar='DEG',
+                       help='largest roll of the shaking camera [deg]')
+    looks.add_argument('--second-pendulum-px', type=float, default=0.0, metavar='DU',
+                       help='a second pendulum this far right of the first (negative: left) [px]')
+    looks.add_argument('--decoys', type=int, default=0, metavar='N',
+                       help="static shapes in the load's colour, off its arc")
+    looks.add_argument('--occluders', type=int, default=0, metavar='N',
+                       help='people-sized shapes walking across in front of the load')
+    looks.add_argument('--occluder-start-s', type=float, default=0.5,
+                       help='when the first person enters [s]')
+    looks.add_argument('--occluder-duration-s', type=float, default=1.5,
+                       help='how long each person takes to cross [s]')
+    looks.add_argument('--shadow', type=float, default=0.0, metavar='FRACTION',
+                       help='darken the half of the frame right of the pivot by this, 0..0.8')
+    looks.add_argument('--see-through-top', type=float, default=0.0, metavar='FRACTION',
+                       help="transparency of the box's top half, 0..0.9")
     effects.add_argument('--seed', type=int, default=0, help='seed of noise, clutter and flicker')
     return parser
 
@@ -213,7 +232,12 @@ def _main(argv: Sequence[str] | None) -> int:
         distractor_row_fraction=arguments.distractor_row, texture_std=arguments.texture,
         light_gradient=arguments.light_gradient, focus_blur_px=arguments.blur_px,
         clutter_dark=arguments.clutter_dark, background_grey=arguments.background_grey,
-        load_bgr=arguments.load_bgr, seed=arguments.seed)
+        load_bgr=arguments.load_bgr, shake_px=arguments.shake_px,
+        shake_rotation_deg=arguments.shake_rotation_deg,
+        second_pendulum_px=arguments.second_pendulum_px, decoys=arguments.decoys,
+        occluders=arguments.occluders, occluder_start_s=arguments.occluder_start_s,
+        occluder_duration_s=arguments.occluder_duration_s, shadow=arguments.shadow,
+        see_through_top=arguments.see_through_top, seed=arguments.seed)
     # A tool, unlike the library, makes the folder it is asked to write into.
     Path(arguments.video).parent.mkdir(parents=True, exist_ok=True)
     truth = render_video(arguments.video, time_s, angle_rad, geometry, effects, arguments.fps,
