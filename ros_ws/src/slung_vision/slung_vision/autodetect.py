@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from slung_vision.errors import RefusedToGuess
+from slung_vision.stabilise import CameraStabiliser, align_to_reference
 from slung_vision.tracking import (
     BackgroundDetection,
     Detection,
@@ -175,7 +176,8 @@ def _percentile_stack(stack: np.ndarray, percentile: float) -> np.ndarray:
 
 
 def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURVEY_FRAMES,
-                  pivot_u_px: float = math.nan, pivot_v_px: float = math.nan) -> MotionSurvey:
+                  pivot_u_px: float = math.nan, pivot_v_px: float = math.nan,
+                  stabiliser: CameraStabiliser | None = None) -> MotionSurvey:
     """Learn the background and the moving blobs of each of ``sample_count`` sampled frames.
 
     Each frame is scaled to a common global brightness (flicker, auto-exposure). A
@@ -191,8 +193,21 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
     (after an opening of :data:`SURVEY_OPENING_PX`) are kept when their area is at least
     ``min_area_px``, at most a quarter of the frame, and their rectangularity at least
     :data:`MIN_RECTANGULARITY`. The survey runs on a grid shrunk to about 240 px.
+
+    With a ``stabiliser`` (whose reference is the video's first frame), it first
+    decides whether the camera's motion can be followed (:meth:`CameraStabiliser.check`)
+    and, if so, aligns each sample to the reference: the survey's background, blobs
+    and pivot are then in the reference frame's coordinates, where a stabilised
+    tracker measures.
     """
     frames = sample_frames(path, sample_count)
+    if stabiliser is not None:
+        stabiliser.check([f.image for f in frames])
+        if stabiliser.available:
+            frames = [Frame(f.index, f.time_s,
+                            align_to_reference(f.image, stabiliser.estimate(f.image)))
+                      for f in frames]
+            stabiliser.reset()
     greys = [cv2.cvtColor(f.image, cv2.COLOR_BGR2GRAY) for f in frames]
     height, width = greys[0].shape
     scale = max(1, min(width, height) // 240)

@@ -9,7 +9,7 @@ fit is biased on a short arc.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,8 +17,9 @@ import numpy as np
 import scipy.optimize
 
 from slung_vision.errors import RefusedToGuess, SlungVisionError
+from slung_vision.stabilise import CameraMotion
 from slung_vision.tracking import FrameTracker, TrackerConfig
-from slung_vision.video import iter_frames
+from slung_vision.video import Frame, iter_frames
 
 #: Least arc, seen from the fitted pivot, that gives a usable pivot [deg].
 MIN_ARC_DEG: float = 8.0
@@ -163,7 +164,8 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
 
 
 def calibrate_pivot(video_path: str | Path, config: TrackerConfig, max_frames: int = 0,
-                    min_arc_deg: float = MIN_ARC_DEG) -> PivotFit:
+                    min_arc_deg: float = MIN_ARC_DEG,
+                    camera: Callable[[Frame], CameraMotion | None] | None = None) -> PivotFit:
     """Track a video with the pivot unknown and fit the pivot to the centroids' arc.
 
     Parameters
@@ -177,6 +179,10 @@ def calibrate_pivot(video_path: str | Path, config: TrackerConfig, max_frames: i
     min_arc_deg : float
         See :func:`fit_pivot` (which refuses what does not fix the pivot; the view is
         ``config.camera_view``).
+    camera : callable, optional
+        ``camera(frame)``: the camera's motion of each frame, in order (the centroids
+        and so the pivot are then in the first frame's coordinates); a frame whose
+        motion is not estimated is skipped as lost.
 
     Returns
     -------
@@ -188,7 +194,12 @@ def calibrate_pivot(video_path: str | Path, config: TrackerConfig, max_frames: i
     for frame in iter_frames(video_path):
         if max_frames and frame.index >= max_frames:
             break
-        measurement = tracker.analyse(frame.image, frame.index, frame.time_s)
+        motion = camera(frame) if camera is not None else None
+        if motion is not None and not motion.estimated:
+            u_values.append(math.nan)
+            v_values.append(math.nan)
+            continue
+        measurement = tracker.analyse(frame.image, frame.index, frame.time_s, motion)
         u_values.append(measurement.centroid_u_px)
         v_values.append(measurement.centroid_v_px)
     return fit_pivot(u_values, v_values, min_arc_deg, config.axial)

@@ -102,6 +102,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               '(across it: trailing angle).', choices=('axial', 'side')),
     ParamSpec('angle_sign', 1, '+1 when image-right is tunnel +y (axial, camera looking '
               'upstream) or downstream (side view); else -1 [-].', low=-1, high=1),
+    ParamSpec('stabilise', True, "Follow the camera's motion against the first frame "
+              '(background features, RANSAC similarity) and measure in its coordinates; '
+              'a plain background leaves it off, said in the report.'),
     # -- blob gates --
     ParamSpec('opening_px', 5, 'Opening diameter that removes the sling and thin clutter [px].',
               low=0, high=101),

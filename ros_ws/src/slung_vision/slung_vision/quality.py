@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from slung_vision.autodetect import MotionSurvey
+from slung_vision.stabilise import MotionRecord
 from slung_vision.tracking import FrameMeasurement
 from slung_vision.video import Truncation
 
@@ -73,9 +74,13 @@ class QualityReport:
         What the lost-frames check found ('' when at most :data:`LOST_FLAG_FRACTION`).
     constant_angle : str
         What the constant-angle check found ('' when the angle varies).
+    camera_motion : str
+        The camera's motion against the first frame (largest and p95 magnitude, frames
+        where it could not be estimated), or why it was not followed ('' when
+        stabilisation is off).
     flags : tuple of str
         ``'static_lock'``, ``'lost_frames'``, ``'constant_angle'``, ``'truncated'``,
-        ``'frames_at_edge'``.
+        ``'camera_motion_failed'``, ``'frames_at_edge'``.
     """
 
     frames: int
@@ -90,6 +95,7 @@ class QualityReport:
     truncation: str = ''
     lost_frames: str = ''
     constant_angle: str = ''
+    camera_motion: str = ''
     flags: tuple[str, ...] = field(default_factory=tuple)
 
     @property
@@ -116,7 +122,8 @@ class QualityReport:
                        'detector_reason': self.detector_reason,
                        'flags': ','.join(self.flags) or 'none',
                        'static_lock': self.static_lock, 'truncation': self.truncation,
-                       'lost_frames': self.lost_frames, 'constant_angle': self.constant_angle})
+                       'lost_frames': self.lost_frames, 'constant_angle': self.constant_angle,
+                       'camera_motion': self.camera_motion})
         return values
 
     def lines(self) -> list[str]:
@@ -128,6 +135,9 @@ class QualityReport:
         out = [counts, f'detector: {self.detector} ({self.detector_reason})']
         if not math.isnan(self.pivot_residual_px):
             out.append(f'pivot fit residual {self.pivot_residual_px:.3f} px')
+        if self.camera_motion:
+            out.append(('WARNING: ' if 'camera_motion_failed' in self.flags else '')
+                       + self.camera_motion)
         for text in (self.static_lock, self.lost_frames, self.constant_angle, self.truncation):
             if text:
                 out.append(f'WARNING: {text}')
@@ -160,6 +170,10 @@ class TrackQuality:
         self.lock_centre: tuple[float, float] | None = None
         self.lock_text = ''
         self._angles_deg: list[float] = []
+        self._camera_magnitudes: list[float] = []
+        self._camera_failed: list[int] = []
+        #: Why the camera's motion is not followed ('' when it is, or stabilisation is off).
+        self.camera_unavailable = ''
 
     def observe(self, measurement: FrameMeasurement, at_edge: bool = False) -> FrameMeasurement:
         """Count a frame; return it with its confidence lowered when in a static lock."""
@@ -187,6 +201,31 @@ class TrackQuality:
         if math.isfinite(angle) and len(self._angles_deg) < 100000:
             self._angles_deg.append(math.degrees(angle))
         return measurement
+
+    def observe_camera(self, record: MotionRecord) -> None:
+        """Count one frame's camera motion."""
+        if record.estimated:
+            self._camera_magnitudes.append(record.magnitude_px)
+        elif len(self._camera_failed) < 100000:
+            self._camera_failed.append(record.frame_index)
+
+    def _camera_text(self) -> str:
+        if self.camera_unavailable:
+            return (f'camera motion not followed: {self.camera_unavailable}; the angles '
+                    'assume a fixed camera')
+        if not self._camera_magnitudes and not self._camera_failed:
+            return ''
+        magnitudes = np.array(self._camera_magnitudes) if self._camera_magnitudes \
+            else np.zeros(1)
+        failed = self._camera_failed
+        text = (f'camera motion against the first frame: up to {magnitudes.max():.1f} px '
+                f'(p95 {np.percentile(magnitudes, 95):.1f} px); estimated in every frame')
+        if failed:
+            listed = ', '.join(str(k) for k in failed[:10]) + (', ...' if len(failed) > 10
+                                                                else '')
+            text = text.replace('estimated in every frame',
+                                f'not estimated in {len(failed)} frames ({listed}), lost')
+        return text
 
     def _static(self, points: list[tuple[int, float, float]]) -> tuple[float, float] | None:
         """Median centroid when 90 % of the points stay within the tolerance of it, else
@@ -258,12 +297,14 @@ class TrackQuality:
             flags.append('constant_angle')
         if truncation is not None:
             flags.append('truncated')
+        if self._camera_failed:
+            flags.append('camera_motion_failed')
         if self.lost_at_edge:
             flags.append('frames_at_edge')
         return QualityReport(self.frames, tracked, lost, self.lost_at_edge,
                              percentiles, pivot_residual_px, detector, reason, self.lock_text,
                              truncation.describe() if truncation is not None else '',
-                             lost_text, constant_text, tuple(flags))
+                             lost_text, constant_text, self._camera_text(), tuple(flags))
 
     def _constant_angle_text(self, median_confidence: float) -> str:
         """The constant-angle line, or '' when the tracked angle varies."""

@@ -31,6 +31,13 @@ from slung_vision.calibration import PivotFit, calibrate_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import require_pivot, tracker_config
 from slung_vision.quality import QualityReport, TrackQuality
+from slung_vision.stabilise import (
+    CameraMotion,
+    CameraStabiliser,
+    MotionRecord,
+    align_to_reference,
+)
+from slung_vision.stabilise.motion import MOTION_COLUMNS
 from slung_vision.tracking import (
     MEASUREMENT_COLUMNS,
     BackgroundDetection,
@@ -82,9 +89,16 @@ class TrackingSession:
         self.info: VideoInfo = probe_video(self.video_path)
         require_pivot(self.values)
         config: TrackerConfig = tracker_config(self.values)
+        #: Follows the camera against the first frame (None with ``stabilise: false``).
+        self.stabiliser: CameraStabiliser | None = None
+        if self.values.get('stabilise', True):
+            first = next(iter_frames(self.video_path, fps_fallback=1.0))
+            self.stabiliser = CameraStabiliser(first.image)
         self.survey: MotionSurvey = survey_motion(self.video_path, config.min_area_px,
                                                   pivot_u_px=config.pivot_u_px,
-                                                  pivot_v_px=config.pivot_v_px)
+                                                  pivot_v_px=config.pivot_v_px,
+                                                  stabiliser=self.stabiliser)
+        following = self.stabiliser is not None and self.stabiliser.available
         self.auto_choice: AutoChoice | None = None
         detector = str(self.values.get('detector', 'auto'))
         if detector == 'auto':
@@ -100,12 +114,14 @@ class TrackingSession:
         if (isinstance(config.detection, BackgroundDetection)
                 and not config.detection.background_path):
             learned = learn_background(self.video_path,
-                                       int(self.values.get('background_frames', 60)))
+                                       int(self.values.get('background_frames', 60)),
+                                       self._aligned if following else None)
             config = replace(config, detection=replace(config.detection, background_image=learned))
         self.pivot_fit: PivotFit | None = None
         if self.values.get('calibrate_pivot', False):
             self.pivot_fit = calibrate_pivot(self.video_path, config,
-                                             int(self.values.get('calibration_frames', 0)))
+                                             int(self.values.get('calibration_frames', 0)),
+                                             camera=self._motion if following else None)
             config = config.with_pivot(self.pivot_fit.pivot_u_px, self.pivot_fit.pivot_v_px)
         self.config = config
         self.tracker = FrameTracker(config)
@@ -115,8 +131,14 @@ class TrackingSession:
             raise SlungVisionError(
                 f'video file {str(self.video_path)!r} declares no frame rate; set fps_fallback')
         self.fps = fps
+        if self.stabiliser is not None:
+            self.stabiliser.reset()
         self.quality = TrackQuality(self.survey, round(
             float(self.values.get('static_window_s', 5.0)) * fps))
+        if self.stabiliser is not None and not self.stabiliser.available:
+            self.quality.camera_unavailable = self.stabiliser.unavailable_reason
+        #: The camera's motion of each frame processed (empty when not followed).
+        self.motion_records: list[MotionRecord] = []
         self.truncation: Truncation | None = None
         self._writer = None
         annotate_path = str(self.values.get('annotate_path', ''))
@@ -128,10 +150,35 @@ class TrackingSession:
         return iter_frames(self.video_path, float(self.values.get('start_time_s', 0.0)),
                            self.fps, prefetch)
 
+    def _motion(self, frame: Frame) -> CameraMotion | None:
+        """The camera's motion of a frame (frames in order), or None when not followed."""
+        if self.stabiliser is None or not self.stabiliser.available:
+            return None
+        return self.stabiliser.estimate(frame.image)
+
+    def _aligned(self, frame: Frame) -> np.ndarray:
+        """A frame warped into the first frame's coordinates (frames in order)."""
+        motion = self._motion(frame)
+        return frame.image if motion is None else align_to_reference(frame.image, motion)
+
     def process(self, frame: Frame) -> FrameMeasurement:
-        """Measure one frame (and write its annotated copy when asked)."""
-        measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s)
-        measurement = self.quality.observe(measurement, self.tracker.candidate_at_edge)
+        """Measure one frame (and write its annotated copy when asked).
+
+        With the camera followed, the measurement is in the first frame's coordinates;
+        a frame whose camera motion cannot be estimated is lost (its angle would carry
+        the unknown motion).
+        """
+        motion = self._motion(frame)
+        if motion is not None and self.stabiliser is not None:
+            record = self.stabiliser.record(frame.index, motion)
+            self.motion_records.append(record)
+            self.quality.observe_camera(record)
+        if motion is not None and not motion.estimated:
+            measurement = FrameMeasurement.lost_frame(frame.index, frame.time_s)
+            measurement = self.quality.observe(measurement)
+        else:
+            measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s, motion)
+            measurement = self.quality.observe(measurement, self.tracker.candidate_at_edge)
         if self._writer is not None:
             self._writer.write(annotate(frame.image, measurement, self.config))
         return measurement
@@ -176,6 +223,22 @@ def write_measurements_csv(path: str | Path, measurements: list[FrameMeasurement
         for m in measurements:
             writer.writerow([m.frame_index] + [repr(float(getattr(m, c)))
                                                for c in MEASUREMENT_COLUMNS[1:]])
+
+
+def camera_path_for(csv_path: str | Path) -> Path:
+    """The camera's motion written beside a tracked CSV: ``<stem>_camera.csv``."""
+    path = Path(csv_path)
+    return path.with_name(path.stem + '_camera.csv')
+
+
+def write_motion_csv(path: str | Path, records: list[MotionRecord]) -> None:
+    """Write the camera's motion, one row per frame, columns :data:`MOTION_COLUMNS`."""
+    with Path(path).open('w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(MOTION_COLUMNS)
+        for r in records:
+            writer.writerow([r.frame_index, repr(r.shift_u_px), repr(r.shift_v_px),
+                             repr(r.roll_rad), repr(r.magnitude_px), int(r.estimated)])
 
 
 def quality_path_for(csv_path: str | Path) -> Path:

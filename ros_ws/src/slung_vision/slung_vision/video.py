@@ -340,7 +340,8 @@ def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
     return writer
 
 
-def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
+def learn_background(path: str | Path, sample_count: int = 60,
+                     align: Callable[[Frame], np.ndarray] | None = None) -> np.ndarray:
     """The empty view, learned as the per-pixel median of frames spread over a video.
 
     A pixel gets the background's grey level as long as the load covers it in fewer
@@ -352,6 +353,10 @@ def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
         The video.
     sample_count : int
         Frames sampled evenly over the video, >= 3.
+    align : callable, optional
+        ``align(frame) -> image`` of every decoded frame, in order (e.g. warped into
+        the first frame's coordinates for a moving camera); the chosen ones are
+        sampled from what it returns.
 
     Returns
     -------
@@ -366,8 +371,11 @@ def learn_background(path: str | Path, sample_count: int = 60) -> np.ndarray:
         total = sum(1 for _ in iter_frames(path, fps_fallback=1.0))
     wanted = set(np.linspace(0, total - 1, min(int(sample_count), total))
                  .round().astype(int).tolist())
-    samples = [cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
-               for frame in iter_frames(path, fps_fallback=1.0) if frame.index in wanted]
+    samples = []
+    for frame in iter_frames(path, fps_fallback=1.0):
+        image = align(frame) if align is not None else frame.image
+        if frame.index in wanted:
+            samples.append(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
     return np.median(np.stack(samples), axis=0).round().astype(np.uint8)
 
 

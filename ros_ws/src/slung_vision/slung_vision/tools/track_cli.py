@@ -10,8 +10,10 @@ The options are the vision node's parameters (``--threshold-method`` is
 The CSV has one row per frame: frame_index, time_s, swing_angle_rad,
 trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost).
 Beside it: ``<stem>_quality.json`` (the quality report: frames tracked and lost,
-confidence percentiles, pivot residual, the detector and why, flags) and
-``<stem>.png`` (angle, confidence and lost frames against time; ``--no-plot`` skips it).
+confidence percentiles, pivot residual, the detector and why, the camera's
+motion, flags), ``<stem>_camera.csv`` (the camera's motion against the first frame,
+per frame, when it is followed: ``--no-stabilise`` turns that off) and ``<stem>.png``
+(angle, confidence and lost frames against time; ``--no-plot`` skips it).
 
 Exit status: 0 done; 2 bad input (one ``error:`` line); 3 refused to guess (``auto``
 found nothing that moves like a pendulum, or the pivot calibration's centroids do
@@ -34,8 +36,10 @@ from slung_vision.params import add_arguments, values_from_arguments
 from slung_vision.plots import plot_path_for, plot_track
 from slung_vision.session import (
     TrackingSession,
+    camera_path_for,
     quality_path_for,
     write_measurements_csv,
+    write_motion_csv,
     write_quality_json,
 )
 
@@ -73,6 +77,8 @@ def _main(argv: Sequence[str] | None) -> int:
     write_measurements_csv(output, measurements)
     report = session.report()
     write_quality_json(quality_path_for(output), report, video)
+    if session.motion_records:
+        write_motion_csv(camera_path_for(output), session.motion_records)
     if arguments.plot:
         plot_track(plot_path_for(output), measurements, session.config.camera_view, report,
                    f'{video.name}: {session.detector_name}')

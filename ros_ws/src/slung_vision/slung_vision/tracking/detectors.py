@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from slung_vision.errors import SlungVisionError
+from slung_vision.stabilise import CameraMotion
 from slung_vision.tracking.config import (
     BackgroundDetection,
     Detection,
@@ -87,12 +88,18 @@ class BlobDetector:
     5. ``begin_frame(image)``: called once per frame with the whole BGR frame before
        any window is searched (e.g. to measure the frame's global brightness); the
        default does nothing.
+    6. ``follow_camera(motion)``: called once per frame before ``begin_frame`` with the
+       camera's motion against the reference frame (None: the reference itself), for
+       a detector that holds an image of the reference view; the default does nothing.
     """
 
     min_contrast = 1.0
 
     def begin_frame(self, image: np.ndarray) -> None:
         """Prepare for a new frame (BGR, whole); nothing by default."""
+
+    def follow_camera(self, motion: CameraMotion | None) -> None:
+        """The camera's motion of the coming frame (None: none); nothing by default."""
 
     def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
         """Mask (uint8 0/255) of a window at (x0, y0), given as every ``scale``-th pixel."""
@@ -186,6 +193,11 @@ class BackgroundDetector(BlobDetector):
 
         self.gain = 1.0
         self._sparse_background: np.ndarray | None = None
+        self._motion: CameraMotion | None = None
+
+    def follow_camera(self, motion: CameraMotion | None) -> None:
+        # The background is the reference view: each window is warped into the frame.
+        self._motion = motion
 
     def begin_frame(self, image: np.ndarray) -> None:
         # Global brightness (flicker, auto-exposure): the median ratio of the frame to
@@ -209,6 +221,13 @@ class BackgroundDetector(BlobDetector):
         return cv2.convertScaleAbs(grey, alpha=1.0 / self.gain)
 
     def _background(self, x0: int, y0: int, width: int, height: int) -> np.ndarray:
+        if self._motion is not None:
+            # Frame pixel (x0 + x, y0 + y) shows reference pixel F (x0 + x, y0 + y, 1).
+            matrix = self._motion.frame_to_reference.copy()
+            matrix[:, 2] += matrix[:, :2] @ np.array([x0, y0], float)
+            return cv2.warpAffine(self.background, matrix, (width, height),
+                                  flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                  borderMode=cv2.BORDER_REPLICATE)
         background = self.background[y0:y0 + height, x0:x0 + width]
         if background.shape != (height, width):
             raise SlungVisionError(

@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from slung_vision.errors import SlungVisionError
+from slung_vision.stabilise import CameraMotion
 from slung_vision.tracking.config import FrameMeasurement, TrackerConfig
 from slung_vision.tracking.detectors import (
     RING_TOUCH_FRACTION,
@@ -59,7 +60,9 @@ class FrameTracker:
         self.reference_radius_px: float = config.expected_radius_px or math.nan
         self.reference_rectangularity: float = math.nan
         self._reference_scale = 0
-        self._history: list[tuple[float, float]] = []   # last good (u, v), consecutive
+        # Last good (u, v) in reference coordinates, consecutive.
+        self._history: list[tuple[float, float]] = []
+        self._camera: CameraMotion | None = None
         self._frame_size: tuple[int, int] | None = None
         self._region: tuple[int, int, int, int] = (0, 0, 0, 0)
         #: True when the last frame had a candidate too close to the frame's or region's
@@ -82,9 +85,13 @@ class FrameTracker:
             self._detector = make_detector(config.detection)
         self.config = config
 
-    def analyse(self, image: np.ndarray, frame_index: int = 0,
-                time_s: float = math.nan) -> FrameMeasurement:
+    def analyse(self, image: np.ndarray, frame_index: int = 0, time_s: float = math.nan,
+                camera: CameraMotion | None = None) -> FrameMeasurement:
         """Measure the load in one frame.
+
+        With the camera's motion given, the load is found in the frame as it is and
+        its centroid (and so the angle, against the pivot of the reference frame) is
+        reported in the reference frame's coordinates.
 
         Parameters
         ----------
@@ -95,6 +102,8 @@ class FrameTracker:
             Index of the frame [-].
         time_s : float
             Time of the frame [s].
+        camera : CameraMotion or None
+            The camera's motion against the reference frame (None: the reference's).
 
         Returns
         -------
@@ -103,13 +112,16 @@ class FrameTracker:
         """
         image = self._check_frame(image)
         self.candidate_at_edge = False
+        self._camera = None if camera is None or camera.negligible else camera
         if isinstance(self._detector, BlobDetector):
+            self._detector.follow_camera(self._camera)
             self._detector.begin_frame(image)
         blob, confidence = self._find(image)
         if blob is None or confidence < self.config.min_confidence:
             self._history.clear()
             return FrameMeasurement.lost_frame(frame_index, time_s)
-        self._history = [*self._history, (blob.u_px, blob.v_px)][-2:]
+        u_ref, v_ref = self._to_reference(blob.u_px, blob.v_px)
+        self._history = [*self._history, (u_ref, v_ref)][-2:]
         self._update_reference(blob, confidence)
         angle = self._angle(blob.u_px, blob.v_px)
         axial = self.config.axial
@@ -117,15 +129,25 @@ class FrameTracker:
             frame_index=frame_index, time_s=time_s,
             swing_angle_rad=angle if axial else math.nan,
             trailing_angle_rad=math.nan if axial else angle,
-            centroid_u_px=blob.u_px, centroid_v_px=blob.v_px,
+            centroid_u_px=u_ref, centroid_v_px=v_ref,
             confidence=float(confidence), area_px=blob.area_px)
 
     # -- geometry -----------------------------------------------------------------
 
+    def _to_reference(self, u_px: float, v_px: float) -> tuple[float, float]:
+        """A pixel of the frame in the reference frame's coordinates [px]."""
+        return (u_px, v_px) if self._camera is None else self._camera.to_reference(u_px, v_px)
+
+    def _to_frame(self, u_px: float, v_px: float) -> tuple[float, float]:
+        """A pixel of the reference frame in this frame's coordinates [px]."""
+        return (u_px, v_px) if self._camera is None else self._camera.to_frame(u_px, v_px)
+
     def _pivot_offset(self, u_px: float, v_px: float) -> tuple[float, float] | None:
-        """(du, dv) from the pivot to a pixel [px], or None when the pivot is unknown."""
+        """(du, dv) from the pivot to a pixel of the frame, in the reference frame's
+        coordinates (where the pivot is given) [px], or None when the pivot is unknown."""
         if not self.config.pivot_known:
             return None
+        u_px, v_px = self._to_reference(u_px, v_px)
         return u_px - self.config.pivot_u_px, v_px - self.config.pivot_v_px
 
     def _angle(self, u_px: float, v_px: float) -> float:
@@ -190,10 +212,12 @@ class FrameTracker:
         return math.sqrt(self.reference_area_px)
 
     def _predict(self) -> tuple[float, float]:
+        """The load's next position in this frame's coordinates (constant velocity in
+        the reference frame's) [px]."""
         if len(self._history) == 2:
             (u0, v0), (u1, v1) = self._history
-            return 2.0 * u1 - u0, 2.0 * v1 - v0
-        return self._history[-1]
+            return self._to_frame(2.0 * u1 - u0, 2.0 * v1 - v0)
+        return self._to_frame(*self._history[-1])
 
     # -- search -------------------------------------------------------------------
 
