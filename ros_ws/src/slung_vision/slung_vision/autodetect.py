@@ -38,6 +38,11 @@ SURVEY_FRAMES: int = 32
 #: Least share of the sampled frames in which the pendulum-like blob must be seen [-].
 MIN_SUPPORT_FRACTION: float = 0.25
 
+#: The same for a coloured blob, when no survey found a pendulum with the share above
+#: [-]: a strongly coloured load seen in few frames (hidden by people, out of view most
+#: of the time) is still considered, colour being specific enough.
+MIN_COLOURED_SUPPORT_FRACTION: float = 0.1
+
 #: Least rectangularity (area over minimum-area rectangle) of a moving blob [-]: a box,
 #: even blurred, is above it; a sling or a streak is not.
 MIN_RECTANGULARITY: float = 0.45
@@ -96,6 +101,9 @@ class MotionSurvey:
     polarity : str
         What sets the moving blobs apart: ``'dark'``, ``'bright'`` (grey) or
         ``'saturated'`` (colour).
+    min_support_fraction : float
+        Least share of the samples the pendulum must be seen in (see
+        :data:`MIN_COLOURED_SUPPORT_FRACTION`) [-].
     """
 
     frames: list[Frame]
@@ -107,6 +115,7 @@ class MotionSurvey:
     differences: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), np.uint8))
     scale: int = 1
     polarity: str = 'dark'
+    min_support_fraction: float = MIN_SUPPORT_FRACTION
     _median: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -223,21 +232,31 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
                                         cv2.COLOR_BGR2HSV)[..., 1] for f in frames])
     best: MotionSurvey | None = None
     best_key: tuple[float, float, float] = (-1.0, -1.0, -1.0)
-    for polarity, stack, percentile, sign in (('dark', small, 75.0, 1), ('bright', small, 25.0, -1),
-                                              ('saturated', saturation, 25.0, -1)):
+    found_any = False
+    passes = (('dark', small, 75.0, 1, MIN_SUPPORT_FRACTION),
+              ('bright', small, 25.0, -1, MIN_SUPPORT_FRACTION),
+              ('saturated', saturation, 25.0, -1, MIN_SUPPORT_FRACTION),
+              ('saturated', saturation, 25.0, -1, MIN_COLOURED_SUPPORT_FRACTION))
+    for polarity, stack, percentile, sign, support in passes:
+        if support < MIN_SUPPORT_FRACTION and found_any:
+            break   # the lower share is for a coloured load nothing else found
         empty = _percentile_stack(stack, percentile).astype(np.int16)
         differences = np.clip(sign * (empty[None] - stack.astype(np.int16)), 0, 255)
         noise = max(1.4826 * float(np.median(differences[:, ::2, ::2])), 1.0)
         threshold = max(15.0, 5.0 * noise)
         survey = MotionSurvey(frames, gains, noise, threshold, greys=normalised,
                               differences=differences.astype(np.uint8), scale=scale,
-                              polarity=polarity)
+                              polarity=polarity, min_support_fraction=support)
         survey.blobs = [_moving_blobs(index, difference > threshold, min_area_px, scale)
                         for index, difference in enumerate(survey.differences)]
         # A real load differs from its ring in the frame itself; a ghost (the median's
         # load where the frame shows the background) does not.
         track = find_pendulum(survey, pivot_u_px, pivot_v_px)
         appearance = learn_appearance(survey, track) if track is not None else None
+        if support < MIN_SUPPORT_FRACTION and not (appearance is not None
+                                                   and appearance.coloured):
+            continue
+        found_any = found_any or track is not None
         # A colourful swinging blob is the most specific cue (a saturation ghost needs the
         # load to stay in one place three quarters of the time): it wins when coloured.
         key = (float(polarity == 'saturated' and appearance is not None and appearance.coloured),
@@ -335,7 +354,7 @@ def find_pendulum(survey: MotionSurvey, pivot_u_px: float = math.nan,
 
     With the pivot given, the radius seen in the most samples (within 5 %, at least
     3 px) wins; without it, a RANSAC circle through blobs of three different samples.
-    The blobs must be seen in :data:`MIN_SUPPORT_FRACTION` of the samples, of one area
+    The blobs must be seen in ``survey.min_support_fraction`` of the samples, of one area
     (within a factor 2 of their median), and spread over at least 2 degrees of arc.
     """
     samples = len(survey.blobs)
@@ -366,7 +385,7 @@ def find_pendulum(survey: MotionSurvey, pivot_u_px: float = math.nan,
         key = (len(chosen), area)
         if best is None or key > (best[0], best[1]):
             best = (len(chosen), area, (u0, v0, radius), chosen)
-    if best is None or best[0] < max(3, MIN_SUPPORT_FRACTION * samples):
+    if best is None or best[0] < max(3, survey.min_support_fraction * samples):
         return None
     (u0, v0, _), chosen = best[2], best[3]
     radii = np.array([math.hypot(b.u_px - u0, b.v_px - v0) for b in chosen])
@@ -613,7 +632,7 @@ def _at_rest_choice(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
         raise RefusedToGuess(
             f'detector auto found nothing that moves like a pendulum (moving blobs in '
             f'{moving:.0%} of {len(survey.frames)} sampled frames, none on an arc about the '
-            f'pivot in {MIN_SUPPORT_FRACTION:.0%} of them) and no load at rest (a threshold '
+            f'pivot in {survey.min_support_fraction:.0%} of them) and no load at rest (a threshold '
             f'finds a blob in the median view with confidence dark {found["dark"]:.2f}, '
             f'bright {found["bright"]:.2f}, below the floor {MIN_AUTO_SCORE}); {GIVE_DETECTOR}')
     reason = (f'nothing in view moves like a pendulum (moving blobs in {moving:.0%} of '

@@ -60,6 +60,10 @@ class QualityReport:
         Frames analysed, tracked and lost [-].
     lost_at_edge : int
         Lost frames with a candidate too close to the frame edge to be measured [-].
+    occluded : int
+        Lost frames marked occluded: the swing fitted before predicts the load [-].
+    gate_refused : int
+        Re-sightings refused as the load, too far from the prediction [-].
     confidence_percentiles : dict
         Confidence of the tracked frames at :data:`CONFIDENCE_PERCENTILES` (NaN if none).
     pivot_residual_px : float
@@ -96,6 +100,8 @@ class QualityReport:
     lost_frames: str = ''
     constant_angle: str = ''
     camera_motion: str = ''
+    occluded: int = 0
+    gate_refused: int = 0
     flags: tuple[str, ...] = field(default_factory=tuple)
 
     @property
@@ -116,7 +122,8 @@ class QualityReport:
     def flat_values(self) -> dict[str, Any]:
         """Key/values for a DiagnosticStatus."""
         values: dict[str, Any] = {'frames': self.frames, 'tracked': self.tracked,
-                                  'lost': self.lost, 'lost_at_edge': self.lost_at_edge}
+                                  'lost': self.lost, 'lost_at_edge': self.lost_at_edge,
+                                  'occluded': self.occluded, 'gate_refused': self.gate_refused}
         values.update({f'confidence_{k}': v for k, v in self.confidence_percentiles.items()})
         values.update({'pivot_residual_px': self.pivot_residual_px, 'detector': self.detector,
                        'detector_reason': self.detector_reason,
@@ -130,8 +137,10 @@ class QualityReport:
         """The report for people, a few lines."""
         p = self.confidence_percentiles
         counts = (f'{self.frames} frames: {self.tracked} tracked, {self.lost} lost '
-                  f'({self.lost_at_edge} at the frame edge); confidence p5 {p["p5"]:.2f}, '
-                  f'p50 {p["p50"]:.2f}, p95 {p["p95"]:.2f}')
+                  f'({self.lost_at_edge} at the frame edge, {self.occluded} occluded: '
+                  f'predicted, not measured; {self.gate_refused} re-sightings refused by the '
+                  f'gate); confidence p5 {p["p5"]:.2f}, p50 {p["p50"]:.2f}, '
+                  f'p95 {p["p95"]:.2f}')
         out = [counts, f'detector: {self.detector} ({self.detector_reason})']
         if not math.isnan(self.pivot_residual_px):
             out.append(f'pivot fit residual {self.pivot_residual_px:.3f} px')
@@ -174,12 +183,16 @@ class TrackQuality:
         self._camera_failed: list[int] = []
         #: Why the camera's motion is not followed ('' when it is, or stabilisation is off).
         self.camera_unavailable = ''
+        self.occluded = 0
+        #: Re-sightings the occlusion gate refused (set by the session) [-].
+        self.gate_refused = 0
 
     def observe(self, measurement: FrameMeasurement, at_edge: bool = False) -> FrameMeasurement:
         """Count a frame; return it with its confidence lowered when in a static lock."""
         self.frames += 1
         if measurement.lost:
             self.lost_at_edge += at_edge
+            self.occluded += measurement.occluded
             return measurement
         point = (measurement.frame_index, measurement.centroid_u_px, measurement.centroid_v_px)
         self._recent.append(point)
@@ -304,7 +317,8 @@ class TrackQuality:
         return QualityReport(self.frames, tracked, lost, self.lost_at_edge,
                              percentiles, pivot_residual_px, detector, reason, self.lock_text,
                              truncation.describe() if truncation is not None else '',
-                             lost_text, constant_text, self._camera_text(), tuple(flags))
+                             lost_text, constant_text, self._camera_text(), self.occluded,
+                             self.gate_refused, tuple(flags))
 
     def _constant_angle_text(self, median_confidence: float) -> str:
         """The constant-angle line, or '' when the tracked angle varies."""

@@ -40,12 +40,14 @@ from slung_vision.stabilise import (
 from slung_vision.stabilise.motion import MOTION_COLUMNS
 from slung_vision.tracking import (
     MEASUREMENT_COLUMNS,
+    REQUIRED_MEASUREMENT_COLUMNS,
     BackgroundDetection,
     FrameMeasurement,
     FrameTracker,
     TrackerConfig,
     annotate,
 )
+from slung_vision.tracking.occlusion import SwingPredictor
 from slung_vision.video import (
     Frame,
     Truncation,
@@ -139,6 +141,8 @@ class TrackingSession:
             self.quality.camera_unavailable = self.stabiliser.unavailable_reason
         #: The camera's motion of each frame processed (empty when not followed).
         self.motion_records: list[MotionRecord] = []
+        #: Marks the frames without the load occluded while the swing predicts it.
+        self.occlusion = SwingPredictor(config.camera_view, self._in_view)
         self.truncation: Truncation | None = None
         self._writer = None
         annotate_path = str(self.values.get('annotate_path', ''))
@@ -149,6 +153,18 @@ class TrackingSession:
         """The video's frames with their times (start time added)."""
         return iter_frames(self.video_path, float(self.values.get('start_time_s', 0.0)),
                            self.fps, prefetch)
+
+    def _in_view(self, angle_rad: float) -> bool:
+        """Whether the load at this angle (on the tracker's radius) is wholly in the frame."""
+        config, tracker = self.config, self.tracker
+        radius, area = tracker.reference_radius_px, tracker.reference_area_px
+        if not (config.pivot_known and math.isfinite(radius) and math.isfinite(area)):
+            return False
+        half = 0.75 * math.sqrt(area)   # half a diagonal, about
+        u = config.pivot_u_px + config.angle_sign * radius * math.sin(angle_rad)
+        v = config.pivot_v_px + radius * math.cos(angle_rad)
+        return half <= u <= self.info.width_px - 1 - half \
+            and half <= v <= self.info.height_px - 1 - half
 
     def _motion(self, frame: Frame) -> CameraMotion | None:
         """The camera's motion of a frame (frames in order), or None when not followed."""
@@ -178,7 +194,9 @@ class TrackingSession:
             measurement = self.quality.observe(measurement)
         else:
             measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s, motion)
+            measurement = self.occlusion.filter(measurement)
             measurement = self.quality.observe(measurement, self.tracker.candidate_at_edge)
+        self.quality.gate_refused = self.occlusion.refused
         if self._writer is not None:
             self._writer.write(annotate(frame.image, measurement, self.config))
         return measurement
@@ -222,7 +240,8 @@ def write_measurements_csv(path: str | Path, measurements: list[FrameMeasurement
         writer.writerow(MEASUREMENT_COLUMNS)
         for m in measurements:
             writer.writerow([m.frame_index] + [repr(float(getattr(m, c)))
-                                               for c in MEASUREMENT_COLUMNS[1:]])
+                                               for c in MEASUREMENT_COLUMNS[1:8]]
+                            + [int(m.occluded), repr(float(m.predicted_angle_rad))])
 
 
 def camera_path_for(csv_path: str | Path) -> Path:
@@ -260,11 +279,15 @@ def read_measurements_csv(path: str | Path) -> dict[str, np.ndarray]:
         raise SlungVisionError(f'tracked-angle file {str(file_path)!r} does not exist')
     with file_path.open(newline='') as stream:
         reader = csv.DictReader(stream)
-        missing = [c for c in MEASUREMENT_COLUMNS if c not in (reader.fieldnames or [])]
+        fields = reader.fieldnames or []
+        missing = [c for c in REQUIRED_MEASUREMENT_COLUMNS if c not in fields]
         if missing:
             raise SlungVisionError(f'tracked-angle file {str(file_path)!r} lacks columns {missing}')
         rows = list(reader)
-    return {c: np.array([float(row[c]) for row in rows]) for c in MEASUREMENT_COLUMNS}
+    # A CSV from before issue 24 has no occlusion columns: none occluded, nothing predicted.
+    defaults = {'occluded': '0', 'predicted_angle_rad': 'nan'}
+    return {c: np.array([float(row.get(c, defaults.get(c, 'nan'))) for row in rows])
+            for c in MEASUREMENT_COLUMNS}
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ Pure numpy/OpenCV; no rclpy. The package is split by job:
 - :mod:`.detectors`: the typed detectors (:class:`~.detectors.BlobDetector` states the
   contract of a blob detector);
 - :mod:`.tracker`: :class:`FrameTracker`, the gates, the sub-pixel centroid, the confidence;
+- :mod:`.occlusion`: the pendulum-aware prediction between sightings and its gate;
 - :mod:`.annotate`: drawing a measurement on a frame;
 - :mod:`.imaging`: the small image computations they share.
 
@@ -15,6 +16,7 @@ from slung_vision.tracking.annotate import annotate
 from slung_vision.tracking.config import (
                                           CAMERA_VIEWS,
                                           MEASUREMENT_COLUMNS,
+                                          REQUIRED_MEASUREMENT_COLUMNS,
                                           BackgroundDetection,
                                           Detection,
                                           FrameMeasurement,
@@ -25,6 +27,7 @@ from slung_vision.tracking.config import (
 )
 from slung_vision.tracking.tracker import FrameTracker
 
-__all__ = ['CAMERA_VIEWS', 'MEASUREMENT_COLUMNS', 'BackgroundDetection', 'Detection',
-           'FrameMeasurement', 'FrameTracker', 'HsvDetection', 'TemplateDetection',
-           'ThresholdDetection', 'TrackerConfig', 'annotate']
+__all__ = ['CAMERA_VIEWS', 'MEASUREMENT_COLUMNS', 'REQUIRED_MEASUREMENT_COLUMNS',
+           'BackgroundDetection', 'Detection', 'FrameMeasurement', 'FrameTracker',
+           'HsvDetection', 'TemplateDetection', 'ThresholdDetection', 'TrackerConfig',
+           'annotate']

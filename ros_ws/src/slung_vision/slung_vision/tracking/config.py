@@ -264,6 +264,12 @@ class FrameMeasurement:
         0 (lost) to 1 [-].
     area_px : float
         Coverage-weighted area of the blob [px^2]; NaN when lost.
+    occluded : bool
+        The load was not found (the frame is lost) while the swing fitted to the
+        frames before predicts it (:mod:`slung_vision.tracking.occlusion`).
+    predicted_angle_rad : float
+        That prediction of the view's angle [rad]: a model's, never a measurement;
+        NaN unless occluded.
     """
 
     frame_index: int
@@ -274,6 +280,8 @@ class FrameMeasurement:
     centroid_v_px: float
     confidence: float
     area_px: float
+    occluded: bool = False
+    predicted_angle_rad: float = math.nan
 
     @property
     def lost(self) -> bool:
@@ -291,10 +299,15 @@ class FrameMeasurement:
         return cls(frame_index, time_s, nan, nan, nan, nan, 0.0, nan)
 
 
-#: Column order of the CSV written by ``slung-track``.
+#: Column order of the CSV written by ``slung-track`` (``occluded`` 0/1 and
+#: ``predicted_angle_rad`` since issue 24; a CSV written before lacks them).
 MEASUREMENT_COLUMNS: tuple[str, ...] = (
     'frame_index', 'time_s', 'swing_angle_rad', 'trailing_angle_rad',
-    'centroid_u_px', 'centroid_v_px', 'confidence', 'area_px')
+    'centroid_u_px', 'centroid_v_px', 'confidence', 'area_px', 'occluded',
+    'predicted_angle_rad')
+
+#: The columns a ``slung-track`` CSV has always had (the others are optional).
+REQUIRED_MEASUREMENT_COLUMNS: tuple[str, ...] = MEASUREMENT_COLUMNS[:8]
 
 
 def check_range(name: str, value: float, low: float, high: float) -> None:
