@@ -38,6 +38,15 @@ MIN_INLIER_EXTENT: float = 0.4
 #: estimated for the camera's motion to be followed at all [-].
 MIN_ESTIMATED_SAMPLES: float = 0.5
 
+#: A feature is kept for the tracking pass when, over the sampled frames, it came back
+#: to itself (forward-backward error below :data:`MAX_ROUND_TRIP_PX`) and agreed with
+#: the camera's motion in at least this share of them [-]: the load's corners (they
+#: move on their own) and the corners of sensor noise (they cannot be followed) go.
+MIN_STABLE_SHARE: float = 0.7
+
+#: Largest forward-backward error of a followed feature [grid px].
+MAX_ROUND_TRIP_PX: float = 0.5
+
 #: RANSAC's reprojection threshold on the survey grid [grid px].
 RANSAC_THRESHOLD_PX: float = 1.0
 
@@ -203,36 +212,49 @@ class CameraStabiliser:
         """The camera's motion in ``image`` against the reference (see :class:`CameraMotion`)."""
         if not self.available:
             return still_camera()
-        small = self._small(_grey(image))
-        start = cv2.transform(self.points, self._last_small)
+        return self._estimate(self._small(_grey(image)), self.points)[0]
+
+    def _estimate(self, small: np.ndarray, points: np.ndarray, round_trip: bool = False
+                  ) -> tuple[CameraMotion, np.ndarray]:
+        """The motion from ``points`` of the reference followed into ``small``, and which
+        of the points agree with it (bool, (n,))."""
+        start = cv2.transform(points, self._last_small)
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 10, 0.01)
+        window = (LK_WINDOW_PX, LK_WINDOW_PX)
         followed, status, _ = cv2.calcOpticalFlowPyrLK(
-            self._reference, small, self.points, start.copy(), winSize=(LK_WINDOW_PX, LK_WINDOW_PX),
-            maxLevel=LK_LEVELS, flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-            criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 10, 0.01))
+            self._reference, small, points, start.copy(), winSize=window, maxLevel=LK_LEVELS,
+            flags=cv2.OPTFLOW_USE_INITIAL_FLOW, criteria=criteria)
         good = status.reshape(-1) == 1
+        if round_trip:
+            back, back_status, _ = cv2.calcOpticalFlowPyrLK(
+                small, self._reference, followed, points.copy(), winSize=window,
+                maxLevel=LK_LEVELS, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, criteria=criteria)
+            trip = np.hypot(*(back - points).reshape(-1, 2).T)
+            good &= (back_status.reshape(-1) == 1) & (trip < MAX_ROUND_TRIP_PX)
+        agree = np.zeros(points.shape[0], bool)
         failed = CameraMotion(self._last.reference_to_frame, self._last.frame_to_reference,
                               self._last.magnitude_px, False, 0)
         if np.count_nonzero(good) < MIN_INLIERS:
-            return failed
+            return failed, agree
         matrix, inlier_mask = cv2.estimateAffinePartial2D(
-            self.points[good], followed[good], method=cv2.RANSAC,
+            points[good], followed[good], method=cv2.RANSAC,
             ransacReprojThreshold=RANSAC_THRESHOLD_PX, maxIters=500, confidence=0.995,
             refineIters=10)
         inliers = int(np.count_nonzero(inlier_mask)) if inlier_mask is not None else 0
         if matrix is None or inliers < max(MIN_INLIERS,
                                            MIN_INLIER_FRACTION * np.count_nonzero(good)):
-            return failed
-        on = self.points[good][inlier_mask.reshape(-1) == 1].reshape(-1, 2)
-        extent = np.ptp(on, axis=0) / np.array(small.shape[::-1], float)
+            return failed, agree
+        agree[np.flatnonzero(good)[inlier_mask.reshape(-1) == 1]] = True
+        extent = np.ptp(points[agree].reshape(-1, 2), axis=0) / np.array(small.shape[::-1], float)
         if float(np.max(extent)) < MIN_INLIER_EXTENT:
-            return failed   # the points agree, but all on one object
+            return failed, agree   # the points agree, but all on one object
         self._last_small = matrix.astype(np.float32)
         full = (self._to_full @ _as_3x3(matrix) @ self._to_grid)
         displaced = full[:2] @ self._corners - self._corners[:2]
         motion = CameraMotion(full[:2].copy(), np.linalg.inv(full)[:2].copy(),
                               float(np.max(np.hypot(displaced[0], displaced[1]))), True, inliers)
         self._last = motion
-        return motion
+        return motion, agree
 
     def reset(self) -> None:
         """Forget the last frame's motion (before frames out of order, or a new pass)."""
@@ -240,21 +262,41 @@ class CameraStabiliser:
         self._last = still_camera()
 
     def check(self, images: list[np.ndarray]) -> None:
-        """Decide from frames spread over the video whether the motion can be followed.
+        """Decide from frames spread over the video whether the motion can be followed,
+        and keep only the features that follow it.
 
-        When fewer than :data:`MIN_ESTIMATED_SAMPLES` of them are estimated (a plain
-        background whose only features are on the load), :attr:`available` becomes
-        False and the camera is taken as fixed.
+        Each sample's motion is estimated with a forward-backward check of every
+        feature; the features that agreed with it in :data:`MIN_STABLE_SHARE` of the
+        samples are kept. When fewer than :data:`MIN_FEATURES` are kept, or fewer than
+        :data:`MIN_ESTIMATED_SAMPLES` of the samples were estimated (a plain
+        background whose only corners are the load's and the noise's),
+        :attr:`available` becomes False and the camera is taken as fixed.
         """
         if not self.available or not images:
             return
-        estimated = sum(self.estimate(image).estimated for image in images)
+        agreed = np.zeros(self.points.shape[0], int)
+        estimated = 0
+        for image in images:
+            motion, agree = self._estimate(self._small(_grey(image)), self.points,
+                                           round_trip=True)
+            estimated += motion.estimated
+            agreed += agree
         self.reset()
+        stable = agreed >= MIN_STABLE_SHARE * len(images)
         if estimated < MIN_ESTIMATED_SAMPLES * len(images):
             self.available = False
             self.unavailable_reason = (
                 f'the camera motion could be estimated in {estimated} of {len(images)} '
                 'sampled frames (too few background points that move together)')
+        elif np.count_nonzero(stable) < MIN_FEATURES:
+            self.available = False
+            self.unavailable_reason = (
+                f'{np.count_nonzero(stable)} of the first frame\'s {self.feature_count} '
+                f'trackable points follow the camera over the sampled frames, fewer than '
+                f'{MIN_FEATURES} (the others are on the load or in the noise)')
+        else:
+            self.points = self.points[stable]
+            self.feature_count = int(self.points.shape[0])
 
     def record(self, frame_index: int, motion: CameraMotion) -> MotionRecord:
         """The report's row of one frame's motion."""
