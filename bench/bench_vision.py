@@ -7,21 +7,24 @@ Usage::
         bench/bench_vision.py --no-publish                      # no ROS: fields only
 
 For each resolution (640x480 and 1280x720) and codec (MJPG in .avi at quality 95,
-mp4v in .mp4) it renders a noisy swing (sensor noise 4 grey levels, motion blur 0.5,
-20 clutter shapes), then alternates, ``--repeats`` times each:
+mp4v in .mp4) it renders a noisy swing seen by a hand-held camera (sensor noise 4 grey
+levels, motion blur 0.5, 20 clutter shapes, texture 6, a shake of 5 px and 0.3 deg),
+then alternates, ``--repeats`` times each:
 
 * bare: ``cv2.VideoCapture.read()`` in a loop over the file, nothing else;
-* tracked: the vision pipeline as fast as possible (``realtime: false``) with the
-  default ``detector: auto``: decoding with prefetch, :meth:`FrameTracker.analyse`,
+* tracked, stabilisation off and on: the vision pipeline as fast as possible
+  (``realtime: false``) with the default ``detector: auto``: decoding with prefetch,
+  (with ``stabilise: true``, the camera's motion of each frame), :meth:`FrameTracker.analyse`,
   the quality watch, the LoadState fields (SwingRates) and the messages. By default
   TrackedAngle and LoadState are built and published by an rclpy node (the node's own
   publishing code, :mod:`slung_vision.nodes.vision_node`);
   with ``--no-publish`` they are built as plain tuples.
 
-It reports frames per second (best of the repeats) and the ratio tracked / bare; the
-target is >= 0.8. The ratio is of the frame loop, as before ``auto``; the column
-``with setup`` also counts the session's start (the survey of sampled frames and the
-choice of detector), which a long video amortises. ``--only 640x480.avi`` runs one case.
+It reports frames per second (best of the repeats) and the ratios tracked / bare; the
+targets are >= 0.8 with stabilisation off and >= 0.5 with it on (issue 24). The ratios
+are of the frame loop; the column ``with setup`` also counts the session's start (the
+survey of sampled frames, the stabiliser's check and the choice of detector, with
+stabilisation on), which a long video amortises. ``--only 640x480.avi`` runs one case.
 """
 from __future__ import annotations
 
@@ -42,6 +45,7 @@ from slung_vision.session import SwingRates, TrackingSession
 RESOLUTIONS = ((640, 480), (1280, 720))
 CODECS = (('.avi', 'MJPG q95'), ('.mp4', 'mp4v'))
 TARGET_RATIO = 0.8
+TARGET_RATIO_STABILISED = 0.5
 
 
 def make_video(directory: Path, width: int, height: int, suffix: str,
@@ -52,11 +56,12 @@ def make_video(directory: Path, width: int, height: int, suffix: str,
     theta = math.radians(20.0) * np.cos(4.51 * t) * np.exp(0.01 * t)
     geometry = scene_geometry_for(width, height, 0.472382, 0.16626, 0.16626,
                                   float(np.max(np.abs(theta))))
-    video = directory / f'bench_{width}x{height}_{frames}{suffix}'
+    video = directory / f'bench_shake_{width}x{height}_{frames}{suffix}'
     values = {'pivot_u_px': geometry.pivot_u_px, 'pivot_v_px': geometry.pivot_v_px}
     if video.exists():
         return video, values
-    effects = RenderEffects(noise_std=4.0, exposure_fraction=0.5, clutter_count=20, seed=1)
+    effects = RenderEffects(noise_std=4.0, exposure_fraction=0.5, clutter_count=20,
+                            texture_std=6.0, shake_px=5.0, shake_rotation_deg=0.3, seed=1)
     render_video(video, t[t <= (frames - 1) / fps + 1e-9], theta[t <= (frames - 1) / fps + 1e-9],
                  geometry, effects, fps, quality=95)
     return video, values
@@ -95,10 +100,15 @@ class TuplePublisher:
         pass
 
 
-def tracked_fps(video: Path, values: dict, publisher_factory) -> tuple[float, float]:
+def tracked_fps(video: Path, values: dict, publisher_factory,
+                stabilise: bool) -> tuple[float, float]:
     """Frames per second of the frame loop, and including the session's start."""
     started = time.perf_counter()
-    session = TrackingSession(video, {**values, 'calibrate_pivot': False})
+    session = TrackingSession(video, {**values, 'calibrate_pivot': False,
+                                      'stabilise': stabilise})
+    if stabilise and not (session.stabiliser and session.stabiliser.available):
+        raise SystemExit(f'{video}: the camera motion is not followed; the bench video '
+                         'must have background features')
     setup_s = time.perf_counter() - started
     publisher = publisher_factory()
     count = 0
@@ -137,28 +147,36 @@ def main() -> int:
     directory = (Path(arguments.keep) if arguments.keep
                  else Path(tempfile.mkdtemp(prefix='bench_vision_')))
     directory.mkdir(parents=True, exist_ok=True)
-    print(f'{"video":<28} {"bare fps":>9} {"tracked fps":>12} {"ratio":>6} '
-          f'{"with setup":>10}  (best of {arguments.repeats}; '
+    print(f'{"video":<28} {"bare fps":>9} {"off fps":>8} {"ratio":>6} {"on fps":>7} '
+          f'{"ratio":>6} {"on, with setup":>14}  (best of {arguments.repeats}; '
           f'publishing: {"rclpy" if arguments.publish else "fields only"})')
     worst = math.inf
+    worst_on = math.inf
     for width, height in RESOLUTIONS:
         for suffix, label in CODECS:
             if arguments.only and arguments.only != f'{width}x{height}{suffix}':
                 continue
             video, values = make_video(directory, width, height, suffix, arguments.frames)
-            bare, tracked, with_setup = [], [], []
+            bare, tracked, tracked_on, with_setup = [], [], [], []
             for _ in range(arguments.repeats):
                 bare.append(bare_decode_fps(video))
-                loop_fps, setup_fps = tracked_fps(video, values, factory)
-                tracked.append(loop_fps)
+                tracked.append(tracked_fps(video, values, factory, False)[0])
+                loop_fps, setup_fps = tracked_fps(video, values, factory, True)
+                tracked_on.append(loop_fps)
                 with_setup.append(setup_fps)
             ratio = max(tracked) / max(bare)
+            ratio_on = max(tracked_on) / max(bare)
             worst = min(worst, ratio)
-            spread = statistics.pstdev(tracked) / statistics.mean(tracked)
-            print(f'{width}x{height} {label:<18} {max(bare):9.0f} {max(tracked):12.0f} {ratio:6.2f}'
-                  f' {max(with_setup) / max(bare):10.2f}  (tracked spread {spread:.0%})')
+            worst_on = min(worst_on, ratio_on)
+            spread = statistics.pstdev(tracked_on) / statistics.mean(tracked_on)
+            print(f'{width}x{height} {label:<18} {max(bare):9.0f} {max(tracked):8.0f} '
+                  f'{ratio:6.2f} {max(tracked_on):7.0f} {ratio_on:6.2f} '
+                  f'{max(with_setup) / max(bare):14.2f}  (on: spread {spread:.0%})')
     verdict = 'met' if worst >= TARGET_RATIO else 'NOT met'
-    print(f'worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {verdict}')
+    verdict_on = 'met' if worst_on >= TARGET_RATIO_STABILISED else 'NOT met'
+    print(f'stabilisation off: worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {verdict}')
+    print(f'stabilisation on: worst ratio {worst_on:.2f}; target >= '
+          f'{TARGET_RATIO_STABILISED}: {verdict_on}')
     return 0
 
 

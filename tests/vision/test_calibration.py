@@ -119,3 +119,14 @@ def test_a_short_arc_is_a_refusal_too() -> None:
     u, v = arc_points(np.linspace(-2.0, 2.0, 30))
     with pytest.raises(RefusedToGuess, match=r'span 4\.0 deg.*--pivot-u-px'):
         fit_pivot(u, v)
+
+
+def test_centroids_off_one_arc_are_refused() -> None:
+    # A centroid that slides along the sling on one side of the swing (a see-through
+    # top in shade there): the arc is bent and its circle's centre is a guess.
+    angles = 20.0 * np.sin(np.linspace(0.0, 30.0, 400))
+    radius = 300.0 - 8.0 * (angles > 0.0)
+    u = 160.0 + radius * np.sin(np.radians(angles))
+    v = 20.0 + radius * np.cos(np.radians(angles))
+    with pytest.raises(RefusedToGuess, match=r'off the fitted circle.*--pivot-u-px'):
+        fit_pivot(u, v)

@@ -41,6 +41,15 @@ MIN_TRACKED_FRACTION: float = 0.5
 #: side is one side of the swing (the other lost), and its centre is biased.
 MIN_SIDE_FRACTION: float = 0.2
 
+#: Largest RMS residual of the centroids about the fitted circle, as a share of its
+#: radius (and at least :data:`MIN_RESIDUAL_LIMIT_PX`) [-]: a centroid that moves along
+#: the sling across the swing (a see-through top in shade on one side) bends the arc,
+#: and the circle's centre then is off by tens of pixels.
+MAX_RESIDUAL_FRACTION: float = 0.005
+
+#: The residual always allowed [px].
+MIN_RESIDUAL_LIMIT_PX: float = 1.0
+
 #: What the refusals of the calibration suggest.
 GIVE_PIVOT = 'give the pivot with --pivot-u-px/--pivot-v-px (pivot_u_px/pivot_v_px)'
 
@@ -79,7 +88,8 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
     centroids do not determine the centre: fewer than :data:`MIN_TRACKED_FRACTION` of
     the frames tracked, an arc shorter than ``min_arc_deg``, centroids in clusters
     (fewer than :data:`MIN_OCCUPIED_BINS` of :data:`ARC_BINS` equal parts of the arc
-    hold one), or, for an axial camera, an arc on one side of the vertical.
+    hold one), centroids off the circle by more than :data:`MAX_RESIDUAL_FRACTION` of
+    its radius, or, for an axial camera, an arc on one side of the vertical.
 
     Parameters
     ----------
@@ -136,6 +146,14 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
 
     result = scipy.optimize.least_squares(residuals, np.array([*centre, math.sqrt(radius_sq)]))
     cu, cv, radius = result.x
+    residual_rms = float(np.sqrt(np.mean(residuals(result.x) ** 2)))
+    residual_limit = max(MIN_RESIDUAL_LIMIT_PX, MAX_RESIDUAL_FRACTION * abs(radius))
+    if residual_rms > residual_limit:
+        raise RefusedToGuess(
+            f'pivot calibration refused: the centroids lie {residual_rms:.2f} px (RMS) off '
+            f'the fitted circle of radius {abs(radius):.1f} px, more than {residual_limit:.2f} '
+            'px: they do not sweep one arc (the load looks different across its swing, or '
+            f'the sling is not rigid); {GIVE_PIVOT}')
     angles = np.arctan2(du - cu, dv - cv)
     # The load hangs below the pivot, so the angles stay well inside (-pi, pi).
     arc = math.degrees(float(np.ptp(angles)))
@@ -159,7 +177,7 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
             f'it): one side of the swing was not tracked; {GIVE_PIVOT}')
     return PivotFit(pivot_u_px=float(cu + u_mean), pivot_v_px=float(cv + v_mean),
                     radius_px=float(abs(radius)),
-                    residual_rms_px=float(np.sqrt(np.mean(residuals(result.x) ** 2))),
+                    residual_rms_px=residual_rms,
                     arc_deg=arc, sample_count=int(u.size))
 
 

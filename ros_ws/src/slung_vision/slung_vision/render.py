@@ -71,8 +71,9 @@ class TruthRow:
 
     The centroid is in the coordinates of the first frame (the shaking camera's walk
     starts at rest), where a stabilised tracker measures; ``occluded`` is true when an
-    occluder covers part of the box; the camera's motion maps a point p of the scene
-    to ``R(roll) (p - c) + c + shift`` in the frame, c the frame's centre.
+    occluder covers part of the box or comes within 3 px of it; the camera's motion
+    maps a point p of the scene to ``R(roll) (p - c) + c + shift`` in the frame, c the
+    frame's centre.
     """
 
     frame_index: int
@@ -444,7 +445,9 @@ class SceneRenderer:
                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
 
     def _occluded(self, angle_rad: float, time_s: float) -> bool:
-        """Whether an occluder covers part of the box at ``angle_rad``."""
+        """Whether an occluder covers part of the box at ``angle_rad``, or comes within
+        3 px of it (as ``distractor_near``: a tracker may rightly not measure a load
+        that something touches)."""
         people = self._occluder_polygons(time_s)
         if not people:
             return False
@@ -452,8 +455,13 @@ class SceneRenderer:
         box = self._pixel_box([corners])
         if box is None:
             return False
-        cover = self._coverage([corners], box, 4)
-        return any(float(np.sum(cover * self._coverage([person], box, 4))) > 0.01
+        gap = 3
+        x0, y0, x1, y1 = box
+        grown = (max(0, x0 - gap), max(0, y0 - gap), min(self.geometry.width_px, x1 + gap),
+                 min(self.geometry.height_px, y1 + gap))
+        near = cv2.dilate((self._coverage([corners], grown, 4) > 0.0).astype(np.uint8),
+                          np.ones((2 * gap + 1, 2 * gap + 1), np.uint8))
+        return any(float(np.sum(near * self._coverage([person], grown, 4))) > 0.01
                    for person, _ in people)
 
     def truth(self, frame_index: int, time_s: float, angle_rad: float) -> TruthRow:

@@ -8,7 +8,10 @@ Example::
 The options are the vision node's parameters (``--threshold-method`` is
 ``threshold_method``); ``--params`` reads the node's YAML file, options override it.
 The CSV has one row per frame: frame_index, time_s, swing_angle_rad,
-trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost).
+trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost),
+occluded (0/1: lost while the fitted swing predicts the load in view) and
+predicted_angle_rad (that prediction, never a measurement; NaN unless occluded). With
+the camera's motion followed, the centroids are in the first frame's coordinates.
 Beside it: ``<stem>_quality.json`` (the quality report: frames tracked and lost,
 confidence percentiles, pivot residual, the detector and why, the camera's
 motion, flags), ``<stem>_camera.csv`` (the camera's motion against the first frame,

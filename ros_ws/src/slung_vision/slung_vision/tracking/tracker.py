@@ -8,6 +8,7 @@ edge-aware sub-pixel centroid, the confidence) is in docs/vision.md.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import cv2
 import numpy as np
@@ -37,6 +38,12 @@ from slung_vision.tracking.imaging import (
 #: (and maybe cut by) the edge [-].
 EDGE_COVERAGE: float = 0.5
 
+#: Areas (and rectangularities) of the last confident frames the area (and shape)
+#: gate also compares a candidate with [-]: a load whose appearance changes across
+#: the swing (a shadow over one side, a see-through top) has each side's in its own
+#: history (docs/vision.md, "Appearance that changes across the swing").
+AREA_HISTORY_FRAMES: int = 300
+
 
 class FrameTracker:
     """Track the load through the frames of one video, one frame at a time.
@@ -59,6 +66,9 @@ class FrameTracker:
         self.reference_area_px: float = config.expected_area_px or math.nan
         self.reference_radius_px: float = config.expected_radius_px or math.nan
         self.reference_rectangularity: float = math.nan
+        self._log_areas: deque[float] = deque(maxlen=AREA_HISTORY_FRAMES)
+        self._shapes: deque[float] = deque(maxlen=AREA_HISTORY_FRAMES)
+        self._last_log_area = math.nan   # of the last tracked frame (NaN after a loss)
         self._reference_scale = 0
         # Last good (u, v) in reference coordinates, consecutive.
         self._history: list[tuple[float, float]] = []
@@ -119,6 +129,7 @@ class FrameTracker:
         blob, confidence = self._find(image)
         if blob is None or confidence < self.config.min_confidence:
             self._history.clear()
+            self._last_log_area = math.nan
             return FrameMeasurement.lost_frame(frame_index, time_s)
         u_ref, v_ref = self._to_reference(blob.u_px, blob.v_px)
         self._history = [*self._history, (u_ref, v_ref)][-2:]
@@ -323,11 +334,22 @@ class FrameTracker:
             return False
         if math.isfinite(self.reference_area_px):
             # The opened binary area is within a wide factor of the weighted area.
-            ratio = area / self.reference_area_px
-            widened = 1.0 + config.area_tolerance
-            if not 0.5 / widened < ratio < 2.0 * widened:
+            widened = math.log(2.0 * (1.0 + config.area_tolerance))
+            if self._area_change(area) >= widened:
                 return False
         return True
+
+    def _area_change(self, area_px: float) -> float:
+        """|log| of the area's ratio to the nearest of: the running reference, the last
+        tracked frame's area and the areas of the last confident frames [-]."""
+        log_area = math.log(max(area_px, 1e-9))
+        change = abs(log_area - math.log(self.reference_area_px))
+        if math.isfinite(self._last_log_area):
+            change = min(change, abs(log_area - self._last_log_area))
+        if self._log_areas:
+            change = min(change, float(np.min(np.abs(np.fromiter(self._log_areas, float)
+                                                     - log_area))))
+        return change
 
     def _measure(self, image: np.ndarray, labels: np.ndarray, label: int,
                  box: tuple[int, int, int, int, int], x0: int, y0: int, scale: int,
@@ -523,11 +545,14 @@ class FrameTracker:
             return 0.0, math.inf
         factors = []
         if math.isfinite(self.reference_area_px):
-            factors.append(_tolerance_factor(abs(math.log(blob.area_px / self.reference_area_px)),
+            factors.append(_tolerance_factor(self._area_change(blob.area_px),
                                              math.log1p(config.area_tolerance)))
         if math.isfinite(self.reference_rectangularity) and blob.scale == self._reference_scale:
-            factors.append(_tolerance_factor(
-                abs(blob.rectangularity - self.reference_rectangularity), config.shape_tolerance))
+            change = abs(blob.rectangularity - self.reference_rectangularity)
+            if self._shapes:
+                change = min(change, float(np.min(np.abs(np.fromiter(self._shapes, float)
+                                                         - blob.rectangularity))))
+            factors.append(_tolerance_factor(change, config.shape_tolerance))
         factors.append(min(1.0, (blob.contrast - min_contrast) / max(min_contrast, 1e-9)))
         factors.append(self._radius_factor(blob))
         factors.append(blob.isolation)
@@ -546,10 +571,12 @@ class FrameTracker:
     def _update_reference(self, blob: Blob, confidence: float) -> None:
         weight = self.config.reference_update
         radius = self._radius(blob.u_px, blob.v_px)
+        self._last_log_area = math.log(max(blob.area_px, 1e-9))
         if blob.scale != self._reference_scale:
             # Rectangularity is measured on the coarse grid: a new grid, a new reference.
             self.reference_rectangularity = blob.rectangularity
             self._reference_scale = blob.scale
+            self._shapes.clear()
         if not math.isfinite(self.reference_area_px):
             self.reference_area_px = blob.area_px
             if not math.isfinite(self.reference_radius_px):
@@ -559,6 +586,8 @@ class FrameTracker:
             self.reference_radius_px = radius
         if confidence < 0.5:
             return  # only confident frames move the reference
+        self._log_areas.append(self._last_log_area)
+        self._shapes.append(blob.rectangularity)
         self.reference_area_px += weight * (blob.area_px - self.reference_area_px)
         self.reference_rectangularity += weight * (
             blob.rectangularity - self.reference_rectangularity)
