@@ -115,12 +115,14 @@ class TrackingSession:
             self.detector_reason = 'given by the detector parameter'
         if (isinstance(config.detection, BackgroundDetection)
                 and not config.detection.background_path):
+            self._restart_motion()
             learned = learn_background(self.video_path,
                                        int(self.values.get('background_frames', 60)),
                                        self._aligned if following else None)
             config = replace(config, detection=replace(config.detection, background_image=learned))
         self.pivot_fit: PivotFit | None = None
         if self.values.get('calibrate_pivot', False):
+            self._restart_motion()
             self.pivot_fit = calibrate_pivot(self.video_path, config,
                                              int(self.values.get('calibration_frames', 0)),
                                              camera=self._motion if following else None)
@@ -133,8 +135,7 @@ class TrackingSession:
             raise SlungVisionError(
                 f'video file {str(self.video_path)!r} declares no frame rate; set fps_fallback')
         self.fps = fps
-        if self.stabiliser is not None:
-            self.stabiliser.reset()
+        self._restart_motion()
         self.quality = TrackQuality(self.survey, round(
             float(self.values.get('static_window_s', 5.0)) * fps))
         if self.stabiliser is not None and not self.stabiliser.available:
@@ -165,6 +166,11 @@ class TrackingSession:
         v = config.pivot_v_px + radius * math.cos(angle_rad)
         return half <= u <= self.info.width_px - 1 - half \
             and half <= v <= self.info.height_px - 1 - half
+
+    def _restart_motion(self) -> None:
+        """Before a pass over the video from its first frame: forget the last motion."""
+        if self.stabiliser is not None:
+            self.stabiliser.reset()
 
     def _motion(self, frame: Frame) -> CameraMotion | None:
         """The camera's motion of a frame (frames in order), or None when not followed."""
