@@ -190,3 +190,16 @@ def test_occluded_frames_are_predicted_not_measured(tmp_path) -> None:
     report = session.report()
     assert report.occluded == np.count_nonzero(occluded)
     assert f'{report.occluded} occluded: predicted, not measured' in report.lines()[0]
+
+
+def test_the_pivot_is_calibrated_through_the_shake(tmp_path) -> None:
+    # The arc is fitted in the first frame's coordinates: 20 px of shake do not bend it.
+    video, geometry, truth = render_look(tmp_path, 'shake', duration_s=4.0)
+    session = TrackingSession(video, {'calibrate_pivot': True})
+    fit = session.pivot_fit
+    assert fit is not None
+    assert abs(fit.pivot_u_px - geometry.pivot_u_px) < 1.0
+    assert abs(fit.pivot_v_px - geometry.pivot_v_px) < 3.0
+    angle = np.array([m.swing_angle_rad for m in session.run()])
+    error = np.degrees(angle - truth['swing_angle_rad'])
+    assert np.sqrt(np.nanmean(error ** 2)) <= RMS_TARGET_DEG
