@@ -280,3 +280,11 @@ def test_a_second_pendulum_swings_beside_the_first() -> None:
     _count, _, stats, _ = cv2.connectedComponentsWithStats(cv2.morphologyEx(
         dark, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)))
     assert sum(1 for s in stats[1:] if s[cv2.CC_STAT_AREA] > 500) == 2
+
+
+def test_a_truth_file_from_before_the_new_looks_still_reads(tmp_path) -> None:
+    path = tmp_path / 'old_truth.csv'
+    path.write_text('frame_index,time_s,swing_angle_rad,centroid_u_px,centroid_v_px,in_view,'
+                    'distractor_near\n0,0.0,0.1,10.0,20.0,1,0\n')
+    truth = read_truth_csv(path)
+    assert truth['occluded'].tolist() == [0] and truth['camera_roll_rad'].tolist() == [0.0]

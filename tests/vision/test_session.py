@@ -67,3 +67,12 @@ def test_session_checks_the_video_and_the_pivot_first(tmp_path) -> None:
     render_video(video, t, theta, small_geometry(0.2))
     with pytest.raises(SlungVisionError, match='pivot pixel is not given'):
         TrackingSession(video, {})
+
+
+def test_a_tracked_csv_from_before_the_occlusion_columns_still_reads(tmp_path) -> None:
+    from slung_vision.session import read_measurements_csv
+    path = tmp_path / 'old_tracked.csv'
+    path.write_text('frame_index,time_s,swing_angle_rad,trailing_angle_rad,centroid_u_px,'
+                    'centroid_v_px,confidence,area_px\n0,0.0,0.1,nan,10.0,20.0,0.9,100.0\n')
+    table = read_measurements_csv(path)
+    assert table['occluded'].tolist() == [0.0] and math.isnan(table['predicted_angle_rad'][0])

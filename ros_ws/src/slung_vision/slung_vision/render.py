@@ -550,11 +550,17 @@ def read_truth_csv(path: str | Path) -> dict[str, np.ndarray]:
         rows = list(csv.DictReader(stream))
     if not rows:
         raise SlungVisionError(f'truth file {str(truth_path)!r} has no rows')
+    # A truth file from before issue 24 has no occlusion or camera columns: none
+    # occluded, a fixed camera.
+    defaults = {'occluded': '0', 'camera_shift_u_px': '0.0', 'camera_shift_v_px': '0.0',
+                'camera_roll_rad': '0.0'}
     out: dict[str, np.ndarray] = {}
     for column in TRUTH_COLUMNS:
         kind = int if column in ('frame_index', 'in_view', 'distractor_near', 'occluded') \
             else float
-        out[column] = np.array([kind(row[column]) for row in rows])
+        if column not in rows[0] and column not in defaults:
+            raise SlungVisionError(f'truth file {str(truth_path)!r} has no column {column!r}')
+        out[column] = np.array([kind(row.get(column, defaults.get(column, ''))) for row in rows])
     return out
 
 
