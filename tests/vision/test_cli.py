@@ -120,7 +120,7 @@ def test_every_tracker_option_reaches_the_config() -> None:
     # Each parameter of the 'track' scope changes the configuration it builds (so none
     # is silently ignored), except the ones the session uses (time, calibration, output).
     session_only = {'start_time_s', 'fps_fallback', 'annotate_path', 'calibrate_pivot',
-                    'calibration_frames', 'background_frames', 'static_window_s'}
+                    'calibration_frames', 'background_frames', 'static_window_s', 'stabilise'}
     changed_values = {
         'detector': 'hsv', 'threshold_method': 'fixed', 'threshold_polarity': 'bright',
         'threshold_level': 50.0, 'min_contrast': 40.0, 'hsv_lower': (1, 2, 3),
@@ -162,6 +162,16 @@ def test_render_case_from_the_simulation(tmp_path, capsys) -> None:
     assert np.max(np.abs(truth['swing_angle_rad'])) > 0.0
 
 
+def test_a_phone_recording_named_MOV_is_tracked(tmp_path, capsys) -> None:
+    # The case: a .MOV was refused on its suffix though FFmpeg decodes it.
+    video, truth = render(tmp_path, 'phone.MOV')
+    options = pivot_options(capsys)
+    out = tmp_path / 'phone_tracked.csv'
+    assert track_cli.main([str(video), '-o', str(out), '--no-plot', *options]) == 0
+    error = np.degrees(read_measurements_csv(out)['swing_angle_rad'] - truth['swing_angle_rad'])
+    assert np.all(np.isfinite(error)) and np.sqrt(np.mean(error ** 2)) < 1.0
+
+
 @pytest.mark.parametrize('argv, message', [
     (['missing.mkv', '--pivot-u-px', '1', '--pivot-v-px', '1'], 'does not exist'),
     (['{video}'], 'pivot pixel is not given'),
@@ -173,7 +183,8 @@ def test_render_case_from_the_simulation(tmp_path, capsys) -> None:
      'invalid choice'),
     (['{video}', '--pivot-u-px', '1', '--pivot-v-px', '1', '--detector', 'template'],
      'template_path'),
-    (['{junk}', '--pivot-u-px', '1', '--pivot-v-px', '1'], 'not a video or corrupt|no decodable'),
+    (['{junk}', '--pivot-u-px', '1', '--pivot-v-px', '1'],
+     'not a video FFmpeg decodes|no decodable'),
 ])
 def test_track_errors_are_one_line_and_status_2(tmp_path, capsys, argv, message) -> None:
     video, _ = render(tmp_path, 'ok.mkv')

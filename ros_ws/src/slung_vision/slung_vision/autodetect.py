@@ -15,6 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from slung_vision.errors import RefusedToGuess
+from slung_vision.stabilise import CameraStabiliser, align_to_reference
 from slung_vision.tracking import (
     BackgroundDetection,
     Detection,
@@ -36,6 +38,11 @@ SURVEY_FRAMES: int = 32
 #: Least share of the sampled frames in which the pendulum-like blob must be seen [-].
 MIN_SUPPORT_FRACTION: float = 0.25
 
+#: The same for a coloured blob, when no survey found a pendulum with the share above
+#: [-]: a strongly coloured load seen in few frames (hidden by people, out of view most
+#: of the time) is still considered, colour being specific enough.
+MIN_COLOURED_SUPPORT_FRACTION: float = 0.1
+
 #: Least rectangularity (area over minimum-area rectangle) of a moving blob [-]: a box,
 #: even blurred, is above it; a sling or a streak is not.
 MIN_RECTANGULARITY: float = 0.45
@@ -43,6 +50,17 @@ MIN_RECTANGULARITY: float = 0.45
 #: A detector within this share of the best one's score is as good (then the faster
 #: or more specific one, in the order of :data:`PREFERENCE`, is taken) [-].
 SCORE_SLACK: float = 0.05
+
+#: ``auto`` never chooses a detector whose score (or, for a load at rest, whose
+#: confidence in the median view) is below this [-]: it refuses instead
+#: (:class:`~slung_vision.errors.RefusedToGuess`). A score of 0.5 is a detector that
+#: finds the load where it moved in at most half more samples than it finds something
+#: off the load's arc.
+MIN_AUTO_SCORE: float = 0.5
+
+#: What a refusal of ``auto`` suggests.
+GIVE_DETECTOR = ('check the pivot, or give the detector and its settings '
+                 '(--detector threshold|hsv|background|template)')
 
 
 @dataclass(frozen=True)
@@ -83,6 +101,9 @@ class MotionSurvey:
     polarity : str
         What sets the moving blobs apart: ``'dark'``, ``'bright'`` (grey) or
         ``'saturated'`` (colour).
+    min_support_fraction : float
+        Least share of the samples the pendulum must be seen in (see
+        :data:`MIN_COLOURED_SUPPORT_FRACTION`) [-].
     """
 
     frames: list[Frame]
@@ -94,6 +115,7 @@ class MotionSurvey:
     differences: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), np.uint8))
     scale: int = 1
     polarity: str = 'dark'
+    min_support_fraction: float = MIN_SUPPORT_FRACTION
     _median: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -163,7 +185,8 @@ def _percentile_stack(stack: np.ndarray, percentile: float) -> np.ndarray:
 
 
 def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURVEY_FRAMES,
-                  pivot_u_px: float = math.nan, pivot_v_px: float = math.nan) -> MotionSurvey:
+                  pivot_u_px: float = math.nan, pivot_v_px: float = math.nan,
+                  stabiliser: CameraStabiliser | None = None) -> MotionSurvey:
     """Learn the background and the moving blobs of each of ``sample_count`` sampled frames.
 
     Each frame is scaled to a common global brightness (flicker, auto-exposure). A
@@ -179,8 +202,21 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
     (after an opening of :data:`SURVEY_OPENING_PX`) are kept when their area is at least
     ``min_area_px``, at most a quarter of the frame, and their rectangularity at least
     :data:`MIN_RECTANGULARITY`. The survey runs on a grid shrunk to about 240 px.
+
+    With a ``stabiliser`` (whose reference is the video's first frame), it first
+    decides whether the camera's motion can be followed (:meth:`CameraStabiliser.check`)
+    and, if so, aligns each sample to the reference: the survey's background, blobs
+    and pivot are then in the reference frame's coordinates, where a stabilised
+    tracker measures.
     """
     frames = sample_frames(path, sample_count)
+    if stabiliser is not None:
+        stabiliser.check([f.image for f in frames])
+        if stabiliser.available:
+            frames = [Frame(f.index, f.time_s,
+                            align_to_reference(f.image, stabiliser.estimate(f.image)))
+                      for f in frames]
+            stabiliser.reset()
     greys = [cv2.cvtColor(f.image, cv2.COLOR_BGR2GRAY) for f in frames]
     height, width = greys[0].shape
     scale = max(1, min(width, height) // 240)
@@ -196,21 +232,31 @@ def survey_motion(path: str | Path, min_area_px: float, sample_count: int = SURV
                                         cv2.COLOR_BGR2HSV)[..., 1] for f in frames])
     best: MotionSurvey | None = None
     best_key: tuple[float, float, float] = (-1.0, -1.0, -1.0)
-    for polarity, stack, percentile, sign in (('dark', small, 75.0, 1), ('bright', small, 25.0, -1),
-                                              ('saturated', saturation, 25.0, -1)):
+    found_any = False
+    passes = (('dark', small, 75.0, 1, MIN_SUPPORT_FRACTION),
+              ('bright', small, 25.0, -1, MIN_SUPPORT_FRACTION),
+              ('saturated', saturation, 25.0, -1, MIN_SUPPORT_FRACTION),
+              ('saturated', saturation, 25.0, -1, MIN_COLOURED_SUPPORT_FRACTION))
+    for polarity, stack, percentile, sign, support in passes:
+        if support < MIN_SUPPORT_FRACTION and found_any:
+            break   # the lower share is for a coloured load nothing else found
         empty = _percentile_stack(stack, percentile).astype(np.int16)
         differences = np.clip(sign * (empty[None] - stack.astype(np.int16)), 0, 255)
         noise = max(1.4826 * float(np.median(differences[:, ::2, ::2])), 1.0)
         threshold = max(15.0, 5.0 * noise)
         survey = MotionSurvey(frames, gains, noise, threshold, greys=normalised,
                               differences=differences.astype(np.uint8), scale=scale,
-                              polarity=polarity)
+                              polarity=polarity, min_support_fraction=support)
         survey.blobs = [_moving_blobs(index, difference > threshold, min_area_px, scale)
                         for index, difference in enumerate(survey.differences)]
         # A real load differs from its ring in the frame itself; a ghost (the median's
         # load where the frame shows the background) does not.
         track = find_pendulum(survey, pivot_u_px, pivot_v_px)
         appearance = learn_appearance(survey, track) if track is not None else None
+        if support < MIN_SUPPORT_FRACTION and not (appearance is not None
+                                                   and appearance.coloured):
+            continue
+        found_any = found_any or track is not None
         # A colourful swinging blob is the most specific cue (a saturation ghost needs the
         # load to stay in one place three quarters of the time): it wins when coloured.
         key = (float(polarity == 'saturated' and appearance is not None and appearance.coloured),
@@ -308,7 +354,7 @@ def find_pendulum(survey: MotionSurvey, pivot_u_px: float = math.nan,
 
     With the pivot given, the radius seen in the most samples (within 5 %, at least
     3 px) wins; without it, a RANSAC circle through blobs of three different samples.
-    The blobs must be seen in :data:`MIN_SUPPORT_FRACTION` of the samples, of one area
+    The blobs must be seen in ``survey.min_support_fraction`` of the samples, of one area
     (within a factor 2 of their median), and spread over at least 2 degrees of arc.
     """
     samples = len(survey.blobs)
@@ -339,7 +385,7 @@ def find_pendulum(survey: MotionSurvey, pivot_u_px: float = math.nan,
         key = (len(chosen), area)
         if best is None or key > (best[0], best[1]):
             best = (len(chosen), area, (u0, v0, radius), chosen)
-    if best is None or best[0] < max(3, MIN_SUPPORT_FRACTION * samples):
+    if best is None or best[0] < max(3, survey.min_support_fraction * samples):
         return None
     (u0, v0, _), chosen = best[2], best[3]
     radii = np.array([math.hypot(b.u_px - u0, b.v_px - v0) for b in chosen])
@@ -551,18 +597,22 @@ def choose_detection(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
                          expected_radius_px=track.radius_px)
         scores[kind] = _score(config, survey, track)
     best = max(scores.values())
-    kind = next(k for k in PREFERENCE if k in scores and scores[k] >= best - SCORE_SLACK)
-    detection = candidates[kind]
     seen = len(track.blobs)
     origin = ('pivot' if base.pivot_known
               else 'centre of a rough circle fit (the pivot is calibrated next)')
-    reason = (f'a {appearance.polarity}{" coloured" if appearance.coloured else ""} blob of '
-              f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the '
-              f'{origin} in '
-              f'{seen} of {len(survey.frames)} sampled frames (contrast '
-              f'{appearance.contrast_grey:.0f} grey levels); scores '
-              + ', '.join(f'{k} {v:.2f}' for k, v in scores.items())
-              + f'; {kind} is the first of {"/".join(PREFERENCE)} within {SCORE_SLACK} of the best')
+    found = (f'a {appearance.polarity}{" coloured" if appearance.coloured else ""} blob of '
+             f'{track.area_px:.0f} px^2 swings at {track.radius_px:.1f} px from the '
+             f'{origin} in {seen} of {len(survey.frames)} sampled frames (contrast '
+             f'{appearance.contrast_grey:.0f} grey levels); scores '
+             + ', '.join(f'{k} {v:.2f}' for k, v in scores.items()))
+    if best < MIN_AUTO_SCORE:
+        raise RefusedToGuess(
+            f'detector auto found nothing it can track like a pendulum: {found}, all below '
+            f'the floor {MIN_AUTO_SCORE}; {GIVE_DETECTOR}')
+    kind = next(k for k in PREFERENCE if k in scores and scores[k] >= best - SCORE_SLACK)
+    detection = candidates[kind]
+    reason = (found + f'; {kind} is the first of {"/".join(PREFERENCE)} within {SCORE_SLACK} '
+              'of the best')
     return AutoChoice(detection, _describe(kind, detection), reason, scores, track.radius_px, track)
 
 
@@ -578,6 +628,13 @@ def _at_rest_choice(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
     detection = ThresholdDetection(polarity=polarity)
     moving = survey.moving_fraction
     other = 'bright' if polarity == 'dark' else 'dark'
+    if found[polarity] < MIN_AUTO_SCORE:
+        raise RefusedToGuess(
+            f'detector auto found nothing that moves like a pendulum (moving blobs in '
+            f'{moving:.0%} of {len(survey.frames)} sampled frames, none on an arc about the '
+            f'pivot in {survey.min_support_fraction:.0%} of them) and no load at rest (a threshold '
+            f'finds a blob in the median view with confidence dark {found["dark"]:.2f}, '
+            f'bright {found["bright"]:.2f}, below the floor {MIN_AUTO_SCORE}); {GIVE_DETECTOR}')
     reason = (f'nothing in view moves like a pendulum (moving blobs in {moving:.0%} of '
               f'{len(survey.frames)} sampled frames): the load is taken to be at rest; '
               f'threshold {polarity} finds it in the median view with confidence '

@@ -102,6 +102,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               '(across it: trailing angle).', choices=('axial', 'side')),
     ParamSpec('angle_sign', 1, '+1 when image-right is tunnel +y (axial, camera looking '
               'upstream) or downstream (side view); else -1 [-].', low=-1, high=1),
+    ParamSpec('stabilise', True, "Follow the camera's motion against the first frame "
+              '(background features, RANSAC similarity) and measure in its coordinates; '
+              'a plain background leaves it off, said in the report.'),
     # -- blob gates --
     ParamSpec('opening_px', 5, 'Opening diameter that removes the sling and thin clutter [px].',
               low=0, high=101),
@@ -133,8 +136,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               high=1e12),
     ParamSpec('fps_fallback', 0.0, 'Frame rate when the video declares none, 0 = none [1/s].',
               low=0.0, high=1e5),
-    ParamSpec('annotate_path', '', 'Write an annotated copy of the video here (.avi/.mp4/.mkv); '
-              'empty = off.'),
+    ParamSpec('annotate_path', '', 'Write an annotated copy of the video here '
+              '(.avi/.mp4/.mov/.mkv); empty = off.'),
     # -- drag from the trailing angle --
     ParamSpec('mass_kg', 0.0, 'Load mass m, 0 = no drag estimate [kg].', scope='drag',
               low=0.0, high=1e6),
@@ -149,7 +152,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('drag_window_s', 2.0, 'Averaging window of the drag estimate [s].', scope='drag',
               low=1e-3, high=1e6),
     # -- node only --
-    ParamSpec('video_path', '', 'The recorded video to track (.avi, .mp4 or .mkv).', scope='node'),
+    ParamSpec('video_path', '', 'The recorded video to track (any container FFmpeg '
+              'decodes: .avi, .mp4, .mkv, .mov, .webm).', scope='node'),
     ParamSpec('realtime', True, 'Play at the video frame rate (true) or as fast as possible.',
               scope='node'),
     ParamSpec('publish_image', False, 'Also publish each frame as sensor_msgs/Image.',

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from slung_vision.autodetect import MotionSurvey
+from slung_vision.stabilise import MotionRecord
 from slung_vision.tracking import FrameMeasurement
 from slung_vision.video import Truncation
 
@@ -32,6 +33,22 @@ STATIC_LOCK_CONFIDENCE_FACTOR: float = 0.1
 #: Percentiles of the confidence in the report.
 CONFIDENCE_PERCENTILES: tuple[int, ...] = (5, 25, 50, 75, 95)
 
+#: Share of the frames lost above which the report raises ``lost_frames`` [-].
+LOST_FLAG_FRACTION: float = 0.10
+
+#: A run whose tracked angles stay within this (p5 to p95) raises ``constant_angle``:
+#: the confidence then only says that a steady blob was found [deg].
+CONSTANT_ANGLE_DEG: float = 0.5
+
+#: Least tracked frames for the constant-angle check [-].
+CONSTANT_ANGLE_MIN_FRAMES: int = 10
+
+#: The flags that put the reported angles in doubt: ``slung-track --strict`` exits
+#: with :data:`~slung_vision.errors.EXIT_FLAGGED` when one is raised. (``frames_at_edge``
+#: is not one: the load leaving the view loses frames but biases none.)
+STRICT_FLAGS: tuple[str, ...] = ('static_lock', 'lost_frames', 'constant_angle', 'truncated',
+                                 'camera_motion_failed')
+
 
 @dataclass(frozen=True)
 class QualityReport:
@@ -43,6 +60,10 @@ class QualityReport:
         Frames analysed, tracked and lost [-].
     lost_at_edge : int
         Lost frames with a candidate too close to the frame edge to be measured [-].
+    occluded : int
+        Lost frames marked occluded: the swing fitted before predicts the load [-].
+    gate_refused : int
+        Re-sightings refused as the load, too far from the prediction [-].
     confidence_percentiles : dict
         Confidence of the tracked frames at :data:`CONFIDENCE_PERCENTILES` (NaN if none).
     pivot_residual_px : float
@@ -53,8 +74,17 @@ class QualityReport:
         What the static-lock guard found ('' when nothing).
     truncation : str
         The truncation line ('' for a whole video).
+    lost_frames : str
+        What the lost-frames check found ('' when at most :data:`LOST_FLAG_FRACTION`).
+    constant_angle : str
+        What the constant-angle check found ('' when the angle varies).
+    camera_motion : str
+        The camera's motion against the first frame (largest and p95 magnitude, frames
+        where it could not be estimated), or why it was not followed ('' when
+        stabilisation is off).
     flags : tuple of str
-        ``'static_lock'``, ``'truncated'``, ``'frames_at_edge'``.
+        ``'static_lock'``, ``'lost_frames'``, ``'constant_angle'``, ``'truncated'``,
+        ``'camera_motion_failed'``, ``'frames_at_edge'``.
     """
 
     frames: int
@@ -67,7 +97,17 @@ class QualityReport:
     detector_reason: str
     static_lock: str = ''
     truncation: str = ''
+    lost_frames: str = ''
+    constant_angle: str = ''
+    camera_motion: str = ''
+    occluded: int = 0
+    gate_refused: int = 0
     flags: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def doubts(self) -> tuple[str, ...]:
+        """The raised flags that put the angles in doubt (:data:`STRICT_FLAGS`)."""
+        return tuple(flag for flag in self.flags if flag in STRICT_FLAGS)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (NaN as None)."""
@@ -82,24 +122,32 @@ class QualityReport:
     def flat_values(self) -> dict[str, Any]:
         """Key/values for a DiagnosticStatus."""
         values: dict[str, Any] = {'frames': self.frames, 'tracked': self.tracked,
-                                  'lost': self.lost, 'lost_at_edge': self.lost_at_edge}
+                                  'lost': self.lost, 'lost_at_edge': self.lost_at_edge,
+                                  'occluded': self.occluded, 'gate_refused': self.gate_refused}
         values.update({f'confidence_{k}': v for k, v in self.confidence_percentiles.items()})
         values.update({'pivot_residual_px': self.pivot_residual_px, 'detector': self.detector,
                        'detector_reason': self.detector_reason,
                        'flags': ','.join(self.flags) or 'none',
-                       'static_lock': self.static_lock, 'truncation': self.truncation})
+                       'static_lock': self.static_lock, 'truncation': self.truncation,
+                       'lost_frames': self.lost_frames, 'constant_angle': self.constant_angle,
+                       'camera_motion': self.camera_motion})
         return values
 
     def lines(self) -> list[str]:
         """The report for people, a few lines."""
         p = self.confidence_percentiles
         counts = (f'{self.frames} frames: {self.tracked} tracked, {self.lost} lost '
-                  f'({self.lost_at_edge} at the frame edge); confidence p5 {p["p5"]:.2f}, '
-                  f'p50 {p["p50"]:.2f}, p95 {p["p95"]:.2f}')
+                  f'({self.lost_at_edge} at the frame edge, {self.occluded} occluded: '
+                  f'predicted, not measured; {self.gate_refused} re-sightings refused by the '
+                  f'gate); confidence p5 {p["p5"]:.2f}, p50 {p["p50"]:.2f}, '
+                  f'p95 {p["p95"]:.2f}')
         out = [counts, f'detector: {self.detector} ({self.detector_reason})']
         if not math.isnan(self.pivot_residual_px):
             out.append(f'pivot fit residual {self.pivot_residual_px:.3f} px')
-        for text in (self.static_lock, self.truncation):
+        if self.camera_motion:
+            out.append(('WARNING: ' if 'camera_motion_failed' in self.flags else '')
+                       + self.camera_motion)
+        for text in (self.static_lock, self.lost_frames, self.constant_angle, self.truncation):
             if text:
                 out.append(f'WARNING: {text}')
         out.append(f'flags: {", ".join(self.flags) or "none"}')
@@ -130,12 +178,21 @@ class TrackQuality:
         self.found_at: int | None = None      # frame at which observe() found it
         self.lock_centre: tuple[float, float] | None = None
         self.lock_text = ''
+        self._angles_deg: list[float] = []
+        self._camera_magnitudes: list[float] = []
+        self._camera_failed: list[int] = []
+        #: Why the camera's motion is not followed ('' when it is, or stabilisation is off).
+        self.camera_unavailable = ''
+        self.occluded = 0
+        #: Re-sightings the occlusion gate refused (set by the session) [-].
+        self.gate_refused = 0
 
     def observe(self, measurement: FrameMeasurement, at_edge: bool = False) -> FrameMeasurement:
         """Count a frame; return it with its confidence lowered when in a static lock."""
         self.frames += 1
         if measurement.lost:
             self.lost_at_edge += at_edge
+            self.occluded += measurement.occluded
             return measurement
         point = (measurement.frame_index, measurement.centroid_u_px, measurement.centroid_v_px)
         self._recent.append(point)
@@ -152,7 +209,36 @@ class TrackQuality:
             measurement = replace(measurement, confidence=measurement.confidence
                                   * STATIC_LOCK_CONFIDENCE_FACTOR)
         self.confidences.append(measurement.confidence)
+        angle = measurement.swing_angle_rad if math.isfinite(measurement.swing_angle_rad) \
+            else measurement.trailing_angle_rad
+        if math.isfinite(angle) and len(self._angles_deg) < 100000:
+            self._angles_deg.append(math.degrees(angle))
         return measurement
+
+    def observe_camera(self, record: MotionRecord) -> None:
+        """Count one frame's camera motion."""
+        if record.estimated:
+            self._camera_magnitudes.append(record.magnitude_px)
+        elif len(self._camera_failed) < 100000:
+            self._camera_failed.append(record.frame_index)
+
+    def _camera_text(self) -> str:
+        if self.camera_unavailable:
+            return (f'camera motion not followed: {self.camera_unavailable}; the angles '
+                    'assume a fixed camera')
+        if not self._camera_magnitudes and not self._camera_failed:
+            return ''
+        magnitudes = np.array(self._camera_magnitudes) if self._camera_magnitudes \
+            else np.zeros(1)
+        failed = self._camera_failed
+        text = (f'camera motion against the first frame: up to {magnitudes.max():.1f} px '
+                f'(p95 {np.percentile(magnitudes, 95):.1f} px); estimated in every frame')
+        if failed:
+            listed = ', '.join(str(k) for k in failed[:10]) + (', ...' if len(failed) > 10
+                                                                else '')
+            text = text.replace('estimated in every frame',
+                                f'not estimated in {len(failed)} frames ({listed}), lost')
+        return text
 
     def _static(self, points: list[tuple[int, float, float]]) -> tuple[float, float] | None:
         """Median centroid when 90 % of the points stay within the tolerance of it, else
@@ -208,14 +294,41 @@ class TrackQuality:
         tracked = int(confidences.size)
         percentiles = {f'p{q}': float(np.percentile(confidences, q)) if tracked else math.nan
                        for q in CONFIDENCE_PERCENTILES}
+        lost = self.frames - tracked
+        lost_text = ''
+        if self.frames and lost > LOST_FLAG_FRACTION * self.frames:
+            lost_text = (f'lost frames: {lost} of {self.frames} ({lost / self.frames:.0%}) '
+                         f'lost, more than {LOST_FLAG_FRACTION:.0%}; the angles of the rest '
+                         'may be those of what the detector could see')
+        constant_text = self._constant_angle_text(percentiles['p50'])
         flags = []
         if self.lock_text:
             flags.append('static_lock')
+        if lost_text:
+            flags.append('lost_frames')
+        if constant_text:
+            flags.append('constant_angle')
         if truncation is not None:
             flags.append('truncated')
+        if self._camera_failed:
+            flags.append('camera_motion_failed')
         if self.lost_at_edge:
             flags.append('frames_at_edge')
-        return QualityReport(self.frames, tracked, self.frames - tracked, self.lost_at_edge,
+        return QualityReport(self.frames, tracked, lost, self.lost_at_edge,
                              percentiles, pivot_residual_px, detector, reason, self.lock_text,
                              truncation.describe() if truncation is not None else '',
-                             tuple(flags))
+                             lost_text, constant_text, self._camera_text(), self.occluded,
+                             self.gate_refused, tuple(flags))
+
+    def _constant_angle_text(self, median_confidence: float) -> str:
+        """The constant-angle line, or '' when the tracked angle varies."""
+        if len(self._angles_deg) < CONSTANT_ANGLE_MIN_FRAMES:
+            return ''
+        low, high = np.percentile(self._angles_deg, [5, 95])
+        if high - low >= CONSTANT_ANGLE_DEG:
+            return ''
+        return (f'constant angle: the angle stays within {high - low:.2f} deg (p5 to p95, '
+                f'about {0.5 * (low + high):.1f} deg) over {len(self._angles_deg)} tracked '
+                f'frames; the median confidence {median_confidence:.2f} says only that a '
+                'steady blob was found, not that it is the load (a load at rest, or a '
+                'static object)')

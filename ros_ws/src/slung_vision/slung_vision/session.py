@@ -31,14 +31,23 @@ from slung_vision.calibration import PivotFit, calibrate_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import require_pivot, tracker_config
 from slung_vision.quality import QualityReport, TrackQuality
+from slung_vision.stabilise import (
+    CameraMotion,
+    CameraStabiliser,
+    MotionRecord,
+    align_to_reference,
+)
+from slung_vision.stabilise.motion import MOTION_COLUMNS
 from slung_vision.tracking import (
     MEASUREMENT_COLUMNS,
+    REQUIRED_MEASUREMENT_COLUMNS,
     BackgroundDetection,
     FrameMeasurement,
     FrameTracker,
     TrackerConfig,
     annotate,
 )
+from slung_vision.tracking.occlusion import SwingPredictor
 from slung_vision.video import (
     Frame,
     Truncation,
@@ -57,7 +66,7 @@ class TrackingSession:
     Parameters
     ----------
     video_path : str or Path
-        The video (.avi, .mp4 or .mkv); checked at once.
+        The video (any container FFmpeg decodes); checked at once by decoding it.
     values : mapping
         Parameter values by name (see :mod:`slung_vision.params`); missing ones take
         their defaults.
@@ -82,9 +91,16 @@ class TrackingSession:
         self.info: VideoInfo = probe_video(self.video_path)
         require_pivot(self.values)
         config: TrackerConfig = tracker_config(self.values)
+        #: Follows the camera against the first frame (None with ``stabilise: false``).
+        self.stabiliser: CameraStabiliser | None = None
+        if self.values.get('stabilise', True):
+            first = next(iter_frames(self.video_path, fps_fallback=1.0))
+            self.stabiliser = CameraStabiliser(first.image)
         self.survey: MotionSurvey = survey_motion(self.video_path, config.min_area_px,
                                                   pivot_u_px=config.pivot_u_px,
-                                                  pivot_v_px=config.pivot_v_px)
+                                                  pivot_v_px=config.pivot_v_px,
+                                                  stabiliser=self.stabiliser)
+        following = self.stabiliser is not None and self.stabiliser.available
         self.auto_choice: AutoChoice | None = None
         detector = str(self.values.get('detector', 'auto'))
         if detector == 'auto':
@@ -99,13 +115,17 @@ class TrackingSession:
             self.detector_reason = 'given by the detector parameter'
         if (isinstance(config.detection, BackgroundDetection)
                 and not config.detection.background_path):
+            self._restart_motion()
             learned = learn_background(self.video_path,
-                                       int(self.values.get('background_frames', 60)))
+                                       int(self.values.get('background_frames', 60)),
+                                       self._aligned if following else None)
             config = replace(config, detection=replace(config.detection, background_image=learned))
         self.pivot_fit: PivotFit | None = None
         if self.values.get('calibrate_pivot', False):
+            self._restart_motion()
             self.pivot_fit = calibrate_pivot(self.video_path, config,
-                                             int(self.values.get('calibration_frames', 0)))
+                                             int(self.values.get('calibration_frames', 0)),
+                                             camera=self._motion if following else None)
             config = config.with_pivot(self.pivot_fit.pivot_u_px, self.pivot_fit.pivot_v_px)
         self.config = config
         self.tracker = FrameTracker(config)
@@ -115,8 +135,15 @@ class TrackingSession:
             raise SlungVisionError(
                 f'video file {str(self.video_path)!r} declares no frame rate; set fps_fallback')
         self.fps = fps
+        self._restart_motion()
         self.quality = TrackQuality(self.survey, round(
             float(self.values.get('static_window_s', 5.0)) * fps))
+        if self.stabiliser is not None and not self.stabiliser.available:
+            self.quality.camera_unavailable = self.stabiliser.unavailable_reason
+        #: The camera's motion of each frame processed (empty when not followed).
+        self.motion_records: list[MotionRecord] = []
+        #: Marks the frames without the load occluded while the swing predicts it.
+        self.occlusion = SwingPredictor(config.camera_view, self._in_view)
         self.truncation: Truncation | None = None
         self._writer = None
         annotate_path = str(self.values.get('annotate_path', ''))
@@ -128,10 +155,54 @@ class TrackingSession:
         return iter_frames(self.video_path, float(self.values.get('start_time_s', 0.0)),
                            self.fps, prefetch)
 
+    def _in_view(self, angle_rad: float) -> bool:
+        """Whether the load at this angle (on the tracker's radius) is wholly in the frame."""
+        config, tracker = self.config, self.tracker
+        radius, area = tracker.reference_radius_px, tracker.reference_area_px
+        if not (config.pivot_known and math.isfinite(radius) and math.isfinite(area)):
+            return False
+        half = 0.75 * math.sqrt(area)   # half a diagonal, about
+        u = config.pivot_u_px + config.angle_sign * radius * math.sin(angle_rad)
+        v = config.pivot_v_px + radius * math.cos(angle_rad)
+        return half <= u <= self.info.width_px - 1 - half \
+            and half <= v <= self.info.height_px - 1 - half
+
+    def _restart_motion(self) -> None:
+        """Before a pass over the video from its first frame: forget the last motion."""
+        if self.stabiliser is not None:
+            self.stabiliser.reset()
+
+    def _motion(self, frame: Frame) -> CameraMotion | None:
+        """The camera's motion of a frame (frames in order), or None when not followed."""
+        if self.stabiliser is None or not self.stabiliser.available:
+            return None
+        return self.stabiliser.estimate(frame.image)
+
+    def _aligned(self, frame: Frame) -> np.ndarray:
+        """A frame warped into the first frame's coordinates (frames in order)."""
+        motion = self._motion(frame)
+        return frame.image if motion is None else align_to_reference(frame.image, motion)
+
     def process(self, frame: Frame) -> FrameMeasurement:
-        """Measure one frame (and write its annotated copy when asked)."""
-        measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s)
-        measurement = self.quality.observe(measurement, self.tracker.candidate_at_edge)
+        """Measure one frame (and write its annotated copy when asked).
+
+        With the camera followed, the measurement is in the first frame's coordinates;
+        a frame whose camera motion cannot be estimated is lost (its angle would carry
+        the unknown motion).
+        """
+        motion = self._motion(frame)
+        if motion is not None and self.stabiliser is not None:
+            record = self.stabiliser.record(frame.index, motion)
+            self.motion_records.append(record)
+            self.quality.observe_camera(record)
+        if motion is not None and not motion.estimated:
+            measurement = FrameMeasurement.lost_frame(frame.index, frame.time_s)
+            measurement = self.quality.observe(measurement)
+        else:
+            measurement = self.tracker.analyse(frame.image, frame.index, frame.time_s, motion)
+            measurement = self.occlusion.filter(measurement)
+            measurement = self.quality.observe(measurement, self.tracker.candidate_at_edge)
+        self.quality.gate_refused = self.occlusion.refused
         if self._writer is not None:
             self._writer.write(annotate(frame.image, measurement, self.config))
         return measurement
@@ -177,7 +248,24 @@ def write_measurements_csv(path: str | Path, measurements: list[FrameMeasurement
         writer.writerow(MEASUREMENT_COLUMNS)
         for m in measurements:
             writer.writerow([m.frame_index] + [repr(float(getattr(m, c)))
-                                               for c in MEASUREMENT_COLUMNS[1:]])
+                                               for c in MEASUREMENT_COLUMNS[1:8]]
+                            + [int(m.occluded), repr(float(m.predicted_angle_rad))])
+
+
+def camera_path_for(csv_path: str | Path) -> Path:
+    """The camera's motion written beside a tracked CSV: ``<stem>_camera.csv``."""
+    path = Path(csv_path)
+    return path.with_name(path.stem + '_camera.csv')
+
+
+def write_motion_csv(path: str | Path, records: list[MotionRecord]) -> None:
+    """Write the camera's motion, one row per frame, columns :data:`MOTION_COLUMNS`."""
+    with Path(path).open('w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(MOTION_COLUMNS)
+        for r in records:
+            writer.writerow([r.frame_index, repr(r.shift_u_px), repr(r.shift_v_px),
+                             repr(r.roll_rad), repr(r.magnitude_px), int(r.estimated)])
 
 
 def quality_path_for(csv_path: str | Path) -> Path:
@@ -199,11 +287,15 @@ def read_measurements_csv(path: str | Path) -> dict[str, np.ndarray]:
         raise SlungVisionError(f'tracked-angle file {str(file_path)!r} does not exist')
     with file_path.open(newline='') as stream:
         reader = csv.DictReader(stream)
-        missing = [c for c in MEASUREMENT_COLUMNS if c not in (reader.fieldnames or [])]
+        fields = reader.fieldnames or []
+        missing = [c for c in REQUIRED_MEASUREMENT_COLUMNS if c not in fields]
         if missing:
             raise SlungVisionError(f'tracked-angle file {str(file_path)!r} lacks columns {missing}')
         rows = list(reader)
-    return {c: np.array([float(row[c]) for row in rows]) for c in MEASUREMENT_COLUMNS}
+    # A CSV from before issue 24 has no occlusion columns: none occluded, nothing predicted.
+    defaults = {'occluded': '0', 'predicted_angle_rad': 'nan'}
+    return {c: np.array([float(row.get(c, defaults.get(c, 'nan'))) for row in rows])
+            for c in MEASUREMENT_COLUMNS}
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,22 @@ Example::
 The options are the vision node's parameters (``--threshold-method`` is
 ``threshold_method``); ``--params`` reads the node's YAML file, options override it.
 The CSV has one row per frame: frame_index, time_s, swing_angle_rad,
-trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost).
+trailing_angle_rad, centroid_u_px, centroid_v_px, confidence, area_px (NaN when lost),
+occluded (0/1: lost while the fitted swing predicts the load in view) and
+predicted_angle_rad (that prediction, never a measurement; NaN unless occluded). With
+the camera's motion followed, the centroids are in the first frame's coordinates.
 Beside it: ``<stem>_quality.json`` (the quality report: frames tracked and lost,
-confidence percentiles, pivot residual, the detector and why, flags) and
-``<stem>.png`` (angle, confidence and lost frames against time; ``--no-plot`` skips it).
+confidence percentiles, pivot residual, the detector and why, the camera's
+motion, flags), ``<stem>_camera.csv`` (the camera's motion against the first frame,
+per frame, when it is followed: ``--no-stabilise`` turns that off) and ``<stem>.png``
+(angle, confidence and lost frames against time; ``--no-plot`` skips it).
+
+Exit status: 0 done; 2 bad input (one ``error:`` line); 3 refused to guess (``auto``
+found nothing that moves like a pendulum, or the pivot calibration's centroids do
+not fix the pivot: one ``refused:`` line saying why and what to give instead); 4 with
+``--strict`` when the quality report raised a flag that puts the angles in doubt
+(lost frames, static lock, constant angle, truncation, camera motion not estimated);
+the CSV and the report are written first.
 """
 from __future__ import annotations
 
@@ -23,12 +35,15 @@ from pathlib import Path
 
 from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
+from slung_vision.errors import EXIT_FLAGGED, EXIT_REFUSED, RefusedToGuess
 from slung_vision.params import add_arguments, values_from_arguments
 from slung_vision.plots import plot_path_for, plot_track
 from slung_vision.session import (
     TrackingSession,
+    camera_path_for,
     quality_path_for,
     write_measurements_csv,
+    write_motion_csv,
     write_quality_json,
 )
 
@@ -36,7 +51,7 @@ from slung_vision.session import (
 def build_parser() -> OneLineParser:
     """The argument parser of slung-track."""
     parser = OneLineParser(prog='slung-track', description=__doc__.split('\n\n')[0])
-    parser.add_argument('video', help='recorded video (.avi, .mp4 or .mkv)')
+    parser.add_argument('video', help='recorded video (any container FFmpeg decodes)')
     parser.add_argument('-o', '--output', metavar='OUT.csv',
                         help='output CSV (default: <video>_tracked.csv beside the video)')
     parser.add_argument('--force', action='store_true',
@@ -44,6 +59,9 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--quiet', action='store_true', help='no summary on stdout')
     parser.add_argument('--no-plot', dest='plot', action='store_false',
                         help='do not write the <stem>.png plot beside the CSV')
+    parser.add_argument('--strict', action='store_true',
+                        help=f'exit with status {EXIT_FLAGGED} when the quality report raises '
+                             'a flag that puts the angles in doubt (after writing everything)')
     add_arguments(parser, ('track',))
     return parser
 
@@ -54,7 +72,7 @@ def _main(argv: Sequence[str] | None) -> int:
     video = Path(arguments.video)
     output = Path(arguments.output) if arguments.output \
         else video.with_name(video.stem + '_tracked.csv')
-    outputs = [output, quality_path_for(output)]
+    outputs = [output, quality_path_for(output), camera_path_for(output)]
     if arguments.plot:
         outputs.append(plot_path_for(output))
     if values.get('annotate_path'):
@@ -62,13 +80,20 @@ def _main(argv: Sequence[str] | None) -> int:
     # Before the (long) tracking: nothing of the video or earlier results is replaced.
     check_outputs(outputs, [video], force=arguments.force)
     started = time.perf_counter()
-    session = TrackingSession(video, values)
+    try:
+        session = TrackingSession(video, values)
+    except RefusedToGuess as refusal:
+        print(f'refused: {refusal}', file=sys.stderr)
+        return EXIT_REFUSED
     measurements = session.run()
     with replacing(output) as partial:
         write_measurements_csv(partial, measurements)
     report = session.report()
     with replacing(quality_path_for(output)) as partial:
         write_quality_json(partial, report, video)
+    if session.motion_records:
+        with replacing(camera_path_for(output)) as partial:
+            write_motion_csv(partial, session.motion_records)
     if arguments.plot:
         with replacing(plot_path_for(output)) as partial:
             plot_track(partial, measurements, session.config.camera_view, report,
@@ -86,6 +111,10 @@ def _main(argv: Sequence[str] | None) -> int:
               f'{rate:.0f} frames/s')
         for line in report.lines():
             print(f'  {line}')
+    if arguments.strict and report.doubts:
+        print(f'error: --strict: the quality report raised {", ".join(report.doubts)} '
+              f'(see {quality_path_for(output)})', file=sys.stderr)
+        return EXIT_FLAGGED
     return 0
 
 

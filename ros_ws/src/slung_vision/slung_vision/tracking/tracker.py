@@ -8,11 +8,13 @@ edge-aware sub-pixel centroid, the confidence) is in docs/vision.md.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import cv2
 import numpy as np
 
 from slung_vision.errors import SlungVisionError
+from slung_vision.stabilise import CameraMotion
 from slung_vision.tracking.config import FrameMeasurement, TrackerConfig
 from slung_vision.tracking.detectors import (
     RING_TOUCH_FRACTION,
@@ -36,6 +38,12 @@ from slung_vision.tracking.imaging import (
 #: (and maybe cut by) the edge [-].
 EDGE_COVERAGE: float = 0.5
 
+#: Areas (and rectangularities) of the last confident frames the area (and shape)
+#: gate also compares a candidate with [-]: a load whose appearance changes across
+#: the swing (a shadow over one side, a see-through top) has each side's in its own
+#: history (docs/vision.md, "Appearance that changes across the swing").
+AREA_HISTORY_FRAMES: int = 300
+
 
 class FrameTracker:
     """Track the load through the frames of one video, one frame at a time.
@@ -58,8 +66,13 @@ class FrameTracker:
         self.reference_area_px: float = config.expected_area_px or math.nan
         self.reference_radius_px: float = config.expected_radius_px or math.nan
         self.reference_rectangularity: float = math.nan
+        self._log_areas: deque[float] = deque(maxlen=AREA_HISTORY_FRAMES)
+        self._shapes: deque[float] = deque(maxlen=AREA_HISTORY_FRAMES)
+        self._last_log_area = math.nan   # of the last tracked frame (NaN after a loss)
         self._reference_scale = 0
-        self._history: list[tuple[float, float]] = []   # last good (u, v), consecutive
+        # Last good (u, v) in reference coordinates, consecutive.
+        self._history: list[tuple[float, float]] = []
+        self._camera: CameraMotion | None = None
         self._frame_size: tuple[int, int] | None = None
         self._region: tuple[int, int, int, int] = (0, 0, 0, 0)
         #: True when the last frame had a candidate too close to the frame's or region's
@@ -82,9 +95,13 @@ class FrameTracker:
             self._detector = make_detector(config.detection)
         self.config = config
 
-    def analyse(self, image: np.ndarray, frame_index: int = 0,
-                time_s: float = math.nan) -> FrameMeasurement:
+    def analyse(self, image: np.ndarray, frame_index: int = 0, time_s: float = math.nan,
+                camera: CameraMotion | None = None) -> FrameMeasurement:
         """Measure the load in one frame.
+
+        With the camera's motion given, the load is found in the frame as it is and
+        its centroid (and so the angle, against the pivot of the reference frame) is
+        reported in the reference frame's coordinates.
 
         Parameters
         ----------
@@ -95,6 +112,8 @@ class FrameTracker:
             Index of the frame [-].
         time_s : float
             Time of the frame [s].
+        camera : CameraMotion or None
+            The camera's motion against the reference frame (None: the reference's).
 
         Returns
         -------
@@ -103,13 +122,17 @@ class FrameTracker:
         """
         image = self._check_frame(image)
         self.candidate_at_edge = False
+        self._camera = None if camera is None or camera.negligible else camera
         if isinstance(self._detector, BlobDetector):
+            self._detector.follow_camera(self._camera)
             self._detector.begin_frame(image)
         blob, confidence = self._find(image)
         if blob is None or confidence < self.config.min_confidence:
             self._history.clear()
+            self._last_log_area = math.nan
             return FrameMeasurement.lost_frame(frame_index, time_s)
-        self._history = [*self._history, (blob.u_px, blob.v_px)][-2:]
+        u_ref, v_ref = self._to_reference(blob.u_px, blob.v_px)
+        self._history = [*self._history, (u_ref, v_ref)][-2:]
         self._update_reference(blob, confidence)
         angle = self._angle(blob.u_px, blob.v_px)
         axial = self.config.axial
@@ -117,15 +140,25 @@ class FrameTracker:
             frame_index=frame_index, time_s=time_s,
             swing_angle_rad=angle if axial else math.nan,
             trailing_angle_rad=math.nan if axial else angle,
-            centroid_u_px=blob.u_px, centroid_v_px=blob.v_px,
+            centroid_u_px=u_ref, centroid_v_px=v_ref,
             confidence=float(confidence), area_px=blob.area_px)
 
     # -- geometry -----------------------------------------------------------------
 
+    def _to_reference(self, u_px: float, v_px: float) -> tuple[float, float]:
+        """A pixel of the frame in the reference frame's coordinates [px]."""
+        return (u_px, v_px) if self._camera is None else self._camera.to_reference(u_px, v_px)
+
+    def _to_frame(self, u_px: float, v_px: float) -> tuple[float, float]:
+        """A pixel of the reference frame in this frame's coordinates [px]."""
+        return (u_px, v_px) if self._camera is None else self._camera.to_frame(u_px, v_px)
+
     def _pivot_offset(self, u_px: float, v_px: float) -> tuple[float, float] | None:
-        """(du, dv) from the pivot to a pixel [px], or None when the pivot is unknown."""
+        """(du, dv) from the pivot to a pixel of the frame, in the reference frame's
+        coordinates (where the pivot is given) [px], or None when the pivot is unknown."""
         if not self.config.pivot_known:
             return None
+        u_px, v_px = self._to_reference(u_px, v_px)
         return u_px - self.config.pivot_u_px, v_px - self.config.pivot_v_px
 
     def _angle(self, u_px: float, v_px: float) -> float:
@@ -190,10 +223,12 @@ class FrameTracker:
         return math.sqrt(self.reference_area_px)
 
     def _predict(self) -> tuple[float, float]:
+        """The load's next position in this frame's coordinates (constant velocity in
+        the reference frame's) [px]."""
         if len(self._history) == 2:
             (u0, v0), (u1, v1) = self._history
-            return 2.0 * u1 - u0, 2.0 * v1 - v0
-        return self._history[-1]
+            return self._to_frame(2.0 * u1 - u0, 2.0 * v1 - v0)
+        return self._to_frame(*self._history[-1])
 
     # -- search -------------------------------------------------------------------
 
@@ -299,11 +334,22 @@ class FrameTracker:
             return False
         if math.isfinite(self.reference_area_px):
             # The opened binary area is within a wide factor of the weighted area.
-            ratio = area / self.reference_area_px
-            widened = 1.0 + config.area_tolerance
-            if not 0.5 / widened < ratio < 2.0 * widened:
+            widened = math.log(2.0 * (1.0 + config.area_tolerance))
+            if self._area_change(area) >= widened:
                 return False
         return True
+
+    def _area_change(self, area_px: float) -> float:
+        """|log| of the area's ratio to the nearest of: the running reference, the last
+        tracked frame's area and the areas of the last confident frames [-]."""
+        log_area = math.log(max(area_px, 1e-9))
+        change = abs(log_area - math.log(self.reference_area_px))
+        if math.isfinite(self._last_log_area):
+            change = min(change, abs(log_area - self._last_log_area))
+        if self._log_areas:
+            change = min(change, float(np.min(np.abs(np.fromiter(self._log_areas, float)
+                                                     - log_area))))
+        return change
 
     def _measure(self, image: np.ndarray, labels: np.ndarray, label: int,
                  box: tuple[int, int, int, int, int], x0: int, y0: int, scale: int,
@@ -499,11 +545,14 @@ class FrameTracker:
             return 0.0, math.inf
         factors = []
         if math.isfinite(self.reference_area_px):
-            factors.append(_tolerance_factor(abs(math.log(blob.area_px / self.reference_area_px)),
+            factors.append(_tolerance_factor(self._area_change(blob.area_px),
                                              math.log1p(config.area_tolerance)))
         if math.isfinite(self.reference_rectangularity) and blob.scale == self._reference_scale:
-            factors.append(_tolerance_factor(
-                abs(blob.rectangularity - self.reference_rectangularity), config.shape_tolerance))
+            change = abs(blob.rectangularity - self.reference_rectangularity)
+            if self._shapes:
+                change = min(change, float(np.min(np.abs(np.fromiter(self._shapes, float)
+                                                         - blob.rectangularity))))
+            factors.append(_tolerance_factor(change, config.shape_tolerance))
         factors.append(min(1.0, (blob.contrast - min_contrast) / max(min_contrast, 1e-9)))
         factors.append(self._radius_factor(blob))
         factors.append(blob.isolation)
@@ -522,10 +571,12 @@ class FrameTracker:
     def _update_reference(self, blob: Blob, confidence: float) -> None:
         weight = self.config.reference_update
         radius = self._radius(blob.u_px, blob.v_px)
+        self._last_log_area = math.log(max(blob.area_px, 1e-9))
         if blob.scale != self._reference_scale:
             # Rectangularity is measured on the coarse grid: a new grid, a new reference.
             self.reference_rectangularity = blob.rectangularity
             self._reference_scale = blob.scale
+            self._shapes.clear()
         if not math.isfinite(self.reference_area_px):
             self.reference_area_px = blob.area_px
             if not math.isfinite(self.reference_radius_px):
@@ -535,6 +586,8 @@ class FrameTracker:
             self.reference_radius_px = radius
         if confidence < 0.5:
             return  # only confident frames move the reference
+        self._log_areas.append(self._last_log_area)
+        self._shapes.append(blob.rectangularity)
         self.reference_area_px += weight * (blob.area_px - self.reference_area_px)
         self.reference_rectangularity += weight * (
             blob.rectangularity - self.reference_rectangularity)
