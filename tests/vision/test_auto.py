@@ -203,8 +203,9 @@ def test_many_lost_frames_raise_a_flag_and_fail_strict_mode(tmp_path, capsys) ->
     assert 'lost_frames' in report['flags'] and f'{lost} of {report["frames"]}' in \
         report['lost_frames']
     assert 'WARNING: lost frames' in capsys.readouterr().out
+    # The same outputs again, so --force (an existing result is never replaced silently).
     assert track_cli.main([str(video), *pivot_options(geometry), '-o', str(out), '--no-plot',
-                           '--strict']) == EXIT_FLAGGED
+                           '--strict', '--force']) == EXIT_FLAGGED
     err = capsys.readouterr().err.strip()
     assert err.startswith('error: --strict') and 'lost_frames' in err
     assert out.exists()   # written before the strict verdict

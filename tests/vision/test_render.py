@@ -13,15 +13,14 @@ from slung_vision.render import (
     RenderEffects,
     SceneGeometry,
     SceneRenderer,
-    check_trace,
     frame_times_s,
-    read_trace_csv,
     read_truth_csv,
     render_frames,
     render_video,
     scene_geometry_for,
     truth_path_for,
 )
+from slung_vision.trace import check_trace, read_trace_csv
 from slung_vision.video import probe_video
 
 

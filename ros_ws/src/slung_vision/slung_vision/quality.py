@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from slung_vision.autodetect import MotionSurvey
 from slung_vision.stabilise import MotionRecord
+from slung_vision.survey import MotionSurvey
 from slung_vision.tracking import FrameMeasurement
 from slung_vision.video import Truncation
 

@@ -21,12 +21,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from slung_vision.autodetect import (
-    AutoChoice,
-    MotionSurvey,
-    choose_detection,
-    survey_motion,
-)
+from slung_vision.autodetect import AutoChoice, choose_detection, survey_motion
 from slung_vision.calibration import PivotFit, calibrate_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import require_pivot, tracker_config
@@ -38,6 +33,7 @@ from slung_vision.stabilise import (
     align_to_reference,
 )
 from slung_vision.stabilise.motion import MOTION_COLUMNS
+from slung_vision.survey import MotionSurvey
 from slung_vision.tracking import (
     MEASUREMENT_COLUMNS,
     REQUIRED_MEASUREMENT_COLUMNS,

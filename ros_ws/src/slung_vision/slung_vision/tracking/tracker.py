@@ -34,8 +34,7 @@ from slung_vision.tracking.imaging import (
     upsample,
 )
 
-#: Coverage of a pixel on the frame's edge above which the load counts as reaching
-#: (and maybe cut by) the edge [-].
+#: Coverage of an edge pixel above which the load reaches (maybe is cut by) the edge [-].
 EDGE_COVERAGE: float = 0.5
 
 #: Areas (and rectangularities) of the last confident frames the area (and shape)
