@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from slung_sim.physics import wall_force_laws, walls
 from slung_sim.physics.arrays import FloatArray
+from slung_sim.physics.walls_section.table import locked_force_and_stiffness
 
 #: A wall law with the kernel's one signature:
 #: ``(offset [m], c0, c1, c2, c3, c4, image_count) -> (F [N], dF/dy [N/m])``.
@@ -318,8 +319,26 @@ def _chunk_runner(model_code: int) -> ChunkRunner:
     return _make_chunk_runner(WALL_LAWS[model_code])
 
 
+def _make_section_law(rows: FloatArray) -> WallLaw:
+    """``section``'s law with its tables' yaw-0 rows compiled in as constants:
+    c0 = pi rho U^2 H, c1 = the contact offset, c2 = x_max, c3 = the row's index."""
+
+    @_inline
+    def _section_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
+                     image_count: int) -> tuple[float, float]:
+        return locked_force_and_stiffness(offset, c0, c1, c2, rows[int(c3)])
+    return cast(WallLaw, _section_law)
+
+
+@functools.lru_cache(maxsize=8)
+def _section_chunk_runner(rows_bytes: bytes, row_count: int) -> ChunkRunner:
+    rows = np.frombuffer(rows_bytes, dtype=np.float64).reshape(row_count, -1).copy()
+    return _make_chunk_runner(_make_section_law(rows))
+
+
 def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: float,
               threads: int, coefficients: FloatArray, history: FloatArray,
+              law_table: FloatArray | None = None,
               **arrays: npt.NDArray[np.float64 | np.int64]) -> None:
     """Advance every configuration ``steps`` steps, in place, in ``threads`` chunks.
 
@@ -339,6 +358,9 @@ def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: f
         The wall law's constants (WallModel.kernel_coefficients()).
     history : ndarray, shape (steps + 1, n) or (0, n)
         Every step's angle when it has rows; row 0 is filled by the caller.
+    law_table : ndarray, optional
+        ``section`` only: its tables' rows (SectionWalls.kernel_table()), compiled into
+        the loop as constants (a new set of tables compiles a new loop).
     **arrays : ndarray, shape (n,)
         Inputs ``length`` l [m], ``lever`` l / I [1/(kg m)], ``gravity`` m g l / I
         [1/s^2], ``damping`` c / I [1/s], ``max_offset`` the largest |l sin theta| before
@@ -351,7 +373,13 @@ def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: f
         ``last_peak``, ``first_peak``, ``first_crossing_s``, ``last_crossing_s``,
         ``max_abs`` (see BatchResult).
     """
-    runner = _chunk_runner(model_code)
+    if model_code == walls.MODEL_SECTION:
+        if law_table is None:
+            raise ValueError("the section law needs its law_table")
+        table = np.ascontiguousarray(law_table, dtype=np.float64)
+        runner = _section_chunk_runner(table.tobytes(), table.shape[0])
+    else:
+        runner = _chunk_runner(model_code)
     columns = [np.ascontiguousarray(coefficients[:, k]) for k in range(coefficients.shape[1])]
     order = ("length", "lever", "gravity", "damping", "max_offset", "amplitude", "frequency",
              "phase", "gain", "angle", "rate", "status", "stop_step", "segment_peak",

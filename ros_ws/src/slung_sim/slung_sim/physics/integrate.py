@@ -29,7 +29,12 @@ from slung_sim.physics.forcing import YawForcing, make_forcing
 from slung_sim.physics.stepper import FixedStepper
 from slung_sim.physics.stepper import StepOutcome as StepOutcome
 from slung_sim.physics.stepper import StepStatus as StepStatus
-from slung_sim.physics.walls import WallModel, make_batch_wall_model, make_wall_model
+from slung_sim.physics.walls import (
+    SectionWalls,
+    WallModel,
+    make_batch_wall_model,
+    make_wall_model,
+)
 
 if TYPE_CHECKING:
     from slung_sim.physics.presets import ExperimentConfig
@@ -489,10 +494,11 @@ def simulate_batch(configs: Sequence[ExperimentConfig], *, keep_steps: bool = Fa
             group_history: FloatArray = np.empty((0, rows.size))
         else:
             group_history = history if rows.size == n else history[:, rows]
+        law_table = model.kernel_table() if isinstance(model, SectionWalls) else None
         batch_kernel.run_batch(
             model.code, model.image_count, bool(staged_forces), steps, dt,
             min(threads, rows.size), model.kernel_coefficients(), group_history,
-            **{key: value[rows] for key, value in inputs.items()}, **group)
+            law_table, **{key: value[rows] for key, value in inputs.items()}, **group)
         for key, value in group.items():
             running[key][rows] = value
         if history is not None and rows.size != n:

@@ -29,12 +29,20 @@ from slung_sim.physics.wall_force_laws import (
     paper_force_and_stiffness,
     truncated_images_force_and_stiffness,
 )
+from slung_sim.physics.walls_section.table import (
+    SectionTable,
+    box_table_spec,
+    cached_table,
+    locked_force_and_stiffness,
+)
 
 #: Model codes, as in WallForce.msg.
 MODEL_NONE: int = 0
 MODEL_PAPER: int = 1
 MODEL_IMAGES: int = 2
 MODEL_IMAGES_TRUNCATED: int = 3
+#: The box's own section, exact potential flow (walls_section); not yet in WallForce.msg.
+MODEL_SECTION: int = 4
 
 #: Largest N accepted in ``images-N``.
 MAX_IMAGE_COUNT: int = 100_000
@@ -88,8 +96,8 @@ def parse_wall_model_name(name: object) -> tuple[int, int]:
     Parameters
     ----------
     name : str
-        ``"none"``, ``"paper"``, ``"images"`` or ``"images-N"`` with N a positive even
-        integer up to :data:`MAX_IMAGE_COUNT`.
+        ``"none"``, ``"paper"``, ``"images"``, ``"section"`` or ``"images-N"`` with N a
+        positive even integer up to :data:`MAX_IMAGE_COUNT`.
 
     Returns
     -------
@@ -103,13 +111,16 @@ def parse_wall_model_name(name: object) -> tuple[int, int]:
         For anything else, naming the value.
     """
     if not isinstance(name, str):
-        raise SlungSimError(f"wall_model={name!r} must be a string: none|paper|images|images-N")
+        raise SlungSimError(f"wall_model={name!r} must be a string: "
+                            f"none|paper|images|images-N|section")
     if name == "none":
         return MODEL_NONE, 0
     if name == "paper":
         return MODEL_PAPER, 2
     if name == "images":
         return MODEL_IMAGES, 0
+    if name == "section":
+        return MODEL_SECTION, 0
     match = _TRUNCATED_PATTERN.match(name)
     if match:
         count = int(match.group(1))
@@ -118,7 +129,7 @@ def parse_wall_model_name(name: object) -> tuple[int, int]:
                 f"wall_model={name!r}: N must be an even number of images from 2 to "
                 f"{MAX_IMAGE_COUNT}, so that both walls get the same images")
         return MODEL_IMAGES_TRUNCATED, count
-    raise SlungSimError(f"wall_model={name!r} is not one of none|paper|images|images-N")
+    raise SlungSimError(f"wall_model={name!r} is not one of none|paper|images|images-N|section")
 
 
 @dataclass(frozen=True)
@@ -507,11 +518,87 @@ class TruncatedImageWalls(WallModel):
         return WallParts(positive, negative, positions, blockage)
 
 
+class SectionWalls(WallModel):
+    """``section``: the box's rectangular section between the walls, exact potential flow.
+
+    The force is ``pi rho U^2 H dG/dc`` at yaw 0 from the section's table (built once
+    per geometry and cached, :mod:`slung_sim.physics.walls_section.table`); its
+    potential is ``-pi rho U^2 H (G(c) - G(0))``. The force is not split by wall (NaN
+    parts) and there are no images to list; the blockage is the table's.
+    """
+
+    code = MODEL_SECTION
+
+    def __init__(self, geometry: WallGeometry, name: str) -> None:
+        super().__init__(geometry, name)
+        g = geometry
+        columns = np.broadcast_arrays(*[np.atleast_1d(np.asarray(v, dtype=float)) for v in (
+            g.tunnel_width_m, g.box_length_m, g.box_width_m)])
+        self.tables: list[SectionTable] = [
+            cached_table(box_table_spec(length, width, tunnel))
+            for tunnel, length, width in zip(*(column.ravel() for column in columns))]
+        self._pressure_span = math.pi * g.air_density_kg_m3 * g.freestream_speed_m_s ** 2 \
+            * g.box_height_m
+        self._contact = np.array([t.contact_offset_m(0.0) for t in self.tables])
+        self._x_max = np.array([t.x_max for t in self.tables])
+        self._scalar = isinstance(g.tunnel_width_m, float)
+        if self._scalar:
+            table = self.tables[0]
+            self._row = table.locked_row
+            self._contact_scalar = float(self._contact[0])
+
+    def force_and_stiffness(self, lateral_offset_m: FloatOrArray) -> ForceAndStiffness:
+        if self._scalar and isinstance(lateral_offset_m, float):
+            return locked_force_and_stiffness(lateral_offset_m, float(self._pressure_span),
+                                              self._contact_scalar, self.tables[0].x_max,
+                                              self._row)
+        offsets = np.asarray(lateral_offset_m, dtype=float)
+        pressure = np.asarray(self._pressure_span, dtype=float)
+        index = np.arange(len(self.tables)).reshape(np.shape(self.geometry.tunnel_width_m))
+        offsets, pressure, index = np.broadcast_arrays(offsets, pressure, index)
+        force = np.empty(offsets.shape)
+        stiffness = np.empty(offsets.shape)
+        for at in np.ndindex(offsets.shape):
+            table = self.tables[int(index[at])]
+            force[at], stiffness[at] = locked_force_and_stiffness(
+                float(offsets[at]), float(pressure[at]), table.contact_offset_m(0.0),
+                table.x_max, table.locked_row)
+        return force, stiffness
+
+    def kernel_coefficients(self) -> FloatArray:
+        return _coefficient_rows(self._pressure_span, self._contact, self._x_max,
+                                 np.arange(len(self.tables), dtype=float))
+
+    def kernel_table(self) -> FloatArray:
+        """The tables' yaw-0 rows, one per configuration (kernel_coefficients' column 3)."""
+        width = max(t.locked_row.size for t in self.tables)
+        rows = np.zeros((len(self.tables), width))
+        for i, table in enumerate(self.tables):
+            rows[i, :table.locked_row.size] = table.locked_row
+        return rows
+
+    def _details(self, lateral_offset_m: float) -> WallParts:
+        blockage = self.tables[0].evaluate(lateral_offset_m, 0.0).blockage_velocity_ratio
+        return WallParts(math.nan, math.nan, np.empty(0), float(blockage))
+
+    def potential_energy_j(self, lateral_offset_m: npt.ArrayLike) -> FloatOrArray:
+        if not self._scalar:
+            return super().potential_energy_j(lateral_offset_m)
+        table = self.tables[0]
+        reference = table.evaluate(0.0, 0.0).dipole_per_stream_m2
+        offsets = np.asarray(lateral_offset_m, dtype=float)
+        values = np.array([table.evaluate(float(c), 0.0).dipole_per_stream_m2 - reference
+                           for c in offsets.ravel()]).reshape(offsets.shape)
+        value = -float(self._pressure_span) * values
+        return float(value) if value.ndim == 0 else value
+
+
 _MODEL_CLASSES: dict[int, type[WallModel]] = {
     MODEL_NONE: NoWalls,
     MODEL_PAPER: PaperWalls,
     MODEL_IMAGES: ImageSeriesWalls,
     MODEL_IMAGES_TRUNCATED: TruncatedImageWalls,
+    MODEL_SECTION: SectionWalls,
 }
 
 
@@ -521,7 +608,8 @@ def make_wall_model(name: str, config: WallSetup | WallGeometry) -> WallModel:
     Parameters
     ----------
     name : str
-        ``none``, ``paper``, ``images`` or ``images-N``.
+        ``none``, ``paper``, ``images``, ``images-N`` or ``section`` (the first use of
+        ``section`` for a geometry builds its table, minutes, then reads it from the cache).
     config : ExperimentConfig or WallGeometry
         Where the tunnel, box and flow come from.
 

@@ -1,0 +1,416 @@
+"""The section's loads tabulated over offset and yaw from one potential, for the runs.
+
+The boundary-integral loads derive from ``V(c, psi) = -pi rho U^2 H G(c, psi)`` with
+``G = mu_x / U`` [m^2] a property of the section and the tunnel alone (checked in the
+tests to the solver's accuracy). :class:`SectionTable` holds G (and the blockage ratio)
+as a tensor Chebyshev series in ``x = (2/pi) asin(c / C(psi))``, ``C`` = the contact
+offset (which unfolds the square-root behaviour at contact), even in x, and in psi on
+[0, pi/2] (V is even and pi-periodic in psi). The force, moment and stiffness are the
+series' exact derivatives, so a run is conservative. Between the last tabulated gap and
+contact, G continues as its quadratic Taylor polynomial in x. The table is built once per
+geometry and kept in the user's cache (``$XDG_CACHE_HOME/slung-lab``, else
+``~/.cache/slung-lab``), keyed by the geometry and :data:`SOLVER_VERSION`.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from slung_sim.errors import SlungSimError
+from slung_sim.physics.arrays import FloatArray
+from slung_sim.physics.walls_section.contour import Section, SectionShape, discretize
+from slung_sim.physics.walls_section.solver import SectionSolver, State
+
+#: Bumped whenever the solver or the table's layout changes: it is part of the cache key.
+SOLVER_VERSION: int = 1
+#: Fewest and most contour nodes of a table solve (more as the gap to a wall closes).
+MIN_NODES: int = 400
+MAX_NODES: int = 1600
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """What a table is built for; its JSON is the cache key.
+
+    Attributes
+    ----------
+    shape : str
+        ``rectangle`` or ``ellipse``.
+    length_m, width_m, corner_radius_m : float
+        The section [m].
+    tunnel_width_m : float
+        h [m].
+    offset_terms : int
+        Even Chebyshev terms in x (2 * offset_terms - 1 is the degree).
+    yaw_terms : int
+        Chebyshev terms in psi on [0, pi/2].
+    minimum_gap_m : float
+        The smallest gap to a wall solved (at psi = 0); closer, G's Taylor polynomial.
+    solver_version : int
+        :data:`SOLVER_VERSION` at build time.
+    """
+
+    shape: str
+    length_m: float
+    width_m: float
+    corner_radius_m: float
+    tunnel_width_m: float
+    offset_terms: int = 18
+    yaw_terms: int = 16
+    minimum_gap_m: float = 0.0
+    solver_version: int = SOLVER_VERSION
+
+    @property
+    def section(self) -> Section:
+        """The :class:`Section` it describes."""
+        return Section(SectionShape(self.shape), self.length_m, self.width_m,
+                       self.corner_radius_m)
+
+    @property
+    def resolved_minimum_gap_m(self) -> float:
+        """minimum_gap_m, or 2 % of the width when 0 [m]."""
+        return self.minimum_gap_m or 0.02 * self.width_m
+
+    def key(self) -> str:
+        """A hash of the spec, the cache file's name."""
+        text = json.dumps(asdict(self), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def cache_directory() -> Path:
+    """``$XDG_CACHE_HOME/slung-lab/walls_section`` or ``~/.cache/slung-lab/walls_section``."""
+    root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(root) / "slung-lab" / "walls_section"
+
+
+def _chebyshev_points(count: int) -> FloatArray:
+    """cos(pi (k + 1/2) / count), k = 0..count-1: descending from near 1 to near -1."""
+    return np.cos(math.pi * (np.arange(count) + 0.5) / count)
+
+
+class TableLoads(NamedTuple):
+    """The table's answer at one state, per unit stream pressure and span (see
+    :meth:`SectionTable.loads` for the scaling)."""
+
+    #: G = mu_x / U [m^2].
+    dipole_per_stream_m2: float
+    #: dG/dc [m].
+    slope_offset_m: float
+    #: dG/dpsi at fixed c [m^2/rad].
+    slope_yaw_m2: float
+    #: d^2G/dc^2 [-].
+    curvature_offset: float
+    #: (u_local - U) / U [-].
+    blockage_velocity_ratio: float
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _chebyshev_rows(xi: complex, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """T_n(xi), T_n'(xi), T_n''(xi) for n < count (float or complex xi)."""
+    t = np.zeros(count, dtype=np.complex128)
+    dt = np.zeros(count, dtype=np.complex128)
+    ddt = np.zeros(count, dtype=np.complex128)
+    t[0] = 1.0
+    if count > 1:
+        t[1] = xi
+        dt[1] = 1.0
+    for n in range(1, count - 1):
+        t[n + 1] = 2.0 * xi * t[n] - t[n - 1]
+        dt[n + 1] = 2.0 * t[n] + 2.0 * xi * dt[n] - dt[n - 1]
+        ddt[n + 1] = 4.0 * dt[n] + 2.0 * xi * ddt[n] - ddt[n - 1]
+    return t, dt, ddt
+
+
+@numba.njit(cache=True, error_model="numpy")
+def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
+                   geometry: FloatArray, offset_m: complex,
+                   yaw_rad: complex) -> tuple[complex, complex, complex, complex, complex]:
+    """``(G, dG/dc, dG/dpsi, d2G/dc2, blockage)`` at (c, psi), compiled.
+
+    Complex c and psi give complex-step derivatives (the branches follow the real
+    parts). ``geometry = (h/2, a, b, r, is_ellipse)``; ``coefficients[k, j]`` multiplies
+    ``T_2k(x / x_max) T_j(4 psi / pi - 1)``. NaN at or beyond contact.
+    """
+    half_h, a, b, r, ellipse = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
+    yaw = yaw_rad + 0j
+    offset = offset_m + 0j
+    turns = math.floor(yaw.real / math.pi)
+    psi = yaw - turns * math.pi
+    sign_psi = 1.0
+    if psi.real > 0.5 * math.pi:
+        psi = math.pi - psi
+        sign_psi = -1.0
+    s, co = np.sin(psi), np.cos(psi)
+    if ellipse > 0.5:
+        extent = np.sqrt(a * a * s * s + b * b * co * co)
+        extent_slope = (a * a - b * b) * s * co / extent
+    else:
+        extent = (a - r) * s + (b - r) * co + r
+        extent_slope = (a - r) * co - (b - r) * s
+    contact = half_h - extent
+    ratio = offset / contact
+    if not abs(ratio.real) < 1.0:
+        nan = math.nan + 0j
+        return nan, nan, nan, nan, nan
+    root = np.sqrt(1.0 - ratio * ratio)
+    x = (2.0 / math.pi) * np.arcsin(ratio)
+    x_c = (2.0 / math.pi) / (contact * root)
+    x_cc = (2.0 / math.pi) * ratio / (contact * contact * root ** 3)
+    x_psi = (2.0 / math.pi) * ratio * extent_slope / (contact * root)
+    inside = abs(x.real) <= x_max
+    x_eval = x if inside else math.copysign(x_max, x.real) + 0j
+    n_off, n_yaw = coefficients.shape
+    tx, dtx, ddtx = _chebyshev_rows(x_eval / x_max, 2 * n_off)
+    ty, dty, _ = _chebyshev_rows(4.0 * psi / math.pi - 1.0, n_yaw)
+    g = g_x = g_xx = g_p = g_xp = g_xxp = bl = 0.0 + 0j
+    scale_x = 1.0 / x_max
+    scale_p = 4.0 / math.pi
+    for k in range(n_off):
+        row_t, row_d, row_dd = tx[2 * k], dtx[2 * k] * scale_x, ddtx[2 * k] * scale_x * scale_x
+        v = vp = w = 0.0 + 0j
+        for j in range(n_yaw):
+            cj = coefficients[k, j]
+            v += cj * ty[j]
+            vp += cj * dty[j]
+            w += blockage[k, j] * ty[j]
+        vp *= scale_p
+        g += row_t * v
+        g_x += row_d * v
+        g_xx += row_dd * v
+        g_p += row_t * vp
+        g_xp += row_d * vp
+        g_xxp += row_dd * vp
+        bl += row_t * w
+    if not inside:
+        d = x - x_eval
+        g = g + g_x * d + 0.5 * g_xx * d * d
+        g_p = g_p + g_xp * d + 0.5 * g_xxp * d * d
+        g_x = g_x + g_xx * d
+    slope_c = g_x * x_c
+    curvature = g_xx * x_c * x_c + g_x * x_cc
+    slope_p = sign_psi * (g_p + g_x * x_psi)
+    return g, slope_c, slope_p, curvature, bl
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def locked_force_and_stiffness(offset_m: float, pressure_span_n_per_m: float,
+                               contact_m: float, x_max: float,
+                               row: FloatArray) -> tuple[float, float]:
+    """F [N] and dF/dc [N/m] at yaw 0 from the table's yaw-0 row, compiled and scalar.
+
+    ``pressure_span_n_per_m = pi rho U^2 H``; ``row[k]`` multiplies ``T_2k(x / x_max)``;
+    ``contact_m`` = C(0). The same arithmetic as :func:`evaluate_table` at psi = 0.
+    NaN at or beyond contact.
+    """
+    ratio = offset_m / contact_m
+    if not abs(ratio) < 1.0:
+        return math.nan, math.nan
+    root = math.sqrt(1.0 - ratio * ratio)
+    x = (2.0 / math.pi) * math.asin(ratio)
+    x_c = (2.0 / math.pi) / (contact_m * root)
+    x_cc = (2.0 / math.pi) * ratio / (contact_m * contact_m * root ** 3)
+    inside = abs(x) <= x_max
+    x_eval = x if inside else math.copysign(x_max, x)
+    xi = x_eval / x_max
+    # T_n, T_n', T_n'' by their recurrences, summing the even orders.
+    t0, t1 = 1.0, xi
+    d0, d1 = 0.0, 1.0
+    e0, e1 = 0.0, 0.0
+    g = row[0]
+    g_x = 0.0
+    g_xx = 0.0
+    for n in range(1, 2 * row.shape[0] - 1):
+        t2 = 2.0 * xi * t1 - t0
+        d2 = 2.0 * t1 + 2.0 * xi * d1 - d0
+        e2 = 4.0 * d1 + 2.0 * xi * e1 - e0
+        if n % 2 == 1:
+            k = (n + 1) // 2
+            g += row[k] * t2
+            g_x += row[k] * d2
+            g_xx += row[k] * e2
+        t0, t1, d0, d1, e0, e1 = t1, t2, d1, d2, e1, e2
+    g_x /= x_max
+    g_xx /= x_max * x_max
+    if not inside:
+        g_x = g_x + g_xx * (x - x_eval)
+    force = pressure_span_n_per_m * g_x * x_c
+    stiffness = pressure_span_n_per_m * (g_xx * x_c * x_c + g_x * x_cc)
+    return force, stiffness
+
+
+def _geometry_row(spec: TableSpec) -> FloatArray:
+    return np.array([0.5 * spec.tunnel_width_m, 0.5 * spec.length_m, 0.5 * spec.width_m,
+                     spec.corner_radius_m, 1.0 if spec.shape == "ellipse" else 0.0])
+
+
+class SectionTable:
+    """G and the blockage over (c, psi) for one section in one tunnel.
+
+    Use :func:`load_or_build_table`. ``loads`` scales to a stream U, density rho, span H.
+    """
+
+    def __init__(self, spec: TableSpec, coefficients: FloatArray, blockage: FloatArray,
+                 x_max: float) -> None:
+        self.spec = spec
+        self.coefficients = np.ascontiguousarray(coefficients, dtype=float)
+        self.blockage = np.ascontiguousarray(blockage, dtype=float)
+        self.x_max = float(x_max)
+        self.geometry = _geometry_row(spec)
+
+    @property
+    def locked_row(self) -> FloatArray:
+        """The even-x coefficients at psi = 0 (``T_j(-1) = (-1)^j``)."""
+        signs = (-1.0) ** np.arange(self.coefficients.shape[1])
+        row: FloatArray = np.ascontiguousarray(self.coefficients @ signs)
+        return row
+
+    def contact_offset_m(self, yaw_rad: float) -> float:
+        """The centre offset at which the section touches a wall at yaw psi [m]."""
+        return 0.5 * self.spec.tunnel_width_m - self.spec.section.half_extent_m(yaw_rad)
+
+    def evaluate(self, offset_m: float, yaw_rad: float) -> TableLoads:
+        """G and its derivatives at real (c, psi) (NaN at or beyond contact)."""
+        values = evaluate_table(self.coefficients, self.blockage, self.x_max, self.geometry,
+                                complex(offset_m), complex(yaw_rad))
+        return TableLoads(*(value.real for value in values))
+
+    def evaluate_complex(self, offset_m: complex,
+                         yaw_rad: complex) -> tuple[complex, complex, complex, complex, complex]:
+        """As :meth:`evaluate` at complex (c, psi), for complex-step derivatives."""
+        values: tuple[complex, complex, complex, complex, complex] = evaluate_table(
+            self.coefficients, self.blockage, self.x_max, self.geometry, complex(offset_m),
+            complex(yaw_rad))
+        return values
+
+    def save(self, path: Path) -> None:
+        """Write an .npz (atomically: a killed build leaves no half file)."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(f".{os.getpid()}.partial.npz")
+        np.savez(partial, coefficients=self.coefficients, blockage=self.blockage,
+                 x_max=self.x_max, spec=json.dumps(asdict(self.spec), sort_keys=True))
+        partial.replace(path)
+
+    @classmethod
+    def load(cls, path: Path, spec: TableSpec) -> SectionTable:
+        """Read a table written by :meth:`save` for ``spec``.
+
+        Raises
+        ------
+        SlungSimError
+            If the file is unreadable or was written for another spec.
+        """
+        try:
+            with np.load(path) as data:
+                stored = json.loads(str(data["spec"]))
+                coefficients, blockage = data["coefficients"], data["blockage"]
+                x_max = float(data["x_max"])
+        except (OSError, ValueError, KeyError) as error:
+            raise SlungSimError(f"section table {path}: unreadable ({error})") from error
+        if stored != asdict(spec):
+            raise SlungSimError(f"section table {path} was built for {stored}, not {asdict(spec)}")
+        return cls(spec, coefficients, blockage, x_max)
+
+
+class TableSample(NamedTuple):
+    """One solve of a table build (kept for its checks)."""
+
+    offset_m: float
+    yaw_rad: float
+    dipole_per_stream_m2: float
+    blockage_velocity_ratio: float
+    node_count: int
+
+
+def node_count_for_gap(section: Section, gap_m: float) -> int:
+    """Nodes enough to resolve a gap: the mid-side spacing at most half the gap."""
+    perimeter = 2.0 * (section.length_m + section.width_m)
+    wanted = 2.0 * perimeter / (0.5 * max(gap_m, 1e-12))
+    rounded = 100 * math.ceil(wanted / 100.0)
+    return int(min(MAX_NODES, max(MIN_NODES, rounded)))
+
+
+def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
+    """Solve on the tensor Chebyshev grid and fit the series (a few hundred solves)."""
+    section = spec.section
+    tunnel = spec.tunnel_width_m
+    contact_max = 0.5 * tunnel - section.half_extent_m(0.0)
+    if contact_max <= spec.resolved_minimum_gap_m:
+        raise SlungSimError(f"the section {section} does not fit the tunnel {tunnel!r} m")
+    x_max = (2.0 / math.pi) * math.asin(1.0 - spec.resolved_minimum_gap_m / contact_max)
+    n_off, n_yaw = spec.offset_terms, spec.yaw_terms
+    xi = _chebyshev_points(2 * n_off)[:n_off]  # the positive half (G is even in x)
+    eta = _chebyshev_points(n_yaw)
+    yaws = 0.25 * math.pi * (eta + 1.0)
+    solvers: dict[int, SectionSolver] = {}
+    values = np.empty((n_off, n_yaw))
+    blockage = np.empty((n_off, n_yaw))
+    samples: list[TableSample] = []
+    for j, yaw in enumerate(yaws):
+        contact = 0.5 * tunnel - section.half_extent_m(float(yaw))
+        for i, point in enumerate(xi):
+            offset = contact * math.sin(0.5 * math.pi * x_max * point)
+            count = node_count_for_gap(section, contact - offset)
+            solver = solvers.get(count)
+            if solver is None:
+                solver = solvers[count] = SectionSolver(discretize(section, count), tunnel)
+            solution = solver.solve(State(offset, float(yaw)), 1.0 + 0j)
+            values[i, j] = solution.dipole_m3_s.real
+            blockage[i, j] = solution.blockage_velocity_ratio()
+            samples.append(TableSample(offset, float(yaw), values[i, j], blockage[i, j],
+                                       solver.nodes.node_count))
+    # Even series in xi: T_2k at the positive half of the 2 n_off Chebyshev points.
+    even = np.polynomial.chebyshev.chebvander(xi, 2 * n_off - 1)[:, ::2]
+    yaw_basis = np.polynomial.chebyshev.chebvander(eta, n_yaw - 1)
+    solve_offset = np.linalg.inv(even)
+    solve_yaw = np.linalg.inv(yaw_basis)
+    coefficients = solve_offset @ values @ solve_yaw.T
+    blockage_coefficients = solve_offset @ blockage @ solve_yaw.T
+    return SectionTable(spec, coefficients, blockage_coefficients, x_max), samples
+
+
+def load_or_build_table(spec: TableSpec, *, say: object = None) -> SectionTable:
+    """The cached table for ``spec``, built (and cached) on a miss.
+
+    ``say``, if callable, gets one line before a build (it takes minutes).
+    """
+    path = cache_directory() / f"{spec.key()}.npz"
+    if path.exists():
+        try:
+            return SectionTable.load(path, spec)
+        except SlungSimError:
+            pass  # a stale or damaged file: rebuild it below
+    if callable(say):
+        say(f"building the section wall table for {spec} (once; cached in {path})")
+    table, _ = build_table(spec)
+    try:
+        table.save(path)
+    except OSError as error:
+        if callable(say):
+            say(f"could not cache the section table in {path}: {error}")
+    return table
+
+
+def box_table_spec(length_m: float, width_m: float, tunnel_width_m: float,
+                   corner_radius_m: float = 0.0, shape: str = "rectangle") -> TableSpec:
+    """The default table spec of a box section in a tunnel (the presets' table)."""
+    return TableSpec(shape, float(length_m), float(width_m), float(corner_radius_m),
+                     float(tunnel_width_m))
+
+
+@functools.lru_cache(maxsize=32)
+def cached_table(spec: TableSpec) -> SectionTable:
+    """:func:`load_or_build_table` once per process and spec (a run reads it once)."""
+    import sys
+
+    def say(line: str) -> None:
+        print(f"slung_sim: {line}", file=sys.stderr, flush=True)
+    return load_or_build_table(spec, say=say)
