@@ -194,6 +194,10 @@ def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawCo
         if not yaw.locked and config.forcing != "none":
             raise SlungSimError(f"configuration {index}: forcing={config.forcing!r} with free "
                                 f"yaw: the yaw stand-ins are for a locked yaw; use forcing: none")
+        if not yaw.locked and config.wall_model == "section":
+            raise SlungSimError(f"configuration {index}: wall_model: section with free yaw is "
+                                f"not in the compiled yaw batch; run simulate_coupled (locked "
+                                f"yaw with section runs here)")
     threads = len(os.sched_getaffinity(0)) if threads is None else int(threads)
     if threads < 1:
         raise SlungSimError(f"threads={threads} must be at least 1")

@@ -26,6 +26,7 @@ from slung_sim.physics.potential_yaw import (
 )
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.walls_section.table import SectionTable, box_table_spec, cached_table
 
 
 class FourLegSling(NamedTuple):
@@ -155,8 +156,10 @@ class CoupledModel:
     Parameters
     ----------
     config : ExperimentConfig
-        Box, sling, tunnel, flow. ``wall_model: none`` is free air; any other wall model
-        means the exact image series here (the paper's face formula has no yaw).
+        Box, sling, tunnel, flow. ``wall_model: none`` is free air; ``section`` the
+        rectangular section's exact potential flow between the walls (its table, which
+        replaces ``yaw.section``'s added-mass dipole); any other wall model means the
+        point dipole's exact image series here (the paper's face formula has no yaw).
     yaw : YawConfig
         The yaw degree of freedom.
     """
@@ -183,9 +186,21 @@ class CoupledModel:
         self.span_m = float(config.box_height_m)
         self.stream_m_s = float(config.freestream_speed_m_s)
         self.rho = float(config.air_density_kg_m3)
-        reference = section_flow(self.added_mass, 0.0, 0.0, self.tunnel_width_m,
-                                 self.stream_m_s, self.rho)
-        self._reference_potential = self.span_m * reference.potential_j_per_m
+        self.section_table: SectionTable | None = None
+        if config.wall_model == "section":
+            if yaw.airload_map is not None:
+                raise SlungSimError("wall_model: section with an airload map is not supported: "
+                                    "the section table has no local cross-flow; use images")
+            self.section_table = cached_table(box_table_spec(
+                config.box_length_m, config.box_width_m, config.tunnel_width_m))
+            # V = -pi rho U^2 H G(c, psi): the loads' scale [N/m].
+            self._pressure_span = math.pi * self.rho * self.stream_m_s ** 2 * self.span_m
+            self._reference_potential = -self._pressure_span \
+                * self.section_table.evaluate(0.0, 0.0).dipole_per_stream_m2
+        else:
+            reference = section_flow(self.added_mass, 0.0, 0.0, self.tunnel_width_m,
+                                     self.stream_m_s, self.rho)
+            self._reference_potential = self.span_m * reference.potential_j_per_m
 
     # -- pieces --------------------------------------------------------------------------
     def roll_inertia(self, yaw_rad: complex) -> tuple[complex, complex]:
@@ -219,6 +234,8 @@ class CoupledModel:
     def aero(self, state: State) -> AeroLoads:
         """Airloads at a state: potential flow, or the map plus the walls' image force."""
         offset = self.length_m * np.sin(state.swing_angle_rad)
+        if self.section_table is not None:
+            return self._section_aero(offset, state.yaw_angle_rad)
         flow = section_flow(self.added_mass, state.yaw_angle_rad, offset, self.tunnel_width_m,
                             self.stream_m_s, self.rho)
         span = self.span_m
@@ -241,6 +258,15 @@ class CoupledModel:
         moment = load * airload.reference_length_m * coefficients.yaw_moment
         return AeroLoads(span * flow.force_y_n_per_m + side, moment, potential,
                          flow.blockage_velocity_ratio, side)
+
+    def _section_aero(self, offset_m: complex, yaw_rad: complex) -> AeroLoads:
+        """The section table's loads: F = -dV/dc, N = -dV/dpsi, V = -pi rho U^2 H G."""
+        assert self.section_table is not None
+        g, slope_c, slope_psi, _, blockage = self.section_table.evaluate_complex(
+            offset_m, yaw_rad)
+        scale = self._pressure_span
+        return AeroLoads(scale * slope_c, scale * slope_psi,
+                         -scale * g - self._reference_potential, blockage)
 
     def accelerations(self, state: State, lateral_force_n: complex,
                       yaw_moment_n_m: complex) -> tuple[complex, complex]:

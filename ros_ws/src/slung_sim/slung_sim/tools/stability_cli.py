@@ -1,6 +1,8 @@
 """``slung-stability``: roll-yaw stability of a preset in its tunnel and in free air.
 
-For the preset's tunnel (walls: the exact image series) and for free air it follows the
+For the preset's tunnel (walls: ``--wall-model images``, the point dipole's exact image
+series, the default; or ``section``, the box section's own exact potential flow between
+the walls, from its cached table) and for free air it follows the
 narrow (psi = 0) and turned (psi near 90 deg) equilibria over ``--speeds``, and reports
 the static yaw divergence speed (the narrow-to-broadside turn) and the first oscillatory
 instability with its frequency and mode shape. It prints a table (or JSON) and writes a
@@ -230,6 +232,10 @@ def _body(argv: Sequence[str] | None) -> int:
     parser.add_argument("--yaw-damping", type=float, default=0.0,
                         help="yaw damper [N m s/rad] (default 0)")
     parser.add_argument("--section", default="rectangle", help="rectangle | ellipse")
+    parser.add_argument("--wall-model", default="images", choices=("images", "section"),
+                        help="the tunnel's walls: images (the point dipole's image series, "
+                             "default) or section (the rectangular section's exact flow; "
+                             "its table is built once, minutes, then cached)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     parser.add_argument("--out", type=Path, default=Path("out/stability"),
                         help="directory for the plots (default ./out/stability)")
@@ -242,7 +248,7 @@ def _body(argv: Sequence[str] | None) -> int:
                     airload_map=load_airload_map(args.airload_map) if args.airload_map
                     else None)
     stem = Path(str(args.preset)).stem
-    tunnel = config.replace(wall_model="images", forcing="none")
+    tunnel = config.replace(wall_model=args.wall_model, forcing="none")
     free = config.replace(wall_model="none", forcing="none")
     reports = [analyse(tunnel, yaw, speeds, f"{stem} ({config.tunnel_width_m:g} m)"),
                analyse(free, yaw, speeds, "free air")]
@@ -261,7 +267,9 @@ def _body(argv: Sequence[str] | None) -> int:
             for label, name, point in at_preset]
         print(json.dumps(data, indent=1))
     else:
-        print(f"slung-stability: {args.preset}; walls: exact image series; section "
+        walls_text = "exact image series" if args.wall_model == "images" \
+            else "the section's exact flow (boundary integral)"
+        print(f"slung-stability: {args.preset}; walls: {walls_text}; section "
               f"{args.section}; airload map: {args.airload_map or 'none (potential flow)'}; "
               f"sling yaw stiffness {yaw.sling_yaw_stiffness_n_m_per_rad:g} N m/rad"
               + (f" (four legs {yaw.four_leg_sling})" if yaw.four_leg_sling else ""))

@@ -32,6 +32,8 @@ from slung_sim.physics.walls_section.solver import SectionSolver, State
 
 #: Bumped whenever the solver or the table's layout changes: it is part of the cache key.
 SOLVER_VERSION: int = 1
+#: How far from psi = 0 and pi/2 the fold correction of evaluate_table reaches [rad].
+FOLD_WIDTH_RAD: float = math.pi / 8.0
 #: Fewest and most contour nodes of a table solve (more as the gap to a wall closes).
 MIN_NODES: int = 400
 MAX_NODES: int = 1600
@@ -131,24 +133,12 @@ def _chebyshev_rows(xi: complex, count: int) -> tuple[np.ndarray, np.ndarray, np
 
 
 @numba.njit(cache=True, error_model="numpy")
-def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
-                   geometry: FloatArray, offset_m: complex,
-                   yaw_rad: complex) -> tuple[complex, complex, complex, complex, complex]:
-    """``(G, dG/dc, dG/dpsi, d2G/dc2, blockage)`` at (c, psi), compiled.
-
-    Complex c and psi give complex-step derivatives (the branches follow the real
-    parts). ``geometry = (h/2, a, b, r, is_ellipse)``; ``coefficients[k, j]`` multiplies
-    ``T_2k(x / x_max) T_j(4 psi / pi - 1)``. NaN at or beyond contact.
-    """
+def _raw(coefficients: FloatArray, blockage: FloatArray, x_max: float, geometry: FloatArray,
+         offset: complex, psi: complex) -> tuple[complex, complex, complex, complex, complex,
+                                                 complex]:
+    """The series at (c, psi in [0, pi/2]): G, dG/dc, dG/dpsi|c, d2G/dc2, d2G/dc dpsi,
+    blockage; NaN at or beyond contact."""
     half_h, a, b, r, ellipse = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
-    yaw = yaw_rad + 0j
-    offset = offset_m + 0j
-    turns = math.floor(yaw.real / math.pi)
-    psi = yaw - turns * math.pi
-    sign_psi = 1.0
-    if psi.real > 0.5 * math.pi:
-        psi = math.pi - psi
-        sign_psi = -1.0
     s, co = np.sin(psi), np.cos(psi)
     if ellipse > 0.5:
         extent = np.sqrt(a * a * s * s + b * b * co * co)
@@ -160,12 +150,13 @@ def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
     ratio = offset / contact
     if not abs(ratio.real) < 1.0:
         nan = math.nan + 0j
-        return nan, nan, nan, nan, nan
+        return nan, nan, nan, nan, nan, nan
     root = np.sqrt(1.0 - ratio * ratio)
     x = (2.0 / math.pi) * np.arcsin(ratio)
     x_c = (2.0 / math.pi) / (contact * root)
     x_cc = (2.0 / math.pi) * ratio / (contact * contact * root ** 3)
-    x_psi = (2.0 / math.pi) * ratio * extent_slope / (contact * root)
+    x_p = (2.0 / math.pi) * ratio * extent_slope / (contact * root)
+    x_pc = (2.0 / math.pi) * extent_slope / (contact * contact * root ** 3)
     inside = abs(x.real) <= x_max
     x_eval = x if inside else math.copysign(x_max, x.real) + 0j
     n_off, n_yaw = coefficients.shape
@@ -190,15 +181,64 @@ def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
         g_xp += row_d * vp
         g_xxp += row_dd * vp
         bl += row_t * w
-    if not inside:
+    if not inside:  # G's quadratic Taylor polynomial in x beyond the last tabulated gap
         d = x - x_eval
         g = g + g_x * d + 0.5 * g_xx * d * d
         g_p = g_p + g_xp * d + 0.5 * g_xxp * d * d
+        g_xp = g_xp + g_xxp * d
         g_x = g_x + g_xx * d
     slope_c = g_x * x_c
     curvature = g_xx * x_c * x_c + g_x * x_cc
-    slope_p = sign_psi * (g_p + g_x * x_psi)
-    return g, slope_c, slope_p, curvature, bl
+    slope_p = g_p + g_x * x_p
+    cross = g_xp * x_c + g_xx * x_c * x_p + g_x * x_pc
+    return g, slope_c, slope_p, curvature, cross, bl
+
+
+@numba.njit(cache=True, error_model="numpy")
+def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
+                   geometry: FloatArray, offset_m: complex,
+                   yaw_rad: complex) -> tuple[complex, complex, complex, complex, complex]:
+    """``(G, dG/dc, dG/dpsi, d2G/dc2, blockage)`` at (c, psi), compiled.
+
+    Complex c and psi give complex-step derivatives (the branches follow the real
+    parts). ``geometry = (h/2, a, b, r, is_ellipse)``; ``coefficients[k, j]`` multiplies
+    ``T_2k(x / x_max) T_j(4 psi / pi - 1)``. psi is folded into [0, pi/2] (V is even and
+    pi-periodic); the series' small slopes in psi at the folds, e_0(c) and e_1(c), are
+    taken out with weights of slope 1 at their fold that vanish :data:`FOLD_WIDTH_RAD`
+    away (there the contact offset grows away from the fold), so that V is smooth across
+    them (d2G/dc2 leaves out that correction's own c-curvature, exact at psi = 0). NaN
+    at or beyond contact.
+    """
+    yaw = yaw_rad + 0j
+    offset = offset_m + 0j
+    turns = math.floor(yaw.real / math.pi)
+    psi = yaw - turns * math.pi
+    sign_psi = 1.0
+    if psi.real > 0.5 * math.pi:
+        psi = math.pi - psi
+        sign_psi = -1.0
+    g, g_c, g_p, g_cc, _, bl = _raw(coefficients, blockage, x_max, geometry, offset, psi)
+    _, _, e0, _, e0_c, _ = _raw(coefficients, blockage, x_max, geometry, offset, 0.0 + 0j)
+    _, _, e1, _, e1_c, _ = _raw(coefficients, blockage, x_max, geometry, offset,
+                                0.5 * math.pi + 0j)
+    # Weights with slope 1 at their fold, vanishing with their slope FOLD_WIDTH_RAD away.
+    q0 = dq0 = q1 = dq1 = 0.0 + 0j
+    width = FOLD_WIDTH_RAD
+    if psi.real < width:
+        q0 = psi * (1.0 - psi / width) ** 2
+        dq0 = (1.0 - psi / width) * (1.0 - 3.0 * psi / width)
+    far = 0.5 * math.pi - psi
+    if far.real < width:
+        q1 = -far * (1.0 - far / width) ** 2
+        dq1 = (1.0 - far / width) * (1.0 - 3.0 * far / width)
+    if not math.isfinite(e0.real):  # the fold lies beyond contact: unreachable from here
+        e0 = e0_c = 0.0 + 0j
+    if not math.isfinite(e1.real):
+        e1 = e1_c = 0.0 + 0j
+    g = g - e0 * q0 - e1 * q1
+    g_c = g_c - e0_c * q0 - e1_c * q1
+    g_p = g_p - e0 * dq0 - e1 * dq1
+    return g, g_c, sign_psi * g_p, g_cc, bl
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
