@@ -195,7 +195,7 @@ class CoupledModel:
                 config.box_length_m, config.box_width_m, config.tunnel_width_m))
             # V = -pi rho U^2 H G(c, psi): the loads' scale [N/m].
             self._pressure_span = math.pi * self.rho * self.stream_m_s ** 2 * self.span_m
-            self._reference_potential = -self._pressure_span \
+            self._reference_potential: complex = -self._pressure_span \
                 * self.section_table.evaluate(0.0, 0.0).dipole_per_stream_m2
         else:
             reference = section_flow(self.added_mass, 0.0, 0.0, self.tunnel_width_m,
