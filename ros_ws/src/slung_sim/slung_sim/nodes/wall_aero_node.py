@@ -10,7 +10,8 @@ same physics parameters as the simulator's, normally the same preset file.
 With ``yaw_mode: free`` (the yaw parameters of ``slung_sim.physics.yaw_parameters``,
 read from the same file as the simulator's) it answers with the yawed section's loads
 instead (``physics.coupled_stepper.coupled_wall_loads`` at the state's swing angle and
-rate, yaw angle and rate): the exact image series (free air with ``wall_model: none``),
+rate, yaw angle and rate): the exact image series (free air with ``wall_model: none``;
+the section's own exact flow from its table with ``wall_model: section``),
 an airload map's side force, and the yaw moment, in WallForce's contract-version-2
 fields. A state without a yaw (a source that does not measure it) then has no force.
 
@@ -93,9 +94,11 @@ class WallAeroNode(Node):
         yaw, _ = declare_yaw_parameters(self)
         self._coupled = None if yaw.locked else CoupledModel(self._config, yaw)
         # What the yawed answers say they are (CoupledModel: exact images or free air).
-        self._yawed_model = ((WallForce.MODEL_NONE, 'none') if self._config.wall_model == 'none'
+        wall_model = self._config.wall_model
+        self._yawed_model = ((WallForce.MODEL_NONE, 'none') if wall_model == 'none'
+                             else (self._model.code, 'section') if wall_model == 'section'
                              else (WallForce.MODEL_IMAGES, 'images'))
-        if self._coupled is not None and self._config.wall_model not in ('none', 'images'):
+        if self._coupled is not None and wall_model not in ('none', 'images', 'section'):
             self.get_logger().warning(
                 f'yaw_mode free with wall_model={self._config.wall_model!r}: the yawed '
                 f'section is modelled by the exact image series (the paper\'s face formula '

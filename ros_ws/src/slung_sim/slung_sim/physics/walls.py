@@ -522,8 +522,9 @@ class SectionWalls(WallModel):
     """``section``: the box's rectangular section between the walls, exact potential flow.
 
     The force is ``pi rho U^2 H dG/dc`` at yaw 0 from the section's table (built once
-    per geometry and cached, :mod:`slung_sim.physics.walls_section.table`); its
-    potential is ``-pi rho U^2 H (G(c) - G(0))``. The force is not split by wall (NaN
+    per geometry and cached, :mod:`slung_sim.physics.walls_section.table`; its own
+    yaw-0 series); its potential is ``-pi rho U^2 H (G(c) - G(0))``, by the base class's
+    quadrature of F. The force is not split by wall (NaN
     parts) and there are no images to list; the blockage is the table's.
     """
 
@@ -580,17 +581,6 @@ class SectionWalls(WallModel):
     def _details(self, lateral_offset_m: float) -> WallParts:
         blockage = self.tables[0].evaluate(lateral_offset_m, 0.0).blockage_velocity_ratio
         return WallParts(math.nan, math.nan, np.empty(0), float(blockage))
-
-    def potential_energy_j(self, lateral_offset_m: npt.ArrayLike) -> FloatOrArray:
-        if not self._scalar:
-            return super().potential_energy_j(lateral_offset_m)
-        table = self.tables[0]
-        reference = table.evaluate(0.0, 0.0).dipole_per_stream_m2
-        offsets = np.asarray(lateral_offset_m, dtype=float)
-        values = np.array([table.evaluate(float(c), 0.0).dipole_per_stream_m2 - reference
-                           for c in offsets.ravel()]).reshape(offsets.shape)
-        value = -float(self._pressure_span) * values
-        return float(value) if value.ndim == 0 else value
 
 
 _MODEL_CLASSES: dict[int, type[WallModel]] = {

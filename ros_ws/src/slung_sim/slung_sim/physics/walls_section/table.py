@@ -31,7 +31,7 @@ from slung_sim.physics.walls_section.contour import Section, SectionShape, discr
 from slung_sim.physics.walls_section.solver import SectionSolver, State
 
 #: Bumped whenever the solver or the table's layout changes: it is part of the cache key.
-SOLVER_VERSION: int = 1
+SOLVER_VERSION: int = 2
 #: How far from psi = 0 and pi/2 the fold correction of evaluate_table reaches [rad].
 FOLD_WIDTH_RAD: float = math.pi / 8.0
 #: Fewest and most contour nodes of a table solve (more as the gap to a wall closes).
@@ -55,6 +55,8 @@ class TableSpec:
         Even Chebyshev terms in x (2 * offset_terms - 1 is the degree).
     yaw_terms : int
         Chebyshev terms in psi on [0, pi/2].
+    locked_terms : int
+        Even Chebyshev terms in x of the separate yaw-0 series (the locked-yaw model).
     minimum_gap_m : float
         The smallest gap to a wall solved (at psi = 0); closer, G's Taylor polynomial.
     solver_version : int
@@ -68,6 +70,7 @@ class TableSpec:
     tunnel_width_m: float
     offset_terms: int = 18
     yaw_terms: int = 16
+    locked_terms: int = 48
     minimum_gap_m: float = 0.0
     solver_version: int = SOLVER_VERSION
 
@@ -245,10 +248,11 @@ def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
 def locked_force_and_stiffness(offset_m: float, pressure_span_n_per_m: float,
                                contact_m: float, x_max: float,
                                row: FloatArray) -> tuple[float, float]:
-    """F [N] and dF/dc [N/m] at yaw 0 from the table's yaw-0 row, compiled and scalar.
+    """F [N] and dF/dc [N/m] at yaw 0 from the table's yaw-0 series, compiled and scalar.
 
     ``pressure_span_n_per_m = pi rho U^2 H``; ``row[k]`` multiplies ``T_2k(x / x_max)``;
-    ``contact_m`` = C(0). The same arithmetic as :func:`evaluate_table` at psi = 0.
+    ``contact_m`` = C(0). The map and the Taylor continuation are
+    :func:`evaluate_table`'s at psi = 0 (with the separate, longer yaw-0 series).
     NaN at or beyond contact.
     """
     ratio = offset_m / contact_m
@@ -299,19 +303,13 @@ class SectionTable:
     """
 
     def __init__(self, spec: TableSpec, coefficients: FloatArray, blockage: FloatArray,
-                 x_max: float) -> None:
+                 x_max: float, locked_row: FloatArray) -> None:
         self.spec = spec
+        self.locked_row: FloatArray = np.ascontiguousarray(locked_row, dtype=float)
         self.coefficients = np.ascontiguousarray(coefficients, dtype=float)
         self.blockage = np.ascontiguousarray(blockage, dtype=float)
         self.x_max = float(x_max)
         self.geometry = _geometry_row(spec)
-
-    @property
-    def locked_row(self) -> FloatArray:
-        """The even-x coefficients at psi = 0 (``T_j(-1) = (-1)^j``)."""
-        signs = (-1.0) ** np.arange(self.coefficients.shape[1])
-        row: FloatArray = np.ascontiguousarray(self.coefficients @ signs)
-        return row
 
     def contact_offset_m(self, yaw_rad: float) -> float:
         """The centre offset at which the section touches a wall at yaw psi [m]."""
@@ -336,7 +334,8 @@ class SectionTable:
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_suffix(f".{os.getpid()}.partial.npz")
         np.savez(partial, coefficients=self.coefficients, blockage=self.blockage,
-                 x_max=self.x_max, spec=json.dumps(asdict(self.spec), sort_keys=True))
+                 x_max=self.x_max, locked_row=self.locked_row,
+                 spec=json.dumps(asdict(self.spec), sort_keys=True))
         partial.replace(path)
 
     @classmethod
@@ -353,11 +352,12 @@ class SectionTable:
                 stored = json.loads(str(data["spec"]))
                 coefficients, blockage = data["coefficients"], data["blockage"]
                 x_max = float(data["x_max"])
+                locked_row = data["locked_row"]
         except (OSError, ValueError, KeyError) as error:
             raise SlungSimError(f"section table {path}: unreadable ({error})") from error
         if stored != asdict(spec):
             raise SlungSimError(f"section table {path} was built for {stored}, not {asdict(spec)}")
-        return cls(spec, coefficients, blockage, x_max)
+        return cls(spec, coefficients, blockage, x_max, locked_row)
 
 
 class TableSample(NamedTuple):
@@ -407,6 +407,20 @@ def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
             blockage[i, j] = solution.blockage_velocity_ratio()
             samples.append(TableSample(offset, float(yaw), values[i, j], blockage[i, j],
                                        solver.nodes.node_count))
+    # The yaw-0 series alone, with more terms (the locked-yaw model's force law).
+    n_locked = spec.locked_terms
+    xi_locked = _chebyshev_points(2 * n_locked)[:n_locked]
+    contact = 0.5 * tunnel - section.half_extent_m(0.0)
+    locked_values = np.empty(n_locked)
+    for i, point in enumerate(xi_locked):
+        offset = contact * math.sin(0.5 * math.pi * x_max * point)
+        count = node_count_for_gap(section, contact - offset)
+        solver = solvers.get(count)
+        if solver is None:
+            solver = solvers[count] = SectionSolver(discretize(section, count), tunnel)
+        locked_values[i] = solver.solve(State(offset, 0.0), 1.0 + 0j).dipole_m3_s.real
+    locked_row: FloatArray = np.linalg.solve(
+        np.polynomial.chebyshev.chebvander(xi_locked, 2 * n_locked - 1)[:, ::2], locked_values)
     # Even series in xi: T_2k at the positive half of the 2 n_off Chebyshev points.
     even = np.polynomial.chebyshev.chebvander(xi, 2 * n_off - 1)[:, ::2]
     yaw_basis = np.polynomial.chebyshev.chebvander(eta, n_yaw - 1)
@@ -414,7 +428,7 @@ def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
     solve_yaw = np.linalg.inv(yaw_basis)
     coefficients = solve_offset @ values @ solve_yaw.T
     blockage_coefficients = solve_offset @ blockage @ solve_yaw.T
-    return SectionTable(spec, coefficients, blockage_coefficients, x_max), samples
+    return SectionTable(spec, coefficients, blockage_coefficients, x_max, locked_row), samples
 
 
 def load_or_build_table(spec: TableSpec, *, say: object = None) -> SectionTable:
