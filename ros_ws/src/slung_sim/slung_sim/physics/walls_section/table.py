@@ -419,8 +419,9 @@ def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
         if solver is None:
             solver = solvers[count] = SectionSolver(discretize(section, count), tunnel)
         locked_values[i] = solver.solve(State(offset, 0.0), 1.0 + 0j).dipole_m3_s.real
-    locked_row: FloatArray = np.linalg.solve(
-        np.polynomial.chebyshev.chebvander(xi_locked, 2 * n_locked - 1)[:, ::2], locked_values)
+    locked_row = np.asarray(np.linalg.solve(
+        np.polynomial.chebyshev.chebvander(xi_locked, 2 * n_locked - 1)[:, ::2], locked_values),
+        dtype=np.float64)
     # Even series in xi: T_2k at the positive half of the 2 n_off Chebyshev points.
     even = np.polynomial.chebyshev.chebvander(xi, 2 * n_off - 1)[:, ::2]
     yaw_basis = np.polynomial.chebyshev.chebvander(eta, n_yaw - 1)
