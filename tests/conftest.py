@@ -21,6 +21,36 @@ def pytest_runtest_makereport(item, call):
     setattr(item, f'report_{report.when}', report)
 
 
+@pytest.fixture(scope='session')
+def section_cache(tmp_path_factory) -> Iterator[Path]:
+    """A private cache for the section wall tables (XDG_CACHE_HOME, seen by the nodes the
+    harness starts after it), seeded with the user's cached tables when there are any,
+    so that a table is built at most once a session and the user's cache is never written.
+    """
+    import shutil
+
+    from slung_sim.physics.walls_section.table import cache_directory, cached_table
+
+    user = cache_directory()
+    root = tmp_path_factory.mktemp('xdg-cache')
+    before = os.environ.get('XDG_CACHE_HOME')
+    os.environ['XDG_CACHE_HOME'] = str(root)
+    target = cache_directory()
+    target.mkdir(parents=True)
+    if user.is_dir():
+        for table in user.glob('*.npz'):
+            shutil.copy2(table, target / table.name)
+    cached_table.cache_clear()
+    try:
+        yield target
+    finally:
+        cached_table.cache_clear()
+        if before is None:
+            os.environ.pop('XDG_CACHE_HOME', None)
+        else:
+            os.environ['XDG_CACHE_HOME'] = before
+
+
 @pytest.fixture
 def ros_graph(request, tmp_path: Path) -> Iterator[RosGraph]:
     """A private ROS 2 domain with started processes and a probe node; always torn down."""

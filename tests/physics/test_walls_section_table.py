@@ -1,0 +1,179 @@
+"""The section's load table: conservative by construction, symmetric, cached, accurate.
+
+A small table (few terms, built in seconds) checks the structure; the presets' own
+table (built once a session, or taken from the user's cache) checks the accuracy
+against direct solves and the wall model, batch and coupled model built on it.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from slung_sim.errors import SlungSimError
+from slung_sim.physics.walls_section import table as table_module
+from slung_sim.physics.walls_section.contour import discretize
+from slung_sim.physics.walls_section.loads import section_loads
+from slung_sim.physics.walls_section.solver import SectionSolver, State
+from slung_sim.physics.walls_section.table import (
+    SectionTable,
+    TableSpec,
+    box_table_spec,
+    build_table,
+    cached_table,
+    load_or_build_table,
+    locked_force_and_stiffness,
+    node_count_for_gap,
+)
+
+LENGTH, WIDTH = 0.22167272727272727, 0.16625454545454546
+TUNNEL = 1.0668
+SMALL = TableSpec("rectangle", LENGTH, WIDTH, 0.0, TUNNEL, offset_terms=6, yaw_terms=5,
+                  locked_terms=8, minimum_gap_m=0.04)
+STEP = 1e-20
+
+
+@pytest.fixture(scope="module")
+def small():
+    return build_table(SMALL)
+
+
+def test_the_table_reproduces_its_own_solves(small):
+    """Away from the folds' correction (it reaches FOLD_WIDTH_RAD from psi = 0, pi/2)."""
+    table, samples = small
+    width = table_module.FOLD_WIDTH_RAD
+    for sample in samples:
+        if not width < sample.yaw_rad < 0.5 * math.pi - width:
+            continue
+        values = table.evaluate(sample.offset_m, sample.yaw_rad)
+        assert values.dipole_per_stream_m2 == pytest.approx(sample.dipole_per_stream_m2,
+                                                            rel=1e-11)
+        assert values.blockage_velocity_ratio == pytest.approx(
+            sample.blockage_velocity_ratio, rel=1e-9)
+
+
+@pytest.mark.parametrize(("offset", "yaw"), [(0.0, 0.3), (0.2, 0.0), (-0.3, 1.2), (0.1, 2.9),
+                                             (0.35, 0.2), (0.4, 0.05), (0.3, 1.5)])
+def test_the_loads_are_the_derivatives_of_the_tabulated_potential(small, offset, yaw):
+    """Complex-step derivatives of G (through the map, the folds and the Taylor
+    continuation near contact) equal the slopes the table returns."""
+    table, _ = small
+    values = table.evaluate(offset, yaw)
+    by_offset = table.evaluate_complex(offset + 1j * STEP, yaw)
+    by_yaw = table.evaluate_complex(offset, yaw + 1j * STEP)
+    scale = abs(values.dipole_per_stream_m2)
+    assert by_offset[0].imag / STEP == pytest.approx(values.slope_offset_m, abs=1e-12 * scale)
+    assert by_yaw[0].imag / STEP == pytest.approx(values.slope_yaw_m2, abs=1e-12 * scale)
+    folded = min(yaw % math.pi, math.pi - yaw % math.pi)
+    width = table_module.FOLD_WIDTH_RAD
+    if folded == 0.0 or width < folded < 0.5 * math.pi - width:  # d2G/dc2's documented reach
+        assert by_offset[1].imag / STEP == pytest.approx(values.curvature_offset,
+                                                         rel=1e-9, abs=1e-12 * scale)
+
+
+def test_the_table_has_the_flows_symmetries(small):
+    table, _ = small
+    for offset, yaw in [(0.1, 0.4), (0.25, 1.1), (0.05, 0.02)]:
+        here = table.evaluate(offset, yaw)
+        mirrored = table.evaluate(-offset, -yaw)
+        turned = table.evaluate(offset, yaw + math.pi)
+        reversed_ = table.evaluate(offset, -yaw)
+        assert mirrored.slope_offset_m == pytest.approx(-here.slope_offset_m, rel=1e-13)
+        assert mirrored.slope_yaw_m2 == pytest.approx(-here.slope_yaw_m2, rel=1e-12)
+        assert turned.dipole_per_stream_m2 == pytest.approx(here.dipole_per_stream_m2,
+                                                            rel=1e-13)
+        assert reversed_.slope_yaw_m2 == pytest.approx(-here.slope_yaw_m2, rel=1e-12)
+    for offset in (0.0, 0.2, 0.4):
+        assert table.evaluate(offset, 0.0).slope_yaw_m2 == 0.0
+        assert table.evaluate(offset * 0.9, 0.5 * math.pi).slope_yaw_m2 == pytest.approx(
+            0.0, abs=1e-15)
+    assert table.evaluate(0.0, 0.7).slope_offset_m == 0.0
+    assert math.isnan(table.evaluate(table.contact_offset_m(0.3), 0.3).dipole_per_stream_m2)
+
+
+def test_the_locked_law_is_the_yaw0_series_and_continues_smoothly_to_contact(small):
+    table, _ = small
+    contact = table.contact_offset_m(0.0)
+    last = contact * math.sin(0.5 * math.pi * table.x_max)
+    forces = []
+    for offset in (last - 1e-9, last + 1e-9, 0.5 * (last + contact)):
+        force, stiffness = locked_force_and_stiffness(offset, 1.0, contact, table.x_max,
+                                                      table.locked_row)
+        forces.append((force, stiffness))
+        assert math.isfinite(force) and force > 0.0
+    assert forces[0][0] == pytest.approx(forces[1][0], rel=1e-7)  # continuous across
+    assert forces[0][1] == pytest.approx(forces[1][1], rel=1e-6)
+    assert math.isnan(locked_force_and_stiffness(contact, 1.0, contact, table.x_max,
+                                                 table.locked_row)[0])
+    assert locked_force_and_stiffness(0.0, 1.0, contact, table.x_max, table.locked_row)[0] == 0
+
+
+def test_the_cache_builds_once_and_rebuilds_a_damaged_or_foreign_file(tmp_path, monkeypatch,
+                                                                     small):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    built = []
+
+    def counting(spec):
+        built.append(spec)
+        return small
+
+    monkeypatch.setattr(table_module, "build_table", counting)
+    lines = []
+    first = load_or_build_table(SMALL, say=lines.append)
+    path = tmp_path / "slung-lab" / "walls_section" / f"{SMALL.key()}.npz"
+    assert path.exists() and len(built) == 1 and "building" in lines[0]
+    again = load_or_build_table(SMALL)
+    assert len(built) == 1
+    np.testing.assert_array_equal(again.coefficients, first.coefficients)
+    path.write_bytes(b"not a table")
+    load_or_build_table(SMALL)
+    assert len(built) == 2
+    with pytest.raises(SlungSimError, match="was built for"):
+        SectionTable.load(path, box_table_spec(LENGTH, WIDTH, 2.0))
+    other = SMALL.__class__(**{**SMALL.__dict__, "solver_version": 0})
+    assert other.key() != SMALL.key()  # the solver version is part of the key
+
+
+def test_node_count_grows_as_the_gap_closes():
+    section = SMALL.section
+    assert node_count_for_gap(section, 0.3) == table_module.MIN_NODES
+    assert node_count_for_gap(section, 0.001) == table_module.MAX_NODES
+    assert node_count_for_gap(section, 0.004) > node_count_for_gap(section, 0.02)
+
+
+# -- the presets' table (slow: built once a session unless the user's cache has it) -------
+@pytest.fixture(scope="module")
+def preset_table(section_cache):
+    return cached_table(box_table_spec(LENGTH, WIDTH, TUNNEL))
+
+
+@pytest.mark.slow
+def test_the_presets_table_matches_direct_solves(preset_table):
+    """Force and moment against direct solves at states from the centre to 2 cm from a
+    wall (relative to the local value, floored at the value at c = 0.1 h): within 1e-3,
+    and the yaw-0 series (the locked model) within 1e-4 to a 2 cm gap."""
+    table = preset_table
+    section = table.spec.section
+    rng = np.random.default_rng(7)
+    solvers = {}
+    floor = 1e-3  # |F| per rho U^2 near c = 0.1 h [N/m]
+    for _ in range(12):
+        yaw = rng.uniform(0.0, math.pi)
+        contact = table.contact_offset_m(yaw)
+        offset = rng.uniform(-1.0, 1.0) * (contact - 0.02)
+        count = node_count_for_gap(section, contact - abs(offset))
+        solver = solvers.setdefault(count, SectionSolver(discretize(section, count), TUNNEL))
+        direct = section_loads(solver, State(offset, yaw), 1.0, 1.0)
+        values = table.evaluate(offset, yaw)
+        force, moment = math.pi * values.slope_offset_m, math.pi * values.slope_yaw_m2
+        assert abs(force - direct.lateral_force_n_per_m) < 1e-3 * max(
+            abs(direct.lateral_force_n_per_m), floor)
+        assert abs(moment - direct.yaw_moment_n_m_per_m) < 1e-3 * max(
+            abs(direct.yaw_moment_n_m_per_m), floor)
+    contact = table.contact_offset_m(0.0)
+    for offset in np.linspace(0.1, 1.0, 6) * (contact - 0.02):
+        count = node_count_for_gap(section, contact - offset)
+        solver = solvers.setdefault(count, SectionSolver(discretize(section, count), TUNNEL))
+        direct = section_loads(solver, State(float(offset), 0.0), 1.0, 1.0)
+        force, _ = locked_force_and_stiffness(float(offset), math.pi, contact, table.x_max,
+                                              table.locked_row)
+        assert force == pytest.approx(direct.lateral_force_n_per_m, rel=1e-4)
