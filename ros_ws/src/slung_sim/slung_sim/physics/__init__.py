@@ -9,7 +9,8 @@ load
     Box geometry, moment of inertia, the compound-pendulum equation, the sling length
     for a given frequency, the exact large-amplitude period.
 walls
-    ``make_wall_model(name, config)`` for ``none``, ``paper``, ``images``, ``images-N``;
+    ``make_wall_model(name, config)`` for ``none``, ``paper``, ``images``, ``images-N``,
+    ``section``;
     ``WallModel.evaluate(swing_angle_rad) -> WallForceResult`` (WallForce.msg's fields).
 wall_force_laws
     The models' force laws as plain arithmetic, shared with the batch kernel.
@@ -45,6 +46,9 @@ airload_map
 stability, stability_check
     Equilibria, complex-step Jacobians, divergence and oscillatory onsets; nonlinear
     runs along a mode.
+walls_section (subpackage)
+    The box section's exact potential flow between the walls (boundary integral), its
+    cached load table and the ``section`` wall model.
 yaw_sweeps
     Stability and time-domain sweeps, serial or on dask.distributed.
 """

@@ -494,7 +494,7 @@ def simulate_batch(configs: Sequence[ExperimentConfig], *, keep_steps: bool = Fa
             group_history: FloatArray = np.empty((0, rows.size))
         else:
             group_history = history if rows.size == n else history[:, rows]
-        law_table = model.kernel_table() if isinstance(model, SectionWalls) else None
+        law_table = model.law.kernel_table() if isinstance(model, SectionWalls) else None
         batch_kernel.run_batch(
             model.code, model.image_count, bool(staged_forces), steps, dt,
             min(threads, rows.size), model.kernel_coefficients(), group_history,

@@ -29,12 +29,7 @@ from slung_sim.physics.wall_force_laws import (
     paper_force_and_stiffness,
     truncated_images_force_and_stiffness,
 )
-from slung_sim.physics.walls_section.table import (
-    SectionTable,
-    box_table_spec,
-    cached_table,
-    locked_force_and_stiffness,
-)
+from slung_sim.physics.walls_section.wall_model import SectionLaw
 
 #: Model codes, as in WallForce.msg.
 MODEL_NONE: int = 0
@@ -522,10 +517,9 @@ class SectionWalls(WallModel):
     """``section``: the box's rectangular section between the walls, exact potential flow.
 
     The force is ``pi rho U^2 H dG/dc`` at yaw 0 from the section's table (built once
-    per geometry and cached, :mod:`slung_sim.physics.walls_section.table`; its own
-    yaw-0 series); its potential is ``-pi rho U^2 H (G(c) - G(0))``, by the base class's
-    quadrature of F. The force is not split by wall (NaN
-    parts) and there are no images to list; the blockage is the table's.
+    per geometry and cached; :mod:`slung_sim.physics.walls_section`); the potential is
+    the base class's quadrature of F. The force is not split by wall (NaN parts) and
+    there are no images to list; the blockage is the table's.
     """
 
     code = MODEL_SECTION
@@ -533,54 +527,18 @@ class SectionWalls(WallModel):
     def __init__(self, geometry: WallGeometry, name: str) -> None:
         super().__init__(geometry, name)
         g = geometry
-        columns = np.broadcast_arrays(*[np.atleast_1d(np.asarray(v, dtype=float)) for v in (
-            g.tunnel_width_m, g.box_length_m, g.box_width_m)])
-        self.tables: list[SectionTable] = [
-            cached_table(box_table_spec(length, width, tunnel))
-            for tunnel, length, width in zip(*(column.ravel() for column in columns))]
-        self._pressure_span = math.pi * g.air_density_kg_m3 * g.freestream_speed_m_s ** 2 \
-            * g.box_height_m
-        self._contact = np.array([t.contact_offset_m(0.0) for t in self.tables])
-        self._x_max = np.array([t.x_max for t in self.tables])
-        self._scalar = isinstance(g.tunnel_width_m, float)
-        if self._scalar:
-            table = self.tables[0]
-            self._row = table.locked_row
-            self._contact_scalar = float(self._contact[0])
+        self.law = SectionLaw(g.tunnel_width_m, g.box_length_m, g.box_width_m, g.box_height_m,
+                              g.freestream_speed_m_s, g.air_density_kg_m3)
 
     def force_and_stiffness(self, lateral_offset_m: FloatOrArray) -> ForceAndStiffness:
-        if self._scalar and isinstance(lateral_offset_m, float):
-            return locked_force_and_stiffness(lateral_offset_m, float(self._pressure_span),
-                                              self._contact_scalar, self.tables[0].x_max,
-                                              self._row)
-        offsets = np.asarray(lateral_offset_m, dtype=float)
-        pressure = np.asarray(self._pressure_span, dtype=float)
-        index = np.arange(len(self.tables)).reshape(np.shape(self.geometry.tunnel_width_m))
-        offsets, pressure, index = np.broadcast_arrays(offsets, pressure, index)
-        force = np.empty(offsets.shape)
-        stiffness = np.empty(offsets.shape)
-        for at in np.ndindex(offsets.shape):
-            table = self.tables[int(index[at])]
-            force[at], stiffness[at] = locked_force_and_stiffness(
-                float(offsets[at]), float(pressure[at]), table.contact_offset_m(0.0),
-                table.x_max, table.locked_row)
-        return force, stiffness
+        return self.law.force_and_stiffness(lateral_offset_m)
 
     def kernel_coefficients(self) -> FloatArray:
-        return _coefficient_rows(self._pressure_span, self._contact, self._x_max,
-                                 np.arange(len(self.tables), dtype=float))
-
-    def kernel_table(self) -> FloatArray:
-        """The tables' yaw-0 rows, one per configuration (kernel_coefficients' column 3)."""
-        width = max(t.locked_row.size for t in self.tables)
-        rows = np.zeros((len(self.tables), width))
-        for i, table in enumerate(self.tables):
-            rows[i, :table.locked_row.size] = table.locked_row
-        return rows
+        return _coefficient_rows(*self.law.kernel_columns())
 
     def _details(self, lateral_offset_m: float) -> WallParts:
-        blockage = self.tables[0].evaluate(lateral_offset_m, 0.0).blockage_velocity_ratio
-        return WallParts(math.nan, math.nan, np.empty(0), float(blockage))
+        return WallParts(math.nan, math.nan, np.empty(0),
+                         self.law.blockage_velocity_ratio(lateral_offset_m))
 
 
 _MODEL_CLASSES: dict[int, type[WallModel]] = {
@@ -590,6 +548,10 @@ _MODEL_CLASSES: dict[int, type[WallModel]] = {
     MODEL_IMAGES_TRUNCATED: TruncatedImageWalls,
     MODEL_SECTION: SectionWalls,
 }
+
+
+def _model_class(code: int) -> type[WallModel]:
+    return _MODEL_CLASSES[code]
 
 
 def make_wall_model(name: str, config: WallSetup | WallGeometry) -> WallModel:
@@ -610,10 +572,10 @@ def make_wall_model(name: str, config: WallSetup | WallGeometry) -> WallModel:
     """
     code, _ = parse_wall_model_name(name)
     geometry = config if isinstance(config, WallGeometry) else WallGeometry.from_config(config)
-    return _MODEL_CLASSES[code](geometry, name)
+    return _model_class(code)(geometry, name)
 
 
 def make_batch_wall_model(name: str, configs: Sequence[WallSetup]) -> WallModel:
     """The wall model ``name`` over many configurations at once (array geometry)."""
     code, _ = parse_wall_model_name(name)
-    return _MODEL_CLASSES[code](WallGeometry.stack(configs), name)
+    return _model_class(code)(WallGeometry.stack(configs), name)
