@@ -41,10 +41,22 @@ from slung_sim.physics.walls import make_wall_model
 
 
 def sweep_configs(count: int, seed: int, wall_model: str, duration_s: float):
-    """Random Case 5 configurations around the 42-inch preset."""
+    """Random Case 5 configurations around the 42-inch preset.
+
+    With ``section`` (a table per geometry) the geometry stays the preset's and the
+    sweep varies the start angle (5 to 35 deg), the stream (4 to 10 m/s: the table
+    scales with rho U^2) and the gain (0.5 to 1.5 x) instead.
+    """
     base = ExperimentConfig.from_parameters({}).replace(
         wall_model=wall_model, forcing="wall_derivative", duration_s=duration_s)
     rng = np.random.default_rng(seed)
+    if wall_model == "section":
+        angles = np.radians(rng.uniform(5.0, 35.0, count))
+        speeds = rng.uniform(4.0, 10.0, count)
+        gains = rng.uniform(0.5, 1.5, count) * base.forcing_gain_s
+        return [base.replace(initial_angle_rad=float(a), freestream_speed_m_s=float(u),
+                             forcing_gain_s=float(g))
+                for a, u, g in zip(angles, speeds, gains, strict=True)]
     widths = rng.uniform(1.0668, 2.7432, count)
     boxes = rng.uniform(0.5, 1.25, count) * base.box_width_m
     flatness = rng.uniform(0.05, 1.0, count)
@@ -82,7 +94,9 @@ def main() -> None:
     parser.add_argument("--configs", type=int, default=1000)
     parser.add_argument("--subset", type=int, default=10)
     parser.add_argument("--duration", type=float, default=50.0)
-    parser.add_argument("--wall-model", default="paper")
+    parser.add_argument("--wall-model", default="paper",
+                        help="paper, images, images-N or section (section: a fixed geometry, "
+                             "see sweep_configs)")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
 

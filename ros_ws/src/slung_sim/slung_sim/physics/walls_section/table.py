@@ -120,10 +120,10 @@ class TableLoads(NamedTuple):
 
 @numba.njit(cache=True, error_model="numpy")
 def _chebyshev_rows(xi: complex, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """T_n(xi), T_n'(xi), T_n''(xi) for n < count (float or complex xi)."""
-    t = np.zeros(count, dtype=np.complex128)
-    dt = np.zeros(count, dtype=np.complex128)
-    ddt = np.zeros(count, dtype=np.complex128)
+    """T_n(xi), T_n'(xi), T_n''(xi) for n < count (float or complex xi, arrays of its type)."""
+    t = np.zeros(count) * xi
+    dt = np.zeros(count) * xi
+    ddt = np.zeros(count) * xi
     t[0] = 1.0
     if count > 1:
         t[1] = xi
@@ -152,7 +152,7 @@ def _raw(coefficients: FloatArray, blockage: FloatArray, x_max: float, geometry:
     contact = half_h - extent
     ratio = offset / contact
     if not abs(ratio.real) < 1.0:
-        nan = math.nan + 0j
+        nan = math.nan * (1.0 + 0.0 * offset)
         return nan, nan, nan, nan, nan, nan
     root = np.sqrt(1.0 - ratio * ratio)
     x = (2.0 / math.pi) * np.arcsin(ratio)
@@ -161,16 +161,17 @@ def _raw(coefficients: FloatArray, blockage: FloatArray, x_max: float, geometry:
     x_p = (2.0 / math.pi) * ratio * extent_slope / (contact * root)
     x_pc = (2.0 / math.pi) * extent_slope / (contact * contact * root ** 3)
     inside = abs(x.real) <= x_max
-    x_eval = x if inside else math.copysign(x_max, x.real) + 0j
+    x_eval = x if inside else math.copysign(x_max, x.real) + 0.0 * x
     n_off, n_yaw = coefficients.shape
     tx, dtx, ddtx = _chebyshev_rows(x_eval / x_max, 2 * n_off)
     ty, dty, _ = _chebyshev_rows(4.0 * psi / math.pi - 1.0, n_yaw)
-    g = g_x = g_xx = g_p = g_xp = g_xxp = bl = 0.0 + 0j
+    zero = 0.0 * (x + psi)
+    g = g_x = g_xx = g_p = g_xp = g_xxp = bl = zero
     scale_x = 1.0 / x_max
     scale_p = 4.0 / math.pi
     for k in range(n_off):
         row_t, row_d, row_dd = tx[2 * k], dtx[2 * k] * scale_x, ddtx[2 * k] * scale_x * scale_x
-        v = vp = w = 0.0 + 0j
+        v = vp = w = zero
         for j in range(n_yaw):
             cj = coefficients[k, j]
             v += cj * ty[j]
@@ -212,35 +213,35 @@ def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
     them (d2G/dc2 leaves out that correction's own c-curvature, exact at psi = 0). NaN
     at or beyond contact.
     """
-    yaw = yaw_rad + 0j
-    offset = offset_m + 0j
+    yaw = yaw_rad
+    offset = offset_m + 0.0 * yaw_rad
     turns = math.floor(yaw.real / math.pi)
-    psi = yaw - turns * math.pi
+    psi = yaw - turns * math.pi + 0.0 * offset
     sign_psi = 1.0
     if psi.real > 0.5 * math.pi:
         psi = math.pi - psi
         sign_psi = -1.0
     g, g_c, g_p, g_cc, _, bl = _raw(coefficients, blockage, x_max, geometry, offset, psi)
-    _, _, e0, _, e0_c, _ = _raw(coefficients, blockage, x_max, geometry, offset, 0.0 + 0j)
-    _, _, e1, _, e1_c, _ = _raw(coefficients, blockage, x_max, geometry, offset,
-                                0.5 * math.pi + 0j)
-    # Weights with slope 1 at their fold, vanishing with their slope FOLD_WIDTH_RAD away.
-    q0 = dq0 = q1 = dq1 = 0.0 + 0j
+    # Weights with slope 1 at their fold, vanishing with their slope FOLD_WIDTH_RAD away;
+    # the folds' slopes are wanted only where a weight is not zero.
     width = FOLD_WIDTH_RAD
     if psi.real < width:
-        q0 = psi * (1.0 - psi / width) ** 2
-        dq0 = (1.0 - psi / width) * (1.0 - 3.0 * psi / width)
+        _, _, e0, _, e0_c, _ = _raw(coefficients, blockage, x_max, geometry, offset,
+                                    0.0 * psi)
+        if math.isfinite(e0.real):  # else the fold lies beyond contact: unreachable here
+            q0 = psi * (1.0 - psi / width) ** 2
+            g = g - e0 * q0
+            g_c = g_c - e0_c * q0
+            g_p = g_p - e0 * (1.0 - psi / width) * (1.0 - 3.0 * psi / width)
     far = 0.5 * math.pi - psi
     if far.real < width:
-        q1 = -far * (1.0 - far / width) ** 2
-        dq1 = (1.0 - far / width) * (1.0 - 3.0 * far / width)
-    if not math.isfinite(e0.real):  # the fold lies beyond contact: unreachable from here
-        e0 = e0_c = 0.0 + 0j
-    if not math.isfinite(e1.real):
-        e1 = e1_c = 0.0 + 0j
-    g = g - e0 * q0 - e1 * q1
-    g_c = g_c - e0_c * q0 - e1_c * q1
-    g_p = g_p - e0 * dq0 - e1 * dq1
+        _, _, e1, _, e1_c, _ = _raw(coefficients, blockage, x_max, geometry, offset,
+                                    0.0 * psi + 0.5 * math.pi)
+        if math.isfinite(e1.real):
+            q1 = -far * (1.0 - far / width) ** 2
+            g = g - e1 * q1
+            g_c = g_c - e1_c * q1
+            g_p = g_p - e1 * (1.0 - far / width) * (1.0 - 3.0 * far / width)
     return g, g_c, sign_psi * g_p, g_cc, bl
 
 
@@ -318,8 +319,8 @@ class SectionTable:
     def evaluate(self, offset_m: float, yaw_rad: float) -> TableLoads:
         """G and its derivatives at real (c, psi) (NaN at or beyond contact)."""
         values = evaluate_table(self.coefficients, self.blockage, self.x_max, self.geometry,
-                                complex(offset_m), complex(yaw_rad))
-        return TableLoads(*(value.real for value in values))
+                                float(offset_m), float(yaw_rad))
+        return TableLoads(*(float(value.real) for value in values))
 
     def evaluate_complex(self, offset_m: complex,
                          yaw_rad: complex) -> tuple[complex, complex, complex, complex, complex]:
