@@ -256,8 +256,8 @@ def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, 
     yaw = YawConfig(locked=True)
     map_file = ''
     if args.yaw == 'free':
-        config = config.replace(forcing='none', wall_model='none' if config.wall_model
-                                == 'none' else 'images')
+        config = config.replace(forcing='none', wall_model=config.wall_model if config.wall_model
+                                in ('none', 'section') else 'images')
         map_file = str(Path(args.airload_map).resolve()) if args.airload_map else ''
         yaw = yaw_config_from_parameters({
             'yaw_mode': 'free', 'sling_yaw_stiffness_n_m_per_rad': args.sling_yaw_stiffness,
