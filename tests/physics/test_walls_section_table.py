@@ -177,3 +177,42 @@ def test_the_presets_table_matches_direct_solves(preset_table):
         force, _ = locked_force_and_stiffness(float(offset), math.pi, contact, table.x_max,
                                               table.locked_row)
         assert force == pytest.approx(direct.lateral_force_n_per_m, rel=1e-4)
+
+
+@pytest.mark.slow
+def test_section_wall_model_runs_offline_in_the_batch_and_coupled(preset_table, base):
+    """`section` through make_wall_model, simulate, simulate_batch and CoupledModel: the
+    WallForce fields, the batch equal to simulate to rounding, energy conserved."""
+    from slung_sim.physics.integrate import simulate, simulate_batch
+    from slung_sim.physics.walls import MODEL_SECTION, make_wall_model, parse_wall_model_name
+    from slung_sim.physics.yaw_dynamics import CoupledModel
+    from slung_sim.physics.yaw_dynamics import State as YawState
+    from slung_sim.physics.yaw_dynamics import YawConfig
+
+    assert parse_wall_model_name("section") == (MODEL_SECTION, 0)
+    config = base.replace(wall_model="section", forcing="wall_derivative", duration_s=3.0)
+    model = make_wall_model("section", config)
+    result = model.evaluate(0.3)
+    assert result.model_code == MODEL_SECTION and result.model_name == "section"
+    assert math.isnan(result.positive_wall_force_n) and result.image_positions_m.size == 0
+    c = result.lateral_offset_m
+    solver = SectionSolver(discretize(preset_table.spec.section, 800), TUNNEL)
+    direct = section_loads(solver, State(c, 0.0), config.freestream_speed_m_s,
+                           config.air_density_kg_m3)
+    assert result.lateral_force_n == pytest.approx(
+        direct.lateral_force_n_per_m * config.box_height_m, rel=1e-4)
+    assert result.blockage_velocity_ratio == pytest.approx(direct.blockage_velocity_ratio,
+                                                           rel=1e-5)
+    offline = simulate(config)
+    batch = simulate_batch([config, config.replace(initial_angle_rad=0.2)], keep_steps=True)
+    np.testing.assert_allclose(batch.swing_angle_rad[:, 0], offline.swing_angle_rad,
+                               rtol=0, atol=1e-12)
+    coupled = CoupledModel(config.replace(forcing="none"), YawConfig(
+        sling_yaw_stiffness_n_m_per_rad=0.05))
+    state = YawState(0.3, 0.0, 0.4, 0.0)
+    loads = coupled.aero(state)
+    step = 1e-20
+    shifted = coupled.aero(state._replace(swing_angle_rad=0.3 + 1j * step))
+    potential_slope = shifted.potential_j.imag / step  # dV/dtheta = -F l cos(theta)
+    assert potential_slope == pytest.approx(
+        -loads.lateral_force_n.real * coupled.length_m * math.cos(0.3), rel=1e-10)
