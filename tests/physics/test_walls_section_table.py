@@ -185,9 +185,8 @@ def test_section_wall_model_runs_offline_in_the_batch_and_coupled(preset_table, 
     WallForce fields, the batch equal to simulate to rounding, energy conserved."""
     from slung_sim.physics.integrate import simulate, simulate_batch
     from slung_sim.physics.walls import MODEL_SECTION, make_wall_model, parse_wall_model_name
-    from slung_sim.physics.yaw_dynamics import CoupledModel
+    from slung_sim.physics.yaw_dynamics import CoupledModel, YawConfig
     from slung_sim.physics.yaw_dynamics import State as YawState
-    from slung_sim.physics.yaw_dynamics import YawConfig
 
     assert parse_wall_model_name("section") == (MODEL_SECTION, 0)
     config = base.replace(wall_model="section", forcing="wall_derivative", duration_s=3.0)
