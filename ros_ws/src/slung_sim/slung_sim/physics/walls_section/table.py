@@ -379,6 +379,16 @@ def node_count_for_gap(section: Section, gap_m: float) -> int:
     return int(min(MAX_NODES, max(MIN_NODES, rounded)))
 
 
+def _solver_for_gap(solvers: dict[int, SectionSolver], section: Section, tunnel_width_m: float,
+                    gap_m: float) -> SectionSolver:
+    """A solver with nodes enough for the gap, one per node count (kept in ``solvers``)."""
+    count = node_count_for_gap(section, gap_m)
+    solver = solvers.get(count)
+    if solver is None:
+        solver = solvers[count] = SectionSolver(discretize(section, count), tunnel_width_m)
+    return solver
+
+
 def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
     """Solve on the tensor Chebyshev grid and fit the series (a few hundred solves)."""
     section = spec.section
@@ -399,10 +409,7 @@ def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
         contact = 0.5 * tunnel - section.half_extent_m(float(yaw))
         for i, point in enumerate(xi):
             offset = contact * math.sin(0.5 * math.pi * x_max * point)
-            count = node_count_for_gap(section, contact - offset)
-            solver = solvers.get(count)
-            if solver is None:
-                solver = solvers[count] = SectionSolver(discretize(section, count), tunnel)
+            solver = _solver_for_gap(solvers, section, tunnel, contact - offset)
             solution = solver.solve(State(offset, float(yaw)), 1.0 + 0j)
             values[i, j] = solution.dipole_m3_s.real
             blockage[i, j] = solution.blockage_velocity_ratio()
@@ -415,10 +422,7 @@ def build_table(spec: TableSpec) -> tuple[SectionTable, list[TableSample]]:
     locked_values = np.empty(n_locked)
     for i, point in enumerate(xi_locked):
         offset = contact * math.sin(0.5 * math.pi * x_max * point)
-        count = node_count_for_gap(section, contact - offset)
-        solver = solvers.get(count)
-        if solver is None:
-            solver = solvers[count] = SectionSolver(discretize(section, count), tunnel)
+        solver = _solver_for_gap(solvers, section, tunnel, contact - offset)
         locked_values[i] = solver.solve(State(offset, 0.0), 1.0 + 0j).dipole_m3_s.real
     locked_row = np.asarray(np.linalg.solve(
         np.polynomial.chebyshev.chebvander(xi_locked, 2 * n_locked - 1)[:, ::2], locked_values),
