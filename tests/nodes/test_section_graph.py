@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from slung_interfaces.msg import LoadState, WallForce
+from slung_sim.physics.integrate import simulate
 from slung_sim.physics.presets import format_parameter_file
 from slung_sim.physics.walls import MODEL_SECTION
 from slung_sim.physics.yaw_dynamics import Scheme, simulate_coupled
@@ -23,7 +24,6 @@ from slung_sim.ros_common import qos
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_graph import (
     PROBE_STATE_QOS,
-    assert_equals_offline,
     case_file,
     start_when_listening,
     unique_states,
@@ -59,7 +59,17 @@ def test_lockstep_case4_with_section_walls_equals_offline(preset_table, ros_grap
     start_when_listening(probe, listeners=2)
     wait_for_output(probe, simulator, rf'run_state finished at step {config.step_count}', 180)
     probe.wait_for_messages(qos.LOAD_STATE_TOPIC, config.step_count + 1, timeout_s=30)
-    assert_equals_offline(unique_states(states), config)
+    # Every state the probe got is the offline one at its step, bit for bit (a starved
+    # probe may lose a few: the writer's history is finite), and it got nearly all.
+    unique = unique_states(states)
+    offline = simulate(config)
+    assert offline.ok, offline.message
+    steps = [m.step_index for m in unique]
+    assert len(steps) > 0.9 * (config.step_count + 1), len(steps)
+    np.testing.assert_array_equal([m.swing_angle_rad for m in unique],
+                                  offline.swing_angle_rad[steps])
+    np.testing.assert_array_equal([m.swing_rate_rad_s for m in unique],
+                                  offline.swing_rate_rad_s[steps])
     answered = list(forces)
     assert answered and all(f.model == MODEL_SECTION and f.model_name == 'section'
                             for f in answered)
@@ -82,11 +92,13 @@ def test_lockstep_free_yaw_with_section_walls_equals_offline(preset_table, ros_g
     wait_for_output(probe, simulator, rf'run_state finished at step {config.step_count}', 180)
     probe.wait_for_messages(qos.LOAD_STATE_TOPIC, config.step_count + 1, timeout_s=30)
     unique = unique_states(states)
+    got = [m.step_index for m in unique]
+    assert len(got) > 0.9 * (config.step_count + 1), len(got)
     for field, column in (('swing_angle_rad', offline.swing_angle_rad),
                           ('yaw_angle_rad', offline.yaw_angle_rad),
                           ('yaw_rate_rad_s', offline.yaw_rate_rad_s)):
-        np.testing.assert_array_equal(np.array([getattr(m, field) for m in unique]), column,
-                                      err_msg=field)
+        np.testing.assert_array_equal(np.array([getattr(m, field) for m in unique]),
+                                      column[got], err_msg=field)
     answered = {m.step_index: m for m in forces}
     steps = sorted(answered)
     assert len(steps) > config.step_count // 2
