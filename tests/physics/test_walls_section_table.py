@@ -102,8 +102,14 @@ def test_the_locked_law_is_the_yaw0_series_and_continues_smoothly_to_contact(sma
         assert math.isfinite(force) and force > 0.0
     assert forces[0][0] == pytest.approx(forces[1][0], rel=1e-7)  # continuous across
     assert forces[0][1] == pytest.approx(forces[1][1], rel=1e-6)
-    assert math.isnan(locked_force_and_stiffness(contact, 1.0, contact, table.x_max,
-                                                 table.locked_row)[0])
+    # Past contact (an RK4 stage may go there) the force goes on linearly, finite.
+    near = contact * table_module.CONTACT_RATIO_LIMIT
+    inside, slope = locked_force_and_stiffness(near * (1 - 1e-12), 1.0, contact, table.x_max,
+                                               table.locked_row)
+    past, past_slope = locked_force_and_stiffness(contact * 1.01, 1.0, contact, table.x_max,
+                                                  table.locked_row)
+    assert past_slope == pytest.approx(slope, rel=1e-5)
+    assert past == pytest.approx(inside + slope * (contact * 1.01 - near), rel=1e-5)
     assert locked_force_and_stiffness(0.0, 1.0, contact, table.x_max, table.locked_row)[0] == 0
 
 

@@ -34,6 +34,8 @@ from slung_sim.physics.walls_section.solver import SectionSolver, State
 SOLVER_VERSION: int = 2
 #: How far from psi = 0 and pi/2 the fold correction of evaluate_table reaches [rad].
 FOLD_WIDTH_RAD: float = math.pi / 8.0
+#: |c| / C(0) from which the locked law continues linearly (see locked_force_and_stiffness).
+CONTACT_RATIO_LIMIT: float = 1.0 - 1e-6
 #: Fewest and most contour nodes of a table solve (more as the gap to a wall closes).
 MIN_NODES: int = 400
 MAX_NODES: int = 1600
@@ -254,11 +256,17 @@ def locked_force_and_stiffness(offset_m: float, pressure_span_n_per_m: float,
     ``pressure_span_n_per_m = pi rho U^2 H``; ``row[k]`` multiplies ``T_2k(x / x_max)``;
     ``contact_m`` = C(0). The map and the Taylor continuation are
     :func:`evaluate_table`'s at psi = 0 (with the separate, longer yaw-0 series).
-    NaN at or beyond contact.
+    From :data:`CONTACT_RATIO_LIMIT` of contact on (an RK4 stage can pass it before the
+    step's end finds the contact) F continues linearly with the stiffness there.
     """
     ratio = offset_m / contact_m
-    if not abs(ratio) < 1.0:
-        return math.nan, math.nan
+    beyond = 0.0  # an RK4 stage past contact: F continues linearly, so the step ends
+    if not abs(ratio) < CONTACT_RATIO_LIMIT:  # as a wall contact, not as a NaN
+        if not math.isfinite(ratio):
+            return math.nan, math.nan
+        limit = math.copysign(CONTACT_RATIO_LIMIT, ratio)
+        beyond = offset_m - limit * contact_m
+        ratio = limit
     root = math.sqrt(1.0 - ratio * ratio)
     x = (2.0 / math.pi) * math.asin(ratio)
     x_c = (2.0 / math.pi) / (contact_m * root)
@@ -289,7 +297,7 @@ def locked_force_and_stiffness(offset_m: float, pressure_span_n_per_m: float,
         g_x = g_x + g_xx * (x - x_eval)
     force = pressure_span_n_per_m * g_x * x_c
     stiffness = pressure_span_n_per_m * (g_xx * x_c * x_c + g_x * x_cc)
-    return force, stiffness
+    return force + stiffness * beyond, stiffness
 
 
 def _geometry_row(spec: TableSpec) -> FloatArray:
