@@ -29,12 +29,15 @@ from slung_sim.physics.wall_force_laws import (
     paper_force_and_stiffness,
     truncated_images_force_and_stiffness,
 )
+from slung_sim.physics.walls_section.wall_model import SectionLaw
 
 #: Model codes, as in WallForce.msg.
 MODEL_NONE: int = 0
 MODEL_PAPER: int = 1
 MODEL_IMAGES: int = 2
 MODEL_IMAGES_TRUNCATED: int = 3
+#: The box's own section, exact potential flow (walls_section); not yet in WallForce.msg.
+MODEL_SECTION: int = 4
 
 #: Largest N accepted in ``images-N``.
 MAX_IMAGE_COUNT: int = 100_000
@@ -88,8 +91,8 @@ def parse_wall_model_name(name: object) -> tuple[int, int]:
     Parameters
     ----------
     name : str
-        ``"none"``, ``"paper"``, ``"images"`` or ``"images-N"`` with N a positive even
-        integer up to :data:`MAX_IMAGE_COUNT`.
+        ``"none"``, ``"paper"``, ``"images"``, ``"section"`` or ``"images-N"`` with N a
+        positive even integer up to :data:`MAX_IMAGE_COUNT`.
 
     Returns
     -------
@@ -103,13 +106,16 @@ def parse_wall_model_name(name: object) -> tuple[int, int]:
         For anything else, naming the value.
     """
     if not isinstance(name, str):
-        raise SlungSimError(f"wall_model={name!r} must be a string: none|paper|images|images-N")
+        raise SlungSimError(f"wall_model={name!r} must be a string: "
+                            f"none|paper|images|images-N|section")
     if name == "none":
         return MODEL_NONE, 0
     if name == "paper":
         return MODEL_PAPER, 2
     if name == "images":
         return MODEL_IMAGES, 0
+    if name == "section":
+        return MODEL_SECTION, 0
     match = _TRUNCATED_PATTERN.match(name)
     if match:
         count = int(match.group(1))
@@ -118,7 +124,7 @@ def parse_wall_model_name(name: object) -> tuple[int, int]:
                 f"wall_model={name!r}: N must be an even number of images from 2 to "
                 f"{MAX_IMAGE_COUNT}, so that both walls get the same images")
         return MODEL_IMAGES_TRUNCATED, count
-    raise SlungSimError(f"wall_model={name!r} is not one of none|paper|images|images-N")
+    raise SlungSimError(f"wall_model={name!r} is not one of none|paper|images|images-N|section")
 
 
 @dataclass(frozen=True)
@@ -507,12 +513,45 @@ class TruncatedImageWalls(WallModel):
         return WallParts(positive, negative, positions, blockage)
 
 
+class SectionWalls(WallModel):
+    """``section``: the box's rectangular section between the walls, exact potential flow.
+
+    The force is ``pi rho U^2 H dG/dc`` at yaw 0 from the section's table (built once
+    per geometry and cached; :mod:`slung_sim.physics.walls_section`); the potential is
+    the base class's quadrature of F. The force is not split by wall (NaN parts) and
+    there are no images to list; the blockage is the table's.
+    """
+
+    code = MODEL_SECTION
+
+    def __init__(self, geometry: WallGeometry, name: str) -> None:
+        super().__init__(geometry, name)
+        g = geometry
+        self.law = SectionLaw(g.tunnel_width_m, g.box_length_m, g.box_width_m, g.box_height_m,
+                              g.freestream_speed_m_s, g.air_density_kg_m3)
+
+    def force_and_stiffness(self, lateral_offset_m: FloatOrArray) -> ForceAndStiffness:
+        return self.law.force_and_stiffness(lateral_offset_m)
+
+    def kernel_coefficients(self) -> FloatArray:
+        return _coefficient_rows(*self.law.kernel_columns())
+
+    def _details(self, lateral_offset_m: float) -> WallParts:
+        return WallParts(math.nan, math.nan, np.empty(0),
+                         self.law.blockage_velocity_ratio(lateral_offset_m))
+
+
 _MODEL_CLASSES: dict[int, type[WallModel]] = {
     MODEL_NONE: NoWalls,
     MODEL_PAPER: PaperWalls,
     MODEL_IMAGES: ImageSeriesWalls,
     MODEL_IMAGES_TRUNCATED: TruncatedImageWalls,
+    MODEL_SECTION: SectionWalls,
 }
+
+
+def _model_class(code: int) -> type[WallModel]:
+    return _MODEL_CLASSES[code]
 
 
 def make_wall_model(name: str, config: WallSetup | WallGeometry) -> WallModel:
@@ -521,7 +560,8 @@ def make_wall_model(name: str, config: WallSetup | WallGeometry) -> WallModel:
     Parameters
     ----------
     name : str
-        ``none``, ``paper``, ``images`` or ``images-N``.
+        ``none``, ``paper``, ``images``, ``images-N`` or ``section`` (the first use of
+        ``section`` for a geometry builds its table, minutes, then reads it from the cache).
     config : ExperimentConfig or WallGeometry
         Where the tunnel, box and flow come from.
 
@@ -532,10 +572,10 @@ def make_wall_model(name: str, config: WallSetup | WallGeometry) -> WallModel:
     """
     code, _ = parse_wall_model_name(name)
     geometry = config if isinstance(config, WallGeometry) else WallGeometry.from_config(config)
-    return _MODEL_CLASSES[code](geometry, name)
+    return _model_class(code)(geometry, name)
 
 
 def make_batch_wall_model(name: str, configs: Sequence[WallSetup]) -> WallModel:
     """The wall model ``name`` over many configurations at once (array geometry)."""
     code, _ = parse_wall_model_name(name)
-    return _MODEL_CLASSES[code](WallGeometry.stack(configs), name)
+    return _model_class(code)(WallGeometry.stack(configs), name)
