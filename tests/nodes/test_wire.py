@@ -142,3 +142,10 @@ def _to_big_endian_wall_force(data: bytes) -> bytes:
         offset += size
     assert offset == len(data)
     return bytes(out)
+
+
+def test_the_message_names_every_wall_model_code_physics_sends() -> None:
+    from slung_sim.physics import walls
+    for name in ('MODEL_NONE', 'MODEL_PAPER', 'MODEL_IMAGES', 'MODEL_IMAGES_TRUNCATED',
+                 'MODEL_SECTION'):
+        assert getattr(WallForce, name) == getattr(walls, name), name

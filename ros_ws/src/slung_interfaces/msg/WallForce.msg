@@ -27,6 +27,9 @@ uint8 MODEL_NONE=0
 uint8 MODEL_PAPER=1
 uint8 MODEL_IMAGES=2
 uint8 MODEL_IMAGES_TRUNCATED=3
+# The box's own section between the walls (boundary integral, tabulated), no fields added:
+# the per-wall parts are NaN and image_positions_m is empty (docs/interfaces.md).
+uint8 MODEL_SECTION=4
 
 std_msgs/Header header
 
