@@ -44,6 +44,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import NamedTuple
 
@@ -441,26 +443,52 @@ def main(argv: list[str] | None = None) -> int:
                       f'{cpu_line(lockstep[kind][-1])} (load {os.getloadavg()[0]:.2f})',
                       flush=True)
         runs: dict[str, list[tuple[str, JobResult, JobResult | None, bool]]] = {}
+        failed: list[str] = []
+
+        def attempt(kind: str, label: str, job: Callable[[], JobResult],
+                    reference: JobResult | None, healthy_only: bool) -> None:
+            """One run, kept in ``runs``; a main job that fails is a miss with its last
+            line, and the others go on."""
+            try:
+                result = job()
+            except RuntimeError as exc:
+                last = str(exc).strip().splitlines()[-1]
+                failed.append(f'{kind} {label}: the main job failed: {last}')
+                print(f'{kind} {label}: FAILED ({last})', flush=True)
+                return
+            runs[kind].append((label, result, reference, healthy_only))
+            tick_rate, catch_up, p99 = realtime_figures(result)
+            print(f'{kind} {label}: ticks {tick_rate:.1f} Hz, catch-up {catch_up}, force age '
+                  f'p99 {p99:.0f}; {cpu_line(result)} (load {os.getloadavg()[0]:.2f})',
+                  flush=True)
+
         for kind in kinds:
+            runs[kind] = []
             realtime = [*seconds, '--mode', 'realtime', '--executor', kind, '--allow-overrun']
             truth = lockstep[kind][-1]
-            entries = [('real time', run_job(realtime, work, timeout_s), truth, False)]
+            attempt(kind, 'real time', partial(run_job, realtime, work, timeout_s), truth, False)
             if args.viewer:
-                entries.append(('real time + viewer', run_viewed_job(
-                    realtime, work, timeout_s, 'read', attempts=5), truth, True))
+                attempt(kind, 'real time + viewer', partial(
+                    run_viewed_job, realtime, work, timeout_s, 'read', attempts=5), truth, True)
             if args.yaw:
                 yaw = ['--case', '2', '--yaw', 'free']
-                yaw_truth = run_job([*seconds, '--executor', kind, *yaw], work, timeout_s)
-                entries.append(('real time, --yaw free (Case 2)',
-                                run_job([*realtime, *yaw], work, timeout_s), yaw_truth, True))
-            entries.append(('real time + --latency-compensation',
-                            run_job([*realtime, '--latency-compensation'], work, timeout_s),
-                            truth, True))
+                try:
+                    yaw_truth: JobResult | None = run_job([*seconds, '--executor', kind, *yaw],
+                                                          work, timeout_s)
+                except RuntimeError as exc:
+                    failed.append(f'{kind} lockstep --yaw free: {str(exc).splitlines()[-1]}')
+                    yaw_truth = None
+                attempt(kind, 'real time, --yaw free (Case 2)',
+                        partial(run_job, [*realtime, *yaw], work, timeout_s), yaw_truth, True)
+            attempt(kind, 'real time + --latency-compensation',
+                    partial(run_job, [*realtime, '--latency-compensation'], work,
+                            timeout_s),
+                    truth, True)
             if args.fast:
-                entries.append(('real time at dt = 0.5 ms',
-                                run_job([*realtime, '--preset', str(fast)], work, timeout_s),
-                                None, True))
-            runs[kind] = entries
+                attempt(kind, 'real time at dt = 0.5 ms',
+                        partial(run_job, [*realtime, '--preset', str(fast)], work,
+                                timeout_s),
+                        None, True)
             print(f'{kind}: real-time runs done (load {os.getloadavg()[0]:.2f})', flush=True)
         bag_steps = {id(result): bag_step_count(result.bag)
                      for kind in kinds for result in [lockstep[kind][-1]]
@@ -498,6 +526,10 @@ def main(argv: list[str] | None = None) -> int:
             # and 2 kHz are reported.
             reported = 'compensation' in label or '0.5 ms' in label
             print_run(f'{kind} {label}', result, checks, None if reported else counted)
+    for failure in failed:
+        print(f'   MISS {failure}')
+        if failure.startswith(kinds[0] + ' '):
+            misses.append(failure)
     print('\nconstant force age, offline (no noise; the same detector as the monitor):')
     for line in offline_latency(args.seconds):
         print(line)
