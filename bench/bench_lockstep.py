@@ -62,7 +62,8 @@ def _role_main(role: str, count: int) -> int:
 
     from slung_interfaces.msg import LoadState, WallForce
     from slung_sim.ros_common import qos
-    from slung_sim.ros_common.executors import environment_executor_kind, make_executor
+    from slung_sim.ros_common.executor_choice import environment_executor_kind
+    from slung_sim.ros_common.executors import make_executor
 
     rclpy.init()
     node = Node(f'bench_{role}')

@@ -30,7 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from slung_sim.ros_common.executors import EXECUTOR_ENVIRONMENT_VARIABLE
+from slung_sim.ros_common.executor_choice import EXECUTOR_ENVIRONMENT_VARIABLE
 from slung_sim.ros_common.processes import find_executable, stop_process
 
 REPO_ROOT = Path(__file__).resolve().parent.parent

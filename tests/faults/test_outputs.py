@@ -87,7 +87,8 @@ def test_replacing_leaves_the_earlier_file_when_the_writer_fails(tmp_path):
 @pytest.fixture
 def rendered(tmp_path, capsys) -> Path:
     trace = tmp_path / 'tr.csv'
-    write_trace(trace)
+    # Two and a half swings: enough of the arc for --calibrate-pivot to fix the circle.
+    write_trace(trace, duration_s=3.5)
     video = tmp_path / 'vin.avi'
     assert render_cli.main([str(video), '--trace', str(trace), *SMALL]) == 0
     capsys.readouterr()

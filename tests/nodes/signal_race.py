@@ -17,7 +17,8 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from slung_sim.ros_common import runner
-from slung_sim.ros_common.executors import Spinner, environment_executor_kind
+from slung_sim.ros_common.executor_choice import environment_executor_kind
+from slung_sim.ros_common.executors import Spinner
 
 
 def main() -> None:

@@ -12,14 +12,13 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.executors import (
+from slung_sim.ros_common.executor_choice import (
     DEFAULT_EXECUTOR_KIND,
     EXECUTOR_ENVIRONMENT_VARIABLE,
-    CrossThreadCall,
     ExecutorKind,
-    Spinner,
     take_executor_option,
 )
+from slung_sim.ros_common.executors import CrossThreadCall, Spinner
 
 
 def test_events_is_the_default_and_the_environment_or_the_option_choose() -> None:

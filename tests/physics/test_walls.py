@@ -215,10 +215,10 @@ def test_vectorized_form_matches_the_scalar_one(base):
 def test_model_codes_and_fields_match_the_wall_force_message():
     text = MSG.read_text()
     constants = dict(re.findall(r"^uint8 (MODEL_\w+)=(\d+)", text, re.M))
-    assert {name: int(v) for name, v in constants.items()} == {
-        "MODEL_NONE": walls.MODEL_NONE, "MODEL_PAPER": walls.MODEL_PAPER,
-        "MODEL_IMAGES": walls.MODEL_IMAGES,
-        "MODEL_IMAGES_TRUNCATED": walls.MODEL_IMAGES_TRUNCATED}
+    physics_codes = {name: getattr(walls, name) for name in dir(walls)
+                     if name.startswith("MODEL_")}
+    assert len(physics_codes) >= 5
+    assert {name: int(v) for name, v in constants.items()} == physics_codes
     # Contract version 1's fields come from WallForceResult (yaw locked); version 2's
     # yaw fields from the yawed model's loads (physics.coupled_stepper).
     version_1, version_2 = text.split("# -- contract version 2")

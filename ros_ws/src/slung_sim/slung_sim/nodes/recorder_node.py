@@ -100,6 +100,11 @@ GRAPH_DIAGNOSTICS_TOPIC: str = '/diagnostics'
 EXIT_RECORDING_FAILED: int = 1
 #: Gaps logged per topic as they happen (every one is counted).
 GAPS_LOGGED: int = 5
+#: The node name the graph gives a publisher whose participant's node list has not
+#: arrived yet (rmw's placeholder).
+UNKNOWN_NODE_NAME: str = '_NODE_NAME_UNKNOWN_'
+#: How long a second publisher's warning waits for the publishers' node names [s].
+NODE_NAMES_WAIT_S: float = 5.0
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
@@ -257,6 +262,9 @@ class RecorderNode(Node):
         self._gaps_logged: dict[str, int] = {}
         self._reversal_logged: set[str] = set()
         self._several_publishers: set[str] = set()
+        #: When several publishers were first seen on a topic whose node names the
+        #: graph did not know yet [monotonic s].
+        self._unnamed_publishers_since: dict[str, float] = {}
         self.writer: BagWriter | None = BagWriter(output, options)
         self.writer.open()
         try:
@@ -353,6 +361,13 @@ class RecorderNode(Node):
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
             if len(publishers) > 1:
+                # A participant is seen before its node names arrive: wait for them, a
+                # bounded time, so the warning names the culprits.
+                unnamed = any(p.node_name == UNKNOWN_NODE_NAME for p in publishers)
+                first_seen = self._unnamed_publishers_since.setdefault(topic,
+                                                                       time.monotonic())
+                if unnamed and time.monotonic() - first_seen < NODE_NAMES_WAIT_S:
+                    continue
                 self._several_publishers.add(topic)
                 names = ', '.join(sorted(f'{p.node_namespace.rstrip("/")}/{p.node_name}'
                                          for p in publishers))

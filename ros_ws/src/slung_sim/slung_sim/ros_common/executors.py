@@ -32,11 +32,9 @@ What the events executor lacks, and what stands in (``docs/nodes.md``, "Executor
 """
 from __future__ import annotations
 
-import enum
-import os
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
@@ -46,94 +44,11 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 
-from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.executor_choice import ExecutorKind
 
-#: The command-line option (before ``--ros-args``) that chooses the executor.
-EXECUTOR_OPTION: str = '--executor'
-#: The environment variable that chooses it when the option is not given.
-EXECUTOR_ENVIRONMENT_VARIABLE: str = 'SLUNG_EXECUTOR'
 #: Longest single wait of an events executor's ``spin_once`` [s]: another thread's
 #: ``create_task`` ends it at once; this bounds only a wait nothing else ends.
 EVENTS_WAIT_S: float = 0.5
-
-
-class ExecutorKind(enum.Enum):
-    """The executors a node process can spin."""
-
-    EVENTS = 'events'
-    SINGLE = 'single'
-
-
-#: The executor a process spins unless told otherwise.
-DEFAULT_EXECUTOR_KIND: ExecutorKind = ExecutorKind.EVENTS
-
-
-def parse_executor_kind(value: str, where: str) -> ExecutorKind:
-    """``value`` as an ExecutorKind; ``where`` names its origin in the error.
-
-    Raises
-    ------
-    SlungSimError
-        When ``value`` is not a known executor.
-    """
-    try:
-        return ExecutorKind(value.strip().lower())
-    except ValueError:
-        choices = ', '.join(kind.value for kind in ExecutorKind)
-        raise SlungSimError(f'{where}: {value!r} is not an executor (choose {choices})') \
-            from None
-
-
-def take_executor_option(argv: Sequence[str],
-                         environment: dict[str, str] | None = None,
-                         ) -> tuple[ExecutorKind, list[str]]:
-    """The executor this process asks for, and ``argv`` without the option.
-
-    ``--executor KIND`` or ``--executor=KIND`` is looked for before ``--ros-args``
-    only (what follows belongs to rcl); without it, ``SLUNG_EXECUTOR``; without that,
-    :data:`DEFAULT_EXECUTOR_KIND`.
-
-    Raises
-    ------
-    SlungSimError
-        An unknown executor, or the option without a value.
-    """
-    env = os.environ if environment is None else environment
-    arguments = list(argv)
-    end = arguments.index('--ros-args') if '--ros-args' in arguments else len(arguments)
-    chosen: ExecutorKind | None = None
-    kept: list[str] = []
-    k = 0
-    while k < len(arguments):
-        argument = arguments[k]
-        if k < end and argument == EXECUTOR_OPTION:
-            if k + 1 >= end:
-                raise SlungSimError(f'{EXECUTOR_OPTION} needs a value (events or single)')
-            chosen = parse_executor_kind(arguments[k + 1], EXECUTOR_OPTION)
-            k += 2
-            continue
-        if k < end and argument.startswith(EXECUTOR_OPTION + '='):
-            chosen = parse_executor_kind(argument.split('=', 1)[1], EXECUTOR_OPTION)
-            k += 1
-            continue
-        kept.append(argument)
-        k += 1
-    if chosen is None:
-        from_environment = env.get(EXECUTOR_ENVIRONMENT_VARIABLE, '')
-        chosen = (parse_executor_kind(from_environment, EXECUTOR_ENVIRONMENT_VARIABLE)
-                  if from_environment.strip() else DEFAULT_EXECUTOR_KIND)
-    return chosen, kept
-
-
-def environment_executor_kind() -> ExecutorKind:
-    """The executor ``SLUNG_EXECUTOR`` asks for (the default when unset).
-
-    Raises
-    ------
-    SlungSimError
-        When it names no executor.
-    """
-    return take_executor_option([])[0]
 
 
 def make_executor(kind: ExecutorKind, context: Context | None = None) -> Executor:

@@ -55,7 +55,8 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from slung_sim.errors import SlungSimError
-from slung_sim.ros_common.executors import Spinner, take_executor_option
+from slung_sim.ros_common.executor_choice import take_executor_option
+from slung_sim.ros_common.executors import Spinner
 from slung_sim.ros_common.parameters import refuse_undeclared, use_command_line
 from slung_sim.ros_common.ros_arguments import check_params_files
 

@@ -68,7 +68,7 @@ from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.ros_common.domains import DomainLease
-from slung_sim.ros_common.executors import (
+from slung_sim.ros_common.executor_choice import (
     EXECUTOR_ENVIRONMENT_VARIABLE,
     ExecutorKind,
     environment_executor_kind,
