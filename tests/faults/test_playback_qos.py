@@ -13,12 +13,16 @@ pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (s
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import serialize_message
+from std_msgs.msg import Empty
 
 from slung_sim.bag.writer import BagWriter
 from slung_sim.nodes.player_node import qos_for_topic
 from slung_sim.ros_common import qos
 
 pytestmark = pytest.mark.ros
+
+#: A topic of the bag that only the test's probe subscribes to.
+GATE_TOPIC = '/test/gate'
 
 
 def test_diagnostics_are_played_with_the_status_profile():
@@ -30,6 +34,10 @@ def test_a_playback_with_diagnostics_warns_of_no_incompatible_qos(ros_graph, tmp
     bag = tmp_path / 'with_diagnostics'
     with BagWriter(bag) as writer:
         writer.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+        # A topic only the probe reads: the player waits for it, so it has discovered the
+        # probe (whose /diagnostics reader the monitor's presence would not prove).
+        writer.add_topic(GATE_TOPIC, 'std_msgs/msg/Empty')
+        writer.write(GATE_TOPIC, 10**9, serialize_message(Empty()))
         for k in range(5):
             array = DiagnosticArray()
             array.status = [DiagnosticStatus(name='simulator: loop', message=f'{k}')]
@@ -37,7 +45,9 @@ def test_a_playback_with_diagnostics_warns_of_no_incompatible_qos(ros_graph, tmp
     monitor = ros_graph.start('slung_sim', 'monitor')
     monitor.wait_for_output('monitoring', timeout_s=60)
     received = ros_graph.probe.subscribe('/diagnostics', DiagnosticArray, qos.STATUS_QOS)
-    player = ros_graph.start('slung_sim', 'player', parameters={'bag': str(bag)})
+    ros_graph.probe.subscribe(GATE_TOPIC, Empty, qos.STATE_QOS)
+    player = ros_graph.start('slung_sim', 'player',
+                             parameters={'bag': str(bag), 'wait_for_subscribers': [GATE_TOPIC]})
     ros_graph.probe.wait_for_messages(
         '/diagnostics', 5, timeout_s=60,
         predicate=lambda a: any(s.name == 'simulator: loop' for s in a.status))
