@@ -82,18 +82,9 @@ def test_the_new_looks_meet_the_targets(tmp_path, name) -> None:
     check_targets(session.run(), truth, name)
 
 
-#: The shadow alone misses the RMS target: the background detector (auto's choice: a
-#: global Otsu threshold splits the lit half of the frame from the shaded one, so the
-#: threshold cannot re-acquire the load in the shade) is 0.7 deg off on average on the
-#: shaded side (0.52 deg RMS where visible, none above 1.3 deg, none lost).
-SHADOW_MISS = pytest.mark.xfail(strict=True, reason='issue 24 target missed: shadow '
-                                'alone 0.52 deg RMS with the background detector')
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize('name', ['second_pendulum', 'decoys', 'occluders',
-                                  pytest.param('shadow', marks=SHADOW_MISS),
-                                  'see_through_top'])
+                                  'shadow', 'see_through_top'])
 def test_each_new_look_alone_meets_the_targets(tmp_path, name) -> None:
     video, geometry, truth = render_look(tmp_path, name)
     session = TrackingSession(video, pivot_values(geometry))

@@ -24,7 +24,6 @@ from slung_vision.survey import (
     MovingBlob,
     moving_blobs,
     normalised_median,
-    percentile_stack,
 )
 from slung_vision.tracking import (
     BackgroundDetection,
@@ -34,7 +33,7 @@ from slung_vision.tracking import (
     ThresholdDetection,
     TrackerConfig,
 )
-from slung_vision.video import Frame, sample_frames
+from slung_vision.video import Frame, percentile_stack, sample_frames
 
 #: The same for a coloured blob, when no survey found a pendulum with the share above
 #: [-]: a strongly coloured load seen in few frames (hidden by people, out of view most
@@ -377,7 +376,11 @@ def _describe(kind: str, detection: Detection) -> str:
         return f'threshold ({detection.polarity}, Otsu)'
     if isinstance(detection, HsvDetection):
         return f'hsv {detection.lower}..{detection.upper}'
-    return f'background (median of the survey, difference {detection.difference_threshold:.0f})'
+    if not isinstance(detection, BackgroundDetection):
+        return kind
+    return (f'background ({detection.load_polarity} load: percentile '
+            f'{detection.empty_view_percentile:.0f} of the sampled frames, difference '
+            f'{detection.difference_threshold:.0f})')
 
 
 def _score(config: TrackerConfig, survey: MotionSurvey, track: PendulumTrack) -> float:
@@ -433,6 +436,7 @@ def choose_detection(survey: MotionSurvey, base: TrackerConfig) -> AutoChoice:
                                                                    8.0, 25.0))),
         'background': BackgroundDetection(
             background_image=survey.background_for(appearance.polarity),
+            load_polarity=appearance.polarity,
             difference_threshold=float(np.clip(0.5 * appearance.contrast_grey,
                                                max(12.0, 4.0 * survey.noise_grey), 40.0))),
     }

@@ -114,7 +114,8 @@ class TrackingSession:
             self._restart_motion()
             learned = learn_background(self.video_path,
                                        int(self.values.get('background_frames', 60)),
-                                       self._aligned if following else None)
+                                       self._aligned if following else None,
+                                       config.detection.empty_view_percentile)
             config = replace(config, detection=replace(config.detection, background_image=learned))
         self.pivot_fit: PivotFit | None = None
         if self.values.get('calibrate_pivot', False):

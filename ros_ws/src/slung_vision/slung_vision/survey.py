@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from slung_vision.tracking.config import EMPTY_VIEW_PERCENTILES
 from slung_vision.tracking.imaging import disk
-from slung_vision.video import Frame
+from slung_vision.video import Frame, percentile_stack
 
 #: Opening of the survey's moving masks [survey px]: cuts a sling (as wide as a few
 #: pixels once JPEG spreads its colour) off the load's blob.
@@ -102,8 +103,7 @@ class MotionSurvey:
         75th percentile is the background there (the 25th for a bright load), at the
         cost of a bias of about 0.7 noise standard deviations.
         """
-        percentile = 75.0 if polarity == 'dark' else 25.0
-        return percentile_stack(self.greys, percentile)
+        return percentile_stack(self.greys, EMPTY_VIEW_PERCENTILES[polarity])
 
     def motion_away_fraction(self, u_px: float, v_px: float, distance_px: float) -> float:
         """Share of the samples with a moving blob farther than ``distance_px`` from (u, v)."""
@@ -145,12 +145,6 @@ def normalised_median(greys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
                           for frame in stack])
     median = np.median(stack / np.maximum(gains, 1e-6)[:, None, None], axis=0)
     return median.astype(np.float32), gains
-
-
-def percentile_stack(stack: np.ndarray, percentile: float) -> np.ndarray:
-    """Per-pixel percentile (nearest rank) along the first axis, as uint8-exact partition."""
-    rank = round(percentile / 100.0 * (stack.shape[0] - 1))
-    return np.partition(stack, rank, axis=0)[rank]
 
 
 def moving_blobs(index: int, moving: np.ndarray, min_area_px: float, scale: int

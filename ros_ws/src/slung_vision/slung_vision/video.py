@@ -340,12 +340,24 @@ def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
     return writer
 
 
-def learn_background(path: str | Path, sample_count: int = 60,
-                     align: Callable[[Frame], np.ndarray] | None = None) -> np.ndarray:
-    """The empty view, learned as the per-pixel median of frames spread over a video.
+def percentile_stack(stack: np.ndarray, percentile: float) -> np.ndarray:
+    """Per-pixel percentile (nearest rank) along the first axis, as uint8-exact partition."""
+    rank = round(percentile / 100.0 * (stack.shape[0] - 1))
+    return np.partition(stack, rank, axis=0)[rank]
 
-    A pixel gets the background's grey level as long as the load covers it in fewer
-    than half of the sampled frames (true for a swing wider than the load).
+
+def learn_background(path: str | Path, sample_count: int = 60,
+                     align: Callable[[Frame], np.ndarray] | None = None,
+                     percentile: float = 50.0) -> np.ndarray:
+    """The empty view, learned as a per-pixel percentile of frames spread over a video.
+
+    With the median (50), a pixel gets the background's grey level as long as the load
+    covers it in fewer than half of the sampled frames; a swing less than about twice
+    the load's width leaves a "ghost" of the load where it dwells near the extremes.
+    A load darker than its background only darkens a pixel, so the 75th percentile is
+    the background wherever the load covers it in fewer than three quarters of the
+    frames (the 25th for a brighter load), at the cost of a bias of about 0.7 noise
+    standard deviations (:attr:`BackgroundDetection.empty_view_percentile`).
 
     Parameters
     ----------
@@ -357,6 +369,8 @@ def learn_background(path: str | Path, sample_count: int = 60,
         ``align(frame) -> image`` of every decoded frame, in order (e.g. warped into
         the first frame's coordinates for a moving camera); the chosen ones are
         sampled from what it returns.
+    percentile : float
+        The per-pixel percentile of the samples taken as the empty view [0..100].
 
     Returns
     -------
@@ -365,6 +379,8 @@ def learn_background(path: str | Path, sample_count: int = 60,
     """
     if int(sample_count) != sample_count or sample_count < 3:
         raise SlungVisionError(f'background_frames={sample_count!r} must be an integer >= 3')
+    if not 0.0 <= percentile <= 100.0:
+        raise SlungVisionError(f'background percentile {percentile!r} must be in 0..100')
     info = probe_video(path)
     total = info.frame_count if info.frame_count > 0 else None
     if total is None:
@@ -376,7 +392,7 @@ def learn_background(path: str | Path, sample_count: int = 60,
         image = align(frame) if align is not None else frame.image
         if frame.index in wanted:
             samples.append(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
-    return np.median(np.stack(samples), axis=0).round().astype(np.uint8)
+    return percentile_stack(np.stack(samples), percentile)
 
 
 def sample_frames(path: str | Path, count: int) -> list[Frame]:

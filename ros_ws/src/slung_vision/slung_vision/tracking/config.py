@@ -71,6 +71,13 @@ class HsvDetection:
                 f'hsv lower={self.lower!r} is above upper={self.upper!r} in S or V')
 
 
+#: The per-pixel percentile of sampled frames that is the empty view, by the load's
+#: polarity: a dark load only darkens a pixel, so the 75th percentile is the background
+#: wherever the load covers it in fewer than three quarters of the frames (the 25th for
+#: a bright one); the median when the polarity is not known.
+EMPTY_VIEW_PERCENTILES: dict[str, float] = {'dark': 75.0, 'bright': 25.0, 'either': 50.0}
+
+
 @dataclass(frozen=True)
 class BackgroundDetection:
     """The load as what differs from an image of the empty view.
@@ -84,6 +91,11 @@ class BackgroundDetection:
         :func:`slung_vision.video.learn_background` for one learned from the video.
     difference_threshold : float
         Grey-level difference from the background that counts as the load [1..255].
+    load_polarity : str
+        ``dark`` or ``bright``: the load is darker (brighter) than its background, as
+        ``auto`` finds it; ``either`` when not known. It chooses the percentile of the
+        sampled frames a background learned from the video is
+        (:attr:`empty_view_percentile`).
 
     Notes
     -----
@@ -96,13 +108,23 @@ class BackgroundDetection:
     background_path: str = ''
     background_image: np.ndarray | None = field(default=None, compare=False, repr=False)
     difference_threshold: float = 30.0
+    load_polarity: str = 'either'
 
     def __post_init__(self) -> None:
         check_range('difference_threshold', self.difference_threshold, 1.0, 255.0)
+        if self.load_polarity not in EMPTY_VIEW_PERCENTILES:
+            raise SlungVisionError(f'load_polarity={self.load_polarity!r} must be one of '
+                                   f'{", ".join(EMPTY_VIEW_PERCENTILES)}')
         image = self.background_image
         if image is not None and (not isinstance(image, np.ndarray) or image.dtype != np.uint8
                                   or image.ndim != 2):
             raise SlungVisionError('background_image must be a grey (height, width) uint8 array')
+
+    @property
+    def empty_view_percentile(self) -> float:
+        """The percentile of sampled frames that is the empty view for this load [0..100]
+        (:func:`slung_vision.video.learn_background`)."""
+        return EMPTY_VIEW_PERCENTILES[self.load_polarity]
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from slung_vision.tracking.config import (
 )
 from slung_vision.tracking.imaging import (
     LEVELS,
+    ZONE_CORE,
     read_gray_image,
     sample_grid,
     zone_medians,
@@ -172,6 +173,21 @@ GAIN_GRID_PX: int = 8
 #: Relative brightness change below which the frame is used as it is [-].
 GAIN_IGNORED: float = 0.002
 
+#: Standard deviation of the smoothing that takes the light from the background image
+#: [px]: wide enough to average the background's texture out, narrow enough to keep a
+#: shadow's edge where it is.
+LIGHT_SMOOTHING_PX: float = 2.0
+
+#: Spread of the view's light (5th and 95th percentiles, relative to the median) beyond
+#: which the detection threshold follows the light [-].
+UNEVEN_LIGHT: float = 0.1
+
+#: A pixel measures its coverage when its background differs from the load (under the
+#: same light) by at least this fraction of the detection threshold [-]. Auto sets that
+#: threshold to half the load's contrast, so a quarter of the contrast still measures
+#: the coverage to the noise over a span of tens of grey levels.
+COVERAGE_SPAN_FRACTION: float = 0.25
+
 
 class BackgroundDetector(BlobDetector):
     """The load as what differs from the empty view, after the frame's global
@@ -191,6 +207,13 @@ class BackgroundDetector(BlobDetector):
                 'background detection needs background_path (an image of the empty view) '
                 'or a learned background image')
 
+        #: The light on the reference view: the background smoothed (float32).
+        self.light = cv2.GaussianBlur(self.background.astype(np.float32), (0, 0),
+                                      LIGHT_SMOOTHING_PX)
+        self._typical_light = max(float(np.median(self.light)), 1.0)
+        # A view lit evenly (to UNEVEN_LIGHT of its typical light) is thresholded as it is.
+        spread = np.percentile(self.light, (5.0, 95.0)) / self._typical_light
+        self._uneven_light = bool(spread[0] < 1.0 - UNEVEN_LIGHT or spread[1] > 1.0 + UNEVEN_LIGHT)
         self.gain = 1.0
         self._sparse_background: np.ndarray | None = None
         self._motion: CameraMotion | None = None
@@ -220,15 +243,19 @@ class BackgroundDetector(BlobDetector):
             return grey
         return cv2.convertScaleAbs(grey, alpha=1.0 / self.gain)
 
-    def _background(self, x0: int, y0: int, width: int, height: int) -> np.ndarray:
+    def _background(self, x0: int, y0: int, width: int, height: int,
+                    reference: np.ndarray | None = None) -> np.ndarray:
+        """The window at (x0, y0) of the reference view (the background image, or another
+        image of the reference's geometry, such as its light), as the frame shows it."""
+        image = self.background if reference is None else reference
         if self._motion is not None:
             # Frame pixel (x0 + x, y0 + y) shows reference pixel F (x0 + x, y0 + y, 1).
             matrix = self._motion.frame_to_reference.copy()
             matrix[:, 2] += matrix[:, :2] @ np.array([x0, y0], float)
-            return cv2.warpAffine(self.background, matrix, (width, height),
+            return cv2.warpAffine(image, matrix, (width, height),
                                   flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                   borderMode=cv2.BORDER_REPLICATE)
-        background = self.background[y0:y0 + height, x0:x0 + width]
+        background = image[y0:y0 + height, x0:x0 + width]
         if background.shape != (height, width):
             raise SlungVisionError(
                 f'{self.source} is {self.background.shape[1]}x{self.background.shape[0]} px, '
@@ -241,23 +268,40 @@ class BackgroundDetector(BlobDetector):
         if scale > 1:
             background = sample_grid(background, scale)
         difference = cv2.absdiff(self._normalised_grey(bgr), background)
-        _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255, cv2.THRESH_BINARY)
-        return mask
+        if not self._uneven_light:
+            _, mask = cv2.threshold(difference, self.spec.difference_threshold, 255,
+                                    cv2.THRESH_BINARY)
+            return mask
+        # Under a shadow the load's difference from the background shrinks with the
+        # light: the threshold follows the light, relative to the view's typical light.
+        light = self._background(x0, y0, width * scale, height * scale, self.light)
+        if scale > 1:
+            light = sample_grid(light, scale)
+        level = light * np.float32(self.spec.difference_threshold / self._typical_light)
+        return cv2.compare(difference.astype(np.float32), level, cv2.CMP_GT)
 
     def signal(self, bgr, x0, y0):
         return self._normalised_grey(bgr)
 
     def coverage(self, bgr, signal, x0, y0, zones):
-        # Coverage from the compositing model I = B (1 - c) + L c, with the load's grey L
-        # the median of its core: c = (B - I) / (B - L), right whatever the background
-        # behind the load (the difference |I - B| alone would weigh the load by it).
+        # Coverage from the compositing model I = B (1 - c) + L c: c = (B - I) / (B - L),
+        # right whatever the background behind the load (the difference |I - B| alone
+        # would weigh the load by it). The load's grey L is the median of its core, under
+        # the core's light; elsewhere it is scaled by the light there, the background
+        # smoothed (a static shadow or uneven lighting darkens the load as it darkens the
+        # background; the smoothing leaves the light and removes the background's texture).
         gray = signal
         load = zone_medians(gray, zones)[1]
         if not math.isfinite(load):
             return None
-        background = self._background(x0, y0, gray.shape[1], gray.shape[0]).astype(np.float32)
-        span = background - np.float32(load)
-        usable = np.abs(span) >= self.spec.difference_threshold
+        height, width = gray.shape
+        background = self._background(x0, y0, width, height).astype(np.float32)
+        light = self._background(x0, y0, width, height, self.light)
+        core_light = float(np.median(light[zones == ZONE_CORE]))
+        if core_light <= 0.0:
+            return None
+        span = background - np.float32(load / core_light) * light
+        usable = np.abs(span) >= COVERAGE_SPAN_FRACTION * self.spec.difference_threshold
         weights = np.zeros(gray.shape, np.float32)
         np.divide(background - gray, span, out=weights, where=usable)
         np.clip(weights, 0.0, 1.0, out=weights)
