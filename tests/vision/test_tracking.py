@@ -208,6 +208,29 @@ def test_background_subtraction_against_a_given_empty_view(workdir, swing) -> No
     assert np.all(run.tracked) and run.rms_error_deg() < 0.3
 
 
+def test_a_narrow_swing_leaves_a_ghost_in_the_median_but_not_in_the_dark_percentile(
+        workdir) -> None:
+    # +-20 deg carries the box (57 px) 55 px to either side: near x = +-28 px it covers
+    # a pixel about half of the time, and the median there is the load's grey.
+    amplitude = math.radians(20.0)
+    trace = pendulum_trace(amplitude, OMEGA0_RAD_S, 6.0)
+    geometry = small_geometry(amplitude)
+    effects = RenderEffects(noise_std=0.0, seed=7)
+    video = workdir / 'ghost.mkv'
+    render_video(video, *trace, geometry, effects)
+    true_grey = cv2.cvtColor(np.clip(SceneRenderer(geometry, effects).background + 0.5,
+                                     0, 255).astype(np.uint8), cv2.COLOR_BGR2GRAY)
+    dark = BackgroundDetection(background_image=true_grey, load_polarity='dark')
+    median = learn_background(video, 60)
+    percentile = learn_background(video, 60, percentile=dark.empty_view_percentile)
+    # The sling crosses the pivot's column in every frame: leave that column out.
+    away = np.abs(np.arange(geometry.width_px) - geometry.pivot_u_px) > 3
+    assert np.max(np.abs(median.astype(int) - true_grey)[:, away]) > 40
+    assert np.max(np.abs(percentile.astype(int) - true_grey)[:, away]) <= 3
+    with pytest.raises(SlungVisionError, match='load_polarity'):
+        BackgroundDetection(load_polarity='darker')
+
+
 def test_background_learned_as_the_median_of_the_video(workdir) -> None:
     # The median sees the empty view where the load covers a pixel in fewer than half of
     # the frames: a swing of 35 deg carries the box (0.17 m) 0.27 m to either side.
