@@ -82,3 +82,35 @@ def test_step_index_is_read_from_the_bytes_of_both_types(frame_id):
     assert (wall.last_index, wall.gaps, wall.missing) == (2**40, 2, 4 + 2**40 - 8)
     assert topics.streams['/slung/load_state'].complete
     assert list(topics.problems()) == ['/slung/wall_force']
+
+
+def test_a_forward_jump_of_the_next_published_message_is_a_skip_not_a_loss():
+    # wall_aero in real time answers the newest state only: states 3 and 4 get no
+    # WallForce, and the WallForce of 5 is the next it published (sequence 4 -> 5).
+    stream = IndexContinuity()
+    events = [stream.observe(index, sequence)
+              for index, sequence in ((0, 1), (1, 2), (2, 3), (5, 4), (6, 5))]
+    assert events[3] is IndexEvent.SKIP
+    assert (stream.skips, stream.skipped, stream.gaps, stream.missing) == (1, 2, 0, 0)
+    assert stream.complete and stream.problems() == []
+    # A jump of the sequence number too: the reader lost what was published between.
+    lost = IndexContinuity()
+    for index, sequence in ((0, 1), (1, 2), (4, 5)):
+        lost.observe(index, sequence)
+    assert (lost.gaps, lost.missing, lost.skips) == (1, 2, 0)
+    # Without sequence numbers (a reader that has none) every jump is a gap.
+    unknown = IndexContinuity()
+    for index in (0, 1, 4):
+        unknown.observe(index)
+    assert (unknown.gaps, unknown.missing, unknown.skips) == (1, 2, 0)
+
+
+def test_topic_continuity_reports_skips_apart_from_problems():
+    continuity = TopicContinuity()
+    assert continuity.follow('/slung/wall_force', WALL_FORCE)
+    for index, sequence in ((0, 1), (1, 2), (3, 3)):
+        continuity.observe('/slung/wall_force', serialized_wall_force(index), sequence)
+    assert continuity.problems() == {}
+    assert continuity.skips() == {
+        '/slung/wall_force': '1 step indices never published (1 skips by the source, '
+                             'nothing lost)'}

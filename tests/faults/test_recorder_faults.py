@@ -92,14 +92,20 @@ def test_a_late_start_gaps_and_a_second_source_are_reported(ros_graph, tmp_path)
                                parameters={'output': str(bag), 'status_period_s': 0.1})
     recorder.wait_for_output('recording to ', timeout_s=60)
     status = ros_graph.probe.subscribe('/recorder/diagnostics', DiagnosticArray, STATUS_QOS)
-    # Starts at 33 (item 8), skips 41-44 (item 9), then a second source at 0 (items 6, 7).
-    publisher = ros_graph.start_argv([sys.executable, INDEX_PUBLISHER, '33-40,45-60,0-9'],
-                                     'publisher')
-    publisher.wait_for_output('published 34', timeout_s=60)
+    # Starts at 33 (item 8) and publishes nothing for 41-44 (a skip of its own: DDS's
+    # sequence numbers run on, nothing is lost). A second writer, as a restarted source
+    # would be, goes on at 55: 51-54 were never received from anyone (item 9, a gap).
+    # Then it starts again at 0 (items 6, 7).
+    first = ros_graph.start_argv([sys.executable, INDEX_PUBLISHER, '33-40,45-50'],
+                                 'publisher')
+    first.wait_for_output('published 14', timeout_s=60)
+    second = ros_graph.start_argv([sys.executable, INDEX_PUBLISHER, '55-60,0-9'],
+                                  'publisher')
+    second.wait_for_output('published 16', timeout_s=60)
 
     def counted(array) -> bool:
         values = {v.key: v.value for s in array.status for v in s.values}
-        return values.get('messages /slung/load_state') == '34'
+        return values.get('messages /slung/load_state') == '30'
 
     arrays = ros_graph.probe.wait_for_messages('/recorder/diagnostics', predicate=counted,
                                                timeout_s=60)
@@ -109,12 +115,14 @@ def test_a_late_start_gaps_and_a_second_source_are_reported(ros_graph, tmp_path)
     assert values['first step_index /slung/load_state'] == '33'
     assert values['gaps /slung/load_state'] == '1'
     assert values['missing /slung/load_state'] == '4'
+    assert values['skipped by the source /slung/load_state'] == '4'
     assert values['reversals /slung/load_state'] == '1'
     assert status
     assert recorder.stop() == 0
     output = recorder.output()
     assert 'misses the start of the run (first step_index 33;' in output
-    assert 'gap in step_index before 45' in output
+    assert 'its source published nothing for step_index 41..44' in output
+    assert 'gap in step_index before 55' in output
     assert 'step_index went back to 0: a second source' in output
     closing = [line for line in output.splitlines() if 'closed bag' in line]
     assert len(closing) == 1 and 'bag incomplete: /slung/load_state misses the start' \

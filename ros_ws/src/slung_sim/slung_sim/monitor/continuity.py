@@ -6,6 +6,10 @@ last one plus one. What else is seen means:
 
 - a *gap* (the index jumps forward): messages the reader never got (a recorder that
   matched late, a wall_aero killed and restarted);
+- a *skip* (the index jumps forward, but DDS's publication sequence number of the
+  message is the previous one's plus one): the source published nothing for those
+  indices, so the reader lost nothing (wall_aero in real time answers only the newest
+  state; a state it never saw gets no WallForce);
 - a *late start* (the first index is not 0): the reader missed the run's start;
 - a *reversal* (the index goes back or repeats): a second source on the topic (an
   orphaned graph of an earlier run, a second simulator on the domain), or a restart;
@@ -37,6 +41,7 @@ class IndexEvent(enum.Enum):
     FIRST = 'first'          #: the first index seen
     NEXT = 'next'            #: the last one plus one
     GAP = 'gap'              #: further ahead: messages missing between
+    SKIP = 'skip'            #: further ahead, yet the next message its source published
     REVERSAL = 'reversal'    #: back or repeated: a second source, or a restart
 
 
@@ -51,17 +56,28 @@ class IndexContinuity:
     missing: int = 0                #: indices skipped by those jumps
     reversals: int = 0              #: indices that went back or repeated
     interleavings: int = 0          #: jumps back ahead of the index before a reversal
+    skips: int = 0                  #: forward jumps its source made (nothing lost)
+    skipped: int = 0                #: indices the source published nothing for
     _before_reversal: int = -1      #: the index just before the latest reversal
+    _last_sequence: int | None = None   #: the latest message's publication sequence number
 
-    def observe(self, index: int) -> IndexEvent:
-        """Take the next index of the stream; say what it was."""
+    def observe(self, index: int, sequence: int | None = None) -> IndexEvent:
+        """Take the next index of the stream, with its DDS publication sequence number
+        where the reader has it (None: every forward jump counts as a gap); say what it
+        was."""
         self.messages += 1
         last, self.last_index = self.last_index, index
+        last_sequence, self._last_sequence = self._last_sequence, sequence
         if last < 0:
             self.first_index = index
             return IndexEvent.FIRST
         if index == last + 1:
             return IndexEvent.NEXT
+        if (index > last + 1 and sequence is not None and last_sequence is not None
+                and sequence == last_sequence + 1):
+            self.skips += 1
+            self.skipped += index - last - 1
+            return IndexEvent.SKIP
         if index > last + 1:
             self.gaps += 1
             self.missing += index - last - 1
@@ -113,8 +129,10 @@ class TopicContinuity:
         self.streams.setdefault(topic, IndexContinuity())
         return True
 
-    def observe(self, topic: str, data: bytes | memoryview) -> IndexEvent | None:
-        """Take one serialized message of ``topic``; None for a topic not followed.
+    def observe(self, topic: str, data: bytes | memoryview,
+                sequence: int | None = None) -> IndexEvent | None:
+        """Take one serialized message of ``topic`` (with its publication sequence number,
+        if known: :meth:`IndexContinuity.observe`); None for a topic not followed.
 
         Raises
         ------
@@ -124,12 +142,18 @@ class TopicContinuity:
         has_source_byte = self._has_source_byte.get(topic)
         if has_source_byte is None:
             return None
-        return self.streams[topic].observe(index_from_cdr(data, has_source_byte))
+        return self.streams[topic].observe(index_from_cdr(data, has_source_byte), sequence)
 
     def problems(self) -> dict[str, list[str]]:
         """The problems of each topic that has any."""
         return {topic: stream.problems() for topic, stream in self.streams.items()
                 if stream.problems()}
+
+    def skips(self) -> dict[str, str]:
+        """Of each topic whose source skipped indices: how many, in one phrase."""
+        return {topic: f'{stream.skipped} step indices never published ({stream.skips} '
+                       'skips by the source, nothing lost)'
+                for topic, stream in self.streams.items() if stream.skips}
 
 
 __all__ = ['INDEXED_TYPES', 'IndexContinuity', 'IndexEvent', 'TopicContinuity']

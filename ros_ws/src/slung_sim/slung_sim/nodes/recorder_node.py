@@ -325,10 +325,11 @@ class RecorderNode(Node):
         self._graph_diagnostics.publish(array)
         request_stop()
 
-    def _observe_index(self, topic: str, data: bytes) -> None:
-        """Follow the step_index of an indexed topic (one call per message written)."""
+    def _observe_index(self, topic: str, data: bytes, sequence: int | None) -> None:
+        """Follow the step_index of an indexed topic (one call per message written, with
+        its DDS publication sequence number)."""
         try:
-            event = self._continuity.observe(topic, data)
+            event = self._continuity.observe(topic, data, sequence)
         except SlungSimError:
             return   # not the followed layout (an older contract): not followed
         if event is None or event is IndexEvent.NEXT:
@@ -347,6 +348,12 @@ class RecorderNode(Node):
                     f'{stream.gaps}; {stream.missing} missing so far)'
                     + (' (further gaps are counted, not logged)'
                        if logged + 1 == GAPS_LOGGED else ''))
+        elif event is IndexEvent.SKIP and stream.skips == 1:
+            self.get_logger().info(
+                f'{topic}: its source published nothing for step_index '
+                f'{stream.last_index - stream.skipped}..{stream.last_index - 1} (the next '
+                'message it published came next: a source answering only the newest '
+                'state skips some in real time; nothing is lost; further skips are counted)')
         elif event is IndexEvent.REVERSAL and topic not in self._reversal_logged:
             self._reversal_logged.add(topic)
             self.get_logger().warning(
@@ -453,7 +460,8 @@ class RecorderNode(Node):
                     return written, before_stop
                 written += 1
                 if recorded.indexed:
-                    self._observe_index(recorded.topic, data)
+                    self._observe_index(recorded.topic, data,
+                                        info.get('publication_sequence_number'))
                 if stop_ns is not None and info['source_timestamp'] <= stop_ns:
                     before_stop += 1
         return written, before_stop
@@ -507,6 +515,7 @@ class RecorderNode(Node):
                 values[f'gaps {topic}'] = stream.gaps
                 values[f'missing {topic}'] = stream.missing
                 values[f'reversals {topic}'] = stream.reversals
+                values[f'skipped by the source {topic}'] = stream.skipped
         problems = self._continuity.problems()
         message = f'{sum(counts.values())} messages in {self.writer.path}'
         level = DiagnosticStatus.OK
@@ -543,6 +552,9 @@ class RecorderNode(Node):
             problems = self._continuity.problems()
             if problems:
                 report += '; bag incomplete: ' + continuity_text(problems)
+            skips = self._continuity.skips()
+            if skips:
+                report += '; ' + '; '.join(f'{topic}: {text}' for topic, text in skips.items())
         if self.context.ok():
             self.get_logger().info(report)
         else:  # after a signal the context is gone and /rosout with it
