@@ -85,7 +85,7 @@ _FULL_TURN = 2.0 * math.pi
 def _compiled(function: _Function) -> _Function:
     """``numba.njit`` (error_model="numpy": a division by zero gives inf or nan, which the
     stops catch), keeping the function's signature for the type checker."""
-    return cast(_Function, numba.njit(function, error_model="numpy"))
+    return cast(_Function, numba.njit(function, error_model="numpy", cache=True))
 
 
 @_compiled
@@ -114,7 +114,8 @@ def _spline(column: int, angle: float, breaks: FloatArray, row: int, count: int,
 def inlined(function: _Function) -> _Function:
     """As _compiled, and inlined by numba itself into every caller (a loop LLVM is to
     vectorize must see no calls)."""
-    return cast(_Function, numba.njit(function, error_model="numpy", inline="always"))
+    return cast(_Function, numba.njit(function, error_model="numpy", inline="always",
+                                           cache=True))
 
 
 @inlined
@@ -329,4 +330,5 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
 
 # nogil: the chunks run in threads.
 compiled_chunk = cast(Callable[..., None],
-                       numba.njit(_run_chunk, nogil=True, error_model="numpy"))
+                       numba.njit(_run_chunk, nogil=True, error_model="numpy",
+                                  cache=True))

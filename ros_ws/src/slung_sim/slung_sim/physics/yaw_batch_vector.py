@@ -22,8 +22,10 @@ Nothing here imports rclpy.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import cast
 
 import numba
@@ -32,6 +34,31 @@ import numpy as np
 from slung_sim.physics import yaw_batch_kernel as k
 from slung_sim.physics.arrays import FloatArray
 from slung_sim.physics.yaw_batch_kernel import IntArray
+
+
+def _drop_stale_cache() -> None:
+    """Forget this file's cached compilations when yaw_batch_kernel.py changed.
+
+    The kernels are cached on disk (``cache=True``: compiling them was most of a
+    sweep's time, paid by every process), and numba keys a cache on the source file of
+    the function alone; the loop here inlines yaw_batch_kernel's functions, so a change
+    there would otherwise go unseen.
+    """
+    folder = Path(__file__).parent / "__pycache__"
+    stamp = folder / f"{Path(__file__).stem}.kernel-sha256"
+    digest = hashlib.sha256(Path(k.__file__).read_bytes()).hexdigest()
+    try:
+        if stamp.is_file() and stamp.read_text() == digest:
+            return
+        for index in folder.glob(f"{Path(__file__).stem}.*.nbi"):
+            index.unlink()
+        folder.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:   # a read-only install: numba caches elsewhere or not at all
+        pass
+
+
+_drop_stale_cache()
 
 #: Configurations per block: one row of the work array (a multiple of any vector width).
 LANES = 32
@@ -190,7 +217,7 @@ def _step_end(w: FloatArray, sixth: float) -> None:
         w[_CONTACT * b + i] = 1.0 if touching else 0.0
 
 
-@numba.njit(error_model="numpy")
+@numba.njit(error_model="numpy", cache=True)
 def _apply_maps(w: FloatArray, map_lanes: IntArray, start: int, parameters: FloatArray,
                 breaks: FloatArray, counts: IntArray, tables: FloatArray) -> None:
     """The loads of the lanes with an airload map, one by one, over _LOADS: the exact
@@ -298,4 +325,5 @@ def _run_chunk(staged: bool, steps: int, dt: float, parameters: FloatArray, brea
 
 
 # nogil: the chunks run in threads (yaw_batch_run.run_in_chunks).
-compiled_chunk = cast(Callable[..., None], numba.njit(_run_chunk, nogil=True, error_model="numpy"))
+compiled_chunk = cast(Callable[..., None], numba.njit(_run_chunk, nogil=True, error_model="numpy",
+                                                      cache=True))
