@@ -15,7 +15,7 @@ import numpy as np
 
 #: Every message of slung_interfaces, by name.
 PROJECT_MESSAGES = ('LoadState', 'WallForce', 'TrackedAngle', 'DragEstimate',
-                    'DivergenceStatus')
+                    'DivergenceStatus', 'FreestreamSpeed')
 
 _FLOAT_SPECIALS = (float('nan'), float('inf'), -float('inf'), -0.0, 5e-324, 1.7976931348623157e308)
 

@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TrackedAngle.msg"
   "msg/DragEstimate.msg"
   "msg/DivergenceStatus.msg"
+  "msg/FreestreamSpeed.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

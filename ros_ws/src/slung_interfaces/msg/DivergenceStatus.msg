@@ -10,6 +10,12 @@
 #
 # Sentinels: NaN means "not estimated" (too few samples or cycles in the window);
 # time_to_threshold_s is +inf when the amplitude is not growing.
+#
+# The margin trend (the last fields, added with issue 20): with a tunnel speed on
+# /tunnel/freestream_speed the monitor identifies each speed's modes (after the step's
+# settling) and fits the margin against speed (slung_sim.modal.live.LiveMargin). Without
+# a tunnel speed, or before three speeds are identified, the prediction is NaN,
+# speeds_identified 0 and the trend sequences empty.
 
 uint8 STATE_INSUFFICIENT_DATA=0
 uint8 STATE_STABLE=1
@@ -29,6 +35,10 @@ uint8 LOOP_HEALTH_OVERRUN=2
 uint8 TRIGGER_NONE=0
 uint8 TRIGGER_AMPLITUDE=1
 uint8 TRIGGER_GROWTH_RATE=2
+# The predicted margin at the tunnel speed (margin_at_tunnel_speed) is below
+# margin_warning while the amplitude detector has no trigger of its own; the state stays
+# the detector's. (Added with the margin trend.)
+uint8 TRIGGER_MARGIN=3
 
 # The angle the verdict is about. SWING: the source's swing_angle_rad (LoadState or
 # TrackedAngle), as it is. YAW: LoadState's yaw_angle_rad, the box's yaw about the sling
@@ -81,3 +91,28 @@ uint64 nan_sample_count
 uint8 loop_health
 # The angle this verdict is about (one of the WATCHED_* constants).
 uint8 watched_angle
+
+# The tunnel speed in force at the newest sample (/tunnel/freestream_speed) [m/s];
+# NaN = no tunnel speed known.
+float64 tunnel_speed_m_s
+# Predicted speed at which the margin vanishes (the lowest of the static divergence,
+# damping and flutter-margin trends), from the speeds identified so far [m/s]; NaN = not
+# predicted (fewer than three speeds, or no zero within reach of the fit).
+float64 predicted_divergence_speed_m_s
+# The prediction's 95 % band, low and high end [m/s]; high is +inf when the band does
+# not rule out no divergence at all.
+float64 predicted_divergence_speed_low_m_s
+float64 predicted_divergence_speed_high_m_s
+# 1 - tunnel_speed_m_s / predicted_divergence_speed_m_s: the fraction of the predicted
+# speed still to go at the tunnel speed [-]; NaN = not predicted.
+float64 margin_at_tunnel_speed
+# The margin below which the monitor warns (trigger TRIGGER_MARGIN) [-].
+float64 margin_warning
+# Tunnel speeds whose dwell has been identified [-].
+uint32 speeds_identified
+# The trend's points, one per speed identified: the speed [m/s] and the quantity fitted
+# there (the softening mode's natural frequency squared [rad^2/s^2] for a static
+# divergence, the damping ratio [-] for a damping trend, the flutter margin [rad^4/s^4]
+# for coupled modes): what the prediction extrapolates.
+float64[] trend_speeds_m_s
+float64[] trend_values

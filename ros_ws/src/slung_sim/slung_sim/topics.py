@@ -14,6 +14,9 @@ DRAG_TOPIC: str = '/slung/drag_estimate'
 IMAGE_TOPIC: str = '/slung/camera/image'
 DIAGNOSTICS_TOPIC: str = '/diagnostics'
 CLOCK_TOPIC: str = '/clock'
+#: The tunnel's freestream speed (FreestreamSpeed): the tunnel's own, not the load's, so
+#: outside /slung.
+FREESTREAM_SPEED_TOPIC: str = '/tunnel/freestream_speed'
 
 #: Every monitor verdict topic (DivergenceStatus, transient local), by watched angle.
 VERDICT_TOPICS: tuple[str, ...] = (DIVERGENCE_TOPIC, YAW_DIVERGENCE_TOPIC)

@@ -25,7 +25,8 @@ INTERFACE_PACKAGE: str = 'slung_interfaces'
 
 #: The messages the project defines; each must be found, or the typestore is refused.
 PROJECT_MESSAGE_NAMES: tuple[str, ...] = (
-    'LoadState', 'WallForce', 'TrackedAngle', 'DragEstimate', 'DivergenceStatus')
+    'LoadState', 'WallForce', 'TrackedAngle', 'DragEstimate', 'DivergenceStatus',
+    'FreestreamSpeed')
 
 #: The source-tree fallback: ros_ws/src/slung_interfaces/msg, relative to this module
 #: (ros_ws/src/slung_sim/slung_sim/bag/typestore.py).

@@ -5,12 +5,15 @@ D seconds each. :class:`MarginTracker` takes a stream of samples (time, the tunn
 then, swing and yaw), cuts it where the speed changes, identifies each finished dwell
 (after ``settle_s``, the transient of the step) and keeps the per-speed estimates and the
 margin trend of all of them: the predicted zero-margin speed, its band, and the margin
-at the current speed. The monitor would call it; it knows nothing of ROS.
+at the current speed. :class:`LiveMargin` is what the monitor holds: the tracker fed
+with samples tagged by the tunnel speed in force at their own time (the speeds'
+stamps), and what the monitor publishes of it. None of it knows ROS.
 """
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -19,6 +22,7 @@ from slung_sim.errors import SlungSimError
 from slung_sim.modal.identify import identify_modes
 from slung_sim.modal.report import StepPrediction, step_predictions
 from slung_sim.modal.sweep import SWING, YAW, SpeedPoint
+from slung_sim.tunnel_speed import SpeedHistory
 
 #: Speeds closer than this are one dwell [m/s].
 SAME_SPEED_M_S: float = 1e-6
@@ -105,8 +109,9 @@ class MarginTracker:
     def close_dwell(self) -> bool:
         """Identify the dwell collected so far and start afresh; True if it gave a point."""
         time = np.array(self._time)
+        # A channel mostly NaN (not measured) or constant (a locked yaw) has no mode.
         values = {name: np.array(v) for name, v in self._values.items()
-                  if v and np.mean(np.isfinite(v)) > 0.5}
+                  if v and np.mean(np.isfinite(v)) > 0.5 and np.nanmax(v) > np.nanmin(v)}
         speed = self._speed
         self._time = []
         self._values = {name: [] for name in self.channels}
@@ -132,3 +137,139 @@ class MarginTracker:
                     if all(name in p.identification.residual_rms for p in self.points)]
         static = YAW if YAW in channels else SWING
         return step_predictions(self.points, static, channels)[-1]
+
+
+#: Source time a sample waits before it is tagged with the speed in force at its time,
+#: unless a newer speed already covers it [s]: a speed reaches the monitor a little
+#: after the samples of its first steps (another topic, another writer), and a sample
+#: tagged before its speed came would end the previous dwell with the new speed's data.
+HOLD_S: float = 1.0
+
+
+class MarginStatus(NamedTuple):
+    """What the monitor publishes of the trend (DivergenceStatus' last fields).
+
+    Speeds [m/s]; NaN / 0 / empty when not estimated.
+    """
+
+    tunnel_speed_m_s: float
+    predicted_m_s: float
+    low_m_s: float
+    high_m_s: float
+    margin: float
+    speeds_identified: int
+    trend_speeds_m_s: tuple[float, ...]
+    trend_values: tuple[float, ...]
+
+
+class LiveMargin:
+    """A :class:`MarginTracker` fed live: samples, the tunnel speeds, the end of a run.
+
+    Each sample is tagged with the speed in force at its own time (:class:`SpeedHistory`,
+    from the speeds' stamps), once that is sure: the newest speed's stamp is not before
+    it (a later speed cannot start before a stamp already heard), or it
+    is ``hold_s`` of source time old, or the source's run ended after it. A NaN speed
+    (unknown) ends the dwell and its samples are not used. So the same samples and
+    speeds give the same estimates however they were interleaved on the way in.
+
+    Parameters
+    ----------
+    settle_s, min_samples, channels
+        As :class:`MarginTracker`'s.
+    hold_s : float
+        See :data:`HOLD_S` [s].
+    """
+
+    def __init__(self, settle_s: float = 2.0, min_samples: int = 200,
+                 channels: Sequence[str] = (SWING, YAW), hold_s: float = HOLD_S) -> None:
+        self._arguments = (settle_s, min_samples, tuple(channels))
+        self.tracker = MarginTracker(settle_s, min_samples, channels)
+        self.speeds = SpeedHistory()
+        self.hold_s = float(hold_s)
+        self.latest: StepPrediction | None = None
+        #: Speeds whose stamp was before a sample already tagged (applied from there on).
+        self.late_speeds = 0
+        self._pending: deque[tuple[float, Mapping[str, float]]] = deque()
+        self._fed_s = -math.inf
+        self._newest_s = -math.inf
+        self._end_s = math.inf
+
+    @property
+    def active(self) -> bool:
+        """Whether any tunnel speed was heard (without one, nothing is tracked)."""
+        return len(self.speeds) > 0
+
+    def speed(self, stamp_s: float, speed_m_s: float) -> bool:
+        """A tunnel speed from ``stamp_s`` [s] on; True if the estimates changed."""
+        if stamp_s < self._fed_s:
+            self.late_speeds += 1
+        self.speeds.add(stamp_s, speed_m_s)
+        return self._feed()
+
+    def sample(self, time_s: float, angles: Mapping[str, float]) -> bool:
+        """One sample (time [s], angles [rad] by channel); True if the estimates changed."""
+        if not self.active:
+            return False
+        self._pending.append((float(time_s), angles))
+        self._newest_s = max(self._newest_s, float(time_s))
+        return self._feed()
+
+    def end_at(self, time_s: float) -> bool:
+        """The source's run ended at ``time_s`` [s]: its last dwell is identified once
+        the samples up to it are in; True if the estimates changed."""
+        if not self.active:
+            return False
+        self._end_s = float(time_s)
+        return self._feed()
+
+    def reset(self) -> None:
+        """The source's time went back: start afresh, the tunnel speed kept."""
+        settle_s, min_samples, channels = self._arguments
+        self.tracker = MarginTracker(settle_s, min_samples, channels)
+        self.speeds.keep_latest()
+        self.latest = None
+        self._pending.clear()
+        self._fed_s = self._newest_s = -math.inf
+        self._end_s = math.inf
+
+    def _feed(self) -> bool:
+        changed = False
+        sure_s = max(self._newest_s - self.hold_s, self.speeds.latest_stamp_s,
+                     self._end_s if math.isfinite(self._end_s) else -math.inf)
+        tracker = self.tracker
+        while self._pending and self._pending[0][0] <= sure_s:
+            time_s, angles = self._pending.popleft()
+            self._fed_s = time_s
+            speed = self.speeds.at(time_s)
+            if math.isnan(speed):
+                if not math.isnan(tracker.current_speed_m_s):
+                    changed |= tracker.close_dwell()
+                continue
+            changed |= tracker.add(time_s, speed, dict(angles))
+        if self._fed_s >= self._end_s and not math.isnan(tracker.current_speed_m_s):
+            changed |= tracker.close_dwell()
+            self._end_s = math.inf
+        if changed:
+            self.latest = tracker.prediction()
+        return changed
+
+    def status(self) -> MarginStatus:
+        """The trend as published, with the margin at the speed in force at the newest
+        sample."""
+        speed = self.speeds.at(self._newest_s) if self.active else math.nan
+        latest = self.latest
+        points = self.tracker.points
+        predicted = latest.predicted if latest is not None else None
+        if predicted is None:
+            channel = YAW if points and all(YAW in p.identification.residual_rms
+                                             for p in points) else SWING
+            modes = [(p.speed_m_s, p.mode_of(channel)) for p in points]
+            trend = tuple((u, m.natural_frequency_sq_rad2_s2) for u, m in modes
+                          if m is not None)
+            return MarginStatus(speed, math.nan, math.nan, math.nan, math.nan, len(points),
+                                tuple(u for u, _ in trend), tuple(v for _, v in trend))
+        low, high = predicted.band_m_s
+        return MarginStatus(speed, predicted.zero_speed_m_s, low, high,
+                            predicted.margin_at(speed) if math.isfinite(speed) else math.nan,
+                            len(points), tuple(float(u) for u in predicted.speeds_m_s),
+                            tuple(float(v) for v in predicted.values))

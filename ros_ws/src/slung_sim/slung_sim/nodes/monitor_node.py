@@ -37,6 +37,15 @@ says so; each change of loop health is logged, and an overrun published at once.
 The detector's settings (window, thresholds, hysteresis, minimum cycles; see
 ``DetectorConfig``) are runtime parameters, checked by ``DetectorConfig`` itself; a
 rejected change says why.
+
+The margin trend: once a tunnel speed is heard on /tunnel/freestream_speed, every
+sample (swing and, from a LoadState, yaw) also goes to ``modal.live.LiveMargin``, tagged
+with the speed in force at its stamp; each speed's dwell is identified when the speed
+changes (or the simulator's run ends) and the trend of all of them gives the predicted
+divergence speed, its band and the margin at the tunnel speed, in DivergenceStatus'
+last fields. Below ``margin_warning`` the monitor warns (one line, trigger
+TRIGGER_MARGIN, its diagnostics WARN) before the amplitude threshold. Without the
+topic nothing of this runs and the monitor is what it was.
 """
 from __future__ import annotations
 
@@ -49,9 +58,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
+from slung_interfaces.msg import DivergenceStatus, FreestreamSpeed, LoadState, TrackedAngle
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.throttle import LogThrottle
+from slung_sim.modal.live import LiveMargin
 from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr, index_from_cdr
 from slung_sim.monitor.continuity import IndexContinuity
 from slung_sim.monitor.divergence import (
@@ -80,6 +90,11 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main
+from slung_sim.ros_common.tunnel_speed import (
+    fill_margin_fields,
+    freestream_speed_fields,
+    margin_text,
+)
 
 #: Source message types by ``source_type`` name.
 SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}
@@ -126,7 +141,17 @@ MONITOR_SPECS: tuple[ParameterSpec, ...] = (
                   description='A yaw monitor whose source sends, for this long (source '
                               'time), only NaN yaw (not measured: a camera, an encoder) or '
                               'one exact yaw repeated (locked) says so once [s].'),
+    ParameterSpec('margin_warning', 0.2, minimum=0.0, maximum=1.0,
+                  description='Warn (trigger MARGIN) while the predicted margin at the '
+                              'tunnel speed, 1 - U / U_divergence, is below this; 0 = '
+                              'never [-].'),
+    ParameterSpec('margin_settle_s', 2.0, minimum=0.0, maximum=3600.0, read_only=True,
+                  description='Source time left out at the start of each tunnel speed '
+                              '(the response to the step) before its modes are '
+                              'identified [s].'),
 )
+#: The simulator's run states that end its run (its last dwell is then identified).
+_RUN_ENDS = ('finished', 'wall_contact', 'blew_up', 'overrun')
 
 #: ``loop_health`` values of the simulator's /diagnostics, as DivergenceStatus constants.
 _LOOP_HEALTH: dict[str, int] = {'ok': DivergenceStatus.LOOP_HEALTH_OK,
@@ -166,6 +191,9 @@ class MonitorNode(Node):
         self._detector = DivergenceDetector(config)
         self._status_period_s: float = options['status_period_s']
         self._diagnostics_period_s: float = options['diagnostics_period_s']
+        self._margin_warning: float = options['margin_warning']
+        self._margin = LiveMargin(options['margin_settle_s'])
+        self._margin_warned = False
         install_validation(self, [*self._detector_specs, *MONITOR_SPECS],
                            current=self._current_values, check_consistency=self._check,
                            apply=self._apply)
@@ -209,6 +237,8 @@ class MonitorNode(Node):
             DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                  qos.STATUS_QOS)
+        self.create_subscription(FreestreamSpeed, qos.FREESTREAM_SPEED_TOPIC,
+                                 self._on_tunnel_speed, qos.TUNNEL_SPEED_QOS)
         self._discovery_timer = None
         if self._source_type == 'auto' and self._source_topic in _KNOWN_SOURCE_TOPICS:
             self._subscribe(_KNOWN_SOURCE_TOPICS[self._source_topic])
@@ -260,6 +290,7 @@ class MonitorNode(Node):
         return rejection_reason(DetectorConfig.from_parameters, self._detector_values(values))
 
     def _apply(self, values: dict[str, Any]) -> None:
+        self._margin_warning = values['margin_warning']
         self._status_period_s = values['status_period_s']
         self._diagnostics_period_s = values['diagnostics_period_s']
         config = DetectorConfig.from_parameters(self._detector_values(values))
@@ -334,12 +365,15 @@ class MonitorNode(Node):
                 f'source time went back from {self._last_time_s:.6g} s to {time_s:.6g} s '
                 f'(a reset or a replay): window cleared')
             self._last_status_s = self._last_diagnostics_s = -math.inf
+            self._margin.reset()
         self._last_time_s = time_s
         self._frame_id = sample.frame_id
         self._last_sample = sample
         self._sample_count += 1
         angle_rad = self._watched.reduce(sample.angle_rad)
         verdict = self._detector.update(time_s, angle_rad)
+        if self._margin.active and self._margin.sample(time_s, self._trend_angles(data)):
+            self._on_margin_change(verdict, sample)
         if self._measurement is not None:
             notice = self._measurement.update(time_s, angle_rad)
             if notice is not None:
@@ -352,6 +386,36 @@ class MonitorNode(Node):
             self._publish_status(verdict, sample)
         if time_s - self._last_diagnostics_s >= self._diagnostics_period_s:
             self._publish_diagnostics(verdict, sample)
+
+    def _trend_angles(self, data: bytes) -> dict[str, float]:
+        """The swing and (LoadState) yaw of a sample, raw, for the margin trend."""
+        angles = {'swing': angle_sample_from_cdr(data, self._has_source_byte).angle_rad}
+        if self._has_source_byte:
+            angles['yaw'] = angle_sample_from_cdr(data, True, 'yaw_angle_rad').angle_rad
+        return angles
+
+    def _on_tunnel_speed(self, message: FreestreamSpeed) -> None:
+        stamp_s, speed_m_s = freestream_speed_fields(message)
+        if not self._margin.active:
+            self.get_logger().info(f'tunnel speed on {qos.FREESTREAM_SPEED_TOPIC}: the '
+                                   f'margin trend is kept from here on')
+        if self._margin.speed(stamp_s, speed_m_s):
+            self._on_margin_change(self._detector.verdict, self._last_sample)
+
+    def _on_margin_change(self, verdict: DivergenceVerdict,
+                          sample: AngleSample | None) -> None:
+        """A dwell was identified: log the trend, warn below margin_warning, publish."""
+        status = self._margin.status()
+        self.get_logger().info(f'margin trend: {margin_text(status)}')
+        below = status.margin < self._margin_warning   # False for NaN
+        if below and not self._margin_warned:
+            self.get_logger().warning(
+                f'MARGIN WARNING: {margin_text(status)}, below margin_warning='
+                f'{self._margin_warning:g} (the amplitude threshold not reached)')
+        elif self._margin_warned and not below:
+            self.get_logger().info(f'margin back above margin_warning: {margin_text(status)}')
+        self._margin_warned = below
+        self._publish(verdict, sample)
 
     def _follow_index(self, data: bytes) -> None:
         """Follow the source's step_index (frame_index): two sources taking turns on
@@ -372,6 +436,11 @@ class MonitorNode(Node):
 
     def _on_diagnostics(self, array: DiagnosticArray) -> None:
         for status in array.status:
+            if self._margin.active and status.name.startswith('simulator'):
+                values = {pair.key: pair.value for pair in status.values}
+                if values.get('run_state') in _RUN_ENDS and \
+                        self._margin.end_at(float(values.get('time_s', 'nan'))):
+                    self._on_margin_change(self._detector.verdict, self._last_sample)
             for pair in status.values:
                 if pair.key != 'loop_health':
                     continue
@@ -434,6 +503,9 @@ class MonitorNode(Node):
             self._last_status_s = self._last_time_s
         message.state = verdict.state
         message.trigger = verdict.trigger
+        if self._margin_warned and verdict.trigger == DivergenceStatus.TRIGGER_NONE:
+            message.trigger = DivergenceStatus.TRIGGER_MARGIN
+        fill_margin_fields(message, self._margin.status(), self._margin_warning)
         message.amplitude_rad = verdict.amplitude_rad
         message.growth_rate_per_s = verdict.growth_rate_per_s
         message.growth_factor_per_cycle = verdict.growth_factor_per_cycle
@@ -457,6 +529,9 @@ class MonitorNode(Node):
                  STATE_DIVERGED: DiagnosticStatusMsg.ERROR}.get(verdict.state,
                                                                  DiagnosticStatusMsg.OK)
         summary = verdict.state_name
+        if self._margin_warned:
+            level = max(level, DiagnosticStatusMsg.WARN)
+            summary += f' (margin {self._margin.status().margin:.3f} below margin_warning)'
         if self._continuity.interleaved:
             level = max(level, DiagnosticStatusMsg.WARN)
             summary += f' (two sources take turns on {self._source_topic})'
@@ -481,7 +556,10 @@ class MonitorNode(Node):
             'source_loop_health': _LOOP_HEALTH_NAMES[self._loop_health],
             'unreadable_samples': self._bad_sample_count,
             'source_index_reversals': self._continuity.reversals,
-            'source_interleavings': self._continuity.interleavings}
+            'source_interleavings': self._continuity.interleavings,
+            'speeds_identified': len(self._margin.tracker.points),
+            'margin_failures': len(self._margin.tracker.failures),
+            'late_tunnel_speeds': self._margin.late_speeds}
         if self._measurement is not None:
             values['angle_measured'] = {None: 'yes', Stretch.NOT_MEASURED: 'no',
                                         Stretch.HELD: 'held'}[

@@ -89,7 +89,7 @@ from slung_sim.ros_common.qos import (
     WALL_FORCE_TOPIC,
 )
 from slung_sim.ros_common.runner import request_stop, run_node, side_publisher
-from slung_sim.topics import is_live_copy
+from slung_sim.topics import FREESTREAM_SPEED_TOPIC, is_live_copy
 
 #: The recorder's own status (messages written per topic), relative to its name.
 STATUS_TOPIC: str = '~/diagnostics'
@@ -108,7 +108,7 @@ NODE_NAMES_WAIT_S: float = 5.0
 
 #: Topics recorded when ``topics`` is empty: every /slung/* topic plus these.
 DEFAULT_PREFIX: str = '/slung/'
-DEFAULT_EXTRA_TOPICS: tuple[str, ...] = ('/clock', '/diagnostics')
+DEFAULT_EXTRA_TOPICS: tuple[str, ...] = ('/clock', '/diagnostics', FREESTREAM_SPEED_TOPIC)
 #: The graph's own streams, subscribed at start-up with their known types and QoS, so
 #: that what a source publishes before the next discovery poll is not lost (a vision
 #: node starts publishing frames at once). Every other topic waits for discovery.

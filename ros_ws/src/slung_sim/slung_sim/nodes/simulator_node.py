@@ -99,6 +99,7 @@ from slung_sim.ros_common.parameters import (
     rejection_reason,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.tunnel_speed import FOLLOW_SPEC, TunnelSpeedFollower
 from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
 
 #: The simulator's own parameters (the physics ones come from the presets' table).
@@ -157,6 +158,7 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
                   description='Every this many steps, a copy of the state on '
                               '/slung/live/load_state for the live view, while it listens '
                               '(20: 50 Hz at dt = 1 ms); 0 = none [steps].'),
+    FOLLOW_SPEC,
 )
 
 #: Services, relative to the node's name.
@@ -235,6 +237,9 @@ class SimulatorNode(Node):
                               if self._force_reader is None else None)
         self.create_service(Trigger, RESET_SERVICE, self._locked(self._on_reset))
         self.create_service(SetBool, PAUSE_SERVICE, self._locked(self._on_pause))
+        self._speed_follower = TunnelSpeedFollower(
+            self, self.config.freestream_speed_m_s, self._locked(self._follow_speed)) \
+            if options['follow_tunnel_speed'] else None
 
         # Timers run on the steady clock: the simulator is the source of sim time and
         # must never wait on it.
@@ -302,6 +307,8 @@ class SimulatorNode(Node):
         self.loop.apply(loop_options(values, self.config.dt_s))
         config = presets.ExperimentConfig.from_parameters(
             {name: values[name] for name in self._physics_names})
+        if self._speed_follower is not None:   # the tunnel's speed, not the parameter's
+            config = config.replace(freestream_speed_m_s=self.config.freestream_speed_m_s)
         if config == self.config:
             return
         self.config = config
@@ -316,6 +323,16 @@ class SimulatorNode(Node):
                 and self.stepper.step_index < config.step_count:
             self.set_run_state(RunState.RUNNING, 'run extended')
             self.loop.start()
+
+    def _follow_speed(self, stamp_s: float, speed_m_s: float) -> None:
+        """A new tunnel speed, between two steps (under the loop's lock). The stepper
+        integrates wall_aero's loads and uses no speed of its own; its config follows so
+        that the run's record (and a continued stepper) has the speed in force."""
+        self.config = self.config.replace(freestream_speed_m_s=speed_m_s)
+        self.stepper = self.stepper.continued(self.config)
+        self.get_logger().info(f'tunnel speed {speed_m_s:.6g} m/s (of t={stamp_s:.6g} s) '
+                               f'from step {self.stepper.step_index} '
+                               f'(t={self.stepper.time_s:.6g} s)')
 
     # -- the host of the loop ----------------------------------------------------------
     def set_run_state(self, run_state: RunState, why: str = '') -> None:
@@ -534,6 +551,7 @@ class SimulatorNode(Node):
             'swing_angle_rad': stepper.swing_angle_rad,
             'yaw_mode': 'locked' if self.yaw.locked else 'free',
             'yaw_angle_rad': stepper.yaw_angle_rad,
+            'freestream_speed_m_s': self.config.freestream_speed_m_s,
             'nan_forces_rejected': self._nan_force_count,
             'lost_wakeups_rescued': (self._force_rescue.rescued
                                      if self._force_rescue is not None else 0),

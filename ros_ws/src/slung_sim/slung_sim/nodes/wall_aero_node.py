@@ -68,6 +68,7 @@ from slung_sim.ros_common.parameters import (
     declare_physics_parameters,
 )
 from slung_sim.ros_common.runner import node_main, side_publisher
+from slung_sim.ros_common.tunnel_speed import FOLLOW_SPEC, TunnelSpeedFollower
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
 
 #: How often the state subscription is checked for a state the executor did not hand
@@ -94,6 +95,7 @@ WALL_AERO_SPECS: tuple[ParameterSpec, ...] = (
                   description='A copy of the answer to every state whose step_index is a '
                               'multiple of this on /slung/live/wall_force for the live view, '
                               'while it listens; 0 = none [steps].'),
+    FOLLOW_SPEC,
 )
 
 
@@ -109,6 +111,7 @@ class WallAeroNode(Node):
         self._config = ExperimentConfig.from_parameters(physics_values)
         self._model = make_wall_model(self._config.wall_model, self._config)
         yaw, _ = declare_yaw_parameters(self)
+        self._yaw = yaw
         self._coupled = None if yaw.locked else CoupledModel(self._config, yaw)
         # What the yawed answers say they are (CoupledModel: exact images or free air).
         wall_model = self._config.wall_model
@@ -153,11 +156,26 @@ class WallAeroNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(options['status_period_s'], self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._speed_follower = TunnelSpeedFollower(
+            self, self._config.freestream_speed_m_s, self._follow_speed) \
+            if options['follow_tunnel_speed'] else None
         self.get_logger().info(
             f'wall_aero ready: wall_model={self._model.name}, yaw '
             f'{"locked" if self._coupled is None else "free"}, tunnel '
             f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
+
+    def _follow_speed(self, stamp_s: float, speed_m_s: float) -> None:
+        """A new tunnel speed, between two answers (the executor runs one callback at a
+        time). The speed sets the images' doublet strength (the wall force and its
+        stiffness go as U^2 through it) and, with yaw free, the yawed section's flow, its
+        yaw moment and an airload map's dynamic pressure: both models are rebuilt."""
+        self._config = self._config.replace(freestream_speed_m_s=speed_m_s)
+        self._model = make_wall_model(self._config.wall_model, self._config)
+        if self._coupled is not None:
+            self._coupled = CoupledModel(self._config, self._yaw)
+        self.get_logger().info(f'tunnel speed {speed_m_s:.6g} m/s (of t={stamp_s:.6g} s) '
+                               f'from the state after {self._last_step_index} on')
 
     def _on_state(self, data: bytes) -> None:
         try:
@@ -245,6 +263,7 @@ class WallAeroNode(Node):
             'unreadable_states': self._unreadable_count,
             'lost_wakeups_rescued': self._rescue.rescued,
             'nan_policy': 'publish_nan' if self._publish_nan else 'skip',
+            'freestream_speed_m_s': self._config.freestream_speed_m_s,
             # Matched readers of the thinned live copy (a live view's): the main job's
             # --wait-for-viewer waits for them before the run starts.
             'live_wall_force_subscribers': self._live_publisher.get_subscription_count()

@@ -26,6 +26,7 @@ from slung_sim.topics import (  # noqa: F401  (re-exported)
     DIAGNOSTICS_TOPIC,
     DIVERGENCE_TOPIC,
     DRAG_TOPIC,
+    FREESTREAM_SPEED_TOPIC,
     IMAGE_TOPIC,
     LIVE_LOAD_STATE_TOPIC,
     LIVE_WALL_FORCE_TOPIC,
@@ -66,6 +67,17 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     history=HistoryPolicy.KEEP_LAST,
     depth=100,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+#: FreestreamSpeed: reliable, transient local, depth 1. The speed changes seldom and only
+#: the one in force matters: a node that joins late (a monitor restarted, a recorder, a
+#: viewer) gets it at once instead of waiting for the next step of the tunnel, and a
+#: follower never works through old speeds.
+TUNNEL_SPEED_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 

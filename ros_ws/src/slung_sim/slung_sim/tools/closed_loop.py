@@ -10,6 +10,7 @@
                                           [--initial-yaw-deg D] [--airload-map CSV]]
                                          [--executor events|single] [--allow-overrun]
                                          [--realtime-priority N]
+                                         [--speed-schedule A:B:N [--dwell-s D]]
 
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
@@ -46,6 +47,8 @@ tool's own observer node spins the same kind.
 With a bag, ``<run>/run.png`` shows the swing angle with the monitor's envelope, the
 wall force and the verdict over time, each alert marked (``--no-plot``: none).
 
+``--speed-schedule`` steps the tunnel speed on graph time (``closed_loop_speed``).
+
 ROS_DOMAIN_ID: the user's if set; otherwise a free one from 101-231, held with a lock
 file (the same lock directory as the test harness', so they never share a domain).
 """
@@ -65,14 +68,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from slung_sim.errors import SlungSimError
-from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.ros_common.domains import DomainLease
 from slung_sim.ros_common.executor_choice import (
     EXECUTOR_ENVIRONMENT_VARIABLE,
     ExecutorKind,
     environment_executor_kind,
-    parse_executor_kind,
 )
 from slung_sim.ros_common.processes import (
     ExecutableNotFound,
@@ -81,7 +82,8 @@ from slung_sim.ros_common.processes import (
     stop_process,
 )
 from slung_sim.run_id import RUN_ID_VARIABLE, new_run_id
-from slung_sim.tools.closed_loop_case import case_parameter_file
+from slung_sim.tools import closed_loop_speed as speed
+from slung_sim.tools.closed_loop_case import case_parameter_file, executor_kind, priority
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
     alert_estimates,
@@ -287,6 +289,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'run id: {report.run_id}')
     try:
         node = graph.open_node(domain_id)
+        # The first speed, latched, before any node starts (each also starts at it).
+        stepper = args.schedule and speed.SpeedStepper(node, args.schedule, say)
+        follow = list(speed.FOLLOW_ARGUMENTS) if stepper else []
         record = args.record and recorder_available()
         if args.record and not record:
             say('recording skipped: the recorder node is not installed')
@@ -298,6 +303,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                 report.yaw_last_status = message
             else:
                 report.last_status = message
+            if not yaw and message.trigger == DivergenceStatus.TRIGGER_MARGIN != (
+                    previous.trigger if previous is not None else 0):
+                say(f'MARGIN WARNING t={stamp_seconds(message.header.stamp):.3f} s: '
+                    + speed.margin_line(message))
             alerting = message.state >= DivergenceStatus.STATE_GROWING
             if alerting and (previous is None or previous.state != message.state):
                 (report.yaw_alerts if yaw else report.alerts).append(message)
@@ -327,7 +336,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         # has no deadline).
         priority = (['-p', f'realtime_priority:={args.realtime_priority}']
                     if args.mode == 'realtime' else [])
-        graph.start('wall_aero', [*common, *priority])
+        graph.start('wall_aero', [*common, *priority, *follow])
         graph.start('monitor', [])
         if not yaw.locked:
             # A second monitor on the same states, judging the yaw.
@@ -352,7 +361,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         if args.mode == 'realtime':
             loop_args += ['-p', f'overrun_policy:={args.overrun_policy}', '-p',
                           f'latency_compensation:={str(args.latency_compensation).lower()}']
-        graph.start('simulator', [*common, *loop_args])
+        graph.start('simulator', [*common, *loop_args, *follow])
         if args.live is not None and args.wait_for_viewer:
             # After the simulator is up (not stepping): its topic is advertised by then.
             say('waiting for a viewer to subscribe before the run starts (Ctrl-C to give up)')
@@ -420,6 +429,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                                  args.ready_timeout_s,
                                  f'the recorder to get on from {reached} of {states} '
                                  f'states')
+        if stepper:
+            speed.wait_for_last_dwell(graph, report, args.schedule, say)
         report.simulator['wall_time_s'] = f'{wall_s:.3f}'
         return report
     finally:
@@ -464,7 +475,7 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--overrun-policy', choices=('warn', 'pause', 'stop'),
                         default='warn',
                         help='realtime: what an overrun does (default warn: go on, marked)')
-    parser.add_argument('--realtime-priority', type=_priority, default=DEFAULT_REALTIME_PRIORITY,
+    parser.add_argument('--realtime-priority', type=priority, default=DEFAULT_REALTIME_PRIORITY,
                         metavar='N',
                         help=f'realtime: run the simulator and wall_aero on SCHED_FIFO at '
                              f'this priority, ahead of other work on the machine (needs '
@@ -490,7 +501,7 @@ def build_parser() -> OneLineParser:
                              'exactly is an equilibrium)')
     parser.add_argument('--airload-map', default=None, metavar='CSV',
                         help='--yaw free: a quasi-steady airload map (docs/physics.md)')
-    parser.add_argument('--executor', type=_executor_kind, default=None,
+    parser.add_argument('--executor', type=executor_kind, default=None,
                         metavar='events|single',
                         help='the rclpy executor every node spins (default: $SLUNG_EXECUTOR, '
                              'else events; single is the SingleThreadedExecutor fallback)')
@@ -501,25 +512,8 @@ def build_parser() -> OneLineParser:
                         help='longest wait for a node to be ready [s] (default 30)')
     parser.add_argument('--run-timeout-s', type=float, default=600.0,
                         help='longest wait for the run to end [s] (default 600)')
+    speed.add_speed_arguments(parser)
     return parser
-
-
-def _priority(value: str) -> int:
-    try:
-        priority = int(value)
-    except ValueError:
-        priority = -1
-    if not 0 <= priority <= MAX_LOOP_PRIORITY:
-        raise argparse.ArgumentTypeError(f'{value!r} is not a priority from 0 to '
-                                          f'{MAX_LOOP_PRIORITY}')
-    return priority
-
-
-def _executor_kind(value: str) -> ExecutorKind:
-    try:
-        return parse_executor_kind(value, '--executor')
-    except SlungSimError as exc:
-        raise argparse.ArgumentTypeError(str(exc).removeprefix('--executor: ')) from None
 
 
 def trust_problems(report: RunReport, allow_overrun: bool) -> list[str]:
@@ -539,6 +533,7 @@ def _main(argv: Sequence[str] | None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     if args.executor is None:
         args.executor = environment_executor_kind()
+    args.schedule = speed.checked_schedule(args)
     if args.wait_for_viewer and args.live is None:
         parser.error('--wait-for-viewer needs --live')
     if args.yaw == 'locked':
@@ -570,6 +565,8 @@ def _main(argv: Sequence[str] | None) -> int:
             say(exc.details)
         raise
     print_summary(report, say)
+    if args.schedule and report.last_status is not None:
+        say(f'margin trend (monitor): {speed.margin_line(report.last_status)}')
     plot_report(report, args, say)
     problems = trust_problems(report, args.allow_overrun)
     if problems:

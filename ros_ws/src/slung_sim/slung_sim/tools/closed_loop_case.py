@@ -10,6 +10,30 @@ import argparse
 import math
 from pathlib import Path
 
+from slung_sim.errors import SlungSimError
+from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
+from slung_sim.ros_common.executor_choice import ExecutorKind, parse_executor_kind
+
+
+def priority(value: str) -> int:
+    """``--realtime-priority``: 0 to MAX_LOOP_PRIORITY."""
+    try:
+        number = int(value)
+    except ValueError:
+        number = -1
+    if not 0 <= number <= MAX_LOOP_PRIORITY:
+        raise argparse.ArgumentTypeError(f'{value!r} is not a priority from 0 to '
+                                         f'{MAX_LOOP_PRIORITY}')
+    return number
+
+
+def executor_kind(value: str) -> ExecutorKind:
+    """``--executor``: events or single."""
+    try:
+        return parse_executor_kind(value, '--executor')
+    except SlungSimError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix('--executor: ')) from None
+
 
 def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
     """Write the case's configuration (and yaw) as one ROS 2 parameter file, which the
@@ -25,8 +49,14 @@ def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, 
     from slung_sim.physics.yaw_parameters import yaw_config_from_parameters, yaw_parameters
     from slung_sim.tools.stability_cli import four_leg_parameters
     base = presets.load_preset(args.preset)
+    schedule = getattr(args, 'schedule', None)
+    if schedule is not None:   # the nodes start at the first speed, for the schedule's time
+        base = base.replace(freestream_speed_m_s=schedule.speeds_m_s[0],
+                            duration_s=schedule.duration_s)
     if args.duration_s is not None:
         base = base.replace(duration_s=float(args.duration_s))
+    if getattr(args, 'initial_angle_deg', None) is not None:
+        base = base.replace(initial_angle_rad=math.radians(args.initial_angle_deg))
     # Case 4 keeps the preset's gain (the matched one the presets store).
     config = case_config(args.case, base,
                          gain_s=base.forcing_gain_s if args.case == 4 else None)

@@ -27,6 +27,7 @@ class RunReport:
     wall_aero: dict = field(default_factory=dict)     # wall_aero's last diagnostics
     run_id: str = ''                                  # this run's (slung_sim.run_id)
     other_runs: dict = field(default_factory=dict)    # status name -> another run's id
+    monitor: dict = field(default_factory=dict)       # the swing monitor's diagnostics
 
 
 def stamp_seconds(stamp) -> float:

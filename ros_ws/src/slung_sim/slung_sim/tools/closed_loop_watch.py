@@ -36,6 +36,8 @@ def take_status(report: RunReport, name: str, values: dict[str, str], may_exit: 
         report.simulator = values
     elif name.startswith('wall_aero'):
         report.wall_aero = values
+    elif name.startswith('monitor'):
+        report.monitor = values
     elif name.startswith('recorder'):
         report.recorder = values
         if 'error' in values and 'recorder' not in may_exit:
