@@ -168,6 +168,8 @@ def message_paths(layout: dict) -> list[str]:
     paths: list[str] = []
     for config in layout['configById'].values():
         paths += [entry['value'] for entry in config.get('paths', [])]
+        if 'xAxisPath' in config:
+            paths.append(config['xAxisPath']['value'])
         paths += [config[key] for key in ('path', 'topicPath', 'topicToRender') if key in config]
         if 'imageMode' in config:
             paths.append(config['imageMode']['imageTopic'])
@@ -198,7 +200,8 @@ def test_every_topic_and_field_the_layout_names_exists() -> None:
         assert topic in GRAPH_TOPICS, f'{path}: {topic} is not a graph topic'
         topics_used.add(topic)
         msgtype = TOPIC_TYPES[topic]
-        for name in [f for f in fields.split('.') if f and not f.startswith('@')]:
+        # A slice of an array (trend_values[:]) names the array.
+        for name in [f.split('[')[0] for f in fields.split('.') if f and not f.startswith('@')]:
             fields_of = dict(store.fielddefs[msgtype][1])
             assert name in fields_of, f'{path}: {msgtype} has no field {name!r}'
             kind = fields_of[name]
@@ -209,7 +212,9 @@ def test_every_topic_and_field_the_layout_names_exists() -> None:
             qos.YAW_DIVERGENCE_TOPIC, qos.IMAGE_TOPIC, qos.DIAGNOSTICS_TOPIC} <= topics_used
     for needed in ('swing_angle_rad', 'yaw_angle_rad', 'amplitude_rad', 'lateral_force_n',
                    'stiffness_n_per_m', 'divergence.state', 'growth_rate_per_s',
-                   'time_to_threshold_s'):
+                   'time_to_threshold_s', 'predicted_divergence_speed_m_s',
+                   'predicted_divergence_speed_low_m_s', 'margin_at_tunnel_speed',
+                   'trend_values'):
         assert any(needed in path for path in paths), needed
 
 

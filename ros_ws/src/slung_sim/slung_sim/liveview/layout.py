@@ -13,6 +13,10 @@ viewer, which the app does not import.) The panels:
 - the wall force (and each wall's share), and the wall stiffness;
 - the swing and yaw monitors' states (an indicator each, and their transitions),
   growth rates with the swing thresholds, and times to threshold;
+- the margin trend of a stepped run (``slung-closed-loop --speed-schedule``): the
+  per-speed points the monitor fits (the latest verdict's ``trend_values`` against
+  ``trend_speeds_m_s``), the tunnel speed with the predicted divergence speed and its
+  band over time, and the margin at the tunnel speed with ``margin_warning``;
 - the annotated camera image, when vision runs;
 - the diagnostics (summary and detail) and the latest DivergenceStatus in full.
 
@@ -63,6 +67,16 @@ def plot(title: str, paths: list[dict[str, Any]], y_label: str) -> dict[str, Any
             'showXAxisLabels': True, 'showYAxisLabels': True, 'showLegend': True,
             'legendDisplay': 'floating', 'isSynced': True, 'followingViewWidth': 30,
             'yAxisLabel': y_label}
+
+
+def points_plot(title: str, x_path: str, y_path: str, label: str, x_label: str,
+                y_label: str) -> dict[str, Any]:
+    """A Plot panel of the latest message's array ``y_path`` against its ``x_path``
+    (one point per element: Foxglove's "currentCustom" x axis)."""
+    return {**plot(title, [{'value': y_path, 'enabled': True, 'label': label,
+                            'color': '#6d4c41', 'showLine': True}], y_label),
+            'xAxisVal': 'currentCustom', 'xAxisPath': {'value': x_path, 'enabled': True},
+            'xAxisLabel': x_label, 'isSynced': False}
 
 
 def split(direction: str, first: Node, second: Node, percentage: float) -> dict[str, Any]:
@@ -130,6 +144,22 @@ def build_layout() -> dict[str, Any]:
             series(f'{divergence}.time_to_threshold_s', 'swing', '#e53935'),
             series(f'{yaw}.time_to_threshold_s', 'yaw', '#00897b'),
         ], 'time [s]'),
+        'Plot!margin_points': points_plot(
+            'Margin trend: per-speed points (latest verdict)',
+            f'{divergence}.trend_speeds_m_s[:]', f'{divergence}.trend_values[:]',
+            'fitted per speed', 'tunnel speed [m/s]',
+            'omega^2 [rad^2/s^2] (static) / damping ratio / flutter margin'),
+        'Plot!divergence_speed': plot('Predicted divergence speed and band [m/s]', [
+            series(f'{divergence}.tunnel_speed_m_s', 'tunnel speed', '#1e88e5'),
+            series(f'{divergence}.predicted_divergence_speed_m_s', 'predicted', '#e53935'),
+            series(f'{divergence}.predicted_divergence_speed_low_m_s', 'band low', '#fb8c00'),
+            series(f'{divergence}.predicted_divergence_speed_high_m_s', 'band high',
+                   '#fb8c00'),
+        ], 'speed [m/s]'),
+        'Plot!margin': plot('Margin at the tunnel speed [-]', [
+            series(f'{divergence}.margin_at_tunnel_speed', 'margin 1 - U/U_div', '#6d4c41'),
+            series(f'{divergence}.margin_warning', 'warning below', '#e53935'),
+        ], 'margin [-]'),
         'Indicator!state': state_indicator('Swing monitor state', divergence, 'no verdict'),
         'Indicator!yaw_state': state_indicator('Yaw monitor state', yaw,
                                                'no yaw verdict (no yaw monitor)'),
@@ -156,8 +186,11 @@ def build_layout() -> dict[str, Any]:
             'collapsedSections': [], 'selectedHardwareId': ''},
     }
     angles = split('column', 'Plot!swing', 'Plot!yaw', 55.0)
+    trend = split('row', 'Plot!margin_points',
+                  split('column', 'Plot!divergence_speed', 'Plot!margin', 55.0), 45.0)
     left = split('column', split('column', angles, 'Plot!growth', 72.0),
-                 split('row', 'Plot!wall_force', 'Plot!stiffness', 60.0), 76.0)
+                 split('column', trend,
+                       split('row', 'Plot!wall_force', 'Plot!stiffness', 60.0), 55.0), 62.0)
     indicators = split('column', 'Indicator!state', 'Indicator!yaw_state', 50.0)
     monitor = split('column', split('row', indicators, 'Plot!time_to_threshold', 35.0),
                     'StateTransitions!state', 65.0)

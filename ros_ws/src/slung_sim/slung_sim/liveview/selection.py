@@ -16,7 +16,7 @@ from slung_sim import topics as qos
 from slung_sim.errors import SlungSimError
 
 #: The default selection, as the ``topics`` parameter spells it.
-DEFAULT_TOPICS: str = f'/slung/*, {qos.DIAGNOSTICS_TOPIC}'
+DEFAULT_TOPICS: str = f'/slung/*, /tunnel/*, {qos.DIAGNOSTICS_TOPIC}'
 
 _PATTERN_CHARACTERS = re.compile(r'^/[A-Za-z0-9_/*?\[\]~{}-]*$')
 

@@ -390,6 +390,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                          and int(report.simulator.get('load_state_subscribers', 0))
                          >= listeners + graph_readers()[1], args.ready_timeout_s,
                          f'the simulator to be connected to {listeners} listeners')
+        if stepper:   # every listener of the graph's states also has the first speed
+            speed.wait_for_speed_readers(graph, stepper, listeners + 1, args.ready_timeout_s)
         client = node.create_client(SetBool, '/simulator/pause')
         graph.spin_until(client.service_is_ready, args.ready_timeout_s,
                          'the simulator\'s pause service')

@@ -82,6 +82,15 @@ class SpeedStepper:
                   f'{index + 1} of {len(self.schedule.speeds_m_s)})')
 
 
+def wait_for_speed_readers(graph: Any, stepper: SpeedStepper, readers: int,
+                           timeout_s: float) -> None:
+    """Wait until ``readers`` nodes (the simulator, wall_aero, the monitors, the
+    recorder) are matched on the speed topic: each then has the first speed, latched,
+    before the first state (a monitor that heard it late would start its trend late)."""
+    graph.spin_until(lambda: stepper.publisher.get_subscription_count() >= readers,
+                     timeout_s, f'{readers} readers of the tunnel speed')
+
+
 def margin_line(message: Any) -> str:
     """The margin trend of a DivergenceStatus, in words."""
     identified = message.speeds_identified
