@@ -100,3 +100,17 @@ def test_stepped_run_predicts_live_what_the_tracker_and_the_model_give(
     # Before three speeds, no prediction, and the statuses say so.
     early = [s for s in statuses if 0 < s.speeds_identified < 3]
     assert early and all(math.isnan(s.predicted_divergence_speed_m_s) for s in early)
+
+
+@pytest.mark.parametrize("flags, reason", [
+    (["--speed-schedule", "1.5:3.0"], "must be A:B:N"),
+    (["--speed-schedule", "3:1.5:4"], "needs 0 < A < B and N >= 2"),
+    (["--speed-schedule", "1.5:3:4", "--dwell-s", "0"], "--dwell-s 0.0 must be > 0 s"),
+    (["--dwell-s", "5"], "--dwell-s needs --speed-schedule")])
+def test_a_bad_schedule_is_one_error_line_and_status_2(flags, reason, tmp_path, capsys):
+    from slung_sim.tools import closed_loop
+    assert closed_loop.main([*flags, "--out-dir", str(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    errors = [line for line in captured.err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and reason in errors[0], captured
+    assert "Traceback" not in captured.err and not list(tmp_path.iterdir())
