@@ -93,3 +93,13 @@ def message_differences(expected: Any, actual: Any, prefix: str = '') -> list[st
         elif not _same(a, b):
             diffs.append(f'{path}: sent {a!r}, got {b!r}')
     return diffs
+
+
+#: DivergenceStatus' margin-trend fields (its last ones) as a monitor without a tunnel
+#: speed fills them, "not estimated": for the tests that build a verdict field by field.
+NO_MARGIN_TREND: dict[str, Any] = {
+    'tunnel_speed_m_s': math.nan, 'predicted_divergence_speed_m_s': math.nan,
+    'predicted_divergence_speed_low_m_s': math.nan,
+    'predicted_divergence_speed_high_m_s': math.nan, 'margin_at_tunnel_speed': math.nan,
+    'margin_warning': 0.2, 'speeds_identified': 0,
+    'trend_speeds_m_s': np.zeros(0), 'trend_values': np.zeros(0)}

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from bag.bag_samples import LOAD_STATE, load_state
+from message_samples import NO_MARGIN_TREND
 
 from slung_sim.bag.typestore import project_typestore
 from slung_sim.bag.writer import BagWriter
@@ -54,7 +55,7 @@ def write_run(path: Path) -> None:
                 time_to_threshold_s=math.inf, amplitude_threshold_rad=0.7,
                 growth_rate_threshold_per_s=0.004, growth_rate_clear_per_s=0.002,
                 min_cycles=5.0, source_topic='/slung/load_state', window_sample_count=k,
-                nan_sample_count=0, loop_health=0, watched_angle=0)
+                nan_sample_count=0, loop_health=0, watched_angle=0, **NO_MARGIN_TREND)
             bag.write('/slung/divergence', stamp_ns, bytes(store.serialize_cdr(status,
                                                                               DIVERGENCE)))
 

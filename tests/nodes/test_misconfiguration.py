@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from message_samples import NO_MARGIN_TREND
 from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_interfaces.msg import DivergenceStatus
@@ -83,7 +84,7 @@ def verdict_bag(tmp_path_factory) -> Path:
                 growth_rate_threshold_per_s=0.004, growth_rate_clear_per_s=0.002,
                 min_cycles=5.0, source_topic='/slung/load_state', window_sample_count=k,
                 nan_sample_count=0, loop_health=0,
-                watched_angle=qos.VERDICT_TOPICS.index(topic))
+                watched_angle=qos.VERDICT_TOPICS.index(topic), **NO_MARGIN_TREND)
             bag.write(topic, stamp_ns,
                       bytes(store.serialize_cdr(message, DIVERGENCE_TYPE)))
     return path

@@ -237,8 +237,11 @@ class MonitorNode(Node):
             DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                  qos.STATUS_QOS)
-        self.create_subscription(FreestreamSpeed, qos.FREESTREAM_SPEED_TOPIC,
-                                 self._on_tunnel_speed, qos.TUNNEL_SPEED_QOS)
+        # On the reader node too, taken at the start of each batch of samples: a speed
+        # that came before a sample is always heard before it (a player's burst, say).
+        self._speed_subscription = self._reader.create_subscription(
+            FreestreamSpeed, qos.FREESTREAM_SPEED_TOPIC, self._on_tunnel_speed,
+            qos.TUNNEL_SPEED_QOS)
         self._discovery_timer = None
         if self._source_type == 'auto' and self._source_topic in _KNOWN_SOURCE_TOPICS:
             self._subscribe(_KNOWN_SOURCE_TOPICS[self._source_topic])
@@ -335,6 +338,13 @@ class MonitorNode(Node):
                                   f' ({self._angle_field}, verdicts on {self._status_topic})'))
 
     def _take_samples(self) -> None:
+        speeds = self._speed_subscription
+        while True:
+            with speeds.handle:
+                speed = speeds.handle.take_message(FreestreamSpeed, False)
+            if speed is None:
+                break
+            self._on_tunnel_speed(speed[0])
         subscription = self._subscription
         if subscription is None:
             return

@@ -48,8 +48,10 @@ from slung_sim.ros_common.qos import (
     DIAGNOSTICS_TOPIC,
     DIVERGENCE_TOPIC,
     DRAG_TOPIC,
+    FREESTREAM_SPEED_TOPIC,
     STATE_QOS,
     STATUS_QOS,
+    TUNNEL_SPEED_QOS,
     VERDICT_TOPICS,
 )
 from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
@@ -68,6 +70,8 @@ def qos_for_topic(recorded_topic: str) -> QoSProfile:
         return STATUS_QOS
     if recorded_topic == CLOCK_TOPIC:
         return CLOCK_QOS
+    if recorded_topic == FREESTREAM_SPEED_TOPIC:   # latched, as the tunnel's publisher is
+        return TUNNEL_SPEED_QOS
     return STATE_QOS
 
 
