@@ -116,3 +116,79 @@ def test_the_player_plays_a_version_1_bag_to_todays_subscribers(ros_graph, tmp_p
     assert all(math.isnan(m.yaw_moment_n_m) for m in received)
     assert 'recorded slung_interfaces/msg/WallForce with an older definition' in \
         player.output()
+
+
+# -- DivergenceStatus before the margin trend -------------------------------------------
+DIVERGENCE = 'slung_interfaces/msg/DivergenceStatus'
+MARGIN_FIELDS = ['tunnel_speed_m_s', 'predicted_divergence_speed_m_s',
+                 'predicted_divergence_speed_low_m_s', 'predicted_divergence_speed_high_m_s',
+                 'margin_at_tunnel_speed', 'margin_warning', 'speeds_identified',
+                 'trend_speeds_m_s', 'trend_values']
+
+
+def pre_margin_definition() -> str:
+    """DivergenceStatus.msg without its margin-trend block (the fields after its marker)."""
+    text = (find_message_dir() / 'DivergenceStatus.msg').read_text()
+    marker = '# -- the margin trend'
+    assert marker in text
+    return text[:text.index(marker)]
+
+
+def write_pre_margin_bag(path: Path) -> None:
+    """COUNT verdicts of the definition before the margin trend, amplitude 0.1 k."""
+    store = typestore_for_bag({DIVERGENCE: pre_margin_definition()})
+    types = store.types
+    with BagWriter(path, typestore=store) as bag:
+        bag.add_topic('/slung/divergence', DIVERGENCE)
+        for k in range(COUNT):
+            message = types[DIVERGENCE](
+                header=types['std_msgs/msg/Header'](
+                    stamp=types['builtin_interfaces/msg/Time'](sec=k, nanosec=0),
+                    frame_id='tunnel'),
+                state=1, trigger=0, amplitude_rad=0.1 * k, growth_rate_per_s=0.0,
+                growth_factor_per_cycle=1.0, damping_ratio=0.0, frequency_rad_s=4.5,
+                time_to_threshold_s=math.inf, amplitude_threshold_rad=0.7,
+                growth_rate_threshold_per_s=0.004, growth_rate_clear_per_s=0.002,
+                min_cycles=5.0, source_topic='/slung/load_state', window_sample_count=k,
+                nan_sample_count=0, loop_health=1, watched_angle=0)
+            bag.write('/slung/divergence', 10**9 + k, store.serialize_cdr(message, DIVERGENCE))
+
+
+def test_a_verdict_from_before_the_margin_trend_is_read_and_upgraded(tmp_path):
+    """An older bag's verdicts: read with their own definition (no margin fields), and
+    converted for today's subscribers with every margin field "not given"."""
+    path = tmp_path / 'pre_margin'
+    write_pre_margin_bag(path)
+    arrays = read_topic_arrays(path, '/slung/divergence')
+    assert not set(MARGIN_FIELDS) & set(arrays)
+    np.testing.assert_array_equal(arrays['amplitude_rad'], [0.1 * k for k in range(COUNT)])
+    installed = project_typestore()
+    with BagReader(path) as bag:
+        assert list(bag.outdated_types) == [DIVERGENCE]
+        upgrade = MessageUpgrade(DIVERGENCE, bag.typestore, installed)
+        assert upgrade.added == MARGIN_FIELDS and upgrade.dropped == []
+        for k, raw in enumerate(bag.messages(['/slung/divergence'])):
+            new = installed.deserialize_cdr(upgrade(raw.data), DIVERGENCE)
+            assert new.amplitude_rad == 0.1 * k and new.loop_health == 1
+            assert all(math.isnan(getattr(new, name)) for name in MARGIN_FIELDS[:6])
+            assert new.speeds_identified == 0
+            assert len(new.trend_speeds_m_s) == 0 and len(new.trend_values) == 0
+
+
+@pytest.mark.ros
+@pytest.mark.skipif(not _workspace_sourced(), reason='needs the built workspace: '
+                                                     'source env.sh')
+def test_the_player_plays_verdicts_from_before_the_margin_trend(ros_graph, tmp_path):
+    from slung_interfaces.msg import DivergenceStatus
+    from slung_sim.nodes.player_node import RECORDED_DIVERGENCE_TOPIC
+    path = tmp_path / 'pre_margin'
+    write_pre_margin_bag(path)
+    received = ros_graph.probe.subscribe(RECORDED_DIVERGENCE_TOPIC, DivergenceStatus, 100)
+    player = ros_graph.start('slung_sim', 'player', parameters={
+        'bag': str(path), 'wait_for_subscribers': [RECORDED_DIVERGENCE_TOPIC]})
+    assert player.wait_for_exit(timeout_s=60) == 0, player.output()
+    ros_graph.probe.wait_for_messages(RECORDED_DIVERGENCE_TOPIC, COUNT, timeout_s=20)
+    assert [m.amplitude_rad for m in received] == [0.1 * k for k in range(COUNT)]
+    assert all(math.isnan(m.predicted_divergence_speed_m_s) and m.speeds_identified == 0
+               and len(m.trend_values) == 0 for m in received)
+    assert f'recorded {DIVERGENCE} with an older definition' in player.output()

@@ -92,6 +92,7 @@ uint8 loop_health
 # The angle this verdict is about (one of the WATCHED_* constants).
 uint8 watched_angle
 
+# -- the margin trend (issue 20; a verdict from an older bag has these not given)
 # The tunnel speed in force at the newest sample (/tunnel/freestream_speed) [m/s];
 # NaN = no tunnel speed known.
 float64 tunnel_speed_m_s

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -22,6 +23,9 @@ from slung_sim.errors import SlungSimError
 
 _FLOAT_TYPES = frozenset({'float32', 'float64'})
 _STRING_TYPES = frozenset({'string', 'wstring'})
+#: The numpy dtype of a sequence of each ROS number type whose name numpy does not know.
+_NUMPY_TYPES: dict[str, str] = {'byte': 'uint8', 'octet': 'uint8', 'char': 'uint8',
+                                'bool': 'bool'}
 
 
 def _parsed(msgtype: str, msgdef: str) -> dict[str, Any]:
@@ -85,7 +89,10 @@ def _not_given(field_type: tuple[Any, Any], store: Typestore) -> Any:
     if kind == 'NAME':
         return _default_message(detail, store)
     if kind == 'SEQUENCE':
-        return []
+        # rosbags serializes a sequence of numbers from an array of their dtype only.
+        inner_type, inner = detail[0]
+        number = getattr(inner_type, 'name', '') == 'BASE' and inner[0] not in _STRING_TYPES
+        return np.zeros(0, dtype=_NUMPY_TYPES.get(inner[0], inner[0])) if number else []
     raise SlungSimError(f'a new fixed-size array field ({field_type!r}) has no "not given" '
                         f'value; convert such bags by hand')
 
