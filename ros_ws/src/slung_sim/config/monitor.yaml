@@ -19,6 +19,10 @@
     growth_rate_clear_per_s: 0.002
     min_cycles: 5.0
     min_amplitude_rad: 0.05
+    # With a tunnel speed on /tunnel/freestream_speed: warn while the predicted margin at
+    # the tunnel speed, 1 - U / U_divergence, is below this [-] (docs/nodes.md, "The
+    # margin trend").
+    margin_warning: 0.2
 # The yaw of the box (LoadState's yaw_angle_rad, modulo half a turn), on
 # /slung/divergence/yaw. The amplitude threshold is the turn toward broadside: 45 deg,
 # past which the long side faces the stream more than the narrow side. The window is
