@@ -62,6 +62,14 @@ def test_stepped_run_predicts_live_what_the_tracker_and_the_model_give(
     for stamp_ns, speed in zip(speeds["stamp_ns"], speeds["speed_m_s"]):
         history.add(_seconds(stamp_ns), speed)
     assert [history.at(k * schedule.dwell_s) for k in range(4)] == list(schedule.speeds_m_s)
+    # The schedule was published whole before the run: wall_aero switched at the first
+    # state at or after each stamp, the same step in every run.
+    wall_aero_log = (bag.parent / "logs" / "wall_aero.log").read_text()
+    dt = config.dt_s
+    switches = [int(m.group(1)) + 1 for m in re.finditer(
+        r"tunnel speed \S+ m/s \(of t=\S+ s\) from the state after (\d+) on", wall_aero_log)]
+    assert switches == [math.ceil(k * schedule.dwell_s / dt - 1e-9) for k in range(1, 4)], \
+        wall_aero_log
 
     # The offline tracker on the same samples, each at the speed in force at its stamp.
     tracker = MarginTracker(settle_s=defaults["margin_settle_s"])
@@ -104,7 +112,8 @@ def test_stepped_run_predicts_live_what_the_tracker_and_the_model_give(
 
 @pytest.mark.parametrize("flags, reason", [
     (["--speed-schedule", "1.5:3.0"], "must be A:B:N"),
-    (["--speed-schedule", "3:1.5:4"], "needs 0 < A < B and N >= 2"),
+    (["--speed-schedule", "3:1.5:4"], "needs 0 < A < B and 2 <= N <= 100"),
+    (["--speed-schedule", "1.5:3:101"], "needs 0 < A < B and 2 <= N <= 100"),
     (["--speed-schedule", "1.5:3:4", "--dwell-s", "0"], "--dwell-s 0.0 must be > 0 s"),
     (["--dwell-s", "5"], "--dwell-s needs --speed-schedule")])
 def test_a_bad_schedule_is_one_error_line_and_status_2(flags, reason, tmp_path, capsys):

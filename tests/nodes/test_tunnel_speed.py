@@ -89,8 +89,12 @@ def test_a_follower_refuses_bad_speeds_and_follows_a_good_one(ros_graph, node) -
     kept = next(line for line in process.output().splitlines() if 'following the tunnel' in line)
     start_speed = kept.split('(now ')[1].split(' m/s')[0]
     assert all(f'keeps {start_speed} m/s' in line for line in refusals), refusals
-    publisher.publish(freestream_speed_message(10.0, 2.25))
-    process.wait_for_output(r'tunnel speed 2\.25 m/s \(of t=10 s\)', 30)
+    # Ahead of the node's time (no step has run): kept for its time, not applied.
+    publisher.publish(freestream_speed_message(10.0, 3.5))
+    process.wait_for_output(r'tunnel speed 3\.5 m/s scheduled from t=10 s', 30)
+    # In force from t = 0, where the node is: applied at once.
+    publisher.publish(freestream_speed_message(0.0, 2.25))
+    process.wait_for_output(r'tunnel speed 2\.25 m/s \(of t=0 s\)', 30)
     statuses = probe.subscribe('/diagnostics', DiagnosticArray, qos.STATUS_QOS)
 
     def followed() -> bool:
@@ -98,3 +102,23 @@ def test_a_follower_refuses_bad_speeds_and_follows_a_good_one(ros_graph, node) -
                    for array in statuses for s in array.status if s.name.startswith(node))
 
     probe.spin_until(followed, 30, f'{node} reporting the speed it follows')
+
+
+def test_a_follower_switches_at_the_first_step_at_or_after_each_stamp() -> None:
+    from slung_sim.tunnel_speed import SpeedFollowing
+    following = SpeedFollowing(1.5)
+    # A schedule heard before the run: nothing changes at t = 0 (the first speed is the
+    # parameter's), each later speed at the first step whose time reaches its stamp.
+    assert [following.hear(stamp, speed) for stamp, speed in
+            ((0.0, 1.5), (0.01, 2.0), (0.02, 2.5))] == [None, None, None]
+    dt = 0.001
+    changes = {step: change for step in range(40)
+               if (change := following.advance(step * dt)) is not None}
+    assert changes == {round(0.01 / dt): (0.01, 2.0), round(0.02 / dt): (0.02, 2.5)}
+    # Heard after its stamp (late): in force at once, from the latest step.
+    assert following.hear(0.03, 3.0) == (0.03, 3.0)
+    assert following.advance(0.041) is None and following.speed_m_s == 3.0
+    # Before the first stamp nothing is known: the parameter's speed stays.
+    fresh = SpeedFollowing(1.5)
+    assert fresh.hear(5.0, 2.0) is None and fresh.advance(4.999) is None
+    assert fresh.advance(5.0) == (5.0, 2.0)

@@ -26,6 +26,9 @@ from slung_sim.tunnel_speed import SpeedHistory
 
 #: Speeds closer than this are one dwell [m/s].
 SAME_SPEED_M_S: float = 1e-6
+#: Most speeds in a schedule: it is published whole before the run starts, and the speed
+#: topic keeps that many (``qos.TUNNEL_SPEED_QOS``) [-].
+MAX_SCHEDULE_SPEEDS: int = 100
 
 
 class SpeedSchedule(NamedTuple):
@@ -44,8 +47,9 @@ class SpeedSchedule(NamedTuple):
             raise SlungSimError(f"--speed-schedule {text!r} must be A:B:N (N speeds from A "
                                 f"to B m/s)") from None
         if len(parts) != 3 or not (math.isfinite(low) and math.isfinite(high)
-                                   and 0.0 < low < high and count >= 2):
-            raise SlungSimError(f"--speed-schedule {text!r} needs 0 < A < B and N >= 2")
+                                   and 0.0 < low < high and 2 <= count <= MAX_SCHEDULE_SPEEDS):
+            raise SlungSimError(f"--speed-schedule {text!r} needs 0 < A < B and "
+                                f"2 <= N <= {MAX_SCHEDULE_SPEEDS}")
         if not (math.isfinite(dwell_s) and dwell_s > 0.0):
             raise SlungSimError(f"--dwell-s {dwell_s!r} must be > 0 s")
         return cls(tuple(float(s) for s in np.linspace(low, high, count)), float(dwell_s))

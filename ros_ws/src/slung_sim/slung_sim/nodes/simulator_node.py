@@ -238,7 +238,7 @@ class SimulatorNode(Node):
         self.create_service(Trigger, RESET_SERVICE, self._locked(self._on_reset))
         self.create_service(SetBool, PAUSE_SERVICE, self._locked(self._on_pause))
         self._speed_follower = TunnelSpeedFollower(
-            self, self.config.freestream_speed_m_s, self._locked(self._follow_speed)) \
+            self, self.config.freestream_speed_m_s, self._follow_speed, self.lock) \
             if options['follow_tunnel_speed'] else None
 
         # Timers run on the steady clock: the simulator is the source of sim time and
@@ -325,7 +325,8 @@ class SimulatorNode(Node):
             self.loop.start()
 
     def _follow_speed(self, stamp_s: float, speed_m_s: float) -> None:
-        """A new tunnel speed, between two steps (under the loop's lock). The stepper
+        """A new tunnel speed, at the state about to be published (under the loop's
+        lock). The stepper
         integrates wall_aero's loads and uses no speed of its own; its config follows so
         that the run's record (and a continued stepper) has the speed in force."""
         self.config = self.config.replace(freestream_speed_m_s=speed_m_s)
@@ -354,6 +355,9 @@ class SimulatorNode(Node):
         stepper = self.stepper
         step_index = stepper.step_index
         sec, nanosec = stamp_parts(stepper.time_s)
+        if self._speed_follower is not None:   # the speed in force at this state's stamp,
+            # read as wall_aero reads it
+            self._speed_follower.advance(sec + nanosec * 1e-9)
         angle, rate = stepper.swing_angle_rad, stepper.swing_rate_rad_s
         # Packed here, not built as a LoadState: the same bytes (slung_sim.loop.wire).
         message = pack_load_state(

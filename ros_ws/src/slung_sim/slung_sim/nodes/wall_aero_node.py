@@ -166,10 +166,11 @@ class WallAeroNode(Node):
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
 
     def _follow_speed(self, stamp_s: float, speed_m_s: float) -> None:
-        """A new tunnel speed, between two answers (the executor runs one callback at a
-        time). The speed sets the images' doublet strength (the wall force and its
-        stiffness go as U^2 through it) and, with yaw free, the yawed section's flow, its
-        yaw moment and an airload map's dynamic pressure: both models are rebuilt."""
+        """A new tunnel speed, before the answer to the first state at or after its stamp
+        (the executor runs one callback at a time). The speed sets the images' doublet
+        strength (the wall force and its stiffness go as U^2 through it) and, with yaw
+        free, the yawed section's flow, its yaw moment and an airload map's dynamic
+        pressure: both models are rebuilt."""
         self._config = self._config.replace(freestream_speed_m_s=speed_m_s)
         self._model = make_wall_model(self._config.wall_model, self._config)
         if self._coupled is not None:
@@ -186,6 +187,8 @@ class WallAeroNode(Node):
                 self.get_logger().error(f'{qos.LOAD_STATE_TOPIC}: unreadable state ({exc}); '
                                         f'not answered ({self._unreadable_count} so far)')
             return
+        if self._speed_follower is not None:   # the speed in force at this state
+            self._speed_follower.advance(message.stamp_sec + message.stamp_nanosec * 1e-9)
         step_index = message.step_index
         last = self._last_step_index
         if last is not None and step_index > last + 1:

@@ -70,14 +70,17 @@ STATUS_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-#: FreestreamSpeed: reliable, transient local, depth 1. The speed changes seldom and only
-#: the one in force matters: a node that joins late (a monitor restarted, a recorder, a
-#: viewer) gets it at once instead of waiting for the next step of the tunnel, and a
-#: follower never works through old speeds.
+#: FreestreamSpeed: reliable, transient local, depth 100 (``modal.live.MAX_SCHEDULE_SPEEDS``).
+#: The speed changes seldom; a stepped run publishes its whole schedule before it starts,
+#: each speed stamped with when it takes effect, so every follower switches at the same
+#: step in every run. The depth keeps the whole schedule for the writer's matched readers
+#: (a reliable KEEP_LAST(1) writer drops a speed not yet acknowledged when the next is
+#: written) and gives a node that joins late (a monitor restarted, a recorder, a viewer)
+#: the speeds of the run so far at once.
 TUNNEL_SPEED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=100,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 

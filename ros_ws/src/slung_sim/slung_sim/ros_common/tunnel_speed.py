@@ -10,6 +10,7 @@ wall_aero follow it when their ``follow_tunnel_speed`` parameter is true
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from typing import TYPE_CHECKING
 
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -23,7 +24,7 @@ from slung_sim.ros_common.conversions import (
     stamp_from_seconds,
 )
 from slung_sim.ros_common.parameters import ParameterSpec
-from slung_sim.tunnel_speed import refusal_line, speed_refusal
+from slung_sim.tunnel_speed import SpeedFollowing, refusal_line, speed_refusal
 
 if TYPE_CHECKING:   # not imported by the followers: the trend's modules load scipy's fits
     from slung_sim.modal.live import MarginStatus
@@ -32,7 +33,8 @@ if TYPE_CHECKING:   # not imported by the followers: the trend's modules load sc
 FOLLOW_SPEC = ParameterSpec(
     'follow_tunnel_speed', False, read_only=True,
     description='Follow /tunnel/freestream_speed: each speed it gets replaces '
-                'freestream_speed_m_s from the next step on (a NaN, infinite or '
+                'freestream_speed_m_s from the first step at or after its stamp (or '
+                'on arrival, if that is later; a NaN, infinite or '
                 'non-positive one is refused with one line and the old speed kept); '
                 'false: the parameter\'s speed throughout, the topic unread [-].')
 
@@ -51,12 +53,13 @@ def freestream_speed_fields(message: FreestreamSpeed) -> tuple[float, float]:
 
 
 class TunnelSpeedFollower:
-    """A node's subscription to the tunnel speed.
+    """A node's subscription to the tunnel speed, applied at the stamps of its steps.
 
-    ``apply(stamp_s, speed_m_s)`` gets every acceptable speed that differs from the one
-    in force, from the node's executor, so between two steps of its loop (the simulator
-    takes its loop's lock in ``apply``). A refused speed is one warning line; the speed
-    in force stays.
+    The node calls :meth:`advance` with the time of each step (the simulator with its
+    state's, wall_aero with the state it answers); ``apply(stamp_s, speed_m_s)`` is
+    called before the step at which the speed in force changes (which step:
+    :class:`slung_sim.tunnel_speed.SpeedFollowing`). A refused speed is one warning line;
+    the speed in force stays.
 
     Parameters
     ----------
@@ -64,15 +67,20 @@ class TunnelSpeedFollower:
     speed_m_s : float
         The speed in force at the start (the node's parameter) [m/s].
     apply : callable
+    lock : context manager, optional
+        Held while a speed is taken in from the executor (the simulator's loop lock: its
+        real-time loop advances from another thread).
     """
 
     def __init__(self, node: Node, speed_m_s: float,
-                 apply: Callable[[float, float], None]) -> None:
-        self.speed_m_s = float(speed_m_s)
+                 apply: Callable[[float, float], None],
+                 lock: AbstractContextManager[object] | None = None) -> None:
+        self.following = SpeedFollowing(speed_m_s)
         self.refused = 0
         self.followed = 0
         self._node = node
         self._apply = apply
+        self._lock = lock if lock is not None else nullcontext()
         # No QoS-event handlers: each is one more waitable in every wait of a hot loop
         # (runner.side_publisher).
         node.create_subscription(
@@ -80,7 +88,19 @@ class TunnelSpeedFollower:
             qos.TUNNEL_SPEED_QOS,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         node.get_logger().info(f'following the tunnel speed on {qos.FREESTREAM_SPEED_TOPIC} '
-                               f'(now {self.speed_m_s:.6g} m/s)')
+                               f'(now {speed_m_s:.6g} m/s)')
+
+    @property
+    def speed_m_s(self) -> float:
+        """The speed applied [m/s]."""
+        return self.following.speed_m_s
+
+    def advance(self, time_s: float) -> None:
+        """The node's next step is at ``time_s`` [s]: apply the speed in force there."""
+        change = self.following.advance(time_s)
+        if change is not None:
+            self.followed += 1
+            self._apply(*change)
 
     def _on_speed(self, message: FreestreamSpeed) -> None:
         stamp_s, speed_m_s = freestream_speed_fields(message)
@@ -90,11 +110,14 @@ class TunnelSpeedFollower:
             self._node.get_logger().warning(refusal_line(
                 self._node.get_name(), stamp_s, speed_m_s, reason, self.speed_m_s))
             return
-        if speed_m_s == self.speed_m_s:
-            return
-        self.speed_m_s = speed_m_s
-        self.followed += 1
-        self._apply(stamp_s, speed_m_s)
+        with self._lock:
+            if stamp_s > self.following.time_s:
+                self._node.get_logger().info(
+                    f'tunnel speed {speed_m_s:.6g} m/s scheduled from t={stamp_s:.6g} s')
+            change = self.following.hear(stamp_s, speed_m_s)
+            if change is not None:
+                self.followed += 1
+                self._apply(*change)
 
 
 def fill_margin_fields(message: DivergenceStatus, status: MarginStatus,

@@ -289,7 +289,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     say(f'run id: {report.run_id}')
     try:
         node = graph.open_node(domain_id)
-        # The first speed, latched, before any node starts (each also starts at it).
+        # The speed topic's writer, before any node starts; the schedule is published
+        # once every reader is matched (each node also starts at the first speed).
         stepper = args.schedule and speed.SpeedStepper(node, args.schedule, say)
         follow = list(speed.FOLLOW_ARGUMENTS) if stepper else []
         record = args.record and recorder_available()
@@ -390,8 +391,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                          and int(report.simulator.get('load_state_subscribers', 0))
                          >= listeners + graph_readers()[1], args.ready_timeout_s,
                          f'the simulator to be connected to {listeners} listeners')
-        if stepper:   # every listener of the graph's states also has the first speed
-            speed.wait_for_speed_readers(graph, stepper, listeners + 1, args.ready_timeout_s)
+        if stepper:   # every listener of the graph's states also has the whole schedule
+            speed.publish_to_speed_readers(graph, stepper, listeners + 1,
+                                           args.ready_timeout_s)
         client = node.create_client(SetBool, '/simulator/pause')
         graph.spin_until(client.service_is_ready, args.ready_timeout_s,
                          'the simulator\'s pause service')

@@ -1,13 +1,15 @@
 """``slung-closed-loop --speed-schedule A:B:N --dwell-s D``: the tunnel speed stepped live.
 
-The main job publishes the schedule (``modal.live.SpeedSchedule``) on
-``/tunnel/freestream_speed`` on graph time: the first speed before the run starts (the
-nodes also start at it, from the case file), then speed k once the graph's time reaches
-k D, stamped k D. It reads graph time from the simulator's thinned live copy of the
-state (``/slung/live/load_state``, every 20th step, best effort: a reader of the
-full-rate state would slow the loop). The simulator and wall_aero get
-``follow_tunnel_speed:=true``; the monitors keep the margin trend and the summary
-gives their last prediction. No rclpy at import (the main job is pure until it runs).
+The main job publishes the whole schedule (``modal.live.SpeedSchedule``) on
+``/tunnel/freestream_speed`` before the run starts, once every reader is matched: speed k
+stamped k D, when it takes effect on graph time (the nodes also start at the first, from
+the case file). The simulator and wall_aero get ``follow_tunnel_speed:=true`` and switch
+at the first step at or after each stamp, the same step in every run, so a stepped
+lockstep run is reproducible. The main job says when graph time reaches each speed,
+from the simulator's thinned live copy of the state (``/slung/live/load_state``, every
+20th step, best effort: a reader of the full-rate state would slow the loop); the
+monitors keep the margin trend and the summary gives their last prediction. No rclpy at
+import (the main job is pure until it runs).
 """
 from __future__ import annotations
 
@@ -52,7 +54,8 @@ def checked_schedule(args: argparse.Namespace) -> SpeedSchedule | None:
 
 
 class SpeedStepper:
-    """The schedule, published from the main job's node as graph time passes."""
+    """The schedule, published whole from the main job's node before the run starts,
+    and announced as graph time reaches each speed."""
 
     def __init__(self, node: Any, schedule: SpeedSchedule, say: Callable[[str], None]) -> None:
         from slung_interfaces.msg import FreestreamSpeed, LoadState
@@ -64,31 +67,42 @@ class SpeedStepper:
                                                qos.TUNNEL_SPEED_QOS)
         node.create_subscription(LoadState, qos.LIVE_LOAD_STATE_TOPIC, self._on_state,
                                  qos.VIEWER_STREAM_QOS)
-        self._publish(0)
+
+    def publish_schedule(self) -> None:
+        """Every speed of the schedule, each stamped with when it takes effect."""
+        from slung_sim.ros_common.tunnel_speed import freestream_speed_message
+        for index, speed in enumerate(self.schedule.speeds_m_s):
+            self.publisher.publish(freestream_speed_message(index * self.schedule.dwell_s,
+                                                            speed))
+        self._announce(0)
 
     def _on_state(self, message: Any) -> None:
         time_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
         index = min(int(time_s // self.schedule.dwell_s), len(self.schedule.speeds_m_s) - 1)
         if index > self.index:
-            self._publish(index)
+            self._announce(index)
 
-    def _publish(self, index: int) -> None:
-        from slung_sim.ros_common.tunnel_speed import freestream_speed_message
+    def _announce(self, index: int) -> None:
         self.index = index
-        stamp_s = index * self.schedule.dwell_s
-        speed = self.schedule.speeds_m_s[index]
-        self.publisher.publish(freestream_speed_message(stamp_s, speed))
-        self._say(f'tunnel speed {speed:.4g} m/s from t={stamp_s:g} s (graph time; speed '
-                  f'{index + 1} of {len(self.schedule.speeds_m_s)})')
+        self._say(f'tunnel speed {self.schedule.speeds_m_s[index]:.4g} m/s from '
+                  f't={index * self.schedule.dwell_s:g} s (graph time; speed {index + 1} '
+                  f'of {len(self.schedule.speeds_m_s)})')
 
 
-def wait_for_speed_readers(graph: Any, stepper: SpeedStepper, readers: int,
-                           timeout_s: float) -> None:
+def publish_to_speed_readers(graph: Any, stepper: SpeedStepper, readers: int,
+                             timeout_s: float) -> None:
     """Wait until ``readers`` nodes (the simulator, wall_aero, the monitors, the
-    recorder) are matched on the speed topic: each then has the first speed, latched,
-    before the first state (a monitor that heard it late would start its trend late)."""
+    recorder) are matched on the speed topic, publish the schedule, and wait until each
+    has acknowledged it: every follower then knows every speed before the first state
+    (a speed heard after its stamp would be applied late, at a step that differs from
+    run to run)."""
+    from rclpy.duration import Duration
     graph.spin_until(lambda: stepper.publisher.get_subscription_count() >= readers,
                      timeout_s, f'{readers} readers of the tunnel speed')
+    stepper.publish_schedule()
+    if not stepper.publisher.wait_for_all_acked(Duration(seconds=timeout_s)):
+        raise SlungSimError(f'the tunnel speed schedule was not acknowledged by its '
+                            f'{readers} readers within {timeout_s:g} s')
 
 
 def margin_line(message: Any) -> str:
