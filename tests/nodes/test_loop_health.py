@@ -150,3 +150,23 @@ def test_bytes_that_are_not_the_message_are_refused_with_a_reason() -> None:
         angle_sample_from_cdr(data[:20], has_source_byte=True)
     with pytest.raises(SlungSimError, match='encapsulation'):
         angle_sample_from_cdr(b'\x07\x07' + data[2:], has_source_byte=True)
+
+
+def test_duration_histogram_gives_numpys_nearest_rank_percentiles_to_its_resolution():
+    from slung_sim.loop.health import DurationHistogram
+    rng = np.random.default_rng(3)
+    # Tick intervals about 1 ms with a tail, and a few beyond the exact range.
+    durations = np.concatenate([rng.normal(1e-3, 2e-5, 30000),
+                                rng.exponential(4e-4, 300) + 1e-3, [0.25, 0.4]])
+    histogram = DurationHistogram(resolution_s=1e-6, max_exact_s=0.01)
+    for duration in durations:
+        histogram.add(float(duration))
+    assert histogram.count == durations.size
+    assert histogram.mean_s == pytest.approx(float(np.mean(durations)), rel=1e-12)
+    assert histogram.max_s == float(np.max(durations))
+    for q in (50.0, 90.0, 99.0):
+        exact = float(np.percentile(durations, q, method='inverted_cdf'))
+        assert exact <= histogram.percentile_s(q) <= exact + 1e-6
+    # Beyond the exact range the maximum is what it says.
+    assert histogram.percentile_s(100.0) == 0.4
+    assert math.isnan(DurationHistogram().percentile_s(50.0))

@@ -169,6 +169,62 @@ class ForceAgeHistogram:
                 f'{prefix}_max': self.max, f'{prefix}_mean': self.mean}
 
 
+class DurationHistogram:
+    """Counts of durations in bins of ``resolution_s``: percentiles of a whole run at a
+    cost that does not grow with it.
+
+    The loop adds one duration per tick; a status asks for percentiles once a period.
+    Sorting a growing list of every sample for that (what it did) took 2-3 ms at 30000
+    samples, holding the GIL, and made the real-time ticker late by as much once a
+    second. Durations from 0 to ``max_exact_s`` have a bin each; longer ones are counted
+    in the last bin, and the true maximum is kept apart. The default range, 10 ms in
+    1 us bins, holds every tick interval and force arrival of a loop within its limits;
+    10 times the bins cost 1.2 ms at the first status, touching their memory.
+    """
+
+    def __init__(self, resolution_s: float = 1e-6, max_exact_s: float = 0.01) -> None:
+        self.resolution_s = float(resolution_s)
+        self._counts = np.zeros(round(max_exact_s / resolution_s) + 1, dtype=np.int64)
+        self._last_bin = self._counts.size - 1
+        self._max_s = -math.inf
+        self._sum_s = 0.0
+        self._count = 0
+
+    def add(self, duration_s: float) -> None:
+        index = int(duration_s / self.resolution_s) if duration_s > 0.0 else 0
+        self._counts[index if index < self._last_bin else self._last_bin] += 1
+        self._sum_s += duration_s
+        self._count += 1
+        if duration_s > self._max_s:
+            self._max_s = duration_s
+
+    @property
+    def count(self) -> int:
+        return self._count
+
+    @property
+    def max_s(self) -> float:
+        """Longest duration [s]; NaN when empty."""
+        return self._max_s if self._count else math.nan
+
+    @property
+    def mean_s(self) -> float:
+        """Mean duration [s] (exact); NaN when empty."""
+        return self._sum_s / self._count if self._count else math.nan
+
+    def percentile_s(self, q: float) -> float:
+        """The upper edge of the bin holding the ``q`` % nearest-rank duration [s] (at
+        most ``resolution_s`` above it; the maximum when that lies in the last bin);
+        NaN when empty."""
+        if not self._count:
+            return math.nan
+        rank = max(1, math.ceil(q / 100.0 * self._count))
+        index = int(np.searchsorted(np.cumsum(self._counts), rank))
+        if index >= self._last_bin:
+            return self._max_s
+        return min((index + 1) * self.resolution_s, self._max_s)
+
+
 class TickWindow(NamedTuple):
     """Ticks counted over one status period of a real-time loop."""
 
@@ -240,36 +296,31 @@ class LoopHealth:
         return self.overrun_count == 0
 
 
-def tick_statistics(tick_intervals_s: np.ndarray, dt_s: float) -> dict[str, float]:
+def tick_statistics(intervals: DurationHistogram, jitter: DurationHistogram
+                    ) -> dict[str, float]:
     """Real tick rate and jitter of a timer.
 
     Parameters
     ----------
-    tick_intervals_s : ndarray, shape (n,)
+    intervals : DurationHistogram
         Wall-clock intervals between successive ticks [s] (catch-up steps are not ticks).
-    dt_s : float
-        The nominal period [s].
+    jitter : DurationHistogram
+        Their ``|interval - dt|`` [s].
 
     Returns
     -------
     dict
         ``tick_rate_hz`` (ticks per second of wall time), ``jitter_p50_s``,
-        ``jitter_p99_s``, ``jitter_max_s`` (jitter = ``|interval - dt|``); NaN when empty.
+        ``jitter_p99_s``, ``jitter_max_s``; NaN when empty.
     """
-    if not tick_intervals_s.size:
-        names = ('tick_rate_hz', 'jitter_p50_s', 'jitter_p99_s', 'jitter_max_s')
-        return dict.fromkeys(names, math.nan)
-    jitter = np.abs(tick_intervals_s - dt_s)
-    return {'tick_rate_hz': float(1.0 / np.mean(tick_intervals_s)),
-            'jitter_p50_s': float(np.percentile(jitter, 50)),
-            'jitter_p99_s': float(np.percentile(jitter, 99)),
-            'jitter_max_s': float(np.max(jitter))}
+    return {'tick_rate_hz': 1.0 / intervals.mean_s if intervals.count else math.nan,
+            'jitter_p50_s': jitter.percentile_s(50.0),
+            'jitter_p99_s': jitter.percentile_s(99.0),
+            'jitter_max_s': jitter.max_s}
 
 
-def arrival_statistics(times_since_arrival_s: np.ndarray) -> dict[str, float]:
+def arrival_statistics(times_since_arrival: DurationHistogram) -> dict[str, float]:
     """Time since the held force arrived, at each step [s]: secondary to the age in
     steps (a force can arrive promptly and still answer an old state)."""
-    if not times_since_arrival_s.size:
-        return {'time_since_arrival_s_p99': math.nan, 'time_since_arrival_s_max': math.nan}
-    return {'time_since_arrival_s_p99': float(np.percentile(times_since_arrival_s, 99)),
-            'time_since_arrival_s_max': float(np.max(times_since_arrival_s))}
+    return {'time_since_arrival_s_p99': times_since_arrival.percentile_s(99.0),
+            'time_since_arrival_s_max': times_since_arrival.max_s}

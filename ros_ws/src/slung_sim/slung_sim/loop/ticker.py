@@ -12,9 +12,9 @@ class ThreadTicker:
     The real-time loop ticks here rather than from an rclpy timer: each executor
     iteration rebuilds and waits on the node's whole wait set (its services, parameter
     services and timers), a cost paid once per step at 1 kHz. Ticks are due at
-    ``origin + k * period`` (a late one is not made up: the loop's catch-up does that);
-    each runs ``callback`` holding ``lock``, which the node's executor callbacks hold
-    too, so the loop never runs in two threads at once.
+    ``origin + k * period``, k = 0, 1, ... (a late one is not made up: the loop's
+    catch-up does that); each runs ``callback`` holding ``lock``, which the node's
+    executor callbacks hold too, so the loop never runs in two threads at once.
     """
 
     def __init__(self, period_s: float, callback: Callable[[], None],
@@ -29,7 +29,9 @@ class ThreadTicker:
         self._thread.start()
 
     def reset(self) -> None:
-        """Tick from one period from now on."""
+        """Tick now, then every period from now on (the loop's step is due at its
+        origin: a first tick one period later would start every run a step behind,
+        made up at once as a catch-up step)."""
         with self._wake:
             self._origin_s = time.monotonic()
             self._wake.notify()
@@ -52,11 +54,11 @@ class ThreadTicker:
             with self._wake:
                 while self._origin_s is None and not self._closed:
                     self._wake.wait()
-                    count = 0
+                    count = -1
                 if self._closed or self._origin_s is None:
                     return
                 if self._origin_s != origin:
-                    origin, count = self._origin_s, 0
+                    origin, count = self._origin_s, -1
             assert origin is not None     # set above whenever the wait ends open
             count += 1
             due_s = origin + count * self._period_s

@@ -10,13 +10,13 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections import deque
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from rclpy.clock import Clock
 
 from slung_sim.loop.health import (
+    DurationHistogram,
     ForceAgeHistogram,
     HeldForce,
     LoopHealth,
@@ -327,8 +327,9 @@ class RealtimeLoop(SimulatorLoop):
         self.sent_at_s = 0.0
         self.ages = ForceAgeHistogram()
         self.period_ages = ForceAgeHistogram()
-        self.arrival_ages_s: deque[float] = deque(maxlen=10_000)
-        self.tick_intervals_s: deque[float] = deque(maxlen=100_000)
+        self.arrival_ages = DurationHistogram()
+        self.tick_intervals = DurationHistogram()
+        self.tick_jitter = DurationHistogram()
         self.tick_count = 0
         self.first_tick_s: float | None = None
         self.last_tick_s: float | None = None
@@ -409,7 +410,9 @@ class RealtimeLoop(SimulatorLoop):
         if self.first_tick_s is None:
             self.first_tick_s = now_s
         if self.last_tick_s is not None:
-            self.tick_intervals_s.append(now_s - self.last_tick_s)
+            interval_s = now_s - self.last_tick_s
+            self.tick_intervals.add(interval_s)
+            self.tick_jitter.add(abs(interval_s - self.options.dt_s))
         self.last_tick_s = now_s
         overrun = self.health.tick(now_s, stepper.step_index)
         if overrun is not None and self._on_overrun(overrun):
@@ -431,7 +434,7 @@ class RealtimeLoop(SimulatorLoop):
                 self.overrun_steps += 1
             self.ages.add(age)
             self.period_ages.add(age)
-            self.arrival_ages_s.append(now_s - held.received_s)
+            self.arrival_ages.add(now_s - held.received_s)
             force_n = held.force_n
             if self.options.latency_compensation and age > 0:
                 force_n = compensated_force_n(held, stepper.lateral_offset_m)
@@ -536,8 +539,8 @@ class RealtimeLoop(SimulatorLoop):
         values.update(self.ages.summary('force_age_steps'))
         values.update(self.period_ages.summary('period_force_age_steps'))
         self.period_ages = ForceAgeHistogram()
-        values.update(tick_statistics(np.asarray(self.tick_intervals_s), self.options.dt_s))
-        values.update(arrival_statistics(np.asarray(self.arrival_ages_s)))
+        values.update(tick_statistics(self.tick_intervals, self.tick_jitter))
+        values.update(arrival_statistics(self.arrival_ages))
         return values
 
     def summary(self) -> str:

@@ -258,8 +258,7 @@ class SimulatorNode(Node):
             self._use_priority(options['realtime_priority'])
         loop_type = RealtimeLoop if self._mode == 'realtime' else LockstepLoop
         self.loop: SimulatorLoop = loop_type(self, loop_options(options, self.config.dt_s))
-        self.create_timer(_WATCHDOG_PERIOD_S, self._locked(self._on_watchdog),
-                          clock=self.steady)
+        self.create_timer(_WATCHDOG_PERIOD_S, self._on_watchdog_timer, clock=self.steady)
         # The status is sent from the watchdog (one timer fewer in every wait).
         self._status_period_s: float = options['status_period_s']
         self._last_status_s = -math.inf
@@ -463,15 +462,27 @@ class SimulatorNode(Node):
         return (self._state_publisher.get_subscription_count() > 0
                 and self._force_subscription.get_publisher_count() > 0)
 
-    def _on_watchdog(self) -> None:
+    def _on_watchdog_timer(self) -> None:
+        """The watchdog under the loop's lock; its periodic status sent after it."""
+        with self.lock:
+            status = self._on_watchdog()
+        if status is not None:
+            self._send_status(status)
+
+    def _on_watchdog(self) -> tuple[int, str, dict[str, Any]] | None:
+        """Everything the watchdog checks; the periodic status when one is due."""
         if self._force_rescue is not None:
             self._force_rescue.rescue()
         now_s = time.monotonic()
         live = self._live_publisher
         self._live_subscribers = live.get_subscription_count() if live is not None else 0
         self._live_listened = self._live_subscribers > 0
-        if now_s - self._last_status_s >= self._status_period_s:
-            self.publish_diagnostics()
+        status = self._status() if now_s - self._last_status_s >= self._status_period_s \
+            else None
+        self._watch_run_state(now_s)
+        return status
+
+    def _watch_run_state(self, now_s: float) -> None:
         if self.run_state is RunState.WAITING:
             if not self._graph_ready():
                 return
@@ -535,6 +546,21 @@ class SimulatorNode(Node):
 
     # -- status ------------------------------------------------------------------------
     def publish_diagnostics(self) -> None:
+        """The status now (called holding the loop's lock, as every loop event is)."""
+        self._send_status(self._status())
+
+    def _send_status(self, status: tuple[int, str, dict[str, Any]]) -> None:
+        """Build and publish a status taken by :meth:`_status`; needs no lock (the
+        watchdog sends its periodic status after releasing the loop's lock: building
+        and publishing it took 0.4-0.8 ms, during which a real-time tick waited)."""
+        level, message, values = status
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [diagnostic_status(f'{self.get_name()}: run', level, message, values)]
+        self._diagnostics_publisher.publish(array)
+
+    def _status(self) -> tuple[int, str, dict[str, Any]]:
+        """(level, message, values) of the status now (read under the loop's lock)."""
         stepper = self.stepper
         now_s = time.monotonic()
         self._last_status_s = now_s
@@ -579,10 +605,7 @@ class SimulatorNode(Node):
             message = f'loop overrun: {values.get("last_overrun") or "held steps"}'
         elif self.loop.waiting_for_force:
             level, message = DiagnosticStatus.WARN, 'waiting for the wall force (timeout)'
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [diagnostic_status(f'{self.get_name()}: run', level, message, values)]
-        self._diagnostics_publisher.publish(array)
+        return level, message, values
 
 
 def free_yaw_problem(config: presets.ExperimentConfig, yaw: YawConfig) -> str | None:
