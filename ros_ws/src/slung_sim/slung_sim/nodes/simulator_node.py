@@ -59,7 +59,7 @@ from collections import deque
 from typing import Any
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
@@ -76,6 +76,7 @@ from slung_sim.loop.scheduling import (
 from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.wire import pack_load_state, read_wall_force, stamp_parts
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
+from slung_sim.nodes.simulator_status import RunStatus, run_status
 from slung_sim.physics import presets
 from slung_sim.physics.coupled_stepper import CoupledStepper
 from slung_sim.physics.integrate import PendulumStepper
@@ -469,7 +470,7 @@ class SimulatorNode(Node):
         if status is not None:
             self._send_status(status)
 
-    def _on_watchdog(self) -> tuple[int, str, dict[str, Any]] | None:
+    def _on_watchdog(self) -> RunStatus | None:
         """Everything the watchdog checks; the periodic status when one is due."""
         if self._force_rescue is not None:
             self._force_rescue.rescue()
@@ -549,7 +550,7 @@ class SimulatorNode(Node):
         """The status now (called holding the loop's lock, as every loop event is)."""
         self._send_status(self._status())
 
-    def _send_status(self, status: tuple[int, str, dict[str, Any]]) -> None:
+    def _send_status(self, status: RunStatus) -> None:
         """Build and publish a status taken by :meth:`_status`; needs no lock (the
         watchdog sends its periodic status after releasing the loop's lock: building
         and publishing it took 0.4-0.8 ms, during which a real-time tick waited)."""
@@ -559,53 +560,9 @@ class SimulatorNode(Node):
         array.status = [diagnostic_status(f'{self.get_name()}: run', level, message, values)]
         self._diagnostics_publisher.publish(array)
 
-    def _status(self) -> tuple[int, str, dict[str, Any]]:
-        """(level, message, values) of the status now (read under the loop's lock)."""
-        stepper = self.stepper
-        now_s = time.monotonic()
-        self._last_status_s = now_s
-        self._rate_window.append((now_s, stepper.step_index))
-        steps_per_s = math.nan
-        if len(self._rate_window) == 2:
-            (t0, k0), (t1, k1) = self._rate_window
-            if t1 > t0:
-                steps_per_s = (k1 - k0) / (t1 - t0)
-        healthy = self.loop.healthy
-        values: dict[str, Any] = {
-            'mode': self._mode, 'run_state': self.run_state.value,
-            'stop_reason': self._stop_reason,
-            'step_index': stepper.step_index, 'time_s': stepper.time_s,
-            'step_count': self.config.step_count, 'dt_s': self.config.dt_s,
-            'steps_per_s': steps_per_s,
-            'wall_time_s': now_s - self.loop.run_started_s,
-            'swing_angle_rad': stepper.swing_angle_rad,
-            'yaw_mode': 'locked' if self.yaw.locked else 'free',
-            'yaw_angle_rad': stepper.yaw_angle_rad,
-            'freestream_speed_m_s': self.config.freestream_speed_m_s,
-            'nan_forces_rejected': self._nan_force_count,
-            'lost_wakeups_rescued': (self._force_rescue.rescued
-                                     if self._force_rescue is not None else 0),
-            'waiting_for_force': self.loop.waiting_for_force,
-            'loop_health': 'ok' if healthy else 'overrun',
-            # Matched subscriptions of the LoadState publisher: a launcher waits for
-            # every listener before it starts a run with autostart false.
-            'load_state_subscribers': self._state_publisher.get_subscription_count(),
-            # Matched readers of the thinned live copy, as the loop sees them (it sends
-            # the copy only then): a launcher waiting for a viewer waits for this.
-            'live_load_state_subscribers': self._live_subscribers,
-        }
-        values.update(self.loop.statistics())
-        level = DiagnosticStatus.OK
-        message = self.run_state.value
-        if self.run_state in (RunState.WALL_CONTACT, RunState.BLEW_UP, RunState.OVERRUN):
-            level, message = DiagnosticStatus.ERROR, (f'{self.run_state.value}: '
-                                                      f'{self._stop_reason}')
-        elif not healthy:
-            level = DiagnosticStatus.ERROR
-            message = f'loop overrun: {values.get("last_overrun") or "held steps"}'
-        elif self.loop.waiting_for_force:
-            level, message = DiagnosticStatus.WARN, 'waiting for the wall force (timeout)'
-        return level, message, values
+    def _status(self) -> RunStatus:
+        """The status now (read under the loop's lock: ``simulator_status``)."""
+        return run_status(self)
 
 
 def free_yaw_problem(config: presets.ExperimentConfig, yaw: YawConfig) -> str | None:
