@@ -80,6 +80,7 @@ from slung_sim.monitor.watched_angle import (
 )
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_status
+from slung_sim.ros_common.executors import take_waiting
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     dataclass_parameter_specs,
@@ -338,22 +339,11 @@ class MonitorNode(Node):
                                   f' ({self._angle_field}, verdicts on {self._status_topic})'))
 
     def _take_samples(self) -> None:
-        speeds = self._speed_subscription
-        while True:
-            with speeds.handle:
-                speed = speeds.handle.take_message(FreestreamSpeed, False)
-            if speed is None:
-                break
-            self._on_tunnel_speed(speed[0])
-        subscription = self._subscription
-        if subscription is None:
-            return
-        while True:
-            with subscription.handle:
-                taken = subscription.handle.take_message(subscription.msg_type, True)
-            if taken is None:
-                return
-            self._on_sample(taken[0])
+        for speed, _ in take_waiting(self._speed_subscription, raw=False):
+            self._on_tunnel_speed(speed)
+        if self._subscription is not None:
+            for data, _ in take_waiting(self._subscription):
+                self._on_sample(data)
 
     def destroy_node(self) -> None:
         self._reader.destroy_node()

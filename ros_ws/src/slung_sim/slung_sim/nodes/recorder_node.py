@@ -74,6 +74,7 @@ from slung_sim.bag.writer import (
 from slung_sim.errors import SlungSimError
 from slung_sim.monitor.continuity import IndexEvent, TopicContinuity
 from slung_sim.ros_common.conversions import diagnostic_status
+from slung_sim.ros_common.executors import take_waiting
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
@@ -441,14 +442,7 @@ class RecorderNode(Node):
         stop_ns = self._stop_ns
         written = before_stop = 0
         for recorded in self._raw_subscriptions.values():
-            handle = recorded.subscription.handle
-            msg_type = recorded.subscription.msg_type
-            while True:
-                with handle:
-                    taken = handle.take_message(msg_type, True)
-                if taken is None:
-                    break
-                data, info = taken
+            for data, info in take_waiting(recorded.subscription):
                 try:
                     if not recorded.declared:
                         writer.add_topic(recorded.topic, recorded.msgtype)

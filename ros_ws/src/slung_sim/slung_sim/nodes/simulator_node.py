@@ -89,7 +89,7 @@ from slung_sim.ros_common.conversions import (
     diagnostic_status,
     wall_force_loads,
 )
-from slung_sim.ros_common.executors import LostWakeupRescue
+from slung_sim.ros_common.executors import LostWakeupRescue, take_waiting
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
     declare_parameters,
@@ -404,13 +404,8 @@ class SimulatorNode(Node):
     def poll_forces(self) -> None:
         """Take every WallForce waiting (at most one: CONTROL_QOS keeps the newest)
         and hand it on as the callback would."""
-        subscription = self._force_subscription
-        while True:
-            with subscription.handle:
-                taken = subscription.handle.take_message(WallForce, True)
-            if taken is None:
-                return
-            self._on_wall_force(taken[0])
+        for data, _ in take_waiting(self._force_subscription):
+            self._on_wall_force(data)
 
     def destroy_node(self) -> None:
         self.loop.close()

@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
@@ -159,6 +160,20 @@ class CrossThreadCall:
             self._run()
 
 
+def take_waiting(subscription: Subscription, raw: bool = True
+                 ) -> Iterator[tuple[Any, dict[str, Any]]]:
+    """Every message ``subscription`` holds now, each with its message info (the DDS
+    stamps and sequence numbers), taken under its handle as the executor takes one: the
+    take-all loop of the nodes that read their own subscriptions (raw CDR bytes unless
+    ``raw`` is false)."""
+    while True:
+        with subscription.handle:
+            taken = subscription.handle.take_message(subscription.msg_type, raw)
+        if taken is None:
+            return
+        yield taken
+
+
 class LostWakeupRescue:
     """Takes what a subscription holds when its callback was never called: the events
     executor, measured, now and then does not call a subscription's callback for a
@@ -183,13 +198,7 @@ class LostWakeupRescue:
         self.rescued = 0
 
     def rescue(self) -> None:
-        subscription = self._subscription
-        while True:
-            with subscription.handle:
-                taken = subscription.handle.take_message(subscription.msg_type, True)
-            if taken is None:
-                return
-            data, info = taken
+        for data, info in take_waiting(self._subscription):
             if time.time_ns() - info['received_timestamp'] >= RESCUE_AGE_S * 1e9:
                 self.rescued += 1
             self._callback(data)
