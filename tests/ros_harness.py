@@ -170,6 +170,13 @@ class GraphProbe:
         self.spin_until(lambda: self.node.count_subscribers(topic) > own, timeout_s,
                         f'a subscriber on {topic}')
 
+    def wait_for_match(self, topic: str, timeout_s: float = 30.0) -> None:
+        """Wait until the probe's own subscription to ``topic`` has matched a publisher
+        (a volatile reader misses every message published before the match)."""
+        reader = self._subscriptions[topic]
+        self.spin_until(lambda: reader.get_publisher_count() > 0, timeout_s,
+                        f"the probe's subscription to {topic} to match a publisher")
+
     def wait_for_messages(self, topic: str, count: int = 1,
                           timeout_s: float = 20.0,
                           predicate: Callable[[Any], bool] | None = None) -> list[Any]:

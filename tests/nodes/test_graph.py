@@ -70,7 +70,10 @@ def latest_simulator(probe) -> dict[str, str]:
 
 def start_when_listening(probe, listeners: int, timeout_s: float = 30.0) -> None:
     """Wait until the (autostart:=false) simulator's LoadState publisher has matched
-    ``listeners`` subscriptions, then start it through ~/pause."""
+    ``listeners`` subscriptions, and the probe's own WallForce subscription (if any) has
+    matched wall_aero, then start the simulator through ~/pause."""
+    if qos.WALL_FORCE_TOPIC in probe._subscriptions:
+        probe.wait_for_match(qos.WALL_FORCE_TOPIC, timeout_s)
     probe.spin_until(lambda: latest_simulator(probe).get('run_state') == 'ready'
                      and int(latest_simulator(probe).get('load_state_subscribers', 0))
                      >= listeners, timeout_s, f'the simulator to match {listeners} listeners')

@@ -51,12 +51,6 @@ def start_pair(ros_graph, wall_aero_file: Path, simulator_file: Path, listeners:
     ros_graph.start('slung_sim', 'wall_aero', params_file=wall_aero_file)
     simulator = ros_graph.start('slung_sim', 'simulator', params_file=simulator_file,
                                 parameters={'autostart': False})
-    # The probe's own WallForce subscription (if any) must have matched wall_aero
-    # before the first force: a volatile reader misses what came before.
-    force_reader = probe._subscriptions.get(qos.WALL_FORCE_TOPIC)
-    if force_reader is not None:
-        probe.spin_until(lambda: force_reader.get_publisher_count() > 0, 30,
-                         "the probe's WallForce subscription to match wall_aero")
     start_when_listening(probe, listeners=listeners)
     return simulator
 
