@@ -39,7 +39,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from slung_vision.render import RenderEffects, render_video, scene_geometry_for
+from slung_vision.render.planar import RenderEffects, render_video, scene_geometry_for
 from slung_vision.session import SwingRates, TrackingSession
 
 RESOLUTIONS = ((640, 480), (1280, 720))

@@ -24,7 +24,7 @@ from slung_sim.bag.compare import trace_from_csv
 from slung_sim.tools import compare_cli, encoder_log_cli
 
 vision = pytest.importorskip('slung_vision.tools.render_cli')
-from slung_vision.render import read_truth_csv  # noqa: E402 (after the importorskip)
+from slung_vision.render.planar import read_truth_csv  # noqa: E402 (after the importorskip)
 from slung_vision.tools import track_cli  # noqa: E402
 
 FPS = 30.0

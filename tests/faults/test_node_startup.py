@@ -26,7 +26,7 @@ pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (s
 
 from vision.vision_helpers import pendulum_trace, small_geometry
 
-from slung_vision.render import render_video
+from slung_vision.render.planar import render_video
 
 pytestmark = pytest.mark.ros
 HERE = Path(__file__).resolve().parent

@@ -26,7 +26,7 @@ from slung_sim.bag.writer import BagWriter
 from slung_sim.nodes.player_node import RECORDED_DIVERGENCE_TOPIC
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.runner import ACK_WAIT_S
-from slung_vision.render import render_video
+from slung_vision.render.planar import render_video
 
 pytestmark = pytest.mark.ros
 

@@ -38,7 +38,8 @@ def test_a_packed_load_state_is_what_rclpy_serializes(frame_id: str) -> None:
         length = float(RNG.uniform(0.1, 3.0))
         message = load_state_message(step_index, time_s, angle, rate, length, source=source,
                                      frame_id=frame_id, yaw_angle_rad=yaw,
-                                     yaw_rate_rad_s=yaw_rate)
+                                     yaw_rate_rad_s=yaw_rate, pitch_angle_rad=0.0,
+                                     pitch_rate_rad_s=0.0)
         sec, nanosec = stamp_parts(time_s)
         packed = pack_load_state(sec, nanosec, frame_id.encode(), source, step_index, angle,
                                  rate, yaw, yaw_rate, centre_kinematics(length, angle, rate))
@@ -46,7 +47,7 @@ def test_a_packed_load_state_is_what_rclpy_serializes(frame_id: str) -> None:
         assert len(packed) == len(serialized)
         assert deserialize_message(packed, LoadState) == message
         expected = (sec, nanosec, frame_id.encode(), source, step_index, angle, rate, yaw,
-                    yaw_rate)
+                    yaw_rate, LoadState.CONTRACT_VERSION, 0.0, 0.0, LoadState.YAW_UNAMBIGUOUS)
         assert read_load_state(serialized) == expected
         assert read_load_state(packed) == expected
 

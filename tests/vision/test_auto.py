@@ -13,7 +13,7 @@ from vision.vision_helpers import pendulum_trace, random_scene, small_geometry, 
 
 from slung_vision.autodetect import MIN_AUTO_SCORE
 from slung_vision.errors import EXIT_FLAGGED, EXIT_REFUSED
-from slung_vision.render import RenderEffects, read_truth_csv, render_video
+from slung_vision.render.planar import RenderEffects, read_truth_csv, render_video
 from slung_vision.session import (
     TrackingSession,
     quality_path_for,

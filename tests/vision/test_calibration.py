@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from vision.vision_helpers import pendulum_trace, render_and_track, small_geometry
 
-from slung_vision.calibration import calibrate_pivot, fit_pivot
+from slung_vision.camera.pivot import calibrate_pivot, fit_pivot
 from slung_vision.errors import RefusedToGuess, SlungVisionError
-from slung_vision.render import RenderEffects, render_video
+from slung_vision.render.planar import RenderEffects, render_video
 from slung_vision.tracking import TrackerConfig
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from slung_vision import params
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import read_truth_csv
+from slung_vision.render.planar import read_truth_csv
 from slung_vision.session import read_measurements_csv
 from slung_vision.tools import render_cli, track_cli
 from slung_vision.video import probe_video

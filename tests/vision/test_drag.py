@@ -15,7 +15,7 @@ from slung_vision.drag import (
     trailing_angle_rad,
 )
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import RenderEffects, render_video
+from slung_vision.render.planar import RenderEffects, render_video
 from slung_vision.tools import drag_cli
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from vision.vision_helpers import pendulum_trace, small_geometry
 
-from slung_vision.render import RenderEffects, read_truth_csv, render_video
+from slung_vision.render.planar import RenderEffects, read_truth_csv, render_video
 from slung_vision.session import TrackingSession, camera_path_for, quality_path_for
 from slung_vision.tools import track_cli
 

@@ -9,7 +9,7 @@ import pytest
 from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (
+from slung_vision.render.planar import (
     RenderEffects,
     SceneGeometry,
     SceneRenderer,
@@ -20,7 +20,7 @@ from slung_vision.render import (
     scene_geometry_for,
     truth_path_for,
 )
-from slung_vision.trace import check_trace, read_trace_csv
+from slung_vision.render.trace import check_trace, read_trace_csv
 from slung_vision.video import probe_video
 
 
@@ -197,7 +197,7 @@ def test_scene_geometry_for_refuses_a_bad_leave_angle() -> None:
 # -- the real-footage looks (issue 24) ---------------------------------------------------
 
 def _frames_and_truth(effects, amplitude_deg: float = 20.0, duration_s: float = 2.0):
-    from slung_vision.render import render_frames
+    from slung_vision.render.planar import render_frames
     t, theta = pendulum_trace(math.radians(amplitude_deg), 4.5, duration_s)
     geometry = small_geometry(math.radians(amplitude_deg))
     pairs = list(render_frames(t, theta, geometry, effects, 30.0))

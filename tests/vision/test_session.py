@@ -8,7 +8,7 @@ import pytest
 from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import RenderEffects, read_truth_csv, render_video
+from slung_vision.render.planar import RenderEffects, read_truth_csv, render_video
 from slung_vision.session import SwingRates, TrackingSession
 
 

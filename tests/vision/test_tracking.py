@@ -23,7 +23,7 @@ from vision.vision_helpers import (
 )
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (
+from slung_vision.render.planar import (
     RenderEffects,
     SceneRenderer,
     read_truth_csv,

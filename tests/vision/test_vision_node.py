@@ -25,7 +25,7 @@ from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import seconds_from_stamp
 from slung_sim.ros_common.qos import IMAGE_QOS, IMAGE_TOPIC
 from slung_vision.drag import drag_coefficient, dynamic_pressure_pa, trailing_angle_rad
-from slung_vision.render import CLEAN_EFFECTS, RenderEffects, read_truth_csv, render_video
+from slung_vision.render.planar import CLEAN_EFFECTS, RenderEffects, read_truth_csv, render_video
 
 pytestmark = pytest.mark.ros
 

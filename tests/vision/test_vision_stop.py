@@ -18,7 +18,7 @@ from vision.vision_helpers import CENTRE_DISTANCE_M, pendulum_trace, small_geome
 
 from slung_interfaces.msg import LoadState, TrackedAngle
 from slung_sim.ros_common import qos
-from slung_vision.render import render_video
+from slung_vision.render.planar import render_video
 
 pytestmark = pytest.mark.ros
 

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import scipy.special
 
-from slung_vision.render import (
+from slung_vision.render.planar import (
     CLEAN_EFFECTS,
     RenderEffects,
     SceneGeometry,
@@ -138,7 +138,7 @@ def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomS
     30 %, for half the seeds a dark disc crossing low (below the load: the distractor
     that touches the load is test_tracking's case), MJPG quality 80-95.
     """
-    from slung_vision.render import render_video as render
+    from slung_vision.render.planar import render_video as render
     rng = np.random.default_rng(seed)
     load = list(RANDOM_LOADS)[seed % len(RANDOM_LOADS)]
     colour, (grey_low, grey_high) = RANDOM_LOADS[load]
@@ -168,7 +168,7 @@ def random_scene(seed: int, directory: Path, duration_s: float = 3.0) -> RandomS
 
 def truncated_video(directory: Path) -> tuple[Path, SceneGeometry]:
     """The first 1 MB of a 10 s, 301-frame MJPG swing (more than 2 MB whole)."""
-    from slung_vision.render import render_video as render
+    from slung_vision.render.planar import render_video as render
     amplitude = math.radians(20.0)
     t, theta = pendulum_trace(amplitude, 4.5, 10.0)
     geometry = small_geometry(amplitude)

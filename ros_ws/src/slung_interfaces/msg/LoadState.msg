@@ -41,3 +41,30 @@ float64 yaw_rate_rad_s
 geometry_msgs/Point centre_position_m
 # Velocity of the load centre [m/s]; NaN components when not measured.
 geometry_msgs/Vector3 centre_velocity_m_s
+
+# --- Added in contract version 2 (issue 21: pose from video), at the end --------------
+uint8 CONTRACT_VERSION=2
+# What yaw_angle_rad can say (yaw_ambiguity):
+uint8 YAW_UNAMBIGUOUS=0
+# the yaw itself (or NaN): the simulator, a marker pose.
+uint8 YAW_MODULO_HALF_TURN=1
+# known modulo pi, given in [-pi/2, pi/2): a camera above or below sees the planform,
+# which looks the same turned half a turn (so does the box's airload: a rectangular box
+# is symmetric under a half turn, and wall_aero accepts such a yaw).
+uint8 YAW_MAGNITUDE_ONLY=2
+# |yaw| folded into [0, pi/2], its sign unknown: the axial camera's apparent width.
+# wall_aero refuses it with yaw_mode: free (the side force's sign follows the yaw's).
+
+# The contract version its publisher wrote (CONTRACT_VERSION); 0 in a message the
+# player converted from a version-1 bag.
+uint8 contract_version
+# Pitch: the sling's fore-aft angle from the vertical, positive when the load trails
+# downstream (+x); with pitch p the centre is at
+# l (sin p, cos p sin theta, -cos p cos theta) [rad]. NaN when not measured; 0 from
+# the planar simulator (pitch is not one of its degrees of freedom).
+float64 pitch_angle_rad
+# Pitch rate [rad/s]; NaN when not measured, 0 from the planar simulator.
+float64 pitch_rate_rad_s
+# What yaw_angle_rad means (one of the YAW_* constants above). 0 in a converted
+# version-1 message, which is right: version 1 had a yaw only from the simulator.
+uint8 yaw_ambiguity

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from slung_vision.autodetect import AutoChoice, choose_detection, survey_motion
-from slung_vision.calibration import PivotFit, calibrate_pivot
+from slung_vision.camera.pivot import PivotFit, calibrate_pivot
 from slung_vision.errors import SlungVisionError
 from slung_vision.params import require_pivot, tracker_config
 from slung_vision.quality import QualityReport, TrackQuality

@@ -44,6 +44,10 @@ class StateOnWire(NamedTuple):
     swing_rate_rad_s: float
     yaw_angle_rad: float
     yaw_rate_rad_s: float
+    contract_version: int
+    pitch_angle_rad: float
+    pitch_rate_rad_s: float
+    yaw_ambiguity: int
 
     @property
     def stamp_ns(self) -> int:
@@ -105,18 +109,26 @@ def _header(sec: int, nanosec: int, frame_id: bytes) -> bytes:
             + frame_id + b'\x00')
 
 
+#: LoadState's contract version (``LoadState.CONTRACT_VERSION``; the .msg file's).
+LOAD_STATE_CONTRACT_VERSION = 2
+
+
 def pack_load_state(sec: int, nanosec: int, frame_id: bytes, source: int, step_index: int,
                     swing_angle_rad: float, swing_rate_rad_s: float, yaw_angle_rad: float,
                     yaw_rate_rad_s: float,
                     centre: tuple[float, float, float, float]) -> bytes:
-    """A serialized LoadState; ``centre`` is ``physics.load.centre_kinematics``'s
-    ``(y, z, dy/dt, dz/dt)`` (x is 0 for both vectors)."""
+    """A serialized LoadState of the planar simulator; ``centre`` is
+    ``physics.load.centre_kinematics``'s ``(y, z, dy/dt, dz/dt)`` (x is 0 for both
+    vectors). Pitch is 0 (not a degree of freedom) and the yaw unambiguous."""
     head = _header(sec, nanosec, frame_id)
     offset = len(head) - _BODY + 1                       # after the source byte
     y, z, vy, vz = centre
+    # The body after the padding is 8-aligned: 88 bytes of step and doubles, then the
+    # version byte, 7 bytes of padding, the pitch pair and the ambiguity byte.
     return (head + struct.pack('<B', source) + bytes(_pad(offset, 8))
-            + struct.pack('<Q10d', step_index, swing_angle_rad, swing_rate_rad_s,
-                          yaw_angle_rad, yaw_rate_rad_s, 0.0, y, z, 0.0, vy, vz))
+            + struct.pack('<Q10dB7x2dB', step_index, swing_angle_rad, swing_rate_rad_s,
+                          yaw_angle_rad, yaw_rate_rad_s, 0.0, y, z, 0.0, vy, vz,
+                          LOAD_STATE_CONTRACT_VERSION, 0.0, 0.0, 0))
 
 
 def pack_wall_force(sec: int, nanosec: int, frame_id: bytes, fields: WallForceFields) -> bytes:
@@ -173,9 +185,14 @@ def read_load_state(data: bytes) -> StateOnWire:
         offset += _pad(offset, 8)
         step_index, angle, rate, yaw, yaw_rate = struct.unpack_from(order + 'Q4d', data,
                                                                     _BODY + offset)
+        # step_index and ten doubles (the angles, the centre's position and velocity).
+        offset += 88
+        version, pitch, pitch_rate, ambiguity = struct.unpack_from(order + 'B7x2dB', data,
+                                                                   _BODY + offset)
     except struct.error as exc:
         raise SlungSimError(f'LoadState CDR too short ({len(data)} bytes): {exc}') from exc
-    return StateOnWire(sec, nanosec, frame_id, source, step_index, angle, rate, yaw, yaw_rate)
+    return StateOnWire(sec, nanosec, frame_id, source, step_index, angle, rate, yaw, yaw_rate,
+                       version, pitch, pitch_rate, ambiguity)
 
 
 def read_wall_force(data: bytes) -> ForceOnWire:

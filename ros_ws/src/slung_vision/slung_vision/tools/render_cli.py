@@ -28,13 +28,13 @@ import numpy as np
 from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.errors import SlungVisionError
-from slung_vision.render import (
+from slung_vision.render.planar import (
     RenderEffects,
     render_video,
     scene_geometry_for,
     truth_path_for,
 )
-from slung_vision.trace import read_trace_csv
+from slung_vision.render.trace import read_trace_csv
 
 #: Box and sling of the renderer when neither a case nor sizes are given: the
 #: 1/11-scale CONEX (0.1663 m wide, 0.1663 m high) on its 0.3893 m sling.

@@ -3,7 +3,7 @@ the framing rule scene_geometry_for), the imaging effects (RenderEffects), and w
 the moving parts of a look are at each frame (the people walking by, the hand-held
 camera's walk).
 
-Pure numpy; no rclpy. :mod:`slung_vision.render` draws frames of it; the camera model
+Pure numpy; no rclpy. :mod:`slung_vision.render.planar` draws frames of it; the camera model
 is in its module docstring.
 """
 from __future__ import annotations

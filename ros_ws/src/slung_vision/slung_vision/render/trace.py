@@ -1,6 +1,6 @@
 """The swing-angle trace that drives a render: read from CSV and checked.
 
-Pure numpy; no rclpy. ``slung-render --trace`` and ``slung_vision.render`` take a
+Pure numpy; no rclpy. ``slung-render --trace`` and ``slung_vision.render.planar`` take a
 trace of ``time_s`` [s] and ``swing_angle_rad`` [rad] from here.
 """
 from __future__ import annotations

@@ -32,7 +32,7 @@ static background clutter (optionally darker than the load), a distractor that c
 the view (at the box's height or along a given row), compression (MJPG quality), and
 the load leaving the frame (whenever the swing carries the box past the frame edge;
 ``in_view`` in the truth says so).
-The scene (geometry and effects) is defined in :mod:`slung_vision.scene`; its names
+The scene (geometry and effects) is defined in :mod:`slung_vision.render.scene`; its names
 are re-exported here.
 """
 from __future__ import annotations
@@ -48,7 +48,7 @@ import numpy as np
 import scipy.interpolate
 
 from slung_vision.errors import SlungVisionError
-from slung_vision.scene import (
+from slung_vision.render.scene import (
     CLEAN_EFFECTS,
     RenderEffects,
     SceneGeometry,
@@ -57,7 +57,7 @@ from slung_vision.scene import (
     occluder_polygons,
     scene_geometry_for,
 )
-from slung_vision.trace import check_trace
+from slung_vision.render.trace import check_trace
 from slung_vision.video import open_writer
 
 #: Columns of the ground-truth CSV, in order.
