@@ -28,7 +28,8 @@ def load_state(step: int, stamp_ns: int) -> Any:
         swing_rate_rad_s=float('nan') if step % 7 == 0 else 0.001 * step,
         yaw_angle_rad=-0.5, yaw_rate_rad_s=0.0,
         centre_position_m=types['geometry_msgs/msg/Point'](x=0.0, y=0.25 * step, z=-1.0),
-        centre_velocity_m_s=types['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0))
+        centre_velocity_m_s=types['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0),
+        contract_version=2, pitch_angle_rad=0.0, pitch_rate_rad_s=0.0, yaw_ambiguity=0)
 
 
 def serialized_load_state(step: int, stamp_ns: int) -> bytes:

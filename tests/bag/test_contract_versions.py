@@ -192,3 +192,78 @@ def test_the_player_plays_verdicts_from_before_the_margin_trend(ros_graph, tmp_p
     assert all(math.isnan(m.predicted_divergence_speed_m_s) and m.speeds_identified == 0
                and len(m.trend_values) == 0 for m in received)
     assert f'recorded {DIVERGENCE} with an older definition' in player.output()
+
+
+# -- LoadState and TrackedAngle before the pose (contract version 1) ----------------------
+LOAD_STATE = 'slung_interfaces/msg/LoadState'
+TRACKED_ANGLE = 'slung_interfaces/msg/TrackedAngle'
+POSE_MARKER = '# --- Added in contract version 2'
+
+
+def pre_pose_definition(name: str) -> str:
+    """A message's definition without its version-2 (pose) block."""
+    text = (find_message_dir() / f'{name}.msg').read_text()
+    assert POSE_MARKER in text
+    return text[:text.index(POSE_MARKER)]
+
+
+def write_pre_pose_bag(path: Path) -> None:
+    """COUNT version-1 LoadStates (swing 0.01 k, yaw NaN) and TrackedAngles."""
+    store = typestore_for_bag({LOAD_STATE: pre_pose_definition('LoadState'),
+                               TRACKED_ANGLE: pre_pose_definition('TrackedAngle')})
+    types = store.types
+
+    def header(k: int):
+        return types['std_msgs/msg/Header'](
+            stamp=types['builtin_interfaces/msg/Time'](sec=1, nanosec=k * 1000),
+            frame_id='tunnel')
+
+    point, vector = types['geometry_msgs/msg/Point'], types['geometry_msgs/msg/Vector3']
+    with BagWriter(path, typestore=store) as bag:
+        bag.add_topic('/slung/load_state', LOAD_STATE)
+        bag.add_topic('/slung/tracked_angle', TRACKED_ANGLE)
+        for k in range(COUNT):
+            state = types[LOAD_STATE](
+                header=header(k), source=1, step_index=k, swing_angle_rad=0.01 * k,
+                swing_rate_rad_s=0.1, yaw_angle_rad=math.nan, yaw_rate_rad_s=math.nan,
+                centre_position_m=point(x=0.0, y=0.01 * k, z=-0.5),
+                centre_velocity_m_s=vector(x=0.0, y=0.0, z=0.0))
+            bag.write('/slung/load_state', 10**9 + k, store.serialize_cdr(state, LOAD_STATE))
+            tracked = types[TRACKED_ANGLE](
+                header=header(k), frame_index=k, swing_angle_rad=0.01 * k, centroid_u_px=1.0,
+                centroid_v_px=2.0, confidence=1.0, trailing_angle_rad=math.nan)
+            bag.write('/slung/tracked_angle', 10**9 + k,
+                      store.serialize_cdr(tracked, TRACKED_ANGLE))
+
+
+def test_a_load_state_from_before_the_pose_is_read_and_upgraded(tmp_path):
+    """Version-1 LoadState and TrackedAngle: read with their own definition, converted
+    with contract_version 0, pitch NaN (not given), yaw_ambiguity 0 and pose_status 0
+    (POSE_NOT_MEASURED), which is what version 1 said."""
+    from slung_interfaces.msg import LoadState, TrackedAngle
+
+    path = tmp_path / 'pre_pose'
+    write_pre_pose_bag(path)
+    arrays = read_topic_arrays(path, '/slung/load_state')
+    assert 'pitch_angle_rad' not in arrays
+    np.testing.assert_array_equal(arrays['swing_angle_rad'], [0.01 * k for k in range(COUNT)])
+    installed = project_typestore()
+    with BagReader(path) as bag:
+        assert sorted(bag.outdated_types) == [LOAD_STATE, TRACKED_ANGLE]
+        state_upgrade = MessageUpgrade(LOAD_STATE, bag.typestore, installed)
+        assert state_upgrade.added == ['contract_version', 'yaw_ambiguity',
+                                       'pitch_angle_rad', 'pitch_rate_rad_s']
+        tracked_upgrade = MessageUpgrade(TRACKED_ANGLE, bag.typestore, installed)
+        assert tracked_upgrade.added == ['contract_version', 'yaw_ambiguity', 'pose_status',
+                                         'markers_used', 'yaw_angle_rad', 'pitch_angle_rad',
+                                         'reprojection_error_px']
+        for raw in bag.messages(['/slung/load_state']):
+            new = installed.deserialize_cdr(state_upgrade(raw.data), LOAD_STATE)
+            assert new.contract_version == 0 and new.yaw_ambiguity == LoadState.YAW_UNAMBIGUOUS
+            assert math.isnan(new.pitch_angle_rad) and math.isnan(new.pitch_rate_rad_s)
+            assert new.swing_angle_rad == 0.01 * new.step_index
+        for raw in bag.messages(['/slung/tracked_angle']):
+            new = installed.deserialize_cdr(tracked_upgrade(raw.data), TRACKED_ANGLE)
+            assert new.pose_status == TrackedAngle.POSE_NOT_MEASURED
+            assert math.isnan(new.yaw_angle_rad) and math.isnan(new.reprojection_error_px)
+            assert new.markers_used == 0

@@ -27,6 +27,7 @@ setup(
             'slung-track = slung_vision.tools.track_cli:main',
             'slung-render = slung_vision.tools.render_cli:main',
             'slung-drag = slung_vision.tools.drag_cli:main',
+            'slung-calibrate = slung_vision.tools.calibrate_cli:main',
         ],
     },
 )

@@ -55,9 +55,15 @@ uint8 YAW_MAGNITUDE_ONLY=2
 # |yaw| folded into [0, pi/2], its sign unknown: the axial camera's apparent width.
 # wall_aero refuses it with yaw_mode: free (the side force's sign follows the yaw's).
 
+# The new fields' order keeps the message a whole number of 8-byte words on the wire
+# (the integers first, the floats last), as version 1 was: a reader gets the bytes
+# the writer made, with no end padding.
 # The contract version its publisher wrote (CONTRACT_VERSION); 0 in a message the
 # player converted from a version-1 bag.
 uint8 contract_version
+# What yaw_angle_rad means (one of the YAW_* constants above). 0 in a converted
+# version-1 message, which is right: version 1 had a yaw only from the simulator.
+uint8 yaw_ambiguity
 # Pitch: the sling's fore-aft angle from the vertical, positive when the load trails
 # downstream (+x); with pitch p the centre is at
 # l (sin p, cos p sin theta, -cos p cos theta) [rad]. NaN when not measured; 0 from
@@ -65,6 +71,3 @@ uint8 contract_version
 float64 pitch_angle_rad
 # Pitch rate [rad/s]; NaN when not measured, 0 from the planar simulator.
 float64 pitch_rate_rad_s
-# What yaw_angle_rad means (one of the YAW_* constants above). 0 in a converted
-# version-1 message, which is right: version 1 had a yaw only from the simulator.
-uint8 yaw_ambiguity

@@ -43,22 +43,24 @@ uint8 POSE_YAW_AMBIGUOUS=6
 uint8 POSE_NO_SILHOUETTE=7
 # markerless: no usable silhouette of the load this frame.
 
+# The integers first and the floats last: the message stays a whole number of 8-byte
+# words on the wire, as version 1 was.
 # The contract version its publisher wrote (CONTRACT_VERSION); 0 when converted by the
 # player from a version-1 bag.
 uint8 contract_version
-# Yaw of the box about the sling axis in the tunnel frame, as LoadState's
-# yaw_angle_rad [rad]; NaN when not measured this frame.
-float64 yaw_angle_rad
 # What yaw_angle_rad means: LoadState's YAW_* codes (0 unambiguous, 1 modulo a half
 # turn, 2 magnitude only).
 uint8 yaw_ambiguity
+# One of the POSE_* codes above.
+uint8 pose_status
+# Number of markers the pose used [-]; 0 when none.
+uint16 markers_used
+# Yaw of the box about the sling axis in the tunnel frame, as LoadState's
+# yaw_angle_rad [rad]; NaN when not measured this frame.
+float64 yaw_angle_rad
 # Pitch (fore-aft sling angle, positive trailing downstream) in the tunnel frame, as
 # LoadState's pitch_angle_rad [rad]; NaN when not measured.
 float64 pitch_angle_rad
-# One of the POSE_* codes above.
-uint8 pose_status
 # RMS reprojection error of the marker corners used for the pose [px]; NaN when the
 # frame has no marker pose.
 float64 reprojection_error_px
-# Number of markers the pose used [-]; 0 when none.
-uint16 markers_used

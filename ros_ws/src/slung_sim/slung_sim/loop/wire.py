@@ -124,11 +124,11 @@ def pack_load_state(sec: int, nanosec: int, frame_id: bytes, source: int, step_i
     offset = len(head) - _BODY + 1                       # after the source byte
     y, z, vy, vz = centre
     # The body after the padding is 8-aligned: 88 bytes of step and doubles, then the
-    # version byte, 7 bytes of padding, the pitch pair and the ambiguity byte.
+    # version and ambiguity bytes, 6 bytes of padding and the pitch pair.
     return (head + struct.pack('<B', source) + bytes(_pad(offset, 8))
-            + struct.pack('<Q10dB7x2dB', step_index, swing_angle_rad, swing_rate_rad_s,
+            + struct.pack('<Q10d2B6x2d', step_index, swing_angle_rad, swing_rate_rad_s,
                           yaw_angle_rad, yaw_rate_rad_s, 0.0, y, z, 0.0, vy, vz,
-                          LOAD_STATE_CONTRACT_VERSION, 0.0, 0.0, 0))
+                          LOAD_STATE_CONTRACT_VERSION, 0, 0.0, 0.0))
 
 
 def pack_wall_force(sec: int, nanosec: int, frame_id: bytes, fields: WallForceFields) -> bytes:
@@ -187,7 +187,7 @@ def read_load_state(data: bytes) -> StateOnWire:
                                                                     _BODY + offset)
         # step_index and ten doubles (the angles, the centre's position and velocity).
         offset += 88
-        version, pitch, pitch_rate, ambiguity = struct.unpack_from(order + 'B7x2dB', data,
+        version, ambiguity, pitch, pitch_rate = struct.unpack_from(order + '2B6x2d', data,
                                                                    _BODY + offset)
     except struct.error as exc:
         raise SlungSimError(f'LoadState CDR too short ({len(data)} bytes): {exc}') from exc

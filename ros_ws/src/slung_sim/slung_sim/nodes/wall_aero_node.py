@@ -212,6 +212,12 @@ class WallAeroNode(Node):
                                '(the source lost the load)')
 
     def _answer_yawed(self, message: StateOnWire, model: CoupledModel) -> None:
+        if message.yaw_ambiguity == LoadState.YAW_MAGNITUDE_ONLY:
+            # A half turn leaves the box and its airload as they were (YAW_MODULO_HALF_TURN
+            # is answered); a mirror does not: the side force's sign is the yaw's.
+            self._invalid(message, 'the yaw is a magnitude only (its sign unknown: an axial '
+                                   "camera's apparent width); yaw_mode free needs its sign")
+            return
         state = State(message.swing_angle_rad, message.swing_rate_rad_s,
                       message.yaw_angle_rad, message.yaw_rate_rad_s)
         missing = [name for name, value in zip(State._fields, state) if not math.isfinite(value)]

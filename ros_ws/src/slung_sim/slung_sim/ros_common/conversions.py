@@ -142,3 +142,162 @@ def _centre_with_pitch(length_m: float, roll: float, roll_rate: float, pitch: fl
     velocity = (length_m * math.cos(pitch) * pitch_rate,
                 vy - pitch_speed * math.sin(roll), vz + pitch_speed * math.cos(roll))
     return position, velocity
+
+
+def wall_force_fields(result: Any, step_index: int) -> WallForceFields:
+    """The fields (all but the header) of the WallForce answering state ``step_index``
+    with ``result``, a ``physics.walls.WallForceResult`` (the fields map 1:1)."""
+    return WallForceFields(
+        step_index=int(step_index), model=int(result.model_code),
+        model_name=str(result.model_name), image_count=int(result.image_count),
+        lateral_force_n=float(result.lateral_force_n),
+        pivot_moment_n_m=float(result.pivot_moment_n_m),
+        positive_wall_force_n=float(result.positive_wall_force_n),
+        negative_wall_force_n=float(result.negative_wall_force_n),
+        image_positions_m=tuple(float(y) for y in result.image_positions_m),
+        blockage_velocity_ratio=float(result.blockage_velocity_ratio),
+        stiffness_n_per_m=float(result.stiffness_n_per_m),
+        contract_version=WallForce.CONTRACT_VERSION,
+        yaw_moment_n_m=math.nan, airload_side_force_n=math.nan)
+
+
+def coupled_wall_force_fields(loads: CoupledWallLoads, step_index: int, model_code: int,
+                              model_name: str, centre_distance_m: float,
+                              swing_angle_rad: float) -> WallForceFields:
+    """The fields of a WallForce answering a state with yaw free (contract version 2's
+    yaw fields).
+
+    ``pivot_moment_n_m`` is ``l cos(theta) F``; the per-wall parts are NaN (the yawed
+    section's image series is summed whole); ``image_count`` is 0 (closed form).
+    """
+    return WallForceFields(
+        step_index=int(step_index), model=int(model_code), model_name=str(model_name),
+        image_count=0, lateral_force_n=loads.lateral_force_n,
+        pivot_moment_n_m=(float(centre_distance_m) * math.cos(swing_angle_rad)
+                          * loads.lateral_force_n),
+        positive_wall_force_n=math.nan, negative_wall_force_n=math.nan,
+        image_positions_m=tuple(float(y) for y in loads.image_positions_m),
+        blockage_velocity_ratio=loads.blockage_velocity_ratio,
+        stiffness_n_per_m=loads.stiffness_n_per_m,
+        contract_version=WallForce.CONTRACT_VERSION, yaw_moment_n_m=loads.yaw_moment_n_m,
+        airload_side_force_n=loads.airload_side_force_n)
+
+
+def nan_wall_force_fields(step_index: int, model_code: int, model_name: str,
+                          image_count: int) -> WallForceFields:
+    """The fields of the WallForce for a state with no valid force: every float NaN, no
+    images.
+
+    wall_aero answers a LoadState whose angle is NaN (vision lost the load) or outside
+    the tunnel with this, so a recorder keeps the sample and a lockstep simulator sees
+    at once that this step has no usable force (it rejects it with a warning).
+    """
+    return WallForceFields(
+        step_index=int(step_index), model=int(model_code), model_name=str(model_name),
+        image_count=int(image_count), lateral_force_n=math.nan, pivot_moment_n_m=math.nan,
+        positive_wall_force_n=math.nan, negative_wall_force_n=math.nan,
+        image_positions_m=(), blockage_velocity_ratio=math.nan, stiffness_n_per_m=math.nan,
+        contract_version=WallForce.CONTRACT_VERSION, yaw_moment_n_m=math.nan,
+        airload_side_force_n=math.nan)
+
+
+def wall_force_from_fields(fields: WallForceFields, header: Header) -> WallForce:
+    """The WallForce message with ``fields`` and ``header`` (copied: a lockstep simulator
+    matches its stamp)."""
+    message = WallForce()
+    message.header = header
+    for name, value in fields._asdict().items():
+        setattr(message, name, list(value) if name == 'image_positions_m' else value)
+    return message
+
+
+def wall_force_message(result: Any, header: Header, step_index: int) -> WallForce:
+    """A WallForce answering the LoadState with ``header`` and ``step_index``, from a
+    ``physics.walls.WallForceResult`` (:func:`wall_force_fields`)."""
+    return wall_force_from_fields(wall_force_fields(result, step_index), header)
+
+
+def coupled_wall_force_message(loads: CoupledWallLoads, header: Header, step_index: int,
+                               model_code: int, model_name: str,
+                               centre_distance_m: float, swing_angle_rad: float) -> WallForce:
+    """A WallForce answering a LoadState with yaw free (:func:`coupled_wall_force_fields`)."""
+    return wall_force_from_fields(coupled_wall_force_fields(
+        loads, step_index, model_code, model_name, centre_distance_m, swing_angle_rad), header)
+
+
+def nan_wall_force_message(header: Header, step_index: int, model_code: int,
+                           model_name: str, image_count: int) -> WallForce:
+    """The all-NaN WallForce (:func:`nan_wall_force_fields`) with ``header``."""
+    return wall_force_from_fields(nan_wall_force_fields(step_index, model_code, model_name,
+                                                        image_count), header)
+
+
+class _Loads(Protocol):
+    """What the loop reads of a force: a WallForce, or the loop's ``ForceOnWire``."""
+
+    @property
+    def lateral_force_n(self) -> float: ...
+    @property
+    def stiffness_n_per_m(self) -> float: ...
+    @property
+    def yaw_moment_n_m(self) -> float: ...
+
+
+def wall_force_loads(message: _Loads, yaw_free: bool = False) -> WallLoads | None:
+    """The loads to integrate, or None if one of them is not finite.
+
+    With ``yaw_free`` the yaw moment must be finite too (a wall_aero with yaw locked
+    sends NaN); with yaw locked it is not read and counts as 0.
+    """
+    force = message.lateral_force_n
+    stiffness = message.stiffness_n_per_m
+    if not (math.isfinite(force) and math.isfinite(stiffness)):
+        return None
+    if not yaw_free:
+        return WallLoads(force, stiffness)
+    moment = message.yaw_moment_n_m
+    return WallLoads(force, stiffness, moment) if math.isfinite(moment) else None
+
+
+def angle_sample(message: LoadState | TrackedAngle) -> tuple[float, float]:
+    """``(time_s, swing_angle_rad)`` of a LoadState or TrackedAngle (angle may be NaN)."""
+    return seconds_from_stamp(message.header.stamp), float(message.swing_angle_rad)
+
+
+def diagnostic_status(name: str, level: bytes, message: str,
+                      values: Mapping[str, Any], hardware_id: str = '') -> DiagnosticStatus:
+    """A DiagnosticStatus whose values are ``str(value)`` (floats with repr precision).
+
+    Parameters
+    ----------
+    name : str
+        ``'<node name>: <what>'``, as diagnostic aggregators expect.
+    level : bytes
+        ``DiagnosticStatus.OK``, ``WARN``, ``ERROR`` or ``STALE``.
+    message : str
+        One human-readable line.
+    values : mapping
+        Key/values to attach.
+    """
+    status = DiagnosticStatus(name=name, level=level, message=message,
+                              hardware_id=hardware_id)
+    status.values = [KeyValue(key=str(key), value=_diagnostic_value(value))
+                     for key, value in values.items()]
+    run_id = current_run_id()
+    if run_id and RUN_ID_KEY not in values:   # the main job's run this node belongs to
+        status.values.append(KeyValue(key=RUN_ID_KEY, value=run_id))
+    return status
+
+
+def _diagnostic_value(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return ', '.join(_diagnostic_value(v) for v in value)
+    return str(value)
+
+
+def diagnostic_values(status: DiagnosticStatus) -> dict[str, str]:
+    """The key/values of a DiagnosticStatus as a dict (for tests and tools)."""
+    return {pair.key: pair.value for pair in status.values}
+

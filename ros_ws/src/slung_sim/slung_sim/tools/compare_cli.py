@@ -17,14 +17,25 @@ Trace ``b`` is aligned on ``a`` by cross-correlation lag and both are resampled 
 one time base (see ``slung_sim.bag.compare``). The report gives RMS and maximum error,
 amplitude ratio, each trace's dominant frequency and the phase lag; the PNG overlays
 the two traces like the paper's Fig. 2, with their difference below.
+
+With ``--yaw`` both the swing and the yaw are read (``--field-a`` is the swing,
+``--yaw-field`` the yaw; a slung-track CSV from ``--pose-file`` and a pose render's
+truth CSV have both), ``b`` is aligned on ``a`` by the swing, and the report adds the
+yaw's RMS and largest error (folded as ``b``'s yaw is known: its ``yaw_ambiguity``),
+each trace's yaw/roll frequency ratio and the swing phase at its yaw extremes (0 deg:
+the yaw turns at the swing's extremes, the paper's observation; 90: at the bottom);
+the PNG overlays the swings, the yaws and the yaw error (``slung_sim.bag.yaw_compare``).
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from slung_sim.bag.compare import (
     Comparison,
@@ -33,6 +44,7 @@ from slung_sim.bag.compare import (
     trace_from_bag,
     trace_from_csv,
 )
+from slung_sim.bag.yaw_compare import YawComparison, compare_yaw, stated_ambiguity
 from slung_sim.errors import SlungSimError
 from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
@@ -70,6 +82,65 @@ def plot_overlay(comparison: Comparison, path: Path, ylabel: str) -> None:
     plt.close(figure)
 
 
+def plot_yaw_overlay(comparison: YawComparison, path: Path) -> None:
+    """Write the swings (top), the yaws (middle) and the yaw error (bottom) as a PNG."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    swing = comparison.swing
+    start = swing.time_s[0]
+    figure, (top, middle, bottom) = plt.subplots(3, 1, sharex=True, figsize=(9.0, 7.5),
+                                                 gridspec_kw={'height_ratios': [2, 2, 1]})
+    top.plot(swing.time_s - start, np.degrees(swing.a_value), label=f'a: {swing.a_name}',
+             linewidth=1.2)
+    top.plot(swing.time_s - start, np.degrees(swing.b_value), '--',
+             label=f'b: {swing.b_name} (clock offset {swing.clock_offset_s * 1e3:+.1f} ms '
+                   'removed)', linewidth=1.2)
+    top.set_ylabel('swing [deg]')
+    top.legend(loc='best', fontsize='small')
+    top.grid(True, alpha=0.3)
+    a_sig, b_sig = comparison.a_signature, comparison.b_signature
+    top.set_title(
+        f'swing RMS error {math.degrees(swing.rms_error):.3g} deg; yaw RMS error '
+        f'{math.degrees(comparison.yaw_rms_error_rad):.3g} deg, max '
+        f'{math.degrees(comparison.yaw_max_error_rad):.3g} deg\n'
+        f'yaw/roll frequency a {a_sig.frequency_ratio:.3f}, b {b_sig.frequency_ratio:.3f}; '
+        f'swing phase at yaw extremes a {a_sig.extreme_phase_deg:.1f} deg, b '
+        f'{b_sig.extreme_phase_deg:.1f} deg (0: at the swing extremes)', fontsize='medium')
+    time_s = comparison.time_s - start
+    ambiguity = ('', ' (modulo half a turn)', ' (|yaw|, sign unknown)')[comparison.yaw_ambiguity]
+    middle.plot(time_s, np.degrees(comparison.a_yaw_rad), label=f'a{ambiguity}', linewidth=1.2)
+    middle.plot(time_s, np.degrees(comparison.b_yaw_rad), '.', ms=2.5, label=f'b{ambiguity}')
+    middle.set_ylabel('yaw [deg]')
+    middle.legend(loc='best', fontsize='small')
+    middle.grid(True, alpha=0.3)
+    bottom.plot(time_s, np.degrees(comparison.yaw_error_rad), color='k', linewidth=0.8)
+    bottom.set_ylabel('yaw b - a [deg]')
+    bottom.set_xlabel('time from the start of the common interval [s]')
+    bottom.grid(True, alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def load_yaw_ambiguity(path: str, topic: str, column: str) -> int:
+    """The yaw ambiguity a bag's topic or a CSV states (0, unambiguous, without one)."""
+    if is_csv(path):
+        with open(path, newline='') as stream:
+            reader = csv.DictReader(stream)
+            if reader.fieldnames is None or column not in reader.fieldnames:
+                return 0
+            codes = np.array([float(row[column]) for row in reader])
+        return stated_ambiguity(codes, path)
+    from slung_sim.bag.reader import read_topic_arrays
+
+    arrays = read_topic_arrays(path, topic)
+    if column not in arrays:
+        return 0
+    return stated_ambiguity(np.asarray(arrays[column], dtype=float), f'{path} {topic}')
+
+
 def default_output(bag_a: str, bag_b: str) -> Path:
     """The overlay's path without ``-o``: beside BAG_A, named after both inputs
     (``out/run1`` and ``out/vision_run`` give ``out/run1_vs_vision_run.png``)."""
@@ -87,13 +158,14 @@ def is_csv(path: str) -> bool:
 
 
 def load_trace(path: str, topic: str, field: str, time_field: str,
-               args: argparse.Namespace) -> Trace:
-    """One trace: a topic's field of a bag, or the angle column of a CSV."""
+               args: argparse.Namespace, csv_column: str | None = None) -> Trace:
+    """One trace: a topic's field of a bag, or the angle column of a CSV (``csv_column``
+    instead of ``--csv-value-column`` when given)."""
     if is_csv(path):
         return trace_from_csv(path, args.counts_per_revolution, args.encoder_sign,
                               args.zero_offset_counts, args.csv_time_column,
-                              args.csv_value_column, args.csv_time_unit,
-                              args.csv_value_unit)
+                              csv_column or args.csv_value_column, args.csv_time_unit,
+                              args.csv_value_unit if csv_column is None else 'rad')
     return trace_from_bag(path, topic, field, time_field)
 
 
@@ -128,6 +200,11 @@ def _main(argv: list[str] | None) -> int:
     parser.add_argument('--force', action='store_true',
                         help='replace a PNG that exists (never an input)')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    parser.add_argument('--yaw', action='store_true',
+                        help='compare the yaw too, aligned by the swing: yaw RMS, yaw/roll '
+                             'frequency ratio, swing phase at the yaw extremes')
+    parser.add_argument('--yaw-field', default='yaw_angle_rad',
+                        help='the yaw field (bag) or column (CSV) with --yaw')
     csv_group = parser.add_argument_group('CSV inputs (encoder logs, slung-track output)')
     csv_group.add_argument('--counts-per-revolution', type=float,
                            help='encoder counts per turn, for a CSV in counts')
@@ -160,6 +237,8 @@ def _main(argv: list[str] | None) -> int:
         check_outputs([output], [args.bag_a, bag_b], force=args.force)
         a = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args)
         b = load_trace(bag_b, topic_b, field_b, time_field, args)
+        if args.yaw:
+            return _compare_yaw(args, a, b, bag_b, topic_b, time_field, output)
         comparison = compare_traces(a, b, step_s=args.step_s, max_lag_s=args.max_lag_s)
         with replacing(output) as partial:
             plot_overlay(comparison, partial, args.field_a)
@@ -169,6 +248,35 @@ def _main(argv: list[str] | None) -> int:
     except OSError as exc:
         print(f'error: output {str(output)!r}: {exc.strerror}', file=sys.stderr)
         return 2
+    summary = comparison.summary()
+    summary['png'] = str(output)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            print(f'{key}: {value:.6g}' if isinstance(value, float) else f'{key}: {value}')
+    return 0
+
+
+def _compare_yaw(args: argparse.Namespace, a_swing: Trace, b_swing: Trace, bag_b: str,
+                 topic_b: str, time_field: str, output: Path) -> int:
+    """slung-compare --yaw (errors raise SlungSimError for the caller's one line)."""
+    swing_column = None if args.csv_value_column == 'auto' else args.csv_value_column
+    if is_csv(args.bag_a) and swing_column is None:
+        a_swing = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args,
+                             csv_column=args.field_a)
+    if is_csv(bag_b) and swing_column is None:
+        b_swing = load_trace(bag_b, topic_b, args.field_b or args.field_a, time_field, args,
+                             csv_column=args.field_b or args.field_a)
+    a_yaw = load_trace(args.bag_a, args.topic_a, args.yaw_field, time_field, args,
+                       csv_column=args.yaw_field)
+    b_yaw = load_trace(bag_b, topic_b, args.yaw_field, time_field, args,
+                       csv_column=args.yaw_field)
+    ambiguity = load_yaw_ambiguity(bag_b, topic_b, 'yaw_ambiguity')
+    comparison = compare_yaw(a_swing, a_yaw, b_swing, b_yaw, ambiguity, step_s=args.step_s,
+                             max_lag_s=args.max_lag_s)
+    with replacing(output) as partial:
+        plot_yaw_overlay(comparison, partial)
     summary = comparison.summary()
     summary['png'] = str(output)
     if args.json:
