@@ -1,0 +1,479 @@
+"""The box's pose from the ArUco/AprilTag markers on it, seen by one calibrated camera.
+
+Pure numpy/OpenCV; no rclpy. Each frame: detect the layout's markers (subpixel
+corners), drop those too small or seen edge-on, solve one PnP over all kept corners,
+refine it (Levenberg-Marquardt), gate its RMS reprojection error, check it against the
+sling (the box centre on the sphere |c| = l about the pivot, the box's z axis along the
+sling), and turn it into the tunnel frame with the camera's pose.
+
+A single marker (a plane square) has two poses that fit its corners nearly equally
+(IPPE_SQUARE gives both): the estimator keeps the one that fits and hangs on the sling;
+if both do, the one near the previous frame's pose; if that does not decide either it
+refuses the frame (INCONSISTENT) instead of guessing. Several markers are solved with
+SQPNP and every marker's IPPE poses as starts, and the best refined fit is kept.
+
+Corners: ArUco's subpixel corners are biased by ~0.3 px (up to 1 px oblique) on a clean
+render; :func:`refine_corners` re-finds each edge (50 % crossings, a line fit in the
+undistorted image) and intersects them: ~0.05 px.
+
+Roll and pitch: of the three ways tried against rendered truth (free-yaw run, axial and
+side cameras at 1.2 m, 640 x 480, 10 cm markers; tests/vision/test_pose_markers.py), the
+free 6-DOF pose's rotation (:func:`pose_from_rotation`) is poor for the angle that tilts
+the markers out of the image plane (pitch 0.24 deg RMS from the axial camera, roll 0.19
+from the side one), its centre (:func:`swing_pitch_from_centre`) is ~0.05 deg on both,
+and a second fit of the three angles alone with the box hanging on the sling (centre at
+R (0, 0, -l); ``RollPitchSource.SLING``, the default) is best on every angle: roll 0.02-
+0.03, pitch 0.02, yaw 0.08-0.12 deg RMS against the free pose's yaw 0.29. It relies on
+the camera's pose in the tunnel and on l: a pose that fits the markers but not on the
+sling is INCONSISTENT. Yaw comes from the same fit, unambiguous. No filter here (see
+:mod:`.filter`).
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+import scipy.optimize
+
+from slung_vision.camera.model import CameraIntrinsics, CameraPose
+from slung_vision.errors import SlungVisionError
+from slung_vision.pose.base import PoseMeasurement, PoseStatus, YawAmbiguity
+from slung_vision.pose.kinematics import (
+    BoxPose,
+    box_rotation,
+    pose_from_rotation,
+    swing_pitch_from_centre,
+)
+from slung_vision.pose.layout import FACE_AXES, MarkerLayout, MarkerSpec
+
+
+class RollPitchSource(enum.Enum):
+    """Where roll and pitch are taken from."""
+
+    #: The box rotation's z axis (:func:`pose_from_rotation`).
+    ROTATION = 'rotation'
+    #: The box centre's direction from the pivot (:func:`swing_pitch_from_centre`).
+    CENTRE = 'centre'
+    #: A second fit of the three angles alone, the box hanging on the sling (centre at
+    #: R (0, 0, -l)); yaw from the same fit.
+    SLING = 'sling'
+
+
+@dataclass(frozen=True)
+class MarkerPoseConfig:
+    """What :class:`MarkerPoseEstimator` needs.
+
+    Attributes
+    ----------
+    layout, intrinsics, camera_pose
+        The markers on the box, the camera's lens and its pose in the tunnel.
+    centre_distance_m : float
+        l, pivot to box centre [m].
+    reprojection_gate_px : float
+        Largest RMS reprojection error of a pose that is kept [px].
+    edge_on_limit_deg : float
+        A marker whose face normal is further than this from the line of sight is dropped.
+    min_marker_side_px : float
+        A marker whose shortest detected side is shorter is dropped [px].
+    sphere_tolerance_m : float
+        Largest ||c| - l| of the box centre c before the pose is INCONSISTENT [m].
+    sling_axis_tolerance_deg : float
+        Largest angle between the box's z axis and the sling (pivot to centre, reversed).
+    distinct_pose_deg : float
+        Two fitting poses further apart than this (rotation angle) are an ambiguity.
+    max_step_deg : float
+        A pose this close to the previous frame's is "near" it (ambiguity resolution).
+    memory_frames : int
+        The previous pose is used to resolve an ambiguity for this many frames.
+    roll_pitch_from : RollPitchSource
+        The final fit: the three angles on the sling (default), or the free pose with
+        roll and pitch from its rotation or from its centre.
+    """
+
+    layout: MarkerLayout
+    intrinsics: CameraIntrinsics
+    camera_pose: CameraPose
+    centre_distance_m: float
+    reprojection_gate_px: float = 2.0
+    edge_on_limit_deg: float = 75.0
+    min_marker_side_px: float = 8.0
+    sphere_tolerance_m: float = 0.02
+    sling_axis_tolerance_deg: float = 8.0
+    distinct_pose_deg: float = 3.0
+    max_step_deg: float = 6.0
+    memory_frames: int = 3
+    roll_pitch_from: RollPitchSource = RollPitchSource.SLING
+
+    def __post_init__(self) -> None:
+        positive = ('centre_distance_m', 'reprojection_gate_px', 'min_marker_side_px',
+                    'sphere_tolerance_m', 'sling_axis_tolerance_deg', 'distinct_pose_deg',
+                    'max_step_deg')
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+                raise SlungVisionError(f'marker pose {name}={value!r} must be positive')
+        if not 0.0 < self.edge_on_limit_deg < 90.0:
+            raise SlungVisionError(f'marker pose edge_on_limit_deg={self.edge_on_limit_deg!r} '
+                                   'must lie in (0, 90)')
+        if int(self.memory_frames) != self.memory_frames or self.memory_frames < 0:
+            raise SlungVisionError(f'marker pose memory_frames={self.memory_frames!r} must be '
+                                   'a non-negative integer')
+
+
+class _Candidate(NamedTuple):
+    """A pose of the box in the camera frame and how it fits."""
+
+    rvec: np.ndarray
+    tvec: np.ndarray
+    error_px: float
+
+
+class _Tunnel(NamedTuple):
+    """A candidate in the tunnel frame."""
+
+    rotation: np.ndarray
+    centre_m: np.ndarray
+    error_px: float
+
+
+def _marker_to_body(marker: MarkerSpec, layout: MarkerLayout) -> tuple[np.ndarray, np.ndarray]:
+    """(M, centre): a point p in the marker's frame (x right, y up, z out of the face,
+    origin at its centre; IPPE_SQUARE's frame) is at M @ p + centre in the body frame."""
+    normal, right, up = (np.asarray(v, dtype=float) for v in FACE_AXES[marker.face])
+    corners = layout.corners_body_m(marker)
+    return np.column_stack([right, up, normal]), corners.mean(axis=0)
+
+
+def _rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle of the rotation a^T b [deg]."""
+    cosine = 0.5 * (float(np.trace(a.T @ b)) - 1.0)
+    return math.degrees(math.acos(min(1.0, max(-1.0, cosine))))
+
+
+#: Least contrast across a marker edge for a sample to count [grey levels].
+_EDGE_CONTRAST = 20.0
+
+
+def _edge_line(image: np.ndarray, a: np.ndarray, b: np.ndarray, inward: np.ndarray,
+               half_px: float, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float] | None:
+    """The line (n, d: n . x = d, undistorted normalised image) through the 50 % crossings
+    of the dark-to-light step across the edge from ``a`` to ``b``, or None."""
+    direction = (b - a) / float(np.linalg.norm(b - a))
+    normal = np.array([direction[1], -direction[0]])
+    if float(normal @ inward) > 0.0:
+        normal = -normal  # outward: from the black border into the white quiet zone
+    offsets = np.linspace(-half_px, half_px, math.ceil(4.0 * half_px) + 1)
+    t = np.linspace(0.15, 0.85, max(4, int(0.6 * float(np.linalg.norm(b - a)))))
+    base = a + t[:, None] * (b - a)
+    samples = (base[:, None, :] + offsets[None, :, None] * normal).astype(np.float32)
+    values = cv2.remap(image, samples[..., 0], samples[..., 1], cv2.INTER_LINEAR)
+    dark, light = values[:, :2].mean(axis=1), values[:, -2:].mean(axis=1)
+    edge = []
+    for row, low, high, point in zip(values, dark, light, base):
+        level = 0.5 * (low + high)
+        above = np.nonzero(row >= level)[0]
+        if high - low < _EDGE_CONTRAST or above.size == 0 or above[0] == 0:
+            continue
+        j = int(above[0])
+        frac = (level - row[j - 1]) / (row[j] - row[j - 1])
+        edge.append(point + (offsets[j - 1] + frac * (offsets[j] - offsets[j - 1])) * normal)
+    if len(edge) < 3:
+        return None
+    flat = cv2.undistortPoints(np.array(edge).reshape(-1, 1, 2), intrinsics.camera_matrix,
+                               intrinsics.distortion_vector).reshape(-1, 2)
+    mean = flat.mean(axis=0)
+    line_normal = np.linalg.svd(flat - mean)[2][1]
+    return line_normal, float(line_normal @ mean)
+
+
+def refine_corners(grey: np.ndarray, quad: np.ndarray, cells: int,
+                   intrinsics: CameraIntrinsics, iterations: int = 2) -> np.ndarray | None:
+    """A marker's corners [px], shape (4, 2), from its four edges: along each edge the 50 %
+    crossings of the black border's step to the white quiet zone, a straight line through
+    them in the undistorted image, adjacent lines intersected and distorted back. On the
+    renderer's images this is ~0.05 px against ~0.3 px for ArUco's subpixel corners.
+    ``cells`` is the marker's width in cells (bits + 2 border); None if an edge is lost."""
+    image = np.asarray(grey, dtype=np.float32)
+    corners = np.asarray(quad, dtype=float).reshape(4, 2)
+    for _ in range(iterations):
+        centre = corners.mean(axis=0)
+        side_px = float(np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1).min())
+        half_px = max(1.2, 0.45 * side_px / cells)
+        lines = []
+        for k in range(4):
+            line = _edge_line(image, corners[k], corners[(k + 1) % 4],
+                              centre - corners[k], half_px, intrinsics)
+            if line is None:
+                return None
+            lines.append(line)
+        flat = np.array([np.linalg.solve(np.vstack([lines[k - 1][0], lines[k][0]]),
+                                         np.array([lines[k - 1][1], lines[k][1]]))
+                         for k in range(4)])
+        projected, _ = cv2.projectPoints(np.hstack([flat, np.ones((4, 1))]), np.zeros(3),
+                                         np.zeros(3), intrinsics.camera_matrix,
+                                         intrinsics.distortion_vector)
+        corners = projected.reshape(4, 2)
+    return corners
+
+
+class MarkerPoseEstimator:
+    """The box's pose from its markers (:class:`~slung_vision.pose.base.PoseEstimator`)."""
+
+    def __init__(self, config: MarkerPoseConfig) -> None:
+        self._config = config
+        params = cv2.aruco.DetectorParameters()
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        self._detector = cv2.aruco.ArucoDetector(config.layout.aruco_dictionary(), params)
+        self._markers = {m.marker_id: m for m in config.layout.markers}
+        self._cells = int(config.layout.aruco_dictionary().markerSize) + 2
+        self._camera_matrix = config.intrinsics.camera_matrix
+        self._distortion = config.intrinsics.distortion_vector
+        self._previous: np.ndarray | None = None
+        self._previous_frame = -(10 ** 9)
+
+    @property
+    def config(self) -> MarkerPoseConfig:
+        """The configuration."""
+        return self._config
+
+    @property
+    def delay_frames(self) -> float:
+        """No filter: 0 frames."""
+        return 0.0
+
+    @property
+    def yaw_ambiguity(self) -> YawAmbiguity:
+        """Markers give the yaw itself."""
+        return YawAmbiguity.UNAMBIGUOUS
+
+    @property
+    def measures_swing(self) -> bool:
+        """Markers give the swing (roll) too."""
+        return True
+
+    def detect(self, image: np.ndarray) -> dict[int, np.ndarray]:
+        """The layout's markers in ``image``: id -> corners [px], shape (4, 2)."""
+        frame = np.asarray(image)
+        if frame.ndim == 3:
+            frame = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        if frame.ndim != 2 or frame.shape != (self._config.intrinsics.height_px,
+                                              self._config.intrinsics.width_px):
+            raise SlungVisionError(
+                f'marker pose: image of shape {np.asarray(image).shape} is not the camera\'s '
+                f'{self._config.intrinsics.width_px} x {self._config.intrinsics.height_px}')
+        corners, ids, _ = self._detector.detectMarkers(frame)
+        found: dict[int, np.ndarray] = {}
+        if ids is None or len(ids) == 0:
+            return found
+        for quad, marker_id in zip(corners, np.asarray(ids).reshape(-1)):
+            if int(marker_id) in self._markers and int(marker_id) not in found:
+                refined = refine_corners(frame, quad, self._cells, self._config.intrinsics)
+                found[int(marker_id)] = (np.asarray(quad, dtype=float).reshape(4, 2)
+                                         if refined is None else refined)
+        return found
+
+    def measure(self, image: np.ndarray, frame_index: int) -> PoseMeasurement:
+        """The box's pose in one frame, or why there is none."""
+        return self.measure_corners(self.detect(image), frame_index)
+
+    def measure_corners(self, detected: dict[int, np.ndarray], frame_index: int
+                        ) -> PoseMeasurement:
+        """The pose from detected marker corners (id -> (4, 2) px), or why there is none."""
+        cfg = self._config
+        if not detected:
+            return PoseMeasurement.lost(PoseStatus.NO_MARKERS, 'no marker of the layout found')
+        kept: dict[int, tuple[np.ndarray, list[_Candidate]]] = {}
+        small, edge_on = [], []
+        for marker_id, quad in sorted(detected.items()):
+            sides = np.linalg.norm(quad - np.roll(quad, -1, axis=0), axis=1)
+            if float(sides.min()) < cfg.min_marker_side_px:
+                small.append(marker_id)
+                continue
+            candidates, obliquity_deg = self._single_marker(self._markers[marker_id], quad)
+            if obliquity_deg > cfg.edge_on_limit_deg:
+                edge_on.append(marker_id)
+                continue
+            kept[marker_id] = (quad, candidates)
+        if not kept:
+            if edge_on:
+                return PoseMeasurement.lost(
+                    PoseStatus.EDGE_ON, f'markers {edge_on} seen edge-on (more than '
+                    f'{cfg.edge_on_limit_deg:g} deg from face-on)')
+            return PoseMeasurement.lost(PoseStatus.NO_MARKERS, f'markers {small} smaller '
+                                        f'than {cfg.min_marker_side_px:g} px')
+        object_m = np.vstack([cfg.layout.corners_body_m(self._markers[i]) for i in kept])
+        image_px = np.vstack([kept[i][0] for i in kept])
+        starts = [c for _, cands in kept.values() for c in cands]
+        if len(kept) > 1:
+            ok, rvec, tvec = cv2.solvePnP(object_m, image_px, self._camera_matrix,
+                                          self._distortion, flags=cv2.SOLVEPNP_SQPNP)
+            if ok:
+                starts.append(_Candidate(rvec.reshape(3), tvec.reshape(3), math.inf))
+        if self._previous is not None and frame_index - self._previous_frame <= cfg.memory_frames:
+            starts.extend(self._previous_starts())
+        refined = [self._to_tunnel(self._refine(c, object_m, image_px)) for c in starts]
+        if cfg.roll_pitch_from is RollPitchSource.SLING:
+            free = [p for p in refined if p.error_px <= cfg.reprojection_gate_px]
+            hanging = [self._sling_fit(p, object_m, image_px) for p in free
+                       if not self._on_sling(p, check_axis=False)]
+            if hanging and min(p.error_px for p in hanging) > cfg.reprojection_gate_px:
+                return PoseMeasurement.lost(
+                    PoseStatus.INCONSISTENT, f'the markers fit a free pose '
+                    f'({min(p.error_px for p in free):.2f} px) but not on the sling '
+                    f'({min(p.error_px for p in hanging):.2f} px): check the camera pose '
+                    'and the sling length')
+            refined = hanging or refined
+        return self._choose(refined, frame_index, len(kept))
+
+    def _single_marker(self, marker: MarkerSpec, quad: np.ndarray
+                       ) -> tuple[list[_Candidate], float]:
+        """The marker's two IPPE poses as box poses in the camera frame, and the angle
+        between the face normal and the line of sight of the better one [deg]."""
+        half = 0.5 * marker.size_m
+        square = np.array([[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0],
+                           [-half, -half, 0.0]])
+        _, rvecs, tvecs, errors = cv2.solvePnPGeneric(
+            square, quad, self._camera_matrix, self._distortion, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        to_body, centre_body = _marker_to_body(marker, self._config.layout)
+        candidates: list[_Candidate] = []
+        obliquity_deg = math.nan
+        order = np.argsort(np.asarray(errors).reshape(-1))
+        for index in order:
+            r_cm, _ = cv2.Rodrigues(rvecs[index])
+            t_cm = np.asarray(tvecs[index], dtype=float).reshape(3)
+            if math.isnan(obliquity_deg):
+                sight = t_cm / np.linalg.norm(t_cm)
+                cosine = -float(r_cm[:, 2] @ sight)
+                obliquity_deg = math.degrees(math.acos(min(1.0, max(-1.0, cosine))))
+            r_cb = r_cm @ to_body.T  # body -> camera
+            t_cb = t_cm - r_cb @ centre_body
+            rvec, _ = cv2.Rodrigues(r_cb)
+            candidates.append(_Candidate(rvec.reshape(3), t_cb, math.inf))
+        return candidates, obliquity_deg
+
+    def _previous_starts(self) -> list[_Candidate]:
+        """The previous frame's pose as a start, on the sling."""
+        assert self._previous is not None
+        rotation = self._previous
+        centre = rotation @ np.array([0.0, 0.0, -self._config.centre_distance_m])
+        cam = self._config.camera_pose
+        r_cb = cam.rotation @ rotation
+        t_cb = cam.rotation @ (centre - cam.position_m)
+        rvec, _ = cv2.Rodrigues(r_cb)
+        return [_Candidate(rvec.reshape(3), t_cb, math.inf)]
+
+    def _refine(self, start: _Candidate, object_m: np.ndarray, image_px: np.ndarray
+                ) -> _Candidate:
+        rvec, tvec = cv2.solvePnPRefineLM(object_m, image_px, self._camera_matrix,
+                                          self._distortion, start.rvec.reshape(3, 1).copy(),
+                                          start.tvec.reshape(3, 1).copy())
+        projected, _ = cv2.projectPoints(object_m, rvec, tvec, self._camera_matrix,
+                                         self._distortion)
+        residual = projected.reshape(-1, 2) - image_px
+        error = math.sqrt(float(np.mean(np.sum(residual ** 2, axis=1))))
+        return _Candidate(rvec.reshape(3), tvec.reshape(3), error)
+
+    def _to_tunnel(self, candidate: _Candidate) -> _Tunnel:
+        cam = self._config.camera_pose
+        r_cb, _ = cv2.Rodrigues(candidate.rvec)
+        rotation = cam.rotation.T @ r_cb
+        centre = cam.rotation.T @ candidate.tvec + cam.position_m
+        return _Tunnel(rotation, centre, candidate.error_px)
+
+    def _sling_fit(self, start: _Tunnel, object_m: np.ndarray, image_px: np.ndarray
+                   ) -> _Tunnel:
+        """The three angles alone fitted to the corners, the box on the sling."""
+        cam = self._config.camera_pose
+        rvec, tvec = cam.rvec_tvec
+        hanging = object_m - np.array([0.0, 0.0, self._config.centre_distance_m])
+
+        def residual(angles: np.ndarray) -> np.ndarray:
+            rotation = box_rotation(BoxPose(*(float(a) for a in angles)))
+            projected, _ = cv2.projectPoints(hanging @ rotation.T, rvec, tvec,
+                                             self._camera_matrix, self._distortion)
+            return np.asarray(projected.reshape(-1, 2) - image_px, dtype=float).reshape(-1)
+
+        angles = pose_from_rotation(start.rotation)
+        fit = scipy.optimize.least_squares(residual, np.array(angles), method='lm',
+                                           x_scale=0.01, xtol=1e-10)
+        rotation = box_rotation(BoxPose(*(float(a) for a in fit.x)))
+        error = math.sqrt(float(np.mean(fit.fun.reshape(-1, 2) ** 2) * 2.0))
+        centre = rotation @ np.array([0.0, 0.0, -self._config.centre_distance_m])
+        return _Tunnel(rotation, centre, error)
+
+    def _on_sling(self, pose: _Tunnel, check_axis: bool = True) -> str:
+        """'' if ``pose`` hangs on the sling (centre on the sphere, and if ``check_axis``
+        the box's z axis along the sling), else why not."""
+        cfg = self._config
+        radius = float(np.linalg.norm(pose.centre_m))
+        if abs(radius - cfg.centre_distance_m) > cfg.sphere_tolerance_m:
+            return (f'box centre {radius:.4f} m from the pivot, not '
+                    f'{cfg.centre_distance_m:.4f} +- {cfg.sphere_tolerance_m:g} m')
+        if not check_axis:
+            return ''
+        sling_up = -pose.centre_m / radius
+        cosine = float(pose.rotation[:, 2] @ sling_up)
+        angle = math.degrees(math.acos(min(1.0, max(-1.0, cosine))))
+        if angle > cfg.sling_axis_tolerance_deg:
+            return f'box axis {angle:.1f} deg off the sling'
+        return ''
+
+    def _choose(self, poses: list[_Tunnel], frame_index: int, used: int) -> PoseMeasurement:
+        cfg = self._config
+        poses = [p for p in poses if math.isfinite(p.error_px)]
+        if not poses:
+            return PoseMeasurement.lost(PoseStatus.REPROJECTION_ERROR, 'PnP failed')
+        fitting = [p for p in poses if p.error_px <= cfg.reprojection_gate_px]
+        if not fitting:
+            least = min(p.error_px for p in poses)
+            return PoseMeasurement.lost(
+                PoseStatus.REPROJECTION_ERROR, f'reprojection error {least:.2f} px above the '
+                f'gate {cfg.reprojection_gate_px:g} px')
+        plausible = [p for p in fitting if not self._on_sling(p)]
+        if not plausible:
+            best = min(fitting, key=lambda p: p.error_px)
+            return PoseMeasurement.lost(PoseStatus.INCONSISTENT, self._on_sling(best))
+        plausible.sort(key=lambda p: p.error_px)
+        distinct = [plausible[0]]
+        for pose in plausible[1:]:
+            if all(_rotation_angle_deg(pose.rotation, d.rotation) > cfg.distinct_pose_deg
+                   for d in distinct):
+                distinct.append(pose)
+        chosen = distinct[0]
+        if len(distinct) > 1:
+            recent = (self._previous is not None
+                      and frame_index - self._previous_frame <= cfg.memory_frames)
+            near = [d for d in distinct if recent and _rotation_angle_deg(
+                d.rotation, self._previous) <= cfg.max_step_deg]  # type: ignore[arg-type]
+            if len(near) != 1:
+                return PoseMeasurement.lost(
+                    PoseStatus.INCONSISTENT, f'{len(distinct)} poses fit the markers '
+                    'and hang on the sling (marker pose ambiguity); refused')
+            chosen = near[0]
+        self._previous, self._previous_frame = chosen.rotation, frame_index
+        angles = pose_from_rotation(chosen.rotation)  # SLING: its own centre agrees
+        roll, pitch = angles.roll_rad, angles.pitch_rad
+        if cfg.roll_pitch_from is RollPitchSource.CENTRE:
+            roll, pitch = swing_pitch_from_centre(chosen.centre_m)
+        return PoseMeasurement(status=PoseStatus.OK, roll_rad=roll, pitch_rad=pitch,
+                               yaw_rad=angles.yaw_rad, yaw_ambiguity=YawAmbiguity.UNAMBIGUOUS,
+                               reprojection_error_px=chosen.error_px, markers_used=used)
+
+
+def marker_obliquity_deg(layout: MarkerLayout, marker: MarkerSpec, pose: BoxPose,
+                         centre_distance_m: float, camera_pose: CameraPose) -> float:
+    """The angle between ``marker``'s face normal and the line of sight to its centre at
+    the box pose ``pose`` [deg]: 0 face-on, 90 edge-on, above 90 facing away."""
+    rotation = box_rotation(pose)
+    centre = rotation @ np.array([0.0, 0.0, -centre_distance_m])
+    to_body, centre_body = _marker_to_body(marker, layout)
+    marker_centre = centre + rotation @ centre_body
+    normal = rotation @ to_body[:, 2]
+    sight = camera_pose.position_m - marker_centre
+    cosine = float(normal @ sight) / float(np.linalg.norm(sight))
+    return math.degrees(math.acos(min(1.0, max(-1.0, cosine))))
+
