@@ -120,7 +120,8 @@ def test_every_tracker_option_reaches_the_config() -> None:
     # Each parameter of the 'track' scope changes the configuration it builds (so none
     # is silently ignored), except the ones the session uses (time, calibration, output).
     session_only = {'start_time_s', 'fps_fallback', 'annotate_path', 'calibrate_pivot',
-                    'calibration_frames', 'background_frames', 'static_window_s', 'stabilise'}
+                    'calibration_frames', 'background_frames', 'static_window_s', 'stabilise',
+                    'pose_file'}
     changed_values = {
         'detector': 'hsv', 'threshold_method': 'fixed', 'threshold_polarity': 'bright',
         'threshold_level': 50.0, 'min_contrast': 40.0, 'hsv_lower': (1, 2, 3),

@@ -102,6 +102,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               '(across it: trailing angle).', choices=('axial', 'side')),
     ParamSpec('angle_sign', 1, '+1 when image-right is tunnel +y (axial, camera looking '
               'upstream) or downstream (side view); else -1 [-].', low=-1, high=1),
+    ParamSpec('pose_file', '', 'Pose configuration (YAML: method markers, planform or '
+              'axial_width; the camera file and its pose in the tunnel; the marker layout): '
+              'measure the yaw (and pitch) too; empty = the swing only. See docs/vision.md.'),
     ParamSpec('stabilise', True, "Follow the camera's motion against the first frame "
               '(background features, RANSAC similarity) and measure in its coordinates; '
               'a plain background leaves it off, said in the report.'),

@@ -1,4 +1,5 @@
-"""The picture of a tracked run: angle, confidence and lost frames against time.
+"""The picture of a tracked run: angle, confidence and lost frames against time (and,
+with a pose, the yaw and pitch and why frames have none).
 
 Matplotlib with the Agg backend (no display needed); no rclpy. ``slung-track`` writes
 it beside its CSV (``<stem>.png``) unless ``--no-plot``.
@@ -6,12 +7,18 @@ it beside its CSV (``<stem>.png``) unless ``--no-plot``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from slung_vision.pose.base import PoseStatus
 from slung_vision.quality import QualityReport
 from slung_vision.tracking import FrameMeasurement
+
+if TYPE_CHECKING:
+    from slung_vision.pose.session import PoseFrame, PoseReport
 
 
 def plot_path_for(csv_path: str | Path) -> Path:
@@ -60,6 +67,51 @@ def plot_track(path: str | Path, measurements: list[FrameMeasurement], camera_vi
     p50 = report.confidence_percentiles.get('p50', math.nan)
     bottom.set_title(f'{report.tracked}/{report.frames} tracked, median confidence {p50:.2f}; '
                      f'flags: {flags}', fontsize=8)
+    figure.tight_layout()
+    out = Path(path)
+    figure.savefig(out, dpi=100)
+    plt.close(figure)
+    return out
+
+
+def plot_pose_track(path: str | Path, frames: Sequence[PoseFrame], report: PoseReport,
+                    title: str) -> Path:
+    """Plot the swing, yaw and pitch (degrees) and why frames have no pose, against time.
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    time_s = np.array([f.measurement.time_s for f in frames])
+    swing = np.degrees([f.measurement.swing_angle_rad for f in frames])
+    yaw = np.degrees([f.pose.yaw_rad for f in frames])
+    pitch = np.degrees([f.pose.pitch_rad for f in frames])
+    status = np.array([int(f.pose.status) for f in frames])
+    figure, (top, middle, bottom) = plt.subplots(3, 1, sharex=True, figsize=(9, 7),
+                                                 gridspec_kw={'height_ratios': [2, 2, 1]})
+    top.plot(time_s, swing, lw=1.0, color='tab:blue', label='swing (roll)')
+    if np.any(np.isfinite(pitch)):
+        top.plot(time_s, pitch, lw=1.0, color='tab:orange', label='pitch')
+    top.set_ylabel('angle [deg]')
+    top.legend(loc='upper right', fontsize=8)
+    top.grid(alpha=0.3)
+    top.set_title(title, fontsize=9)
+    middle.plot(time_s, yaw, lw=1.0, color='tab:purple',
+                label=f'yaw ({report.yaw_ambiguity.lower().replace("_", " ")})')
+    middle.set_ylabel('yaw [deg]')
+    middle.legend(loc='upper right', fontsize=8)
+    middle.grid(alpha=0.3)
+    bottom.plot(time_s, status, '.', ms=2, color='tab:red')
+    bottom.set_yticks(range(len(PoseStatus)))
+    bottom.set_yticklabels([s.name.lower() for s in PoseStatus], fontsize=6)
+    bottom.set_xlabel('time [s]')
+    bottom.grid(alpha=0.3)
+    bottom.set_title(f'{report.posed}/{report.frames} frames posed', fontsize=8)
     figure.tight_layout()
     out = Path(path)
     figure.savefig(out, dpi=100)

@@ -62,6 +62,8 @@ from slung_sim.ros_common.runner import node_main, request_stop, side_publisher
 from slung_vision import params as vision_params
 from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
 from slung_vision.errors import SlungVisionError
+from slung_vision.pose.base import PoseMeasurement, YawAmbiguity
+from slung_vision.pose.session import PoseFrame, PoseRates, PoseState, PoseTrackingSession
 from slung_vision.session import SwingRates, SwingState, TrackingSession
 from slung_vision.tracking import FrameMeasurement, annotate
 from slung_vision.video import Frame
@@ -126,12 +128,16 @@ class MessagePublisher:
         Publish the annotated frames.
     drag_window : DragWindow or None
         Running drag estimate (side view), published every half window.
+    yaw_ambiguity : YawAmbiguity or None
+        With a pose estimator: what its yaws say (LoadState gets the yaw, the pitch and
+        their rates); None without one (yaw and pitch NaN).
     """
 
     def __init__(self, node: Node, camera_frame_id: str = 'camera_optical',
                  tunnel_frame_id: str = 'tunnel', centre_distance_m: float = math.nan,
                  load_state: bool = True, publish_image: bool = False,
-                 drag_window: DragWindow | None = None) -> None:
+                 drag_window: DragWindow | None = None,
+                 yaw_ambiguity: YawAmbiguity | None = None) -> None:
         self.node = node
         self.camera_frame_id = camera_frame_id
         self.tunnel_frame_id = tunnel_frame_id
@@ -146,6 +152,8 @@ class MessagePublisher:
         self.drag_publisher = node.create_publisher(
             DragEstimate, qos.DRAG_TOPIC, qos.STATUS_QOS) if drag_window is not None else None
         self.rates = SwingRates()
+        self.pose_rates = PoseRates(yaw_ambiguity) if yaw_ambiguity is not None else None
+        self._yaw_ambiguity = yaw_ambiguity
         self._last_drag_s = -math.inf
         self._own_node = False
         self.frames = 0
@@ -165,8 +173,10 @@ class MessagePublisher:
             count += self.state_publisher.get_subscription_count()
         return count
 
-    def publish(self, measurement: FrameMeasurement, image: np.ndarray | None = None) -> None:
-        """Publish one frame's messages (LoadState of the frame before: its rate needs this one)."""
+    def publish(self, measurement: FrameMeasurement, image: np.ndarray | None = None,
+                pose: PoseMeasurement | None = None) -> None:
+        """Publish one frame's messages (LoadState of the frame before: its rate needs this
+        one); ``pose`` is the frame's pose when a pose estimator runs."""
         self.frames += 1
         self.lost += measurement.lost
         stamp = stamp_from_seconds(measurement.time_s)
@@ -179,8 +189,22 @@ class MessagePublisher:
         message.centroid_v_px = float(measurement.centroid_v_px)
         message.confidence = float(measurement.confidence)
         message.trailing_angle_rad = float(measurement.trailing_angle_rad)
+        message.contract_version = TrackedAngle.CONTRACT_VERSION
+        if pose is None:
+            message.yaw_angle_rad = message.pitch_angle_rad = math.nan
+            message.reprojection_error_px = math.nan
+            message.pose_status = TrackedAngle.POSE_NOT_MEASURED
+        else:
+            message.yaw_angle_rad = float(pose.yaw_rad)
+            message.pitch_angle_rad = float(pose.pitch_rad)
+            message.yaw_ambiguity = int(pose.yaw_ambiguity)
+            message.pose_status = int(pose.status)
+            message.reprojection_error_px = float(pose.reprojection_error_px)
+            message.markers_used = int(pose.markers_used)
         self.tracked_publisher.publish(message)
-        if self.state_publisher is not None:
+        if self.state_publisher is not None and self.pose_rates is not None and pose is not None:
+            self._publish_pose_state(self.pose_rates.push(PoseFrame(measurement, pose)))
+        elif self.state_publisher is not None:
             self._publish_state(self.rates.push(measurement.frame_index, measurement.time_s,
                                                 measurement.swing_angle_rad))
         if self.image_publisher is not None and image is not None:
@@ -192,7 +216,9 @@ class MessagePublisher:
 
     def finish(self, time_s: float) -> DragResult | None:
         """Publish the last LoadState and the final drag estimate; return the latter."""
-        if self.state_publisher is not None:
+        if self.state_publisher is not None and self.pose_rates is not None:
+            self._publish_pose_state(self.pose_rates.flush())
+        elif self.state_publisher is not None:
             self._publish_state(self.rates.flush())
         if self.drag_window is not None:
             return self._publish_drag(time_s)
@@ -210,6 +236,16 @@ class MessagePublisher:
             state.frame_index, state.time_s, state.swing_angle_rad, state.swing_rate_rad_s,
             self.centre_distance_m, source=LoadState.SOURCE_VISION,
             frame_id=self.tunnel_frame_id))
+
+    def _publish_pose_state(self, state: PoseState | None) -> None:
+        if state is None or self.state_publisher is None or self._yaw_ambiguity is None:
+            return
+        self.state_publisher.publish(load_state_message(
+            state.frame_index, state.time_s, state.swing_angle_rad, state.swing_rate_rad_s,
+            self.centre_distance_m, source=LoadState.SOURCE_VISION,
+            frame_id=self.tunnel_frame_id, yaw_angle_rad=state.yaw_angle_rad,
+            yaw_rate_rad_s=state.yaw_rate_rad_s, pitch_angle_rad=state.pitch_angle_rad,
+            pitch_rate_rad_s=state.pitch_rate_rad_s, yaw_ambiguity=int(self._yaw_ambiguity)))
 
     def _image_message(self, image: np.ndarray, stamp) -> Image:
         message = Image()
@@ -261,26 +297,47 @@ class VisionNode(Node):
         if not values['video_path']:
             raise SlungSimError('vision: rejected parameters: video_path is empty; give the '
                                 'recorded video (any container FFmpeg decodes)')
+        #: The pose session (``pose_file`` given) and the swing tracker (its own, or the
+        #: one the pose session runs beside an estimator that does not measure the swing).
+        self._pose: PoseTrackingSession | None = None
+        self._session: TrackingSession | None = None
         try:
-            self._session = TrackingSession(values['video_path'], values)
+            if values['pose_file']:
+                self._pose = PoseTrackingSession(values['video_path'], values)
+                self._session = self._pose.swing_session
+            else:
+                self._session = TrackingSession(values['video_path'], values)
             drag_window = self._drag_window(values)
         except SlungVisionError as error:
             raise SlungSimError(f'vision: {error}') from None
-        config = self._session.config
-        if self._session.pivot_fit is not None:
+        if self._session is not None and self._session.pivot_fit is not None:
             fit = self._session.pivot_fit
             self.get_logger().info(
                 f'pivot calibrated at ({fit.pivot_u_px:.2f}, {fit.pivot_v_px:.2f}) px, radius '
                 f'{fit.radius_px:.2f} px, residual {fit.residual_rms_px:.3f} px over '
                 f'{fit.arc_deg:.1f} deg')
         centre = values['centre_distance_m']
+        if self._pose is not None:
+            # The pose gives the swing in the tunnel frame from any camera view.
+            publishes_state = self._pose.estimator.measures_swing or (
+                self._session is not None and self._session.config.camera_view == 'axial')
+            ambiguity: YawAmbiguity | None = self._pose.estimator.yaw_ambiguity
+            if not centre > 0.0:
+                centre = self._pose.pose_config.centre_distance_m
+        else:
+            assert self._session is not None
+            publishes_state = self._session.config.camera_view == 'axial'
+            ambiguity = None
         self._publisher = MessagePublisher(
             self, values['camera_frame_id'], values['tunnel_frame_id'],
-            centre if centre > 0.0 else math.nan, load_state=config.camera_view == 'axial',
-            publish_image=values['publish_image'], drag_window=drag_window)
+            centre if centre > 0.0 else math.nan, load_state=publishes_state,
+            publish_image=values['publish_image'], drag_window=drag_window,
+            yaw_ambiguity=ambiguity)
         install_validation(self, self._specs, current=self._current_values,
                            check_consistency=self._check, apply=self._apply)
-        self._frames: Iterator[Frame] = self._session.frames(prefetch=8)
+        source = self._pose if self._pose is not None else self._session
+        assert source is not None
+        self._frames: Iterator[Frame] = source.frames(prefetch=8)
         self._pending: Frame | None = None
         self._last_time_s = 0.0
         self._started_wall_s: float | None = None
@@ -290,19 +347,27 @@ class VisionNode(Node):
         self._matched_since_s = self._created_wall_s
         self._first_media_s = 0.0
         self._done = False
-        info = self._session.info
+        info = source.info
         pace = ('real time x' + format(values['playback_speed'], 'g') if values['realtime']
                 else 'as fast as possible')
         self.get_logger().info(
-            f'tracking {info.path} ({info.width_px}x{info.height_px} px, {self._session.fps:g} '
-            f'fps, {info.fourcc}) with {type(config.detection).__name__}, {pace}')
-        self.get_logger().info(f'detector {self._session.detector_name}: '
-                               f'{self._session.detector_reason}')
+            f'tracking {info.path} ({info.width_px}x{info.height_px} px, {source.fps:g} '
+            f'fps, {info.fourcc}), {pace}')
+        if self._session is not None:
+            self.get_logger().info(f'swing: detector {self._session.detector_name}: '
+                                   f'{self._session.detector_reason}')
+        if self._pose is not None:
+            estimator = self._pose.estimator
+            self.get_logger().info(
+                f'pose: {self._pose.pose_config.method} from {values["pose_file"]}, yaw '
+                f'{estimator.yaw_ambiguity.name.lower()}, filter delay '
+                f'{estimator.delay_frames:g} frames; the swing '
+                f'{"from the pose" if estimator.measures_swing else "from the swing tracker"}')
         self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
                                                     clock=steady)
-        period = (0.25 / (self._session.fps * values['playback_speed']) if values['realtime']
+        period = (0.25 / (source.fps * values['playback_speed']) if values['realtime']
                   else 0.0)
         self._timer = self.create_timer(max(period, 1e-4) if values['realtime'] else 0.0,
                                         self._on_timer, clock=steady)
@@ -325,6 +390,7 @@ class VisionNode(Node):
 
     def _new_config(self, values: dict[str, Any]):
         # The structural settings (pivot, background, template) stay those resolved at start.
+        assert self._session is not None
         built = vision_params.tracker_config(values)
         current = self._session.config
         detection = built.detection
@@ -337,6 +403,9 @@ class VisionNode(Node):
 
     def _check(self, values: dict[str, Any]) -> str | None:
         # The tracker's own configuration checks the thresholds and gates together.
+        if self._session is None:
+            return ('no swing tracker runs (the pose estimator of pose_file measures the '
+                    'swing): its thresholds and gates would change nothing')
         try:
             self._new_config(values)
         except SlungVisionError as error:
@@ -345,6 +414,7 @@ class VisionNode(Node):
 
     def _apply(self, values: dict[str, Any]) -> None:
         config = self._new_config(values)
+        assert self._session is not None
         self._session.tracker.reconfigure(config)
         self._session.config = config
         self.get_logger().info('tracker thresholds and gates updated')
@@ -357,10 +427,17 @@ class VisionNode(Node):
 
     def _process(self, frame: Frame) -> None:
         self._pending = None
-        measurement = self._session.process(frame)
-        image = annotate(frame.image, measurement, self._session.config) \
-            if self._publisher.image_publisher is not None else None
-        self._publisher.publish(measurement, image)
+        pose: PoseMeasurement | None = None
+        if self._pose is not None:
+            measurement, pose = self._pose.process(frame)
+        else:
+            assert self._session is not None
+            measurement = self._session.process(frame)
+        image = None
+        if self._publisher.image_publisher is not None:
+            image = annotate(frame.image, measurement, self._session.config) \
+                if self._session is not None else frame.image
+        self._publisher.publish(measurement, image, pose)
         self._last_time_s = frame.time_s
 
     def _on_timer(self) -> None:
@@ -421,16 +498,30 @@ class VisionNode(Node):
             self._finish(stopped=True)
 
     def _publish_diagnostics(self) -> None:
-        report = self._session.report()
-        level = DiagnosticStatus.WARN if report.flags else DiagnosticStatus.OK
-        message = (f'{report.tracked}/{report.frames} frames tracked; flags: '
-                   f'{", ".join(report.flags) or "none"}')
-        if report.static_lock or report.truncation:
-            message += f'; {report.static_lock or report.truncation}'
+        statuses = []
+        if self._session is not None:
+            report = self._session.report()
+            level = DiagnosticStatus.WARN if report.flags else DiagnosticStatus.OK
+            message = (f'{report.tracked}/{report.frames} frames tracked; flags: '
+                       f'{", ".join(report.flags) or "none"}')
+            if report.static_lock or report.truncation:
+                message += f'; {report.static_lock or report.truncation}'
+            statuses.append(diagnostic_status(f'{self.get_name()}: tracking', level, message,
+                                              report.flat_values()))
+        if self._pose is not None:
+            pose = self._pose.report()
+            level = DiagnosticStatus.WARN if pose.frames and pose.lost_fraction > 0.02 \
+                else DiagnosticStatus.OK
+            statuses.append(diagnostic_status(
+                f'{self.get_name()}: pose', level, pose.lines()[0],
+                {'method': pose.method, 'frames': pose.frames, 'posed': pose.posed,
+                 'yaw_ambiguity': pose.yaw_ambiguity,
+                 'reprojection_error_p95_px': pose.reprojection_error_px['p95'],
+                 **{f'lost_{name.lower()}': count
+                    for name, count in pose.lost_by_status.items()}}))
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [diagnostic_status(f'{self.get_name()}: tracking', level, message,
-                                          report.flat_values())]
+        array.status = statuses
         self._diagnostics.publish(array)
 
     def _finish(self, stopped: bool = False) -> None:
@@ -441,22 +532,28 @@ class VisionNode(Node):
         # exception', status 134).
         self._frames.close()
         result = self._publisher.finish(self._last_time_s)
-        self._session.close()
         # Stopped (Ctrl-C): the frames not decoded are not a truncated video.
-        self._session.finish(self._publisher.frames, reached_end=not stopped)
-        report = self._session.report()
-        for text in (report.static_lock, report.truncation):
-            if text:
-                self.get_logger().warning(text)
+        if self._pose is not None:
+            self._pose.close()
+            self._pose.finish(self._publisher.frames, reached_end=not stopped)
+        elif self._session is not None:
+            self._session.close()
+            self._session.finish(self._publisher.frames, reached_end=not stopped)
         self._publish_diagnostics()
         elapsed = time.monotonic() - (self._started_wall_s or time.monotonic())
         frames, lost = self._publisher.frames, self._publisher.lost
         rate = f'{frames / elapsed:.0f} frames/s' if frames and elapsed > 0.0 \
             else 'before the first frame'
-        line = (f'{"stopped" if stopped else "done"}: {frames} frames, {lost} lost, '
-                f'{rate}; confidence p50 '
-                f'{report.confidence_percentiles["p50"]:.2f}; flags '
-                f'{", ".join(report.flags) or "none"}')
+        line = f'{"stopped" if stopped else "done"}: {frames} frames, {lost} lost, {rate}'
+        if self._session is not None:
+            report = self._session.report()
+            for text in (report.static_lock, report.truncation):
+                if text:
+                    self.get_logger().warning(text)
+            line += (f'; confidence p50 {report.confidence_percentiles["p50"]:.2f}; flags '
+                     f'{", ".join(report.flags) or "none"}')
+        if self._pose is not None:
+            line += '; ' + '; '.join(self._pose.report().lines()[:2])
         if result is not None:
             line += (f'; drag coefficient {result.drag_coefficient:.4g} from trailing angle '
                      f'{math.degrees(result.trailing_angle_rad):.3f} deg over '

@@ -67,7 +67,9 @@ class PoseEstimator(Protocol):
        frame it cannot measure is ``PoseMeasurement.lost`` with a status and reason;
     2. ``delay_frames``: how many frames the estimator's filter delays its output [-]
        (0 for no filter), so that a reader can align it with the swing;
-    3. ``yaw_ambiguity``: what its yaws can say, the same for every frame.
+    3. ``yaw_ambiguity``: what its yaws can say, the same for every frame;
+    4. ``measures_swing``: whether its measurements carry the swing (roll); when not,
+       the session runs the swing tracker beside it.
     """
 
     @property
@@ -75,5 +77,8 @@ class PoseEstimator(Protocol):
 
     @property
     def yaw_ambiguity(self) -> YawAmbiguity: ...
+
+    @property
+    def measures_swing(self) -> bool: ...
 
     def measure(self, image: np.ndarray, frame_index: int) -> PoseMeasurement: ...

@@ -13,8 +13,8 @@ refuses the frame (INCONSISTENT) instead of guessing. Several markers are solved
 SQPNP and every marker's IPPE poses as starts, and the best refined fit is kept.
 
 Corners: ArUco's subpixel corners are biased by ~0.3 px (up to 1 px oblique) on a clean
-render; :func:`refine_corners` re-finds each edge (50 % crossings, a line fit in the
-undistorted image) and intersects them: ~0.05 px.
+render; :func:`.corners.refine_corners` re-finds each edge (50 % crossings, a line fit in
+the undistorted image) and intersects them: ~0.05 px.
 
 Roll and pitch: of the three ways tried against rendered truth (free-yaw run, axial and
 side cameras at 1.2 m, 640 x 480, 10 cm markers; tests/vision/test_pose_markers.py), the
@@ -42,6 +42,7 @@ import scipy.optimize
 from slung_vision.camera.model import CameraIntrinsics, CameraPose
 from slung_vision.errors import SlungVisionError
 from slung_vision.pose.base import PoseMeasurement, PoseStatus, YawAmbiguity
+from slung_vision.pose.corners import refine_corners
 from slung_vision.pose.kinematics import (
     BoxPose,
     box_rotation,
@@ -154,72 +155,6 @@ def _rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.acos(min(1.0, max(-1.0, cosine))))
 
 
-#: Least contrast across a marker edge for a sample to count [grey levels].
-_EDGE_CONTRAST = 20.0
-
-
-def _edge_line(image: np.ndarray, a: np.ndarray, b: np.ndarray, inward: np.ndarray,
-               half_px: float, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float] | None:
-    """The line (n, d: n . x = d, undistorted normalised image) through the 50 % crossings
-    of the dark-to-light step across the edge from ``a`` to ``b``, or None."""
-    direction = (b - a) / float(np.linalg.norm(b - a))
-    normal = np.array([direction[1], -direction[0]])
-    if float(normal @ inward) > 0.0:
-        normal = -normal  # outward: from the black border into the white quiet zone
-    offsets = np.linspace(-half_px, half_px, math.ceil(4.0 * half_px) + 1)
-    t = np.linspace(0.15, 0.85, max(4, int(0.6 * float(np.linalg.norm(b - a)))))
-    base = a + t[:, None] * (b - a)
-    samples = (base[:, None, :] + offsets[None, :, None] * normal).astype(np.float32)
-    values = cv2.remap(image, samples[..., 0], samples[..., 1], cv2.INTER_LINEAR)
-    dark, light = values[:, :2].mean(axis=1), values[:, -2:].mean(axis=1)
-    edge = []
-    for row, low, high, point in zip(values, dark, light, base):
-        level = 0.5 * (low + high)
-        above = np.nonzero(row >= level)[0]
-        if high - low < _EDGE_CONTRAST or above.size == 0 or above[0] == 0:
-            continue
-        j = int(above[0])
-        frac = (level - row[j - 1]) / (row[j] - row[j - 1])
-        edge.append(point + (offsets[j - 1] + frac * (offsets[j] - offsets[j - 1])) * normal)
-    if len(edge) < 3:
-        return None
-    flat = cv2.undistortPoints(np.array(edge).reshape(-1, 1, 2), intrinsics.camera_matrix,
-                               intrinsics.distortion_vector).reshape(-1, 2)
-    mean = flat.mean(axis=0)
-    line_normal = np.linalg.svd(flat - mean)[2][1]
-    return line_normal, float(line_normal @ mean)
-
-
-def refine_corners(grey: np.ndarray, quad: np.ndarray, cells: int,
-                   intrinsics: CameraIntrinsics, iterations: int = 2) -> np.ndarray | None:
-    """A marker's corners [px], shape (4, 2), from its four edges: along each edge the 50 %
-    crossings of the black border's step to the white quiet zone, a straight line through
-    them in the undistorted image, adjacent lines intersected and distorted back. On the
-    renderer's images this is ~0.05 px against ~0.3 px for ArUco's subpixel corners.
-    ``cells`` is the marker's width in cells (bits + 2 border); None if an edge is lost."""
-    image = np.asarray(grey, dtype=np.float32)
-    corners = np.asarray(quad, dtype=float).reshape(4, 2)
-    for _ in range(iterations):
-        centre = corners.mean(axis=0)
-        side_px = float(np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1).min())
-        half_px = max(1.2, 0.45 * side_px / cells)
-        lines = []
-        for k in range(4):
-            line = _edge_line(image, corners[k], corners[(k + 1) % 4],
-                              centre - corners[k], half_px, intrinsics)
-            if line is None:
-                return None
-            lines.append(line)
-        flat = np.array([np.linalg.solve(np.vstack([lines[k - 1][0], lines[k][0]]),
-                                         np.array([lines[k - 1][1], lines[k][1]]))
-                         for k in range(4)])
-        projected, _ = cv2.projectPoints(np.hstack([flat, np.ones((4, 1))]), np.zeros(3),
-                                         np.zeros(3), intrinsics.camera_matrix,
-                                         intrinsics.distortion_vector)
-        corners = projected.reshape(4, 2)
-    return corners
-
-
 class MarkerPoseEstimator:
     """The box's pose from its markers (:class:`~slung_vision.pose.base.PoseEstimator`)."""
 
@@ -227,6 +162,10 @@ class MarkerPoseEstimator:
         self._config = config
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        # Markers on adjacent faces have corners a few pixels apart: the default distance
+        # rate (0.125 of the perimeter) drops one of them as a duplicate (on a rendered
+        # free-yaw run, the downstream face's marker in 6 of 181 frames).
+        params.minMarkerDistanceRate = 0.01
         self._detector = cv2.aruco.ArucoDetector(config.layout.aruco_dictionary(), params)
         self._markers = {m.marker_id: m for m in config.layout.markers}
         self._cells = int(config.layout.aruco_dictionary().markerSize) + 2

@@ -5,6 +5,12 @@ Examples::
     slung-render case4.mkv --case 4 --duration-s 20
     slung-render run.avi --trace sim.csv --width 1280 --height 720 --noise-std 4 --motion-blur 0.5
     slung-render side.mkv --view side --trailing-angle-deg 12 --duration-s 5
+    slung-render yaw.mkv --camera-view axial --yaw free --duration-s 10   # the 3-D box
+
+With ``--camera-view`` (axial, side, top, bottom) the box is drawn as a 3-D body under
+a pinhole camera with distortion, markers on its faces, driven by a free-yaw run of
+the model or a pose trace (``slung_vision.tools.render_body_cli``); without it, the 2-D
+looks below.
 
 The trace is a CSV (columns time_s, swing_angle_rad) or a simulated case from
 slung_sim.physics. The camera looks along the tunnel axis (upstream, so tunnel +y is
@@ -35,6 +41,7 @@ from slung_vision.render.planar import (
     truth_path_for,
 )
 from slung_vision.render.trace import read_trace_csv
+from slung_vision.tools.render_body_cli import add_body_arguments, run_body
 
 #: Box and sling of the renderer when neither a case nor sizes are given: the
 #: 1/11-scale CONEX (0.1663 m wide, 0.1663 m high) on its 0.3893 m sling.
@@ -135,6 +142,7 @@ def build_parser() -> OneLineParser:
     looks.add_argument('--see-through-top', type=float, default=0.0, metavar='FRACTION',
                        help="transparency of the box's top half, 0..0.9")
     effects.add_argument('--seed', type=int, default=0, help='seed of noise, clutter and flicker')
+    add_body_arguments(parser)
     return parser
 
 
@@ -181,6 +189,8 @@ def simulated_trace(case: int, preset: str | None, duration_s: float | None):
 
 def _main(argv: Sequence[str] | None) -> int:
     arguments = build_parser().parse_args(argv)
+    if arguments.camera_view is not None:
+        return run_body(arguments)
     sources = [arguments.trace is not None, arguments.case is not None,
                arguments.trailing_angle_deg is not None]
     if sum(sources) != 1:

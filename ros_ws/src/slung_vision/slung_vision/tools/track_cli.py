@@ -24,20 +24,35 @@ not fix the pivot: one ``refused:`` line saying why and what to give instead); 4
 ``--strict`` when the quality report raised a flag that puts the angles in doubt
 (lost frames, static lock, constant angle, truncation, camera motion not estimated);
 the CSV and the report are written first.
+
+With ``--pose-file POSE.yaml`` (a pose configuration: docs/vision.md, "The pose") the
+load's pose is measured too: the CSV gains yaw_angle_rad, pitch_angle_rad,
+yaw_ambiguity (LoadState's YAW_* codes), pose_status (TrackedAngle's POSE_* codes),
+reprojection_error_px and markers_used; the quality report gains the pose's (frames
+posed, why the others are not, reprojection error percentiles, the filter's delay);
+the plot shows the yaw and pitch. ``--strict`` then also fails a run with more than 2 %
+of its frames without a pose.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from slung_sim.output_files import check_outputs, replacing
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_vision.errors import EXIT_FLAGGED, EXIT_REFUSED, RefusedToGuess
 from slung_vision.params import add_arguments, values_from_arguments
-from slung_vision.plots import plot_path_for, plot_track
+from slung_vision.plots import plot_path_for, plot_pose_track, plot_track
+from slung_vision.pose.session import (
+    PoseTrackingSession,
+    write_pose_csv,
+    write_pose_report_json,
+)
 from slung_vision.session import (
     TrackingSession,
     camera_path_for,
@@ -80,6 +95,8 @@ def _main(argv: Sequence[str] | None) -> int:
     # Before the (long) tracking: nothing of the video or earlier results is replaced.
     check_outputs(outputs, [video], force=arguments.force)
     started = time.perf_counter()
+    if values.get('pose_file'):
+        return _track_pose(arguments, values, video, output, started)
     try:
         session = TrackingSession(video, values)
     except RefusedToGuess as refusal:
@@ -113,6 +130,47 @@ def _main(argv: Sequence[str] | None) -> int:
             print(f'  {line}')
     if arguments.strict and report.doubts:
         print(f'error: --strict: the quality report raised {", ".join(report.doubts)} '
+              f'(see {quality_path_for(output)})', file=sys.stderr)
+        return EXIT_FLAGGED
+    return 0
+
+
+#: The most frames without a pose that ``--strict`` lets pass [-].
+STRICT_POSE_LOST_FRACTION = 0.02
+
+
+def _track_pose(arguments: argparse.Namespace, values: dict[str, Any], video: Path,
+                output: Path, started: float) -> int:
+    """slung-track with a pose configuration."""
+    try:
+        session = PoseTrackingSession(video, values)
+    except RefusedToGuess as refusal:
+        print(f'refused: {refusal}', file=sys.stderr)
+        return EXIT_REFUSED
+    frames = session.run()
+    report = session.report()
+    with replacing(output) as partial:
+        write_pose_csv(partial, frames)
+    with replacing(quality_path_for(output)) as partial:
+        write_pose_report_json(partial, report, video)
+    swing = session.swing_session
+    if swing is not None and swing.motion_records:
+        with replacing(camera_path_for(output)) as partial:
+            write_motion_csv(partial, swing.motion_records)
+    if arguments.plot:
+        with replacing(plot_path_for(output)) as partial:
+            plot_pose_track(partial, frames, report, f'{video.name}: {session.detector_name}')
+    elapsed = time.perf_counter() - started
+    if not arguments.quiet:
+        rate = len(frames) / elapsed if elapsed > 0 else math.inf
+        print(f'{output}: {len(frames)} frames, {rate:.0f} frames/s')
+        for line in report.lines() + (report.swing.lines() if report.swing else []):
+            print(f'  {line}')
+    doubts = list(report.swing.doubts) if report.swing is not None else []
+    if report.frames and report.lost_fraction > STRICT_POSE_LOST_FRACTION:
+        doubts.append(f'{100.0 * report.lost_fraction:.1f} % of frames without a pose')
+    if arguments.strict and doubts:
+        print(f'error: --strict: the quality report raised {", ".join(doubts)} '
               f'(see {quality_path_for(output)})', file=sys.stderr)
         return EXIT_FLAGGED
     return 0
