@@ -157,11 +157,26 @@ def test_a_free_wall_aero_answers_a_source_without_yaw_with_a_nan_force(ros_grap
     publisher.publish(load_state_message(2, 0.2, 0.2, 0.0, config.centre_distance_m,
                                          yaw_angle_rad=0.3, yaw_rate_rad_s=0.0))
     probe.wait_for_messages(qos.WALL_FORCE_TOPIC, 2, timeout_s=20)
+    # A camera above the box: the same yaw known modulo a half turn, given as 0.3 - pi
+    # folded back to 0.3 (the box and its airload are the same turned by pi). A camera
+    # along the axis: |yaw| only, whose sign the side force needs: refused.
+    publisher.publish(load_state_message(3, 0.3, 0.2, 0.0, config.centre_distance_m,
+                                         yaw_angle_rad=0.3, yaw_rate_rad_s=0.0,
+                                         yaw_ambiguity=LoadState.YAW_MODULO_HALF_TURN))
+    probe.wait_for_messages(qos.WALL_FORCE_TOPIC, 3, timeout_s=20)
+    probe.spin_for(1.1)     # past the warning's throttle (one a second)
+    publisher.publish(load_state_message(4, 0.4, 0.2, 0.0, config.centre_distance_m,
+                                         yaw_angle_rad=0.3, yaw_rate_rad_s=0.0,
+                                         yaw_ambiguity=LoadState.YAW_MAGNITUDE_ONLY))
+    probe.wait_for_messages(qos.WALL_FORCE_TOPIC, 4, timeout_s=20)
     by_step = {m.step_index: m for m in forces}
     assert math.isnan(by_step[1].lateral_force_n) and math.isnan(by_step[1].yaw_moment_n_m)
     assert math.isfinite(by_step[2].yaw_moment_n_m) and by_step[2].yaw_moment_n_m != 0.0
-    wait_for_output(probe, wall_aero, r'state 1 has no wall force', 10)
+    assert by_step[3].yaw_moment_n_m == by_step[2].yaw_moment_n_m
+    assert math.isnan(by_step[4].lateral_force_n) and math.isnan(by_step[4].yaw_moment_n_m)
+    wait_for_output(probe, wall_aero, r'state 4 has no wall force', 10)
     assert 'a source that does not measure yaw' in wall_aero.output()
+    assert 'the yaw is a magnitude only' in wall_aero.output()
 
 
 def test_realtime_with_free_yaw_holds_the_newest_force_and_moment(ros_graph, tmp_path):

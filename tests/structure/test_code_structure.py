@@ -141,3 +141,33 @@ def test_no_source_file_is_over_600_lines():
     over = {path: lines for path, lines in counts.items()
             if lines > MAX_SOURCE_LINES}
     assert not over, f"over {MAX_SOURCE_LINES} lines (split them by job): {over}"
+
+
+def imports_rclpy(path: Path, module: str) -> bool:
+    """Whether the file itself imports rclpy (or a ROS message package)."""
+    return any(name.split(".")[0] in {"rclpy", "slung_interfaces", "sensor_msgs",
+                                      "diagnostic_msgs", "std_msgs"}
+               for name in imported_names(path, module))
+
+
+def test_the_pure_vision_packages_never_reach_rclpy():
+    # Frame analysis, pose, camera and rendering stand apart from the node, as
+    # camera_calibration's calibrator.py from its node: not even through an import.
+    files = dict(module_files())
+    graph = import_graph()
+    pure = [m for m in files if m.startswith(("slung_vision.pose", "slung_vision.camera",
+                                              "slung_vision.render", "slung_vision.tracking",
+                                              "slung_vision.stabilise"))]
+    assert "slung_vision.pose.session" in pure and "slung_vision.camera.calibrate" in pure
+    for module in pure:
+        seen, todo = set(), [module]
+        while todo:
+            current = todo.pop()
+            if current in seen:
+                continue
+            seen.add(current)
+            assert not imports_rclpy(files[current], current), \
+                f"{module} reaches ROS through {current}"
+            todo.extend(graph.get(current, ()))
+    # The check sees an import where there is one.
+    assert imports_rclpy(files["slung_vision.nodes.vision_node"], "slung_vision.nodes.vision_node")

@@ -124,21 +124,27 @@ def plot_yaw_overlay(comparison: YawComparison, path: Path) -> None:
     plt.close(figure)
 
 
-def load_yaw_ambiguity(path: str, topic: str, column: str) -> int:
-    """The yaw ambiguity a bag's topic or a CSV states (0, unambiguous, without one)."""
+def load_yaw_ambiguity(path: str, topic: str, column: str, yaw_field: str) -> int:
+    """The yaw ambiguity a bag's topic or a CSV states where it has a yaw (0,
+    unambiguous, without the column)."""
     if is_csv(path):
         with open(path, newline='') as stream:
             reader = csv.DictReader(stream)
             if reader.fieldnames is None or column not in reader.fieldnames:
                 return 0
-            codes = np.array([float(row[column]) for row in reader])
-        return stated_ambiguity(codes, path)
+            rows = [(float(row[column]), float(row.get(yaw_field, 'nan'))) for row in reader]
+        codes, yaw = (np.array(values) for values in zip(*rows)) if rows \
+            else (np.array([]), np.array([]))
+        return stated_ambiguity(np.where(np.isfinite(yaw), codes, np.nan), path)
     from slung_sim.bag.reader import read_topic_arrays
 
     arrays = read_topic_arrays(path, topic)
     if column not in arrays:
         return 0
-    return stated_ambiguity(np.asarray(arrays[column], dtype=float), f'{path} {topic}')
+    codes = np.asarray(arrays[column], dtype=float)
+    if yaw_field in arrays:
+        codes = np.where(np.isfinite(np.asarray(arrays[yaw_field], dtype=float)), codes, np.nan)
+    return stated_ambiguity(codes, f'{path} {topic}')
 
 
 def default_output(bag_a: str, bag_b: str) -> Path:
@@ -272,7 +278,7 @@ def _compare_yaw(args: argparse.Namespace, a_swing: Trace, b_swing: Trace, bag_b
                        csv_column=args.yaw_field)
     b_yaw = load_trace(bag_b, topic_b, args.yaw_field, time_field, args,
                        csv_column=args.yaw_field)
-    ambiguity = load_yaw_ambiguity(bag_b, topic_b, 'yaw_ambiguity')
+    ambiguity = load_yaw_ambiguity(bag_b, topic_b, 'yaw_ambiguity', args.yaw_field)
     comparison = compare_yaw(a_swing, a_yaw, b_swing, b_yaw, ambiguity, step_s=args.step_s,
                              max_lag_s=args.max_lag_s)
     with replacing(output) as partial:

@@ -128,9 +128,13 @@ def camera_pose_from_mapping(data: Any, centre_distance_m: float, where: str) ->
                               _vector(data.get('up', (0.0, 0.0, 1.0)), f'{where}: camera_pose up'))
 
 
-def _read_intrinsics(path: Path) -> CameraIntrinsics:
+def _read_intrinsics(path: Path, where: str) -> CameraIntrinsics:
     from slung_vision.camera.camera_file import read_camera_file
 
+    if not path.is_file():
+        raise SlungVisionError(f'{where}: camera_file {str(path)!r} does not exist: calibrate '
+                               'the camera (slung-calibrate) and write its file there, or point '
+                               'camera_file at its calibration')
     return read_camera_file(path)
 
 
@@ -180,7 +184,7 @@ def read_pose_config(path: str | Path) -> PoseConfig:
     if background is not None and method is PoseMethod.MARKERS:
         raise SlungVisionError(f'{where}: background_image is for planform/axial_width only')
     return PoseConfig(
-        method=method, intrinsics=_read_intrinsics(folder / str(data['camera_file'])),
+        method=method, intrinsics=_read_intrinsics(folder / str(data['camera_file']), where),
         camera_pose=camera_pose_from_mapping(data['camera_pose'], centre_distance, where),
         centre_distance_m=centre_distance, layout=layout,
         box_m=(float(box[0]), float(box[1]), float(box[2])),

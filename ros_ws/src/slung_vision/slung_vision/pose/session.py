@@ -224,6 +224,9 @@ class PoseTrackingSession:
     def process(self, frame: Frame) -> PoseFrame:
         """Measure one frame's pose (and its swing)."""
         pose = self.estimator.measure(frame.image, frame.index)
+        if pose.yaw_ambiguity is not self.estimator.yaw_ambiguity:
+            # A lost frame says what the estimator's yaws mean too (its yaw is NaN).
+            pose = pose._replace(yaw_ambiguity=self.estimator.yaw_ambiguity)
         self._poses.append(pose)
         if self.swing_session is not None:
             measurement = self.swing_session.process(frame)
