@@ -34,8 +34,8 @@ def test_a_tracked_pose_drives_wall_aero_free_and_both_monitors(ros_graph, tmp_p
     truth = read_body_truth_csv(tmp_path / 'yaw_truth.csv')
     config = load_preset('conex_42in').replace(wall_model='images', forcing='none')
     params = tmp_path / 'wall_aero.yaml'
-    params.write_text(format_parameter_file(
-        {**config.to_parameters(), **yaw_parameters(YawConfig(sling_yaw_stiffness_n_m_per_rad=0.5))}))
+    free = YawConfig(sling_yaw_stiffness_n_m_per_rad=0.5)
+    params.write_text(format_parameter_file({**config.to_parameters(), **yaw_parameters(free)}))
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, qos.STATE_QOS)
     tracked = probe.subscribe(qos.TRACKED_ANGLE_TOPIC, TrackedAngle, qos.STATE_QOS)

@@ -20,6 +20,7 @@ from slung_sim.parameter_files import read_parameter_file
 from slung_vision.errors import SlungVisionError
 from slung_vision.tracking import (
     BackgroundDetection,
+    Detection,
     HsvDetection,
     TemplateDetection,
     ThresholdDetection,
@@ -264,6 +265,7 @@ def tracker_config(values: Mapping[str, Any]) -> TrackerConfig:
     merged.update({k: v for k, v in values.items() if k in merged})
     p = {name: check_value(name, value) for name, value in merged.items()}
     detector = p['detector']
+    detection: Detection
     if detector in ('threshold', 'auto'):
         # auto: a placeholder that the session replaces with the detector it chooses.
         detection = ThresholdDetection(method=p['threshold_method'],

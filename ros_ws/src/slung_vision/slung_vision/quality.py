@@ -198,11 +198,10 @@ class TrackQuality:
         self._recent.append(point)
         if len(self._all_tracked) < 100000:
             self._all_tracked.append(point)
-        if self.locked_from is None and len(self._recent) == self.window_frames:
-            self._check(list(self._recent), 'over the last '
-                        f'{self.window_frames} tracked frames')
-            if self.locked_from is not None:
-                self.found_at = measurement.frame_index
+        if self.locked_from is None and len(self._recent) == self.window_frames \
+                and self._check(list(self._recent),
+                                f'over the last {self.window_frames} tracked frames'):
+            self.found_at = measurement.frame_index
         if self.locked_from is not None and self.lock_centre is not None and math.hypot(
                 point[1] - self.lock_centre[0],
                 point[2] - self.lock_centre[1]) <= 3.0 * STATIC_TOLERANCE_PX:
@@ -250,15 +249,16 @@ class TrackQuality:
             return None
         return centre
 
-    def _check(self, points: list[tuple[int, float, float]], where: str) -> None:
+    def _check(self, points: list[tuple[int, float, float]], where: str) -> bool:
+        """Look for a static lock over ``points``; True when one is found (and set)."""
         centre = self._static(points)
         if centre is None:
-            return
+            return False
         blobs = [b for bs in self.survey.blobs for b in bs]
         size = math.sqrt(float(np.median([b.area_px for b in blobs]))) if blobs else 10.0
         fraction = self.survey.motion_away_fraction(centre[0], centre[1], max(10.0, size))
         if fraction < MOTION_ELSEWHERE_FRACTION:
-            return   # nothing else moves: a load at rest
+            return False   # nothing else moves: a load at rest
         self.locked_from = points[0][0]
         self.lock_centre = centre
         self.lock_text = (f'static lock: the tracked centroid stays within '
@@ -267,6 +267,7 @@ class TrackQuality:
                           f'in {fraction:.0%} of the sampled frames: the tracker is likely '
                           f'locked onto the background; '
                           f'confidence x{STATIC_LOCK_CONFIDENCE_FACTOR:g}')
+        return True
 
     def finish(self) -> None:
         """At the end: a video shorter than the window is judged over all its frames."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Generator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -147,7 +147,7 @@ class TrackingSession:
         if annotate_path:
             self._writer = open_writer(annotate_path, fps, self.info.width_px, self.info.height_px)
 
-    def frames(self, prefetch: int = 0) -> Iterator[Frame]:
+    def frames(self, prefetch: int = 0) -> Generator[Frame, None, None]:
         """The video's frames with their times (start time added)."""
         return iter_frames(self.video_path, float(self.values.get('start_time_s', 0.0)),
                            self.fps, prefetch)
@@ -347,14 +347,15 @@ class SwingRates:
         return state
 
     @staticmethod
-    def _state(before, current, after) -> SwingState:
+    def _state(before: tuple[int, float, float] | None, current: tuple[int, float, float],
+               after: tuple[int, float, float] | None) -> SwingState:
         index, time_s, angle = current
         before_ok = before is not None and math.isfinite(before[2])
         after_ok = after is not None and math.isfinite(after[2])
         rate = math.nan
         if math.isfinite(angle) and (before_ok or after_ok):
-            first = before if before_ok else current
-            last = after if after_ok else current
+            first = before if before is not None and before_ok else current
+            last = after if after is not None and after_ok else current
             dt = last[1] - first[1]
             rate = (last[2] - first[2]) / dt if dt > 0.0 else math.nan
         return SwingState(index, time_s, angle, rate)

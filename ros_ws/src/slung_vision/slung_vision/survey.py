@@ -152,7 +152,8 @@ def moving_blobs(index: int, moving: np.ndarray, min_area_px: float, scale: int
     """The blobs of one sample's moving mask (survey grid), in full-size pixels."""
     height, width = moving.shape
     mask = cv2.morphologyEx(moving.astype(np.uint8) * 255, cv2.MORPH_OPEN, disk(SURVEY_OPENING_PX))
-    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8,
+                                                                        ltype=cv2.CV_32S)
     found = []
     for label in range(1, count):
         area = float(stats[label, cv2.CC_STAT_AREA]) * scale * scale

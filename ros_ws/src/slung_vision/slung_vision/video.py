@@ -12,9 +12,10 @@ import contextlib
 import math
 import queue
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import cv2
 import numpy as np
@@ -199,7 +200,7 @@ class FrameTimer:
 
 
 def iter_frames(path: str | Path, start_time_s: float = 0.0,
-                fps_fallback: float = math.nan, prefetch: int = 0) -> Iterator[Frame]:
+                fps_fallback: float = math.nan, prefetch: int = 0) -> Generator[Frame, None, None]:
     """Decode a video frame by frame.
 
     Parameters
@@ -246,12 +247,9 @@ def iter_frames(path: str | Path, start_time_s: float = 0.0,
         capture.release()
 
 
-_END = object()
-
-
 def _iter_prefetched(capture: cv2.VideoCapture, timer: FrameTimer,
                      depth: int) -> Iterator[Frame]:
-    frames: queue.Queue = queue.Queue(maxsize=depth)
+    frames: queue.Queue[Frame | None] = queue.Queue(maxsize=depth)   # None: the end
     stop = threading.Event()
 
     def decode() -> None:
@@ -265,14 +263,14 @@ def _iter_prefetched(capture: cv2.VideoCapture, timer: FrameTimer,
                                  image))
                 index += 1
         finally:
-            frames.put(_END)
+            frames.put(None)
 
     reader = threading.Thread(target=decode, name='video-decode', daemon=True)
     reader.start()
     try:
         while True:
             item = frames.get()
-            if item is _END:
+            if item is None:
                 break
             yield item
     finally:
@@ -324,7 +322,7 @@ def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
         raise SlungVisionError(f'MJPG quality={quality} must be in 1..100')
     if not out_path.parent.is_dir():
         raise SlungVisionError(f'output folder {str(out_path.parent)!r} does not exist')
-    fourcc = cv2.VideoWriter_fourcc(*CODEC_FOR_SUFFIX[suffix])
+    fourcc = cv2.VideoWriter.fourcc(*CODEC_FOR_SUFFIX[suffix])
     if suffix == '.avi':
         # OpenCV's own MJPEG writer honours VIDEOWRITER_PROP_QUALITY; FFmpeg's does not.
         writer = cv2.VideoWriter(str(out_path), cv2.CAP_OPENCV_MJPEG, fourcc, float(fps),
@@ -343,7 +341,7 @@ def open_writer(path: str | Path, fps: float, width_px: int, height_px: int,
 def percentile_stack(stack: np.ndarray, percentile: float) -> np.ndarray:
     """Per-pixel percentile (nearest rank) along the first axis, as uint8-exact partition."""
     rank = round(percentile / 100.0 * (stack.shape[0] - 1))
-    return np.partition(stack, rank, axis=0)[rank]
+    return cast(np.ndarray, np.partition(stack, rank, axis=0)[rank])
 
 
 def learn_background(path: str | Path, sample_count: int = 60,

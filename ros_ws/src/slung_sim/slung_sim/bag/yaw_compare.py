@@ -126,11 +126,12 @@ def fold_yaw(yaw_rad: np.ndarray, ambiguity: int) -> np.ndarray:
 def folded_difference(b_rad: np.ndarray, a_rad: np.ndarray, ambiguity: int) -> np.ndarray:
     """``b - a`` for yaws known as ``ambiguity`` says: wrapped into (-pi, pi] for whole
     turns, into (-pi/2, pi/2] for half turns, plain for folded magnitudes."""
-    difference = np.asarray(b_rad, dtype=float) - np.asarray(a_rad, dtype=float)
+    difference: np.ndarray = np.asarray(b_rad, dtype=float) - np.asarray(a_rad, dtype=float)
     if ambiguity == YAW_MAGNITUDE_ONLY:
         return difference
     period = 2.0 * math.pi if ambiguity == YAW_UNAMBIGUOUS else math.pi
-    return difference - period * np.round(difference / period)
+    wrapped: np.ndarray = difference - period * np.round(difference / period)
+    return wrapped
 
 
 def yaw_signature(swing: Trace, yaw: Trace) -> YawSignature:

@@ -51,12 +51,12 @@ def stamp_from_seconds(time_s: float) -> Time:
 
 def seconds_from_stamp(stamp: Time) -> float:
     """The time of a stamp in seconds [s]."""
-    return stamp.sec + stamp.nanosec * 1e-9
+    return float(stamp.sec + stamp.nanosec * 1e-9)
 
 
 def stamp_nanoseconds(stamp: Time) -> int:
     """The time of a stamp in integer nanoseconds (exact, for matching)."""
-    return stamp.sec * _NANOSECONDS_PER_SECOND + stamp.nanosec
+    return int(stamp.sec * _NANOSECONDS_PER_SECOND + stamp.nanosec)
 
 
 def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,

@@ -287,7 +287,7 @@ def reject_unknown_parameters(node: Node, argv: Sequence[str]) -> list[str]:
                 continue
             nearest = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
             hint = f"; did you mean '{nearest[0]}'?" if nearest else ''
-            problem = f"unknown parameter '{name}' (from {override.source}{hint})"
+            problem: str | None = f"unknown parameter '{name}' (from {override.source}{hint})"
         else:
             spec = registered.get(name)
             if spec is not None:

@@ -53,6 +53,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.executor_choice import take_executor_option
@@ -282,7 +283,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
             _wait_for_acknowledgements(node)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return status
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import cv2
 import numpy as np
@@ -165,7 +166,8 @@ class CameraPose:
 
     def to_camera(self, points_m: np.ndarray) -> np.ndarray:
         """Points in the tunnel frame, shape (n, 3), in the camera frame."""
-        return (np.asarray(points_m, dtype=float) - self.position_m) @ self.rotation.T
+        return cast(np.ndarray,
+                    (np.asarray(points_m, dtype=float) - self.position_m) @ self.rotation.T)
 
 
 def view_pose(view: TunnelView, distance_m: float, target_m: np.ndarray | tuple[

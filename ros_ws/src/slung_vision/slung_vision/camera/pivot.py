@@ -12,6 +12,7 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import scipy.optimize
@@ -142,7 +143,7 @@ def fit_pivot(u_px: Iterable[float], v_px: Iterable[float],
         raise SlungVisionError('pivot fit: the centroids do not lie on an arc')
 
     def residuals(params: np.ndarray) -> np.ndarray:
-        return np.hypot(du - params[0], dv - params[1]) - params[2]
+        return cast(np.ndarray, np.hypot(du - params[0], dv - params[1]) - params[2])
 
     result = scipy.optimize.least_squares(residuals, np.array([*centre, math.sqrt(radius_sq)]))
     cu, cv, radius = result.x

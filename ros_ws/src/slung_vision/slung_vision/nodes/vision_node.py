@@ -1,16 +1,20 @@
-"""The vision node: swing angles tracked from a recorded tunnel video, into the graph.
+"""The vision node: swing angles (and, with ``pose_file``, the yaw and pitch) tracked
+from a recorded tunnel video, into the graph.
 
 It only wires the pure modules to ROS: :class:`~slung_vision.session.TrackingSession`
-reads and analyses the video (the same code as ``slung-track``), and this node
+(or, with ``pose_file``, :class:`~slung_vision.pose.session.PoseTrackingSession`) reads
+and analyses the video (the same code as ``slung-track``), :mod:`.vision_messages` builds
+the messages, and this node
 
 - declares every parameter of :mod:`slung_vision.params` (node, track and drag
   scopes) with a ParameterDescriptor (unit, range, read-only for structural ones);
   thresholds and gates may change while it runs, checked by the tracker's own
   configuration and rejected with its reason;
 - publishes, per frame, ``TrackedAngle`` on /slung/tracked_angle (camera frame) and,
-  for an axial camera, ``LoadState`` on /slung/load_state (source VISION, tunnel
-  frame; the rate by central differences, one frame later; NaN when lost) so wall_aero
-  and the monitor take it as they take the simulator's;
+  for an axial camera or any camera with a pose estimator, ``LoadState`` on
+  /slung/load_state (source VISION, tunnel frame; the rates by central differences, one
+  frame later; NaN when lost; the yaw, its ambiguity and the pitch from the pose, NaN
+  without one) so wall_aero and the monitors take it as they take the simulator's;
 - for a side camera with ``mass_kg``, ``freestream_speed_m_s`` and
   ``reference_area_m2`` set, publishes ``DragEstimate`` on /slung/drag_estimate every
   half window of video time and at the end;
@@ -33,23 +37,19 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Generator
 from dataclasses import dataclass, replace
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import Image
 
-from slung_interfaces.msg import DragEstimate, LoadState, TrackedAngle
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     diagnostic_status,
-    load_state_message,
-    stamp_from_seconds,
 )
 from slung_sim.ros_common.parameters import (
     ParameterSpec,
@@ -60,12 +60,13 @@ from slung_sim.ros_common.parameters import (
 )
 from slung_sim.ros_common.runner import node_main, request_stop, side_publisher
 from slung_vision import params as vision_params
-from slung_vision.drag import DragResult, DragWindow, dynamic_pressure_pa
+from slung_vision.drag import DragWindow, dynamic_pressure_pa
 from slung_vision.errors import SlungVisionError
+from slung_vision.nodes.vision_messages import MessagePublisher
 from slung_vision.pose.base import PoseMeasurement, YawAmbiguity
-from slung_vision.pose.session import PoseFrame, PoseRates, PoseState, PoseTrackingSession
-from slung_vision.session import SwingRates, SwingState, TrackingSession
-from slung_vision.tracking import FrameMeasurement, annotate
+from slung_vision.pose.session import PoseTrackingSession
+from slung_vision.session import TrackingSession
+from slung_vision.tracking import BackgroundDetection, TrackerConfig, annotate
 from slung_vision.video import Frame
 
 #: How long the matched-subscription count must hold before the first frame [s].
@@ -109,178 +110,6 @@ def _specs() -> list[VisionParameterSpec]:
             read_only=spec.read_only, minimum=spec.low, maximum=spec.high,
             choices=spec.choices))
     return specs
-
-
-class MessagePublisher:
-    """Builds and publishes the node's messages from the pure results.
-
-    Parameters
-    ----------
-    node : Node
-        Owner of the publishers.
-    camera_frame_id, tunnel_frame_id : str
-        frame_id of TrackedAngle/Image and of LoadState.
-    centre_distance_m : float
-        Pivot to load centre for LoadState positions; NaN leaves them NaN.
-    load_state : bool
-        Publish LoadState (an axial camera sees the swing; a side camera does not).
-    publish_image : bool
-        Publish the annotated frames.
-    drag_window : DragWindow or None
-        Running drag estimate (side view), published every half window.
-    yaw_ambiguity : YawAmbiguity or None
-        With a pose estimator: what its yaws say (LoadState gets the yaw, the pitch and
-        their rates); None without one (yaw and pitch NaN).
-    """
-
-    def __init__(self, node: Node, camera_frame_id: str = 'camera_optical',
-                 tunnel_frame_id: str = 'tunnel', centre_distance_m: float = math.nan,
-                 load_state: bool = True, publish_image: bool = False,
-                 drag_window: DragWindow | None = None,
-                 yaw_ambiguity: YawAmbiguity | None = None) -> None:
-        self.node = node
-        self.camera_frame_id = camera_frame_id
-        self.tunnel_frame_id = tunnel_frame_id
-        self.centre_distance_m = centre_distance_m
-        self.tracked_publisher = node.create_publisher(TrackedAngle, qos.TRACKED_ANGLE_TOPIC,
-                                                       qos.STATE_QOS)
-        self.state_publisher = node.create_publisher(
-            LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS) if load_state else None
-        self.image_publisher = node.create_publisher(Image, qos.IMAGE_TOPIC, qos.IMAGE_QOS) \
-            if publish_image else None
-        self.drag_window = drag_window
-        self.drag_publisher = node.create_publisher(
-            DragEstimate, qos.DRAG_TOPIC, qos.STATUS_QOS) if drag_window is not None else None
-        self.rates = SwingRates()
-        self.pose_rates = PoseRates(yaw_ambiguity) if yaw_ambiguity is not None else None
-        self._yaw_ambiguity = yaw_ambiguity
-        self._last_drag_s = -math.inf
-        self._own_node = False
-        self.frames = 0
-        self.lost = 0
-
-    @classmethod
-    def standalone(cls, name: str) -> MessagePublisher:
-        """A publisher on a node of its own (for the benchmark); :meth:`close` destroys it."""
-        publisher = cls(Node(name))
-        publisher._own_node = True
-        return publisher
-
-    def subscription_count(self) -> int:
-        """Matched subscriptions on TrackedAngle and LoadState (``wait_for_subscribers``)."""
-        count = self.tracked_publisher.get_subscription_count()
-        if self.state_publisher is not None:
-            count += self.state_publisher.get_subscription_count()
-        return count
-
-    def publish(self, measurement: FrameMeasurement, image: np.ndarray | None = None,
-                pose: PoseMeasurement | None = None) -> None:
-        """Publish one frame's messages (LoadState of the frame before: its rate needs this
-        one); ``pose`` is the frame's pose when a pose estimator runs."""
-        self.frames += 1
-        self.lost += measurement.lost
-        stamp = stamp_from_seconds(measurement.time_s)
-        message = TrackedAngle()
-        message.header.stamp = stamp
-        message.header.frame_id = self.camera_frame_id
-        message.frame_index = int(measurement.frame_index)
-        message.swing_angle_rad = float(measurement.swing_angle_rad)
-        message.centroid_u_px = float(measurement.centroid_u_px)
-        message.centroid_v_px = float(measurement.centroid_v_px)
-        message.confidence = float(measurement.confidence)
-        message.trailing_angle_rad = float(measurement.trailing_angle_rad)
-        message.contract_version = TrackedAngle.CONTRACT_VERSION
-        if pose is None:
-            message.yaw_angle_rad = message.pitch_angle_rad = math.nan
-            message.reprojection_error_px = math.nan
-            message.pose_status = TrackedAngle.POSE_NOT_MEASURED
-        else:
-            message.yaw_angle_rad = float(pose.yaw_rad)
-            message.pitch_angle_rad = float(pose.pitch_rad)
-            message.yaw_ambiguity = int(pose.yaw_ambiguity)
-            message.pose_status = int(pose.status)
-            message.reprojection_error_px = float(pose.reprojection_error_px)
-            message.markers_used = int(pose.markers_used)
-        self.tracked_publisher.publish(message)
-        if self.state_publisher is not None and self.pose_rates is not None and pose is not None:
-            self._publish_pose_state(self.pose_rates.push(PoseFrame(measurement, pose)))
-        elif self.state_publisher is not None:
-            self._publish_state(self.rates.push(measurement.frame_index, measurement.time_s,
-                                                measurement.swing_angle_rad))
-        if self.image_publisher is not None and image is not None:
-            self.image_publisher.publish(self._image_message(image, stamp))
-        if self.drag_window is not None:
-            self.drag_window.add(measurement.time_s, measurement.trailing_angle_rad)
-            if measurement.time_s - self._last_drag_s >= 0.5 * self.drag_window.window_s:
-                self._publish_drag(measurement.time_s)
-
-    def finish(self, time_s: float) -> DragResult | None:
-        """Publish the last LoadState and the final drag estimate; return the latter."""
-        if self.state_publisher is not None and self.pose_rates is not None:
-            self._publish_pose_state(self.pose_rates.flush())
-        elif self.state_publisher is not None:
-            self._publish_state(self.rates.flush())
-        if self.drag_window is not None:
-            return self._publish_drag(time_s)
-        return None
-
-    def close(self) -> None:
-        """Destroy the node if it is this publisher's own."""
-        if self._own_node:
-            self.node.destroy_node()
-
-    def _publish_state(self, state: SwingState | None) -> None:
-        if state is None:
-            return
-        self.state_publisher.publish(load_state_message(
-            state.frame_index, state.time_s, state.swing_angle_rad, state.swing_rate_rad_s,
-            self.centre_distance_m, source=LoadState.SOURCE_VISION,
-            frame_id=self.tunnel_frame_id))
-
-    def _publish_pose_state(self, state: PoseState | None) -> None:
-        if state is None or self.state_publisher is None or self._yaw_ambiguity is None:
-            return
-        self.state_publisher.publish(load_state_message(
-            state.frame_index, state.time_s, state.swing_angle_rad, state.swing_rate_rad_s,
-            self.centre_distance_m, source=LoadState.SOURCE_VISION,
-            frame_id=self.tunnel_frame_id, yaw_angle_rad=state.yaw_angle_rad,
-            yaw_rate_rad_s=state.yaw_rate_rad_s, pitch_angle_rad=state.pitch_angle_rad,
-            pitch_rate_rad_s=state.pitch_rate_rad_s, yaw_ambiguity=int(self._yaw_ambiguity)))
-
-    def _image_message(self, image: np.ndarray, stamp) -> Image:
-        message = Image()
-        message.header.stamp = stamp
-        message.header.frame_id = self.camera_frame_id
-        message.height, message.width = int(image.shape[0]), int(image.shape[1])
-        message.encoding = 'bgr8'
-        message.is_bigendian = 0
-        message.step = int(image.shape[1] * 3)
-        message.data = image.tobytes()
-        return message
-
-    def _publish_drag(self, time_s: float) -> DragResult | None:
-        try:
-            result = self.drag_window.estimate()
-        except SlungVisionError as error:
-            # A mean trailing angle out of range (e.g. negative): say so, publish NaN.
-            self.node.get_logger().warning(f'drag estimate: {error}', throttle_duration_sec=5.0)
-            mass, q, area, _ = self.drag_window.constants
-            result = DragResult(math.nan, math.nan, q, area, mass, math.nan, 0)
-        if result is None:
-            return None
-        self._last_drag_s = time_s
-        message = DragEstimate()
-        message.header.stamp = stamp_from_seconds(time_s)
-        message.header.frame_id = self.camera_frame_id
-        message.trailing_angle_rad = result.trailing_angle_rad
-        message.trailing_angle_std_rad = result.trailing_angle_std_rad
-        message.dynamic_pressure_pa = result.dynamic_pressure_pa
-        message.reference_area_m2 = result.reference_area_m2
-        message.mass_kg = result.mass_kg
-        message.drag_coefficient = result.drag_coefficient
-        message.sample_count = result.sample_count
-        self.drag_publisher.publish(message)
-        return result
 
 
 class VisionNode(Node):
@@ -337,7 +166,7 @@ class VisionNode(Node):
                            check_consistency=self._check, apply=self._apply)
         source = self._pose if self._pose is not None else self._session
         assert source is not None
-        self._frames: Iterator[Frame] = source.frames(prefetch=8)
+        self._frames: Generator[Frame, None, None] = source.frames(prefetch=8)
         self._pending: Frame | None = None
         self._last_time_s = 0.0
         self._started_wall_s: float | None = None
@@ -388,7 +217,7 @@ class VisionNode(Node):
         raw = parameter_values(self, [spec.name for spec in self._specs])
         return {spec.name: _plain(raw[spec.name], spec.default) for spec in self._specs}
 
-    def _new_config(self, values: dict[str, Any]):
+    def _new_config(self, values: dict[str, Any]) -> TrackerConfig:
         # The structural settings (pivot, background, template) stay those resolved at start.
         assert self._session is not None
         built = vision_params.tracker_config(values)
@@ -396,7 +225,8 @@ class VisionNode(Node):
         detection = built.detection
         if values['detector'] == 'auto':
             detection = current.detection   # the detector auto chose at the start stays
-        if type(detection) is type(current.detection) and hasattr(detection, 'background_image'):
+        if isinstance(detection, BackgroundDetection) \
+                and isinstance(current.detection, BackgroundDetection):
             detection = replace(detection, background_image=current.detection.background_image)
         return replace(built, detection=detection, pivot_u_px=current.pivot_u_px,
                        pivot_v_px=current.pivot_v_px)

@@ -16,7 +16,7 @@ positive yaw turns it counter-clockwise seen from above, about the sling axis.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -49,12 +49,13 @@ def rotation_z(angle_rad: float) -> np.ndarray:
 
 def box_rotation(pose: BoxPose) -> np.ndarray:
     """R: body axes to tunnel axes, shape (3, 3)."""
-    return rotation_x(pose.roll_rad) @ rotation_y(-pose.pitch_rad) @ rotation_z(pose.yaw_rad)
+    return cast(np.ndarray,
+                rotation_x(pose.roll_rad) @ rotation_y(-pose.pitch_rad) @ rotation_z(pose.yaw_rad))
 
 
 def box_centre_m(pose: BoxPose, centre_distance_m: float) -> np.ndarray:
     """The box centre in the tunnel frame [m], shape (3,)."""
-    return box_rotation(pose) @ np.array([0.0, 0.0, -centre_distance_m])
+    return cast(np.ndarray, box_rotation(pose) @ np.array([0.0, 0.0, -centre_distance_m]))
 
 
 def pose_from_rotation(rotation: np.ndarray) -> BoxPose:

@@ -15,7 +15,7 @@ import csv
 import json
 import math
 from collections import Counter
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -216,7 +216,7 @@ class PoseTrackingSession:
         self.detector_name = f'pose: {self.pose_config.method}'
         self._poses: list[PoseMeasurement] = []
 
-    def frames(self, prefetch: int = 0) -> Iterator[Frame]:
+    def frames(self, prefetch: int = 0) -> Generator[Frame, None, None]:
         """The video's frames with their times (start time added)."""
         return iter_frames(self.video_path, float(self.values.get('start_time_s', 0.0)),
                            self.fps, prefetch)

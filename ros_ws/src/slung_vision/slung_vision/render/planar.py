@@ -39,9 +39,10 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import cast
 
 import cv2
 import numpy as np
@@ -154,8 +155,8 @@ class SceneRenderer:
         height, width = geometry.height_px, geometry.width_px
         background = np.full((height, width, 3), effects.background_grey, np.float32)
         if effects.texture_std > 0.0:
-            fine = np.random.default_rng(effects.seed + 3).normal(0.0, 1.0, (height, width))
-            fine = cv2.GaussianBlur(fine.astype(np.float32), (0, 0), 2.0)
+            noise = np.random.default_rng(effects.seed + 3).normal(0.0, 1.0, (height, width))
+            fine = cv2.GaussianBlur(noise.astype(np.float32), (0, 0), 2.0)
             background += (effects.texture_std / max(float(fine.std()), 1e-6) * fine)[:, :, None]
         if effects.clutter_count == 0:
             return np.clip(background, 0.0, 255.0)
@@ -283,7 +284,8 @@ class SceneRenderer:
         return np.column_stack([centre[0] + 0.7 * radius * np.cos(angles),
                                 centre[1] + 1.2 * radius * np.sin(angles)])
 
-    def render(self, angle_at, time_s: float, frame_interval_s: float) -> np.ndarray:
+    def render(self, angle_at: Callable[[np.ndarray], np.ndarray], time_s: float,
+               frame_interval_s: float) -> np.ndarray:
         """Draw one frame.
 
         Parameters
@@ -364,8 +366,8 @@ class SceneRenderer:
         opaque = box_cover + (1.0 - clear) * top_cover
         patch = frame[y0:y1, x0:x1]
         rest = (1.0 - opaque - sling_cover)[:, :, None]
-        patch[:] = (patch * rest + opaque[:, :, None] * np.float32(effects.load_bgr)
-                    + sling_cover[:, :, None] * np.float32(effects.sling_bgr))
+        patch[:] = (patch * rest + opaque[:, :, None] * np.asarray(effects.load_bgr, np.float32)
+                    + sling_cover[:, :, None] * np.asarray(effects.sling_bgr, np.float32))
 
     def _paint(self, frame: np.ndarray, polygon: np.ndarray,
                colour: tuple[float, float, float]) -> None:
@@ -376,7 +378,7 @@ class SceneRenderer:
         x0, y0, x1, y1 = box
         cover = self._coverage([polygon], box, max(2, self.effects.supersample // 4))[:, :, None]
         patch = frame[y0:y1, x0:x1]
-        patch[:] = patch * (1.0 - cover) + cover * np.float32(colour)
+        patch[:] = patch * (1.0 - cover) + cover * np.asarray(colour, np.float32)
 
     def _second_angle_rad(self, times: np.ndarray) -> np.ndarray:
         effects = self.effects
@@ -438,7 +440,7 @@ def frame_times_s(time_s: np.ndarray, fps: float) -> np.ndarray:
     if not (math.isfinite(fps) and 0.0 < fps <= 10000.0):
         raise SlungVisionError(f'fps={fps!r} must be finite and in (0, 10000]')
     count = math.floor((time_s[-1] - time_s[0]) * fps + 1e-9) + 1
-    return time_s[0] + np.arange(count) / fps
+    return cast(np.ndarray, time_s[0] + np.arange(count) / fps)
 
 
 def render_frames(time_s: np.ndarray, angle_rad: np.ndarray, geometry: SceneGeometry,
@@ -471,7 +473,7 @@ def render_frames(time_s: np.ndarray, angle_rad: np.ndarray, geometry: SceneGeom
     spline = scipy.interpolate.CubicSpline(time_s, angle_rad)
 
     def angle_at(t: np.ndarray) -> np.ndarray:
-        return spline(np.clip(t, time_s[0], time_s[-1]))
+        return cast(np.ndarray, spline(np.clip(t, time_s[0], time_s[-1])))
 
     renderer = SceneRenderer(geometry, effects)
     for index, t in enumerate(times):

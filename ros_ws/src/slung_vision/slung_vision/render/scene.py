@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -75,7 +76,14 @@ class SceneGeometry:
         """Box width and height in the image [px]."""
         return self.box_width_m * self.pixels_per_metre, self.box_height_m * self.pixels_per_metre
 
-    def centre_px(self, angle_rad):
+    @overload
+    def centre_px(self, angle_rad: float) -> tuple[float, float]: ...
+
+    @overload
+    def centre_px(self, angle_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def centre_px(self, angle_rad: float | np.ndarray
+                  ) -> tuple[float, float] | tuple[np.ndarray, np.ndarray]:
         """Box centre (u, v) in the image for angle(s) theta [px]; works on arrays."""
         radius = self.centre_distance_m * self.pixels_per_metre
         return (self.pivot_u_px + self.image_sign * radius * np.sin(angle_rad),

@@ -28,6 +28,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -42,6 +43,9 @@ from slung_vision.render.planar import (
 )
 from slung_vision.render.trace import read_trace_csv
 from slung_vision.tools.render_body_cli import add_body_arguments, run_body
+
+if TYPE_CHECKING:
+    from slung_sim.physics.presets import ExperimentConfig
 
 #: Box and sling of the renderer when neither a case nor sizes are given: the
 #: 1/11-scale CONEX (0.1663 m wide, 0.1663 m high) on its 0.3893 m sling.
@@ -153,10 +157,11 @@ def _bgr(text: str) -> tuple[float, float, float]:
         values = ()
     if len(values) != 3:
         raise argparse.ArgumentTypeError(f'{text!r} is not three numbers B,G,R')
-    return values   # type: ignore[return-value]
+    return values
 
 
-def simulated_trace(case: int, preset: str | None, duration_s: float | None):
+def simulated_trace(case: int, preset: str | None, duration_s: float | None
+                    ) -> tuple[np.ndarray, np.ndarray, ExperimentConfig]:
     """Simulate case ``case`` (1 to 4) of the paper on a slung_sim preset.
 
     Parameters

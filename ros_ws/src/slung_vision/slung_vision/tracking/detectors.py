@@ -139,11 +139,11 @@ class ThresholdDetector(BlobDetector):
         self.level = spec.level if spec.polarity == 'bright' else 255.0 - spec.level
         self.min_contrast = spec.min_contrast
 
-    def signal(self, bgr, x0, y0):
+    def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
         gray = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
         return gray if self.spec.polarity == 'bright' else cv2.bitwise_not(gray)
 
-    def coarse_mask(self, bgr, x0, y0, scale):
+    def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
         _, mask = cv2.threshold(self.signal(bgr, x0, y0), self.level, 255, self.flags)
         return mask
 
@@ -153,7 +153,7 @@ class HsvDetector(BlobDetector):
         self.spec = spec
         self.wraps = spec.lower[0] > spec.upper[0]
 
-    def signal(self, bgr, x0, y0):
+    def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
         hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
         lower, upper = self.spec.lower, self.spec.upper
         if self.wraps:
@@ -162,7 +162,7 @@ class HsvDetector(BlobDetector):
                 cv2.inRange(hsv, (lower[0], lower[1], lower[2]), (179, upper[1], upper[2])))
         return cv2.inRange(hsv, tuple(lower), tuple(upper))
 
-    def coarse_mask(self, bgr, x0, y0, scale):
+    def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
         return self.signal(bgr, x0, y0)
 
 
@@ -262,7 +262,7 @@ class BackgroundDetector(BlobDetector):
                 'smaller than the video')
         return background
 
-    def coarse_mask(self, bgr, x0, y0, scale):
+    def coarse_mask(self, bgr: np.ndarray, x0: int, y0: int, scale: int) -> np.ndarray:
         height, width = bgr.shape[:2]
         background = self._background(x0, y0, width * scale, height * scale)
         if scale > 1:
@@ -280,10 +280,11 @@ class BackgroundDetector(BlobDetector):
         level = light * np.float32(self.spec.difference_threshold / self._typical_light)
         return cv2.compare(difference.astype(np.float32), level, cv2.CMP_GT)
 
-    def signal(self, bgr, x0, y0):
+    def signal(self, bgr: np.ndarray, x0: int, y0: int) -> np.ndarray:
         return self._normalised_grey(bgr)
 
-    def coverage(self, bgr, signal, x0, y0, zones):
+    def coverage(self, bgr: np.ndarray, signal: np.ndarray, x0: int, y0: int,
+                 zones: np.ndarray) -> tuple[np.ndarray, float] | None:
         # Coverage from the compositing model I = B (1 - c) + L c: c = (B - I) / (B - L),
         # right whatever the background behind the load (the difference |I - B| alone
         # would weigh the load by it). The load's grey L is the median of its core, under

@@ -78,7 +78,7 @@ def histogram_median(counts: np.ndarray) -> float:
         return math.nan
     # The values of ranks (n - 1) // 2 and n // 2 (0-based) of the sorted sample.
     low, high = cumulative.searchsorted(((total - 1) // 2, total // 2), side='right').tolist()
-    return 0.5 * (low + high)
+    return 0.5 * float(low + high)
 
 
 def sample_grid(image: np.ndarray, scale: int) -> np.ndarray:
@@ -124,7 +124,8 @@ def upsample(image: np.ndarray, scale: int) -> np.ndarray:
         # itself: the columns repeated in one multiplication, 3x faster than cv2.resize.
         word = np.uint16 if scale == 2 else np.uint32
         copies = word(0x0101) if scale == 2 else word(0x01010101)
-        return np.repeat((image.astype(word) * copies).view(np.uint8), scale, axis=0)
+        words: np.ndarray = image.astype(word)
+        return np.repeat((words * copies).view(np.uint8), scale, axis=0)
     return cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
 
 

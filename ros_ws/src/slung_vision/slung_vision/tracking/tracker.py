@@ -61,7 +61,7 @@ class FrameTracker:
     def __init__(self, config: TrackerConfig) -> None:
         self.config = config
         self._detector: Detector = make_detector(config.detection)
-        self._kernels: dict[tuple[str, int], np.ndarray | None] = {}
+        self._kernels: dict[tuple[str, int], np.ndarray] = {}
         self.reference_area_px: float = config.expected_area_px or math.nan
         self.reference_radius_px: float = config.expected_radius_px or math.nan
         self.reference_rectangularity: float = math.nan
@@ -248,20 +248,19 @@ class FrameTracker:
         """
         if math.isfinite(self.reference_area_px):
             return int(min(4, max(1, self._load_size_px() // 24)))
+        assert self._frame_size is not None   # set by the frame being searched
         width, height = self._frame_size
         return int(min(4, max(1, min(width, height) // 240)))
 
-    def _kernel(self, kind: str, scale: int) -> np.ndarray | None:
+    def _kernel(self, kind: str, scale: int) -> np.ndarray:
         """Structuring elements on the coarse grid of ``scale`` (cached)."""
         key = (kind, scale)
         if key not in self._kernels:
             # The margin in coarse pixels, plus one for the nearest-neighbour upsampling.
             margin = self.config.edge_margin_px if scale == 1 \
                 else math.ceil(self.config.edge_margin_px / scale) + 1
-            if kind == 'open':
-                opening = self.config.opening_px
-                diameter = 0 if opening <= 1 else max(3, round(opening / scale) | 1)
-                self._kernels[key] = disk(diameter) if diameter else None
+            if kind == 'open':   # asked for only when opening_px > 1
+                self._kernels[key] = disk(max(3, round(self.config.opening_px / scale) | 1))
             elif kind == 'region':
                 self._kernels[key] = disk(2 * margin + 1)
             elif kind == 'ring':
@@ -289,10 +288,9 @@ class FrameTracker:
         # area averaging and the load's contrast does not need the averaging.
         bgr = sample_grid(image[y0:y1, x0:x1], scale) if scale > 1 else image[y0:y1, x0:x1]
         mask = self._detector.coarse_mask(bgr, x0, y0, scale)
-        opening = self._kernel('open', scale)
-        if opening is not None:
+        if self.config.opening_px > 1:
             # Cut the sling and thin clutter off the blobs before they are told apart.
-            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, opening)
+            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel('open', scale))
         count, labels, stats, _ = components(mask)
         height_c, width_c = mask.shape
         edge = math.ceil((self.config.edge_margin_px + 1) / scale) + (1 if scale > 1 else 0)
@@ -392,7 +390,7 @@ class FrameTracker:
         core_c = cv2.erode(component_c, self._kernel('core', scale))
         if not cv2.countNonZero(core_c):
             core_c = component_c
-        zones = cv2.dilate(component_c, self._kernel('ring', scale))
+        zones: np.ndarray = cv2.dilate(component_c, self._kernel('ring', scale))
         zones += cv2.dilate(component_c, self._kernel('region', scale))
         zones += core_c
         if scale > 1:
@@ -400,14 +398,16 @@ class FrameTracker:
         fx0, fy0 = x0 + cx0 * scale, y0 + cy0 * scale
         sub_height, sub_width = zones.shape
         bgr = image[fy0:fy0 + sub_height, fx0:fx0 + sub_width]
+        assert isinstance(self._detector, BlobDetector)   # _find_in matches templates itself
         signal = self._detector.signal(bgr, fx0, fy0)
         result = self._detector.coverage(bgr, signal, fx0, fy0, zones)
         if result is None:
             return None
         coverage, contrast = result
-        half = cv2.compare(coverage, 0.5, cv2.CMP_GT)   # covered more than half, 0/255
-        region = cv2.compare(zones, ZONE_REGION, cv2.CMP_GE)
-        ring = cv2.compare(zones, ZONE_RING, cv2.CMP_EQ)
+        # Covered more than half, 0/255. (The stubs want an array as src2, not a scalar.)
+        half = cv2.compare(coverage, 0.5, cv2.CMP_GT)   # type: ignore[call-overload]
+        region = cv2.compare(zones, ZONE_REGION, cv2.CMP_GE)   # type: ignore[call-overload]
+        ring = cv2.compare(zones, ZONE_RING, cv2.CMP_EQ)   # type: ignore[call-overload]
         removed = self._sling_stub(half)
         if removed is not None:
             # Keep the sling's stub (and its anti-aliased fringe) out of the centroid: it
