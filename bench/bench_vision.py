@@ -25,31 +25,64 @@ targets are >= 0.8 with stabilisation off and >= 0.5 with it on (issue 24). The 
 are of the frame loop; the column ``with setup`` also counts the session's start (the
 survey of sampled frames, the stabiliser's check and the choice of detector, with
 stabilisation on), which a long video amortises. ``--only 640x480.avi`` runs one case.
+
+The pose rows (issue 21; ``--pose-only`` runs them alone, ``--no-pose`` skips them):
+a free-yaw run of the 3-D box with the CONEX markers (``config/markers/conex.yaml``)
+at 640 x 480, seen by the axial camera at 1 m, 10 s at 30 fps, rendered as
+``slung-render out --camera-view axial --yaw free --duration-s 10`` does, clean (the
+render's defaults) and with sensor noise 4 and motion blur 0.5 (the swing rows'
+effects), in .mkv (FFV1, the render's lossless default) and the swing rows' codecs; the
+render's true camera is copied to ``<stem>_camera.yaml``, the camera its pose file
+names. It alternates bare decoding (as above) with ``PoseTrackingSession(video,
+{'pose_file': ...}).run()`` (``slung-track --pose-file``: decoding with prefetch, the
+marker estimator, the swing from the pose) and reports frames per second of both,
+the ratio (target >= 0.8) and the accuracy against the render's truth CSV: frames
+posed, and the RMS errors of yaw, swing and pitch [deg], so that speed is never bought
+with accuracy. The machine's load average is printed with the figures.
 """
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import shutil
 import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
+from slung_vision.pose.base import PoseStatus
+from slung_vision.pose.session import PoseFrame, PoseTrackingSession
+from slung_vision.render.body_video import (
+    calibrated_camera_path_for,
+    camera_truth_path_for,
+    pose_file_path_for,
+    read_body_truth_csv,
+)
 from slung_vision.render.planar import RenderEffects, render_video, scene_geometry_for
 from slung_vision.session import SwingRates, TrackingSession
+from slung_vision.tools.render_body_cli import build_body_parser, run_body
+from slung_vision.tracking import FrameMeasurement
 
 RESOLUTIONS = ((640, 480), (1280, 720))
 CODECS = (('.avi', 'MJPG q95'), ('.mp4', 'mp4v'))
 TARGET_RATIO = 0.8
 TARGET_RATIO_STABILISED = 0.5
+POSE_SIZE = (640, 480)
+POSE_CODECS = (('.mkv', 'FFV1'), *CODECS)
+#: The pose videos' looks: slung-render's options after the defaults.
+POSE_LOOKS = (('clean', ()), ('noisy', ('--noise-std', '4', '--motion-blur', '0.5')))
+POSE_DURATION_S = 10.0
 
 
 def make_video(directory: Path, width: int, height: int, suffix: str,
-               frames: int) -> tuple[Path, dict]:
+               frames: int) -> tuple[Path, dict[str, float]]:
     """Render a noisy swing; returns the video and the tracker parameters that fit it."""
     fps = 30.0
     t = np.arange(0.0, frames / fps + 0.1, 1e-3)
@@ -81,6 +114,83 @@ def bare_decode_fps(video: Path) -> float:
     return count / elapsed
 
 
+def make_pose_video(directory: Path, look: str, options: tuple[str, ...],
+                    suffix: str) -> tuple[Path, Path, Path]:
+    """Render the free-yaw marker run (or reuse it); returns the video, its pose file
+    and its truth CSV, with the true camera copied where the pose file expects the
+    calibrated one."""
+    width, height = POSE_SIZE
+    video = directory / f'bench_pose_{look}_{width}x{height}{suffix}'
+    truth = video.with_name(f'{video.stem}_truth.csv')
+    if not (video.exists() and truth.exists() and pose_file_path_for(video).exists()):
+        arguments = build_body_parser().parse_args(
+            [str(video), '--force', '--camera-view', 'axial', '--yaw', 'free',
+             '--duration-s', f'{POSE_DURATION_S:g}', '--width', str(width),
+             '--height', str(height), *options])
+        run_body(arguments)
+    shutil.copyfile(camera_truth_path_for(video), calibrated_camera_path_for(video))
+    return video, pose_file_path_for(video), truth
+
+
+def pose_tracked(video: Path, pose_file: Path) -> tuple[float, list[PoseFrame]]:
+    """Frames per second of ``PoseTrackingSession.run()`` (its decoding with prefetch
+    included, the session's start not), and the frames."""
+    session = PoseTrackingSession(video, {'pose_file': str(pose_file)})
+    start = time.perf_counter()
+    frames = session.run()
+    elapsed = time.perf_counter() - start
+    return len(frames) / elapsed, frames
+
+
+def pose_accuracy(frames: list[PoseFrame], truth_csv: Path) -> str:
+    """Frames posed and the RMS errors against the truth [deg], as a column."""
+    truth = read_body_truth_csv(truth_csv)
+    if len(truth) != len(frames):
+        raise SystemExit(f'{truth_csv}: {len(truth)} rows for {len(frames)} frames')
+    errors = np.array([
+        [pose.yaw_rad - row.yaw_rad, pose.roll_rad - row.roll_rad,
+         pose.pitch_rad - row.pitch_rad]
+        for (_, pose), row in zip(frames, truth) if pose.status is PoseStatus.OK])
+    if errors.size == 0:
+        return f'0/{len(frames)} posed'
+    errors[:, 0] = (errors[:, 0] + math.pi) % (2.0 * math.pi) - math.pi
+    rms = np.degrees(np.sqrt(np.mean(errors ** 2, axis=0)))
+    return (f'{len(errors)}/{len(frames)} posed, yaw {rms[0]:.3f} swing {rms[1]:.3f} '
+            f'pitch {rms[2]:.3f}')
+
+
+def load_average() -> str:
+    """The 1-minute load average, and the cores."""
+    return f'load {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores'
+
+
+def run_pose_rows(directory: Path, repeats: int, only: str | None) -> float:
+    """The pose rows; returns the worst ratio."""
+    width, height = POSE_SIZE
+    print(f'\n{"pose video":<32} {"bare fps":>9} {"pose fps":>9} {"ratio":>6}  '
+          f'accuracy, RMS [deg] (best of {repeats})')
+    worst = math.inf
+    for look, options in POSE_LOOKS:
+        for suffix, label in POSE_CODECS:
+            if only and only not in (f'{width}x{height}{suffix}', f'{look}{suffix}'):
+                continue
+            video, pose_file, truth = make_pose_video(directory, look, options, suffix)
+            bare, tracked = [], []
+            frames: list[PoseFrame] = []
+            for _ in range(repeats):
+                bare.append(bare_decode_fps(video))
+                fps, frames = pose_tracked(video, pose_file)
+                tracked.append(fps)
+            ratio = max(tracked) / max(bare)
+            worst = min(worst, ratio)
+            print(f'{width}x{height} {look:<6} {label:<17} {max(bare):9.0f} '
+                  f'{max(tracked):9.0f} {ratio:6.2f}  {pose_accuracy(frames, truth)}  '
+                  f'({load_average()})')
+    verdict = 'met' if worst >= TARGET_RATIO else 'NOT met'
+    print(f'pose: worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {verdict}')
+    return worst
+
+
 class TuplePublisher:
     """Stands in for the node's publishing when rclpy is not used: builds the fields."""
 
@@ -88,7 +198,7 @@ class TuplePublisher:
         self.rates = SwingRates()
         self.sent = 0
 
-    def publish(self, measurement) -> None:
+    def publish(self, measurement: FrameMeasurement) -> None:
         tracked = (measurement.frame_index, measurement.time_s, measurement.swing_angle_rad,
                    measurement.centroid_u_px, measurement.centroid_v_px, measurement.confidence,
                    measurement.trailing_angle_rad)
@@ -100,7 +210,8 @@ class TuplePublisher:
         pass
 
 
-def tracked_fps(video: Path, values: dict, publisher_factory,
+def tracked_fps(video: Path, values: dict[str, float],
+                publisher_factory: Callable[[], Any],
                 stabilise: bool) -> tuple[float, float]:
     """Frames per second of the frame loop, and including the session's start."""
     started = time.perf_counter()
@@ -122,13 +233,13 @@ def tracked_fps(video: Path, values: dict, publisher_factory,
     return count / elapsed, count / (elapsed + setup_s)
 
 
-def ros_publisher_factory():
+def ros_publisher_factory() -> Any:
     """A publisher that uses the vision node's message code and real rclpy publishers."""
     import rclpy
 
-    from slung_vision.nodes.vision_node import MessagePublisher
+    from slung_vision.nodes.vision_messages import MessagePublisher
 
-    if not rclpy.ok():
+    if not rclpy.ok():  # type: ignore[attr-defined]
         rclpy.init()
     return MessagePublisher.standalone('bench_vision')
 
@@ -141,12 +252,20 @@ def main() -> int:
                         help='build the message fields only, without rclpy (default: publish)')
     parser.add_argument('--keep', metavar='DIR',
                         help='render into DIR (and reuse videos found there)')
-    parser.add_argument('--only', metavar='WxH.suffix', help='run one case, e.g. 640x480.avi')
+    parser.add_argument('--only', metavar='WxH.suffix',
+                        help='run one case, e.g. 640x480.avi (pose rows: also noisy.mkv)')
+    rows = parser.add_mutually_exclusive_group()
+    rows.add_argument('--pose-only', action='store_true', help='the pose rows alone')
+    rows.add_argument('--no-pose', action='store_true', help='the swing rows alone')
     arguments = parser.parse_args()
     factory = ros_publisher_factory if arguments.publish else TuplePublisher
     directory = (Path(arguments.keep) if arguments.keep
                  else Path(tempfile.mkdtemp(prefix='bench_vision_')))
     directory.mkdir(parents=True, exist_ok=True)
+    print(f'{load_average()} at the start')
+    if arguments.pose_only:
+        run_pose_rows(directory, arguments.repeats, arguments.only)
+        return 0
     print(f'{"video":<28} {"bare fps":>9} {"off fps":>8} {"ratio":>6} {"on fps":>7} '
           f'{"ratio":>6} {"on, with setup":>14}  (best of {arguments.repeats}; '
           f'publishing: {"rclpy" if arguments.publish else "fields only"})')
@@ -177,6 +296,8 @@ def main() -> int:
     print(f'stabilisation off: worst ratio {worst:.2f}; target >= {TARGET_RATIO}: {verdict}')
     print(f'stabilisation on: worst ratio {worst_on:.2f}; target >= '
           f'{TARGET_RATIO_STABILISED}: {verdict_on}')
+    if not arguments.no_pose:
+        run_pose_rows(directory, arguments.repeats, arguments.only)
     return 0
 
 

@@ -110,7 +110,8 @@ def _write_bag(path, run_csv):
                 source=0, step_index=0, swing_angle_rad=swing, swing_rate_rad_s=math.nan,
                 yaw_angle_rad=yaw, yaw_rate_rad_s=math.nan,
                 centre_position_m=types["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
-                centre_velocity_m_s=types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0))
+                centre_velocity_m_s=types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                contract_version=2, yaw_ambiguity=0, pitch_angle_rad=0.0, pitch_rate_rad_s=0.0)
             bag.write("/slung/load_state", stamp, bytes(store.serialize_cdr(message,
                                                                             LOAD_STATE)))
 

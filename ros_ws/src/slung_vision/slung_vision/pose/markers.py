@@ -10,7 +10,10 @@ A single marker (a plane square) has two poses that fit its corners nearly equal
 (IPPE_SQUARE gives both): the estimator keeps the one that fits and hangs on the sling;
 if both do, the one near the previous frame's pose; if that does not decide either it
 refuses the frame (INCONSISTENT) instead of guessing. Several markers are solved with
-SQPNP and every marker's IPPE poses as starts, and the best refined fit is kept.
+SQPNP and every marker's IPPE poses as starts, and the best refined fit is kept (the
+previous pose alone when it refines to a clear fit). With a recent pose the markers are
+looked for in a window around the box's projection at it (the whole frame when that
+fails): ~2 ms a 640 x 480 frame against ~6-9 over the whole frame with every start.
 
 Corners: ArUco's subpixel corners are biased by ~0.3 px (up to 1 px oblique) on a clean
 render; :func:`.corners.refine_corners` re-finds each edge (50 % crossings, a line fit in
@@ -37,7 +40,6 @@ from typing import NamedTuple
 
 import cv2
 import numpy as np
-import scipy.optimize
 
 from slung_vision.camera.model import CameraIntrinsics, CameraPose
 from slung_vision.errors import SlungVisionError
@@ -141,6 +143,28 @@ class _Tunnel(NamedTuple):
     error_px: float
 
 
+class _Window(NamedTuple):
+    """A region of the image [px]: columns x0 <= u < x1, rows y0 <= v < y1."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+
+
+#: A window's pose is kept only if the box lies this far inside its edges (but the
+#: image's): ArUco's adaptive threshold (largest window 23 px) differs near them [px].
+_WINDOW_GUARD_PX = 12
+#: How far the box may move a frame: a fraction of its projected size, at least [px].
+_WINDOW_STEP_FRACTION, _WINDOW_STEP_PX = 0.2, 16.0
+#: A window larger than this fraction of the frame is not worth it: the whole frame.
+_WINDOW_MAX_FRACTION = 0.5
+#: Refined free poses this close (rotation [deg], centre [m]) are one.
+_SAME_POSE_DEG, _SAME_CENTRE_M = 1e-3, 1e-6
+#: A start this close to a refined pose (rotation [deg], centre [m]) converges to it.
+_NEAR_START_DEG, _NEAR_START_M = 2.0, 0.01
+
+
 def _marker_to_body(marker: MarkerSpec, layout: MarkerLayout) -> tuple[np.ndarray, np.ndarray]:
     """(M, centre): a point p in the marker's frame (x right, y up, z out of the face,
     origin at its centre; IPPE_SQUARE's frame) is at M @ p + centre in the body frame."""
@@ -167,7 +191,18 @@ class MarkerPoseEstimator:
         # free-yaw run, the downstream face's marker in 6 of 181 frames).
         params.minMarkerDistanceRate = 0.01
         self._detector = cv2.aruco.ArucoDetector(config.layout.aruco_dictionary(), params)
+        # For a window of the frame: perimeter limits are rates of the image's larger side.
+        self._window_params = self._detector.getDetectorParameters()
+        self._perimeter_rates = (params.minMarkerPerimeterRate, params.maxMarkerPerimeterRate)
+        self._window_detector = cv2.aruco.ArucoDetector(config.layout.aruco_dictionary(),
+                                                        params)
+        layout = config.layout
+        self._box_corners_body = 0.5 * np.array(
+            [layout.box_length_m, layout.box_width_m, layout.box_height_m]) * np.array(
+            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         self._markers = {m.marker_id: m for m in config.layout.markers}
+        self._corners_body = {i: layout.corners_body_m(m) for i, m in self._markers.items()}
+        self._to_body = {i: _marker_to_body(m, layout) for i, m in self._markers.items()}
         self._cells = int(config.layout.aruco_dictionary().markerSize) + 2
         self._camera_matrix = config.intrinsics.camera_matrix
         self._distortion = config.intrinsics.distortion_vector
@@ -194,30 +229,105 @@ class MarkerPoseEstimator:
         """Markers give the swing (roll) too."""
         return True
 
-    def detect(self, image: np.ndarray) -> dict[int, np.ndarray]:
-        """The layout's markers in ``image``: id -> corners [px], shape (4, 2)."""
+    def _checked(self, image: np.ndarray) -> np.ndarray:
+        """``image`` (grey or BGR), checked against the camera's size."""
         frame = np.asarray(image)
-        if frame.ndim == 3:
-            frame = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-        if frame.ndim != 2 or frame.shape != (self._config.intrinsics.height_px,
-                                              self._config.intrinsics.width_px):
+        if frame.ndim not in (2, 3) or frame.shape[:2] != (self._config.intrinsics.height_px,
+                                                           self._config.intrinsics.width_px):
             raise SlungVisionError(
-                f'marker pose: image of shape {np.asarray(image).shape} is not the camera\'s '
+                f'marker pose: image of shape {frame.shape} is not the camera\'s '
                 f'{self._config.intrinsics.width_px} x {self._config.intrinsics.height_px}')
-        corners, ids, _ = self._detector.detectMarkers(frame)
+        return frame
+
+    def detect(self, image: np.ndarray) -> dict[int, np.ndarray]:
+        """The layout's markers in ``image`` (the whole frame): id -> corners [px],
+        shape (4, 2)."""
+        return self._detect_in(self._checked(image), None)
+
+    def _detect_in(self, frame: np.ndarray, window: _Window | None) -> dict[int, np.ndarray]:
+        """The layout's markers in ``frame``, or in its ``window`` alone (converted to
+        grey alone); corners in the frame."""
+        x0, y0, x1, y1 = window if window is not None else (0, 0, frame.shape[1],
+                                                            frame.shape[0])
+        grey = frame[y0:y1, x0:x1]
+        if grey.ndim == 3:
+            grey = cv2.cvtColor(grey, cv2.COLOR_BGR2GRAY)
+        detector = self._detector
+        if window is not None:  # the whole frame's perimeter limits in pixels
+            scale = max(frame.shape[:2]) / max(x1 - x0, y1 - y0)
+            params, (low, high) = self._window_params, self._perimeter_rates
+            params.minMarkerPerimeterRate, params.maxMarkerPerimeterRate = (low * scale,
+                                                                            high * scale)
+            detector = self._window_detector
+            detector.setDetectorParameters(params)
+        corners, ids, _ = detector.detectMarkers(grey)
         found: dict[int, np.ndarray] = {}
         if ids is None or len(ids) == 0:
             return found
         for quad, marker_id in zip(corners, np.asarray(ids).reshape(-1)):
             if int(marker_id) in self._markers and int(marker_id) not in found:
-                refined = refine_corners(frame, quad, self._cells, self._config.intrinsics)
-                found[int(marker_id)] = (np.asarray(quad, dtype=float).reshape(4, 2)
-                                         if refined is None else refined)
+                quad_px = np.asarray(quad, dtype=float).reshape(4, 2) + np.array([x0, y0])
+                refined = refine_corners(grey, quad_px, self._cells, self._config.intrinsics,
+                                         origin_px=(x0, y0))
+                found[int(marker_id)] = quad_px if refined is None else refined
         return found
 
     def measure(self, image: np.ndarray, frame_index: int) -> PoseMeasurement:
-        """The box's pose in one frame, or why there is none."""
-        return self.measure_corners(self.detect(image), frame_index)
+        """The box's pose in one frame, or why there is none.
+
+        With a recent pose the markers are looked for in a window around the box's
+        projection at that pose; the window's pose is kept only if it is OK and the box
+        at it lies inside the window (so every marker the whole frame shows is in it),
+        else the frame is measured again over the whole image."""
+        frame = self._checked(image)
+        window = self._predicted_window(frame.shape, frame_index)
+        if window is not None:
+            state = (self._previous, self._previous_frame)
+            found = self._detect_in(frame, window)
+            if found:
+                pose = self.measure_corners(found, frame_index)
+                if pose.status is PoseStatus.OK and self._box_inside(window, frame.shape):
+                    return pose
+            self._previous, self._previous_frame = state
+        return self.measure_corners(self._detect_in(frame, None), frame_index)
+
+    def _box_window(self, rotation: np.ndarray) -> _Window:
+        """The bounding box [px] of the box's corners at ``rotation`` (on the sling)."""
+        points = (self._box_corners_body - [0.0, 0.0, self._config.centre_distance_m]
+                  ) @ rotation.T
+        projected, _ = cv2.projectPoints(points, *self._config.camera_pose.rvec_tvec,
+                                         self._camera_matrix, self._distortion)
+        uv = projected.reshape(-1, 2)
+        low, high = np.floor(uv.min(axis=0)), np.ceil(uv.max(axis=0)) + 1.0
+        return _Window(int(low[0]), int(low[1]), int(high[0]), int(high[1]))
+
+    def _predicted_window(self, shape: tuple[int, ...], frame_index: int) -> _Window | None:
+        """Where to look for the markers: the box at the previous pose, grown by how far
+        it may move and the guard, clipped to the image; None for the whole frame."""
+        gap = frame_index - self._previous_frame
+        if self._previous is None or not 0 < gap <= self._config.memory_frames:
+            return None
+        box, (height, width) = self._box_window(self._previous), shape[:2]
+        size_px = max(box.x1 - box.x0, box.y1 - box.y0)
+        margin = _WINDOW_GUARD_PX + math.ceil(
+            gap * max(_WINDOW_STEP_PX, _WINDOW_STEP_FRACTION * size_px))
+        window = _Window(max(0, box.x0 - margin), max(0, box.y0 - margin),
+                         min(width, box.x1 + margin), min(height, box.y1 + margin))
+        sides = (window.x1 - window.x0, window.y1 - window.y0)
+        if min(sides) <= 0 or sides[0] * sides[1] > _WINDOW_MAX_FRACTION * width * height:
+            return None
+        return window
+
+    def _box_inside(self, window: _Window, shape: tuple[int, ...]) -> bool:
+        """Whether the box at the pose just measured lies inside ``window`` by the guard
+        (on the sides that are not the image's edge)."""
+        assert self._previous is not None
+        box, (height, width), guard = self._box_window(self._previous), shape[:2], \
+            _WINDOW_GUARD_PX
+        return ((window.x0 == 0 or box.x0 >= window.x0 + guard)
+                and (window.y0 == 0 or box.y0 >= window.y0 + guard)
+                and (window.x1 == width or box.x1 <= window.x1 - guard)
+                and (window.y1 == height or box.y1 <= window.y1 - guard))
 
     def measure_corners(self, detected: dict[int, np.ndarray], frame_index: int
                         ) -> PoseMeasurement:
@@ -244,20 +354,12 @@ class MarkerPoseEstimator:
                     f'{cfg.edge_on_limit_deg:g} deg from face-on)')
             return PoseMeasurement.lost(PoseStatus.NO_MARKERS, f'markers {small} smaller '
                                         f'than {cfg.min_marker_side_px:g} px')
-        object_m = np.vstack([cfg.layout.corners_body_m(self._markers[i]) for i in kept])
+        object_m = np.vstack([self._corners_body[i] for i in kept])
         image_px = np.vstack([kept[i][0] for i in kept])
-        starts = [c for _, cands in kept.values() for c in cands]
-        if len(kept) > 1:
-            ok, rvec, tvec = cv2.solvePnP(object_m, image_px, self._camera_matrix,
-                                          self._distortion, flags=cv2.SOLVEPNP_SQPNP)
-            if ok:
-                starts.append(_Candidate(rvec.reshape(3), tvec.reshape(3), math.inf))
-        if self._previous is not None and frame_index - self._previous_frame <= cfg.memory_frames:
-            starts.extend(self._previous_starts())
-        refined = [self._to_tunnel(self._refine(c, object_m, image_px)) for c in starts]
+        refined = self._refined_starts(kept, object_m, image_px, frame_index)
         if cfg.roll_pitch_from is RollPitchSource.SLING:
             free = [p for p in refined if p.error_px <= cfg.reprojection_gate_px]
-            hanging = [self._sling_fit(p, object_m, image_px) for p in free
+            hanging = [self._sling_fit(p, object_m, image_px) for p in _distinct(free)
                        if not self._on_sling(p, check_axis=False)]
             if hanging and min(p.error_px for p in hanging) > cfg.reprojection_gate_px:
                 return PoseMeasurement.lost(
@@ -268,6 +370,46 @@ class MarkerPoseEstimator:
             refined = hanging or refined
         return self._choose(refined, frame_index, len(kept))
 
+    def _refined_starts(self, kept: dict[int, tuple[np.ndarray, list[_Candidate]]],
+                        object_m: np.ndarray, image_px: np.ndarray, frame_index: int
+                        ) -> list[_Tunnel]:
+        """The starts refined on all the corners (tunnel frame): the previous pose (alone
+        if several markers and it fits clearly), SQPNP (several markers) and the IPPE
+        poses but those near a refined pose (one marker: unless its twin is near too)."""
+        cfg = self._config
+        several = len(kept) > 1
+        refined: list[_Tunnel] = []
+        if self._previous is not None and frame_index - self._previous_frame <= cfg.memory_frames:
+            refined.extend(self._to_tunnel(self._refine(c, object_m, image_px))
+                           for c in self._previous_starts())
+        clear = any(p.error_px <= 0.5 * cfg.reprojection_gate_px
+                    and not self._on_sling(p, check_axis=False) for p in refined)
+        if several and clear:
+            return refined
+        starts: list[tuple[_Candidate, _Candidate | None]] = []
+        if several:
+            ok, rvec, tvec = cv2.solvePnP(object_m, image_px, self._camera_matrix,
+                                          self._distortion, flags=cv2.SOLVEPNP_SQPNP)
+            if ok:
+                starts.append((_Candidate(rvec.reshape(3), tvec.reshape(3), math.inf), None))
+        # One marker: its other IPPE pose (twin) stands for the other minimum.
+        starts.extend((c, None if several else cands[1 - k] if len(cands) == 2 else None)
+                      for _, cands in kept.values() for k, c in enumerate(cands))
+        for start, twin in starts:
+            if (several or twin is not None) and any(
+                    self._near(start, p) and (twin is None or not self._near(twin, p))
+                    for p in refined):
+                continue
+            refined.append(self._to_tunnel(self._refine(start, object_m, image_px)))
+        return refined
+
+    def _near(self, start: _Candidate, pose: _Tunnel) -> bool:
+        """Whether a start (camera frame) is near a refined pose (tunnel frame)."""
+        tunnel = self._to_tunnel(start)
+        return (math.isfinite(pose.error_px) and _rotation_angle_deg(
+            tunnel.rotation, pose.rotation) <= _NEAR_START_DEG and float(
+            np.linalg.norm(tunnel.centre_m - pose.centre_m)) <= _NEAR_START_M)
+
     def _single_marker(self, marker: MarkerSpec, quad: np.ndarray
                        ) -> tuple[list[_Candidate], float]:
         """The marker's two IPPE poses as box poses in the camera frame, and the angle
@@ -277,7 +419,7 @@ class MarkerPoseEstimator:
                            [-half, -half, 0.0]])
         _, rvecs, tvecs, errors = cv2.solvePnPGeneric(
             square, quad, self._camera_matrix, self._distortion, flags=cv2.SOLVEPNP_IPPE_SQUARE)
-        to_body, centre_body = _marker_to_body(marker, self._config.layout)
+        to_body, centre_body = self._to_body[marker.marker_id]
         candidates: list[_Candidate] = []
         obliquity_deg = math.nan
         order = np.argsort(np.asarray(errors).reshape(-1))
@@ -325,22 +467,40 @@ class MarkerPoseEstimator:
 
     def _sling_fit(self, start: _Tunnel, object_m: np.ndarray, image_px: np.ndarray
                    ) -> _Tunnel:
-        """The three angles alone fitted to the corners, the box on the sling."""
+        """The rotation alone fitted to the corners, the box on the sling (its points at
+        R (p - (0, 0, l))): Levenberg-Marquardt from ``start``'s rotation, each step a
+        small rotation of the box in the camera frame (OpenCV's exact Jacobian)."""
         cam = self._config.camera_pose
-        rvec, tvec = cam.rvec_tvec
+        _, tvec = cam.rvec_tvec
         hanging = object_m - np.array([0.0, 0.0, self._config.centre_distance_m])
+        target, zero = image_px.reshape(-1), np.zeros(3)
 
-        def residual(angles: np.ndarray) -> np.ndarray:
-            rotation = box_rotation(BoxPose(*(float(a) for a in angles)))
-            projected, _ = cv2.projectPoints(hanging @ rotation.T, rvec, tvec,
-                                             self._camera_matrix, self._distortion)
-            return np.asarray(projected.reshape(-1, 2) - image_px, dtype=float).reshape(-1)
+        def evaluate(r_cb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Residuals (2n,) [px] and their Jacobian (2n, 3) [px/rad] at body ->
+            camera rotation ``r_cb``, by a small rotation before it."""
+            projected, jacobian = cv2.projectPoints(hanging @ r_cb.T, zero, tvec,
+                                                    self._camera_matrix, self._distortion)
+            return projected.reshape(-1) - target, jacobian[:, :3]
 
-        angles = pose_from_rotation(start.rotation)
-        fit = scipy.optimize.least_squares(residual, np.array(angles), method='lm',
-                                           x_scale=0.01, xtol=1e-10)
-        rotation = box_rotation(BoxPose(*(float(a) for a in fit.x)))
-        error = math.sqrt(float(np.mean(fit.fun.reshape(-1, 2) ** 2) * 2.0))
+        r_cb = cam.rotation @ start.rotation
+        residual, jacobian = evaluate(r_cb)
+        cost = float(residual @ residual)
+        damping = 1e-6  # Gauss-Newton while the cost falls, more damped when it does not
+        for _ in range(50):
+            normal = jacobian.T @ jacobian
+            step = np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-12),
+                                   -(jacobian.T @ residual))
+            if float(np.max(np.abs(step))) < 1e-9 or damping > 1e6:
+                break
+            trial = cv2.Rodrigues(step)[0] @ r_cb
+            trial_residual, trial_jacobian = evaluate(trial)
+            trial_cost = float(trial_residual @ trial_residual)
+            if trial_cost <= cost:
+                r_cb, residual, jacobian, cost = trial, trial_residual, trial_jacobian, \
+                    trial_cost
+            damping = max(1e-9, 0.3 * damping) if trial_cost <= cost else 10.0 * damping
+        rotation = cam.rotation.T @ r_cb
+        error = math.sqrt(cost / (0.5 * residual.size))
         centre = rotation @ np.array([0.0, 0.0, -self._config.centre_distance_m])
         return _Tunnel(rotation, centre, error)
 
@@ -401,6 +561,18 @@ class MarkerPoseEstimator:
         return PoseMeasurement(status=PoseStatus.OK, roll_rad=roll, pitch_rad=pitch,
                                yaw_rad=angles.yaw_rad, yaw_ambiguity=YawAmbiguity.UNAMBIGUOUS,
                                reprojection_error_px=chosen.error_px, markers_used=used)
+
+
+def _distinct(poses: list[_Tunnel]) -> list[_Tunnel]:
+    """``poses`` without repeats (the same refined pose from several starts), the best
+    fitting of each kept, by error."""
+    kept: list[_Tunnel] = []
+    for pose in sorted(poses, key=lambda p: p.error_px):
+        if not any(float(np.linalg.norm(pose.centre_m - k.centre_m)) <= _SAME_CENTRE_M
+                   and _rotation_angle_deg(pose.rotation, k.rotation) <= _SAME_POSE_DEG
+                   for k in kept):
+            kept.append(pose)
+    return kept
 
 
 def marker_obliquity_deg(layout: MarkerLayout, marker: MarkerSpec, pose: BoxPose,

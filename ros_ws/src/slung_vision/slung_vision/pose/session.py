@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import cv2
 import numpy as np
 
 from slung_vision.camera.model import project_points
@@ -188,6 +189,10 @@ class PoseTrackingSession:
     """
 
     def __init__(self, video_path: str | Path, values: Mapping[str, Any]) -> None:
+        # As the swing tracker (TrackingSession): OpenCV's thread pool gains nothing on
+        # the marker estimator's window of the frame (bench/bench_vision.py's pose rows:
+        # as fast or faster on one thread) while the other core decodes (prefetch).
+        cv2.setNumThreads(1)
         self.video_path = Path(video_path)
         self.values = dict(values)
         pose_file = str(self.values.get('pose_file', ''))
