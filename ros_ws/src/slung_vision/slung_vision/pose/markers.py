@@ -13,7 +13,8 @@ refuses the frame (INCONSISTENT) instead of guessing. Several markers are solved
 SQPNP and every marker's IPPE poses as starts, and the best refined fit is kept (the
 previous pose alone when it refines to a clear fit). With a recent pose the markers are
 looked for in a window around the box's projection at it (the whole frame when that
-fails): ~2 ms a 640 x 480 frame against ~6-9 over the whole frame with every start.
+fails; :mod:`.marker_window`): ~2 ms a 640 x 480 frame against ~6-9 over the whole frame
+with every start.
 
 Corners: ArUco's subpixel corners are biased by ~0.3 px (up to 1 px oblique) on a clean
 render; :func:`.corners.refine_corners` re-finds each edge (50 % crossings, a line fit in
@@ -25,11 +26,11 @@ free 6-DOF pose's rotation (:func:`pose_from_rotation`) is poor for the angle th
 the markers out of the image plane (pitch 0.24 deg RMS from the axial camera, roll 0.19
 from the side one), its centre (:func:`swing_pitch_from_centre`) is ~0.05 deg on both,
 and a second fit of the three angles alone with the box hanging on the sling (centre at
-R (0, 0, -l); ``RollPitchSource.SLING``, the default) is best on every angle: roll 0.02-
-0.03, pitch 0.02, yaw 0.08-0.12 deg RMS against the free pose's yaw 0.29. It relies on
-the camera's pose in the tunnel and on l: a pose that fits the markers but not on the
-sling is INCONSISTENT. Yaw comes from the same fit, unambiguous. No filter here (see
-:mod:`.filter`).
+R (0, 0, -l); ``RollPitchSource.SLING``, the default; :mod:`.sling_fit`) is best on every
+angle: roll 0.02-0.03, pitch 0.02, yaw 0.08-0.12 deg RMS against the free pose's yaw
+0.29. It relies on the camera's pose in the tunnel and on l: a pose that fits the
+markers but not on the sling is INCONSISTENT. Yaw comes from the same fit, unambiguous.
+No filter here (see :mod:`.filter`).
 """
 from __future__ import annotations
 
@@ -52,6 +53,8 @@ from slung_vision.pose.kinematics import (
     swing_pitch_from_centre,
 )
 from slung_vision.pose.layout import FACE_AXES, MarkerLayout, MarkerSpec
+from slung_vision.pose.marker_window import ImageWindow, MarkerWindow, PoseMemory, window_grey
+from slung_vision.pose.sling_fit import fit_on_sling
 
 
 class RollPitchSource(enum.Enum):
@@ -143,22 +146,6 @@ class _Tunnel(NamedTuple):
     error_px: float
 
 
-class _Window(NamedTuple):
-    """A region of the image [px]: columns x0 <= u < x1, rows y0 <= v < y1."""
-
-    x0: int
-    y0: int
-    x1: int
-    y1: int
-
-
-#: A window's pose is kept only if the box lies this far inside its edges (but the
-#: image's): ArUco's adaptive threshold (largest window 23 px) differs near them [px].
-_WINDOW_GUARD_PX = 12
-#: How far the box may move a frame: a fraction of its projected size, at least [px].
-_WINDOW_STEP_FRACTION, _WINDOW_STEP_PX = 0.2, 16.0
-#: A window larger than this fraction of the frame is not worth it: the whole frame.
-_WINDOW_MAX_FRACTION = 0.5
 #: Refined free poses this close (rotation [deg], centre [m]) are one.
 _SAME_POSE_DEG, _SAME_CENTRE_M = 1e-3, 1e-6
 #: A start this close to a refined pose (rotation [deg], centre [m]) converges to it.
@@ -191,23 +178,17 @@ class MarkerPoseEstimator:
         # free-yaw run, the downstream face's marker in 6 of 181 frames).
         params.minMarkerDistanceRate = 0.01
         self._detector = cv2.aruco.ArucoDetector(config.layout.aruco_dictionary(), params)
-        # For a window of the frame: perimeter limits are rates of the image's larger side.
-        self._window_params = self._detector.getDetectorParameters()
-        self._perimeter_rates = (params.minMarkerPerimeterRate, params.maxMarkerPerimeterRate)
-        self._window_detector = cv2.aruco.ArucoDetector(config.layout.aruco_dictionary(),
-                                                        params)
         layout = config.layout
-        self._box_corners_body = 0.5 * np.array(
-            [layout.box_length_m, layout.box_width_m, layout.box_height_m]) * np.array(
-            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         self._markers = {m.marker_id: m for m in config.layout.markers}
         self._corners_body = {i: layout.corners_body_m(m) for i, m in self._markers.items()}
         self._to_body = {i: _marker_to_body(m, layout) for i, m in self._markers.items()}
         self._cells = int(config.layout.aruco_dictionary().markerSize) + 2
         self._camera_matrix = config.intrinsics.camera_matrix
         self._distortion = config.intrinsics.distortion_vector
-        self._previous: np.ndarray | None = None
-        self._previous_frame = -(10 ** 9)
+        self._memory = PoseMemory()
+        self._window = MarkerWindow(layout, self._camera_matrix, self._distortion,
+                                    config.camera_pose, config.centre_distance_m,
+                                    config.memory_frames, params)
 
     @property
     def config(self) -> MarkerPoseConfig:
@@ -244,22 +225,13 @@ class MarkerPoseEstimator:
         shape (4, 2)."""
         return self._detect_in(self._checked(image), None)
 
-    def _detect_in(self, frame: np.ndarray, window: _Window | None) -> dict[int, np.ndarray]:
+    def _detect_in(self, frame: np.ndarray, window: ImageWindow | None
+                   ) -> dict[int, np.ndarray]:
         """The layout's markers in ``frame``, or in its ``window`` alone (converted to
         grey alone); corners in the frame."""
-        x0, y0, x1, y1 = window if window is not None else (0, 0, frame.shape[1],
-                                                            frame.shape[0])
-        grey = frame[y0:y1, x0:x1]
-        if grey.ndim == 3:
-            grey = cv2.cvtColor(grey, cv2.COLOR_BGR2GRAY)
-        detector = self._detector
-        if window is not None:  # the whole frame's perimeter limits in pixels
-            scale = max(frame.shape[:2]) / max(x1 - x0, y1 - y0)
-            params, (low, high) = self._window_params, self._perimeter_rates
-            params.minMarkerPerimeterRate, params.maxMarkerPerimeterRate = (low * scale,
-                                                                            high * scale)
-            detector = self._window_detector
-            detector.setDetectorParameters(params)
+        grey, x0, y0 = window_grey(frame, window)
+        detector = (self._detector if window is None
+                    else self._window.detector(frame.shape, window))
         corners, ids, _ = detector.detectMarkers(grey)
         found: dict[int, np.ndarray] = {}
         if ids is None or len(ids) == 0:
@@ -279,55 +251,8 @@ class MarkerPoseEstimator:
         projection at that pose; the window's pose is kept only if it is OK and the box
         at it lies inside the window (so every marker the whole frame shows is in it),
         else the frame is measured again over the whole image."""
-        frame = self._checked(image)
-        window = self._predicted_window(frame.shape, frame_index)
-        if window is not None:
-            state = (self._previous, self._previous_frame)
-            found = self._detect_in(frame, window)
-            if found:
-                pose = self.measure_corners(found, frame_index)
-                if pose.status is PoseStatus.OK and self._box_inside(window, frame.shape):
-                    return pose
-            self._previous, self._previous_frame = state
-        return self.measure_corners(self._detect_in(frame, None), frame_index)
-
-    def _box_window(self, rotation: np.ndarray) -> _Window:
-        """The bounding box [px] of the box's corners at ``rotation`` (on the sling)."""
-        points = (self._box_corners_body - [0.0, 0.0, self._config.centre_distance_m]
-                  ) @ rotation.T
-        projected, _ = cv2.projectPoints(points, *self._config.camera_pose.rvec_tvec,
-                                         self._camera_matrix, self._distortion)
-        uv = projected.reshape(-1, 2)
-        low, high = np.floor(uv.min(axis=0)), np.ceil(uv.max(axis=0)) + 1.0
-        return _Window(int(low[0]), int(low[1]), int(high[0]), int(high[1]))
-
-    def _predicted_window(self, shape: tuple[int, ...], frame_index: int) -> _Window | None:
-        """Where to look for the markers: the box at the previous pose, grown by how far
-        it may move and the guard, clipped to the image; None for the whole frame."""
-        gap = frame_index - self._previous_frame
-        if self._previous is None or not 0 < gap <= self._config.memory_frames:
-            return None
-        box, (height, width) = self._box_window(self._previous), shape[:2]
-        size_px = max(box.x1 - box.x0, box.y1 - box.y0)
-        margin = _WINDOW_GUARD_PX + math.ceil(
-            gap * max(_WINDOW_STEP_PX, _WINDOW_STEP_FRACTION * size_px))
-        window = _Window(max(0, box.x0 - margin), max(0, box.y0 - margin),
-                         min(width, box.x1 + margin), min(height, box.y1 + margin))
-        sides = (window.x1 - window.x0, window.y1 - window.y0)
-        if min(sides) <= 0 or sides[0] * sides[1] > _WINDOW_MAX_FRACTION * width * height:
-            return None
-        return window
-
-    def _box_inside(self, window: _Window, shape: tuple[int, ...]) -> bool:
-        """Whether the box at the pose just measured lies inside ``window`` by the guard
-        (on the sides that are not the image's edge)."""
-        assert self._previous is not None
-        box, (height, width), guard = self._box_window(self._previous), shape[:2], \
-            _WINDOW_GUARD_PX
-        return ((window.x0 == 0 or box.x0 >= window.x0 + guard)
-                and (window.y0 == 0 or box.y0 >= window.y0 + guard)
-                and (window.x1 == width or box.x1 <= window.x1 - guard)
-                and (window.y1 == height or box.y1 <= window.y1 - guard))
+        return self._window.measure(self._checked(image), frame_index, self._memory,
+                                    self._detect_in, self.measure_corners)
 
     def measure_corners(self, detected: dict[int, np.ndarray], frame_index: int
                         ) -> PoseMeasurement:
@@ -379,9 +304,10 @@ class MarkerPoseEstimator:
         cfg = self._config
         several = len(kept) > 1
         refined: list[_Tunnel] = []
-        if self._previous is not None and frame_index - self._previous_frame <= cfg.memory_frames:
+        previous = self._memory.recent(frame_index, cfg.memory_frames)
+        if previous is not None:
             refined.extend(self._to_tunnel(self._refine(c, object_m, image_px))
-                           for c in self._previous_starts())
+                           for c in self._previous_starts(previous))
         clear = any(p.error_px <= 0.5 * cfg.reprojection_gate_px
                     and not self._on_sling(p, check_axis=False) for p in refined)
         if several and clear:
@@ -436,10 +362,9 @@ class MarkerPoseEstimator:
             candidates.append(_Candidate(rvec.reshape(3), t_cb, math.inf))
         return candidates, obliquity_deg
 
-    def _previous_starts(self) -> list[_Candidate]:
-        """The previous frame's pose as a start, on the sling."""
-        assert self._previous is not None
-        rotation = self._previous
+    def _previous_starts(self, rotation: np.ndarray) -> list[_Candidate]:
+        """The previous frame's pose (body -> tunnel ``rotation``) as a start, on the
+        sling."""
         centre = rotation @ np.array([0.0, 0.0, -self._config.centre_distance_m])
         cam = self._config.camera_pose
         r_cb = cam.rotation @ rotation
@@ -467,42 +392,11 @@ class MarkerPoseEstimator:
 
     def _sling_fit(self, start: _Tunnel, object_m: np.ndarray, image_px: np.ndarray
                    ) -> _Tunnel:
-        """The rotation alone fitted to the corners, the box on the sling (its points at
-        R (p - (0, 0, l))): Levenberg-Marquardt from ``start``'s rotation, each step a
-        small rotation of the box in the camera frame (OpenCV's exact Jacobian)."""
-        cam = self._config.camera_pose
-        _, tvec = cam.rvec_tvec
-        hanging = object_m - np.array([0.0, 0.0, self._config.centre_distance_m])
-        target, zero = image_px.reshape(-1), np.zeros(3)
-
-        def evaluate(r_cb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            """Residuals (2n,) [px] and their Jacobian (2n, 3) [px/rad] at body ->
-            camera rotation ``r_cb``, by a small rotation before it."""
-            projected, jacobian = cv2.projectPoints(hanging @ r_cb.T, zero, tvec,
-                                                    self._camera_matrix, self._distortion)
-            return projected.reshape(-1) - target, jacobian[:, :3]
-
-        r_cb = cam.rotation @ start.rotation
-        residual, jacobian = evaluate(r_cb)
-        cost = float(residual @ residual)
-        damping = 1e-6  # Gauss-Newton while the cost falls, more damped when it does not
-        for _ in range(50):
-            normal = jacobian.T @ jacobian
-            step = np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-12),
-                                   -(jacobian.T @ residual))
-            if float(np.max(np.abs(step))) < 1e-9 or damping > 1e6:
-                break
-            trial = cv2.Rodrigues(step)[0] @ r_cb
-            trial_residual, trial_jacobian = evaluate(trial)
-            trial_cost = float(trial_residual @ trial_residual)
-            if trial_cost <= cost:
-                r_cb, residual, jacobian, cost = trial, trial_residual, trial_jacobian, \
-                    trial_cost
-            damping = max(1e-9, 0.3 * damping) if trial_cost <= cost else 10.0 * damping
-        rotation = cam.rotation.T @ r_cb
-        error = math.sqrt(cost / (0.5 * residual.size))
-        centre = rotation @ np.array([0.0, 0.0, -self._config.centre_distance_m])
-        return _Tunnel(rotation, centre, error)
+        """``start`` refitted with the box on the sling (:func:`.sling_fit.fit_on_sling`)."""
+        fit = fit_on_sling(start.rotation, object_m, image_px, self._camera_matrix,
+                           self._distortion, self._config.camera_pose,
+                           self._config.centre_distance_m)
+        return _Tunnel(fit.rotation, fit.centre_m, fit.error_px)
 
     def _on_sling(self, pose: _Tunnel, check_axis: bool = True) -> str:
         """'' if ``pose`` hangs on the sling (centre on the sphere, and if ``check_axis``
@@ -544,16 +438,15 @@ class MarkerPoseEstimator:
                 distinct.append(pose)
         chosen = distinct[0]
         if len(distinct) > 1:
-            recent = (self._previous is not None
-                      and frame_index - self._previous_frame <= cfg.memory_frames)
-            near = [d for d in distinct if recent and _rotation_angle_deg(
-                d.rotation, self._previous) <= cfg.max_step_deg]  # type: ignore[arg-type]
+            previous = self._memory.recent(frame_index, cfg.memory_frames)
+            near = [d for d in distinct if previous is not None and _rotation_angle_deg(
+                d.rotation, previous) <= cfg.max_step_deg]
             if len(near) != 1:
                 return PoseMeasurement.lost(
                     PoseStatus.INCONSISTENT, f'{len(distinct)} poses fit the markers '
                     'and hang on the sling (marker pose ambiguity); refused')
             chosen = near[0]
-        self._previous, self._previous_frame = chosen.rotation, frame_index
+        self._memory.remember(chosen.rotation, frame_index)
         angles = pose_from_rotation(chosen.rotation)  # SLING: its own centre agrees
         roll, pitch = angles.roll_rad, angles.pitch_rad
         if cfg.roll_pitch_from is RollPitchSource.CENTRE:
