@@ -34,6 +34,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -147,6 +148,16 @@ def load_yaw_ambiguity(path: str, topic: str, column: str, yaw_field: str) -> in
     return stated_ambiguity(codes, f'{path} {topic}')
 
 
+def print_summary(summary: dict[str, Any], png: Path, as_json: bool) -> None:
+    """The report on stdout: JSON, or one ``key: value`` line each."""
+    summary = {**summary, 'png': str(png)}
+    if as_json:
+        print(json.dumps(summary, indent=2))
+        return
+    for key, value in summary.items():
+        print(f'{key}: {value:.6g}' if isinstance(value, float) else f'{key}: {value}')
+
+
 def default_output(bag_a: str, bag_b: str) -> Path:
     """The overlay's path without ``-o``: beside BAG_A, named after both inputs
     (``out/run1`` and ``out/vision_run`` give ``out/run1_vs_vision_run.png``)."""
@@ -254,13 +265,7 @@ def _main(argv: list[str] | None) -> int:
     except OSError as exc:
         print(f'error: output {str(output)!r}: {exc.strerror}', file=sys.stderr)
         return 2
-    summary = comparison.summary()
-    summary['png'] = str(output)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        for key, value in summary.items():
-            print(f'{key}: {value:.6g}' if isinstance(value, float) else f'{key}: {value}')
+    print_summary(comparison.summary(), output, args.json)
     return 0
 
 
@@ -283,13 +288,7 @@ def _compare_yaw(args: argparse.Namespace, a_swing: Trace, b_swing: Trace, bag_b
                              max_lag_s=args.max_lag_s)
     with replacing(output) as partial:
         plot_yaw_overlay(comparison, partial)
-    summary = comparison.summary()
-    summary['png'] = str(output)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        for key, value in summary.items():
-            print(f'{key}: {value:.6g}' if isinstance(value, float) else f'{key}: {value}')
+    print_summary(comparison.summary(), output, args.json)
     return 0
 
 

@@ -51,19 +51,17 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from slung_vision.camera.model import CameraIntrinsics, CameraPose, project_points
-from slung_vision.errors import SlungVisionError
+from slung_vision.camera.model import project_points
 from slung_vision.pose.base import PoseMeasurement, PoseStatus, YawAmbiguity
 from slung_vision.pose.kinematics import BoxPose
 from slung_vision.pose.planform import (
     MIN_OVERLAP,
-    area_range_px,
+    SilhouetteEstimator,
     box_corners_m,
     centroid_ray_m,
-    check_geometry,
     overlap,
 )
-from slung_vision.pose.silhouette import SilhouetteFinder, polygon_moments, to_grey
+from slung_vision.pose.silhouette import polygon_moments, to_grey
 
 #: Least grey-level step between the two visible faces for the inner edge to count [-].
 MIN_FACE_STEP: float = 8.0
@@ -89,36 +87,12 @@ YAW_GRID_DEG: np.ndarray = np.arange(-90.0, 90.0, 0.5)
 VERTICAL_EDGES: tuple[tuple[int, int], ...] = ((0, 1), (2, 3), (4, 5), (6, 7))
 
 
-class AxialWidthYawEstimator:
+class AxialWidthYawEstimator(SilhouetteEstimator):
     """|yaw| and swing from the axial camera (see the module docstring)."""
-
-    def __init__(self, intrinsics: CameraIntrinsics, camera_pose: CameraPose,
-                 box_length_m: float, box_width_m: float, box_height_m: float,
-                 centre_distance_m: float, background: np.ndarray | None = None) -> None:
-        self.intrinsics = intrinsics
-        self.camera_pose = camera_pose
-        self.geometry = check_geometry(box_length_m, box_width_m, box_height_m,
-                                       centre_distance_m)
-        if background is not None and np.asarray(background).shape[:2] != (
-                intrinsics.height_px, intrinsics.width_px):
-            raise SlungVisionError('background image must be the camera\'s '
-                                   f'{intrinsics.width_px}x{intrinsics.height_px} px')
-        self.background = None if background is None else to_grey(background)
-        min_area, max_area = area_range_px(self.geometry, intrinsics, camera_pose)
-        self.finder = SilhouetteFinder(background, min_area, max_area)
-
-    @property
-    def delay_frames(self) -> float:
-        return 0.0
 
     @property
     def yaw_ambiguity(self) -> YawAmbiguity:
         return YawAmbiguity.MAGNITUDE_ONLY
-
-    @property
-    def measures_swing(self) -> bool:
-        """The swing comes from the silhouette's place (the session needs no swing tracker)."""
-        return True
 
     def roll_from_centroid(self, u_px: float, v_px: float) -> float | None:
         """Swing from the centroid's ray met with the plane x = 0 (pitch 0)."""

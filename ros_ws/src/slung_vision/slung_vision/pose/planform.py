@@ -37,6 +37,7 @@ from slung_vision.pose.silhouette import (
     ImageMoments,
     SilhouetteFinder,
     polygon_moments,
+    to_grey,
 )
 
 #: Least intersection over union of the fitted box's hull and the silhouette [-].
@@ -161,8 +162,14 @@ def overlap(mask: np.ndarray, pose: BoxPose, geometry: BoxGeometry,
     return float(np.count_nonzero(inside & drawn)) / union if union else 0.0
 
 
-class PlanformYawEstimator:
-    """Yaw modulo pi and swing from a top or bottom camera (see the module docstring)."""
+class SilhouetteEstimator:
+    """What the silhouette's estimators share: the camera, the box on its sling, the
+    silhouette finder gated on the areas the box can have in this view, no filter, and
+    the swing from the silhouette's place. A subclass must provide:
+
+    1. ``yaw_ambiguity``: what its yaws can say;
+    2. ``measure(image, frame_index)``: the pose (``pose.base.PoseEstimator``).
+    """
 
     def __init__(self, intrinsics: CameraIntrinsics, camera_pose: CameraPose,
                  box_length_m: float, box_width_m: float, box_height_m: float,
@@ -175,6 +182,7 @@ class PlanformYawEstimator:
                 intrinsics.height_px, intrinsics.width_px):
             raise SlungVisionError('background image must be the camera\'s '
                                    f'{intrinsics.width_px}x{intrinsics.height_px} px')
+        self.background = None if background is None else to_grey(background)
         min_area, max_area = area_range_px(self.geometry, intrinsics, camera_pose)
         self.finder = SilhouetteFinder(background, min_area, max_area)
 
@@ -183,13 +191,17 @@ class PlanformYawEstimator:
         return 0.0
 
     @property
-    def yaw_ambiguity(self) -> YawAmbiguity:
-        return YawAmbiguity.MODULO_HALF_TURN
-
-    @property
     def measures_swing(self) -> bool:
         """The swing comes from the silhouette's place (the session needs no swing tracker)."""
         return True
+
+
+class PlanformYawEstimator(SilhouetteEstimator):
+    """Yaw modulo pi and swing from a top or bottom camera (see the module docstring)."""
+
+    @property
+    def yaw_ambiguity(self) -> YawAmbiguity:
+        return YawAmbiguity.MODULO_HALF_TURN
 
     def initial_pose(self, observed: ImageMoments) -> BoxPose | None:
         """Swing and pitch from the centroid's ray, yaw from the major axis."""
