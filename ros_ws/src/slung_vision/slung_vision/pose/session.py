@@ -164,8 +164,11 @@ class PoseReport:
     def lines(self) -> list[str]:
         """The report in a few lines for a terminal."""
         errors = self.reprojection_error_px
-        lines = [f'pose ({self.method}, yaw {self.yaw_ambiguity.lower()}): {self.posed} of '
-                 f'{self.frames} frames posed ({100.0 * self.lost_fraction:.1f} % without)']
+        head = f'pose ({self.method}, yaw {self.yaw_ambiguity.lower()}): '
+        if not self.frames:
+            return [head + 'no frames']
+        lines = [head + f'{self.posed} of {self.frames} frames posed '
+                 f'({100.0 * self.lost_fraction:.1f} % without)']
         if math.isfinite(errors['max']):
             lines.append(f'reprojection error p50 {errors["p50"]:.3f} px, p95 '
                          f'{errors["p95"]:.3f} px, max {errors["max"]:.3f} px')
