@@ -62,6 +62,9 @@ def test_a_full_disk_stops_the_recorder_with_an_error_everyone_sees(ros_graph, t
             '-p', f'output:={bag}', '-p', 'flush_interval_s:=0.1']
     recorder = ros_graph.start_argv(argv, 'recorder')
     recorder.wait_for_output('recording to ', timeout_s=60)
+    # The error status must reach the probe: matched before the disk can fill (about a
+    # second into the stream).
+    ros_graph.probe.wait_for_match('/diagnostics')
     publisher = ros_graph.start_argv([sys.executable, STREAM_PUBLISHER, 'stream',
                                       '--rate-hz', '1000', '--count', '20000'], 'publisher')
     status = recorder.wait_for_exit(timeout_s=120)
