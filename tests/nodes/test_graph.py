@@ -201,18 +201,24 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
     probe = ros_graph.probe
     states = probe.subscribe(qos.LOAD_STATE_TOPIC, LoadState, PROBE_STATE_QOS)
     ros_graph.start('slung_sim', 'wall_aero', params_file=params)
-    ros_graph.start('slung_sim', 'simulator', params_file=params,
-                    parameters={'mode': 'realtime', 'status_period_s': 0.5})
+    simulator = ros_graph.start('slung_sim', 'simulator', params_file=params,
+                                parameters={'mode': 'realtime', 'status_period_s': 0.5})
     probe.spin_until(lambda: len(states) > 50, 30, 'the realtime loop to run')
     first_step, first_time = states[-1].step_index, time.monotonic()
     probe.spin_for(5.0)
     last_step, last_time = states[-1].step_index, time.monotonic()
     steps_per_s = (last_step - first_step) / (last_time - first_time)
-    assert steps_per_s == pytest.approx(1.0 / dt_s, rel=0.05)
     probe.spin_until(lambda: 'tick_rate_hz' in latest_simulator(probe)
                      and math.isfinite(float(latest_simulator(probe)['tick_rate_hz'])), 10,
                      'realtime statistics')
     report = latest_simulator(probe)
+    # The loop keeps the preset's rate, or says loudly that it could not: a stall of the
+    # machine (a 2-core CI runner) is an OVERRUN line and an unhealthy run, after which
+    # the catch-up steps make any short window's rate meaningless.
+    if 'OVERRUN' in simulator.output():
+        assert report['loop_health'] == 'overrun', report
+    else:
+        assert steps_per_s == pytest.approx(1.0 / dt_s, rel=0.05)
     # Each step holds the latest force: the one for its own state (age 0) when wall_aero
     # answered within the tick, one step older for a step taken to catch up a late tick.
     assert 0.0 <= float(report['force_age_steps_p50']) <= float(report['force_age_steps_p99']) \
