@@ -252,8 +252,12 @@ def _main(argv: list[str] | None) -> int:
     output = Path(args.output) if args.output else default_output(args.bag_a, bag_b)
     try:
         check_outputs([output], [args.bag_a, bag_b], force=args.force)
-        a = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args)
-        b = load_trace(bag_b, topic_b, field_b, time_field, args)
+        # With --yaw a CSV's swing is its --field-a column (the yaw is another column).
+        swing_column = args.csv_value_column == 'auto' and args.yaw
+        a = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args,
+                       csv_column=args.field_a if swing_column else None)
+        b = load_trace(bag_b, topic_b, field_b, time_field, args,
+                       csv_column=field_b if swing_column else None)
         if args.yaw:
             return _compare_yaw(args, a, b, bag_b, topic_b, time_field, output)
         comparison = compare_traces(a, b, step_s=args.step_s, max_lag_s=args.max_lag_s)
@@ -272,13 +276,6 @@ def _main(argv: list[str] | None) -> int:
 def _compare_yaw(args: argparse.Namespace, a_swing: Trace, b_swing: Trace, bag_b: str,
                  topic_b: str, time_field: str, output: Path) -> int:
     """slung-compare --yaw (errors raise SlungSimError for the caller's one line)."""
-    swing_column = None if args.csv_value_column == 'auto' else args.csv_value_column
-    if is_csv(args.bag_a) and swing_column is None:
-        a_swing = load_trace(args.bag_a, args.topic_a, args.field_a, time_field, args,
-                             csv_column=args.field_a)
-    if is_csv(bag_b) and swing_column is None:
-        b_swing = load_trace(bag_b, topic_b, args.field_b or args.field_a, time_field, args,
-                             csv_column=args.field_b or args.field_a)
     a_yaw = load_trace(args.bag_a, args.topic_a, args.yaw_field, time_field, args,
                        csv_column=args.yaw_field)
     b_yaw = load_trace(bag_b, topic_b, args.yaw_field, time_field, args,
