@@ -23,11 +23,11 @@ import os
 import tempfile
 import time
 
-from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import load_preset
-from slung_sim.physics.walls import make_wall_model
-from slung_sim.physics.walls_section import table as table_module
-from slung_sim.physics.yaw_dynamics import CoupledModel, State, YawConfig
+from slung_sim.physics.walls.models import make_wall_model
+from slung_sim.physics.walls.section import table as table_module
+from slung_sim.physics.yaw.dynamics import CoupledModel, State, YawConfig
+from slung_sim.physics.yaw.stepper import coupled_wall_loads
 
 PRESETS = ("conex_42in", "conex_harper_7x9")
 

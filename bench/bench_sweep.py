@@ -35,9 +35,9 @@ import tracemalloc
 import numpy as np
 import scipy.integrate
 
-from slung_sim.physics.integrate import simulate_batch
+from slung_sim.physics.batch.pendulum import simulate_batch
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.walls.models import make_wall_model
 
 
 def sweep_configs(count: int, seed: int, wall_model: str, duration_s: float):

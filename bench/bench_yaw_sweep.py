@@ -47,9 +47,9 @@ import time
 import numpy as np
 import scipy.integrate
 
+from slung_sim.physics.batch.yaw import pack_kernel_inputs, simulate_yaw_batch
 from slung_sim.physics.presets import load_preset
-from slung_sim.physics.yaw_batch import pack_kernel_inputs, simulate_yaw_batch
-from slung_sim.physics.yaw_dynamics import CoupledModel, State, YawConfig
+from slung_sim.physics.yaw.dynamics import CoupledModel, State, YawConfig
 
 
 def sweep(count: int, seed: int, duration_s: float):
@@ -71,8 +71,7 @@ def sweep(count: int, seed: int, duration_s: float):
 
 def compiled_rhs(config, yaw):
     """The kernel's compiled derivative of one configuration, as a solve_ivp rhs."""
-    from slung_sim.physics import yaw_batch_kernel
-
+    from slung_sim.physics.batch import yaw_kernel as yaw_batch_kernel
     inputs = pack_kernel_inputs([config], [yaw])
     p, breaks, count, table = (inputs.parameters[0], inputs.breaks[0], int(inputs.counts[0]),
                                inputs.tables[0])

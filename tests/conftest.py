@@ -42,7 +42,7 @@ def section_cache(tmp_path_factory) -> Iterator[Path]:
     """
     import shutil
 
-    from slung_sim.physics.walls_section.table import cache_directory, cached_table
+    from slung_sim.physics.walls.section.table import cache_directory, cached_table
 
     user = cache_directory()
     root = tmp_path_factory.mktemp('xdg-cache')

@@ -48,7 +48,7 @@ from slung_interfaces.msg import DivergenceStatus, LoadState  # noqa: E402
 from slung_sim.bag.typestore import project_typestore  # noqa: E402
 from slung_sim.liveview.schemas import ros2msg_schema  # noqa: E402
 from slung_sim.physics.cases import case_config  # noqa: E402
-from slung_sim.physics.integrate import simulate  # noqa: E402
+from slung_sim.physics.pendulum.integrate import simulate  # noqa: E402
 from slung_sim.physics.presets import format_parameter_file, load_preset  # noqa: E402
 from slung_sim.ros_common import qos  # noqa: E402
 from slung_sim.ros_common.conversions import diagnostic_values  # noqa: E402

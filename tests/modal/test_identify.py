@@ -7,9 +7,9 @@ import pytest
 from slung_sim.errors import SlungSimError
 from slung_sim.modal.identify import identify_modes, zero_amplitude
 from slung_sim.modal.sweep import Disturbance, SweepTask, identify_run, run_speeds
-from slung_sim.physics.airload_map import AirloadMap
-from slung_sim.physics.stability import linearise
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.physics.stability.modes import linearise
+from slung_sim.physics.yaw.airload_map import AirloadMap
+from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 
 TIME = np.arange(0.0, 30.0, 0.002)
 

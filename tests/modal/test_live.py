@@ -8,8 +8,8 @@ import pytest
 from slung_sim.errors import SlungSimError
 from slung_sim.modal.live import LiveMargin, MarginTracker, SpeedSchedule
 from slung_sim.modal.sweep import Disturbance, SweepTask, run_speeds
-from slung_sim.physics.stability import analyse
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.physics.stability.modes import analyse
+from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 from slung_sim.tunnel_speed import SpeedHistory, refusal_line, speed_refusal
 
 

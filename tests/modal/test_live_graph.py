@@ -12,8 +12,8 @@ import pytest
 
 from slung_sim.bag.reader import BagReader
 from slung_sim.modal.live import MarginTracker, SpeedSchedule
-from slung_sim.physics.stability import analyse
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.physics.stability.modes import analyse
+from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 from slung_sim.tunnel_speed import SpeedHistory
 
 pytestmark = pytest.mark.ros

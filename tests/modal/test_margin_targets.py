@@ -18,8 +18,8 @@ from slung_sim.modal.sweep import (
     sweep_points,
     trends,
 )
-from slung_sim.physics.stability import analyse
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.physics.stability.modes import analyse
+from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 
 FOUR_LEG = FourLegSling(0.02, 0.05, 0.25)
 COUNTS_PER_REVOLUTION = 4096
@@ -77,7 +77,7 @@ def test_static_divergence_through_quantisation_and_tracking_noise(tunnel, diver
 
 
 def synthetic_map(config):
-    from slung_sim.physics.airload_map import AirloadMap
+    from slung_sim.physics.yaw.airload_map import AirloadMap
     yaw = np.arange(0.0, 360.0, 10.0)
     beta = np.radians(yaw)
     return AirloadMap(yaw, np.sin(2 * beta), -0.3 * np.sin(2 * beta), 0.0 * beta,

@@ -81,7 +81,7 @@ def test_main_job_with_free_yaw_reports_the_yaw_monitors_alert_as_offline(
     from slung_sim.monitor.divergence import STATE_DIVERGED
     from slung_sim.monitor.watched_angle import WatchedAngle, detect_angle_over_trace
     from slung_sim.physics.presets import load_preset
-    from slung_sim.physics.yaw_dynamics import Scheme, YawConfig, simulate_coupled
+    from slung_sim.physics.yaw.dynamics import Scheme, YawConfig, simulate_coupled
 
     job = ros_graph.start('slung_sim', 'slung-closed-loop', '--yaw', 'free', '--case', '2',
                           '--duration-s', '3', '--out-dir', str(tmp_path))

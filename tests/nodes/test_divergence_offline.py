@@ -22,7 +22,7 @@ from slung_sim.monitor.divergence import (
     time_to_threshold_s,
 )
 from slung_sim.physics.cases import case_config
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.physics.presets import load_preset
 
 NOISE_RAD = math.radians(0.5)

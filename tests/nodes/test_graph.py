@@ -25,7 +25,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, WallForce
 from slung_sim.physics.cases import case_config
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.physics.presets import format_parameter_file, load_preset
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
@@ -305,7 +305,7 @@ def test_wall_aero_answers_any_source_with_the_same_stamp_and_survives_nan(
     publisher = probe.node.create_publisher(LoadState, qos.LOAD_STATE_TOPIC, qos.STATE_QOS)
     probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20, 'wall_aero')
     probe.wait_for_topic(remapped)
-    from slung_sim.physics.walls import make_wall_model
+    from slung_sim.physics.walls.models import make_wall_model
     model = make_wall_model(config.wall_model, config)
     angles = [0.3, math.nan, -0.2, math.inf]
     # One at a time: wall_aero answers the newest state it has (qos.CONTROL_QOS).

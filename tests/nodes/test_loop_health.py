@@ -23,7 +23,7 @@ from slung_sim.loop.health import (
 from slung_sim.loop.latency import compensated_force_n, delayed_force_run
 from slung_sim.monitor.cdr import angle_sample_from_cdr
 from slung_sim.physics.cases import case_config
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.physics.presets import load_preset
 from slung_sim.ros_common.conversions import load_state_message, seconds_from_stamp
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, WallForce
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import stamp_from_seconds, stamp_nanoseconds
 

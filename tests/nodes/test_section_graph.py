@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from slung_interfaces.msg import LoadState, WallForce
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.physics.presets import format_parameter_file
-from slung_sim.physics.walls import MODEL_SECTION
-from slung_sim.physics.yaw_dynamics import Scheme, simulate_coupled
-from slung_sim.physics.yaw_parameters import yaw_parameters
+from slung_sim.physics.walls.models import MODEL_SECTION
+from slung_sim.physics.yaw.dynamics import Scheme, simulate_coupled
+from slung_sim.physics.yaw.parameters import yaw_parameters
 from slung_sim.ros_common import qos
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -39,7 +39,7 @@ def preset_table(section_cache):
     """The 42-inch preset's table in the session cache before any node starts (a node
     would otherwise build it while the test waits)."""
     from slung_sim.physics.presets import load_preset
-    from slung_sim.physics.walls_section.table import box_table_spec, cached_table
+    from slung_sim.physics.walls.section.table import box_table_spec, cached_table
 
     config = load_preset('conex_42in')
     return cached_table(box_table_spec(config.box_length_m, config.box_width_m,

@@ -20,7 +20,7 @@ from slung_sim.loop.wire import (
     read_wall_force,
     stamp_parts,
 )
-from slung_sim.physics.load import centre_kinematics
+from slung_sim.physics.pendulum.load import centre_kinematics
 from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds
 
 RNG = np.random.default_rng(20261221)
@@ -146,7 +146,7 @@ def _to_big_endian_wall_force(data: bytes) -> bytes:
 
 
 def test_the_message_names_every_wall_model_code_physics_sends() -> None:
-    from slung_sim.physics import walls
+    from slung_sim.physics.walls import models as walls
     for name in ('MODEL_NONE', 'MODEL_PAPER', 'MODEL_IMAGES', 'MODEL_IMAGES_TRUNCATED',
                  'MODEL_SECTION'):
         assert getattr(WallForce, name) == getattr(walls, name), name

@@ -15,8 +15,8 @@ import pytest
 
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.physics.presets import format_parameter_file, load_preset
-from slung_sim.physics.yaw_dynamics import Scheme, YawConfig, simulate_coupled
-from slung_sim.physics.yaw_parameters import yaw_parameters
+from slung_sim.physics.yaw.dynamics import Scheme, YawConfig, simulate_coupled
+from slung_sim.physics.yaw.parameters import yaw_parameters
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import load_state_message
 

@@ -25,7 +25,7 @@ from nodes.yaw_traces import (
 
 from slung_interfaces.msg import DivergenceStatus
 from slung_sim.monitor.watched_angle import YAW_DETECTOR_DEFAULTS
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_values, seconds_from_stamp
 

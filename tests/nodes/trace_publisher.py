@@ -25,7 +25,7 @@ from rclpy.node import Node
 from yaw_traces import yaw_trace
 
 from slung_interfaces.msg import LoadState, TrackedAngle
-from slung_sim.physics.integrate import simulate
+from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.physics.presets import ExperimentConfig, load_parameter_file
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import load_state_message, stamp_from_seconds

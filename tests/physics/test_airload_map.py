@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.airload_map import (
+from slung_sim.physics.yaw.airload_map import (
     AirloadMap,
     format_airload_map,
     load_airload_map,
 )
-from slung_sim.physics.yaw_dynamics import CoupledModel, State, YawConfig
+from slung_sim.physics.yaw.dynamics import CoupledModel, State, YawConfig
 
 YAW = np.arange(-180.0, 180.0, 7.5)
 BETA = np.radians(YAW)

@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from slung_sim.physics import batch_kernel
-from slung_sim.physics.integrate import StepStatus, simulate, simulate_batch
+from slung_sim.physics.batch import pendulum_kernel as batch_kernel
+from slung_sim.physics.batch.pendulum import simulate_batch
+from slung_sim.physics.pendulum.integrate import StepStatus, simulate
 
 LIMIT = batch_kernel.SMALL_ANGLE_LIMIT_RAD
 ULP_OF_ONE = np.finfo(float).eps

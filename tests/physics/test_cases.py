@@ -7,15 +7,15 @@ import scipy.integrate
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis, cases
-from slung_sim.physics.forcing import YawForcing, make_forcing
-from slung_sim.physics.integrate import (
+from slung_sim.physics.pendulum.forcing import YawForcing, make_forcing
+from slung_sim.physics.pendulum.integrate import (
     StepStatus,
     free_swing_frequency_rad_s,
     resolve_forcing,
     simulate,
 )
 from slung_sim.physics.presets import PRESET_FORCING_GAIN_S
-from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.walls.models import make_wall_model
 
 MODELS = ["paper", "images"]
 
@@ -53,8 +53,8 @@ def independent_matched_gain(config, target):
     On the orbit, I theta'^2 / 2 = E - m g l (1 - cos theta) - V_wall(l sin theta); the gain
     is target / max over the swing of |dF/dy * l cos(theta) * theta'|.
     """
-    from slung_sim.physics.integrate import total_energy_j
-    from slung_sim.physics.walls import make_wall_model
+    from slung_sim.physics.pendulum.integrate import total_energy_j
+    from slung_sim.physics.walls.models import make_wall_model
     walls = make_wall_model(config.wall_model, config)
     amplitude = abs(config.initial_angle_rad)
     angles = np.linspace(-amplitude, amplitude, 20001)

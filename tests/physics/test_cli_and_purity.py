@@ -45,7 +45,7 @@ def ros_modules_imported_by(modules: list[str]) -> str:
 
 def test_the_pure_modules_are_found():
     modules = pure_modules()
-    for expected in ("slung_sim.physics.integrate", "slung_sim.monitor.divergence",
+    for expected in ("slung_sim.physics.pendulum.integrate", "slung_sim.monitor.divergence",
                      "slung_sim.bag.reader", "slung_sim.tools.cases_cli",
                      "slung_vision.video"):
         assert expected in modules

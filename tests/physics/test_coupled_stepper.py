@@ -5,15 +5,15 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.airload_map import AirloadMap, format_airload_map
-from slung_sim.physics.coupled_stepper import CoupledStepper, coupled_wall_loads
-from slung_sim.physics.integrate import PendulumStepper, StepStatus
-from slung_sim.physics.yaw_dynamics import CoupledModel, Scheme, State, YawConfig, simulate_coupled
-from slung_sim.physics.yaw_parameters import (
+from slung_sim.physics.pendulum.integrate import PendulumStepper, StepStatus
+from slung_sim.physics.yaw.airload_map import AirloadMap, format_airload_map
+from slung_sim.physics.yaw.dynamics import CoupledModel, Scheme, State, YawConfig, simulate_coupled
+from slung_sim.physics.yaw.parameters import (
     YAW_PARAMETER_NAMES,
     yaw_config_from_parameters,
     yaw_parameters,
 )
+from slung_sim.physics.yaw.stepper import CoupledStepper, coupled_wall_loads
 
 YAW_DEG = np.arange(-180.0, 180.0, 7.5)
 BETA = np.radians(YAW_DEG)

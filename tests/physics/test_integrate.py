@@ -6,14 +6,14 @@ import pytest
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis
-from slung_sim.physics.integrate import (
+from slung_sim.physics.batch.pendulum import simulate_batch
+from slung_sim.physics.pendulum.integrate import (
     PendulumStepper,
     StepStatus,
     simulate,
-    simulate_batch,
     total_energy_j,
 )
-from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.walls.models import make_wall_model
 
 
 def test_case1_amplitude_and_exact_large_amplitude_period(case_runs, base):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics import load
+from slung_sim.physics.pendulum import load
 
 
 def test_inertia_matches_quadrature_over_the_box():
@@ -63,7 +63,7 @@ def test_equation_of_motion_signs_and_moment_arm():
 
 @pytest.mark.parametrize("angle, rate", [(0.0, 1.3), (0.4, -2.0), (-1.1, 0.7), (3.0, 0.0)])
 def test_centre_kinematics_lies_on_the_sling_circle(angle: float, rate: float) -> None:
-    from slung_sim.physics.load import centre_kinematics
+    from slung_sim.physics.pendulum.load import centre_kinematics
 
     length = 0.47
     y, z, vy, vz = centre_kinematics(length, angle, rate)
@@ -79,6 +79,6 @@ def test_centre_kinematics_lies_on_the_sling_circle(angle: float, rate: float) -
 
 
 def test_centre_kinematics_of_an_unmeasured_angle_is_unmeasured() -> None:
-    from slung_sim.physics.load import centre_kinematics
+    from slung_sim.physics.pendulum.load import centre_kinematics
 
     assert all(math.isnan(v) for v in centre_kinematics(0.47, math.nan, 1.0))

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics import potential_yaw as py
-from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.walls import potential_yaw as py
+from slung_sim.physics.walls.models import make_wall_model
 
 RHO = 1.225
 U = 6.7056

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.airload_map import AirloadMap
-from slung_sim.physics.potential_yaw import SectionShape, section_added_mass
-from slung_sim.physics.stability import analyse, linearise
-from slung_sim.physics.stability_check import modal_run
-from slung_sim.physics.yaw_dynamics import CoupledModel, YawConfig
+from slung_sim.physics.stability.check import modal_run
+from slung_sim.physics.stability.modes import analyse, linearise
+from slung_sim.physics.walls.potential_yaw import SectionShape, section_added_mass
+from slung_sim.physics.yaw.airload_map import AirloadMap
+from slung_sim.physics.yaw.dynamics import CoupledModel, YawConfig
 
 SPEEDS = np.linspace(0.0, 20.0, 21)
 

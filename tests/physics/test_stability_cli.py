@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from slung_sim.physics.airload_map import format_airload_map
+from slung_sim.physics.yaw.airload_map import format_airload_map
 from slung_sim.tools import stability_cli
 
 
@@ -62,9 +62,10 @@ def test_yaw_modules_do_not_import_rclpy_or_dask():
     import sys
     from pathlib import Path
     source = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "slung_sim"
-    code = ("import sys; import slung_sim.physics.potential_yaw, slung_sim.physics.yaw_dynamics, "
-            "slung_sim.physics.airload_map, slung_sim.physics.stability, "
-            "slung_sim.physics.stability_check, slung_sim.physics.yaw_sweeps, "
+    code = ("import sys; import slung_sim.physics.walls.potential_yaw, "
+            "slung_sim.physics.yaw.dynamics, "
+            "slung_sim.physics.yaw.airload_map, slung_sim.physics.stability.modes, "
+            "slung_sim.physics.stability.check, slung_sim.physics.stability.sweeps, "
             "slung_sim.tools.stability_cli, slung_sim.tools.yaw_sweep_cli; "
             "sys.exit(int('rclpy' in sys.modules) + 2 * int('distributed' in sys.modules))")
     result = subprocess.run([sys.executable, "-c", code], check=False,

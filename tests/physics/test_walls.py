@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics import walls
-from slung_sim.physics.walls import WallForceResult, make_wall_model, parse_wall_model_name
+from slung_sim.physics.walls import models as walls
+from slung_sim.physics.walls.models import WallForceResult, make_wall_model, parse_wall_model_name
 
 REPO = Path(__file__).resolve().parents[2]
 MSG = REPO / "ros_ws" / "src" / "slung_interfaces" / "msg" / "WallForce.msg"
@@ -225,7 +225,7 @@ def test_model_codes_and_fields_match_the_wall_force_message():
     field_pattern = r"^(?:float64|float64\[\]|uint32|string) (\w+)$"
     result_fields = {f.name for f in fields(WallForceResult)}
     assert set(re.findall(field_pattern, version_1, re.M)) <= result_fields
-    from slung_sim.physics.coupled_stepper import CoupledWallLoads
+    from slung_sim.physics.yaw.stepper import CoupledWallLoads
     yaw_fields = set(re.findall(field_pattern, version_2, re.M))
     assert yaw_fields == {"yaw_moment_n_m", "airload_side_force_n"}
     assert yaw_fields <= set(CoupledWallLoads._fields)

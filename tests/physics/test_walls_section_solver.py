@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.walls_section.contour import Section, SectionShape, discretize
-from slung_sim.physics.walls_section.loads import free_added_mass, section_loads
-from slung_sim.physics.walls_section.solver import SectionSolver, State, regular_coth
+from slung_sim.physics.walls.section.contour import Section, SectionShape, discretize
+from slung_sim.physics.walls.section.loads import free_added_mass, section_loads
+from slung_sim.physics.walls.section.solver import SectionSolver, State, regular_coth
 
 RHO = 1.225
 U = 6.7056

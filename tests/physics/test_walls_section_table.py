@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.walls_section import table as table_module
-from slung_sim.physics.walls_section.contour import discretize
-from slung_sim.physics.walls_section.loads import section_loads
-from slung_sim.physics.walls_section.solver import SectionSolver, State
-from slung_sim.physics.walls_section.table import (
+from slung_sim.physics.walls.section import table as table_module
+from slung_sim.physics.walls.section.contour import discretize
+from slung_sim.physics.walls.section.loads import section_loads
+from slung_sim.physics.walls.section.solver import SectionSolver, State
+from slung_sim.physics.walls.section.table import (
     SectionTable,
     TableSpec,
     box_table_spec,
@@ -189,10 +189,11 @@ def test_the_presets_table_matches_direct_solves(preset_table):
 def test_section_wall_model_runs_offline_in_the_batch_and_coupled(preset_table, base):
     """`section` through make_wall_model, simulate, simulate_batch and CoupledModel: the
     WallForce fields, the batch equal to simulate to rounding, energy conserved."""
-    from slung_sim.physics.integrate import simulate, simulate_batch
-    from slung_sim.physics.walls import MODEL_SECTION, make_wall_model, parse_wall_model_name
-    from slung_sim.physics.yaw_dynamics import CoupledModel, YawConfig
-    from slung_sim.physics.yaw_dynamics import State as YawState
+    from slung_sim.physics.batch.pendulum import simulate_batch
+    from slung_sim.physics.pendulum.integrate import simulate
+    from slung_sim.physics.walls.models import MODEL_SECTION, make_wall_model, parse_wall_model_name
+    from slung_sim.physics.yaw.dynamics import CoupledModel, YawConfig
+    from slung_sim.physics.yaw.dynamics import State as YawState
 
     assert parse_wall_model_name("section") == (MODEL_SECTION, 0)
     config = base.replace(wall_model="section", forcing="wall_derivative", duration_s=3.0)

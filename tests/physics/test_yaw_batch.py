@@ -6,10 +6,11 @@ import pytest
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import cases
-from slung_sim.physics.airload_map import AirloadMap
-from slung_sim.physics.integrate import StepStatus, simulate_batch
-from slung_sim.physics.yaw_batch import simulate_yaw_batch
-from slung_sim.physics.yaw_dynamics import (
+from slung_sim.physics.batch.pendulum import simulate_batch
+from slung_sim.physics.batch.yaw import simulate_yaw_batch
+from slung_sim.physics.pendulum.integrate import StepStatus
+from slung_sim.physics.yaw.airload_map import AirloadMap
+from slung_sim.physics.yaw.dynamics import (
     CoupledModel,
     FourLegSling,
     Scheme,
@@ -110,7 +111,7 @@ def test_the_simd_sin_and_cos_are_within_two_ulp_of_libm():
     """yaw_batch_vector.sin_cos against libm over the angles a run can reach (1e6 rad is
     160 000 turns), at the quadrant boundaries and at 0: 2 ulp, and next to a zero of
     sin or cos 1e-25 absolutely (pi/2 is carried to 99 bits in the reduction)."""
-    from slung_sim.physics.yaw_batch_vector import sin_cos
+    from slung_sim.physics.batch.yaw_vector import sin_cos
 
     rng = np.random.default_rng(3)
     angles = np.concatenate([rng.uniform(-4.0, 4.0, 20000), rng.uniform(-1e6, 1e6, 5000),
@@ -215,8 +216,7 @@ def test_time_domain_sweep_points_are_those_of_the_scalar_runs(base):
     """yaw_sweeps.time_domain_point runs free yaw in the batch kernel: its points are
     exactly those of simulate_coupled's trajectories (a turning and a narrow variant,
     and one that reaches a wall)."""
-    from slung_sim.physics import yaw_sweeps
-
+    from slung_sim.physics.stability import sweeps as yaw_sweeps
     config = base.replace(wall_model="images", initial_angle_rad=0.2, duration_s=12.0,
                           dt_s=0.005)
     tasks = yaw_sweeps.sweep_tasks(config, YawConfig(initial_yaw_rad=0.05,
@@ -242,7 +242,7 @@ def test_the_batch_modules_import_neither_rclpy_nor_dask():
     import sys
     from pathlib import Path
     source = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "slung_sim"
-    code = ("import sys; import slung_sim.physics.yaw_batch, slung_sim.physics.yaw_batch_kernel; "
+    code = ("import sys; import slung_sim.physics.batch.yaw, slung_sim.physics.batch.yaw_kernel; "
             "sys.exit(int('rclpy' in sys.modules) + 2 * int('distributed' in sys.modules))")
     result = subprocess.run([sys.executable, "-c", code], check=False,
                             env={"PYTHONPATH": str(source)}, capture_output=True, text=True)

@@ -6,8 +6,8 @@ import pytest
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import cases
-from slung_sim.physics.integrate import StepStatus, simulate
-from slung_sim.physics.yaw_dynamics import (
+from slung_sim.physics.pendulum.integrate import StepStatus, simulate
+from slung_sim.physics.yaw.dynamics import (
     CoupledModel,
     FourLegSling,
     Scheme,

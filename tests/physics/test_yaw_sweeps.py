@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics import yaw_sweeps
-from slung_sim.physics.airload_map import format_airload_map
-from slung_sim.physics.yaw_dynamics import YawConfig
+from slung_sim.physics.stability import sweeps as yaw_sweeps
+from slung_sim.physics.yaw.airload_map import format_airload_map
+from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.tools import yaw_sweep_cli
 
 

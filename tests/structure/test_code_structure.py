@@ -101,10 +101,11 @@ def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_graph_sees_the_known_dependencies():
     # The walk must find what is there, or the cycle test below proves nothing.
     graph = import_graph()
-    assert "slung_sim.physics.walls" in graph["slung_sim.physics.presets"]
-    assert "slung_sim.physics.forcing" in graph["slung_sim.physics.integrate"]
-    assert "slung_sim.physics.analysis" in graph["slung_sim.physics.integrate"]  # in a function
-    assert "slung_sim.physics.batch_kernel" in graph["slung_sim.physics.integrate"]
+    assert "slung_sim.physics.walls.models" in graph["slung_sim.physics.presets"]
+    integrate = graph["slung_sim.physics.pendulum.integrate"]
+    assert "slung_sim.physics.pendulum.forcing" in integrate
+    assert "slung_sim.physics.analysis" in integrate  # in a function
+    assert "slung_sim.physics.batch.pendulum_kernel" in graph["slung_sim.physics.batch.pendulum"]
     assert any(target.startswith("slung_sim.") for target in graph["slung_vision.tools.render_cli"])
 
 
@@ -122,9 +123,10 @@ def test_no_import_cycle_among_the_project_modules():
 def test_forcing_is_a_leaf_of_physics():
     # Making a stepper must not be able to run a simulation through forcing.py.
     graph = import_graph()
-    assert not {t for t in graph["slung_sim.physics.forcing"]
+    assert not {t for t in graph["slung_sim.physics.pendulum.forcing"]
                 if t.startswith("slung_sim.physics.")} - {"slung_sim.physics.presets"}
-    runtime = {t for t in graph["slung_sim.physics.forcing"] if t != "slung_sim.physics.presets"}
+    runtime = {t for t in graph["slung_sim.physics.pendulum.forcing"]
+               if t != "slung_sim.physics.presets"}
     assert runtime <= {"slung_sim.errors"}
 
 

@@ -146,8 +146,8 @@ def test_a_distractor_is_never_taken_for_the_load(workdir, swing) -> None:
 
 
 def test_tracked_frequency_matches_the_simulation_within_0p5_percent(workdir) -> None:
-    from slung_sim.physics import analysis, cases, integrate, presets
-
+    from slung_sim.physics import analysis, cases, presets
+    from slung_sim.physics.pendulum import integrate
     base = presets.ExperimentConfig.from_parameters({}).replace(duration_s=12.0)
     trajectory = integrate.simulate(cases.case_config(1, base))
     assert trajectory.ok

@@ -129,7 +129,7 @@ def test_closed_chain_case4_video_monitor_verdict_equals_the_simulation(ros_grap
                                                                       tmp_path) -> None:
     from slung_sim.monitor.divergence import detect_over_trace
     from slung_sim.physics.cases import case_config
-    from slung_sim.physics.integrate import simulate
+    from slung_sim.physics.pendulum.integrate import simulate
     from slung_sim.physics.presets import load_preset
 
     base = load_preset('conex_42in').replace(initial_angle_rad=math.radians(30.0), duration_s=30.0)

@@ -14,8 +14,8 @@ pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (s
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle, WallForce
 from slung_sim.physics.presets import format_parameter_file, load_preset
-from slung_sim.physics.yaw_dynamics import YawConfig
-from slung_sim.physics.yaw_parameters import yaw_parameters
+from slung_sim.physics.yaw.dynamics import YawConfig
+from slung_sim.physics.yaw.parameters import yaw_parameters
 from slung_sim.ros_common import qos
 from slung_vision.render.body_video import read_body_truth_csv
 from slung_vision.tools import render_cli

@@ -20,9 +20,9 @@ from typing import NamedTuple
 import numpy as np
 
 from slung_sim.loop.health import HeldForce
-from slung_sim.physics.integrate import PendulumStepper, StepStatus
+from slung_sim.physics.pendulum.integrate import PendulumStepper, StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.walls import make_wall_model
+from slung_sim.physics.walls.models import make_wall_model
 
 
 def compensated_force_n(held: HeldForce, lateral_offset_now_m: float) -> float:

@@ -3,7 +3,7 @@
 A sweep runs the roll-yaw model at each speed (the compiled batch, all speeds at once,
 or one task per speed on dask), identifies each run's modes (:mod:`identify`) and,
 after each speed, the margin trend of the speeds so far (:mod:`trend`). The linear
-truth, where the model has one, comes from :func:`slung_sim.physics.stability.linearise`.
+truth, where the model has one, comes from :func:`slung_sim.physics.stability.modes.linearise`.
 """
 from __future__ import annotations
 
@@ -29,11 +29,11 @@ from slung_sim.modal.trend import (
     flutter_trend,
     static_trend,
 )
-from slung_sim.physics.integrate import StepStatus
+from slung_sim.physics.batch.yaw import simulate_yaw_batch
+from slung_sim.physics.pendulum.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.stability import Linearisation, linearise
-from slung_sim.physics.yaw_batch import simulate_yaw_batch
-from slung_sim.physics.yaw_dynamics import YawConfig
+from slung_sim.physics.stability.modes import Linearisation, linearise
+from slung_sim.physics.yaw.dynamics import YawConfig
 
 #: The channels a model run gives.
 SWING, YAW = "swing", "yaw"

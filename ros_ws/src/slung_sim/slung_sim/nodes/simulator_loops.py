@@ -33,7 +33,7 @@ from slung_sim.loop.latency import compensated_force_n
 from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.ticker import ThreadTicker
 from slung_sim.loop.wire import ForceOnWire
-from slung_sim.physics.stepper import FixedStepper
+from slung_sim.physics.pendulum.stepper import FixedStepper
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
 _OFFSET_RING: int = 4096

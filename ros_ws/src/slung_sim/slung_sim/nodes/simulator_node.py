@@ -33,7 +33,7 @@ Modes (parameter ``mode``, structural), each a loop of ``simulator_loops``:
     ends the run (run_state ``overrun``). ``latency_compensation`` corrects the held
     force for the state it came from (``slung_sim.loop.latency``).
 
-Yaw (``yaw_mode``, structural, from ``slung_sim.physics.yaw_parameters``): ``locked``
+Yaw (``yaw_mode``, structural, from ``slung_sim.physics.yaw.parameters``): ``locked``
 (the default) steps the pendulum (``PendulumStepper``) and publishes yaw 0; ``free``
 steps roll and yaw (``physics.coupled_stepper.CoupledStepper``) with the lateral force
 and the yaw moment of each WallForce held over the step, publishes the yaw angle and
@@ -78,11 +78,11 @@ from slung_sim.loop.wire import pack_load_state, read_wall_force, stamp_parts
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.nodes.simulator_status import RunStatus, run_status
 from slung_sim.physics import presets
-from slung_sim.physics.coupled_stepper import CoupledStepper
-from slung_sim.physics.integrate import PendulumStepper
-from slung_sim.physics.load import centre_kinematics
-from slung_sim.physics.stepper import FixedStepper, StepStatus
-from slung_sim.physics.yaw_dynamics import YawConfig
+from slung_sim.physics.pendulum.integrate import PendulumStepper
+from slung_sim.physics.pendulum.load import centre_kinematics
+from slung_sim.physics.pendulum.stepper import FixedStepper, StepStatus
+from slung_sim.physics.yaw.dynamics import YawConfig
+from slung_sim.physics.yaw.stepper import CoupledStepper
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     TUNNEL_FRAME_ID,

@@ -16,7 +16,7 @@ from rclpy.publisher import Publisher
 from slung_sim.loop.health import RunState
 from slung_sim.nodes.simulator_loops import SimulatorLoop
 from slung_sim.physics import presets
-from slung_sim.physics.yaw_dynamics import YawConfig
+from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.ros_common.executors import LostWakeupRescue
 
 

@@ -7,7 +7,7 @@ step_index, computed by ``physics.walls.make_wall_model(wall_model, config)`` at
 state's swing angle. The configuration (geometry, flow, ``wall_model``) comes from the
 same physics parameters as the simulator's, normally the same preset file.
 
-With ``yaw_mode: free`` (the yaw parameters of ``slung_sim.physics.yaw_parameters``,
+With ``yaw_mode: free`` (the yaw parameters of ``slung_sim.physics.yaw.parameters``,
 read from the same file as the simulator's) it answers with the yawed section's loads
 instead (``physics.coupled_stepper.coupled_wall_loads`` at the state's swing angle and
 rate, yaw angle and rate): the exact image series (free air with ``wall_model: none``;
@@ -50,10 +50,10 @@ from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
 from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.wire import StateOnWire, WallForceFields, pack_wall_force, read_load_state
-from slung_sim.physics.coupled_stepper import coupled_wall_loads
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.walls import make_wall_model
-from slung_sim.physics.yaw_dynamics import CoupledModel, State, free_contact_limit_m
+from slung_sim.physics.walls.models import make_wall_model
+from slung_sim.physics.yaw.dynamics import CoupledModel, State, free_contact_limit_m
+from slung_sim.physics.yaw.stepper import coupled_wall_loads
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     coupled_wall_force_fields,

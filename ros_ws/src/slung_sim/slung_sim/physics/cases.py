@@ -18,13 +18,8 @@ import numpy as np
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis
 from slung_sim.physics.arrays import FloatArray
-from slung_sim.physics.integrate import (
-    BatchResult,
-    StepStatus,
-    Trajectory,
-    simulate,
-    simulate_batch,
-)
+from slung_sim.physics.batch.pendulum import BatchResult, simulate_batch
+from slung_sim.physics.pendulum.integrate import StepStatus, Trajectory, simulate
 
 if TYPE_CHECKING:
     from slung_sim.physics.presets import ExperimentConfig
@@ -119,7 +114,6 @@ def case_on_preset(case: int, preset: str | None,
     video and an encoder log of the same case show the same motion.
     """
     from slung_sim.physics import presets
-
     base = (presets.load_preset(preset) if preset
             else presets.ExperimentConfig.from_parameters({}))
     if duration_s is not None:

@@ -16,9 +16,9 @@ from typing import Any, ClassVar
 
 from slung_sim.errors import SlungSimError
 from slung_sim.parameter_files import read_parameter_file
-from slung_sim.physics import load as load_module
-from slung_sim.physics.wall_force_laws import default_equivalent_radius_m
-from slung_sim.physics.walls import parse_wall_model_name
+from slung_sim.physics.pendulum import load as load_module
+from slung_sim.physics.walls.force_laws import default_equivalent_radius_m
+from slung_sim.physics.walls.models import parse_wall_model_name
 
 PathLike = str | Path
 

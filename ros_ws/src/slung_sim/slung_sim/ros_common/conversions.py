@@ -30,8 +30,8 @@ from std_msgs.msg import Header
 from slung_interfaces.msg import LoadState, TrackedAngle, WallForce
 from slung_sim.loop.health import WallLoads
 from slung_sim.loop.wire import WallForceFields
-from slung_sim.physics.coupled_stepper import CoupledWallLoads
-from slung_sim.physics.load import centre_kinematics
+from slung_sim.physics.pendulum.load import centre_kinematics
+from slung_sim.physics.yaw.stepper import CoupledWallLoads
 from slung_sim.run_id import RUN_ID_KEY, current_run_id
 
 #: Default frame of the tunnel (origin at the pivot, REP 103), as in LoadState.msg.

@@ -236,7 +236,7 @@ def shared_parameter_names() -> frozenset[str]:
     the presets' physics set, the yaw set and ``preset``, which a case file shares between the
     simulator and wall_aero (and which, say, the monitor has no use for)."""
     from slung_sim.physics import presets
-    from slung_sim.physics.yaw_parameters import YAW_PARAMETER_NAMES
+    from slung_sim.physics.yaw.parameters import YAW_PARAMETER_NAMES
 
     return frozenset(presets.PARAMETER_NAMES) | frozenset(YAW_PARAMETER_NAMES) \
         | {PRESET_SPEC.name}
@@ -415,7 +415,6 @@ def physics_parameter_descriptions() -> dict[str, str]:
     module docstring; this reads that table rather than keeping a second copy.
     """
     from slung_sim.physics import presets
-
     descriptions: dict[str, str] = {}
     current: str | None = None
     for line in (presets.__doc__ or '').splitlines():
@@ -444,7 +443,6 @@ def physics_parameter_specs(defaults: Mapping[str, Any]) -> list[ParameterSpec]:
         overrides them.
     """
     from slung_sim.physics import presets
-
     descriptions = physics_parameter_descriptions()
     choices = {'forcing': tuple(presets.FORCING_NAMES)}
     bounded = set(presets.POSITIVE_PARAMETERS) | set(presets.NON_NEGATIVE_PARAMETERS)
@@ -489,7 +487,6 @@ def declare_physics_parameters(node: Node) -> dict[str, Any]:
         (``ExperimentConfig.from_parameters``' reason).
     """
     from slung_sim.physics import presets
-
     preset = declare_parameters(node, [PRESET_SPEC])['preset']
     defaults = dict(presets.ExperimentConfig().to_parameters())
     if preset and preset != NO_PRESET:

@@ -1,6 +1,6 @@
 """The yaw parameters as declared ROS parameters, for the simulator and wall_aero.
 
-Both nodes declare the same set (``slung_sim.physics.yaw_parameters``), read-only, from
+Both nodes declare the same set (``slung_sim.physics.yaw.parameters``), read-only, from
 the same parameter file, and build the same YawConfig from it.
 """
 from __future__ import annotations
@@ -9,8 +9,8 @@ from typing import Any
 
 from rclpy.node import Node
 
-from slung_sim.physics.yaw_dynamics import YawConfig
-from slung_sim.physics.yaw_parameters import (
+from slung_sim.physics.yaw.dynamics import YawConfig
+from slung_sim.physics.yaw.parameters import (
     YAW_NON_NEGATIVE_PARAMETERS,
     YAW_PARAMETER_CHOICES,
     YAW_PARAMETERS,

@@ -45,8 +45,8 @@ def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, 
     """
     from slung_sim.physics import presets
     from slung_sim.physics.cases import CASE_TITLES, case_config
-    from slung_sim.physics.yaw_dynamics import YawConfig
-    from slung_sim.physics.yaw_parameters import yaw_config_from_parameters, yaw_parameters
+    from slung_sim.physics.yaw.dynamics import YawConfig
+    from slung_sim.physics.yaw.parameters import yaw_config_from_parameters, yaw_parameters
     from slung_sim.tools.stability_cli import four_leg_parameters
     base = presets.load_preset(args.preset)
     schedule = getattr(args, 'schedule', None)

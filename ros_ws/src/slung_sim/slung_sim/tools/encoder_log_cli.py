@@ -75,8 +75,8 @@ def is_stale_pty_link(path: Path) -> bool:
 def simulated_case(case: int, preset: str | None, duration_s: float | None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """``(time_s, swing_angle_rad)`` of case ``case`` on ``preset`` (None: defaults)."""
-    from slung_sim.physics import cases, integrate
-
+    from slung_sim.physics import cases
+    from slung_sim.physics.pendulum import integrate
     trajectory = integrate.simulate(cases.case_on_preset(case, preset, duration_s))
     if not trajectory.ok:
         print(f'note: case {case} stopped early at {trajectory.end_time_s:.3f} s '

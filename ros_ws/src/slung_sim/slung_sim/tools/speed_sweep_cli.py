@@ -38,11 +38,11 @@ from slung_sim.modal.sweep import (
     speed_point,
     sweep_points,
 )
-from slung_sim.physics.airload_map import load_airload_map
 from slung_sim.physics.presets import ExperimentConfig, load_preset
-from slung_sim.physics.stability import StabilityReport, analyse
-from slung_sim.physics.yaw_dynamics import YawConfig
-from slung_sim.physics.yaw_sweeps import run_tasks
+from slung_sim.physics.stability.modes import StabilityReport, analyse
+from slung_sim.physics.stability.sweeps import run_tasks
+from slung_sim.physics.yaw.airload_map import load_airload_map
+from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.plots.margin_plot import LinearCurve, plot_margin
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.tools.stability_cli import parse_four_leg, parse_speeds

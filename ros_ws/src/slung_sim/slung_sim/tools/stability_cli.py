@@ -22,13 +22,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.airload_map import load_airload_map
 from slung_sim.physics.presets import (
     MPH_M_S,
     ExperimentConfig,
     load_preset,
 )
-from slung_sim.physics.stability import (
+from slung_sim.physics.stability.modes import (
     MERGED_YAW_RAD,
     Linearisation,
     Onset,
@@ -36,7 +35,8 @@ from slung_sim.physics.stability import (
     analyse,
     linearise,
 )
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.physics.yaw.airload_map import load_airload_map
+from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 #: Default speed grid ``A:B:N`` [m/s].

@@ -20,8 +20,7 @@ import matplotlib.pyplot as plt
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.presets import load_preset
-from slung_sim.physics.yaw_dynamics import YawConfig
-from slung_sim.physics.yaw_sweeps import (
+from slung_sim.physics.stability.sweeps import (
     SWEEP_PARAMETERS,
     StabilityPoint,
     TimeDomainPoint,
@@ -30,6 +29,7 @@ from slung_sim.physics.yaw_sweeps import (
     sweep_tasks,
     time_domain_point,
 )
+from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.tools.stability_cli import DEFAULT_SPEEDS, parse_speeds
 

@@ -117,7 +117,7 @@ def free_yaw_trace(duration_s: float, fps: float, initial_swing_deg: float = 8.0
     ``pitch_deg``. Samples at k / fps for k = 0 .. floor(duration_s * fps).
     """
     from slung_sim.physics.presets import load_preset
-    from slung_sim.physics.yaw_dynamics import Scheme, YawConfig, simulate_coupled
+    from slung_sim.physics.yaw.dynamics import Scheme, YawConfig, simulate_coupled
 
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 600.0):
         raise SlungVisionError(f'duration_s={duration_s!r} must be in (0, 600]')

@@ -181,7 +181,8 @@ def simulated_trace(case: int, preset: str | None, duration_s: float | None
         ExperimentConfig (for the box and sling geometry).
     """
     try:
-        from slung_sim.physics import cases, integrate
+        from slung_sim.physics import cases
+        from slung_sim.physics.pendulum import integrate
     except ImportError as error:
         raise SlungVisionError(f'--case needs the slung_sim package ({error})') from None
     config = cases.case_on_preset(case, preset, duration_s)

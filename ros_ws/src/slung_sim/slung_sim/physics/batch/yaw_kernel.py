@@ -1,11 +1,11 @@
-"""The exact compiled loop of :func:`slung_sim.physics.yaw_batch.simulate_yaw_batch`
+"""The exact compiled loop of :func:`slung_sim.physics.batch.yaw.simulate_yaw_batch`
 (``exact=True``; the default SIMD loop, :mod:`yaw_batch_vector`, shares its parameter
 table, its airload-map code; :func:`yaw_batch_run.run_yaw_batch` runs it).
 
-It integrates the free roll-yaw equations of :class:`~slung_sim.physics.yaw_dynamics.CoupledModel`
-(potential flow of :mod:`~slung_sim.physics.potential_yaw` between the walls or in free air,
+It integrates the free roll-yaw equations of :class:`~slung_sim.physics.yaw.dynamics.CoupledModel`
+(potential flow of :mod:`~slung_sim.physics.walls.potential_yaw` between the walls or in free air,
 the optional airload map, the linear or four-leg sling, both dampers) with the classical
-RK4 of :func:`~slung_sim.physics.yaw_dynamics.simulate_coupled`, in either of its
+RK4 of :func:`~slung_sim.physics.yaw.dynamics.simulate_coupled`, in either of its
 schemes (loads at every stage, or held over the step), for many configurations at once.
 
 Every expression is written in the arithmetic order of the scalar model, and the

@@ -1,6 +1,6 @@
 """Run the compiled yaw batch: the exact loop or the SIMD loop, in threads.
 
-:func:`run_yaw_batch` is what :func:`~slung_sim.physics.yaw_batch.simulate_yaw_batch`
+:func:`run_yaw_batch` is what :func:`~slung_sim.physics.batch.yaw.simulate_yaw_batch`
 calls: :mod:`yaw_batch_kernel`'s loop (libm, bit for bit with ``simulate_coupled``) or
 :mod:`yaw_batch_vector`'s (SIMD across configurations, equal to rounding), over
 contiguous chunks of the configurations, one thread each.
@@ -10,9 +10,10 @@ from __future__ import annotations
 import concurrent.futures
 from collections.abc import Callable
 
-from slung_sim.physics import yaw_batch_kernel, yaw_batch_vector
 from slung_sim.physics.arrays import FloatArray
-from slung_sim.physics.yaw_batch_kernel import IntArray
+from slung_sim.physics.batch import yaw_kernel as yaw_batch_kernel
+from slung_sim.physics.batch import yaw_vector as yaw_batch_vector
+from slung_sim.physics.batch.yaw_kernel import IntArray
 
 
 def run_yaw_batch(staged: bool, steps: int, dt: float, threads: int, parameters: FloatArray,

@@ -1,6 +1,6 @@
 """The section's loads and added mass from the boundary-integral solution, per unit span.
 
-The definitions and signs are those of :mod:`slung_sim.physics.potential_yaw` (the
+The definitions and signs are those of :mod:`slung_sim.physics.walls.potential_yaw` (the
 point-dipole model), so that either model can stand in for the other: lateral force
 along +y, yaw moment about +z at the centre, blockage = the images' streamwise velocity
 at the centre over U, dipole mu with far field ``mu / (z - i c)``, and the potential
@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from slung_sim.physics.potential_yaw import SectionAddedMass
-from slung_sim.physics.walls_section.contour import Section, discretize
-from slung_sim.physics.walls_section.solver import SectionSolver, State
+from slung_sim.physics.walls.potential_yaw import SectionAddedMass
+from slung_sim.physics.walls.section.contour import Section, discretize
+from slung_sim.physics.walls.section.solver import SectionSolver, State
 
 
 class SectionLoads(NamedTuple):

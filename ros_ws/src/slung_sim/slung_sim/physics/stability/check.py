@@ -14,10 +14,10 @@ import numpy as np
 import scipy.linalg
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.integrate import StepStatus
+from slung_sim.physics.pendulum.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.stability import Linearisation
-from slung_sim.physics.yaw_dynamics import (
+from slung_sim.physics.stability.modes import Linearisation
+from slung_sim.physics.yaw.dynamics import (
     CoupledTrajectory,
     YawConfig,
     simulate_coupled,

@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.yaw_dynamics import CoupledModel, State, YawConfig
+from slung_sim.physics.yaw.dynamics import CoupledModel, State, YawConfig
 
 #: Complex step [-] (any tiny value: no subtraction, so no cancellation).
 COMPLEX_STEP: float = 1e-30

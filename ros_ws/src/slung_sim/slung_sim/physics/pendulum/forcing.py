@@ -3,7 +3,7 @@
 :class:`YawForcing` is one resolved stand-in (``none``, ``sine``, ``wall_derivative``);
 :func:`make_forcing` builds it from an ExperimentConfig. This module is a leaf of
 physics/: a sine "at the free swing's frequency" (``forcing_frequency_rad_s = 0``) needs
-that frequency handed in, which :func:`slung_sim.physics.integrate.resolve_forcing`
+that frequency handed in, which :func:`slung_sim.physics.pendulum.integrate.resolve_forcing`
 finds. The models, their units and the exact derivative: docs/physics.md, "Yaw stand-ins".
 """
 from __future__ import annotations
@@ -35,7 +35,7 @@ class YawForcing:
     2. its parameters as fields here, read from the config in :func:`make_forcing`;
     3. its branch in :meth:`force_n`, using only the time, the WallForce message's
        stiffness and the stepper's lateral velocity (what a node graph has);
-    4. the same law in the batch stepper (its inputs in ``integrate.simulate_batch``, the
+    4. the same law in the batch stepper (its inputs in ``batch.pendulum.simulate_batch``, the
        force in ``batch_kernel._lateral_force``), so that ``simulate_batch`` agrees with
        ``simulate``.
 

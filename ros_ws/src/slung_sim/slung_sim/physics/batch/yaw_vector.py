@@ -1,4 +1,4 @@
-"""The SIMD form of :mod:`slung_sim.physics.yaw_batch_kernel`: many configurations per
+"""The SIMD form of :mod:`slung_sim.physics.batch.yaw_kernel`: many configurations per
 vector instruction, for sweeps (``simulate_yaw_batch(..., exact=False)``, the default).
 
 Same equations, same RK4, every expression as in the scalar model; two differences, both
@@ -31,9 +31,9 @@ from typing import cast
 import numba
 import numpy as np
 
-from slung_sim.physics import yaw_batch_kernel as k
 from slung_sim.physics.arrays import FloatArray
-from slung_sim.physics.yaw_batch_kernel import IntArray
+from slung_sim.physics.batch import yaw_kernel as k
+from slung_sim.physics.batch.yaw_kernel import IntArray
 
 
 def _drop_stale_cache() -> None:

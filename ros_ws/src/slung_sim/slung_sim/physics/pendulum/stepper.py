@@ -1,8 +1,9 @@
 """What the simulator node steps: a fixed-step integrator, its outcome and its status.
 
-:class:`FixedStepper` is the contract of :class:`~slung_sim.physics.integrate.PendulumStepper`
-(yaw locked) and :class:`~slung_sim.physics.coupled_stepper.CoupledStepper` (yaw free),
-so the node and its loops hold either the same way.
+:class:`FixedStepper` is the contract of
+:class:`~slung_sim.physics.pendulum.integrate.PendulumStepper` (yaw locked) and
+:class:`~slung_sim.physics.yaw.stepper.CoupledStepper` (yaw free), so the node and its
+loops hold either the same way.
 """
 from __future__ import annotations
 

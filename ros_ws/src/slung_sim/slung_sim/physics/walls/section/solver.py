@@ -21,7 +21,7 @@ import numpy as np
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.arrays import FloatArray
-from slung_sim.physics.walls_section.contour import ComplexArray, Nodes
+from slung_sim.physics.walls.section.contour import ComplexArray, Nodes
 
 
 def _coth_series_coefficients(count: int) -> tuple[float, ...]:
@@ -233,7 +233,7 @@ class SectionSolver:
     Parameters
     ----------
     nodes : Nodes
-        From :func:`slung_sim.physics.walls_section.contour.discretize`.
+        From :func:`slung_sim.physics.walls.section.contour.discretize`.
     tunnel_width_m : float
         h, wall to wall [m]; ``math.inf`` = free air.
     """

@@ -18,12 +18,12 @@ from scipy.signal import find_peaks
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics import analysis
-from slung_sim.physics.airload_map import AirloadMap, load_airload_map
-from slung_sim.physics.integrate import StepStatus
+from slung_sim.physics.batch.yaw import simulate_yaw_batch
+from slung_sim.physics.pendulum.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.stability import analyse, linearise
-from slung_sim.physics.yaw_batch import simulate_yaw_batch
-from slung_sim.physics.yaw_dynamics import YawConfig, simulate_coupled
+from slung_sim.physics.stability.modes import analyse, linearise
+from slung_sim.physics.yaw.airload_map import AirloadMap, load_airload_map
+from slung_sim.physics.yaw.dynamics import YawConfig, simulate_coupled
 
 #: What a sweep may change.
 SWEEP_PARAMETERS: tuple[str, ...] = ("freestream_speed_m_s", "tunnel_width_m", "box_width_m",

@@ -1,6 +1,6 @@
 """The yaw degree of freedom as flat parameters: the nodes' ROS parameters and file keys.
 
-A :class:`~slung_sim.physics.yaw_dynamics.YawConfig` is built from these names, each
+A :class:`~slung_sim.physics.yaw.dynamics.YawConfig` is built from these names, each
 carrying its unit, so the simulator and wall_aero (which must agree) read the same
 parameter file. ``yaw_mode: locked`` (the default) is the existing pendulum exactly.
 The table of names, units and defaults: docs/nodes.md, "Yaw parameters".
@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.airload_map import load_airload_map
-from slung_sim.physics.potential_yaw import SectionShape
-from slung_sim.physics.yaw_dynamics import FourLegSling, YawConfig
+from slung_sim.physics.walls.potential_yaw import SectionShape
+from slung_sim.physics.yaw.airload_map import load_airload_map
+from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 
 
 class YawMode(enum.StrEnum):

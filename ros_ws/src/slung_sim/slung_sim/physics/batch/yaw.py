@@ -1,10 +1,10 @@
 """Many roll-yaw runs at once: :func:`simulate_yaw_batch`, the batch form of
-:func:`~slung_sim.physics.yaw_dynamics.simulate_coupled` (for sweeps).
+:func:`~slung_sim.physics.yaw.dynamics.simulate_coupled` (for sweeps).
 
-Free yaw runs in the compiled loops of :mod:`slung_sim.physics.yaw_batch_kernel` (the
+Free yaw runs in the compiled loops of :mod:`slung_sim.physics.batch.yaw_kernel` (the
 same equations and RK4 scheme, expression for expression; bit for bit with ``exact``)
-or :mod:`slung_sim.physics.yaw_batch_vector` (SIMD, equal to rounding); locked yaw is today's
-pendulum, and runs in :func:`~slung_sim.physics.integrate.simulate_batch` with forces
+or :mod:`slung_sim.physics.batch.yaw_vector` (SIMD, equal to rounding); locked yaw is today's
+pendulum, and runs in :func:`~slung_sim.physics.batch.pendulum.simulate_batch` with forces
 held over the step, as ``simulate_coupled`` holds them. Agreement with the scalar run
 and the benchmark: docs/benchmarks.md, "Yaw batch".
 """
@@ -18,9 +18,10 @@ from typing import NamedTuple
 import numpy as np
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.integrate import StepStatus, simulate_batch
+from slung_sim.physics.batch.pendulum import simulate_batch
+from slung_sim.physics.pendulum.integrate import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.yaw_dynamics import CoupledModel, Scheme, YawConfig
+from slung_sim.physics.yaw.dynamics import CoupledModel, Scheme, YawConfig
 
 #: The airload-map columns, in the kernel's table order (MAP_SIDE, MAP_MOMENT, MAP_DRAG).
 _MAP_COLUMNS = ("C_Y", "C_N", "C_D")
@@ -70,8 +71,7 @@ class KernelInputs(NamedTuple):
 
 def _parameter_row(config: ExperimentConfig, yaw: YawConfig) -> np.ndarray:
     """One configuration's P_* columns, each constant computed as CoupledModel computes it."""
-    from slung_sim.physics import yaw_batch_kernel as k
-
+    from slung_sim.physics.batch import yaw_kernel as k
     model = CoupledModel(config, yaw)
     row = np.zeros(k.PARAMETER_COUNT)
     row[k.P_LENGTH] = model.length_m
@@ -120,8 +120,7 @@ def pack_kernel_inputs(configs: Sequence[ExperimentConfig],
                        yaws: Sequence[YawConfig]) -> KernelInputs:
     """The kernel's parameter table and (padded) airload-map splines for free-yaw rows."""
     n = len(configs)
-    from slung_sim.physics import yaw_batch_kernel as k
-
+    from slung_sim.physics.batch import yaw_kernel as k
     parameters = np.array([_parameter_row(c, y) for c, y in zip(configs, yaws)]).reshape(
         n, k.PARAMETER_COUNT)
     splines = []
@@ -212,8 +211,7 @@ def simulate_yaw_batch(configs: Sequence[ExperimentConfig], yaws: Sequence[YawCo
     free_rows = np.flatnonzero(~locked)
     locked_rows = np.flatnonzero(locked)
     if free_rows.size:
-        from slung_sim.physics import yaw_batch_run
-
+        from slung_sim.physics.batch import yaw_run as yaw_batch_run
         chosen_configs = [configs[i] for i in free_rows]
         chosen_yaws = [yaws[i] for i in free_rows]
         inputs = pack_kernel_inputs(chosen_configs, chosen_yaws)

@@ -2,7 +2,7 @@
 
 :class:`SectionLaw` holds each configuration's table (:mod:`.table`) and gives the force
 and stiffness at yaw 0, the blockage and the batch kernel's constants;
-:class:`slung_sim.physics.walls.SectionWalls` is the WallModel built on it.
+:class:`slung_sim.physics.walls.models.SectionWalls` is the WallModel built on it.
 """
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from slung_sim.physics.arrays import FloatArray, FloatOrArray
-from slung_sim.physics.walls_section.table import (
+from slung_sim.physics.walls.section.table import (
     SectionTable,
     box_table_spec,
     cached_table,

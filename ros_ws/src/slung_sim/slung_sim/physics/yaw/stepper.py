@@ -1,6 +1,6 @@
 """Free roll and yaw one step at a time, as the ROS graph runs them.
 
-:class:`CoupledStepper` is :class:`~slung_sim.physics.integrate.PendulumStepper`'s
+:class:`CoupledStepper` is :class:`~slung_sim.physics.pendulum.integrate.PendulumStepper`'s
 counterpart for a free yaw: the simulator node holds it and integrates the loads that
 wall_aero computes with :func:`coupled_wall_loads` at the state it published. Both call
 the functions ``simulate_coupled(..., Scheme.HELD)`` runs offline, so a lockstep graph
@@ -14,9 +14,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from slung_sim.physics.pendulum.stepper import FixedStepper, StepOutcome, StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.stepper import FixedStepper, StepOutcome, StepStatus
-from slung_sim.physics.yaw_dynamics import (
+from slung_sim.physics.yaw.dynamics import (
     CoupledModel,
     State,
     YawConfig,

@@ -1,9 +1,9 @@
-"""The compiled (numba) inner loop of :func:`slung_sim.physics.integrate.simulate_batch`.
+"""The compiled (numba) inner loop of :func:`slung_sim.physics.batch.pendulum.simulate_batch`.
 
 It runs :func:`simulate_batch`'s scheme step for step: the wall force from the very force
-laws the wall models evaluate (:mod:`slung_sim.physics.wall_force_laws`, compiled here),
-the yaw stand-ins of :mod:`slung_sim.physics.forcing`, the stops of
-:class:`~slung_sim.physics.integrate.PendulumStepper`. It is compiled because at dt = 1 ms
+laws the wall models evaluate (:mod:`slung_sim.physics.walls.force_laws`, compiled here),
+the yaw stand-ins of :mod:`slung_sim.physics.pendulum.forcing`, the stops of
+:class:`~slung_sim.physics.pendulum.integrate.PendulumStepper`. It is compiled because at dt = 1 ms
 the numpy call overhead, not the arithmetic, sets a sweep's time. Why it vectorizes and
 how it takes no sin or cos per RK4 stage (trigonometry by rotation): docs/physics.md,
 "Integration". Nothing here imports rclpy.
@@ -20,9 +20,10 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from slung_sim.physics import wall_force_laws, walls
 from slung_sim.physics.arrays import FloatArray
-from slung_sim.physics.walls_section.table import locked_force_and_stiffness
+from slung_sim.physics.walls import force_laws as wall_force_laws
+from slung_sim.physics.walls import models as walls
+from slung_sim.physics.walls.section.table import locked_force_and_stiffness
 
 #: A wall law with the kernel's one signature:
 #: ``(offset [m], c0, c1, c2, c3, c4, image_count) -> (F [N], dF/dy [N/m])``.

@@ -27,8 +27,8 @@ import numpy as np
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.arrays import FloatArray
-from slung_sim.physics.walls_section.contour import Section, SectionShape, discretize
-from slung_sim.physics.walls_section.solver import SectionSolver, State
+from slung_sim.physics.walls.section.contour import Section, SectionShape, discretize
+from slung_sim.physics.walls.section.solver import SectionSolver, State
 
 #: Bumped whenever the solver or the table's layout changes: it is part of the cache key.
 SOLVER_VERSION: int = 2

@@ -4,7 +4,7 @@
 (code 1, the paper's model as written), ``images`` (code 2, the exact infinite image
 series of a 2-D doublet between parallel walls, in closed form) and ``images-N`` (code 3,
 its first N images). The codes are WallForce.msg's MODEL_* constants. The force laws
-themselves are in :mod:`slung_sim.physics.wall_force_laws`, shared with the batch kernel.
+themselves are in :mod:`slung_sim.physics.walls.force_laws`, shared with the batch kernel.
 Frame, signs, the equivalent radius and every derivation: docs/physics.md, "Wall models".
 """
 from __future__ import annotations
@@ -22,14 +22,14 @@ import scipy.special
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.arrays import FloatArray, FloatOrArray
-from slung_sim.physics.wall_force_laws import (
+from slung_sim.physics.walls.force_laws import (
     ForceAndStiffness,
     image_positions_m,
     image_series_force_and_stiffness,
     paper_force_and_stiffness,
     truncated_images_force_and_stiffness,
 )
-from slung_sim.physics.walls_section.wall_model import SectionLaw
+from slung_sim.physics.walls.section.wall_model import SectionLaw
 
 #: Model codes, as in WallForce.msg.
 MODEL_NONE: int = 0
@@ -517,7 +517,7 @@ class SectionWalls(WallModel):
     """``section``: the box's rectangular section between the walls, exact potential flow.
 
     The force is ``pi rho U^2 H dG/dc`` at yaw 0 from the section's table (built once
-    per geometry and cached; :mod:`slung_sim.physics.walls_section`); the potential is
+    per geometry and cached; :mod:`slung_sim.physics.walls.section`); the potential is
     the base class's quadrature of F. The force is not split by wall (NaN parts) and
     there are no images to list; the blockage is the table's.
     """

@@ -1,7 +1,7 @@
 """The wall models' force laws: lateral force and dF/dy as plain arithmetic.
 
 Floats (the stepper) or arrays of one shape (a batch) alike: the wall models of
-:mod:`slung_sim.physics.walls` call these, and :mod:`slung_sim.physics.batch_kernel`
+:mod:`slung_sim.physics.walls.models` call these, and :mod:`slung_sim.physics.batch.pendulum_kernel`
 compiles these very functions, so the physics is written once. Derivations:
 docs/physics.md, "Wall models".
 """

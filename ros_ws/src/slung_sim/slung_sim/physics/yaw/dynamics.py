@@ -17,16 +17,16 @@ from typing import NamedTuple, cast
 import numpy as np
 
 from slung_sim.errors import SlungSimError
-from slung_sim.physics.airload_map import AirloadMap
-from slung_sim.physics.integrate import StepStatus, resolve_forcing
-from slung_sim.physics.potential_yaw import (
+from slung_sim.physics.pendulum.integrate import StepStatus, resolve_forcing
+from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.walls.models import make_wall_model
+from slung_sim.physics.walls.potential_yaw import (
     SectionShape,
     section_added_mass,
     section_flow,
 )
-from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.walls import make_wall_model
-from slung_sim.physics.walls_section.table import SectionTable, box_table_spec, cached_table
+from slung_sim.physics.walls.section.table import SectionTable, box_table_spec, cached_table
+from slung_sim.physics.yaw.airload_map import AirloadMap
 
 
 class FourLegSling(NamedTuple):
@@ -377,7 +377,7 @@ def simulate_coupled(config: ExperimentConfig, yaw: YawConfig,
     """Run roll and yaw for ``config.step_count`` steps of ``dt_s``.
 
     Locked yaw runs the existing pendulum (its wall model, its yaw stand-in, forces held
-    over the step) and equals :func:`slung_sim.physics.integrate.simulate` bit for bit.
+    over the step) and equals :func:`slung_sim.physics.pendulum.integrate.simulate` bit for bit.
     Free yaw needs ``forcing: none`` (yaw itself replaces the stand-ins).
 
     Returns

@@ -1,0 +1,5 @@
+"""Many runs at once, compiled: the pendulum batch and the roll-yaw batch.
+
+pendulum (simulate_batch) on pendulum_kernel; yaw (simulate_yaw_batch) on yaw_kernel,
+yaw_vector and yaw_run. numba is imported only here.
+"""
