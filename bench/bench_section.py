@@ -80,6 +80,13 @@ def main() -> None:
              for m in coupled]
     print(f"  {'free yaw: coupled_wall_loads (+stiffness)':44s} {times[0]:12.2f} "
           f"{times[1]:13.2f}")
+    # Within FOLD_WIDTH_RAD of psi = 0 the table also sums the fold's correction (two
+    # more series): the section's dearest state, and where a free yaw starts.
+    folded = state._replace(yaw_angle_rad=0.2)
+    times = [per_call_us(lambda m=m: coupled_wall_loads(coupled[m], folded), args.calls)
+             for m in coupled]
+    print(f"  {'free yaw, psi = 0.2 (the fold correction)':44s} {times[0]:12.2f} "
+          f"{times[1]:13.2f}")
     table = coupled["section"].section_table
     assert table is not None
     bare = per_call_us(lambda: table.evaluate(0.14, 0.4), args.calls)

@@ -13,8 +13,10 @@ What it measures, in one run:
    with forces at every RK4 stage, on one thread and on every core; the kernel's
    one-time compilation is timed apart.
 2. Accuracy: on a subset of ``--subset`` configurations, the final state at 50 s
-   against a DOP853 reference at rtol = atol = 1e-12 of the continuous equation. The
-   error is ``sqrt(dtheta^2 + (dtheta' / omega_0)^2)`` [rad], the largest over the subset.
+   against a DOP853 reference at rtol = 3e-14, atol = 3e-16 of the continuous equation
+   (at rtol 1e-12 the reference itself is 2e-8 rad off on the section sweep, more than
+   the staged batch's 5e-10: it measured its own error). The error is
+   ``sqrt(dtheta^2 + (dtheta' / omega_0)^2)`` [rad], the largest over the subset.
 3. solve_ivp at the same accuracy: for each scheme, the loosest rtol (RK45 or DOP853,
    whichever is faster) whose subset error is no larger than the batch's, timed on the
    subset; the per-configuration time times ``--configs`` gives the loop's time. (The
@@ -38,6 +40,9 @@ import scipy.integrate
 from slung_sim.physics.batch.pendulum import simulate_batch
 from slung_sim.physics.presets import ExperimentConfig
 from slung_sim.physics.walls.models import make_wall_model
+
+#: The reference's rtol (atol 1e-2 of it): scipy's smallest is 100 eps = 2.2e-14.
+REFERENCE_RTOL: float = 3e-14
 
 
 def sweep_configs(count: int, seed: int, wall_model: str, duration_s: float):
@@ -100,6 +105,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
 
+    print(f"load average at start: {os.getloadavg()}")
     configs = sweep_configs(args.configs, args.seed, args.wall_model, args.duration)
     subset = configs[:args.subset]
     omega = np.array([c.small_angle_frequency_rad_s for c in subset])
@@ -107,17 +113,23 @@ def main() -> None:
           f"{configs[0].dt_s * 1e3:g} ms ({configs[0].step_count} steps), wall model "
           f"{args.wall_model}, gain {configs[0].forcing_gain_s:.6g} s")
 
-    reference = np.array([solve_one(c, 1e-12, "DOP853") for c in subset])
+    reference = np.array([solve_one(c, REFERENCE_RTOL, "DOP853") for c in subset])
 
     # The kernel compiles on first use; time that apart (once per process and model),
     # with and without a step history (another specialization), so that neither the
-    # timings nor the memory peaks below include compilation.
-    short = [c.replace(duration_s=c.dt_s * 10) for c in configs[:100]]
+    # timings nor the memory peaks below include compilation. The warm-up runs every
+    # configuration of the sweep for 10 steps, so that whatever the timed calls compile
+    # (a kernel that depends on the configurations' tables, say) is compiled here.
+    # Each thread count too: one thread passes whole (contiguous) arrays, more pass
+    # slices of them, and numba compiles a loop for each layout.
+    short = [c.replace(duration_s=c.dt_s * 10) for c in configs]
+    cores = len(os.sched_getaffinity(0))
     start = time.perf_counter()
     simulate_batch(short)
     compile_s = time.perf_counter() - start
-    simulate_batch(short, keep_steps=True)
-    cores = len(os.sched_getaffinity(0))
+    for threads in sorted({1, cores}):
+        simulate_batch(short, threads=threads)
+        simulate_batch(short, keep_steps=True, threads=threads)
     print(f"kernel compilation (first call, once per process): {compile_s:.2f} s")
 
     rows = []
@@ -132,7 +144,9 @@ def main() -> None:
             rows.append((staged, threads, batch_s, error, contact))
 
     candidates = []
-    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
+    # Down to 1e-13: the staged batch's error (5e-10 rad on the section sweep) lies
+    # below what RK45 reaches at 1e-11 (2.5e-9).
+    for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13):
         for method in ("RK45", "DOP853"):
             start = time.perf_counter()
             finals = np.array([solve_one(c, rtol, method) for c in subset])
@@ -168,6 +182,7 @@ def main() -> None:
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         print(f"  {count:5d} configurations, keep_steps={keep!s:5s}: {peak / 1e6:8.2f} MB")
+    print(f"load average at end: {os.getloadavg()}")
 
 
 if __name__ == "__main__":

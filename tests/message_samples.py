@@ -95,11 +95,20 @@ def message_differences(expected: Any, actual: Any, prefix: str = '') -> list[st
     return diffs
 
 
-#: DivergenceStatus' margin-trend fields (its last ones) as a monitor without a tunnel
-#: speed fills them, "not estimated": for the tests that build a verdict field by field.
+#: DivergenceStatus' margin-trend fields and its contract-version-2 fields (its last
+#: ones) as a swing monitor without a tunnel speed and without a pitch fills them, "not
+#: estimated": for the tests that build a verdict field by field (rosbags needs every
+#: field).
 NO_MARGIN_TREND: dict[str, Any] = {
     'tunnel_speed_m_s': math.nan, 'predicted_divergence_speed_m_s': math.nan,
     'predicted_divergence_speed_low_m_s': math.nan,
     'predicted_divergence_speed_high_m_s': math.nan, 'margin_at_tunnel_speed': math.nan,
     'margin_warning': 0.2, 'speeds_identified': 0,
-    'trend_speeds_m_s': np.zeros(0), 'trend_values': np.zeros(0)}
+    'trend_speeds_m_s': np.zeros(0), 'trend_values': np.zeros(0),
+    'contract_version': 2, 'conical_state': 0, 'mean_angle_rad': math.nan,
+    'conical_amplitude_rad': math.nan, 'conical_growth_rate_per_s': math.nan}
+
+#: WallForce's contract-version-3 fields (its last ones) as a wall_aero with pitch
+#: locked fills them: for the tests that build a WallForce field by field.
+PITCH_LOCKED_WALL_FORCE: dict[str, Any] = {
+    'vertical_force_n': math.nan, 'drag_force_n': math.nan, 'pitch_moment_n_m': math.nan}

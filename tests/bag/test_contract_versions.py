@@ -83,7 +83,8 @@ def test_an_upgraded_message_is_the_old_one_with_the_new_fields_not_given(tmp_pa
     installed = project_typestore()
     with BagReader(path) as bag:
         upgrade = MessageUpgrade(WALL_FORCE, bag.typestore, installed)
-        assert upgrade.added == ['contract_version', 'yaw_moment_n_m', 'airload_side_force_n']
+        assert upgrade.added == ['contract_version', 'yaw_moment_n_m', 'airload_side_force_n',
+                                 'vertical_force_n', 'drag_force_n', 'pitch_moment_n_m']
         assert upgrade.dropped == []
         for raw, force in zip(bag.messages([TOPIC]), forces):
             old = bag.deserialize(raw)
@@ -96,6 +97,8 @@ def test_an_upgraded_message_is_the_old_one_with_the_new_fields_not_given(tmp_pa
             assert list(new.image_positions_m) == [-1.0, 1.0]
             assert new.contract_version == 0
             assert math.isnan(new.yaw_moment_n_m) and math.isnan(new.airload_side_force_n)
+            assert all(math.isnan(getattr(new, name))
+                       for name in ('vertical_force_n', 'drag_force_n', 'pitch_moment_n_m'))
 
 
 @pytest.mark.ros
@@ -124,6 +127,10 @@ MARGIN_FIELDS = ['tunnel_speed_m_s', 'predicted_divergence_speed_m_s',
                  'predicted_divergence_speed_low_m_s', 'predicted_divergence_speed_high_m_s',
                  'margin_at_tunnel_speed', 'margin_warning', 'speeds_identified',
                  'trend_speeds_m_s', 'trend_values']
+#: DivergenceStatus' contract version 2 (issue 22: the pitch monitor, the conical
+#: amplitude), after the margin trend: a bag from before the margin trend lacks them too.
+CONICAL_FIELDS = ['contract_version', 'conical_state', 'mean_angle_rad',
+                  'conical_amplitude_rad', 'conical_growth_rate_per_s']
 
 
 def pre_margin_definition() -> str:
@@ -166,13 +173,15 @@ def test_a_verdict_from_before_the_margin_trend_is_read_and_upgraded(tmp_path):
     with BagReader(path) as bag:
         assert list(bag.outdated_types) == [DIVERGENCE]
         upgrade = MessageUpgrade(DIVERGENCE, bag.typestore, installed)
-        assert upgrade.added == MARGIN_FIELDS and upgrade.dropped == []
+        assert upgrade.added == MARGIN_FIELDS + CONICAL_FIELDS and upgrade.dropped == []
         for k, raw in enumerate(bag.messages(['/slung/divergence'])):
             new = installed.deserialize_cdr(upgrade(raw.data), DIVERGENCE)
             assert new.amplitude_rad == 0.1 * k and new.loop_health == 1
             assert all(math.isnan(getattr(new, name)) for name in MARGIN_FIELDS[:6])
             assert new.speeds_identified == 0
             assert len(new.trend_speeds_m_s) == 0 and len(new.trend_values) == 0
+            assert new.contract_version == 0 and new.conical_state == 0
+            assert all(math.isnan(getattr(new, name)) for name in CONICAL_FIELDS[2:])
 
 
 @pytest.mark.ros

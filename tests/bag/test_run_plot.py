@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from bag.bag_samples import LOAD_STATE, load_state
-from message_samples import NO_MARGIN_TREND
+from message_samples import NO_MARGIN_TREND, PITCH_LOCKED_WALL_FORCE
 
 from slung_sim.bag.typestore import project_typestore
 from slung_sim.bag.writer import BagWriter
@@ -42,8 +42,8 @@ def write_run(path: Path) -> None:
                 image_count=2, lateral_force_n=math.sin(0.01 * step), pivot_moment_n_m=0.0,
                 positive_wall_force_n=0.0, negative_wall_force_n=0.0,
                 image_positions_m=np.zeros(2), blockage_velocity_ratio=1.0,
-                stiffness_n_per_m=0.0, contract_version=2, yaw_moment_n_m=math.nan,
-                airload_side_force_n=math.nan)
+                stiffness_n_per_m=0.0, contract_version=3, yaw_moment_n_m=math.nan,
+                airload_side_force_n=math.nan, **PITCH_LOCKED_WALL_FORCE)
             bag.write('/slung/wall_force', stamp_ns, bytes(store.serialize_cdr(force,
                                                                               WALL_FORCE)))
         for k, state in enumerate(VERDICTS):

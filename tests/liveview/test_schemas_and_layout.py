@@ -12,6 +12,7 @@ from rosbags.typesys import get_types_from_msg
 
 # qos.py (the graph's topic names) imports rclpy's QoS types: skip in a pure run.
 pytest.importorskip('rclpy', reason='needs the ROS wheels: source env.sh')
+from slung_sim import topics
 from slung_sim.bag.typestore import PROJECT_MESSAGE_NAMES, project_typestore
 from slung_sim.errors import SlungSimError
 from slung_sim.liveview import layout as live_layout
@@ -24,8 +25,8 @@ from slung_sim.liveview.schemas import (
 from slung_sim.liveview.selection import DEFAULT_TOPICS, TopicSelection
 from slung_sim.ros_common import qos
 
-#: The graph's topics, from qos.py's names (every ``*_TOPIC``).
-GRAPH_TOPICS = {value for name, value in vars(qos).items()
+#: The graph's topics, from topics.py's (and qos.py's re-exported) names (every ``*_TOPIC``).
+GRAPH_TOPICS = {value for module in (topics, qos) for name, value in vars(module).items()
                 if name.endswith('_TOPIC') and isinstance(value, str)}
 
 #: Types of the graph's topics that Foxglove must decode.
@@ -182,6 +183,8 @@ TOPIC_TYPES = {qos.LOAD_STATE_TOPIC: 'slung_interfaces/msg/LoadState',
                qos.DIVERGENCE_TOPIC: 'slung_interfaces/msg/DivergenceStatus',
                # Published by a yaw monitor (watched_angle yaw) beside the swing one.
                qos.YAW_DIVERGENCE_TOPIC: 'slung_interfaces/msg/DivergenceStatus',
+               # And by a pitch monitor (watched_angle pitch).
+               topics.PITCH_DIVERGENCE_TOPIC: 'slung_interfaces/msg/DivergenceStatus',
                qos.TRACKED_ANGLE_TOPIC: 'slung_interfaces/msg/TrackedAngle',
                qos.DRAG_TOPIC: 'slung_interfaces/msg/DragEstimate',
                qos.IMAGE_TOPIC: 'sensor_msgs/msg/Image',
@@ -209,17 +212,21 @@ def test_every_topic_and_field_the_layout_names_exists() -> None:
                 msgtype = kind[1]
     # What the issue asks the layout to show.
     assert {qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC, qos.DIVERGENCE_TOPIC,
-            qos.YAW_DIVERGENCE_TOPIC, qos.IMAGE_TOPIC, qos.DIAGNOSTICS_TOPIC} <= topics_used
+            qos.YAW_DIVERGENCE_TOPIC, topics.PITCH_DIVERGENCE_TOPIC, qos.IMAGE_TOPIC,
+            qos.DIAGNOSTICS_TOPIC} <= topics_used
     for needed in ('swing_angle_rad', 'yaw_angle_rad', 'amplitude_rad', 'lateral_force_n',
                    'stiffness_n_per_m', 'divergence.state', 'growth_rate_per_s',
                    'time_to_threshold_s', 'predicted_divergence_speed_m_s',
                    'predicted_divergence_speed_low_m_s', 'margin_at_tunnel_speed',
-                   'trend_values'):
+                   'trend_values', 'pitch_angle_rad', 'mean_angle_rad',
+                   'conical_amplitude_rad', 'conical_state'):
         assert any(needed in path for path in paths), needed
 
 
-@pytest.mark.parametrize('panel_id, topic', [('Indicator!state', qos.DIVERGENCE_TOPIC),
-                                             ('Indicator!yaw_state', qos.YAW_DIVERGENCE_TOPIC)])
+@pytest.mark.parametrize('panel_id, topic', [
+    ('Indicator!state', qos.DIVERGENCE_TOPIC),
+    ('Indicator!yaw_state', qos.YAW_DIVERGENCE_TOPIC),
+    ('Indicator!pitch_state', topics.PITCH_DIVERGENCE_TOPIC)])
 def test_state_indicator_rules_are_the_message_constants(panel_id: str, topic: str) -> None:
     pytest.importorskip('slung_interfaces.msg')
     from slung_interfaces.msg import DivergenceStatus

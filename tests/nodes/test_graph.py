@@ -216,7 +216,10 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
     # machine (a 2-core CI runner) is an OVERRUN line and an unhealthy run, after which
     # the catch-up steps make any short window's rate meaningless.
     if 'OVERRUN' in simulator.output():
-        assert report['loop_health'] == 'overrun', report
+        # The status that says so is the next one after the line (status_period_s 0.5).
+        probe.spin_until(lambda: latest_simulator(probe).get('loop_health') == 'overrun', 10,
+                         'a status reporting the overrun the simulator printed')
+        report = latest_simulator(probe)
     else:
         assert steps_per_s == pytest.approx(1.0 / dt_s, rel=0.05)
     # Each step holds the latest force: the one for its own state (age 0) when wall_aero

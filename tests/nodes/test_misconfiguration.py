@@ -21,6 +21,7 @@ from message_samples import NO_MARGIN_TREND
 from vision.vision_helpers import pendulum_trace, small_geometry
 
 from slung_interfaces.msg import DivergenceStatus
+from slung_sim import topics
 from slung_sim.bag.typestore import project_typestore
 from slung_sim.bag.writer import BagWriter
 from slung_sim.nodes.player_node import RECORDED_DIVERGENCE_TOPIC
@@ -65,7 +66,7 @@ def video(tmp_path_factory) -> tuple[Path, object]:
 @pytest.fixture(scope='module')
 def verdict_bag(tmp_path_factory) -> Path:
     """A bag of 20 DivergenceStatus messages, one every 50 ms, on each verdict topic
-    (the swing monitor's and the yaw monitor's)."""
+    (the swing monitor's, the yaw monitor's and the pitch monitor's)."""
     path = tmp_path_factory.mktemp('bags') / 'verdicts'
     store = project_typestore()
     types = store.types
@@ -217,8 +218,8 @@ _SWING_TOPIC_IS_TAKEN = (f"status_topic {qos.DIVERGENCE_TOPIC} is the swing verd
 
 
 @pytest.mark.parametrize('parameters, ros_args, message', [
-    ({'watched_angle': 'roll'}, [], "watched_angle='roll' must be one of swing, yaw"),
-    ({'watched_angle': 'Yaw'}, [], "watched_angle='Yaw' must be one of swing, yaw"),
+    ({'watched_angle': 'roll'}, [], "watched_angle='roll' must be one of swing, yaw, pitch"),
+    ({'watched_angle': 'Yaw'}, [], "watched_angle='Yaw' must be one of swing, yaw, pitch"),
     ({'watched_angle': 'yaw', 'source_type': 'TrackedAngle'}, [],
      f'watched_angle=yaw needs a LoadState source, and {qos.LOAD_STATE_TOPIC} carries '
      f'TrackedAngle, which has no yaw_angle_rad (the vision tracker measures the swing only)'),
@@ -274,23 +275,33 @@ def test_a_section_for_another_node_does_not_apply(ros_graph) -> None:
 def test_playback_keeps_recorded_verdicts_off_the_live_topic(ros_graph, verdict_bag) -> None:
     probe = ros_graph.probe
     yaw_recorded_topic = qos.YAW_DIVERGENCE_TOPIC + '/recorded'
+    pitch_recorded_topic = topics.PITCH_DIVERGENCE_TOPIC + '/recorded'
     live = probe.subscribe(qos.DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     recorded = probe.subscribe(RECORDED_DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     live_yaw = probe.subscribe(qos.YAW_DIVERGENCE_TOPIC, DivergenceStatus, qos.STATUS_QOS)
     recorded_yaw = probe.subscribe(yaw_recorded_topic, DivergenceStatus, qos.STATUS_QOS)
+    live_pitch = probe.subscribe(topics.PITCH_DIVERGENCE_TOPIC, DivergenceStatus,
+                                 qos.STATUS_QOS)
+    recorded_pitch = probe.subscribe(pitch_recorded_topic, DivergenceStatus, qos.STATUS_QOS)
     player = ros_graph.start('slung_sim', 'player', parameters={
         'bag': str(verdict_bag),
-        'wait_for_subscribers': [RECORDED_DIVERGENCE_TOPIC, yaw_recorded_topic]})
+        'wait_for_subscribers': [RECORDED_DIVERGENCE_TOPIC, yaw_recorded_topic,
+                                 pitch_recorded_topic]})
     probe.wait_for_messages(RECORDED_DIVERGENCE_TOPIC, 20, timeout_s=60)
     probe.wait_for_messages(yaw_recorded_topic, 20, timeout_s=60)
+    probe.wait_for_messages(pitch_recorded_topic, 20, timeout_s=60)
     assert player.wait_for_exit(60) == 0, player.output()
     probe.spin_for(0.5)
     assert len(recorded) == 20 and not live, (len(recorded), len(live))
     assert len(recorded_yaw) == 20 and not live_yaw, (len(recorded_yaw), len(live_yaw))
+    assert len(recorded_pitch) == 20 and not live_pitch, (len(recorded_pitch),
+                                                          len(live_pitch))
     assert [m.window_sample_count for m in recorded] == list(range(20))
     assert {m.watched_angle for m in recorded_yaw} == {DivergenceStatus.WATCHED_YAW}
+    assert {m.watched_angle for m in recorded_pitch} == {DivergenceStatus.WATCHED_PITCH}
     assert f'{qos.DIVERGENCE_TOPIC} -> {RECORDED_DIVERGENCE_TOPIC}' in player.output()
     assert f'{qos.YAW_DIVERGENCE_TOPIC} -> {yaw_recorded_topic}' in player.output()
+    assert f'{topics.PITCH_DIVERGENCE_TOPIC} -> {pitch_recorded_topic}' in player.output()
 
 
 def test_a_dead_reader_is_noticed_not_waited_out(ros_graph) -> None:

@@ -16,7 +16,7 @@ import pytest
 from slung_interfaces.msg import LoadState, WallForce
 from slung_sim.physics.pendulum.integrate import simulate
 from slung_sim.physics.presets import format_parameter_file
-from slung_sim.physics.walls.models import MODEL_SECTION
+from slung_sim.physics.walls.base import MODEL_SECTION
 from slung_sim.physics.yaw.dynamics import Scheme, simulate_coupled
 from slung_sim.physics.yaw.parameters import yaw_parameters
 from slung_sim.ros_common import qos

@@ -73,13 +73,15 @@ def _wall_force(fields: WallForceFields, sec: int, nanosec: int, frame_id: str) 
 @pytest.mark.parametrize('images', [0, 1, 2, 5])
 def test_a_packed_wall_force_is_what_rclpy_serializes(frame_id: str, images: int) -> None:
     for name in ['', 'paper', 'images', 'images-12', 'none']:
-        floats = [float(v) for v in RNG.normal(size=8)]
+        floats = [float(v) for v in RNG.normal(size=11)]
         floats[6] = math.nan if RNG.random() < 0.3 else floats[6]
+        if RNG.random() < 0.3:   # pitch locked: the version-3 loads NaN
+            floats[8:] = [math.nan] * 3
         fields = WallForceFields(
             int(RNG.integers(0, 2 ** 63)), int(RNG.integers(0, 4)), name,
             int(RNG.integers(0, 2 ** 32)), *floats[:4],
             tuple(float(v) for v in RNG.normal(size=images)), floats[4], floats[5],
-            int(RNG.integers(0, 256)), floats[6], floats[7])
+            int(RNG.integers(0, 256)), floats[6], floats[7], *floats[8:])
         sec, nanosec = int(RNG.integers(0, 2 ** 31)), int(RNG.integers(0, 10 ** 9))
         packed = pack_wall_force(sec, nanosec, frame_id.encode(), fields)
         message = _wall_force(fields, sec, nanosec, frame_id)
@@ -98,13 +100,15 @@ def test_a_packed_wall_force_is_what_rclpy_serializes(frame_id: str, images: int
             assert read.lateral_force_n == fields.lateral_force_n
             assert read.stiffness_n_per_m == fields.stiffness_n_per_m
             assert read.contract_version == fields.contract_version
-            assert (read.yaw_moment_n_m == fields.yaw_moment_n_m
-                    or (math.isnan(read.yaw_moment_n_m) and math.isnan(fields.yaw_moment_n_m)))
+            for name in ('yaw_moment_n_m', 'vertical_force_n', 'drag_force_n',
+                         'pitch_moment_n_m'):
+                got, sent = getattr(read, name), getattr(fields, name)
+                assert got == sent or (math.isnan(got) and math.isnan(sent)), name
 
 
 def test_big_endian_is_read_and_garbage_is_one_clear_error() -> None:
-    fields = WallForceFields(7, 2, 'images', 0, 1.5, 0.0, 0.0, 0.0, (), 0.0, -2.5, 2, 0.25,
-                             math.nan)
+    fields = WallForceFields(7, 2, 'images', 0, 1.5, 0.0, 0.0, 0.0, (), 0.0, -2.5, 3, 0.25,
+                             math.nan, 0.5, -1.25, 3.0)
     little = pack_wall_force(3, 4, b'tunnel', fields)
     big = _to_big_endian_wall_force(little)
     assert read_wall_force(big) == read_wall_force(little)
@@ -113,7 +117,12 @@ def test_big_endian_is_read_and_garbage_is_one_clear_error() -> None:
     with pytest.raises(SlungSimError, match='LoadState CDR too short'):
         read_load_state(little[:20])
     with pytest.raises(SlungSimError, match='WallForce CDR too short'):
-        read_wall_force(little[:-16])   # no yaw moment
+        read_wall_force(little[:-40])   # no yaw moment
+    # A version-2 message (no pitch loads at the end) reads them as NaN.
+    version_2 = read_wall_force(little[:-24])
+    assert version_2[:7] == read_wall_force(little)[:7]
+    assert all(math.isnan(v) for v in (version_2.vertical_force_n, version_2.drag_force_n,
+                                       version_2.pitch_moment_n_m))
 
 
 def _to_big_endian_wall_force(data: bytes) -> bytes:
@@ -136,7 +145,7 @@ def _to_big_endian_wall_force(data: bytes) -> bytes:
     offset += -(offset - 4) % 4
     for fmt, size, align in [('I', 4, 4), ('d', 8, 8), ('d', 8, 8), ('d', 8, 8), ('d', 8, 8),
                              ('I', 4, 4), ('d', 8, 8), ('d', 8, 8), ('B', 1, 1),
-                             ('d', 8, 8), ('d', 8, 8)]:
+                             ('d', 8, 8), ('d', 8, 8), ('d', 8, 8), ('d', 8, 8), ('d', 8, 8)]:
         offset += -(offset - 4) % align
         (value,) = struct.unpack_from('<' + fmt, data, offset)
         struct.pack_into('>' + fmt, out, offset, value)
@@ -146,7 +155,7 @@ def _to_big_endian_wall_force(data: bytes) -> bytes:
 
 
 def test_the_message_names_every_wall_model_code_physics_sends() -> None:
-    from slung_sim.physics.walls import models as walls
+    from slung_sim.physics.walls import base as walls
     for name in ('MODEL_NONE', 'MODEL_PAPER', 'MODEL_IMAGES', 'MODEL_IMAGES_TRUNCATED',
                  'MODEL_SECTION'):
         assert getattr(WallForce, name) == getattr(walls, name), name

@@ -49,10 +49,14 @@ def test_watched_angle_codes_are_the_message_constants_and_topics_differ() -> No
     assert DivergenceStatus().watched_angle == DivergenceStatus.WATCHED_SWING
     assert WatchedAngle.SWING.status_topic == topics.DIVERGENCE_TOPIC
     assert WatchedAngle.YAW.status_topic == topics.YAW_DIVERGENCE_TOPIC
+    assert WatchedAngle.PITCH == DivergenceStatus.WATCHED_PITCH
+    assert WatchedAngle.PITCH.status_topic == topics.PITCH_DIVERGENCE_TOPIC
+    assert tuple(a.status_topic for a in WatchedAngle) == topics.VERDICT_TOPICS
     assert set(topics.VERDICT_TOPICS) == {a.status_topic for a in WatchedAngle}
     assert len(set(topics.VERDICT_TOPICS)) == len(WatchedAngle)
     assert WatchedAngle.from_name('yaw') is WatchedAngle.YAW
-    with pytest.raises(SlungSimError, match="watched_angle='roll' must be one of swing, yaw"):
+    with pytest.raises(SlungSimError,
+                       match="watched_angle='roll' must be one of swing, yaw, pitch"):
         WatchedAngle.from_name('roll')
 
 
@@ -196,7 +200,8 @@ MONITOR_FILE = (Path(__file__).resolve().parents[2] / 'ros_ws' / 'src' / 'slung_
 
 
 @pytest.mark.parametrize('section, watched', [('/monitor', WatchedAngle.SWING),
-                                              ('/yaw_monitor', WatchedAngle.YAW)])
+                                              ('/yaw_monitor', WatchedAngle.YAW),
+                                              ('/pitch_monitor', WatchedAngle.PITCH)])
 def test_the_monitor_file_writes_out_each_watched_angle_s_defaults(
         section: str, watched: WatchedAngle) -> None:
     values = yaml.safe_load(MONITOR_FILE.read_text())[section]['ros__parameters']

@@ -4,18 +4,18 @@ import math
 import numpy as np
 import pytest
 
-from slung_sim.physics.batch import pendulum_kernel as batch_kernel
+from slung_sim.physics.batch import kernel_common
 from slung_sim.physics.batch.pendulum import simulate_batch
 from slung_sim.physics.pendulum.integrate import StepStatus, simulate
 
-LIMIT = batch_kernel.SMALL_ANGLE_LIMIT_RAD
+LIMIT = kernel_common.SMALL_ANGLE_LIMIT_RAD
 ULP_OF_ONE = np.finfo(float).eps
 
 
 def test_rotation_polynomial_is_sine_and_cosine_to_rounding():
     deltas = np.concatenate([np.linspace(-LIMIT, LIMIT, 4001), [1e-300, -1e-12, 3e-8]])
     for delta in deltas:
-        sine, cosine = batch_kernel._small_sincos(float(delta))
+        sine, cosine = kernel_common.small_sincos(float(delta))
         # Within two rounding steps of the correctly rounded values.
         assert abs(sine - math.sin(delta)) <= 2 * ULP_OF_ONE * abs(math.sin(delta)), delta
         assert abs(cosine - math.cos(delta)) <= 2 * ULP_OF_ONE, delta

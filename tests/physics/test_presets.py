@@ -67,7 +67,7 @@ def test_froude_scaled_pendulum_frequency_scales_as_one_over_root_n(base):
     scaling = FroudeScaling(11.0)
     full = base.replace(**{k: scaling.to_full(getattr(base, k), "length")
                            for k in ("box_length_m", "box_width_m", "box_height_m",
-                                     "sling_length_m", "tunnel_width_m")},
+                                     "sling_length_m", "tunnel_width_m", "tunnel_height_m")},
                         mass_kg=scaling.to_full(base.mass_kg, "mass"))
     assert scaling.to_model(full.small_angle_frequency_rad_s, "frequency") == pytest.approx(
         base.small_angle_frequency_rad_s, rel=1e-12)

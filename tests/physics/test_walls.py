@@ -10,7 +10,13 @@ import pytest
 
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.walls import models as walls
-from slung_sim.physics.walls.models import WallForceResult, make_wall_model, parse_wall_model_name
+from slung_sim.physics.walls.base import (
+    MODEL_IMAGES_TRUNCATED,
+    WallForceResult,
+    WallGeometry,
+    parse_wall_model_name,
+)
+from slung_sim.physics.walls.models import make_wall_model
 
 REPO = Path(__file__).resolve().parents[2]
 MSG = REPO / "ros_ws" / "src" / "slung_interfaces" / "msg" / "WallForce.msg"
@@ -18,7 +24,7 @@ WALLED = ["paper", "images", "images-2", "images-10"]
 
 
 def geometry(base, **changes):
-    return walls.WallGeometry.from_config(base.replace(**changes) if changes else base)
+    return WallGeometry.from_config(base.replace(**changes) if changes else base)
 
 
 def full_complex_velocity(z, geo, c):
@@ -220,8 +226,10 @@ def test_model_codes_and_fields_match_the_wall_force_message():
     assert len(physics_codes) >= 5
     assert {name: int(v) for name, v in constants.items()} == physics_codes
     # Contract version 1's fields come from WallForceResult (yaw locked); version 2's
-    # yaw fields from the yawed model's loads (physics.coupled_stepper).
+    # yaw fields from the yawed model's loads (physics.yaw.stepper); version 3's pitch
+    # fields from the roll-pitch-yaw model's (physics.spatial.stepper).
     version_1, version_2 = text.split("# -- contract version 2")
+    version_2, version_3 = version_2.split("# -- contract version 3")
     field_pattern = r"^(?:float64|float64\[\]|uint32|string) (\w+)$"
     result_fields = {f.name for f in fields(WallForceResult)}
     assert set(re.findall(field_pattern, version_1, re.M)) <= result_fields
@@ -229,7 +237,11 @@ def test_model_codes_and_fields_match_the_wall_force_message():
     yaw_fields = set(re.findall(field_pattern, version_2, re.M))
     assert yaw_fields == {"yaw_moment_n_m", "airload_side_force_n"}
     assert yaw_fields <= set(CoupledWallLoads._fields)
-    assert parse_wall_model_name("images-40") == (walls.MODEL_IMAGES_TRUNCATED, 40)
+    from slung_sim.physics.spatial.stepper import SpatialHeldLoads
+    pitch_fields = set(re.findall(field_pattern, version_3, re.M))
+    assert pitch_fields == {"vertical_force_n", "drag_force_n", "pitch_moment_n_m"}
+    assert pitch_fields <= set(SpatialHeldLoads._fields)
+    assert parse_wall_model_name("images-40") == (MODEL_IMAGES_TRUNCATED, 40)
 
 
 @pytest.mark.parametrize("name", ["", "Paper", "images-", "images-0", "images-3", "images-x",

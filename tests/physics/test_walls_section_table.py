@@ -113,6 +113,145 @@ def test_the_locked_law_is_the_yaw0_series_and_continues_smoothly_to_contact(sma
     assert locked_force_and_stiffness(0.0, 1.0, contact, table.x_max, table.locked_row)[0] == 0
 
 
+@pytest.mark.parametrize("terms", [8, 7, 2])  # odd and even recurrence lengths
+def test_the_batch_kernels_law_pass_is_the_scalar_law_bit_for_bit(small, terms):
+    """The kernel's pass over a chunk (the series across configurations) against
+    locked_force_and_stiffness, offset by offset: from the centre through the Taylor
+    continuation and past contact, and NaN for a non-finite offset."""
+    from slung_sim.physics.batch import section_kernel
+
+    table, _ = small
+    row = np.ascontiguousarray(table.locked_row[:terms])
+    contact = table.contact_offset_m(0.0)
+    offsets = np.concatenate([np.linspace(-1.05, 1.05, 301) * contact,
+                              [0.0, contact, -contact, math.nan, math.inf]])
+    m = offsets.size
+    pressure = np.linspace(0.5, 2.0, m)
+    force, stiffness = np.empty(m), np.empty(m)
+    section_kernel._section_law_pass(row, pressure, np.full(m, contact),
+                                      np.full(m, table.x_max), offsets, np.empty((14, m)),
+                                      force, stiffness)
+    for i, offset in enumerate(offsets):
+        expected = locked_force_and_stiffness(float(offset), float(pressure[i]), contact,
+                                              table.x_max, row)
+        np.testing.assert_array_equal([force[i], stiffness[i]], expected)
+    assert np.isnan(force[-2:]).all() and np.isnan(stiffness[-2:]).all()
+
+
+def test_the_locked_law_is_the_even_chebyshev_series_and_its_derivatives(small):
+    """Clenshaw in u = 2 xi^2 - 1 against numpy's T_2k(xi) series, derivatives included."""
+    table, _ = small
+    contact = table.contact_offset_m(0.0)
+    series = np.zeros(2 * table.locked_row.size - 1)
+    series[::2] = table.locked_row
+    for fraction in (0.0, 0.1, 0.45, 0.8, 0.95):
+        offset = fraction * contact * math.sin(0.5 * math.pi * table.x_max)
+        x = (2.0 / math.pi) * math.asin(offset / contact)
+        x_c = (2.0 / math.pi) / math.sqrt(contact * contact - offset * offset)
+        x_cc = x_c * offset / (contact * contact - offset * offset)
+        g_x = np.polynomial.chebyshev.chebval(x / table.x_max,
+                                              np.polynomial.chebyshev.chebder(series))
+        g_xx = np.polynomial.chebyshev.chebval(x / table.x_max,
+                                               np.polynomial.chebyshev.chebder(series, 2))
+        g_x, g_xx = g_x / table.x_max, g_xx / table.x_max ** 2
+        force, stiffness = locked_force_and_stiffness(offset, 1.0, contact, table.x_max,
+                                                      table.locked_row)
+        scale = abs(g_x * x_c) + 1e-12
+        assert force == pytest.approx(g_x * x_c, abs=1e-13 * scale)
+        assert stiffness == pytest.approx(g_xx * x_c * x_c + g_x * x_cc, rel=1e-12)
+
+
+def test_the_section_loop_takes_rk4s_steps_stage_by_stage_bit_for_bit(small, base):
+    """The section loop (a stage at a time across the chunk) against the generic chunk
+    loop compiled with the scalar law inlined, staged and held, on one table."""
+    import numba
+
+    from slung_sim.physics.batch import pendulum_kernel as kernel
+    from slung_sim.physics.batch import section_kernel
+    from slung_sim.physics.batch.pendulum import simulate_batch
+
+    table, _ = small
+    row = np.ascontiguousarray(table.locked_row)
+
+    @numba.njit(inline="always", error_model="numpy")
+    def scalar_law(offset, c0, c1, c2, c3, c4, image_count):
+        return locked_force_and_stiffness(offset, c0, c1, c2, row)
+
+    generic = kernel._make_chunk_runner(scalar_law)
+    config = base.replace(wall_model="section", forcing="wall_derivative", duration_s=1.0)
+    configs = [config.replace(initial_angle_rad=a) for a in (0.1, 0.3, -0.5, 0.55)]
+    captured = {}
+
+    def capture(model_code, image_count, staged, steps, dt, threads, coefficients,
+                history, law_table=None, **arrays):
+        captured.update(steps=steps, dt=dt, coefficients=coefficients, arrays=arrays)
+    from unittest import mock
+    with mock.patch.object(kernel, "run_batch", capture), \
+            mock.patch("slung_sim.physics.walls.section.wall_model.cached_table",
+                       lambda spec: table):
+        simulate_batch(configs)
+    inputs = ("length", "lever", "gravity", "damping", "max_offset", "amplitude",
+              "frequency", "phase", "gain")
+    state = ("angle", "rate", "status", "stop_step", "segment_peak", "last_peak",
+             "first_peak", "first_crossing_s", "last_crossing_s", "crossings", "max_abs")
+    columns = [np.ascontiguousarray(captured["coefficients"][:, k]) for k in range(5)]
+    steps, dt = captured["steps"], captured["dt"]
+    for staged in (False, True):
+        runs = []
+        for section in (False, True):
+            arrays = {k: v.copy() for k, v in captured["arrays"].items()}
+            history = np.empty((steps + 1, len(configs)))
+            history[0] = arrays["angle"]
+            values = [arrays[k] for k in inputs + state]
+            if section:
+                section_kernel.run_section_chunk(row, staged, steps, dt, *columns[:3], *values,
+                                          history)
+            else:
+                generic(0, staged, steps, dt, *columns, *values, history)
+            runs.append(history)
+        np.testing.assert_array_equal(runs[1], runs[0])
+
+
+def test_the_batch_groups_configurations_by_table_without_changing_a_result(
+        small, base, monkeypatch):
+    """Configurations on two tables in one batch: each equals its table's batch alone
+    bit for bit, on one thread or several, and simulate to rounding."""
+    from slung_sim.physics.batch.pendulum import simulate_batch
+    from slung_sim.physics.pendulum.integrate import simulate
+    from slung_sim.physics.walls.section import wall_model
+
+    table, _ = small
+    other = SectionTable(table.spec, table.coefficients, table.blockage, table.x_max,
+                         1.1 * table.locked_row)
+
+    def tables(spec):  # the small table, and a stiffer one for the wider tunnel
+        return table if spec.tunnel_width_m == TUNNEL else other
+
+    monkeypatch.setattr(wall_model, "cached_table", tables)
+    config = base.replace(wall_model="section", forcing="wall_derivative", duration_s=2.0)
+    wide = config.replace(tunnel_width_m=TUNNEL + 1e-9)  # the geometry hardly moves
+    configs = [config, wide, config.replace(initial_angle_rad=0.2),
+               wide.replace(initial_angle_rad=0.3), config.replace(initial_angle_rad=0.4)]
+    for staged in (False, True):
+        mixed = simulate_batch(configs, keep_steps=True, staged_forces=staged, threads=1)
+        for threads in (2, 3):
+            again = simulate_batch(configs, keep_steps=True, staged_forces=staged,
+                                   threads=threads)
+            np.testing.assert_array_equal(again.swing_angle_rad, mixed.swing_angle_rad)
+        for members in ([0, 2, 4], [1, 3]):
+            alone = simulate_batch([configs[i] for i in members], keep_steps=True,
+                                   staged_forces=staged, threads=2)
+            np.testing.assert_array_equal(alone.swing_angle_rad,
+                                          mixed.swing_angle_rad[:, members])
+            np.testing.assert_array_equal(alone.final_rate_rad_s,
+                                          mixed.final_rate_rad_s[members])
+    assert not np.array_equal(mixed.swing_angle_rad[:, 0], mixed.swing_angle_rad[:, 1])
+    held = simulate_batch(configs, keep_steps=True)
+    for i, one in enumerate(configs):
+        np.testing.assert_allclose(held.swing_angle_rad[:, i], simulate(one).swing_angle_rad,
+                                   rtol=0, atol=1e-12)
+
+
 def test_the_cache_builds_once_and_rebuilds_a_damaged_or_foreign_file(tmp_path, monkeypatch,
                                                                      small):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
@@ -191,7 +330,8 @@ def test_section_wall_model_runs_offline_in_the_batch_and_coupled(preset_table, 
     WallForce fields, the batch equal to simulate to rounding, energy conserved."""
     from slung_sim.physics.batch.pendulum import simulate_batch
     from slung_sim.physics.pendulum.integrate import simulate
-    from slung_sim.physics.walls.models import MODEL_SECTION, make_wall_model, parse_wall_model_name
+    from slung_sim.physics.walls.base import MODEL_SECTION, parse_wall_model_name
+    from slung_sim.physics.walls.models import make_wall_model
     from slung_sim.physics.yaw.dynamics import CoupledModel, YawConfig
     from slung_sim.physics.yaw.dynamics import State as YawState
 

@@ -101,7 +101,7 @@ def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_graph_sees_the_known_dependencies():
     # The walk must find what is there, or the cycle test below proves nothing.
     graph = import_graph()
-    assert "slung_sim.physics.walls.models" in graph["slung_sim.physics.presets"]
+    assert "slung_sim.physics.walls.base" in graph["slung_sim.physics.presets"]
     integrate = graph["slung_sim.physics.pendulum.integrate"]
     assert "slung_sim.physics.pendulum.forcing" in integrate
     assert "slung_sim.physics.analysis" in integrate  # in a function

@@ -40,6 +40,7 @@ setup(
             'slung-speed-sweep = slung_sim.tools.speed_sweep_cli:main',
             'slung-margin = slung_sim.tools.margin_cli:main',
             'slung-encoder-log = slung_sim.tools.encoder_log_cli:main',
+            'slung-pitch-survey = slung_sim.tools.pitch_survey_cli:main',
         ],
     },
 )

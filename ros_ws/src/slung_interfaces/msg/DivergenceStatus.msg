@@ -50,6 +50,10 @@ uint8 TRIGGER_MARGIN=3
 # before it was about.)
 uint8 WATCHED_SWING=0
 uint8 WATCHED_YAW=1
+# PITCH: LoadState's pitch_angle_rad about its running mean over the window (the
+# trailing angle, mean_angle_rad), so the amplitude is that of the pitch oscillation
+# about the trailing equilibrium. (Added with contract version 2, issue 22.)
+uint8 WATCHED_PITCH=2
 
 std_msgs/Header header
 
@@ -117,3 +121,27 @@ uint32 speeds_identified
 # for coupled modes): what the prediction extrapolates.
 float64[] trend_speeds_m_s
 float64[] trend_values
+
+# -- contract version 2 (issue 22: pitch and the conical orbit; a verdict from an older
+# bag has these not given: contract_version 0, conical_state 0, the floats NaN)
+uint8 CONTRACT_VERSION=2
+# CONTRACT_VERSION of the publisher [-]; 0 in a message converted from an older bag.
+uint8 contract_version
+# The conical amplitude's own verdict (one of the STATE_* constants, its trigger
+# folded in: DIVERGED by amplitude, GROWING by growth rate, STABLE below the noise
+# floor, a planar swing's 0 included); INSUFFICIENT_DATA from a source without a pitch
+# (NaN: a camera, an encoder) and before min_cycles swing periods.
+uint8 conical_state
+# Running mean of the watched angle over the window [rad]: the pitch monitor's, the
+# trailing angle its oscillation is judged about; NaN from a swing or yaw monitor (their
+# angles are judged about 0) and when not estimated.
+float64 mean_angle_rad
+# Conical amplitude at the newest evaluation [rad]: the minor semi-axis of the orbit of
+# (swing, pitch - its running mean) over the last two swing periods, sqrt(2 l_min) with
+# l_min the smaller eigenvalue of the pair's covariance (for an elliptic orbit exactly
+# its minor semi-axis; 0 for a planar swing). Every monitor that hears LoadState's
+# swing and pitch fills it; NaN when either is not measured or not yet estimated.
+float64 conical_amplitude_rad
+# Exponential growth rate of conical_amplitude_rad over the window (log-linear fit of
+# its evaluations) [1/s]; NaN when not estimated.
+float64 conical_growth_rate_per_s

@@ -10,9 +10,10 @@
 # "negative wall") about the pivot's line.
 #
 # Contract version 2 (yaw as a degree of freedom) added contract_version,
-# yaw_moment_n_m and airload_side_force_n at the end; version 1 had neither. Bags keep
-# the definition they were written with; docs/interfaces.md says how each version is
-# read and played back.
+# yaw_moment_n_m and airload_side_force_n at the end; version 1 had neither. Contract
+# version 3 (pitch as a degree of freedom, issue 22) added vertical_force_n,
+# drag_force_n and pitch_moment_n_m after them. Bags keep the definition they were
+# written with; docs/interfaces.md says how each version is read and played back.
 #
 # With yaw locked (wall_aero's yaw_mode locked, the default) the force is the chosen
 # wall model's at the swing angle, and the yaw fields are NaN. With yaw free the force
@@ -21,7 +22,7 @@
 # negative_wall_force_n are then NaN (the yawed series is summed whole).
 
 # The version of this contract the publisher wrote (contract_version carries it).
-uint8 CONTRACT_VERSION=2
+uint8 CONTRACT_VERSION=3
 
 uint8 MODEL_NONE=0
 uint8 MODEL_PAPER=1
@@ -30,6 +31,9 @@ uint8 MODEL_IMAGES_TRUNCATED=3
 # The box's own section between the walls (boundary integral, tabulated), no fields added:
 # the per-wall parts are NaN and image_positions_m is empty (docs/interfaces.md).
 uint8 MODEL_SECTION=4
+# The 3-D box in the closed section (side walls, floor and ceiling; walls/closed), no
+# fields added: the per-wall parts are NaN and image_positions_m is empty.
+uint8 MODEL_CLOSED=5
 
 std_msgs/Header header
 
@@ -72,3 +76,19 @@ float64 yaw_moment_n_m
 # Part of lateral_force_n from the quasi-steady airload map (separated flow), along +y
 # [N]; 0 with potential flow alone, NaN with yaw locked.
 float64 airload_side_force_n
+
+# -- contract version 3 --------------------------------------------------------------
+# Pitch as a degree of freedom (wall_aero's pitch_mode free): the loads the pitch
+# equation needs, at the state's swing, pitch and yaw angles and rates
+# (physics.spatial.spatial_wall_loads). With pitch_mode locked (the default) all three
+# are NaN; a version-1 or version-2 message played from a bag has them NaN too.
+# Vertical force on the box at its centre, along +z (up) [N]; 0 from a model with side
+# walls only (the 2-D strip has no floor or ceiling).
+float64 vertical_force_n
+# Drag on the box along +x (downstream) [N]: the stream's drag on the projected area at
+# the state's yaw (the preset's drag_coefficient, or an airload map's C_D(yaw)).
+float64 drag_force_n
+# Generalized force on the pitch angle (LoadState.pitch_angle_rad) from all of
+# wall_aero's loads (the walls' forces, the drag and the side force), positive driving
+# the pitch up (the load trailing further downstream) [N m].
+float64 pitch_moment_n_m

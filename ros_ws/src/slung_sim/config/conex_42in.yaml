@@ -1,7 +1,8 @@
 # Preset: the 1/11-scale CONEX in the Georgia Tech 42-inch tunnel.
 # CONEX full scale 8 ft long x 6 ft wide x 6 ft high, 4352 lb; Froude-scaled by n = 11
-# (lengths / n, mass / n^3). Tunnel 42 in = 1.0668 m wide; the paper gives no height
-# (tunnel_height_m: 0.0 = not known). Freestream 15 mph, where the paper saw the swing set in;
+# (lengths / n, mass / n^3). Tunnel 42 in = 1.0668 m wide (the paper gives the width only);
+# the section is 42 x 42 in, so 1.0668 m high (issue 22). box_rest_height_m: 0.0 = the box
+# centre at mid-height at rest. Freestream 15 mph, where the paper saw the swing set in;
 # ISA sea-level density. Start at 30 deg, 50 s at dt = 1 ms.
 # The sling length is not in the paper: it is chosen so that the 42-inch preset's
 # small-angle frequency sqrt(m g l / I_P) is the paper's simulated 4.51 rad/s (the paper
@@ -23,7 +24,8 @@
     damping_n_m_s_per_rad: 0.0
     gravity_m_s2: 9.80665
     tunnel_width_m: 1.0668
-    tunnel_height_m: 0.0
+    tunnel_height_m: 1.0668
+    box_rest_height_m: 0.0
     freestream_speed_m_s: 6.7056
     air_density_kg_m3: 1.225
     equivalent_radius_m: 0.0

@@ -1,6 +1,6 @@
 # Preset: the 1/11-scale CONEX in the John J. Harper 7 x 9 ft tunnel.
 # Same model, sling, flow and start as conex_42in.yaml; the test section is 9 ft = 2.7432 m
-# wide and 7 ft = 2.1336 m high.
+# wide and 7 ft = 2.1336 m high. box_rest_height_m: 0.0 = the box centre at mid-height at rest.
 # The sling length is not in the paper: it is chosen so that the 42-inch preset's
 # small-angle frequency sqrt(m g l / I_P) is the paper's simulated 4.51 rad/s (the paper
 # measured 3.7 rad/s on video in the 42-inch tunnel). Floats keep a decimal point so ROS 2
@@ -22,6 +22,7 @@
     gravity_m_s2: 9.80665
     tunnel_width_m: 2.7432
     tunnel_height_m: 2.1336
+    box_rest_height_m: 0.0
     freestream_speed_m_s: 6.7056
     air_density_kg_m3: 1.225
     equivalent_radius_m: 0.0

@@ -10,6 +10,8 @@ DIVERGENCE_TOPIC: str = '/slung/divergence'
 #: The yaw monitor's verdicts (a monitor with watched_angle yaw); never mixed with the
 #: swing verdicts on DIVERGENCE_TOPIC.
 YAW_DIVERGENCE_TOPIC: str = '/slung/divergence/yaw'
+#: The pitch monitor's verdicts (watched_angle pitch: the pitch about its trailing angle).
+PITCH_DIVERGENCE_TOPIC: str = '/slung/divergence/pitch'
 DRAG_TOPIC: str = '/slung/drag_estimate'
 IMAGE_TOPIC: str = '/slung/camera/image'
 DIAGNOSTICS_TOPIC: str = '/diagnostics'
@@ -18,8 +20,9 @@ CLOCK_TOPIC: str = '/clock'
 #: outside /slung.
 FREESTREAM_SPEED_TOPIC: str = '/tunnel/freestream_speed'
 
-#: Every monitor verdict topic (DivergenceStatus, transient local), by watched angle.
-VERDICT_TOPICS: tuple[str, ...] = (DIVERGENCE_TOPIC, YAW_DIVERGENCE_TOPIC)
+#: Every monitor verdict topic (DivergenceStatus, transient local), in WATCHED_* order.
+VERDICT_TOPICS: tuple[str, ...] = (DIVERGENCE_TOPIC, YAW_DIVERGENCE_TOPIC,
+                                   PITCH_DIVERGENCE_TOPIC)
 
 #: Thinned copies of the 1 kHz streams for the live view (every ``live_view_period_steps``-th
 #: message, published only while someone listens): a viewer's reader on the full-rate

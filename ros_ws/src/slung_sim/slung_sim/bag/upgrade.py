@@ -1,4 +1,5 @@
-"""Bags recorded with an older definition of a project message (WallForce contract 1).
+"""Bags recorded with an older definition of a project message (WallForce contracts 1
+and 2, LoadState 1, DivergenceStatus before its version 2).
 
 A bag embeds the definitions it was written with. :func:`outdated_definitions` finds
 the project types whose embedded definition is not the installed one;
@@ -6,7 +7,8 @@ the project types whose embedded definition is not the installed one;
 :class:`MessageUpgrade` turns one such message into the installed definition (the
 player), so live subscribers, which know only the installed one, decode it. A field
 the old definition lacks gets its documented "not given" value: NaN for a float, 0 for
-an integer, '' for a string, an empty sequence. The contract changes: docs/interfaces.md.
+an integer, '' for a string, an empty sequence (a version-2 WallForce played today has
+its vertical force, drag and pitch moment NaN). The contract changes: docs/interfaces.md.
 """
 from __future__ import annotations
 

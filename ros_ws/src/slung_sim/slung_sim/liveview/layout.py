@@ -10,9 +10,14 @@ viewer, which the app does not import.) The panels:
 - yaw (when the source measures it) with the yaw monitor's envelope and its turn
   threshold (+/-), from /slung/divergence/yaw (a second monitor, watched_angle yaw;
   the yaw panels stay empty without one);
+- the pitch (issue 22; 0 with pitch locked) with the pitch monitor's trailing angle
+  (``mean_angle_rad``, from /slung/divergence/pitch: a third monitor, watched_angle
+  pitch) and the amplitude about it, and the conical amplitude (the minor semi-axis of
+  the (swing, pitch) orbit, ``conical_amplitude_rad``) that the swing monitor reports;
 - the wall force (and each wall's share), and the wall stiffness;
-- the swing and yaw monitors' states (an indicator each, and their transitions),
-  growth rates with the swing thresholds, and times to threshold;
+- the swing, yaw and pitch monitors' states (an indicator each, and their transitions,
+  with the swing monitor's conical verdict), growth rates with the swing thresholds,
+  and times to threshold;
 - the margin trend of a stepped run (``slung-closed-loop --speed-schedule``): the
   per-speed points the monitor fits (the latest verdict's ``trend_values`` against
   ``trend_speeds_m_s``), the tunnel speed with the predicted divergence speed and its
@@ -113,6 +118,7 @@ def build_layout() -> dict[str, Any]:
     """The live-view layout, as the JSON document the Foxglove app imports."""
     state, force, divergence, yaw = (qos.LOAD_STATE_TOPIC, qos.WALL_FORCE_TOPIC,
                                      qos.DIVERGENCE_TOPIC, qos.YAW_DIVERGENCE_TOPIC)
+    pitch = qos.PITCH_DIVERGENCE_TOPIC
     panels: dict[str, dict[str, Any]] = {
         'Plot!swing': plot('Swing angle and envelope [rad]', [
             series(f'{state}.swing_angle_rad', 'swing (state)', '#1e88e5'),
@@ -125,6 +131,12 @@ def build_layout() -> dict[str, Any]:
             *envelope_series(yaw, 'yaw envelope'),
             *envelope_series(yaw, 'turn threshold', 'amplitude_threshold_rad', '#e53935'),
         ], 'yaw [rad]'),
+        'Plot!pitch': plot('Pitch, trailing angle and conical amplitude [rad]', [
+            series(f'{state}.pitch_angle_rad', 'pitch (state)', '#5e35b1'),
+            series(f'{pitch}.mean_angle_rad', 'trailing angle (pitch monitor)', '#6d4c41'),
+            series(f'{pitch}.amplitude_rad', 'pitch amplitude about it', '#fb8c00'),
+            series(f'{divergence}.conical_amplitude_rad', 'conical amplitude', '#d81b60'),
+        ], 'angle [rad]'),
         'Plot!wall_force': plot('Wall force [N]', [
             series(f'{force}.lateral_force_n', 'lateral force', '#1e88e5'),
             series(f'{force}.positive_wall_force_n', 'port (+W/2) wall', '#43a047'),
@@ -136,6 +148,9 @@ def build_layout() -> dict[str, Any]:
         'Plot!growth': plot('Envelope growth rate [1/s]', [
             series(f'{divergence}.growth_rate_per_s', 'swing growth rate', '#1e88e5'),
             series(f'{yaw}.growth_rate_per_s', 'yaw growth rate', '#00897b'),
+            series(f'{pitch}.growth_rate_per_s', 'pitch growth rate', '#5e35b1'),
+            series(f'{divergence}.conical_growth_rate_per_s', 'conical growth rate',
+                   '#d81b60'),
             series(f'{divergence}.growth_rate_threshold_per_s', 'swing GROWING above',
                    '#fb8c00'),
             series(f'{divergence}.growth_rate_clear_per_s', 'swing STABLE below', '#43a047'),
@@ -143,6 +158,7 @@ def build_layout() -> dict[str, Any]:
         'Plot!time_to_threshold': plot('Time to the amplitude threshold [s]', [
             series(f'{divergence}.time_to_threshold_s', 'swing', '#e53935'),
             series(f'{yaw}.time_to_threshold_s', 'yaw', '#00897b'),
+            series(f'{pitch}.time_to_threshold_s', 'pitch', '#5e35b1'),
         ], 'time [s]'),
         'Plot!margin_points': points_plot(
             'Margin trend: per-speed points (latest verdict)',
@@ -163,12 +179,18 @@ def build_layout() -> dict[str, Any]:
         'Indicator!state': state_indicator('Swing monitor state', divergence, 'no verdict'),
         'Indicator!yaw_state': state_indicator('Yaw monitor state', yaw,
                                                'no yaw verdict (no yaw monitor)'),
+        'Indicator!pitch_state': state_indicator('Pitch monitor state', pitch,
+                                                 'no pitch verdict (no pitch monitor)'),
         'StateTransitions!state': {
             'foxglovePanelTitle': 'Monitor states over time', 'isSynced': True,
             'paths': [{'value': f'{divergence}.state', 'timestampMethod': 'headerStamp',
                        'label': 'swing'},
                       {'value': f'{yaw}.state', 'timestampMethod': 'headerStamp',
-                       'label': 'yaw'}]},
+                       'label': 'yaw'},
+                      {'value': f'{pitch}.state', 'timestampMethod': 'headerStamp',
+                       'label': 'pitch'},
+                      {'value': f'{divergence}.conical_state',
+                       'timestampMethod': 'headerStamp', 'label': 'conical'}]},
         'RawMessages!divergence': {
             'foxglovePanelTitle': 'Latest verdict', 'topicPath': divergence,
             'diffEnabled': False, 'diffMethod': 'custom', 'diffTopicPath': '',
@@ -185,13 +207,15 @@ def build_layout() -> dict[str, Any]:
             'foxglovePanelTitle': 'Diagnostic detail', 'topicToRender': qos.DIAGNOSTICS_TOPIC,
             'collapsedSections': [], 'selectedHardwareId': ''},
     }
-    angles = split('column', 'Plot!swing', 'Plot!yaw', 55.0)
+    angles = split('column', 'Plot!swing', split('column', 'Plot!yaw', 'Plot!pitch', 50.0),
+                   40.0)
     trend = split('row', 'Plot!margin_points',
                   split('column', 'Plot!divergence_speed', 'Plot!margin', 55.0), 45.0)
     left = split('column', split('column', angles, 'Plot!growth', 72.0),
                  split('column', trend,
                        split('row', 'Plot!wall_force', 'Plot!stiffness', 60.0), 55.0), 62.0)
-    indicators = split('column', 'Indicator!state', 'Indicator!yaw_state', 50.0)
+    indicators = stack('column', ['Indicator!state', 'Indicator!yaw_state',
+                                  'Indicator!pitch_state'])
     monitor = split('column', split('row', indicators, 'Plot!time_to_threshold', 35.0),
                     'StateTransitions!state', 65.0)
     right = split('column', monitor,

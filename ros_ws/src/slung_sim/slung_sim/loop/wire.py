@@ -14,7 +14,8 @@ them byte for byte, so a change of the .msg files that this module does not foll
 fails a test instead of the loop.
 
 The field order is the .msg files' (``slung_interfaces/msg/LoadState.msg``,
-``WallForce.msg``); only the fields the loop reads are unpacked.
+``WallForce.msg``); only the fields the loop reads are unpacked. WallForce is contract
+version 3 (its pitch loads last); a version-2 message, shorter, reads with them NaN.
 """
 from __future__ import annotations
 
@@ -64,6 +65,10 @@ class ForceOnWire(NamedTuple):
     stiffness_n_per_m: float
     contract_version: int
     yaw_moment_n_m: float
+    #: Contract version 3's pitch loads; NaN from a version-2 message (none on the wire).
+    vertical_force_n: float = math.nan
+    drag_force_n: float = math.nan
+    pitch_moment_n_m: float = math.nan
 
     @property
     def stamp_ns(self) -> int:
@@ -87,6 +92,10 @@ class WallForceFields(NamedTuple):
     contract_version: int
     yaw_moment_n_m: float
     airload_side_force_n: float
+    # Contract version 3 (pitch): NaN with pitch locked.
+    vertical_force_n: float = math.nan
+    drag_force_n: float = math.nan
+    pitch_moment_n_m: float = math.nan
 
 
 def stamp_parts(time_s: float) -> tuple[int, int]:
@@ -116,19 +125,24 @@ LOAD_STATE_CONTRACT_VERSION = 2
 def pack_load_state(sec: int, nanosec: int, frame_id: bytes, source: int, step_index: int,
                     swing_angle_rad: float, swing_rate_rad_s: float, yaw_angle_rad: float,
                     yaw_rate_rad_s: float,
-                    centre: tuple[float, float, float, float]) -> bytes:
-    """A serialized LoadState of the planar simulator; ``centre`` is
-    ``physics.load.centre_kinematics``'s ``(y, z, dy/dt, dz/dt)`` (x is 0 for both
-    vectors). Pitch is 0 (not a degree of freedom) and the yaw unambiguous."""
+                    centre: tuple[float, float, float, float],
+                    pitch_angle_rad: float = 0.0, pitch_rate_rad_s: float = 0.0,
+                    centre_x: tuple[float, float] = (0.0, 0.0)) -> bytes:
+    """A serialized LoadState of the simulator; ``centre`` is the centre's
+    ``(y, z, dy/dt, dz/dt)`` (``physics.load.centre_kinematics``'s for the planar
+    simulator) and ``centre_x`` its ``(x, dx/dt)``: 0 without pitch. The planar
+    simulator's pitch is 0 (the defaults); the yaw is unambiguous."""
     head = _header(sec, nanosec, frame_id)
     offset = len(head) - _BODY + 1                       # after the source byte
     y, z, vy, vz = centre
+    x, vx = centre_x
     # The body after the padding is 8-aligned: 88 bytes of step and doubles, then the
     # version and ambiguity bytes, 6 bytes of padding and the pitch pair.
     return (head + struct.pack('<B', source) + bytes(_pad(offset, 8))
             + struct.pack('<Q10d2B6x2d', step_index, swing_angle_rad, swing_rate_rad_s,
-                          yaw_angle_rad, yaw_rate_rad_s, 0.0, y, z, 0.0, vy, vz,
-                          LOAD_STATE_CONTRACT_VERSION, 0, 0.0, 0.0))
+                          yaw_angle_rad, yaw_rate_rad_s, x, y, z, vx, vy, vz,
+                          LOAD_STATE_CONTRACT_VERSION, 0, pitch_angle_rad,
+                          pitch_rate_rad_s))
 
 
 def pack_wall_force(sec: int, nanosec: int, frame_id: bytes, fields: WallForceFields) -> bytes:
@@ -154,7 +168,8 @@ def pack_wall_force(sec: int, nanosec: int, frame_id: bytes, fields: WallForceFi
         put(struct.pack(f'<{count}d', *fields.image_positions_m), 8)
     put(struct.pack('<2dB', fields.blockage_velocity_ratio, fields.stiffness_n_per_m,
                     fields.contract_version), 8)
-    put(struct.pack('<2d', fields.yaw_moment_n_m, fields.airload_side_force_n), 8)
+    put(struct.pack('<5d', fields.yaw_moment_n_m, fields.airload_side_force_n,
+                    fields.vertical_force_n, fields.drag_force_n, fields.pitch_moment_n_m), 8)
     return b''.join(parts)
 
 
@@ -227,7 +242,11 @@ def read_wall_force(data: bytes) -> ForceOnWire:
         offset += 9
         offset += _pad(offset, 8)
         (yaw_moment_n_m,) = struct.unpack_from(order + 'd', data, _BODY + offset)
+        offset += 16                                        # yaw moment, airload side force
+        # Contract version 3's pitch loads; a version-2 message ends before them.
+        pitch_loads = (struct.unpack_from(order + '3d', data, _BODY + offset)
+                       if len(data) >= _BODY + offset + 24 else (math.nan,) * 3)
     except struct.error as exc:
         raise SlungSimError(f'WallForce CDR too short ({len(data)} bytes): {exc}') from exc
     return ForceOnWire(sec, nanosec, step_index, lateral_force_n, stiffness_n_per_m,
-                       contract_version, yaw_moment_n_m)
+                       contract_version, yaw_moment_n_m, *pitch_loads)

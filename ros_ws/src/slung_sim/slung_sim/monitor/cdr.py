@@ -6,7 +6,9 @@ messages start ``std_msgs/Header header`` then an ``uint64`` index, then
 ``float64 swing_angle_rad`` (LoadState has ``uint8 source`` before its index), so the
 fields are at offsets fixed by the frame_id's length (XCDR1, 8-byte alignment of
 64-bit fields, counted from the end of the 4-byte encapsulation header). LoadState's
-``yaw_angle_rad`` is two float64 after the swing angle (past ``swing_rate_rad_s``).
+``yaw_angle_rad`` is two float64 after the swing angle (past ``swing_rate_rad_s``), and
+``pitch_angle_rad`` (contract version 2) 96 bytes past the index, after the ten float64
+and the two version bytes padded to 8.
 """
 from __future__ import annotations
 
@@ -22,7 +24,10 @@ _LITTLE_ENDIAN = b'\x00\x01'
 #: The angles that can be read, by field name: their offset past the index [bytes], and
 #: whether TrackedAngle has them (it carries the swing only).
 ANGLE_FIELDS: dict[str, tuple[int, bool]] = {'swing_angle_rad': (8, True),
-                                              'yaw_angle_rad': (24, False)}
+                                              'yaw_angle_rad': (24, False),
+                                              # contract version 2: past the ten doubles,
+                                              # two bytes and their padding
+                                              'pitch_angle_rad': (96, False)}
 
 
 class AngleSample(NamedTuple):

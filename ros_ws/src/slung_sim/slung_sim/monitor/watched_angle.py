@@ -1,13 +1,14 @@
-"""Which angle a monitor watches: the swing (roll) angle or the yaw of the box.
+"""Which angle a monitor watches: the swing (roll) angle, the yaw of the box or the pitch.
 
 One :class:`DivergenceDetector` judges one angle. :class:`WatchedAngle` names it
 (DivergenceStatus' WATCHED_* values) and carries what differs between the two: the
 LoadState field read, the verdict topic, the detector's default thresholds and how a
 sample is reduced before the detector sees it (the yaw modulo half a turn: the box
-looks the same turned by 180 deg). :class:`MeasurementWatch` tells once that a source
-has measured none of the watched angle for a while (a camera or an encoder sends NaN
-yaw), or that the angle does not move at all (a simulator with yaw locked sends 0),
-rather than leaving a silent INSUFFICIENT_DATA. Nothing here imports rclpy.
+looks the same turned by 180 deg; the pitch about its running mean, the trailing
+angle: ``monitor.conical.RunningMean``, kept by the monitor). :class:`MeasurementWatch`
+tells once that a source has measured none of the watched angle for a while (a camera
+or an encoder sends NaN yaw), or that the angle does not move at all (a simulator with
+yaw locked sends 0), rather than leaving a silent INSUFFICIENT_DATA. Nothing here imports rclpy.
 """
 from __future__ import annotations
 
@@ -35,16 +36,23 @@ YAW_DETECTOR_DEFAULTS: DetectorConfig = DetectorConfig(
     window_s=40.0, min_sample_interval_s=0.01,
     amplitude_threshold_rad=YAW_TURN_THRESHOLD_RAD)
 
+#: The pitch monitor's detector defaults: the swing's window and growth thresholds; the
+#: amplitude threshold (about the trailing angle) is a quarter of the swing's, 10 deg:
+#: the pitch the paper saw grows out of a swing's drag difference and is smaller.
+PITCH_DETECTOR_DEFAULTS: DetectorConfig = DetectorConfig(
+    amplitude_threshold_rad=math.radians(10.0), min_amplitude_rad=0.01)
+
 
 class WatchedAngle(enum.IntEnum):
     """The angle a monitor judges; the values are DivergenceStatus' WATCHED_* constants."""
 
     SWING = 0
     YAW = 1
+    PITCH = 2
 
     @classmethod
     def from_name(cls, name: str) -> WatchedAngle:
-        """``'swing'`` or ``'yaw'`` (the ``watched_angle`` parameter's values).
+        """``'swing'``, ``'yaw'`` or ``'pitch'`` (the ``watched_angle`` parameter's values).
 
         Raises
         ------
@@ -66,23 +74,27 @@ class WatchedAngle(enum.IntEnum):
     def message_field(self) -> str:
         """The LoadState field holding this angle."""
         return {WatchedAngle.SWING: 'swing_angle_rad',
-                WatchedAngle.YAW: 'yaw_angle_rad'}[self]
+                WatchedAngle.YAW: 'yaw_angle_rad',
+                WatchedAngle.PITCH: 'pitch_angle_rad'}[self]
 
     @property
     def status_topic(self) -> str:
-        """The default topic of this angle's verdicts (``/slung/divergence[/yaw]``)."""
+        """The default topic of this angle's verdicts (``/slung/divergence[/yaw|/pitch]``)."""
         return {WatchedAngle.SWING: topics.DIVERGENCE_TOPIC,
-                WatchedAngle.YAW: topics.YAW_DIVERGENCE_TOPIC}[self]
+                WatchedAngle.YAW: topics.YAW_DIVERGENCE_TOPIC,
+                WatchedAngle.PITCH: topics.PITCH_DIVERGENCE_TOPIC}[self]
 
     @property
     def detector_defaults(self) -> DetectorConfig:
         """The detector's default thresholds and window for this angle."""
-        return DetectorConfig() if self is WatchedAngle.SWING else YAW_DETECTOR_DEFAULTS
+        return {WatchedAngle.SWING: DetectorConfig(), WatchedAngle.YAW: YAW_DETECTOR_DEFAULTS,
+                WatchedAngle.PITCH: PITCH_DETECTOR_DEFAULTS}[self]
 
     def reduce(self, angle_rad: float) -> float:
         """The sample the detector sees: the swing as it is; the yaw modulo half a turn,
-        in [-pi/2, pi/2) (:func:`yaw_from_stream_rad`). NaN stays NaN."""
-        return angle_rad if self is WatchedAngle.SWING else yaw_from_stream_rad(angle_rad)
+        in [-pi/2, pi/2) (:func:`yaw_from_stream_rad`); the pitch as it is (its running
+        mean is taken off by the caller, which keeps it). NaN stays NaN."""
+        return yaw_from_stream_rad(angle_rad) if self is WatchedAngle.YAW else angle_rad
 
 
 #: The ``watched_angle`` parameter's values, in WATCHED_* order.
@@ -117,16 +129,22 @@ def detect_angle_over_trace(time_s: npt.ArrayLike, angle_rad: npt.ArrayLike,
     Parameters
     ----------
     time_s, angle_rad : array_like, shape (n,)
-        Sample times [s] and the watched angle (LoadState's swing_angle_rad or
-        yaw_angle_rad) [rad]; NaN samples are skipped and counted.
+        Sample times [s] and the watched angle (LoadState's swing_angle_rad,
+        yaw_angle_rad or pitch_angle_rad: the pitch is judged about its running mean)
+        [rad]; NaN samples are skipped and counted.
     watched : WatchedAngle
     config : DetectorConfig, optional
     """
     angles = np.asarray(angle_rad, dtype=float)
     reduced = np.fromiter((watched.reduce(a) for a in angles.ravel().tolist()), dtype=float,
                           count=angles.size).reshape(angles.shape)
-    return detect_over_trace(time_s, reduced,
-                             config if config is not None else watched.detector_defaults)
+    config = config if config is not None else watched.detector_defaults
+    if watched is WatchedAngle.PITCH:   # about its running mean, as the monitor judges it
+        from slung_sim.monitor.conical import RunningMean
+        mean = RunningMean(config.window_s, config.min_sample_interval_s, config.time_jump_s)
+        times = np.asarray(time_s, dtype=float).ravel().tolist()
+        reduced = np.array([a - mean.update(t, a) for t, a in zip(times, reduced.tolist())])
+    return detect_over_trace(time_s, reduced, config)
 
 
 class Stretch(enum.Enum):

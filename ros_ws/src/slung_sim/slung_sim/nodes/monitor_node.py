@@ -1,4 +1,4 @@
-"""The monitor node: divergence alerts from any angle source, on the swing or the yaw.
+"""The monitor node: divergence alerts from any angle source, on the swing, yaw or pitch.
 
 It subscribes to ``source_topic`` (default /slung/load_state), of type LoadState or
 TrackedAngle (``source_type``; ``auto`` waits for the topic to appear in the graph and
@@ -8,6 +8,16 @@ chooses the angle: ``swing`` (swing_angle_rad) or ``yaw`` (LoadState's yaw_angle
 modulo half a turn), and with it the detector's defaults and the verdict topic; a yaw
 monitor is a second instance beside the swing one:
 ``ros2 run slung_sim monitor --ros-args -r __node:=yaw_monitor -p watched_angle:=yaw``.
+``pitch`` (LoadState's pitch_angle_rad, about its running mean over the window: the
+trailing angle, in ``mean_angle_rad``) is a third, on /slung/divergence/pitch
+(``-r __node:=pitch_monitor -p watched_angle:=pitch``).
+
+Every monitor of a LoadState also watches the conical amplitude
+(``monitor.conical.ConicalWatch``): the minor semi-axis of the (swing, pitch - mean)
+orbit over the last two swing periods, 0 for a planar swing, with its growth rate and
+its own verdict (``conical_state``, judged with this monitor's thresholds) in
+DivergenceStatus' contract-version-2 fields; a change of that verdict is logged as the
+angle's is.
 It publishes
 
 - DivergenceStatus on ``status_topic`` (default /slung/divergence for the swing,
@@ -58,31 +68,42 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from slung_interfaces.msg import DivergenceStatus, FreestreamSpeed, LoadState, TrackedAngle
+from slung_interfaces.msg import DivergenceStatus, FreestreamSpeed
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.throttle import LogThrottle
 from slung_sim.modal.live import LiveMargin
 from slung_sim.monitor.cdr import AngleSample, angle_sample_from_cdr, index_from_cdr
+from slung_sim.monitor.conical import ConicalVerdict, ConicalWatch, RunningMean
 from slung_sim.monitor.continuity import IndexContinuity
 from slung_sim.monitor.divergence import (
     STATE_DIVERGED,
     STATE_GROWING,
+    STATE_NAMES,
     DetectorConfig,
     DivergenceDetector,
     DivergenceVerdict,
 )
 from slung_sim.monitor.watched_angle import (
-    WATCHED_ANGLE_NAMES,
     MeasurementNotice,
     MeasurementWatch,
     Stretch,
     WatchedAngle,
 )
+from slung_sim.nodes.monitor_parameters import (
+    _DETECTOR_EXCLUSIVE_MINIMUMS,
+    _DETECTOR_MINIMUMS,
+    _GRAPH_TYPE_NAMES,
+    _KNOWN_SOURCE_TOPICS,
+    _LOOP_HEALTH,
+    _LOOP_HEALTH_NAMES,
+    _RUN_ENDS,
+    MONITOR_SPECS,
+    SOURCE_TYPES,
+)
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import diagnostic_status
 from slung_sim.ros_common.executors import take_waiting
 from slung_sim.ros_common.parameters import (
-    ParameterSpec,
     dataclass_parameter_specs,
     declare_parameters,
     install_validation,
@@ -96,80 +117,6 @@ from slung_sim.ros_common.tunnel_speed import (
     freestream_speed_fields,
     margin_text,
 )
-
-#: Source message types by ``source_type`` name.
-SOURCE_TYPES: dict[str, type] = {'LoadState': LoadState, 'TrackedAngle': TrackedAngle}
-#: Their graph type names, for ``source_type: auto``.
-_GRAPH_TYPE_NAMES: dict[str, str] = {'slung_interfaces/msg/LoadState': 'LoadState',
-                                     'slung_interfaces/msg/TrackedAngle': 'TrackedAngle'}
-#: The graph's own angle topics, whose type ``auto`` knows without asking the graph: a
-#: subscription made at start-up matches a source during discovery, while one made
-#: after the graph shows the topic misses what the source published meanwhile.
-_KNOWN_SOURCE_TOPICS: dict[str, str] = {qos.LOAD_STATE_TOPIC: 'LoadState',
-                                        qos.TRACKED_ANGLE_TOPIC: 'TrackedAngle'}
-
-MONITOR_SPECS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('watched_angle', WatchedAngle.SWING.parameter_name, read_only=True,
-                  choices=WATCHED_ANGLE_NAMES,
-                  description='The angle judged: swing (swing_angle_rad) or yaw '
-                              "(LoadState's yaw_angle_rad modulo half a turn). It sets the "
-                              "detector's defaults and the default status_topic; run a yaw "
-                              'monitor as a second node (-r __node:=yaw_monitor).'),
-    ParameterSpec('status_topic', '', read_only=True,
-                  description='Topic of the DivergenceStatus verdicts; empty: the watched '
-                              "angle's (/slung/divergence for the swing, "
-                              '/slung/divergence/yaw for the yaw). Never the other '
-                              "angle's topic."),
-    ParameterSpec('source_topic', qos.LOAD_STATE_TOPIC, read_only=True,
-                  description='Topic of the angle source (remappings apply).'),
-    ParameterSpec('source_type', 'auto', read_only=True,
-                  choices=('auto', *SOURCE_TYPES),
-                  description='LoadState, TrackedAngle, or auto: the type of the '
-                              "project's topic of that name (/slung/load_state, "
-                              '/slung/tracked_angle), else the type the graph advertises '
-                              'on source_topic.'),
-    ParameterSpec('sample_batch_period_s', 0.02, minimum=0.001, maximum=1.0, read_only=True,
-                  description='How often the samples waiting are taken and judged, on '
-                              'the steady clock; the verdict is at most this late [s].'),
-    ParameterSpec('status_period_s', 0.1, minimum=0.0, maximum=3600.0,
-                  description='Source time between DivergenceStatus messages (also sent '
-                              'at each change of state); 0 = every sample [s].'),
-    ParameterSpec('diagnostics_period_s', 1.0, minimum=0.0, maximum=3600.0,
-                  description='Source time between /diagnostics messages (also sent at '
-                              'each change of state) [s].'),
-    ParameterSpec('no_yaw_notice_s', 2.0, minimum=0.0, exclusive_minimum=True,
-                  maximum=3600.0, read_only=True,
-                  description='A yaw monitor whose source sends, for this long (source '
-                              'time), only NaN yaw (not measured: a camera, an encoder) or '
-                              'one exact yaw repeated (locked) says so once [s].'),
-    ParameterSpec('margin_warning', 0.2, minimum=0.0, maximum=1.0,
-                  description='Warn (trigger MARGIN) while the predicted margin at the '
-                              'tunnel speed, 1 - U / U_divergence, is below this; 0 = '
-                              'never [-].'),
-    ParameterSpec('margin_settle_s', 2.0, minimum=0.0, maximum=3600.0, read_only=True,
-                  description='Source time left out at the start of each tunnel speed '
-                              '(the response to the step) before its modes are '
-                              'identified [s].'),
-)
-#: The simulator's run states that end its run (its last dwell is then identified).
-_RUN_ENDS = ('finished', 'wall_contact', 'blew_up', 'overrun')
-
-#: ``loop_health`` values of the simulator's /diagnostics, as DivergenceStatus constants.
-_LOOP_HEALTH: dict[str, int] = {'ok': DivergenceStatus.LOOP_HEALTH_OK,
-                                'overrun': DivergenceStatus.LOOP_HEALTH_OVERRUN}
-_LOOP_HEALTH_NAMES: dict[int, str] = {DivergenceStatus.LOOP_HEALTH_UNKNOWN: 'unknown',
-                                      DivergenceStatus.LOOP_HEALTH_OK: 'ok',
-                                      DivergenceStatus.LOOP_HEALTH_OVERRUN: 'overrun'}
-
-_DETECTOR_MINIMUMS = {'window_s': 0.0, 'evaluation_period_s': 0.0,
-                      'min_sample_interval_s': 0.0, 'amplitude_threshold_rad': 0.0,
-                      'amplitude_confirm_samples': 1, 'min_cycles': 0.0,
-                      'min_amplitude_rad': 0.0, 'growth_significance': 0.0,
-                      'hysteresis_fraction': 0.0, 'smoothing_cutoff_ratio': 0.0,
-                      'time_jump_s': 0.0}
-#: The detector settings that must be above their minimum (DetectorConfig says > 0).
-_DETECTOR_EXCLUSIVE_MINIMUMS = ('window_s', 'evaluation_period_s', 'amplitude_threshold_rad',
-                                'time_jump_s')
 
 
 class MonitorNode(Node):
@@ -190,6 +137,10 @@ class MonitorNode(Node):
         except SlungSimError as exc:   # the consistency checks, under the usual prefix
             raise SlungSimError(f'{self.get_name()}: rejected parameters: {exc}') from None
         self._detector = DivergenceDetector(config)
+        self._conical = ConicalWatch(config)
+        self._pitch_mean = (RunningMean(config.window_s, config.min_sample_interval_s,
+                                        config.time_jump_s)
+                            if self._watched is WatchedAngle.PITCH else None)
         self._status_period_s: float = options['status_period_s']
         self._diagnostics_period_s: float = options['diagnostics_period_s']
         self._margin_warning: float = options['margin_warning']
@@ -205,7 +156,7 @@ class MonitorNode(Node):
         self._status_topic = self._checked_status_topic(options['status_topic'])
         self._refuse_a_source_without_the_angle()
         self._measurement = (MeasurementWatch(options['no_yaw_notice_s'])
-                             if self._watched is WatchedAngle.YAW else None)
+                             if self._watched is not WatchedAngle.SWING else None)
         #: The standing NOT_MEASURED or HELD notice (None while the angle is judged).
         self._standing: MeasurementNotice | None = None
         if self._watched is not WatchedAngle.SWING and self.get_name() == 'monitor':
@@ -300,6 +251,9 @@ class MonitorNode(Node):
         config = DetectorConfig.from_parameters(self._detector_values(values))
         if config != self._detector.config:
             self._detector.reconfigure(config)
+            self._conical.reconfigure(config)
+            if self._pitch_mean is not None:
+                self._pitch_mean.window_s = config.window_s
             self.get_logger().info(f'detector reconfigured: {config}')
 
     # -- source ----------------------------------------------------------------------
@@ -371,6 +325,10 @@ class MonitorNode(Node):
         self._last_sample = sample
         self._sample_count += 1
         angle_rad = self._watched.reduce(sample.angle_rad)
+        if self._pitch_mean is not None:   # the pitch about its trailing angle
+            angle_rad -= self._pitch_mean.update(time_s, angle_rad)
+        if self._has_source_byte:
+            self._watch_conical(data, sample)
         verdict = self._detector.update(time_s, angle_rad)
         if self._margin.active and self._margin.sample(time_s, self._trend_angles(data)):
             self._on_margin_change(verdict, sample)
@@ -386,6 +344,36 @@ class MonitorNode(Node):
             self._publish_status(verdict, sample)
         if time_s - self._last_diagnostics_s >= self._diagnostics_period_s:
             self._publish_diagnostics(verdict, sample)
+
+    def _watch_conical(self, data: bytes, sample: AngleSample) -> None:
+        """The conical amplitude from a LoadState's swing and pitch; a change of its
+        verdict logged (a warning for GROWING, an error for DIVERGED)."""
+        field = self._angle_field
+        try:
+            swing = (sample.angle_rad if field == 'swing_angle_rad' else
+                     angle_sample_from_cdr(data, True, 'swing_angle_rad').angle_rad)
+            pitch = (sample.angle_rad if field == 'pitch_angle_rad' else
+                     angle_sample_from_cdr(data, True, 'pitch_angle_rad').angle_rad)
+        except SlungSimError:   # too short for a pitch: not measured
+            swing = pitch = math.nan
+        previous = self._conical.verdict.state
+        # The swing monitor's detector has the swing's frequency over the same window.
+        frequency = (self._detector.verdict.frequency_rad_s
+                     if self._watched is WatchedAngle.SWING else math.nan)
+        verdict = self._conical.update(sample.time_s, swing, pitch, frequency)
+        if verdict.state == previous:
+            return
+        line = (f'{self._source_topic} conical amplitude: {STATE_NAMES[verdict.state]} at '
+                f't={sample.time_s:.6g} s: {verdict.amplitude_rad:.4g} rad (minor semi-axis '
+                f'of the swing-pitch orbit), growth {verdict.growth_rate_per_s:.4g} 1/s, '
+                f'mean pitch {verdict.mean_pitch_rad:.4g} rad')
+        if verdict.state == STATE_DIVERGED:
+            self.get_logger().error(line)
+        elif verdict.state == STATE_GROWING:
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
+        self._publish(self._detector.verdict, sample)
 
     def _trend_angles(self, data: bytes) -> dict[str, float]:
         """The swing and (LoadState) yaw of a sample, raw, for the margin trend."""
@@ -521,6 +509,13 @@ class MonitorNode(Node):
         message.nan_sample_count = verdict.nan_sample_count
         message.loop_health = self._loop_health
         message.watched_angle = int(self._watched)
+        conical: ConicalVerdict = self._conical.verdict
+        message.contract_version = DivergenceStatus.CONTRACT_VERSION
+        message.conical_state = conical.state
+        message.mean_angle_rad = (self._pitch_mean.mean if self._pitch_mean is not None
+                                  else math.nan)
+        message.conical_amplitude_rad = conical.amplitude_rad
+        message.conical_growth_rate_per_s = conical.growth_rate_per_s
         self._status_publisher.publish(message)
 
     def _publish_diagnostics(self, verdict: DivergenceVerdict,
@@ -559,7 +554,16 @@ class MonitorNode(Node):
             'source_interleavings': self._continuity.interleavings,
             'speeds_identified': len(self._margin.tracker.points),
             'margin_failures': len(self._margin.tracker.failures),
-            'late_tunnel_speeds': self._margin.late_speeds}
+            'late_tunnel_speeds': self._margin.late_speeds,
+            'conical_state': STATE_NAMES[self._conical.verdict.state],
+            'conical_amplitude_rad': self._conical.verdict.amplitude_rad,
+            'conical_growth_rate_per_s': self._conical.verdict.growth_rate_per_s}
+        if self._pitch_mean is not None:
+            values['mean_angle_rad'] = self._pitch_mean.mean
+        if self._conical.verdict.state in (STATE_GROWING, STATE_DIVERGED):
+            level = max(level, DiagnosticStatusMsg.WARN if self._conical.verdict.state
+                        == STATE_GROWING else DiagnosticStatusMsg.ERROR)
+            summary += f' (conical amplitude {STATE_NAMES[self._conical.verdict.state]})'
         if self._measurement is not None:
             values['angle_measured'] = {None: 'yes', Stretch.NOT_MEASURED: 'no',
                                         Stretch.HELD: 'held'}[

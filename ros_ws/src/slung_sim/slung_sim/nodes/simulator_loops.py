@@ -34,6 +34,11 @@ from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.ticker import ThreadTicker
 from slung_sim.loop.wire import ForceOnWire
 from slung_sim.physics.pendulum.stepper import FixedStepper
+from slung_sim.ros_common.conversions import SpatialLoads
+
+#: What one WallForce gives the stepper: the planar loads, or with pitch free also the
+#: vertical force and the drag (held over the step with the rest).
+Loads = WallLoads | SpatialLoads
 
 #: States kept for latency compensation (their lateral offsets, by step) [-].
 _OFFSET_RING: int = 4096
@@ -63,7 +68,8 @@ class LoopHost(Protocol):
     lock: threading.RLock
 
     def integrate(self, force_n: float, stiffness_n_per_m: float,
-                  yaw_moment_n_m: float = 0.0) -> bool:
+                  yaw_moment_n_m: float = 0.0, vertical_force_n: float = 0.0,
+                  drag_force_n: float = 0.0) -> bool:
         """One step; False when the run stopped or finished (the host says why)."""
 
     def publish_state(self) -> tuple[int, int]:
@@ -117,7 +123,7 @@ class SimulatorLoop:
     def start(self) -> None:
         raise NotImplementedError
 
-    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: Loads) -> None:
         raise NotImplementedError
 
     def on_watchdog(self, now_s: float) -> None:
@@ -174,8 +180,8 @@ class LockstepLoop(SimulatorLoop):
         self.held_step_count = 0
         self.stale_force_count = 0
         self.outage_started_s: float | None = None
-        self.stashed: tuple[int, WallLoads] | None = None
-        self.last_force: WallLoads | None = None
+        self.stashed: tuple[int, Loads] | None = None
+        self.last_force: Loads | None = None
         self.anchor_pace()
 
     def anchor_pace(self) -> None:
@@ -198,7 +204,7 @@ class LockstepLoop(SimulatorLoop):
         self.anchor_pace()
         self.begin_wait()
 
-    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: Loads) -> None:
         awaited = self.awaited
         if awaited is None or message.step_index != awaited[0] \
                 or message.stamp_ns != awaited[1]:
@@ -217,7 +223,7 @@ class LockstepLoop(SimulatorLoop):
             self._report_recovery()
         self._advance(loads)
 
-    def _advance(self, loads: WallLoads) -> None:
+    def _advance(self, loads: Loads) -> None:
         self.awaited = None
         self.last_force = loads
         if not self.host.integrate(*loads):
@@ -323,6 +329,8 @@ class RealtimeLoop(SimulatorLoop):
         super().reset()
         self.timer.cancel()
         self.held: HeldForce | None = None
+        #: The held force's vertical force and drag (pitch free; 0 otherwise) [N].
+        self.held_pitch_loads: tuple[float, float] = (0.0, 0.0)
         self.awaiting_first: int | None = None
         self.sent_at_s = 0.0
         self.ages = ForceAgeHistogram()
@@ -363,7 +371,7 @@ class RealtimeLoop(SimulatorLoop):
         self.awaiting_first = self.host.stepper.step_index
         self._publish()
 
-    def on_force(self, message: ForceOnWire, loads: WallLoads) -> None:
+    def on_force(self, message: ForceOnWire, loads: Loads) -> None:
         step_index = int(message.step_index)
         now_s = time.monotonic()
         last = self.last_force_step
@@ -379,6 +387,8 @@ class RealtimeLoop(SimulatorLoop):
                   if 0 <= current - step_index < _OFFSET_RING else math.nan)
         self.held = HeldForce(loads.force_n, loads.stiffness_n_per_m, step_index,
                               float(offset), now_s, loads.yaw_moment_n_m)
+        self.held_pitch_loads = ((loads.vertical_force_n, loads.drag_force_n)
+                                 if isinstance(loads, SpatialLoads) else (0.0, 0.0))
         if self.host.run_state is not RunState.RUNNING:
             return
         if self.awaiting_first is not None and step_index == self.awaiting_first:
@@ -439,7 +449,8 @@ class RealtimeLoop(SimulatorLoop):
             if self.options.latency_compensation and age > 0:
                 force_n = compensated_force_n(held, stepper.lateral_offset_m)
                 self.compensated_step_count += 1
-            if not host.integrate(force_n, held.stiffness_n_per_m, held.yaw_moment_n_m):
+            if not host.integrate(force_n, held.stiffness_n_per_m, held.yaw_moment_n_m,
+                                  *self.held_pitch_loads):
                 self.timer.cancel()
                 return
             self._publish()

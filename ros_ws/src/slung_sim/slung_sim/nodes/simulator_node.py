@@ -41,6 +41,15 @@ rate, and needs ``forcing: none`` and a wall_aero with ``yaw_mode: free`` (a Wal
 without a yaw moment is rejected, with the fix named). Lockstep with yaw free equals
 ``simulate_coupled(config, yaw, Scheme.HELD)`` bit for bit.
 
+Pitch (``pitch_mode``, structural, from ``slung_sim.physics.spatial.parameters``):
+``locked`` (the default) is the above exactly; ``free`` steps roll, pitch and yaw
+(``physics.spatial.SpatialStepper``) with the lateral, vertical and drag forces and the
+yaw moment of each WallForce (contract version 3) held over the step, publishes the pitch
+angle and rate and the centre ``l (sin p, cos p sin r, -cos p cos r)``, and needs
+``forcing: none`` and a wall_aero with ``pitch_mode: free`` (a WallForce without the
+pitch loads is rejected, with the fix named). Lockstep with pitch free equals
+``simulate_spatial(config, yaw, pitch, Scheme.HELD)`` bit for bit.
+
 Both modes stop on wall contact or blow-up and say which; the node stays up so
 ``~/reset`` can start again. A NaN wall force is rejected with a warning, never
 integrated. Services: ``~/reset`` (std_srvs/Trigger) back to step 0; ``~/pause``
@@ -52,6 +61,7 @@ when ``autostart`` is false). Status: diagnostic_msgs/DiagnosticArray on /diagno
 from __future__ import annotations
 
 import functools
+import gc
 import math
 import threading
 import time
@@ -73,21 +83,22 @@ from slung_sim.loop.scheduling import (
     shorten_gil_switch_interval,
     use_realtime_priority,
 )
-from slung_sim.loop.throttle import LogThrottle
-from slung_sim.loop.wire import pack_load_state, read_wall_force, stamp_parts
+from slung_sim.loop.wire import pack_load_state, stamp_parts
+from slung_sim.nodes.simulator_forces import ForceIntake, free_pitch_problem, free_yaw_problem
 from slung_sim.nodes.simulator_loops import LockstepLoop, LoopOptions, RealtimeLoop, SimulatorLoop
 from slung_sim.nodes.simulator_status import RunStatus, run_status
 from slung_sim.physics import presets
 from slung_sim.physics.pendulum.integrate import PendulumStepper
 from slung_sim.physics.pendulum.load import centre_kinematics
 from slung_sim.physics.pendulum.stepper import FixedStepper, StepStatus
-from slung_sim.physics.yaw.dynamics import YawConfig
+from slung_sim.physics.spatial.parameters import PitchConfig
+from slung_sim.physics.spatial.stepper import SpatialStepper
 from slung_sim.physics.yaw.stepper import CoupledStepper
 from slung_sim.ros_common import qos
 from slung_sim.ros_common.conversions import (
     TUNNEL_FRAME_ID,
+    centre_with_pitch,
     diagnostic_status,
-    wall_force_loads,
 )
 from slung_sim.ros_common.executors import LostWakeupRescue, take_waiting
 from slung_sim.ros_common.parameters import (
@@ -99,6 +110,7 @@ from slung_sim.ros_common.parameters import (
     physics_parameter_specs,
     rejection_reason,
 )
+from slung_sim.ros_common.pitch_parameters import PITCH_SPECS, declare_pitch_parameters
 from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.tunnel_speed import FOLLOW_SPEC, TunnelSpeedFollower
 from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
@@ -196,18 +208,23 @@ class SimulatorNode(Node):
         self._physics_specs = physics_parameter_specs(physics_values)
         options = declare_parameters(self, SIMULATOR_SPECS)
         self.yaw, _ = declare_yaw_parameters(self)
+        self.pitch: PitchConfig = declare_pitch_parameters(self)[0]
+        self._pitch_free = not self.pitch.locked
         self.config = presets.ExperimentConfig.from_parameters(physics_values)
-        problem = free_yaw_problem(self.config, self.yaw)
+        problem = free_yaw_problem(self.config, self.yaw) \
+            or free_pitch_problem(self.config, self.pitch)
         if problem:
             raise SlungSimError(problem)
         self._mode: str = options['mode']
         self._frame_id: str = options['frame_id']
         self._frame_id_bytes = self._frame_id.encode('utf-8')
         self.stepper: FixedStepper = (
-            PendulumStepper(self.config) if self.yaw.locked
+            SpatialStepper(self.config, self.yaw, self.pitch) if self._pitch_free
+            else PendulumStepper(self.config) if self.yaw.locked
             else CoupledStepper(self.config, self.yaw))
-        self._ignored_yaw_moment = False
-        install_validation(self, self._physics_specs + list(SIMULATOR_SPECS) + list(YAW_SPECS),
+        self.forces = ForceIntake(self.get_logger(), not self.yaw.locked, self._pitch_free)
+        install_validation(self, self._physics_specs + list(SIMULATOR_SPECS) + list(YAW_SPECS)
+                           + list(PITCH_SPECS),
                            current=self._current_values, check_consistency=self._check,
                            apply=self._locked(self._apply))
 
@@ -249,8 +266,6 @@ class SimulatorNode(Node):
         self._stop_reason = ''
         self._autostart: bool = options['autostart']
         self._start_requested = self._autostart
-        self._nan_force_count = 0
-        self._rejection_log = LogThrottle(1.0)
         self._rate_window: deque[tuple[float, int]] = deque(maxlen=2)
         if self._mode == 'realtime':
             # The tick thread shares the GIL with the executor's: a short switch
@@ -263,9 +278,15 @@ class SimulatorNode(Node):
         # The status is sent from the watchdog (one timer fewer in every wait).
         self._status_period_s: float = options['status_period_s']
         self._last_status_s = -math.inf
+        # What start-up built lives as long as the node: out of the collector's reach,
+        # so that a full collection in the run scans only what the run made (one of
+        # the start-up's objects took tens of ms, steps of a 1 kHz real-time loop).
+        gc.collect()
+        gc.freeze()
         self.get_logger().info(
             f'{self._mode} simulator ready: wall_model={self.config.wall_model}, '
             f'forcing={self.config.forcing}, yaw {"locked" if self.yaw.locked else "free"}, '
+            f'pitch {"free" if self._pitch_free else "locked"}, '
             f'dt={self.config.dt_s} s, '
             f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
 
@@ -301,7 +322,8 @@ class SimulatorNode(Node):
         reason = rejection_reason(presets.ExperimentConfig.from_parameters, physics)
         if reason is not None:
             return reason
-        return free_yaw_problem(presets.ExperimentConfig.from_parameters(physics), self.yaw)
+        config = presets.ExperimentConfig.from_parameters(physics)
+        return free_yaw_problem(config, self.yaw) or free_pitch_problem(config, self.pitch)
 
     def _apply(self, values: dict[str, Any]) -> None:
         self.loop.apply(loop_options(values, self.config.dt_s))
@@ -360,10 +382,19 @@ class SimulatorNode(Node):
             self._speed_follower.advance(sec + nanosec * 1e-9)
         angle, rate = stepper.swing_angle_rad, stepper.swing_rate_rad_s
         # Packed here, not built as a LoadState: the same bytes (slung_sim.loop.wire).
-        message = pack_load_state(
-            sec, nanosec, self._frame_id_bytes, LoadState.SOURCE_SIM, step_index, angle, rate,
-            stepper.yaw_angle_rad, stepper.yaw_rate_rad_s,
-            centre_kinematics(self.config.centre_distance_m, angle, rate))
+        if isinstance(stepper, SpatialStepper):
+            pitch, pitch_rate = stepper.pitch_angle_rad, stepper.pitch_rate_rad_s
+            (x, y, z), (vx, vy, vz) = centre_with_pitch(
+                self.config.centre_distance_m, angle, rate, pitch, pitch_rate)
+            message = pack_load_state(
+                sec, nanosec, self._frame_id_bytes, LoadState.SOURCE_SIM, step_index, angle,
+                rate, stepper.yaw_angle_rad, stepper.yaw_rate_rad_s, (y, z, vy, vz),
+                pitch, pitch_rate, (x, vx))
+        else:
+            message = pack_load_state(
+                sec, nanosec, self._frame_id_bytes, LoadState.SOURCE_SIM, step_index, angle,
+                rate, stepper.yaw_angle_rad, stepper.yaw_rate_rad_s,
+                centre_kinematics(self.config.centre_distance_m, angle, rate))
         self._state_publisher.publish(message)
         # Only when someone listens: a /clock nobody reads costs the loop 7-20% of its
         # rate (measured with the simulator and wall_aero alone).
@@ -375,10 +406,14 @@ class SimulatorNode(Node):
         return step_index, sec * 1_000_000_000 + nanosec
 
     def integrate(self, force_n: float, stiffness_n_per_m: float,
-                  yaw_moment_n_m: float = 0.0) -> bool:
+                  yaw_moment_n_m: float = 0.0, vertical_force_n: float = 0.0,
+                  drag_force_n: float = 0.0) -> bool:
         """One stepper step; True if the run goes on (not stopped or finished)."""
         stepper = self.stepper
-        if isinstance(stepper, CoupledStepper):
+        if isinstance(stepper, SpatialStepper):
+            outcome = stepper.step(force_n, vertical_force_n, drag_force_n, yaw_moment_n_m,
+                                   stiffness_n_per_m)
+        elif isinstance(stepper, CoupledStepper):
             outcome = stepper.step(force_n, stiffness_n_per_m, yaw_moment_n_m)
         else:
             outcome = stepper.step(force_n, stiffness_n_per_m)
@@ -416,43 +451,10 @@ class SimulatorNode(Node):
 
     # -- callbacks ---------------------------------------------------------------------
     def _on_wall_force(self, data: bytes) -> None:
-        try:
-            message = read_wall_force(data)
-        except SlungSimError as exc:
-            self._nan_force_count += 1
-            if self._rejection_log.due():
-                self.get_logger().error(f'rejected an unreadable wall force ({exc}); not '
-                                        f'integrated ({self._nan_force_count} so far)')
-            return
-        yaw_free = not self.yaw.locked
-        loads = wall_force_loads(message, yaw_free)
-        if loads is None:
-            self._nan_force_count += 1
-            if not self._rejection_log.due():
-                return
-            if yaw_free and wall_force_loads(message) is not None:
-                self.get_logger().error(
-                    f'rejected the wall force for step {message.step_index}: it has no yaw '
-                    f'moment (yaw_moment_n_m={message.yaw_moment_n_m}), so wall_aero runs '
-                    f'with yaw locked while this simulator has yaw_mode free; start '
-                    f'wall_aero with the same parameter file (yaw_mode: free) '
-                    f'({self._nan_force_count} so far)')
-                return
-            self.get_logger().warning(
-                f'rejected a non-finite wall force for step {message.step_index} '
-                f'(lateral_force_n={message.lateral_force_n}, stiffness_n_per_m='
-                f'{message.stiffness_n_per_m}); not integrated '
-                f'({self._nan_force_count} so far)')
-            return
-        if not yaw_free and not self._ignored_yaw_moment \
-                and math.isfinite(message.yaw_moment_n_m):
-            self._ignored_yaw_moment = True
-            self.get_logger().warning(
-                f'wall_aero sends a yaw moment ({message.yaw_moment_n_m:.6g} N m at step '
-                f'{message.step_index}: its yaw_mode is free) but this simulator has yaw '
-                f'locked: the moment is ignored and the force is that of the yawed '
-                f'section at psi = 0; give both nodes the same yaw_mode')
-        self.loop.on_force(message, loads)
+        """A WallForce, checked and its loads handed to the loop (``ForceIntake``)."""
+        accepted = self.forces.take(data)
+        if accepted is not None:
+            self.loop.on_force(*accepted)
 
     def _graph_ready(self) -> bool:
         return (self._state_publisher.get_subscription_count() > 0
@@ -500,7 +502,7 @@ class SimulatorNode(Node):
                   ) -> Trigger.Response:
         self.stepper.reset()
         self.loop.reset()
-        self._nan_force_count = 0
+        self.forces.rejected_count = 0
         self._stop_reason = ''
         previous = self.run_state
         if previous in (RunState.WAITING, RunState.READY):
@@ -558,15 +560,6 @@ class SimulatorNode(Node):
     def _status(self) -> RunStatus:
         """The status now (read under the loop's lock: ``simulator_status``)."""
         return run_status(self)
-
-
-def free_yaw_problem(config: presets.ExperimentConfig, yaw: YawConfig) -> str | None:
-    """Why ``config`` cannot run with this yaw, or None (free yaw replaces the stand-ins)."""
-    if yaw.locked or config.forcing == 'none':
-        return None
-    return (f'forcing={config.forcing!r} with yaw_mode free: the yaw stand-ins (Cases 3 '
-            f'to 5) are for a locked yaw, and a free yaw is the physics they stand in for; '
-            f'set forcing: none')
 
 
 main = node_main(SimulatorNode)

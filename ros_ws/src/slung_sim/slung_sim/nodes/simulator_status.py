@@ -36,11 +36,12 @@ class StatusSource(Protocol):
     run_state: RunState
     config: presets.ExperimentConfig
     yaw: YawConfig
+    _pitch_free: bool
     _mode: str
     _stop_reason: str
     _last_status_s: float
     _rate_window: deque[tuple[float, int]]
-    _nan_force_count: int
+    forces: Any                  #: the ForceIntake (its rejected_count)
     _force_rescue: LostWakeupRescue | None
     _state_publisher: Publisher
     _live_subscribers: int
@@ -68,8 +69,10 @@ def run_status(node: StatusSource) -> RunStatus:
         'swing_angle_rad': stepper.swing_angle_rad,
         'yaw_mode': 'locked' if node.yaw.locked else 'free',
         'yaw_angle_rad': stepper.yaw_angle_rad,
+        'pitch_mode': 'free' if node._pitch_free else 'locked',
+        'pitch_angle_rad': getattr(stepper, 'pitch_angle_rad', 0.0),
         'freestream_speed_m_s': node.config.freestream_speed_m_s,
-        'nan_forces_rejected': node._nan_force_count,
+        'nan_forces_rejected': node.forces.rejected_count,
         'lost_wakeups_rescued': (node._force_rescue.rescued
                                  if node._force_rescue is not None else 0),
         'waiting_for_force': node.loop.waiting_for_force,

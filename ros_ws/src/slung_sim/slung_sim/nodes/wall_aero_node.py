@@ -15,6 +15,15 @@ the section's own exact flow from its table with ``wall_model: section``),
 an airload map's side force, and the yaw moment, in WallForce's contract-version-2
 fields. A state without a yaw (a source that does not measure it) then has no force.
 
+With ``pitch_mode: free`` (``slung_sim.physics.spatial.parameters``, the same file again)
+it answers with the loads of the load in three dimensions
+(``physics.spatial.spatial_wall_loads`` at the state's swing, pitch and yaw angles and
+rates; yaw 0 with yaw locked): the lateral force and its stiffness, the vertical force
+(0 with side walls only; the closed section's floor and ceiling give one), the drag
+and the generalized pitch moment, in WallForce's contract-version-3 fields. With pitch
+locked those three are NaN. A state without a pitch (a camera, an encoder) then has no
+force.
+
 A state it cannot evaluate (a NaN angle, e.g. vision lost the load, or an angle that
 puts the load outside the tunnel) never stops the node. With ``nan_policy``
 
@@ -37,6 +46,7 @@ a message object on either side.
 """
 from __future__ import annotations
 
+import gc
 import math
 import time
 from typing import Any
@@ -51,6 +61,8 @@ from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY, use_realtime_priority
 from slung_sim.loop.throttle import LogThrottle
 from slung_sim.loop.wire import StateOnWire, WallForceFields, pack_wall_force, read_load_state
 from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.spatial.dynamics import SpatialModel, SpatialState
+from slung_sim.physics.spatial.stepper import spatial_wall_loads
 from slung_sim.physics.walls.models import make_wall_model
 from slung_sim.physics.yaw.dynamics import CoupledModel, State, free_contact_limit_m
 from slung_sim.physics.yaw.stepper import coupled_wall_loads
@@ -59,6 +71,7 @@ from slung_sim.ros_common.conversions import (
     coupled_wall_force_fields,
     diagnostic_status,
     nan_wall_force_fields,
+    spatial_wall_force_fields,
     wall_force_fields,
 )
 from slung_sim.ros_common.executors import LostWakeupRescue
@@ -67,6 +80,7 @@ from slung_sim.ros_common.parameters import (
     declare_parameters,
     declare_physics_parameters,
 )
+from slung_sim.ros_common.pitch_parameters import declare_pitch_parameters
 from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.tunnel_speed import FOLLOW_SPEC, TunnelSpeedFollower
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
@@ -112,15 +126,22 @@ class WallAeroNode(Node):
         self._model = make_wall_model(self._config.wall_model, self._config)
         yaw, _ = declare_yaw_parameters(self)
         self._yaw = yaw
-        self._coupled = None if yaw.locked else CoupledModel(self._config, yaw)
+        self._pitch = declare_pitch_parameters(self)[0]
+        self._spatial = None if self._pitch.locked else SpatialModel(self._config, yaw,
+                                                                    self._pitch)
+        self._coupled = None if yaw.locked or self._spatial is not None \
+            else CoupledModel(self._config, yaw)
         # What the yawed answers say they are (CoupledModel: exact images or free air).
         wall_model = self._config.wall_model
         self._yawed_model = ((WallForce.MODEL_NONE, 'none') if wall_model == 'none'
-                             else (self._model.code, 'section') if wall_model == 'section'
+                             else (self._model.code, wall_model)
+                             if wall_model in ('section', 'closed')
                              else (WallForce.MODEL_IMAGES, 'images'))
-        if self._coupled is not None and wall_model not in ('none', 'images', 'section'):
+        if (self._coupled is not None or self._spatial is not None) \
+                and wall_model not in ('none', 'images', 'section', 'closed'):
             self.get_logger().warning(
-                f'yaw_mode free with wall_model={self._config.wall_model!r}: the yawed '
+                f'{"pitch_mode" if self._spatial is not None else "yaw_mode"} free with '
+                f'wall_model={self._config.wall_model!r}: the yawed '
                 f'section is modelled by the exact image series (the paper\'s face formula '
                 f'and a truncated series have no yaw), so the walls are "images"')
         priority = options['realtime_priority']
@@ -159,9 +180,16 @@ class WallAeroNode(Node):
         self._speed_follower = TunnelSpeedFollower(
             self, self._config.freestream_speed_m_s, self._follow_speed) \
             if options['follow_tunnel_speed'] else None
+        # Everything built so far lives as long as the node: out of the collector's
+        # reach, so that a full collection in the run scans only what the run made (a
+        # full collection of the start-up's ~90 000 objects stalled the answers for
+        # about 40 ms, 40 steps of a 1 kHz real-time loop).
+        gc.collect()
+        gc.freeze()
         self.get_logger().info(
             f'wall_aero ready: wall_model={self._model.name}, yaw '
-            f'{"locked" if self._coupled is None else "free"}, tunnel '
+            f'{"locked" if yaw.locked else "free"}, pitch '
+            f'{"locked" if self._spatial is None else "free"}, tunnel '
             f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
             f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
 
@@ -175,6 +203,8 @@ class WallAeroNode(Node):
         self._model = make_wall_model(self._config.wall_model, self._config)
         if self._coupled is not None:
             self._coupled = CoupledModel(self._config, self._yaw)
+        if self._spatial is not None:
+            self._spatial = SpatialModel(self._config, self._yaw, self._pitch)
         self.get_logger().info(f'tunnel speed {speed_m_s:.6g} m/s (of t={stamp_s:.6g} s) '
                                f'from the state after {self._last_step_index} on')
 
@@ -196,6 +226,9 @@ class WallAeroNode(Node):
         self._last_step_index = step_index
         if self._delay_s > 0.0:
             time.sleep(self._delay_s)
+        if self._spatial is not None:
+            self._answer_spatial(message, self._spatial)
+            return
         if self._coupled is not None:
             self._answer_yawed(message, self._coupled)
             return
@@ -239,6 +272,43 @@ class WallAeroNode(Node):
         self._publish(message, coupled_wall_force_fields(
             loads, message.step_index, *self._yawed_model, model.length_m,
             state.swing_angle_rad))
+
+    def _answer_spatial(self, message: StateOnWire, model: SpatialModel) -> None:
+        yaw_free = not self._yaw.locked
+        if yaw_free and message.yaw_ambiguity == LoadState.YAW_MAGNITUDE_ONLY:
+            self._invalid(message, 'the yaw is a magnitude only (its sign unknown: an axial '
+                                   "camera's apparent width); yaw_mode free needs its sign")
+            return
+        # With yaw locked the box stays at yaw 0 whatever the source says of it.
+        yaw, yaw_rate = ((message.yaw_angle_rad, message.yaw_rate_rad_s) if yaw_free
+                         else (0.0, 0.0))
+        state = SpatialState(message.swing_angle_rad, message.swing_rate_rad_s,
+                             message.pitch_angle_rad, message.pitch_rate_rad_s, yaw, yaw_rate)
+        missing = [name for name, value in zip(SpatialState._fields, state)
+                   if not math.isfinite(value)]
+        if missing:
+            self._invalid(message, f'{", ".join(missing)} not a number (pitch_mode free needs '
+                                   f'the whole state; a source that does not measure pitch '
+                                   f'cannot drive the model in three dimensions)')
+            return
+        margin_m = model.contact_margin_m(state)
+        if self._config.wall_model != 'none' and not margin_m > 0.0:
+            self._invalid(message, f'the box reaches a wall (margin {margin_m:.6g} m at '
+                                   f'swing {state.swing_angle_rad:.6g} rad, pitch '
+                                   f'{state.pitch_angle_rad:.6g} rad, yaw {yaw:.6g} rad)')
+            return
+        loads = spatial_wall_loads(model, state)
+        code, name = self._yawed_model
+        fields = spatial_wall_force_fields(
+            loads, message.step_index, code, name, self._config.centre_distance_m,
+            state.swing_angle_rad, state.pitch_angle_rad, yaw_free)
+        if not all(math.isfinite(value) for value in (
+                fields.lateral_force_n, fields.stiffness_n_per_m, fields.vertical_force_n,
+                fields.drag_force_n, fields.pitch_moment_n_m)) \
+                or (yaw_free and not math.isfinite(fields.yaw_moment_n_m)):
+            self._invalid(message, f'the loads are not finite: {loads}')
+            return
+        self._publish(message, fields)
 
     def _publish(self, state: StateOnWire, fields: WallForceFields) -> None:
         """Answer ``state`` with ``fields``, under its header (stamp and frame)."""

@@ -7,10 +7,15 @@ stability/
     Equilibria, modes and onsets (``modes``), their nonlinear check (``check``) and
     sweeps (``sweeps``).
 batch/
-    Many runs at once, compiled (numba): ``pendulum.simulate_batch`` and
-    ``yaw.simulate_yaw_batch``.
+    Many runs at once, compiled (numba): ``pendulum.simulate_batch``,
+    ``yaw.simulate_yaw_batch`` and ``spatial.simulate_spatial_batch``.
 cases
     The paper's Cases 1 to 5.
+spatial/
+    Roll, pitch and yaw: the box as a rigid body on the sling (``dynamics``,
+    ``simulate``, ``stepper``, ``equilibrium`` (the trailing angle), ``modes``,
+    ``parameters``, ``walls`` (the 2-D strip models as 3-D wall models)); pitch locked is
+    the roll-yaw model bit for bit.
 yaw/
     Yaw as a degree of freedom: ``dynamics`` (YawConfig, CoupledModel,
     simulate_coupled; locked yaw is the pendulum bit for bit), ``parameters``,
@@ -23,8 +28,10 @@ presets
     ``ExperimentConfig``, ROS 2 parameter files, ``preset_path``, Froude scaling.
 walls/
     ``models`` (``make_wall_model(name, config)`` for ``none``, ``paper``, ``images``,
-    ``images-N``, ``section``), ``force_laws``, ``potential_yaw`` (the yawed section's
-    point dipole and images), ``section/`` (the section's exact flow between the walls).
+    ``images-N``, ``section``, ``closed``), ``force_laws``, ``potential_yaw`` (the yawed
+    section's point dipole and images), ``section/`` (the section's exact flow between
+    the walls), ``closed/`` (the 3-D box in the closed section: side walls, floor and
+    ceiling), ``spatial`` (the contract of a wall model for the load in 3-D).
 analysis, arrays
     Frequency, envelope, growth and damping (shared with the monitor); array aliases.
 """

@@ -17,8 +17,8 @@ from typing import Any, ClassVar
 from slung_sim.errors import SlungSimError
 from slung_sim.parameter_files import read_parameter_file
 from slung_sim.physics.pendulum import load as load_module
+from slung_sim.physics.walls.base import parse_wall_model_name
 from slung_sim.physics.walls.force_laws import default_equivalent_radius_m
-from slung_sim.physics.walls.models import parse_wall_model_name
 
 PathLike = str | Path
 
@@ -44,8 +44,9 @@ CONEX_FULL_SCALE = {
 PAPER_SIMULATED_FREQUENCY_RAD_S: float = 4.51
 #: The roll frequency the paper measured on video in the 42-inch tunnel [rad/s].
 MEASURED_FREQUENCY_42IN_RAD_S: float = 3.7
-#: Georgia Tech 42-inch tunnel: 42 in = 1.0668 m wide; the paper gives no height.
-TUNNEL_42_INCH = {"tunnel_width_m": 1.0668, "tunnel_height_m": 0.0}
+#: Georgia Tech 42-inch tunnel: 42 in = 1.0668 m wide (the paper). The paper gives the
+#: width only; the section is 42 x 42 in (issue 22), so 1.0668 m high.
+TUNNEL_42_INCH = {"tunnel_width_m": 1.0668, "tunnel_height_m": 1.0668}
 #: John J. Harper 7 x 9 ft tunnel: 9 ft = 2.7432 m wide, 7 ft = 2.1336 m high.
 TUNNEL_HARPER_7X9 = {"tunnel_width_m": 2.7432, "tunnel_height_m": 2.1336}
 #: Freestream of the presets: 15 mph, where the paper saw the 42-inch swing set in.
@@ -121,6 +122,7 @@ _FLOAT_DEFAULTS: dict[str, float] = {
     "damping_n_m_s_per_rad": 0.0,
     "gravity_m_s2": load_module.STANDARD_GRAVITY_M_S2,
     **TUNNEL_42_INCH,
+    "box_rest_height_m": 0.0,
     "freestream_speed_m_s": PRESET_FREESTREAM_SPEED_M_S,
     "air_density_kg_m3": ISA_SEA_LEVEL_DENSITY_KG_M3,
     "equivalent_radius_m": 0.0,
@@ -165,6 +167,7 @@ class ExperimentConfig:
     gravity_m_s2: float = _FLOAT_DEFAULTS["gravity_m_s2"]
     tunnel_width_m: float = _FLOAT_DEFAULTS["tunnel_width_m"]
     tunnel_height_m: float = _FLOAT_DEFAULTS["tunnel_height_m"]
+    box_rest_height_m: float = 0.0
     freestream_speed_m_s: float = _FLOAT_DEFAULTS["freestream_speed_m_s"]
     air_density_kg_m3: float = _FLOAT_DEFAULTS["air_density_kg_m3"]
     equivalent_radius_m: float = 0.0
@@ -286,7 +289,7 @@ POSITIVE_PARAMETERS: tuple[str, ...] = (
 #: Parameters that must be >= 0 (0 means "not known" or "derive it", see the table).
 NON_NEGATIVE_PARAMETERS: tuple[str, ...] = (
     "inertia_about_pivot_kg_m2", "damping_n_m_s_per_rad", "tunnel_height_m",
-    "freestream_speed_m_s", "equivalent_radius_m", "forcing_frequency_rad_s")
+    "box_rest_height_m", "freestream_speed_m_s", "equivalent_radius_m", "forcing_frequency_rad_s")
 
 
 def _validate(v: dict[str, Any]) -> None:
@@ -302,6 +305,16 @@ def _validate(v: dict[str, Any]) -> None:
     if 0.0 < v["tunnel_height_m"] <= v["box_height_m"]:
         raise SlungSimError(f"box_height_m={v['box_height_m']!r} does not fit in "
                             f"tunnel_height_m={v['tunnel_height_m']!r}")
+    rest = v["box_rest_height_m"]
+    if rest > 0.0 and v["tunnel_height_m"] > 0.0 and not (
+            0.5 * v["box_height_m"] < rest < v["tunnel_height_m"] - 0.5 * v["box_height_m"]):
+        raise SlungSimError(
+            f"box_rest_height_m={rest!r} puts the box (box_height_m={v['box_height_m']!r}) "
+            f"through the floor or the ceiling of tunnel_height_m={v['tunnel_height_m']!r}")
+    if v["wall_model"] == "closed" and v["tunnel_height_m"] <= 0.0:
+        raise SlungSimError("wall_model=closed needs tunnel_height_m > 0 (floor to ceiling); "
+                            "tunnel_height_m=0.0 means not known: set it, or use a 2-D wall "
+                            "model")
     centre = load_module.centre_distance_m(v["sling_length_m"], v["box_height_m"])
     geometric_minimum = v["mass_kg"] * centre ** 2
     if 0.0 < v["inertia_about_pivot_kg_m2"] < geometric_minimum:

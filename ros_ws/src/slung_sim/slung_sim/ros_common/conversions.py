@@ -11,7 +11,11 @@ wall_aero, the monitor, the recorder and player, the vision node):
 - :func:`wall_force_message`, :func:`nan_wall_force_message`: a WallForce from a
   ``physics.walls.WallForceResult``, or the documented "no force for this sample".
 - :func:`coupled_wall_force_message`: the same for a free yaw (``CoupledWallLoads``).
-- :func:`wall_force_loads`: the loads the stepper integrates, checked finite.
+- :func:`spatial_wall_force_fields`: the same for a free pitch (contract version 3's
+  vertical force, drag and pitch moment, from ``physics.spatial``'s wall loads).
+- :func:`wall_force_loads`: the loads the stepper integrates, checked finite
+  (:class:`SpatialLoads` with pitch free).
+- :func:`centre_with_pitch`: the load centre's position and velocity with pitch.
 - :func:`angle_sample`: ``(time_s, swing_angle_rad)`` from a LoadState or TrackedAngle.
 - :func:`diagnostic_status`: a diagnostic_msgs/DiagnosticStatus from key/values.
 
@@ -21,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -117,7 +121,7 @@ def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,
     message.pitch_rate_rad_s = float(pitch_rate_rad_s)
     message.yaw_ambiguity = int(yaw_ambiguity)
     if math.isfinite(pitch_angle_rad):
-        position, velocity = _centre_with_pitch(centre_distance_m, angle, rate,
+        position, velocity = centre_with_pitch(centre_distance_m, angle, rate,
                                                 float(pitch_angle_rad), float(pitch_rate_rad_s))
     else:
         y, z, vy, vz = centre_kinematics(centre_distance_m, angle, rate)
@@ -129,7 +133,7 @@ def load_state_message(step_index: int, time_s: float, swing_angle_rad: float,
     return message
 
 
-def _centre_with_pitch(length_m: float, roll: float, roll_rate: float, pitch: float,
+def centre_with_pitch(length_m: float, roll: float, roll_rate: float, pitch: float,
                        pitch_rate: float) -> tuple[tuple[float, float, float],
                                                    tuple[float, float, float]]:
     """The centre l (sin p, cos p sin r, -cos p cos r) and its time derivative: the planar
@@ -181,6 +185,57 @@ def coupled_wall_force_fields(loads: CoupledWallLoads, step_index: int, model_co
         stiffness_n_per_m=loads.stiffness_n_per_m,
         contract_version=WallForce.CONTRACT_VERSION, yaw_moment_n_m=loads.yaw_moment_n_m,
         airload_side_force_n=loads.airload_side_force_n)
+
+
+class _SpatialWallLoads(Protocol):
+    """What ``physics.spatial.spatial_wall_loads`` answers a state with (the fields read)."""
+
+    @property
+    def lateral_force_n(self) -> float: ...
+    @property
+    def stiffness_n_per_m(self) -> float: ...
+    @property
+    def yaw_moment_n_m(self) -> float: ...
+    @property
+    def airload_side_force_n(self) -> float: ...
+    @property
+    def blockage_velocity_ratio(self) -> float: ...
+    @property
+    def image_positions_m(self) -> tuple[float, ...]: ...
+    @property
+    def vertical_force_n(self) -> float: ...
+    @property
+    def drag_force_n(self) -> float: ...
+    @property
+    def pitch_moment_n_m(self) -> float: ...
+
+
+def spatial_wall_force_fields(loads: _SpatialWallLoads, step_index: int, model_code: int,
+                              model_name: str, centre_distance_m: float,
+                              swing_angle_rad: float, pitch_angle_rad: float,
+                              yaw_free: bool) -> WallForceFields:
+    """The fields of a WallForce answering a state with pitch free (contract version 3).
+
+    ``pivot_moment_n_m`` is the lateral force's moment about the pivot's x axis,
+    ``l cos(pitch) cos(swing) F`` (the lever of the lateral force at the centre); the
+    per-wall parts are NaN (summed whole) and ``image_count`` 0. With yaw locked the yaw
+    fields are NaN, as WallForce.msg documents for a locked yaw.
+    """
+    lever_m = float(centre_distance_m) * math.cos(pitch_angle_rad) * math.cos(swing_angle_rad)
+    return WallForceFields(
+        step_index=int(step_index), model=int(model_code), model_name=str(model_name),
+        image_count=0, lateral_force_n=float(loads.lateral_force_n),
+        pivot_moment_n_m=lever_m * float(loads.lateral_force_n),
+        positive_wall_force_n=math.nan, negative_wall_force_n=math.nan,
+        image_positions_m=tuple(float(y) for y in loads.image_positions_m),
+        blockage_velocity_ratio=float(loads.blockage_velocity_ratio),
+        stiffness_n_per_m=float(loads.stiffness_n_per_m),
+        contract_version=WallForce.CONTRACT_VERSION,
+        yaw_moment_n_m=float(loads.yaw_moment_n_m) if yaw_free else math.nan,
+        airload_side_force_n=float(loads.airload_side_force_n) if yaw_free else math.nan,
+        vertical_force_n=float(loads.vertical_force_n),
+        drag_force_n=float(loads.drag_force_n),
+        pitch_moment_n_m=float(loads.pitch_moment_n_m))
 
 
 def nan_wall_force_fields(step_index: int, model_code: int, model_name: str,
@@ -243,6 +298,31 @@ class _Loads(Protocol):
     def yaw_moment_n_m(self) -> float: ...
 
 
+class _PitchLoads(_Loads, Protocol):
+    """A force with contract version 3's pitch loads (``ForceOnWire``, a WallForce)."""
+
+    @property
+    def vertical_force_n(self) -> float: ...
+    @property
+    def drag_force_n(self) -> float: ...
+
+
+class SpatialLoads(NamedTuple):
+    """What the simulator integrates from one WallForce with pitch free (all finite);
+    the first three are :class:`~slung_sim.loop.health.WallLoads`'."""
+
+    #: Lateral force on the load [N].
+    force_n: float
+    #: dF/dy at the state it answers [N/m].
+    stiffness_n_per_m: float
+    #: Yaw moment about the sling axis [N m]; 0 with yaw locked.
+    yaw_moment_n_m: float
+    #: Vertical force at the box centre, +z [N].
+    vertical_force_n: float
+    #: Drag along +x [N].
+    drag_force_n: float
+
+
 def wall_force_loads(message: _Loads, yaw_free: bool = False) -> WallLoads | None:
     """The loads to integrate, or None if one of them is not finite.
 
@@ -257,6 +337,18 @@ def wall_force_loads(message: _Loads, yaw_free: bool = False) -> WallLoads | Non
         return WallLoads(force, stiffness)
     moment = message.yaw_moment_n_m
     return WallLoads(force, stiffness, moment) if math.isfinite(moment) else None
+
+
+def spatial_force_loads(message: _PitchLoads, yaw_free: bool) -> SpatialLoads | None:
+    """The loads to integrate with pitch free, or None if one of them is not finite (a
+    wall_aero with pitch locked sends NaN vertical force and drag; a version-2 WallForce
+    has none). With yaw locked the yaw moment is not read and counts as 0."""
+    planar = wall_force_loads(message, yaw_free)
+    vertical, drag = message.vertical_force_n, message.drag_force_n
+    if planar is None or not (math.isfinite(vertical) and math.isfinite(drag)):
+        return None
+    return SpatialLoads(planar.force_n, planar.stiffness_n_per_m, planar.yaw_moment_n_m,
+                        vertical, drag)
 
 
 def angle_sample(message: LoadState | TrackedAngle) -> tuple[float, float]:

@@ -233,13 +233,14 @@ _TYPE_EXAMPLES: dict[int, Any] = {
 
 def shared_parameter_names() -> frozenset[str]:
     """Names a node accepts from a wildcard (``/**``) section without declaring them:
-    the presets' physics set, the yaw set and ``preset``, which a case file shares between the
-    simulator and wall_aero (and which, say, the monitor has no use for)."""
+    the presets' physics set, the yaw and pitch sets and ``preset``, which a case file
+    shares between the simulator and wall_aero (and which, say, the monitor has no use for)."""
     from slung_sim.physics import presets
+    from slung_sim.physics.spatial.parameters import PITCH_PARAMETERS
     from slung_sim.physics.yaw.parameters import YAW_PARAMETER_NAMES
 
     return frozenset(presets.PARAMETER_NAMES) | frozenset(YAW_PARAMETER_NAMES) \
-        | {PRESET_SPEC.name}
+        | frozenset(PITCH_PARAMETERS) | {PRESET_SPEC.name}
 
 
 def reject_unknown_parameters(node: Node, argv: Sequence[str]) -> list[str]:

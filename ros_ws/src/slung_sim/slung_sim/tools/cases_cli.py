@@ -31,7 +31,7 @@ from slung_sim.errors import SlungSimError
 from slung_sim.physics import cases
 from slung_sim.physics.pendulum.integrate import Trajectory, simulate
 from slung_sim.physics.presets import MEASURED_FREQUENCY_42IN_RAD_S, load_preset
-from slung_sim.physics.walls.models import parse_wall_model_name
+from slung_sim.physics.walls.base import parse_wall_model_name
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 
 #: Run length of ``--quick`` [s].

@@ -8,6 +8,8 @@
                                          [--live [PORT] [--wait-for-viewer]]
                                          [--yaw free [--sling-yaw-stiffness K]
                                           [--initial-yaw-deg D] [--airload-map CSV]]
+                                         [--pitch free [--drag-coefficient C_D]
+                                          [--initial-pitch-deg D|trailing]]
                                          [--executor events|single] [--allow-overrun]
                                          [--realtime-priority N]
                                          [--speed-schedule A:B:N [--dwell-s D]]
@@ -15,7 +17,9 @@
 It builds the case's configuration from the preset with ``physics.cases.case_config``
 (Case 4: the preset's walls plus the wall-derivative yaw force at the preset's gain),
 (with ``--yaw free``: the same case with the box free to yaw in place of its yaw
-stand-in, and a second monitor watching the yaw), writes it as a ROS 2 parameter file
+stand-in, and a second monitor watching the yaw; ``--pitch free``: the pitch free too,
+a pitch monitor, the conical amplitude in the summary and the orbit in the plot),
+writes it as a ROS 2 parameter file
 into the run's directory ``./out/closed_loop_<time>/``
 and starts, each as a separate process found the way ``ros2 run`` finds it
 (``<prefix of the package>/lib/slung_sim/<exe>`` from the ament index):
@@ -83,7 +87,14 @@ from slung_sim.ros_common.processes import (
 )
 from slung_sim.run_id import RUN_ID_VARIABLE, new_run_id
 from slung_sim.tools import closed_loop_speed as speed
-from slung_sim.tools.closed_loop_case import case_parameter_file, executor_kind, priority
+from slung_sim.tools.closed_loop_case import (
+    add_degree_of_freedom_arguments,
+    case_parameter_file,
+    check_degree_of_freedom_arguments,
+    degrees_of_freedom_text,
+    executor_kind,
+    priority,
+)
 from slung_sim.tools.closed_loop_summary import (
     RunReport,
     alert_estimates,
@@ -92,7 +103,12 @@ from slung_sim.tools.closed_loop_summary import (
     stamp_seconds,
     state_name,
 )
-from slung_sim.tools.closed_loop_watch import take_status, wait_for_live_copies
+from slung_sim.tools.closed_loop_watch import (
+    take_conical_verdict,
+    take_pitch_verdict,
+    take_status,
+    wait_for_live_copies,
+)
 
 PACKAGE = 'slung_sim'
 #: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
@@ -254,17 +270,15 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     from slung_interfaces.msg import DivergenceStatus
     from slung_sim.ros_common import qos
     from slung_sim.ros_common.conversions import diagnostic_values
+    from slung_sim.topics import PITCH_DIVERGENCE_TOPIC
 
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = Path(args.out_dir).resolve() / f'closed_loop_{stamp}'
     params_file, config, yaw = case_parameter_file(args, run_dir)
-    yaw_text = ('yaw locked' if yaw.locked else
-                f'yaw free (start {args.initial_yaw_deg:g} deg, sling '
-                f'{yaw.sling_yaw_stiffness_n_m_per_rad:g} N m/rad'
-                + (f', airload map {args.airload_map}' if args.airload_map else
-                   ', potential flow') + ')')
+    pitch = args.pitch_config
     say(f'Case {args.case} on {args.preset}: wall_model={config.wall_model}, '
-        f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), {yaw_text}, start '
+        f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), '
+        f'{degrees_of_freedom_text(args, yaw, pitch)}, start '
         f'{math.degrees(config.initial_angle_rad):.3g} deg, {config.duration_s:g} s at '
         f'dt={config.dt_s:g} s, {args.mode}')
     say(f'run directory: {run_dir}')
@@ -298,12 +312,16 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             say('recording skipped: the recorder node is not installed')
 
         def on_status(message) -> None:
+            if message.watched_angle == DivergenceStatus.WATCHED_PITCH:
+                take_pitch_verdict(report, message, say)
+                return
             yaw = message.watched_angle == DivergenceStatus.WATCHED_YAW
             previous = report.yaw_last_status if yaw else report.last_status
             if yaw:
                 report.yaw_last_status = message
             else:
                 report.last_status = message
+                take_conical_verdict(report, previous, message, say)
             if not yaw and message.trigger == DivergenceStatus.TRIGGER_MARGIN != (
                     previous.trigger if previous is not None else 0):
                 say(f'MARGIN WARNING t={stamp_seconds(message.header.stamp):.3f} s: '
@@ -326,6 +344,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         if not yaw.locked:
             node.create_subscription(DivergenceStatus, qos.YAW_DIVERGENCE_TOPIC, on_status,
                                      qos.STATUS_QOS)
+        if not pitch.locked:
+            node.create_subscription(DivergenceStatus, PITCH_DIVERGENCE_TOPIC, on_status,
+                                     qos.STATUS_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics,
                                  qos.STATUS_QOS)
         # The recorder's count of what it wrote (on its own topic: it records /diagnostics).
@@ -343,6 +364,10 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             # A second monitor on the same states, judging the yaw.
             graph.start('monitor', ['-r', '__node:=yaw_monitor', '-p', 'watched_angle:=yaw'],
                         name='yaw_monitor')
+        if not pitch.locked:
+            # A third, judging the pitch about its trailing angle.
+            graph.start('monitor', ['-r', '__node:=pitch_monitor', '-p',
+                                    'watched_angle:=pitch'], name='pitch_monitor')
         if record:
             report.bag_path = run_dir / 'bag'
             # Not /clock: the states carry their sim time, and a /clock nobody else
@@ -372,8 +397,9 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         # Everything listens before the first state: the monitor and the bag see the
         # whole run.
-        # wall_aero, monitor(, yaw monitor)(, recorder)
-        listeners = 2 + (0 if yaw.locked else 1) + (1 if record else 0)
+        # wall_aero, monitor(, yaw monitor)(, pitch monitor)(, recorder)
+        listeners = 2 + (0 if yaw.locked else 1) + (0 if pitch.locked else 1) \
+            + (1 if record else 0)
 
         def graph_readers() -> tuple[int, int]:
             """(the graph's LoadState readers, those of them that are a live view's: a
@@ -408,7 +434,8 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         # The monitor may trail the simulator (it is lossless, not real time): wait
         # while it makes progress.
         def monitor_time_s() -> float:
-            statuses = [report.last_status] + ([] if yaw.locked else [report.yaw_last_status])
+            statuses = [report.last_status] + ([] if yaw.locked else [report.yaw_last_status]) \
+                + ([] if pitch.locked else [report.pitch_last_status])
             return min(stamp_seconds(status.header.stamp) if status is not None else -1.0
                        for status in statuses)
 
@@ -458,6 +485,10 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--preset', default='conex_42in',
                         help='base preset: a name in config/ or a parameter file '
                              '(default conex_42in)')
+    parser.add_argument('--wall-model', default=None,
+                        help='the walls instead of the case\'s (none, paper, images, '
+                             'images-N, section, closed: the 3-D box between side walls, '
+                             'floor and ceiling)')
     parser.add_argument('--duration-s', type=float, default=None,
                         help='run length [s] (default: the preset\'s)')
     parser.add_argument('--out-dir', default='out',
@@ -488,23 +519,7 @@ def build_parser() -> OneLineParser:
     parser.add_argument('--latency-compensation', action='store_true',
                         help='realtime: correct the held force with dF/dy for the state '
                              'it came from')
-    parser.add_argument('--yaw', choices=('locked', 'free'), default='locked',
-                        help='free: the box yaws about the sling (potential flow, or '
-                             '--airload-map), in place of the case\'s yaw stand-in; '
-                             'default locked (the paper\'s cases)')
-    parser.add_argument('--sling-yaw-stiffness', type=float, default=0.0,
-                        metavar='N_M_PER_RAD',
-                        help='--yaw free: the sling\'s yaw spring (default 0: a swivel)')
-    parser.add_argument('--four-leg', default=None, metavar='TOP,BOTTOM,HEIGHT',
-                        help='--yaw free: a four-leg sling (radii and height [m]) in place '
-                             'of --sling-yaw-stiffness')
-    parser.add_argument('--yaw-damping', type=float, default=0.0, metavar='N_M_S_PER_RAD',
-                        help='--yaw free: a linear yaw damper (default 0)')
-    parser.add_argument('--initial-yaw-deg', type=float, default=5.0,
-                        help='--yaw free: the yaw at t = 0 [deg] (default 5: psi = 0 '
-                             'exactly is an equilibrium)')
-    parser.add_argument('--airload-map', default=None, metavar='CSV',
-                        help='--yaw free: a quasi-steady airload map (docs/physics.md)')
+    add_degree_of_freedom_arguments(parser)
     parser.add_argument('--executor', type=executor_kind, default=None,
                         metavar='events|single',
                         help='the rclpy executor every node spins (default: $SLUNG_EXECUTOR, '
@@ -540,15 +555,7 @@ def _main(argv: Sequence[str] | None) -> int:
     args.schedule = speed.checked_schedule(args)
     if args.wait_for_viewer and args.live is None:
         parser.error('--wait-for-viewer needs --live')
-    if args.yaw == 'locked':
-        given = [flag for flag, value, default in (
-            ('--sling-yaw-stiffness', args.sling_yaw_stiffness, 0.0),
-            ('--yaw-damping', args.yaw_damping, 0.0),
-            ('--initial-yaw-deg', args.initial_yaw_deg, 5.0),
-            ('--four-leg', args.four_leg, None),
-            ('--airload-map', args.airload_map, None)) if value != default]
-        if given:
-            parser.error(f'{", ".join(given)} need --yaw free (the yaw is locked by default)')
+    check_degree_of_freedom_arguments(parser, args)
 
     def say(line: str) -> None:
         print(f'[slung-closed-loop] {line}', flush=True)

@@ -28,6 +28,9 @@ class RunReport:
     run_id: str = ''                                  # this run's (slung_sim.run_id)
     other_runs: dict = field(default_factory=dict)    # status name -> another run's id
     monitor: dict = field(default_factory=dict)       # the swing monitor's diagnostics
+    pitch_alerts: list = field(default_factory=list)  # the pitch monitor's alerts
+    pitch_last_status: object = None                  # its latest DivergenceStatus
+    conical_alerts: list = field(default_factory=list)  # the swing monitor's conical ones
 
 
 def stamp_seconds(stamp) -> float:
@@ -98,6 +101,18 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         say('  yaw alert:  ' + ('; '.join(
             f'{state_name(a.state)} at t={stamp_seconds(a.header.stamp):.3f} s'
             for a in report.yaw_alerts) or 'none (the yaw monitor saw no divergence)'))
+    pitch = report.pitch_last_status
+    if pitch is not None:
+        say(f'  pitch:      {state_name(pitch.state)}; about the trailing angle '
+            f'{math.degrees(pitch.mean_angle_rad):.2f} deg, amplitude '
+            f'{math.degrees(pitch.amplitude_rad):.2f} deg (threshold '
+            f'{math.degrees(pitch.amplitude_threshold_rad):.1f} deg), frequency '
+            f'{pitch.frequency_rad_s:.4f} rad/s, growth {pitch.growth_rate_per_s:.5f} 1/s')
+        say('  pitch alert: ' + ('; '.join(
+            f'{state_name(a.state)} at t={stamp_seconds(a.header.stamp):.3f} s'
+            for a in report.pitch_alerts) or 'none (the pitch monitor saw no divergence)'))
+        for line in conical_lines(status, report.conical_alerts):
+            say(line)
     if report.other_runs:
         say('  other runs: ' + ', '.join(f'{name} (run id {run_id})' for name, run_id
                                          in sorted(report.other_runs.items()))
@@ -106,6 +121,21 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
         problems = bag_problems(report.recorder)
         say(f'  bag:        {report.bag_path}'
             + (f' (bag incomplete: {"; ".join(problems)})' if problems else ''))
+
+
+def conical_lines(status, alerts: list) -> list[str]:
+    """The summary's conical-amplitude lines, from the swing monitor's last verdict (the
+    minor semi-axis of the swing-pitch orbit: 0 for a planar swing)."""
+    if status is None or getattr(status, 'contract_version', 0) < 2:
+        return ['  conical:    not reported (a monitor before DivergenceStatus version 2)']
+    amplitude = status.conical_amplitude_rad
+    return [f'  conical:    {state_name(status.conical_state)}; amplitude '
+            f'{amplitude:.5f} rad ({math.degrees(amplitude):.2f} deg, the minor semi-axis of '
+            f'the swing-pitch orbit) at the end, growth '
+            f'{status.conical_growth_rate_per_s:.5f} 1/s',
+            '  conical alert: ' + ('; '.join(
+                f'{state_name(a.conical_state)} at t={stamp_seconds(a.header.stamp):.3f} s'
+                for a in alerts) or 'none')]
 
 
 def bag_problems(recorder: dict) -> list[str]:

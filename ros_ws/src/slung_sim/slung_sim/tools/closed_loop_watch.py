@@ -5,15 +5,25 @@
 run id (``slung_sim.run_id``) is another run's (an orphan of a killed main job, a second
 graph on the domain), reported once and never taken for this run's; a recorder's error
 lets the run go on (its exit no longer ends the waits) and is said at once.
-:func:`wait_for_live_copies` is ``--wait-for-viewer``'s last wait. No rclpy.
+:func:`wait_for_live_copies` is ``--wait-for-viewer``'s last wait. The pitch monitor's
+verdicts and the swing monitor's conical ones are taken by :func:`take_pitch_verdict`
+and :func:`take_conical_verdict` (an alert at each change into GROWING or DIVERGED).
+No rclpy.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
+from slung_sim.monitor.divergence import STATE_GROWING
 from slung_sim.run_id import RUN_ID_KEY
-from slung_sim.tools.closed_loop_summary import RunReport
+from slung_sim.tools.closed_loop_summary import (
+    RunReport,
+    alert_estimates,
+    stamp_seconds,
+    state_name,
+)
 
 #: The thinned live copies a live view reads, each with the node that publishes it and
 #: the /diagnostics value counting the copy's matched readers, as that node sees them.
@@ -59,3 +69,29 @@ def wait_for_live_copies(graph: Any, live_view: Any, report: RunReport,
             continue
         graph.spin_until(lambda node=node, key=key: int(counts()[node].get(key, 0)) >= 1,
                          timeout_s, f'{node} to be matched with the live view on {copy}')
+
+
+def take_pitch_verdict(report: RunReport, message: Any, say: Callable[[str], None]) -> None:
+    """A pitch monitor's DivergenceStatus: kept, and an alert said at each change into
+    GROWING or DIVERGED."""
+    previous: Any = report.pitch_last_status
+    report.pitch_last_status = message
+    if message.state >= STATE_GROWING and (previous is None
+                                           or previous.state != message.state):
+        report.pitch_alerts.append(message)
+        say(f'PITCH ALERT t={stamp_seconds(message.header.stamp):.3f} s (sim time): '
+            f'{state_name(message.state)} about the trailing angle '
+            f'{math.degrees(message.mean_angle_rad):.2f} deg: ' + alert_estimates(message))
+
+
+def take_conical_verdict(report: RunReport, previous: Any, message: Any,
+                         say: Callable[[str], None]) -> None:
+    """The swing monitor's conical verdict (``conical_state``): an alert at its change
+    into GROWING or DIVERGED (``previous`` is the verdict before, or None)."""
+    state = message.conical_state
+    if state >= STATE_GROWING and (previous is None or previous.conical_state != state):
+        report.conical_alerts.append(message)
+        say(f'CONICAL ALERT t={stamp_seconds(message.header.stamp):.3f} s (sim time): '
+            f'{state_name(state)}: conical amplitude '
+            f'{math.degrees(message.conical_amplitude_rad):.2f} deg, growth '
+            f'{message.conical_growth_rate_per_s:.5f} 1/s')

@@ -7,6 +7,13 @@ narrow (psi = 0) and turned (psi near 90 deg) equilibria over ``--speeds``, and 
 the static yaw divergence speed (the narrow-to-broadside turn) and the first oscillatory
 instability with its frequency and mode shape. It prints a table (or JSON) and writes a
 root locus and growth rate against speed into ``--out``. Physics: docs/physics.md.
+
+``--pitch free`` adds the sling's second angle (pitch, trailing downstream, driven by
+drag with ``--drag-coefficient``): the onsets then come from the 6-state roll-pitch-yaw
+modes (:mod:`slung_sim.tools.stability_pitch`), the table gains the trailing angle and
+the pitch mode at each speed, the plots the pitch branch, and ``--wall-model closed``
+(side walls, floor and ceiling) is offered. ``--pitch locked`` (the default) is the
+roll-yaw analysis above, unchanged.
 """
 from __future__ import annotations
 
@@ -14,6 +21,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -27,6 +35,7 @@ from slung_sim.physics.presets import (
     ExperimentConfig,
     load_preset,
 )
+from slung_sim.physics.spatial.parameters import DEFAULT_DRAG_COEFFICIENT, PitchConfig, PitchMode
 from slung_sim.physics.stability.modes import (
     MERGED_YAW_RAD,
     Linearisation,
@@ -39,6 +48,9 @@ from slung_sim.physics.yaw.airload_map import load_airload_map
 from slung_sim.physics.yaw.dynamics import FourLegSling, YawConfig
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 
+#: With ``--wall-model closed``, free air is the 3-D box with its walls this many box
+#: lengths away (their effect on the moment is then below 1e-5 of it).
+FREE_AIR_BOX_LENGTHS: float = 50.0
 #: Default speed grid ``A:B:N`` [m/s].
 DEFAULT_SPEEDS: str = "0:25:101"
 
@@ -242,10 +254,19 @@ def _body(argv: Sequence[str] | None) -> int:
     parser.add_argument("--yaw-damping", type=float, default=0.0,
                         help="yaw damper [N m s/rad] (default 0)")
     parser.add_argument("--section", default="rectangle", help="rectangle | ellipse")
-    parser.add_argument("--wall-model", default="images", choices=("images", "section"),
+    parser.add_argument("--wall-model", default="images",
+                        choices=("images", "section", "closed"),
                         help="the tunnel's walls: images (the point dipole's image series, "
                              "default) or section (the rectangular section's exact flow; "
-                             "its table is built once, minutes, then cached)")
+                             "its table is built once, minutes, then cached); closed (side "
+                             "walls, floor and ceiling in 3-D; needs --pitch free)")
+    parser.add_argument("--pitch", default="locked", choices=("locked", "free"),
+                        help="locked: the roll-yaw analysis (default); free: roll, pitch "
+                             "and yaw, the 6-state modes about the trailing equilibrium")
+    parser.add_argument("--drag-coefficient", type=float, default=None,
+                        help=f"C_D on the frontal area at yaw 0, with --pitch free (default "
+                             f"{DEFAULT_DRAG_COEFFICIENT:g}; an --airload-map's C_D replaces "
+                             f"it)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     parser.add_argument("--out", type=Path, default=Path("out/stability"),
                         help="directory for the plots (default ./out/stability)")
@@ -260,6 +281,21 @@ def _body(argv: Sequence[str] | None) -> int:
     stem = Path(str(args.preset)).stem
     tunnel = config.replace(wall_model=args.wall_model, forcing="none")
     free = config.replace(wall_model="none", forcing="none")
+    if args.wall_model == "closed":
+        # Free air for the 3-D box is the same 3-D box (its ellipsoid-scaled dipole and
+        # Munk moment), its walls FREE_AIR_BOX_LENGTHS box lengths away: the 2-D strip's
+        # free air would compare a different body.
+        far = FREE_AIR_BOX_LENGTHS * max(config.box_length_m, config.box_width_m,
+                                         config.box_height_m)
+        free = config.replace(wall_model="closed", forcing="none", tunnel_width_m=far,
+                              tunnel_height_m=far, box_rest_height_m=0.0)
+    if args.pitch == "free":
+        return _pitch_free(args, config, yaw, speeds, stem, tunnel, free)
+    if args.drag_coefficient is not None:
+        raise SlungSimError("--drag-coefficient is the pitch's drag: use it with --pitch free")
+    if args.wall_model == "closed":
+        raise SlungSimError("--wall-model closed needs --pitch free (the roll-yaw analysis is "
+                            "planar: the side walls only)")
     reports = [analyse(tunnel, yaw, speeds, f"{stem} ({config.tunnel_width_m:g} m)"),
                analyse(free, yaw, speeds, "free air")]
     at_preset = reference_points(list(zip((tunnel, free), reports)), yaw,
@@ -285,6 +321,51 @@ def _body(argv: Sequence[str] | None) -> int:
               + (f" (four legs {yaw.four_leg_sling})" if yaw.four_leg_sling else ""))
         print(format_report(reports, config.freestream_speed_m_s, at_preset))
         print(f"plots: {', '.join(str(path) for path in plots)}")
+    return 0
+
+
+_WALLS_TEXT = {"images": "exact image series",
+               "section": "the section's exact flow (boundary integral)",
+               "closed": "the closed section in 3-D (side walls, floor and ceiling)"}
+
+
+def _pitch_free(args: Any, config: ExperimentConfig, yaw: YawConfig, speeds: np.ndarray,
+                stem: str, tunnel: ExperimentConfig, free: ExperimentConfig) -> int:
+    """``--pitch free``: the 6-state modes, their table, JSON and plots."""
+    from slung_sim.tools import stability_pitch as sp
+    drag = DEFAULT_DRAG_COEFFICIENT if args.drag_coefficient is None else args.drag_coefficient
+    pitch = PitchConfig(mode=PitchMode.FREE, drag_coefficient=drag)
+    size = (f"{config.tunnel_width_m:g} m" if args.wall_model != "closed"
+            else f"{config.tunnel_width_m:g} x {config.tunnel_height_m:g} m")
+    reports = [sp.analyse_pitch(tunnel, yaw, pitch, speeds, f"{stem} ({size})"),
+               sp.analyse_pitch(free, yaw, pitch, speeds,
+                                "free air (3-D box)" if args.wall_model == "closed"
+                                else "free air")]
+    at_preset = sp.reference_points(list(zip((tunnel, free), reports)), yaw, pitch,
+                                    config.freestream_speed_m_s)
+    plots = sp.plot_pitch_reports(args.out, reports, stem)
+    if args.json:
+        data = sp.pitch_report_json(reports)
+        data["preset"] = str(args.preset)
+        data["drag_coefficient"] = drag
+        data["plots"] = [str(path) for path in plots]
+        data["at_preset_speed"] = [
+            {"case": label, "branch": name, "speed_m_s": config.freestream_speed_m_s,
+             "pitch_angle_rad": point.pitch_angle_rad if point else None,
+             "yaw_angle_rad": point.yaw_angle_rad if point else None,
+             **{f"{axis}_frequency_rad_s": _finite(point.frequency_of(axis)) if point else None
+                for axis in ("roll", "pitch", "yaw")}}
+            for label, name, point in at_preset]
+        print(json.dumps(data, indent=1))
+        return 0
+    print(f"slung-stability: {args.preset}; pitch free (C_D {drag:g}"
+          + (", the map's C_D(psi)" if args.airload_map else "") + f"); walls: "
+          f"{_WALLS_TEXT[args.wall_model]}; section {args.section}; airload map: "
+          f"{args.airload_map or 'none (potential flow)'}; sling yaw stiffness "
+          f"{yaw.sling_yaw_stiffness_n_m_per_rad:g} N m/rad"
+          + (f" (four legs {yaw.four_leg_sling})" if yaw.four_leg_sling else ""))
+    print(sp.format_pitch_report(reports, at_preset, config.freestream_speed_m_s))
+    print(f"plots: {', '.join(str(path) for path in plots)}")
     return 0
 
 

@@ -18,7 +18,7 @@ from slung_sim.physics.arrays import FloatArray
 from slung_sim.physics.pendulum.integrate import resolve_forcing
 from slung_sim.physics.pendulum.stepper import StepStatus
 from slung_sim.physics.presets import ExperimentConfig
-from slung_sim.physics.walls.models import SectionWalls, make_batch_wall_model
+from slung_sim.physics.walls.models import ClosedWalls, SectionWalls, make_batch_wall_model
 
 
 @dataclass
@@ -158,7 +158,8 @@ def simulate_batch(configs: Sequence[ExperimentConfig], *, keep_steps: bool = Fa
             group_history: FloatArray = np.empty((0, rows.size))
         else:
             group_history = history if rows.size == n else history[:, rows]
-        law_table = model.law.kernel_table() if isinstance(model, SectionWalls) else None
+        law_table = model.law.kernel_table() \
+            if isinstance(model, (SectionWalls, ClosedWalls)) else None
         batch_kernel.run_batch(
             model.code, model.image_count, bool(staged_forces), steps, dt,
             min(threads, rows.size), model.kernel_coefficients(), group_history,

@@ -13,72 +13,54 @@ from __future__ import annotations
 import concurrent.futures
 import functools
 import math
-from collections.abc import Callable
-from typing import Any, TypeAlias, TypeVar, cast
+from typing import Any, cast
 
 import numba
 import numpy as np
 import numpy.typing as npt
 
 from slung_sim.physics.arrays import FloatArray
+from slung_sim.physics.batch import section_kernel
+from slung_sim.physics.batch.kernel_common import (
+    REFRESH_STEPS,
+    SMALL_ANGLE_LIMIT_RAD,
+    STATUS_BLEW_UP,
+    STATUS_OK,
+    STATUS_WALL_CONTACT,
+    ChunkRunner,
+    IntArray,
+    WallLaw,
+    inline,
+    rk4,
+    turn,
+)
+from slung_sim.physics.walls import base as walls
 from slung_sim.physics.walls import force_laws as wall_force_laws
-from slung_sim.physics.walls import models as walls
-from slung_sim.physics.walls.section.table import locked_force_and_stiffness
 
-#: A wall law with the kernel's one signature:
-#: ``(offset [m], c0, c1, c2, c3, c4, image_count) -> (F [N], dF/dy [N/m])``.
-WallLaw: TypeAlias = Callable[[float, float, float, float, float, float, int], tuple[float, float]]
-#: The compiled loop over one chunk of configurations (see :func:`_make_chunk_runner`).
-ChunkRunner: TypeAlias = Callable[..., None]
-_Function = TypeVar("_Function", bound=Callable[..., Any])
-#: An array of int64 values (status codes, step indices, crossing counts).
-IntArray: TypeAlias = npt.NDArray[np.int64]
-
-#: Largest stage increment [rad] the rotation polynomial takes; larger ones use math.sin.
-SMALL_ANGLE_LIMIT_RAD: float = 0.25
-#: Steps between exact recomputations of sin and cos from the angle.
-REFRESH_STEPS: int = 64
-
-#: Status codes, as StepStatus (integrate.py) numbers them.
-STATUS_OK: int = 0
-STATUS_WALL_CONTACT: int = 1
-STATUS_BLEW_UP: int = 2
-
-# error_model="numpy": a division by zero gives inf or nan, as in numpy (the stops catch
-# them), instead of a check and a raise that would keep the loop from vectorizing.
-# inline="always": numba inlines these into the loop before LLVM sees it.
-def _inline(function: _Function) -> _Function:
-    """``numba.njit`` inlined, keeping the function's signature for the type checker."""
-    return cast(_Function, numba.njit(function, inline="always", error_model="numpy"))
+_paper = inline(wall_force_laws.paper_force_and_stiffness)
+_image_series = inline(wall_force_laws.image_series_force_and_stiffness)
+_truncated = inline(wall_force_laws.truncated_images_force_and_stiffness)
 
 
-_paper = _inline(wall_force_laws.paper_force_and_stiffness)
-_image_series = _inline(wall_force_laws.image_series_force_and_stiffness)
-_truncated = _inline(wall_force_laws.truncated_images_force_and_stiffness)
-
-
-# The wall laws with one signature, (offset, c0..c4, image_count) -> (F [N], dF/dy [N/m]).
-# _make_chunk_runner closes over one, so numba compiles a loop per model with its law
-# inlined, and no branch on the model inside it.
-@_inline
+@inline
 def _no_walls_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
                   image_count: int) -> tuple[float, float]:
     return 0.0 * offset, 0.0 * offset
 
 
-@_inline
+@inline
 def _paper_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
                image_count: int) -> tuple[float, float]:
     return _paper(offset, c0, c1, c2, c3, c4)
 
 
-@_inline
+@inline
 def _image_series_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
                       image_count: int) -> tuple[float, float]:
     return _image_series(math.tan(c0 * offset), c1, c2)
 
 
-@_inline
+@inline
 def _truncated_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
                    image_count: int) -> tuple[float, float]:
     return _truncated(offset, c0, c1, image_count)
@@ -89,105 +71,7 @@ WALL_LAWS: dict[int, WallLaw] = {walls.MODEL_NONE: _no_walls_law, walls.MODEL_PA
              walls.MODEL_IMAGES: _image_series_law, walls.MODEL_IMAGES_TRUNCATED: _truncated_law}
 
 
-@_inline
-def _small_sincos(delta: float) -> tuple[float, float]:
-    """(sin, cos) of a small angle [rad] by Taylor polynomial (|delta| <= 0.25)."""
-    d2 = delta * delta
-    sine = delta * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (
-        -1.0 / 5040.0 + d2 * (1.0 / 362880.0 + d2 * (-1.0 / 39916800.0 + d2 * (
-            1.0 / 6227020800.0)))))))
-    cosine = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (
-        1.0 / 40320.0 + d2 * (-1.0 / 3628800.0 + d2 * (1.0 / 479001600.0 + d2 * (
-            -1.0 / 87178291200.0)))))))
-    return sine, cosine
-
-
-@_inline
-def _sincos(delta: float, exact: bool) -> tuple[float, float]:
-    if exact:
-        return math.sin(delta), math.cos(delta)
-    return _small_sincos(delta)
-
-
-@_inline
-def _turn(sine: float, cosine: float, by_sine: float, by_cosine: float) -> tuple[float, float]:
-    """(sin, cos) of (a + b) from those of a and of b."""
-    return sine * by_cosine + cosine * by_sine, cosine * by_cosine - sine * by_sine
-
-
-@_inline
-def _rotate(sine: float, cosine: float, delta: float, exact: bool) -> tuple[float, float]:
-    """(sin, cos) of (theta + delta) from those of theta."""
-    by_sine, by_cosine = _sincos(delta, exact)
-    return _turn(sine, cosine, by_sine, by_cosine)
-
-
-@_inline
-def _lateral_force(law: WallLaw, image_count: int, c0: float, c1: float, c2: float, c3: float,
-                   c4: float, length: float, amplitude: float, gain: float, sine: float,
-                   cosine: float, rate: float, phase_sine: float) -> float:
-    """Wall force + yaw stand-in [N], as the stepper computes it."""
-    force, stiffness = law(length * sine, c0, c1, c2, c3, c4, image_count)
-    return force + amplitude * phase_sine + gain * stiffness * (length * cosine * rate)
-
-
-@_inline
-def _stage(law: WallLaw, image_count: int, staged: bool, exact: bool, c0: float, c1: float,
-           c2: float, c3: float, c4: float, length: float, lever: float, gravity: float,
-           damping: float, amplitude: float, gain: float, sine: float, cosine: float,
-           rate: float, size: float, slope_angle: float, slope_rate: float,
-           held_force: float, phase_sine: float) -> tuple[float, float, float]:
-    """One RK4 stage at ``(theta + size slope_angle, theta' + size slope_rate)``.
-
-    Returns (the stage's rate, its angular acceleration, |its angle increment|).
-    """
-    delta = size * slope_angle
-    stage_sine, stage_cosine = _rotate(sine, cosine, delta, exact)
-    stage_rate = rate + size * slope_rate
-    force = held_force
-    if staged:
-        force = _lateral_force(law, image_count, c0, c1, c2, c3, c4, length, amplitude,
-                               gain, stage_sine, stage_cosine, stage_rate, phase_sine)
-    acceleration = lever * force * stage_cosine - gravity * stage_sine - damping * stage_rate
-    return stage_rate, acceleration, abs(delta)
-
-
-@_inline
-def _rk4(law: WallLaw, image_count: int, staged: bool, exact: bool, c0: float, c1: float,
-         c2: float, c3: float, c4: float, length: float, lever: float, gravity: float,
-         damping: float, amplitude: float, gain: float, phase_step_sine: float,
-         phase_step_cosine: float, half: float, dt: float, angle: float, rate: float,
-         sine: float, cosine: float, phase_sine: float, phase_cosine: float
-         ) -> tuple[float, float, float, float, float]:
-    """One RK4 step of one configuration.
-
-    Returns (angle, rate, sin, cos, largest |stage increment|) after the step.
-    """
-    force = _lateral_force(law, image_count, c0, c1, c2, c3, c4, length, amplitude, gain,
-                           sine, cosine, rate, phase_sine)
-    k1 = lever * force * cosine - gravity * sine - damping * rate
-    # sin(omega t + phi) at t + dt/2 and t + dt, by the exact rotation through omega dt / 2.
-    mid_phase_sine, mid_phase_cosine = _turn(phase_sine, phase_cosine, phase_step_sine,
-                                             phase_step_cosine)
-    end_phase_sine, _ = _turn(mid_phase_sine, mid_phase_cosine, phase_step_sine,
-                              phase_step_cosine)
-    rate2, k2, delta2 = _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length,
-                               lever, gravity, damping, amplitude, gain, sine, cosine, rate,
-                               half, rate, k1, force, mid_phase_sine)
-    rate3, k3, delta3 = _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length,
-                               lever, gravity, damping, amplitude, gain, sine, cosine, rate,
-                               half, rate2, k2, force, mid_phase_sine)
-    rate4, k4, delta4 = _stage(law, image_count, staged, exact, c0, c1, c2, c3, c4, length,
-                               lever, gravity, damping, amplitude, gain, sine, cosine, rate,
-                               dt, rate3, k3, force, end_phase_sine)
-    delta = (dt / 6.0) * (rate + 2.0 * rate2 + 2.0 * rate3 + rate4)
-    new_rate = rate + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    new_sine, new_cosine = _rotate(sine, cosine, delta, exact)
-    largest = max(delta2, delta3, delta4, abs(delta))
-    return angle + delta, new_rate, new_sine, new_cosine, largest
-
-
-@_inline
+@inline
 def _advance(law: WallLaw, image_count: int, staged: bool, c0: FloatArray, c1: FloatArray,
              c2: FloatArray, c3: FloatArray, c4: FloatArray, length: FloatArray,
              lever: FloatArray, gravity: FloatArray, damping: FloatArray,
@@ -202,7 +86,7 @@ def _advance(law: WallLaw, image_count: int, staged: bool, c0: FloatArray, c1: F
     """
     redo = 0
     for i in range(angle.shape[0]):
-        a, r, s, c, largest = _rk4(
+        a, r, s, c, largest = rk4(
             law, image_count, staged, False, c0[i], c1[i], c2[i], c3[i], c4[i], length[i],
             lever[i], gravity[i], damping[i], amplitude[i], gain[i], phase_step_sine[i],
             phase_step_cosine[i], half, dt, angle[i], rate[i], sine[i], cosine[i],
@@ -261,7 +145,7 @@ def _make_chunk_runner(law: WallLaw) -> ChunkRunner:
                 for i in range(m):
                     if status[i] != STATUS_OK:
                         continue
-                    a, r, s, c, _ = _rk4(
+                    a, r, s, c, _ = rk4(
                         law, image_count, staged, True, c0[i], c1[i], c2[i], c3[i], c4[i],
                         length[i], lever[i], gravity[i], damping[i], amplitude[i], gain[i],
                         phase_step_sine[i], phase_step_cosine[i], half, dt, angle[i], rate[i],
@@ -299,9 +183,9 @@ def _make_chunk_runner(law: WallLaw) -> ChunkRunner:
                 stop_step[i] = index if blew else (index + 1 if contact else stop_step[i])
                 stopped += status[i] != STATUS_OK
                 # The forcing phase moves on by dt (two half-step rotations).
-                ps, pc = _turn(phase_sine[i], phase_cosine[i], phase_step_sine[i],
+                ps, pc = turn(phase_sine[i], phase_cosine[i], phase_step_sine[i],
                                phase_step_cosine[i])
-                phase_sine[i], phase_cosine[i] = _turn(ps, pc, phase_step_sine[i],
+                phase_sine[i], phase_cosine[i] = turn(ps, pc, phase_step_sine[i],
                                                        phase_step_cosine[i])
                 if keep:
                     history[index + 1, i] = kept
@@ -318,23 +202,6 @@ def _make_chunk_runner(law: WallLaw) -> ChunkRunner:
 @functools.cache
 def _chunk_runner(model_code: int) -> ChunkRunner:
     return _make_chunk_runner(WALL_LAWS[model_code])
-
-
-def _make_section_law(rows: FloatArray) -> WallLaw:
-    """``section``'s law with its tables' yaw-0 rows compiled in as constants:
-    c0 = pi rho U^2 H, c1 = the contact offset, c2 = x_max, c3 = the row's index."""
-
-    @_inline
-    def _section_law(offset: float, c0: float, c1: float, c2: float, c3: float, c4: float,
-                     image_count: int) -> tuple[float, float]:
-        return locked_force_and_stiffness(offset, c0, c1, c2, rows[int(c3)])
-    return cast(WallLaw, _section_law)
-
-
-@functools.lru_cache(maxsize=8)
-def _section_chunk_runner(rows_bytes: bytes, row_count: int) -> ChunkRunner:
-    rows = np.frombuffer(rows_bytes, dtype=np.float64).reshape(row_count, -1).copy()
-    return _make_chunk_runner(_make_section_law(rows))
 
 
 def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: float,
@@ -360,8 +227,9 @@ def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: f
     history : ndarray, shape (steps + 1, n) or (0, n)
         Every step's angle when it has rows; row 0 is filled by the caller.
     law_table : ndarray, optional
-        ``section`` only: its tables' rows (SectionWalls.kernel_table()), compiled into
-        the loop as constants (a new set of tables compiles a new loop).
+        ``section`` only: its tables' rows (SectionWalls.kernel_table()), indexed by
+        the coefficients' column 3 (an argument of the one compiled section loop: no
+        compilation per set of tables).
     **arrays : ndarray, shape (n,)
         Inputs ``length`` l [m], ``lever`` l / I [1/(kg m)], ``gravity`` m g l / I
         [1/s^2], ``damping`` c / I [1/s], ``max_offset`` the largest |l sin theta| before
@@ -374,18 +242,37 @@ def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: f
         ``last_peak``, ``first_peak``, ``first_crossing_s``, ``last_crossing_s``,
         ``max_abs`` (see BatchResult).
     """
-    if model_code == walls.MODEL_SECTION:
-        if law_table is None:
-            raise ValueError("the section law needs its law_table")
-        table = np.ascontiguousarray(law_table, dtype=np.float64)
-        runner = _section_chunk_runner(table.tobytes(), table.shape[0])
-    else:
-        runner = _chunk_runner(model_code)
     columns = [np.ascontiguousarray(coefficients[:, k]) for k in range(coefficients.shape[1])]
     order = ("length", "lever", "gravity", "damping", "max_offset", "amplitude", "frequency",
              "phase", "gain", "angle", "rate", "status", "stop_step", "segment_peak",
              "last_peak", "first_peak", "first_crossing_s", "last_crossing_s", "crossings",
              "max_abs")
+    if model_code in (walls.MODEL_SECTION, walls.MODEL_CLOSED):
+        if law_table is None:
+            raise ValueError("the section law needs its law_table")
+        # One loop per table (a sweep of one geometry: one), so that the series runs on
+        # one row across the chunk; each configuration's arithmetic is its own, so the
+        # grouping changes no result.
+        groups = section_kernel.section_groups(law_table, columns[3])
+        for indices, row in groups:
+            whole = len(groups) == 1
+            laws = columns[:3] if whole else [c[indices] for c in columns[:3]]
+            state = ([arrays[name] for name in order] if whole
+                     else [arrays[name][indices] for name in order])
+            kept = history if whole else history[:, indices]
+
+            def run_section(part: slice, row: FloatArray = row, laws: list[FloatArray] = laws,
+                            state: list[npt.NDArray[Any]] = state,
+                            kept: FloatArray = kept) -> None:
+                section_kernel.run_section_chunk(row, staged, steps, dt, *[c[part] for c in laws],
+                                   *[a[part] for a in state], kept[:, part])
+            section_kernel.in_chunks(indices.size, threads, run_section)
+            if not whole:
+                for name, values in zip(order, state, strict=True):
+                    arrays[name][indices] = values
+                history[:, indices] = kept
+        return
+    runner = _chunk_runner(model_code)
     n = arrays["angle"].shape[0]
     size = -(-n // max(1, threads))
 

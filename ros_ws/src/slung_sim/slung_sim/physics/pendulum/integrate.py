@@ -27,10 +27,8 @@ from slung_sim.physics.pendulum.forcing import YawForcing, make_forcing
 from slung_sim.physics.pendulum.stepper import FixedStepper
 from slung_sim.physics.pendulum.stepper import StepOutcome as StepOutcome
 from slung_sim.physics.pendulum.stepper import StepStatus as StepStatus
-from slung_sim.physics.walls.models import (
-    WallModel,
-    make_wall_model,
-)
+from slung_sim.physics.walls.base import WallModel
+from slung_sim.physics.walls.models import make_wall_model
 
 if TYPE_CHECKING:
     from slung_sim.physics.presets import ExperimentConfig

@@ -19,6 +19,7 @@ import numpy as np
 from slung_sim.errors import SlungSimError
 from slung_sim.physics.pendulum.integrate import StepStatus, resolve_forcing
 from slung_sim.physics.presets import ExperimentConfig
+from slung_sim.physics.walls.closed import ClosedSection, make_closed_section
 from slung_sim.physics.walls.models import make_wall_model
 from slung_sim.physics.walls.potential_yaw import (
     SectionShape,
@@ -158,8 +159,11 @@ class CoupledModel:
     config : ExperimentConfig
         Box, sling, tunnel, flow. ``wall_model: none`` is free air; ``section`` the
         rectangular section's exact potential flow between the walls (its table, which
-        replaces ``yaw.section``'s added-mass dipole); any other wall model means the
-        point dipole's exact image series here (the paper's face formula has no yaw).
+        replaces ``yaw.section``'s added-mass dipole); ``closed`` the 3-D box in the
+        closed section (walls/closed: side walls, floor and ceiling; at its rest height,
+        since the rise and the vertical force belong to a free pitch, physics/spatial);
+        any other wall model means the point dipole's exact image series here (the
+        paper's face formula has no yaw).
     yaw : YawConfig
         The yaw degree of freedom.
     """
@@ -187,7 +191,12 @@ class CoupledModel:
         self.stream_m_s = float(config.freestream_speed_m_s)
         self.rho = float(config.air_density_kg_m3)
         self.section_table: SectionTable | None = None
-        if config.wall_model == "section":
+        self.closed_section: ClosedSection | None = None
+        self._reference_potential: complex
+        if config.wall_model == "closed":
+            self.closed_section = make_closed_section(config, yaw)
+            self._reference_potential = 0j
+        elif config.wall_model == "section":
             if yaw.airload_map is not None:
                 raise SlungSimError("wall_model: section with an airload map is not supported: "
                                     "the section table has no local cross-flow; use images")
@@ -195,7 +204,7 @@ class CoupledModel:
                 config.box_length_m, config.box_width_m, config.tunnel_width_m))
             # V = -pi rho U^2 H G(c, psi): the loads' scale [N/m].
             self._pressure_span = math.pi * self.rho * self.stream_m_s ** 2 * self.span_m
-            self._reference_potential: complex = -self._pressure_span \
+            self._reference_potential = -self._pressure_span \
                 * self.section_table.evaluate(0.0, 0.0).dipole_per_stream_m2
         else:
             reference = section_flow(self.added_mass, 0.0, 0.0, self.tunnel_width_m,
@@ -236,6 +245,13 @@ class CoupledModel:
         offset = self.length_m * np.sin(state.swing_angle_rad)
         if self.section_table is not None:
             return self._section_aero(offset, state.yaw_angle_rad)
+        if self.closed_section is not None:
+            if self.yaw.airload_map is not None:
+                raise SlungSimError("wall_model: closed with an airload map needs pitch_mode "
+                                    "free (the 3-D model); with pitch locked use images")
+            closed = self.closed_section.loads(offset, 0.0, state.yaw_angle_rad)
+            return AeroLoads(closed.lateral_force_n, closed.yaw_moment_n_m, closed.potential_j,
+                             closed.blockage_velocity_ratio)
         flow = section_flow(self.added_mass, state.yaw_angle_rad, offset, self.tunnel_width_m,
                             self.stream_m_s, self.rho)
         span = self.span_m

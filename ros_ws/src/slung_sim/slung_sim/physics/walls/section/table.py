@@ -165,20 +165,44 @@ def _raw(coefficients: FloatArray, blockage: FloatArray, x_max: float, geometry:
     inside = abs(x.real) <= x_max
     x_eval = x if inside else math.copysign(x_max, x.real) + 0.0 * x
     n_off, n_yaw = coefficients.shape
-    tx, dtx, ddtx = _chebyshev_rows(x_eval / x_max, 2 * n_off)
-    ty, dty, _ = _chebyshev_rows(4.0 * psi / math.pi - 1.0, n_yaw)
+    # The yaw rows T_j(eta), T_j'(eta) once (one array); the offset rows by their
+    # recurrence as the sum goes: T_2k(xi) = T_k(u), u = 2 xi^2 - 1 (the series is even).
+    eta = 4.0 * psi / math.pi - 1.0
+    rows = np.empty((2, n_yaw)) * (0.0 * eta)
+    rows[0, 0] = 1.0
+    rows[1, 0] = 0.0
+    if n_yaw > 1:
+        rows[0, 1] = eta
+        rows[1, 1] = 1.0
+    for j in range(1, n_yaw - 1):
+        rows[0, j + 1] = 2.0 * eta * rows[0, j] - rows[0, j - 1]
+        rows[1, j + 1] = 2.0 * rows[0, j] + 2.0 * eta * rows[1, j] - rows[1, j - 1]
+    xi = x_eval / x_max
+    u = 2.0 * xi * xi - 1.0
     zero = 0.0 * (x + psi)
     g = g_x = g_xx = g_p = g_xp = g_xxp = bl = zero
     scale_x = 1.0 / x_max
     scale_p = 4.0 / math.pi
+    # T_k(u), dT_k/du, d2T_k/du2 for k and k - 1.
+    t, t_prev = 1.0 + zero, zero
+    dt, dt_prev = zero, zero
+    ddt, ddt_prev = zero, zero
     for k in range(n_off):
-        row_t, row_d, row_dd = tx[2 * k], dtx[2 * k] * scale_x, ddtx[2 * k] * scale_x * scale_x
+        if k == 1:
+            t, t_prev, dt, dt_prev, ddt, ddt_prev = u, t, 1.0 + zero, dt, zero, ddt
+        elif k > 1:
+            t, t_prev, dt, dt_prev, ddt, ddt_prev = (
+                2.0 * u * t - t_prev, t, 2.0 * t + 2.0 * u * dt - dt_prev, dt,
+                4.0 * dt + 2.0 * u * ddt - ddt_prev, ddt)
+        row_t = t
+        row_d = 4.0 * xi * dt * scale_x
+        row_dd = (16.0 * xi * xi * ddt + 4.0 * dt) * scale_x * scale_x
         v = vp = w = zero
         for j in range(n_yaw):
             cj = coefficients[k, j]
-            v += cj * ty[j]
-            vp += cj * dty[j]
-            w += blockage[k, j] * ty[j]
+            v += cj * rows[0, j]
+            vp += cj * rows[1, j]
+            w += blockage[k, j] * rows[0, j]
         vp *= scale_p
         g += row_t * v
         g_x += row_d * v
@@ -247,6 +271,101 @@ def evaluate_table(coefficients: FloatArray, blockage: FloatArray, x_max: float,
     return g, g_c, sign_psi * g_p, g_cc, bl
 
 
+# The locked law in three parts, so that the batch kernel (batch/pendulum_kernel.py) can
+# run the middle one, the series, across a chunk of configurations at once (the loop
+# that vectorizes) with the very operations of the scalar law: the kernel and the
+# stepper agree bit for bit. The series T_2k(xi) = T_k(u), u = 2 xi^2 - 1, is summed by
+# Clenshaw's recurrence with its first two u-derivatives: half the degree of the sum in
+# xi, no T_n tables, and no branch per term.
+# fdlibm's (e_asin.c) rational approximation of (asin(r) - r) / r on r^2 <= 1/4.
+_ASIN_P = (1.66666666666666657415e-01, -3.25565818622400915405e-01,
+           2.01212532134862925881e-01, -4.00555345006794114027e-02,
+           7.91534994289814532176e-04, 3.47933107596021167570e-05)
+_ASIN_Q = (-2.40339491173441421878e+00, 2.02094576023350569471e+00,
+           -6.88283971605453293030e-01, 7.70381505559019352791e-02)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _asin_rational(z: float) -> float:
+    p0, p1, p2, p3, p4, p5 = _ASIN_P
+    q1, q2, q3, q4 = _ASIN_Q
+    p = z * (p0 + z * (p1 + z * (p2 + z * (p3 + z * (p4 + z * p5)))))
+    q = 1.0 + z * (q1 + z * (q2 + z * (q3 + z * q4)))
+    return p / q
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def locked_asin(ratio: float) -> float:
+    """asin on [-1, 1] within 2 ulp (fdlibm's approximation), without a branch or a
+    call, so that a loop over it vectorizes: r + r R(r^2) below |r| = 1/2, and
+    pi/2 - 2 asin(sqrt((1 - |r|) / 2)) above, both computed and one selected."""
+    near_zero = ratio + ratio * _asin_rational(ratio * ratio)
+    half_gap = 0.5 * (1.0 - abs(ratio))
+    root = math.sqrt(half_gap)
+    near_one = math.copysign(0.5 * math.pi - 2.0 * (root + root * _asin_rational(half_gap)),
+                             ratio)
+    return near_zero if abs(ratio) < 0.5 else near_one
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def locked_map(offset_m: float, contact_m: float,
+               x_max: float) -> tuple[float, float, float, float, float, float, bool]:
+    """The locked law's map c -> u: ``(u, xi, x - x_eval, dx/dc, d2x/dc2, beyond, valid)``.
+
+    ``x = (2/pi) asin(c / C)``, ``xi = x_eval / x_max`` with x_eval = x clipped to
+    [-x_max, x_max] (beyond it G continues as its quadratic Taylor polynomial in x),
+    ``u = 2 xi^2 - 1``; past :data:`CONTACT_RATIO_LIMIT` of contact the map is taken at
+    the limit and ``beyond`` is the offset past it (an RK4 stage past contact: F
+    continues linearly, so the step ends as a wall contact, not as a NaN); ``valid``
+    is False for a non-finite c / C (the law is then NaN). Branch-free (selects), so
+    that the batch kernel's loop over it vectorizes.
+    """
+    ratio = offset_m / contact_m
+    valid = abs(ratio) < math.inf
+    over = not abs(ratio) < CONTACT_RATIO_LIMIT
+    limit = math.copysign(CONTACT_RATIO_LIMIT, ratio)
+    beyond = offset_m - limit * contact_m if over & valid else 0.0
+    ratio = (limit if valid else 0.0) if over else ratio
+    root = math.sqrt(1.0 - ratio * ratio)
+    x = (2.0 / math.pi) * locked_asin(ratio)
+    x_c = (2.0 / math.pi) / (contact_m * root)
+    x_cc = (2.0 / math.pi) * ratio / (contact_m * contact_m * (root * root * root))
+    x_eval = x if abs(x) <= x_max else math.copysign(x_max, x)
+    xi = x_eval / x_max
+    return 2.0 * xi * xi - 1.0, xi, x - x_eval, x_c, x_cc, beyond, valid
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def locked_clenshaw_step(a: float, two_u: float, b1: float, b2: float, d1: float, d2: float,
+                         e1: float, e2: float) -> tuple[float, float, float]:
+    """One step k of Clenshaw's recurrence and its u-derivatives:
+    ``b_k = a_k + 2u b_k+1 - b_k+2``, ``b'_k = 2 b_k+1 + 2u b'_k+1 - b'_k+2``,
+    ``b''_k = 4 b'_k+1 + 2u b''_k+1 - b''_k+2``."""
+    return (a + two_u * b1 - b2, 2.0 * b1 + two_u * d1 - d2, 4.0 * d1 + two_u * e1 - e2)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def locked_clenshaw_end(u: float, b1: float, d1: float, d2: float, e1: float,
+                        e2: float) -> tuple[float, float]:
+    """dG/du and d2G/du2 from the recurrence's last terms (G = a_0 + u b_1 - b_2)."""
+    return b1 + u * d1 - d2, 2.0 * d1 + u * e1 - e2
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def locked_finish(pressure_span_n_per_m: float, x_max: float, xi: float, past_x: float,
+                  x_c: float, x_cc: float, beyond: float, valid: bool, g_u: float,
+                  g_uu: float) -> tuple[float, float]:
+    """F [N] and dF/dc [N/m] from dG/du and d2G/du2 at :func:`locked_map`'s point."""
+    g_x = 4.0 * xi * g_u / x_max
+    g_xx = (16.0 * xi * xi * g_uu + 4.0 * g_u) / (x_max * x_max)
+    g_x = g_x + g_xx * past_x
+    force = pressure_span_n_per_m * g_x * x_c
+    stiffness = pressure_span_n_per_m * (g_xx * x_c * x_c + g_x * x_cc)
+    if not valid:
+        return math.nan, math.nan
+    return force + stiffness * beyond, stiffness
+
+
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def locked_force_and_stiffness(offset_m: float, pressure_span_n_per_m: float,
                                contact_m: float, x_max: float,
@@ -259,45 +378,15 @@ def locked_force_and_stiffness(offset_m: float, pressure_span_n_per_m: float,
     From :data:`CONTACT_RATIO_LIMIT` of contact on (an RK4 stage can pass it before the
     step's end finds the contact) F continues linearly with the stiffness there.
     """
-    ratio = offset_m / contact_m
-    beyond = 0.0  # an RK4 stage past contact: F continues linearly, so the step ends
-    if not abs(ratio) < CONTACT_RATIO_LIMIT:  # as a wall contact, not as a NaN
-        if not math.isfinite(ratio):
-            return math.nan, math.nan
-        limit = math.copysign(CONTACT_RATIO_LIMIT, ratio)
-        beyond = offset_m - limit * contact_m
-        ratio = limit
-    root = math.sqrt(1.0 - ratio * ratio)
-    x = (2.0 / math.pi) * math.asin(ratio)
-    x_c = (2.0 / math.pi) / (contact_m * root)
-    x_cc = (2.0 / math.pi) * ratio / (contact_m * contact_m * root ** 3)
-    inside = abs(x) <= x_max
-    x_eval = x if inside else math.copysign(x_max, x)
-    xi = x_eval / x_max
-    # T_n, T_n', T_n'' by their recurrences, summing the even orders.
-    t0, t1 = 1.0, xi
-    d0, d1 = 0.0, 1.0
-    e0, e1 = 0.0, 0.0
-    g = row[0]
-    g_x = 0.0
-    g_xx = 0.0
-    for n in range(1, 2 * row.shape[0] - 1):
-        t2 = 2.0 * xi * t1 - t0
-        d2 = 2.0 * t1 + 2.0 * xi * d1 - d0
-        e2 = 4.0 * d1 + 2.0 * xi * e1 - e0
-        if n % 2 == 1:
-            k = (n + 1) // 2
-            g += row[k] * t2
-            g_x += row[k] * d2
-            g_xx += row[k] * e2
-        t0, t1, d0, d1, e0, e1 = t1, t2, d1, d2, e1, e2
-    g_x /= x_max
-    g_xx /= x_max * x_max
-    if not inside:
-        g_x = g_x + g_xx * (x - x_eval)
-    force = pressure_span_n_per_m * g_x * x_c
-    stiffness = pressure_span_n_per_m * (g_xx * x_c * x_c + g_x * x_cc)
-    return force + stiffness * beyond, stiffness
+    u, xi, past_x, x_c, x_cc, beyond, valid = locked_map(offset_m, contact_m, x_max)
+    two_u = 2.0 * u
+    b1 = b2 = d1 = d2 = e1 = e2 = 0.0
+    for k in range(row.shape[0] - 1, 0, -1):
+        b0, d0, e0 = locked_clenshaw_step(row[k], two_u, b1, b2, d1, d2, e1, e2)
+        b1, b2, d1, d2, e1, e2 = b0, b1, d0, d1, e0, e1
+    g_u, g_uu = locked_clenshaw_end(u, b1, d1, d2, e1, e2)
+    return locked_finish(pressure_span_n_per_m, x_max, xi, past_x, x_c, x_cc, beyond, valid,
+                         g_u, g_uu)
 
 
 def _geometry_row(spec: TableSpec) -> FloatArray:
