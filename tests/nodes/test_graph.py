@@ -211,10 +211,12 @@ def test_realtime_keeps_its_rate_and_reports_the_force_age(ros_graph, tmp_path: 
     probe.spin_until(lambda: 'tick_rate_hz' in latest_simulator(probe)
                      and math.isfinite(float(latest_simulator(probe)['tick_rate_hz'])), 10,
                      'realtime statistics')
-    report = latest_simulator(probe)
     # The loop keeps the preset's rate, or says loudly that it could not: a stall of the
     # machine (a 2-core CI runner) is an OVERRUN line and an unhealthy run, after which
-    # the catch-up steps make any short window's rate meaningless.
+    # the catch-up steps make any short window's rate meaningless. The line comes from
+    # the loop's rate check, up to a second after a stall: give it two.
+    probe.spin_for(2.0)
+    report = latest_simulator(probe)
     if 'OVERRUN' in simulator.output():
         # The status that says so is the next one after the line (status_period_s 0.5).
         probe.spin_until(lambda: latest_simulator(probe).get('loop_health') == 'overrun', 10,

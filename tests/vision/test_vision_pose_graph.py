@@ -12,11 +12,14 @@ import pytest
 
 pytest.importorskip('slung_interfaces.msg', reason='ROS workspace not sourced (source env.sh)')
 
+from diagnostic_msgs.msg import DiagnosticArray
+
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle, WallForce
 from slung_sim.physics.presets import format_parameter_file, load_preset
 from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.physics.yaw.parameters import yaw_parameters
 from slung_sim.ros_common import qos
+from slung_sim.ros_common.conversions import diagnostic_values
 from slung_vision.render.body_video import read_body_truth_csv
 from slung_vision.tools import render_cli
 
@@ -42,6 +45,7 @@ def test_a_tracked_pose_drives_wall_aero_free_and_both_monitors(ros_graph, tmp_p
     forces = probe.subscribe(qos.WALL_FORCE_TOPIC, WallForce, 1000)
     swing_verdicts = probe.subscribe('/slung/divergence', DivergenceStatus, 1000)
     yaw_verdicts = probe.subscribe(YAW_VERDICTS, DivergenceStatus, 1000)
+    diagnostics = probe.subscribe('/diagnostics', DiagnosticArray, qos.STATUS_QOS)
     wall_aero = ros_graph.start('slung_sim', 'wall_aero', params_file=params)
     ros_graph.start('slung_sim', 'monitor')
     ros_graph.start('slung_sim', 'monitor', ros_args=['-r', '__node:=yaw_monitor'],
@@ -55,7 +59,18 @@ def test_a_tracked_pose_drives_wall_aero_free_and_both_monitors(ros_graph, tmp_p
     probe.wait_for_messages(qos.LOAD_STATE_TOPIC, frames, timeout_s=60)
     assert vision.wait_for_exit(30) == 0, vision.output()
     assert 'pose: markers' in vision.output()
-    probe.wait_for_messages(qos.WALL_FORCE_TOPIC, frames, timeout_s=20)
+    # wall_aero takes the newest state (CONTROL_QOS, KEEP_LAST(1)): one replaced while it
+    # was busy (a stalled machine) is dropped, never answered late, and counted.
+    probe.spin_until(lambda: any(m.step_index == frames - 1 for m in forces), 20,
+                     "wall_aero's answer to the last frame")
+
+    def wall_aero_counts() -> tuple[int, int]:
+        found = [diagnostic_values(s) for array in diagnostics for s in array.status
+                 if s.name.startswith('wall_aero')]
+        return ((int(found[-1]['answered']), int(found[-1]['states_dropped'])) if found
+                else (0, 0))
+    probe.spin_until(lambda: sum(wall_aero_counts()) == frames, 10,
+                     "wall_aero's status to account for every frame")
     # Each frame's state carries the tracked yaw, unambiguous, and pitch.
     assert [m.step_index for m in states] == list(range(frames))
     yaw = np.array([m.yaw_angle_rad for m in states])
@@ -70,7 +85,8 @@ def test_a_tracked_pose_drives_wall_aero_free_and_both_monitors(ros_graph, tmp_p
                and m.reprojection_error_px < 2.0 for m in tracked)
     # wall_aero answered every state with the yawed model: finite force and yaw moment.
     answered = {m.step_index: m for m in forces}
-    assert set(answered) == set(range(frames))
+    assert set(answered) <= set(range(frames)) and len(answered) == wall_aero_counts()[0]
+    assert [m.step_index for m in forces] == sorted(answered)   # never one answered late
     assert all(math.isfinite(m.yaw_moment_n_m) and math.isfinite(m.lateral_force_n)
                for m in answered.values())
     assert 'has no wall force' not in wall_aero.output()

@@ -15,6 +15,8 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from slung_sim.physics.arrays import FloatArray
+
 #: A wall law with the kernel's one signature:
 #: ``(offset [m], c0, c1, c2, c3, c4, image_count) -> (F [N], dF/dy [N/m])``.
 WallLaw: TypeAlias = Callable[[float, float, float, float, float, float, int], tuple[float, float]]
@@ -143,3 +145,55 @@ def rk4(law: WallLaw, image_count: int, staged: bool, exact: bool, c0: float, c1
     new_sine, new_cosine = rotate(sine, cosine, delta, exact)
     largest = max(delta2, delta3, delta4, abs(delta))
     return angle + delta, new_rate, new_sine, new_cosine, largest
+
+
+@inline
+def end_step(index: int, dt: float, keep: bool, length: FloatArray, max_offset: FloatArray,
+             angle: FloatArray, rate: FloatArray, sine: FloatArray, cosine: FloatArray,
+             new_angle: FloatArray, new_rate: FloatArray, new_sine: FloatArray,
+             new_cosine: FloatArray, status: IntArray, stop_step: IntArray,
+             crossings: IntArray, first_crossing_s: FloatArray, last_crossing_s: FloatArray,
+             last_peak: FloatArray, first_peak: FloatArray, segment_peak: FloatArray,
+             max_abs: FloatArray, phase_sine: FloatArray, phase_cosine: FloatArray,
+             phase_step_sine: FloatArray, phase_step_cosine: FloatArray,
+             history: FloatArray) -> int:
+    """A step's end for every configuration of a chunk, in place: the stops (non-finite,
+    wall contact), the crossing and peak summaries, the state kept, the forcing phase
+    moved on by dt, the history row. Returns how many configurations have stopped."""
+    m = angle.shape[0]
+    stopped = 0
+    for i in range(m):
+        running = status[i] == STATUS_OK
+        old = angle[i]
+        a = new_angle[i]
+        finite = math.isfinite(a) and math.isfinite(new_rate[i])
+        advance = running and finite
+        blew = running and not finite
+        contact = advance and abs(length[i] * new_sine[i]) >= max_offset[i]
+        crossed = advance and a * old < 0.0
+        when = (index + old / (old - a)) * dt
+        first = crossings[i] == 0
+        first_crossing_s[i] = when if crossed and first else first_crossing_s[i]
+        last_crossing_s[i] = when if crossed else last_crossing_s[i]
+        last_peak[i] = segment_peak[i] if crossed and not first else last_peak[i]
+        first_peak[i] = segment_peak[i] if crossed and crossings[i] == 1 else first_peak[i]
+        crossings[i] += crossed
+        kept = a if advance else old
+        segment_peak[i] = max(0.0 if crossed else segment_peak[i], abs(kept))
+        max_abs[i] = max(max_abs[i], abs(kept))
+        angle[i] = kept
+        rate[i] = new_rate[i] if advance else rate[i]
+        sine[i] = new_sine[i] if advance else sine[i]
+        cosine[i] = new_cosine[i] if advance else cosine[i]
+        status[i] = STATUS_BLEW_UP if blew else (
+            STATUS_WALL_CONTACT if contact else status[i])
+        stop_step[i] = index if blew else (index + 1 if contact else stop_step[i])
+        stopped += status[i] != STATUS_OK
+        # The forcing phase moves on by dt (two half-step rotations).
+        ps, pc = turn(phase_sine[i], phase_cosine[i], phase_step_sine[i],
+                       phase_step_cosine[i])
+        phase_sine[i], phase_cosine[i] = turn(ps, pc, phase_step_sine[i],
+                                               phase_step_cosine[i])
+        if keep:
+            history[index + 1, i] = kept
+    return stopped

@@ -24,15 +24,13 @@ from slung_sim.physics.batch import section_kernel
 from slung_sim.physics.batch.kernel_common import (
     REFRESH_STEPS,
     SMALL_ANGLE_LIMIT_RAD,
-    STATUS_BLEW_UP,
     STATUS_OK,
-    STATUS_WALL_CONTACT,
     ChunkRunner,
     IntArray,
     WallLaw,
+    end_step,
     inline,
     rk4,
-    turn,
 )
 from slung_sim.physics.walls import base as walls
 from slung_sim.physics.walls import force_laws as wall_force_laws
@@ -154,41 +152,11 @@ def _make_chunk_runner(law: WallLaw) -> ChunkRunner:
                     new_rate[i] = r
                     new_sine[i] = s
                     new_cosine[i] = c
-            stopped = 0
-            for i in range(m):
-                running = status[i] == STATUS_OK
-                old = angle[i]
-                a = new_angle[i]
-                finite = math.isfinite(a) and math.isfinite(new_rate[i])
-                advance = running and finite
-                blew = running and not finite
-                contact = advance and abs(length[i] * new_sine[i]) >= max_offset[i]
-                crossed = advance and a * old < 0.0
-                when = (index + old / (old - a)) * dt
-                first = crossings[i] == 0
-                first_crossing_s[i] = when if crossed and first else first_crossing_s[i]
-                last_crossing_s[i] = when if crossed else last_crossing_s[i]
-                last_peak[i] = segment_peak[i] if crossed and not first else last_peak[i]
-                first_peak[i] = segment_peak[i] if crossed and crossings[i] == 1 else first_peak[i]
-                crossings[i] += crossed
-                kept = a if advance else old
-                segment_peak[i] = max(0.0 if crossed else segment_peak[i], abs(kept))
-                max_abs[i] = max(max_abs[i], abs(kept))
-                angle[i] = kept
-                rate[i] = new_rate[i] if advance else rate[i]
-                sine[i] = new_sine[i] if advance else sine[i]
-                cosine[i] = new_cosine[i] if advance else cosine[i]
-                status[i] = STATUS_BLEW_UP if blew else (
-                    STATUS_WALL_CONTACT if contact else status[i])
-                stop_step[i] = index if blew else (index + 1 if contact else stop_step[i])
-                stopped += status[i] != STATUS_OK
-                # The forcing phase moves on by dt (two half-step rotations).
-                ps, pc = turn(phase_sine[i], phase_cosine[i], phase_step_sine[i],
-                               phase_step_cosine[i])
-                phase_sine[i], phase_cosine[i] = turn(ps, pc, phase_step_sine[i],
-                                                       phase_step_cosine[i])
-                if keep:
-                    history[index + 1, i] = kept
+            stopped = end_step(index, dt, keep, length, max_offset, angle, rate, sine, cosine,
+                               new_angle, new_rate, new_sine, new_cosine, status, stop_step,
+                               crossings, first_crossing_s, last_crossing_s, last_peak,
+                               first_peak, segment_peak, max_abs, phase_sine, phase_cosine,
+                               phase_step_sine, phase_step_cosine, history)
             if stopped == m:
                 if keep:
                     for later in range(index + 2, steps + 1):
@@ -264,8 +232,9 @@ def run_batch(model_code: int, image_count: int, staged: bool, steps: int, dt: f
             def run_section(part: slice, row: FloatArray = row, laws: list[FloatArray] = laws,
                             state: list[npt.NDArray[Any]] = state,
                             kept: FloatArray = kept) -> None:
-                section_kernel.run_section_chunk(row, staged, steps, dt, *[c[part] for c in laws],
-                                   *[a[part] for a in state], kept[:, part])
+                section_kernel.run_section_chunk(row, staged, steps, dt,
+                                                 *[c[part] for c in laws],
+                                                 *[a[part] for a in state], kept[:, part])
             section_kernel.in_chunks(indices.size, threads, run_section)
             if not whole:
                 for name, values in zip(order, state, strict=True):
