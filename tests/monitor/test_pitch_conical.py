@@ -142,3 +142,17 @@ def test_the_swing_frequency_may_be_given() -> None:
     assert a.state == b.state == STATE_STABLE
     assert a.amplitude_rad == pytest.approx(b.amplitude_rad, rel=2e-3)
     assert a.amplitude_rad == pytest.approx(0.08, rel=2e-3)
+
+
+def test_the_orbit_semi_axes_are_the_ellipses_whatever_its_tilt():
+    from slung_sim.monitor.conical import orbit_semi_axes_rad
+    phase = np.linspace(0.0, 4.0 * np.pi, 4000, endpoint=False)   # two whole periods
+    tilt = 0.4
+    a, b = 0.09, 0.03
+    u, v = a * np.cos(phase), b * np.sin(phase)
+    swing = u * math.cos(tilt) - v * math.sin(tilt)
+    pitch = u * math.sin(tilt) + v * math.cos(tilt) + 0.1
+    axes = orbit_semi_axes_rad(swing, pitch)
+    assert axes.major_rad == pytest.approx(a, rel=1e-12)
+    assert axes.minor_rad == pytest.approx(b, rel=1e-12)
+    assert conical_amplitude_rad(swing, pitch) == axes.minor_rad

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -82,20 +83,33 @@ class RunningMean:
         return self.mean
 
 
-def conical_amplitude_rad(swing_rad: npt.ArrayLike, pitch_rad: npt.ArrayLike) -> float:
-    """The minor semi-axis of the (swing, pitch) orbit: ``sqrt(2 l_min)`` of their
-    covariance [rad] (exact for an ellipse sampled evenly over whole periods; 0 for a
-    planar swing). NaN with fewer than 3 samples."""
+class OrbitAxes(NamedTuple):
+    """The semi-axes of the (swing, pitch) orbit: ``sqrt(2 l)`` of their covariance's
+    eigenvalues [rad] (exact for an ellipse sampled evenly over whole periods)."""
+
+    major_rad: float
+    minor_rad: float
+
+
+def orbit_semi_axes_rad(swing_rad: npt.ArrayLike, pitch_rad: npt.ArrayLike) -> OrbitAxes:
+    """The orbit's major and minor semi-axes; NaN with fewer than 3 samples."""
     x = np.asarray(swing_rad, dtype=float)
     y = np.asarray(pitch_rad, dtype=float)
     if x.size < 3:
-        return math.nan
+        return OrbitAxes(math.nan, math.nan)
     x = x - x.mean()
     y = y - y.mean()
     sxx, syy, sxy = float(np.mean(x * x)), float(np.mean(y * y)), float(np.mean(x * y))
     half_trace = 0.5 * (sxx + syy)
-    smallest = half_trace - math.hypot(0.5 * (sxx - syy), sxy)
-    return math.sqrt(2.0 * max(smallest, 0.0))
+    radius = math.hypot(0.5 * (sxx - syy), sxy)
+    return OrbitAxes(math.sqrt(2.0 * max(half_trace + radius, 0.0)),
+                     math.sqrt(2.0 * max(half_trace - radius, 0.0)))
+
+
+def conical_amplitude_rad(swing_rad: npt.ArrayLike, pitch_rad: npt.ArrayLike) -> float:
+    """The minor semi-axis of the (swing, pitch) orbit [rad] (0 for a planar swing; NaN
+    with fewer than 3 samples): :func:`orbit_semi_axes_rad`'s ``minor_rad``."""
+    return orbit_semi_axes_rad(swing_rad, pitch_rad).minor_rad
 
 
 @dataclass(frozen=True)

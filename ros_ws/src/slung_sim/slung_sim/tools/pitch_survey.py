@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from slung_sim.monitor.conical import conical_amplitude_rad
+from slung_sim.monitor.conical import orbit_semi_axes_rad
 from slung_sim.monitor.divergence import DetectorConfig
 from slung_sim.physics import analysis
 from slung_sim.physics.pendulum.integrate import StepStatus
@@ -47,9 +47,10 @@ class YawRegime(enum.StrEnum):
 class SurveyRow(NamedTuple):
     """One speed's run, summarised (angles in rad, rates per s).
 
-    The orbit's growth rate is that of its major semi-axis (``sqrt(2 l_max)`` of the
-    (swing, pitch) covariance over each window): a conical amplitude can grow while the
-    orbit shrinks, when nearly equal roll and pitch frequencies trade energy.
+    The orbit's growth rate is that of its major semi-axis over each window
+    (:func:`~slung_sim.monitor.conical.orbit_semi_axes_rad`): a conical amplitude can
+    grow while the orbit shrinks, when nearly equal roll and pitch frequencies trade
+    energy.
     """
 
     speed_m_s: float
@@ -111,12 +112,6 @@ def _orbit_windows(run: SpatialTrajectory) -> list[slice]:
     return [slice(start, start + width) for start in range(0, t.size - width + 1, width)]
 
 
-def _major_semi_axis_rad(swing_rad: np.ndarray, pitch_rad: np.ndarray) -> float:
-    """The orbit's major semi-axis over a window: ``sqrt(2 l_max)`` of its covariance."""
-    covariance = np.cov(np.vstack([swing_rad, pitch_rad]), bias=True)
-    return float(math.sqrt(2.0 * max(0.0, float(np.linalg.eigvalsh(covariance)[-1]))))
-
-
 def _log_slope_per_s(times_s: np.ndarray, values: np.ndarray) -> float:
     """Slope of log(values) against time (NaN with fewer than three positive values)."""
     if values.size < 3 or not np.all(values > 0.0):
@@ -136,10 +131,9 @@ def _yaw_regime(yaw_rad: np.ndarray) -> YawRegime:
 def summarise(speed_m_s: float, trailing_pitch_rad: float, run: SpatialTrajectory) -> SurveyRow:
     """Reduce one run to its :class:`SurveyRow`."""
     windows = _orbit_windows(run)
-    amplitudes = np.array([conical_amplitude_rad(run.swing_angle_rad[w],
-                                                 run.pitch_angle_rad[w]) for w in windows])
-    majors = np.array([_major_semi_axis_rad(run.swing_angle_rad[w], run.pitch_angle_rad[w])
-                       for w in windows])
+    axes = np.array([orbit_semi_axes_rad(run.swing_angle_rad[w], run.pitch_angle_rad[w])
+                     for w in windows]).reshape(-1, 2)
+    majors, amplitudes = axes[:, 0], axes[:, 1]
     centres = np.array([run.time_s[w].mean() for w in windows])
     nan = math.nan
     last = windows[-1] if windows else slice(0, run.time_s.size)
