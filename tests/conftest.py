@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from ros_harness import RosGraph, leftover_processes
+from ros_harness import SURVIVORS, RosGraph, leftover_processes
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -110,4 +110,7 @@ def pytest_sessionfinish(session, exitstatus):
             with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(pid, signal.SIGKILL)
         print(f'\nharness: processes left running after the tests (killed now): {alive}')
+        session.exitstatus = 1
+    if SURVIVORS:
+        print(f'\nharness: processes outlived their test\'s teardown: {", ".join(SURVIVORS)}')
         session.exitstatus = 1

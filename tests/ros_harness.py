@@ -14,6 +14,7 @@ Each test that uses the ``ros_graph`` fixture (see conftest.py) gets
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -37,10 +38,18 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # The main job and the harness lease domain ids from one pool of lock files, so a test
 # never shares a domain with another test or with a user's slung-closed-loop.
-from slung_sim.ros_common.domains import DomainLease  # noqa: E402
+from slung_sim.ros_common.domains import (  # noqa: E402
+    DomainLease,
+    processes_with_environment,
+)
 
 #: Every process the harness ever started in this pytest run, for the final check.
 STARTED_PIDS: list[int] = []
+#: Environment variable naming the graph every process of a test descends from: a node
+#: that a started process started in turn (the main job's) carries it too.
+GRAPH_VARIABLE = 'SLUNG_TEST_GRAPH'
+#: What outlived its graph's teardown and had to be killed: ``name (pid N)``.
+SURVIVORS: list[str] = []
 
 
 class HarnessTimeout(AssertionError):
@@ -224,6 +233,7 @@ class RosGraph:
             'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
             'PYTHONUNBUFFERED': '1',
             'RCUTILS_COLORIZED_OUTPUT': '0',
+            GRAPH_VARIABLE: f'{os.getpid()}-{self.domain_id}-{time.monotonic_ns()}',
         })
         if executor is not None:
             # Every process of this graph spins it (slung_sim.ros_common.executors).
@@ -275,14 +285,51 @@ class RosGraph:
         return process
 
     def close(self) -> None:
-        """Stop every process and the probe; called by the fixture even on failure."""
+        """Stop every process and the probe; called by the fixture even on failure.
+
+        Then any process still carrying this graph's marker (a node whose main job was
+        killed and that did not die with it, say) gets SIGABRT, so that its
+        faulthandler (the events executor enables it) writes every thread's stack to
+        its log, then SIGKILL, and is named in ``SURVIVORS`` (the session fails):
+        the next test's graph never meets it.
+        """
         try:
             for process in reversed(self.processes):
                 process.stop(signal.SIGINT, timeout_s=5.0)
             if self._probe is not None:
                 self._probe.close()
         finally:
-            self.lease.release()
+            try:
+                kill_survivors(self.env[GRAPH_VARIABLE])
+            finally:
+                self.lease.release()
+
+
+def kill_survivors(graph: str) -> list[str]:
+    """SIGABRT, then SIGKILL, every process whose environment carries ``graph``; return
+    and record them as ``name (pid N)``."""
+    pids = processes_with_environment(GRAPH_VARIABLE, graph)
+    if not pids:
+        return []
+    named = []
+    for pid in pids:
+        try:
+            command = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+            named.append(f'{Path(command[0].decode(errors="replace")).name} (pid {pid})')
+        except OSError:
+            named.append(f'? (pid {pid})')
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGABRT)
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline and any(process_alive(pid) for pid in pids):
+        time.sleep(0.05)
+    for pid in pids:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    print(f'\nharness: outlived the graph\'s teardown (aborted, then killed): '
+          f'{", ".join(named)}')
+    SURVIVORS.extend(named)
+    return named
 
 
 def _yaml_scalar(value: Any) -> str:

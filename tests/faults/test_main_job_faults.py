@@ -1,7 +1,9 @@
 """Issue 25, items 6, 12 and the main job's summary: a run knows its graph.
 
 - item 12: a rejected flag leaves no empty run folder;
-- item 6: ``kill -9`` of the main job takes its nodes with it (PR_SET_PDEATHSIG);
+- item 6: ``kill -9`` of the main job takes its nodes with it (PR_SET_PDEATHSIG), and a
+  node whose stop hangs is ended by its watchdog; what outlives a graph anyway is
+  killed by the harness, never met by the next test;
 - the summary says "bag incomplete" when the recorder reported an error or gaps, and
   names statuses of another run (another run id) seen on the domain.
 """
@@ -13,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from ros_harness import process_alive as alive
@@ -68,13 +71,32 @@ def test_kill_9_of_the_main_job_leaves_no_node_running(ros_graph, tmp_path):
     pids = {name: int(pid) for name, pid in
             re.findall(r'started (\w+) \(pid (\d+)\)', job.output())}
     assert {'simulator', 'wall_aero', 'monitor'} <= set(pids)
+    from slung_sim.ros_common.runner import STOP_DEADLINE_S
+
     job.popen.send_signal(signal.SIGKILL)
     job.popen.wait(timeout=30)
-    deadline = time.monotonic() + 60.0
-    while [pid for pid in pids.values() if alive(pid)]:
-        assert time.monotonic() < deadline, \
-            f'orphans: {[name for name, pid in pids.items() if alive(pid)]}'
+    # A node's stop ends within runner.STOP_DEADLINE_S, or its watchdog ends it.
+    deadline = time.monotonic() + STOP_DEADLINE_S + 30.0
+    while [pid for pid in pids.values() if alive(pid)] and time.monotonic() < deadline:
         time.sleep(0.1)
+    orphans = [name for name, pid in pids.items() if alive(pid)]
+    logs = {path.stem: path.read_text(errors='replace')
+            for path in tmp_path.glob('closed_loop_*/logs/*.log')}
+    if orphans:
+        # Their faulthandler (the events executor enables it) writes every thread's
+        # stack to the log on SIGABRT: the failure shows where they hung.
+        for name in orphans:
+            os.kill(pids[name], signal.SIGABRT)
+        time.sleep(2.0)
+        logs = {path.stem: path.read_text(errors='replace')
+                for path in tmp_path.glob('closed_loop_*/logs/*.log')}
+    assert not orphans, f'orphans: {orphans}; their logs:\n' + '\n'.join(
+        f'--- {name}\n{logs.get(name, "(no log)")[-6000:]}' for name in orphans)
+    watchdog = [name for name, text in logs.items() if 'Timeout (' in text]
+    if watchdog:
+        # Not a failure of this test (no node kept running), but a hang at the stop
+        # that only the watchdog ended: shown with -s, and in the nodes' logs.
+        print(f'the stop watchdog ended: {watchdog}')
     assert re.search(r'run id: [0-9a-f]{12}', job.output())
 
 
@@ -128,3 +150,50 @@ def test_statuses_of_another_run_are_reported_and_never_taken_for_this_runs(ros_
     assert f"'simulator: loop' of another run (run id {other})" in output, output
     assert 'run:        finished at t=2.000 s' in output, output
     assert f'other runs: simulator: loop (run id {other})' in output, output
+
+
+HUNG_STOP_NODE = str(Path(__file__).with_name('hung_stop_node.py'))
+
+
+@pytest.mark.ros
+def test_a_stop_that_hangs_is_ended_by_the_watchdog_with_every_stack(ros_graph):
+    """A node whose teardown hangs (here ``finish_on_stop`` sleeps for ten minutes)
+    still exits: the stop's watchdog (runner.STOP_DEADLINE_S, 2 s here) writes every
+    thread's stack to the log, naming where it hung, and exits with status 1."""
+    node = ros_graph.start_argv([sys.executable, HUNG_STOP_NODE, '2.0'], 'hung_stop_node')
+    node.wait_for_output('spinning', timeout_s=60)
+    started = time.monotonic()
+    node.send_signal(signal.SIGTERM)
+    code = node.wait_for_exit(timeout_s=30)
+    took_s = time.monotonic() - started
+    output = node.output()
+    assert code == 1, output
+    assert 'finishing, for ten minutes' in output
+    assert 'Timeout (0:00:02)!' in output and 'in finish_on_stop' in output, output
+    assert 2.0 <= took_s < 20.0, took_s
+
+
+@pytest.mark.ros
+def test_the_harness_kills_what_outlived_a_graph(ros_graph):
+    """A grandchild in a session of its own (a node whose main job died without taking
+    it along) carries the graph's marker, and the harness' teardown kills it, so that
+    the next test's graph never meets it."""
+    from ros_harness import GRAPH_VARIABLE, SURVIVORS, kill_survivors
+
+    script = ('import subprocess, sys, time; child = subprocess.Popen([sys.executable, '
+              '"-c", "import time; time.sleep(600)"], start_new_session=True); '
+              'print(child.pid, flush=True)')
+    parent = ros_graph.start_argv([sys.executable, '-c', script], 'parent')
+    parent.wait_for_exit(timeout_s=30)
+    grandchild = int(parent.output().split()[0])
+    assert alive(grandchild)
+    named = kill_survivors(ros_graph.env[GRAPH_VARIABLE])
+    try:
+        assert named == [f'{Path(sys.executable).name} (pid {grandchild})'], named
+        deadline = time.monotonic() + 10.0
+        while alive(grandchild):
+            assert time.monotonic() < deadline, 'the survivor is still alive'
+            time.sleep(0.05)
+    finally:
+        for name in named:
+            SURVIVORS.remove(name)

@@ -24,7 +24,15 @@ node's stop hooks run, each only if the node has it:
 then one wait (``ACK_WAIT_S`` for all publishers together, a reader whose process is
 gone not waited for, one warning naming what was not acknowledged) lets reliable
 readers acknowledge what was sent, so that a recorder still behind gets it, and the
-node is destroyed and rclpy shut down. A callback that runs long (the player's
+node is destroyed and rclpy shut down.
+
+A stop always ends the process: from the first stop request, a watchdog of Python's
+``faulthandler`` (a C thread, which needs neither the GIL nor the main thread) waits
+``STOP_DEADLINE_S``; if the process still lives then (a teardown or an exit that hung in
+DDS or in C++), it writes every thread's stack to stderr, the node's log, and exits
+with status 1. A node whose main job was killed gets one SIGTERM (``PR_SET_PDEATHSIG``),
+and nothing sends another: without the watchdog a hang there left the node running,
+on its domain, into the next run (seen once in CI). A callback that runs long (the player's
 playback) checks :func:`stop_requested` itself. Before the node exists (imports,
 construction) SIGTERM and SIGINT unwind as KeyboardInterrupt, which the same
 ``except`` catches.
@@ -37,6 +45,7 @@ exits with status 2, never with a traceback.
 """
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -70,8 +79,25 @@ EXIT_BAD_CONFIGURATION: int = 2
 #: measured), so one heartbeat and a margin. (As flow control during a fast playback,
 #: one wait per heartbeat gave 64 messages/s, so it is used only at the stop.)
 ACK_WAIT_S: float = 5.0
+#: Longest a process may take from its first stop request to its exit [s]: the drain,
+#: the executor's shutdown (1 s), the acknowledgements (``ACK_WAIT_S``), the node's
+#: destruction and the interpreter's exit, each normally well under a second, with
+#: room for a loaded machine.
+STOP_DEADLINE_S: float = 30.0
 
 _stop = threading.Event()
+_deadline_lock = threading.Lock()
+_deadline_armed = False
+
+
+def _arm_stop_deadline() -> None:
+    """Start the stop's watchdog, once (any thread): see the module's docstring."""
+    global _deadline_armed
+    with _deadline_lock:
+        if _deadline_armed:
+            return
+        _deadline_armed = True
+    faulthandler.dump_traceback_later(STOP_DEADLINE_S, exit=True)
 
 
 def stop_requested() -> bool:
@@ -83,6 +109,7 @@ def request_stop() -> None:
     """Called by a node that is done: the spin ends after the current callback, and the
     stop goes on as after a signal (drain, acknowledgements, exit status 0)."""
     _stop.set()
+    _arm_stop_deadline()
 
 
 def _terminate_as_interrupt(signum: int, frame: object) -> None:
@@ -123,6 +150,7 @@ class _SignalWatcher:
                 if self._closed:
                     return
                 _stop.set()
+                _arm_stop_deadline()
                 self._spinner.wake()
 
     def close(self) -> None:
@@ -255,6 +283,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         watcher = _SignalWatcher(spinner)
         while not _stop.is_set() and node.context.ok():
             spinner.spin_once()
+        _arm_stop_deadline()
         drain = getattr(node, 'drain', None)
         if drain is not None and node.context.ok():
             drain()
@@ -269,6 +298,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         print(f'[ERROR] bad ROS arguments: {exc}', file=sys.stderr, flush=True)
         status = EXIT_BAD_CONFIGURATION
     finally:
+        _arm_stop_deadline()
         # A second signal during teardown must not print a traceback either.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
