@@ -288,10 +288,11 @@ class RosGraph:
         """Stop every process and the probe; called by the fixture even on failure.
 
         Then any process still carrying this graph's marker (a node whose main job was
-        killed and that did not die with it, say) gets SIGABRT, so that its
-        faulthandler (the events executor enables it) writes every thread's stack to
-        its log, then SIGKILL, and is named in ``SURVIVORS`` (the session fails):
-        the next test's graph never meets it.
+        killed and that did not die with it, say) is asked to stop (SIGTERM); one that
+        does not within ``SURVIVOR_GRACE_S`` gets SIGABRT, so that its faulthandler
+        (the events executor enables it) writes every thread's stack to its log, then
+        SIGKILL, and is named in ``SURVIVORS`` (the session fails). Either way the next
+        test's graph never meets it.
         """
         try:
             for process in reversed(self.processes):
@@ -305,31 +306,46 @@ class RosGraph:
                 self.lease.release()
 
 
-def kill_survivors(graph: str) -> list[str]:
-    """SIGABRT, then SIGKILL, every process whose environment carries ``graph``; return
-    and record them as ``name (pid N)``."""
+#: How long a process that outlived its graph's teardown is given to stop on SIGTERM
+#: before it is aborted [s]: a node's stop ends within runner.STOP_DEADLINE_S (30 s).
+SURVIVOR_GRACE_S: float = 35.0
+
+
+def kill_survivors(graph: str, grace_s: float = SURVIVOR_GRACE_S) -> list[str]:
+    """Stop every process whose environment carries ``graph``: SIGTERM, up to
+    ``grace_s`` to exit, then SIGABRT (its faulthandler writes its stacks) and SIGKILL.
+    Return those that had to be killed, as ``name (pid N)``, and record them in
+    ``SURVIVORS``."""
     pids = processes_with_environment(GRAPH_VARIABLE, graph)
     if not pids:
         return []
-    named = []
+    names = {}
     for pid in pids:
         try:
             command = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
-            named.append(f'{Path(command[0].decode(errors="replace")).name} (pid {pid})')
+            names[pid] = f'{Path(command[0].decode(errors="replace")).name} (pid {pid})'
         except OSError:
-            named.append(f'? (pid {pid})')
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(pid, signal.SIGABRT)
-    deadline = time.monotonic() + 2.0
-    while time.monotonic() < deadline and any(process_alive(pid) for pid in pids):
-        time.sleep(0.05)
+            names[pid] = f'? (pid {pid})'
+    print(f'\nharness: outlived the graph\'s teardown: {", ".join(names.values())}; '
+          f'asked to stop')
+    killed: list[str] = []
+    for signal_number, wait_s in ((signal.SIGTERM, grace_s), (signal.SIGABRT, 2.0)):
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal_number)
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline and any(process_alive(pid) for pid in pids):
+            time.sleep(0.05)
+        pids = [pid for pid in pids if process_alive(pid)]
+        if signal_number == signal.SIGTERM:
+            killed = [names[pid] for pid in pids]
     for pid in pids:
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
-    print(f'\nharness: outlived the graph\'s teardown (aborted, then killed): '
-          f'{", ".join(named)}')
-    SURVIVORS.extend(named)
-    return named
+    if killed:
+        print(f'harness: did not stop when asked (aborted, then killed): {", ".join(killed)}')
+    SURVIVORS.extend(killed)
+    return killed
 
 
 def _yaml_scalar(value: Any) -> str:

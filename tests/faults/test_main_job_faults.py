@@ -176,24 +176,26 @@ def test_a_stop_that_hangs_is_ended_by_the_watchdog_with_every_stack(ros_graph):
 @pytest.mark.ros
 def test_the_harness_kills_what_outlived_a_graph(ros_graph):
     """A grandchild in a session of its own (a node whose main job died without taking
-    it along) carries the graph's marker, and the harness' teardown kills it, so that
-    the next test's graph never meets it."""
+    it along) carries the graph's marker: the harness' teardown asks it to stop, and
+    kills and names it when it does not (this one ignores SIGTERM), so that the next
+    test's graph never meets it."""
     from ros_harness import GRAPH_VARIABLE, SURVIVORS, kill_survivors
 
     script = ('import subprocess, sys, time; child = subprocess.Popen([sys.executable, '
-              '"-c", "import time; time.sleep(600)"], start_new_session=True); '
-              'print(child.pid, flush=True)')
+              '"-c", "import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); '
+              'print(flush=True); time.sleep(600)"], start_new_session=True, '
+              'stdout=subprocess.PIPE); child.stdout.readline(); print(child.pid, flush=True)')
     parent = ros_graph.start_argv([sys.executable, '-c', script], 'parent')
     parent.wait_for_exit(timeout_s=30)
     grandchild = int(parent.output().split()[0])
     assert alive(grandchild)
-    named = kill_survivors(ros_graph.env[GRAPH_VARIABLE])
+    killed = kill_survivors(ros_graph.env[GRAPH_VARIABLE], grace_s=0.5)
     try:
-        assert named == [f'{Path(sys.executable).name} (pid {grandchild})'], named
+        assert killed == [f'{Path(sys.executable).name} (pid {grandchild})'], killed
         deadline = time.monotonic() + 10.0
         while alive(grandchild):
             assert time.monotonic() < deadline, 'the survivor is still alive'
             time.sleep(0.05)
     finally:
-        for name in named:
+        for name in killed:
             SURVIVORS.remove(name)
