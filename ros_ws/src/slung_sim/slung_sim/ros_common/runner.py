@@ -26,13 +26,14 @@ gone not waited for, one warning naming what was not acknowledged) lets reliable
 readers acknowledge what was sent, so that a recorder still behind gets it, and the
 node is destroyed and rclpy shut down.
 
-A stop always ends the process: from the first stop request, a watchdog of Python's
-``faulthandler`` (a C thread, which needs neither the GIL nor the main thread) waits
-``STOP_DEADLINE_S``; if the process still lives then (a teardown or an exit that hung in
-DDS or in C++), it writes every thread's stack to stderr, the node's log, and exits
-with status 1. A node whose main job was killed gets one SIGTERM (``PR_SET_PDEATHSIG``),
-and nothing sends another: without the watchdog a hang there left the node running,
-on its domain, into the next run (seen once in CI). A callback that runs long (the player's
+A stop always ends the process: from the first stop request (paused while a
+recorder drains), a watchdog of Python's ``faulthandler`` (a C thread, which needs
+neither the GIL nor the main thread) waits ``STOP_DEADLINE_S``; if the process still
+lives then (a teardown or an exit that hung in DDS or in C++), it writes every
+thread's stack to stderr, the node's log, and exits with status 1. A node whose main
+job was killed gets one SIGTERM (``PR_SET_PDEATHSIG``), and nothing sends another:
+without the watchdog a hang there left the node running, on its domain, into the
+next run (seen once in CI). A callback that runs long (the player's
 playback) checks :func:`stop_requested` itself. Before the node exists (imports,
 construction) SIGTERM and SIGINT unwind as KeyboardInterrupt, which the same
 ``except`` catches.
@@ -79,10 +80,10 @@ EXIT_BAD_CONFIGURATION: int = 2
 #: measured), so one heartbeat and a margin. (As flow control during a fast playback,
 #: one wait per heartbeat gave 64 messages/s, so it is used only at the stop.)
 ACK_WAIT_S: float = 5.0
-#: Longest a process may take from its first stop request to its exit [s]: the drain,
-#: the executor's shutdown (1 s), the acknowledgements (``ACK_WAIT_S``), the node's
-#: destruction and the interpreter's exit, each normally well under a second, with
-#: room for a loaded machine.
+#: Longest a process may take from its first stop request to its exit, a recorder's
+#: drain not counted [s]: the end of the spin, the executor's shutdown (1 s), the
+#: acknowledgements (``ACK_WAIT_S``), the node's destruction and the interpreter's
+#: exit, each normally well under a second, with room for a loaded machine.
 STOP_DEADLINE_S: float = 30.0
 
 _stop = threading.Event()
@@ -90,14 +91,15 @@ _deadline_lock = threading.Lock()
 _deadline_armed = False
 
 
-def _arm_stop_deadline() -> None:
-    """Start the stop's watchdog, once (any thread): see the module's docstring."""
+def _arm_stop_deadline(restart: bool = False) -> None:
+    """Start the stop's watchdog (any thread): see the module's docstring. Once only,
+    unless ``restart``: then it starts again from now."""
     global _deadline_armed
     with _deadline_lock:
-        if _deadline_armed:
+        if _deadline_armed and not restart:
             return
         _deadline_armed = True
-    faulthandler.dump_traceback_later(STOP_DEADLINE_S, exit=True)
+        faulthandler.dump_traceback_later(STOP_DEADLINE_S, exit=True)
 
 
 def stop_requested() -> bool:
@@ -286,7 +288,11 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         _arm_stop_deadline()
         drain = getattr(node, 'drain', None)
         if drain is not None and node.context.ok():
+            # The recorder's drain bounds itself, and takes what was published before
+            # the stop for as long as it keeps coming: no watchdog cuts a bag short.
+            faulthandler.cancel_dump_traceback_later()
             drain()
+            _arm_stop_deadline(restart=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SlungSimError as exc:
