@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
@@ -386,7 +387,7 @@ class EncoderNode(Node):
             self._reader.stop()
         if self._player is not None and self._player.is_alive():
             self._player.join(timeout=2.0)
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy's Node.destroy_node is unannotated
 
 
 main = node_main(EncoderNode)

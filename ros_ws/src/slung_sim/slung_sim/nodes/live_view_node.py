@@ -66,7 +66,8 @@ from typing import Any
 
 import foxglove
 from foxglove.websocket import Capability, ServerListener, WebSocketServer
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
@@ -439,7 +440,7 @@ class LiveViewNode(Node):
             print(f'[live_view] stopped serving {self._address}; messages forwarded: '
                   f'{counts}', flush=True)
         self._readers.destroy_node()
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy's Node.destroy_node is unannotated
 
 
 #: Longest wait for the SDK's server to stop [s]; past it the process goes on (the

@@ -64,8 +64,11 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus as DiagnosticStatusMsg
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
+from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 from std_msgs.msg import Header
 
 from slung_interfaces.msg import DivergenceStatus, FreestreamSpeed
@@ -117,6 +120,7 @@ from slung_sim.ros_common.tunnel_speed import (
     freestream_speed_fields,
     margin_text,
 )
+from slung_sim.topics import FREESTREAM_SPEED_TOPIC
 
 
 class MonitorNode(Node):
@@ -175,7 +179,7 @@ class MonitorNode(Node):
         self._continuity = IndexContinuity()
         self._last_sample: AngleSample | None = None
         self._loop_health = DivergenceStatus.LOOP_HEALTH_UNKNOWN
-        self._subscription = None
+        self._subscription: Subscription | None = None
         # Not under the command line's remappings: ``-r __node:=yaw_monitor`` would name
         # it yaw_monitor too (two nodes of one name), and the source topic it is given
         # is already remapped.
@@ -192,9 +196,9 @@ class MonitorNode(Node):
         # On the reader node too, taken at the start of each batch of samples: a speed
         # that came before a sample is always heard before it (a player's burst, say).
         self._speed_subscription = self._reader.create_subscription(
-            FreestreamSpeed, qos.FREESTREAM_SPEED_TOPIC, self._on_tunnel_speed,
+            FreestreamSpeed, FREESTREAM_SPEED_TOPIC, self._on_tunnel_speed,
             qos.TUNNEL_SPEED_QOS)
-        self._discovery_timer = None
+        self._discovery_timer: Timer | None = None
         if self._source_type == 'auto' and self._source_topic in _KNOWN_SOURCE_TOPICS:
             self._subscribe(_KNOWN_SOURCE_TOPICS[self._source_topic])
         elif self._source_type == 'auto':
@@ -263,7 +267,8 @@ class MonitorNode(Node):
                 continue
             known = [_GRAPH_TYPE_NAMES[t] for t in types if t in _GRAPH_TYPE_NAMES]
             if known and known[0] == 'TrackedAngle' and self._watched is not WatchedAngle.SWING:
-                self._discovery_timer.cancel()
+                if self._discovery_timer is not None:   # it is what calls this
+                    self._discovery_timer.cancel()
                 self._standing = MeasurementNotice(Stretch.NOT_MEASURED, None, False,
                                                    math.nan, math.nan, 0)
                 self.get_logger().error(
@@ -274,7 +279,8 @@ class MonitorNode(Node):
                 self._publish_diagnostics(self._detector.verdict, None)
                 return
             if known:
-                self._discovery_timer.cancel()
+                if self._discovery_timer is not None:   # it is what calls this
+                    self._discovery_timer.cancel()
                 self._subscribe(known[0])
                 return
             self.get_logger().error(
@@ -301,7 +307,7 @@ class MonitorNode(Node):
 
     def destroy_node(self) -> None:
         self._reader.destroy_node()
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy's Node.destroy_node is unannotated
 
     def _on_sample(self, data: bytes) -> None:
         try:
@@ -385,7 +391,7 @@ class MonitorNode(Node):
     def _on_tunnel_speed(self, message: FreestreamSpeed) -> None:
         stamp_s, speed_m_s = freestream_speed_fields(message)
         if not self._margin.active:
-            self.get_logger().info(f'tunnel speed on {qos.FREESTREAM_SPEED_TOPIC}: the '
+            self.get_logger().info(f'tunnel speed on {FREESTREAM_SPEED_TOPIC}: the '
                                    f'margin trend is kept from here on')
         if self._margin.speed(stamp_s, speed_m_s):
             self._on_margin_change(self._detector.verdict, self._last_sample)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from slung_interfaces.msg import DivergenceStatus, LoadState, TrackedAngle
 from slung_sim.monitor.watched_angle import WATCHED_ANGLE_NAMES, WatchedAngle
-from slung_sim.ros_common import qos
 from slung_sim.ros_common.parameters import ParameterSpec
+from slung_sim.topics import LOAD_STATE_TOPIC, TRACKED_ANGLE_TOPIC
 
 __all__ = ['MONITOR_SPECS', 'SOURCE_TYPES']
 
@@ -18,8 +18,8 @@ _GRAPH_TYPE_NAMES: dict[str, str] = {'slung_interfaces/msg/LoadState': 'LoadStat
 #: The graph's own angle topics, whose type ``auto`` knows without asking the graph: a
 #: subscription made at start-up matches a source during discovery, while one made
 #: after the graph shows the topic misses what the source published meanwhile.
-_KNOWN_SOURCE_TOPICS: dict[str, str] = {qos.LOAD_STATE_TOPIC: 'LoadState',
-                                        qos.TRACKED_ANGLE_TOPIC: 'TrackedAngle'}
+_KNOWN_SOURCE_TOPICS: dict[str, str] = {LOAD_STATE_TOPIC: 'LoadState',
+                                        TRACKED_ANGLE_TOPIC: 'TrackedAngle'}
 
 MONITOR_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('watched_angle', WatchedAngle.SWING.parameter_name, read_only=True,
@@ -36,7 +36,7 @@ MONITOR_SPECS: tuple[ParameterSpec, ...] = (
                               '/slung/divergence/yaw for the yaw, '
                               '/slung/divergence/pitch for the pitch). Never another '
                               "angle's topic."),
-    ParameterSpec('source_topic', qos.LOAD_STATE_TOPIC, read_only=True,
+    ParameterSpec('source_topic', LOAD_STATE_TOPIC, read_only=True,
                   description='Topic of the angle source (remappings apply).'),
     ParameterSpec('source_type', 'auto', read_only=True,
                   choices=('auto', *SOURCE_TYPES),

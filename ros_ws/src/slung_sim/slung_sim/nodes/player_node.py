@@ -15,6 +15,7 @@ Run: ``ros2 run slung_sim player --ros-args -p bag:=/data/run1 -p rate:=2.0``.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -43,18 +44,15 @@ from slung_sim.nodes.recorder_node import (
     string_array_parameter,
 )
 from slung_sim.ros_common.parameters import ParameterSpec, declare_parameters, refuse_undeclared
-from slung_sim.ros_common.qos import (
-    CLOCK_QOS,
+from slung_sim.ros_common.qos import CLOCK_QOS, STATE_QOS, STATUS_QOS, TUNNEL_SPEED_QOS
+from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
+from slung_sim.topics import (
     DIAGNOSTICS_TOPIC,
     DIVERGENCE_TOPIC,
     DRAG_TOPIC,
     FREESTREAM_SPEED_TOPIC,
-    STATE_QOS,
-    STATUS_QOS,
-    TUNNEL_SPEED_QOS,
     VERDICT_TOPICS,
 )
-from slung_sim.ros_common.runner import node_main, request_stop, stop_requested
 
 #: Where a recorded verdict topic is played unless ``remap`` says otherwise: a live
 #: monitor publishes its verdicts on that topic, and the two must not mix.
@@ -75,7 +73,7 @@ def qos_for_topic(recorded_topic: str) -> QoSProfile:
     return STATE_QOS
 
 
-def _routing(topics: Any, remap: dict[str, str]) -> str:
+def _routing(topics: Any, remap: Mapping[str, str]) -> str:
     """The played topics, each remapped one as ``recorded -> published``."""
     return ', '.join(f'{name} -> {remap[name]}' if name in remap else name
                      for name in sorted(topics))
@@ -207,7 +205,7 @@ class PlayerNode(Node):
     def destroy_node(self) -> None:
         """Close the bag too: ``runner.run_node`` calls this on every way out."""
         self.bag.close()
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy's Node.destroy_node is unannotated
 
     # -- playback ---------------------------------------------------------------------
     def wait_for_subscribers(self, topics: list[str], timeout_s: float) -> None:

@@ -57,7 +57,8 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -82,15 +83,15 @@ from slung_sim.ros_common.parameters import (
     parameter_values,
     refuse_undeclared,
 )
-from slung_sim.ros_common.qos import (
+from slung_sim.ros_common.qos import STATUS_QOS, STREAM_QOS
+from slung_sim.ros_common.runner import request_stop, run_node, side_publisher
+from slung_sim.topics import (
+    FREESTREAM_SPEED_TOPIC,
     LOAD_STATE_TOPIC,
-    STATUS_QOS,
-    STREAM_QOS,
     TRACKED_ANGLE_TOPIC,
     WALL_FORCE_TOPIC,
+    is_live_copy,
 )
-from slung_sim.ros_common.runner import request_stop, run_node, side_publisher
-from slung_sim.topics import FREESTREAM_SPEED_TOPIC, is_live_copy
 
 #: The recorder's own status (messages written per topic), relative to its name.
 STATUS_TOPIC: str = '~/diagnostics'
@@ -176,7 +177,8 @@ def message_class(msgtype: str) -> type:
     """
     try:
         package, kind, name = msgtype.split('/')
-        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+        cls: type = getattr(importlib.import_module(f'{package}.{kind}'), name)
+        return cls
     except (ValueError, ImportError, AttributeError) as exc:
         raise SlungSimError(f'message type {msgtype!r}: no Python class is installed for it '
                             f'({exc})') from exc
@@ -399,9 +401,12 @@ class RecorderNode(Node):
     def _subscribe(self, name: str, msgtype: str, qos: QoSProfile) -> None:
         """Subscribe raw to ``name``; the bag gets the topic with its first message, so
         a stream subscribed in advance that never comes leaves no empty topic behind."""
+        writer = self.writer
+        if writer is None:   # the bag is closed (a discovery after close): nothing to add
+            return
         try:
             cls = message_class(msgtype)
-            self.writer.check_topic(name, msgtype)
+            writer.check_topic(name, msgtype)
         except SlungSimError as exc:
             self._refused.add(name)
             self.get_logger().error(f'not recording {name}: {exc}')
@@ -529,7 +534,7 @@ class RecorderNode(Node):
         """Close the bag first: ``runner.run_node`` calls this on every way out."""
         self.close()
         self._reader.destroy_node()
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy's Node.destroy_node is unannotated
 
     def close(self) -> None:
         """Close the bag (idempotent) and report what it holds."""

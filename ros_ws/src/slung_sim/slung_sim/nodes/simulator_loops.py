@@ -10,10 +10,13 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock
+from rclpy.timer import Timer
 
 from slung_sim.loop.health import (
     DurationHistogram,
@@ -61,7 +64,10 @@ class LoopOptions(NamedTuple):
 class LoopHost(Protocol):
     """What the simulator node gives its loop."""
 
-    stepper: FixedStepper
+    @property
+    def stepper(self) -> FixedStepper:
+        """The stepper now (the host replaces it when the physics change)."""
+
     run_state: RunState
     steady: Clock
     #: Held by every entry into the loop (the real-time tick runs on its own thread).
@@ -84,8 +90,9 @@ class LoopHost(Protocol):
 
     def get_logger(self) -> Any: ...
 
-    def create_timer(self, period_s: float, callback: Any, clock: Clock,
-                     autostart: bool = True) -> Any: ...
+    def create_timer(self, timer_period_sec: float, callback: Callable[..., Any],
+                     callback_group: CallbackGroup | None = None, clock: Clock | None = None,
+                     autostart: bool = True) -> Timer: ...
 
 
 class SimulatorLoop:
@@ -268,7 +275,7 @@ class LockstepLoop(SimulatorLoop):
                 f'(t={stepper.time_s:.6g} s) within {timeout_s} s; '
                 + ('holding the last force until forces come back' if hold
                    else 'pausing and re-sending the state until it comes'))
-        if hold:
+        if hold and self.last_force is not None:   # hold implies a last force
             self.held_step_count += 1
             self._advance(self.last_force)
             return

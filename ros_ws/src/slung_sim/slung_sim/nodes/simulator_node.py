@@ -70,7 +70,8 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 from std_srvs.srv import SetBool, Trigger
@@ -90,7 +91,7 @@ from slung_sim.nodes.simulator_status import RunStatus, run_status
 from slung_sim.physics import presets
 from slung_sim.physics.pendulum.integrate import PendulumStepper
 from slung_sim.physics.pendulum.load import centre_kinematics
-from slung_sim.physics.pendulum.stepper import FixedStepper, StepStatus
+from slung_sim.physics.pendulum.stepper import StepStatus
 from slung_sim.physics.spatial.parameters import PitchConfig
 from slung_sim.physics.spatial.stepper import SpatialStepper
 from slung_sim.physics.yaw.stepper import CoupledStepper
@@ -114,6 +115,7 @@ from slung_sim.ros_common.pitch_parameters import PITCH_SPECS, declare_pitch_par
 from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.tunnel_speed import FOLLOW_SPEC, TunnelSpeedFollower
 from slung_sim.ros_common.yaw_parameters import YAW_SPECS, declare_yaw_parameters
+from slung_sim.topics import LIVE_LOAD_STATE_TOPIC, LOAD_STATE_TOPIC, WALL_FORCE_TOPIC
 
 #: The simulator's own parameters (the physics ones come from the presets' table).
 SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
@@ -174,6 +176,10 @@ SIMULATOR_SPECS: tuple[ParameterSpec, ...] = (
     FOLLOW_SPEC,
 )
 
+#: The steppers the node holds: pendulum (yaw locked), coupled (yaw free) or spatial
+#: (pitch free).
+Stepper = PendulumStepper | CoupledStepper | SpatialStepper
+
 #: Services, relative to the node's name.
 RESET_SERVICE: str = '~/reset'
 PAUSE_SERVICE: str = '~/pause'
@@ -218,7 +224,7 @@ class SimulatorNode(Node):
         self._mode: str = options['mode']
         self._frame_id: str = options['frame_id']
         self._frame_id_bytes = self._frame_id.encode('utf-8')
-        self.stepper: FixedStepper = (
+        self.stepper: Stepper = (
             SpatialStepper(self.config, self.yaw, self.pitch) if self._pitch_free
             else PendulumStepper(self.config) if self.yaw.locked
             else CoupledStepper(self.config, self.yaw))
@@ -229,10 +235,10 @@ class SimulatorNode(Node):
                            apply=self._locked(self._apply))
 
         self._state_publisher = self.create_publisher(
-            LoadState, qos.LOAD_STATE_TOPIC, qos.STREAM_QOS)
+            LoadState, LOAD_STATE_TOPIC, qos.STREAM_QOS)
         self._live_period_steps: int = options['live_view_period_steps']
         self._live_publisher = side_publisher(
-            self, LoadState, qos.LIVE_LOAD_STATE_TOPIC, qos.STREAM_QOS) \
+            self, LoadState, LIVE_LOAD_STATE_TOPIC, qos.STREAM_QOS) \
             if self._live_period_steps else None
         self._live_listened = False   # refreshed by the watchdog, off the hot path
         self._live_subscribers = 0    # the count it was refreshed from
@@ -248,7 +254,7 @@ class SimulatorNode(Node):
             self._force_reader = Node(f'{self.get_name()}_force_reader',
                                       context=self.context, start_parameter_services=False)
         self._force_subscription = (self._force_reader or self).create_subscription(
-            WallForce, qos.WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS, raw=True)
+            WallForce, WALL_FORCE_TOPIC, self._on_wall_force, qos.CONTROL_QOS, raw=True)
         # Lockstep waits on this subscription's callback: the watchdog takes what it
         # holds if the executor did not call it (executors.LostWakeupRescue).
         self._force_rescue = (LostWakeupRescue(self._force_subscription, self._on_wall_force)
@@ -288,7 +294,7 @@ class SimulatorNode(Node):
             f'forcing={self.config.forcing}, yaw {"locked" if self.yaw.locked else "free"}, '
             f'pitch {"free" if self._pitch_free else "locked"}, '
             f'dt={self.config.dt_s} s, '
-            f'{self.config.step_count} steps; waiting for wall_aero on {qos.WALL_FORCE_TOPIC}')
+            f'{self.config.step_count} steps; waiting for wall_aero on {WALL_FORCE_TOPIC}')
 
     def _use_priority(self, priority: int) -> None:
         """Every thread of the process (the tick thread, started later, inherits it) on
@@ -401,8 +407,10 @@ class SimulatorNode(Node):
         clock = self._clock_publisher
         if clock is not None and clock.get_subscription_count() > 0:
             clock.publish(ClockMessage(clock=Time(sec=sec, nanosec=nanosec)))
-        if self._live_listened and step_index % self._live_period_steps == 0:
-            self._live_publisher.publish(message)
+        live = self._live_publisher
+        if live is not None and self._live_listened \
+                and step_index % self._live_period_steps == 0:
+            live.publish(message)
         return step_index, sec * 1_000_000_000 + nanosec
 
     def integrate(self, force_n: float, stiffness_n_per_m: float,
@@ -447,7 +455,7 @@ class SimulatorNode(Node):
         if self._force_reader is not None:
             self._force_reader.destroy_node()
             self._force_reader = None
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy's Node.destroy_node is unannotated
 
     # -- callbacks ---------------------------------------------------------------------
     def _on_wall_force(self, data: bytes) -> None:

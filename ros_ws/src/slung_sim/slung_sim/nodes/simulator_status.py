@@ -23,7 +23,7 @@ from slung_sim.ros_common.executors import LostWakeupRescue
 class RunStatus(NamedTuple):
     """One status of the simulator's run."""
 
-    level: int                  #: DiagnosticStatus.OK, WARN or ERROR
+    level: bytes                #: DiagnosticStatus.OK, WARN or ERROR
     message: str
     values: dict[str, Any]      #: the key-value pairs
 

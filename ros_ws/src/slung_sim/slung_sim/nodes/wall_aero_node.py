@@ -52,7 +52,8 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 
 from slung_interfaces.msg import LoadState, WallForce
@@ -84,6 +85,7 @@ from slung_sim.ros_common.pitch_parameters import declare_pitch_parameters
 from slung_sim.ros_common.runner import node_main, side_publisher
 from slung_sim.ros_common.tunnel_speed import FOLLOW_SPEC, TunnelSpeedFollower
 from slung_sim.ros_common.yaw_parameters import declare_yaw_parameters
+from slung_sim.topics import LIVE_WALL_FORCE_TOPIC, LOAD_STATE_TOPIC, WALL_FORCE_TOPIC
 
 #: How often the state subscription is checked for a state the executor did not hand
 #: over [s] (the simulator's watchdog does the same for its forces).
@@ -133,10 +135,10 @@ class WallAeroNode(Node):
             else CoupledModel(self._config, yaw)
         # What the yawed answers say they are (CoupledModel: exact images or free air).
         wall_model = self._config.wall_model
-        self._yawed_model = ((WallForce.MODEL_NONE, 'none') if wall_model == 'none'
-                             else (self._model.code, wall_model)
-                             if wall_model in ('section', 'closed')
-                             else (WallForce.MODEL_IMAGES, 'images'))
+        self._yawed_model: tuple[int, str] = (
+            (WallForce.MODEL_NONE, 'none') if wall_model == 'none'
+            else (self._model.code, wall_model) if wall_model in ('section', 'closed')
+            else (WallForce.MODEL_IMAGES, 'images'))
         if (self._coupled is not None or self._spatial is not None) \
                 and wall_model not in ('none', 'images', 'section', 'closed'):
             self.get_logger().warning(
@@ -160,15 +162,15 @@ class WallAeroNode(Node):
         self._unreadable_count = 0
         self._invalid_log = LogThrottle(1.0)
         self._last_problem = ''
-        self._publisher = self.create_publisher(WallForce, qos.WALL_FORCE_TOPIC,
+        self._publisher = self.create_publisher(WallForce, WALL_FORCE_TOPIC,
                                                 qos.STREAM_QOS)
         self._diagnostics = side_publisher(self, DiagnosticArray, '/diagnostics',
                                            qos.STATUS_QOS)
         self._live_period_steps: int = options['live_view_period_steps']
         self._live_publisher = side_publisher(
-            self, WallForce, qos.LIVE_WALL_FORCE_TOPIC, qos.STREAM_QOS) \
+            self, WallForce, LIVE_WALL_FORCE_TOPIC, qos.STREAM_QOS) \
             if self._live_period_steps else None
-        subscription = self.create_subscription(LoadState, qos.LOAD_STATE_TOPIC,
+        subscription = self.create_subscription(LoadState, LOAD_STATE_TOPIC,
                                                 self._on_state, qos.CONTROL_QOS, raw=True)
         # A lockstep simulator waits for the answer to every state: what the executor
         # did not hand over is taken here (executors.LostWakeupRescue).
@@ -191,7 +193,7 @@ class WallAeroNode(Node):
             f'{"locked" if yaw.locked else "free"}, pitch '
             f'{"locked" if self._spatial is None else "free"}, tunnel '
             f'{self._config.tunnel_width_m} m wide, U={self._config.freestream_speed_m_s} '
-            f'm/s; {qos.LOAD_STATE_TOPIC} -> {qos.WALL_FORCE_TOPIC}')
+            f'm/s; {LOAD_STATE_TOPIC} -> {WALL_FORCE_TOPIC}')
 
     def _follow_speed(self, stamp_s: float, speed_m_s: float) -> None:
         """A new tunnel speed, before the answer to the first state at or after its stamp
@@ -214,7 +216,7 @@ class WallAeroNode(Node):
         except SlungSimError as exc:
             self._unreadable_count += 1
             if self._invalid_log.due():
-                self.get_logger().error(f'{qos.LOAD_STATE_TOPIC}: unreadable state ({exc}); '
+                self.get_logger().error(f'{LOAD_STATE_TOPIC}: unreadable state ({exc}); '
                                         f'not answered ({self._unreadable_count} so far)')
             return
         if self._speed_follower is not None:   # the speed in force at this state
@@ -251,19 +253,22 @@ class WallAeroNode(Node):
             self._invalid(message, 'the yaw is a magnitude only (its sign unknown: an axial '
                                    "camera's apparent width); yaw_mode free needs its sign")
             return
-        state = State(message.swing_angle_rad, message.swing_rate_rad_s,
-                      message.yaw_angle_rad, message.yaw_rate_rad_s)
-        missing = [name for name, value in zip(State._fields, state) if not math.isfinite(value)]
+        # The wire's floats: State's fields are complex (the models' complex step).
+        values = (message.swing_angle_rad, message.swing_rate_rad_s,
+                  message.yaw_angle_rad, message.yaw_rate_rad_s)
+        state = State(*values)
+        missing = [name for name, value in zip(State._fields, values)
+                   if not math.isfinite(value)]
         if missing:
             self._invalid(message, f'{", ".join(missing)} not a number (yaw_mode free needs '
                                    f'the whole state; a source that does not measure yaw '
                                    f'cannot drive the yawed model)')
             return
-        limit_m = free_contact_limit_m(model, state.yaw_angle_rad)
-        offset_m = model.length_m * math.sin(state.swing_angle_rad)
+        limit_m = free_contact_limit_m(model, message.yaw_angle_rad)
+        offset_m = model.length_m * math.sin(message.swing_angle_rad)
         if self._config.wall_model != 'none' and abs(offset_m) >= limit_m:
             self._invalid(message, f'the box reaches a wall (|y| = {abs(offset_m):.6g} m at '
-                                   f'yaw {state.yaw_angle_rad:.6g} rad)')
+                                   f'yaw {message.yaw_angle_rad:.6g} rad)')
             return
         loads = coupled_wall_loads(model, state)
         if not all(math.isfinite(value) for value in loads[:5]):
@@ -271,7 +276,7 @@ class WallAeroNode(Node):
             return
         self._publish(message, coupled_wall_force_fields(
             loads, message.step_index, *self._yawed_model, model.length_m,
-            state.swing_angle_rad))
+            message.swing_angle_rad))
 
     def _answer_spatial(self, message: StateOnWire, model: SpatialModel) -> None:
         yaw_free = not self._yaw.locked
@@ -282,9 +287,11 @@ class WallAeroNode(Node):
         # With yaw locked the box stays at yaw 0 whatever the source says of it.
         yaw, yaw_rate = ((message.yaw_angle_rad, message.yaw_rate_rad_s) if yaw_free
                          else (0.0, 0.0))
-        state = SpatialState(message.swing_angle_rad, message.swing_rate_rad_s,
-                             message.pitch_angle_rad, message.pitch_rate_rad_s, yaw, yaw_rate)
-        missing = [name for name, value in zip(SpatialState._fields, state)
+        # The wire's floats: SpatialState's fields are complex (the models' complex step).
+        values = (message.swing_angle_rad, message.swing_rate_rad_s,
+                  message.pitch_angle_rad, message.pitch_rate_rad_s, yaw, yaw_rate)
+        state = SpatialState(*values)
+        missing = [name for name, value in zip(SpatialState._fields, values)
                    if not math.isfinite(value)]
         if missing:
             self._invalid(message, f'{", ".join(missing)} not a number (pitch_mode free needs '
@@ -294,14 +301,14 @@ class WallAeroNode(Node):
         margin_m = model.contact_margin_m(state)
         if self._config.wall_model != 'none' and not margin_m > 0.0:
             self._invalid(message, f'the box reaches a wall (margin {margin_m:.6g} m at '
-                                   f'swing {state.swing_angle_rad:.6g} rad, pitch '
-                                   f'{state.pitch_angle_rad:.6g} rad, yaw {yaw:.6g} rad)')
+                                   f'swing {message.swing_angle_rad:.6g} rad, pitch '
+                                   f'{message.pitch_angle_rad:.6g} rad, yaw {yaw:.6g} rad)')
             return
         loads = spatial_wall_loads(model, state)
         code, name = self._yawed_model
         fields = spatial_wall_force_fields(
             loads, message.step_index, code, name, self._config.centre_distance_m,
-            state.swing_angle_rad, state.pitch_angle_rad, yaw_free)
+            message.swing_angle_rad, message.pitch_angle_rad, yaw_free)
         if not all(math.isfinite(value) for value in (
                 fields.lateral_force_n, fields.stiffness_n_per_m, fields.vertical_force_n,
                 fields.drag_force_n, fields.pitch_moment_n_m)) \

@@ -18,6 +18,7 @@ import signal
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
@@ -90,7 +91,7 @@ def die_with_parent(sig: int = signal.SIGTERM) -> Callable[[], None]:
     return preexec
 
 
-def stop_process(popen: subprocess.Popen, sig: int = signal.SIGINT,
+def stop_process(popen: subprocess.Popen[Any], sig: int = signal.SIGINT,
                  timeout_s: float = 10.0) -> int | None:
     """Stop a process started with ``start_new_session=True``; return its exit status.
 

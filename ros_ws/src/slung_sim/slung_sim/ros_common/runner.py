@@ -53,6 +53,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -337,7 +338,13 @@ def side_publisher(node: Node, message_type: type, topic: str,
         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
 
-def node_main(node_factory: Callable[[], Node]) -> Callable[[Sequence[str] | None], None]:
+class ConsoleMain(Protocol):
+    """A console script's ``main(args=None)`` (what :func:`node_main` makes)."""
+
+    def __call__(self, args: Sequence[str] | None = None) -> None: ...
+
+
+def node_main(node_factory: Callable[[], Node]) -> ConsoleMain:
     """Make a console-script ``main(args=None)`` for ``node_factory``; it exits with
     ``run_node``'s status."""
 

@@ -24,6 +24,7 @@ from slung_sim.ros_common.conversions import (
     stamp_from_seconds,
 )
 from slung_sim.ros_common.parameters import ParameterSpec
+from slung_sim.topics import FREESTREAM_SPEED_TOPIC
 from slung_sim.tunnel_speed import SpeedFollowing, refusal_line, speed_refusal
 
 if TYPE_CHECKING:   # not imported by the followers: the trend's modules load scipy's fits
@@ -84,10 +85,10 @@ class TunnelSpeedFollower:
         # No QoS-event handlers: each is one more waitable in every wait of a hot loop
         # (runner.side_publisher).
         node.create_subscription(
-            FreestreamSpeed, qos.FREESTREAM_SPEED_TOPIC, self._on_speed,
+            FreestreamSpeed, FREESTREAM_SPEED_TOPIC, self._on_speed,
             qos.TUNNEL_SPEED_QOS,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        node.get_logger().info(f'following the tunnel speed on {qos.FREESTREAM_SPEED_TOPIC} '
+        node.get_logger().info(f'following the tunnel speed on {FREESTREAM_SPEED_TOPIC} '
                                f'(now {speed_m_s:.6g} m/s)')
 
     @property

@@ -18,7 +18,7 @@ import csv
 import dataclasses
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -49,7 +49,7 @@ def write_trajectory_csv(path: Path, trajectory: Trajectory) -> None:
                              trajectory.wall_stiffness_n_per_m, trajectory.yaw_force_n))
 
 
-def plot_angles(path: Path, title: str, series: Sequence) -> None:
+def plot_angles(path: Path, title: str, series: Sequence[tuple[str, Trajectory]]) -> None:
     """theta(t) [deg] of one or more (label, trajectory) pairs."""
     figure, axis = plt.subplots(figsize=(9, 4))
     for label, trajectory in series:
@@ -65,7 +65,8 @@ def plot_angles(path: Path, title: str, series: Sequence) -> None:
     plt.close(figure)
 
 
-def plot_sweeps(out: Path, sweeps_by_model: dict, duration_s: float) -> list[Path]:
+def plot_sweeps(out: Path, sweeps_by_model: Mapping[str, Mapping[str, cases.SweepResult]],
+                duration_s: float) -> list[Path]:
     """Case 5: amplitude at the end against each swept quantity, one line per wall model."""
     written = []
     labels = {"tunnel_width_m": "tunnel width [m]", "box_width_m": "box width [m]",
@@ -92,7 +93,7 @@ def plot_sweeps(out: Path, sweeps_by_model: dict, duration_s: float) -> list[Pat
     return written
 
 
-def write_sweep_csv(path: Path, sweep) -> None:
+def write_sweep_csv(path: Path, sweep: cases.SweepResult) -> None:
     """One row per swept value."""
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
@@ -127,7 +128,7 @@ def run(out: Path, preset: str, harper_preset: str, wall_models: Sequence[str],
     duration = base.step_count * base.dt_s
     out.mkdir(parents=True, exist_ok=True)
     rows: list[cases.RunSummary] = []
-    sweeps_by_model = {}
+    sweeps_by_model: dict[str, dict[str, cases.SweepResult]] = {}
 
     def record(label: str, run_: cases.CaseRun, stem: str, title: str) -> None:
         rows.append(dataclasses.replace(run_.summary, label=label))

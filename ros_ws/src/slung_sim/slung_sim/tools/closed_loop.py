@@ -70,6 +70,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.cli import OneLineParser, run_cli
@@ -96,6 +97,7 @@ from slung_sim.tools.closed_loop_case import (
     priority,
 )
 from slung_sim.tools.closed_loop_summary import (
+    DivergenceMessage,
     RunReport,
     alert_estimates,
     plot_report,
@@ -109,6 +111,13 @@ from slung_sim.tools.closed_loop_watch import (
     take_status,
     wait_for_live_copies,
 )
+
+if TYPE_CHECKING:
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+
+    from slung_sim.physics.spatial.parameters import PitchConfig
 
 PACKAGE = 'slung_sim'
 #: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
@@ -151,7 +160,7 @@ class NodeProcess:
     """One started node: its process and its log file."""
 
     name: str
-    popen: subprocess.Popen
+    popen: subprocess.Popen[bytes]
     log_path: Path
 
     def running(self) -> bool:
@@ -181,9 +190,9 @@ class Graph:
         #: why it stopped: the run goes on, and the summary says the bag is incomplete).
         self.may_exit: set[str] = set()
         self.on_start: Callable[[NodeProcess], None] | None = None
-        self.context = None
-        self.node = None
-        self.executor = None
+        self.context: Context | None = None
+        self.node: Node | None = None
+        self.executor: Executor | None = None
 
     def start(self, executable: str, ros_args: list[str], name: str = '') -> NodeProcess:
         """Start ``executable`` with ``ros_args``; ``name`` (default: the executable)
@@ -205,7 +214,7 @@ class Graph:
             self.on_start(process)
         return process
 
-    def open_node(self, domain_id: int):
+    def open_node(self, domain_id: int) -> Node:
         import rclpy
         from rclpy.context import Context
         from rclpy.node import Node
@@ -233,6 +242,7 @@ class Graph:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 raise ClosedLoopError(f'timed out after {timeout_s} s waiting for {what}')
+            assert self.executor is not None, 'open_node() comes first'
             self.executor.spin_once(timeout_sec=min(0.05, remaining))
             # A Ctrl-C or SIGTERM whose KeyboardInterrupt was raised (and lost) inside
             # rclpy's executor still ends the wait here (once seen under load in CI).
@@ -246,10 +256,11 @@ class Graph:
             codes[process.name] = process.stop()
         self.exit_codes = codes
         if self.node is not None:
-            import rclpy
-            self.executor.shutdown(timeout_sec=1.0)
+            from rclpy.utilities import try_shutdown
+            if self.executor is not None:   # None: make_executor failed after the node
+                self.executor.shutdown(timeout_sec=1.0)
             self.node.destroy_node()
-            rclpy.try_shutdown(context=self.context)
+            try_shutdown(context=self.context)
         return codes
 
 
@@ -270,12 +281,17 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
     from slung_interfaces.msg import DivergenceStatus
     from slung_sim.ros_common import qos
     from slung_sim.ros_common.conversions import diagnostic_values
-    from slung_sim.topics import PITCH_DIVERGENCE_TOPIC
+    from slung_sim.topics import (
+        DIVERGENCE_TOPIC,
+        LOAD_STATE_TOPIC,
+        PITCH_DIVERGENCE_TOPIC,
+        YAW_DIVERGENCE_TOPIC,
+    )
 
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = Path(args.out_dir).resolve() / f'closed_loop_{stamp}'
     params_file, config, yaw = case_parameter_file(args, run_dir)
-    pitch = args.pitch_config
+    pitch: PitchConfig = args.pitch_config
     say(f'Case {args.case} on {args.preset}: wall_model={config.wall_model}, '
         f'forcing={config.forcing} (gain {config.forcing_gain_s:.6g} s), '
         f'{degrees_of_freedom_text(args, yaw, pitch)}, start '
@@ -311,7 +327,7 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         if args.record and not record:
             say('recording skipped: the recorder node is not installed')
 
-        def on_status(message) -> None:
+        def on_status(message: DivergenceMessage) -> None:
             if message.watched_angle == DivergenceStatus.WATCHED_PITCH:
                 take_pitch_verdict(report, message, say)
                 return
@@ -334,15 +350,15 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
                     f'(trigger {"amplitude" if message.trigger == 1 else "growth rate"}): '
                     + alert_estimates(message))
 
-        def on_diagnostics(array) -> None:
+        def on_diagnostics(array: DiagnosticArray) -> None:
             for status in array.status:
                 take_status(report, status.name, diagnostic_values(status), graph.may_exit,
                             say)
 
-        node.create_subscription(DivergenceStatus, qos.DIVERGENCE_TOPIC, on_status,
+        node.create_subscription(DivergenceStatus, DIVERGENCE_TOPIC, on_status,
                                  qos.STATUS_QOS)
         if not yaw.locked:
-            node.create_subscription(DivergenceStatus, qos.YAW_DIVERGENCE_TOPIC, on_status,
+            node.create_subscription(DivergenceStatus, YAW_DIVERGENCE_TOPIC, on_status,
                                      qos.STATUS_QOS)
         if not pitch.locked:
             node.create_subscription(DivergenceStatus, PITCH_DIVERGENCE_TOPIC, on_status,
@@ -378,8 +394,13 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             live_view = graph.start('live_view', ['-p', f'port:={args.live}'])
             graph.spin_until(lambda: ' layout: ' in live_view.tail(), args.ready_timeout_s,
                              'the live view to serve')
-            address, layout = re.search(r' on (ws://\S+) .* layout: (\S+)',
-                                        live_view.tail()).groups()
+            served = re.search(r' on (ws://\S+) .* layout: (\S+)', live_view.tail())
+            if served is None:   # its log says ' layout: ' without the address before it
+                raise ClosedLoopError(f'the live view logged no address (its log: '
+                                      f'{live_view.log_path})',
+                                      details=f'the end of the log of live_view:\n'
+                                              f'{live_view.tail()}')
+            address, layout = served.groups()
             say(f'live view: connect Foxglove to {address} (Open connection > Foxglove '
                 f'WebSocket), then import the layout {layout}')
 
@@ -404,12 +425,12 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
         def graph_readers() -> tuple[int, int]:
             """(the graph's LoadState readers, those of them that are a live view's: a
             viewer that subscribed before the simulator's thinned copy existed)."""
-            infos = node.get_subscriptions_info_by_topic(qos.LOAD_STATE_TOPIC)
+            infos = node.get_subscriptions_info_by_topic(LOAD_STATE_TOPIC)
             return len(infos), sum(info.node_name.startswith('live_view') for info in infos)
 
         graph.spin_until(lambda: graph_readers()[0] - graph_readers()[1] >= listeners,
                          args.ready_timeout_s,
-                         f'{listeners} subscribers on {qos.LOAD_STATE_TOPIC}')
+                         f'{listeners} subscribers on {LOAD_STATE_TOPIC}')
         # Matched from the simulator's side (the graph can list a subscriber before
         # the simulator's publisher has matched it, and its first states would be lost);
         # a live view's reader counts there too, so it is waited for as well.
@@ -441,9 +462,11 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
 
         while monitor_time_s() < end_s - 0.5:
             reached_s = monitor_time_s()
-            graph.spin_until(lambda reached_s=reached_s: monitor_time_s()
-                             >= min(reached_s + 1.0, end_s - 0.5),
-                             args.ready_timeout_s,
+
+            def monitor_on(reached_s: float = reached_s) -> bool:
+                return monitor_time_s() >= min(reached_s + 1.0, end_s - 0.5)
+
+            graph.spin_until(monitor_on, args.ready_timeout_s,
                              f'the monitor to get on from t={reached_s:.3f} s to the end '
                              f'of the run ({end_s:.3f} s)')
         if record:
@@ -451,13 +474,16 @@ def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:
             states = int(report.simulator.get('step_index', 0)) + 1
 
             def recorded() -> int:
-                return int(report.recorder.get(f'messages {qos.LOAD_STATE_TOPIC}', 0))
+                return int(report.recorder.get(f'messages {LOAD_STATE_TOPIC}', 0))
 
             while recorded() < states and 'error' not in report.recorder:
                 reached = recorded()
-                graph.spin_until(lambda reached=reached: recorded() >= min(reached + 1000, states)
-                                 or 'error' in report.recorder,
-                                 args.ready_timeout_s,
+
+                def recorder_on(reached: int = reached) -> bool:
+                    return (recorded() >= min(reached + 1000, states)
+                            or 'error' in report.recorder)
+
+                graph.spin_until(recorder_on, args.ready_timeout_s,
                                  f'the recorder to get on from {reached} of {states} '
                                  f'states')
         if stepper:

@@ -9,11 +9,16 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from slung_sim.errors import SlungSimError
 from slung_sim.loop.scheduling import MAX_LOOP_PRIORITY
 from slung_sim.ros_common.executor_choice import ExecutorKind, parse_executor_kind
+
+if TYPE_CHECKING:
+    from slung_sim.physics.presets import ExperimentConfig
+    from slung_sim.physics.spatial.parameters import PitchConfig
+    from slung_sim.physics.yaw.dynamics import YawConfig
 
 
 def priority(value: str) -> int:
@@ -50,7 +55,8 @@ def initial_pitch(value: str) -> str:
     return value
 
 
-def case_parameter_file(args: argparse.Namespace, run_dir: Path) -> tuple[Path, object, object]:
+def case_parameter_file(args: argparse.Namespace,
+                        run_dir: Path) -> tuple[Path, ExperimentConfig, YawConfig]:
     """Write the case's configuration (and yaw, and pitch) as one ROS 2 parameter file,
     which the simulator and wall_aero both read; return it, the config and the YawConfig
     (the PitchConfig is left in ``args.pitch_config``).
@@ -183,7 +189,8 @@ def check_degree_of_freedom_arguments(parser: argparse.ArgumentParser,
         args.drag_coefficient = DEFAULT_DRAG_COEFFICIENT
 
 
-def degrees_of_freedom_text(args: argparse.Namespace, yaw: Any, pitch: Any) -> str:
+def degrees_of_freedom_text(args: argparse.Namespace, yaw: YawConfig,
+                            pitch: PitchConfig) -> str:
     """``yaw ..., pitch ...`` for the main job's first line."""
     yaw_text = ('yaw locked' if yaw.locked else
                 f'yaw free (start {args.initial_yaw_deg:g} deg, sling '

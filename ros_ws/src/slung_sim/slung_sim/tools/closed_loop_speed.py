@@ -20,6 +20,7 @@ from typing import Any
 
 from slung_sim.errors import SlungSimError
 from slung_sim.modal.live import SpeedSchedule
+from slung_sim.tools.closed_loop_summary import DivergenceMessage, RunReport
 
 #: The followers' flag, given on the command line of the simulator and wall_aero.
 FOLLOW_ARGUMENTS: tuple[str, ...] = ('-p', 'follow_tunnel_speed:=true')
@@ -60,12 +61,13 @@ class SpeedStepper:
     def __init__(self, node: Any, schedule: SpeedSchedule, say: Callable[[str], None]) -> None:
         from slung_interfaces.msg import FreestreamSpeed, LoadState
         from slung_sim.ros_common import qos
+        from slung_sim.topics import FREESTREAM_SPEED_TOPIC, LIVE_LOAD_STATE_TOPIC
         self.schedule = schedule
         self._say = say
         self.index = -1
-        self.publisher = node.create_publisher(FreestreamSpeed, qos.FREESTREAM_SPEED_TOPIC,
+        self.publisher = node.create_publisher(FreestreamSpeed, FREESTREAM_SPEED_TOPIC,
                                                qos.TUNNEL_SPEED_QOS)
-        node.create_subscription(LoadState, qos.LIVE_LOAD_STATE_TOPIC, self._on_state,
+        node.create_subscription(LoadState, LIVE_LOAD_STATE_TOPIC, self._on_state,
                                  qos.VIEWER_STREAM_QOS)
 
     def publish_schedule(self) -> None:
@@ -105,7 +107,7 @@ def publish_to_speed_readers(graph: Any, stepper: SpeedStepper, readers: int,
                             f'{readers} readers within {timeout_s:g} s')
 
 
-def margin_line(message: Any) -> str:
+def margin_line(message: DivergenceMessage) -> str:
     """The margin trend of a DivergenceStatus, in words."""
     identified = message.speeds_identified
     if not math.isfinite(message.predicted_divergence_speed_m_s):
@@ -117,7 +119,7 @@ def margin_line(message: Any) -> str:
             f'{message.tunnel_speed_m_s:.4g} m/s')
 
 
-def wait_for_last_dwell(graph: Any, report: Any, schedule: SpeedSchedule,
+def wait_for_last_dwell(graph: Any, report: RunReport, schedule: SpeedSchedule,
                         say: Callable[[str], None]) -> None:
     """Wait until the monitor has identified (or given up on) every speed of the
     schedule: its last one is identified once the run's end reaches it."""

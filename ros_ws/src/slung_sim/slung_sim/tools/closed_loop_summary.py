@@ -7,33 +7,81 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
+
+
+class Stamp(Protocol):
+    """A ``builtin_interfaces/msg/Time`` (the generated message has no type information)."""
+
+    sec: int
+    nanosec: int
+
+
+class Header(Protocol):
+    """A ``std_msgs/msg/Header``, as far as the main job reads it."""
+
+    stamp: Stamp
+
+
+class DivergenceMessage(Protocol):
+    """The fields of a ``slung_interfaces/msg/DivergenceStatus`` the main job reads (the
+    generated message class has no type information; ``contract_version`` is read with
+    ``getattr``, for a monitor from before version 2)."""
+
+    LOOP_HEALTH_OVERRUN: int
+    header: Header
+    state: int
+    trigger: int
+    amplitude_rad: float
+    growth_rate_per_s: float
+    growth_factor_per_cycle: float
+    damping_ratio: float
+    frequency_rad_s: float
+    time_to_threshold_s: float
+    amplitude_threshold_rad: float
+    loop_health: int
+    watched_angle: int
+    tunnel_speed_m_s: float
+    predicted_divergence_speed_m_s: float
+    predicted_divergence_speed_low_m_s: float
+    predicted_divergence_speed_high_m_s: float
+    margin_at_tunnel_speed: float
+    speeds_identified: int
+    conical_state: int
+    mean_angle_rad: float
+    conical_amplitude_rad: float
+    conical_growth_rate_per_s: float
 
 
 @dataclass
 class RunReport:
     """What the main job saw."""
 
-    alerts: list = field(default_factory=list)        # DivergenceStatus at each alert
-    last_status: object = None                        # the latest DivergenceStatus
-    simulator: dict = field(default_factory=dict)     # the simulator's last diagnostics
-    recorder: dict = field(default_factory=dict)      # the recorder's last diagnostics
+    alerts: list[DivergenceMessage] = field(default_factory=list)  # DivergenceStatus at each alert
+    last_status: DivergenceMessage | None = None        # the latest DivergenceStatus
+    simulator: dict[str, str] = field(default_factory=dict)  # the simulator's last diagnostics
+    recorder: dict[str, str] = field(default_factory=dict)   # the recorder's last diagnostics
     bag_path: Path | None = None
-    yaw_alerts: list = field(default_factory=list)    # the yaw monitor's alerts (yaw free)
-    yaw_last_status: object = None                    # its latest DivergenceStatus
-    unclean_exits: dict = field(default_factory=dict)  # node -> exit code, when not 0
-    wall_aero: dict = field(default_factory=dict)     # wall_aero's last diagnostics
-    run_id: str = ''                                  # this run's (slung_sim.run_id)
-    other_runs: dict = field(default_factory=dict)    # status name -> another run's id
-    monitor: dict = field(default_factory=dict)       # the swing monitor's diagnostics
-    pitch_alerts: list = field(default_factory=list)  # the pitch monitor's alerts
-    pitch_last_status: object = None                  # its latest DivergenceStatus
-    conical_alerts: list = field(default_factory=list)  # the swing monitor's conical ones
+    # the yaw monitor's alerts (yaw free)
+    yaw_alerts: list[DivergenceMessage] = field(default_factory=list)
+    yaw_last_status: DivergenceMessage | None = None    # its latest DivergenceStatus
+    # node -> exit code (None: killed), when not 0
+    unclean_exits: dict[str, int | None] = field(default_factory=dict)
+    wall_aero: dict[str, str] = field(default_factory=dict)  # wall_aero's last diagnostics
+    run_id: str = ''                                    # this run's (slung_sim.run_id)
+    other_runs: dict[str, str] = field(default_factory=dict)  # status name -> another run's id
+    monitor: dict[str, str] = field(default_factory=dict)  # the swing monitor's diagnostics
+    # the pitch monitor's alerts
+    pitch_alerts: list[DivergenceMessage] = field(default_factory=list)
+    pitch_last_status: DivergenceMessage | None = None  # its latest DivergenceStatus
+    # the swing monitor's conical alerts
+    conical_alerts: list[DivergenceMessage] = field(default_factory=list)
 
 
-def stamp_seconds(stamp) -> float:
+def stamp_seconds(stamp: Stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
@@ -42,7 +90,7 @@ def state_name(state: int) -> str:
     return STATE_NAMES.get(state, str(state))
 
 
-def alert_estimates(message) -> str:
+def alert_estimates(message: DivergenceMessage) -> str:
     """An alert's estimates, each one the monitor has (a verdict from the raw samples,
     before the envelope has a peak, has none yet)."""
     parts = []
@@ -123,7 +171,8 @@ def print_summary(report: RunReport, say: Callable[[str], None]) -> None:
             + (f' (bag incomplete: {"; ".join(problems)})' if problems else ''))
 
 
-def conical_lines(status, alerts: list) -> list[str]:
+def conical_lines(status: DivergenceMessage | None,
+                  alerts: Sequence[DivergenceMessage]) -> list[str]:
     """The summary's conical-amplitude lines, from the swing monitor's last verdict (the
     minor semi-axis of the swing-pitch orbit: 0 for a planar swing)."""
     if status is None or getattr(status, 'contract_version', 0) < 2:
@@ -138,7 +187,7 @@ def conical_lines(status, alerts: list) -> list[str]:
                 for a in alerts) or 'none')]
 
 
-def bag_problems(recorder: dict) -> list[str]:
+def bag_problems(recorder: Mapping[str, str]) -> list[str]:
     """What the recorder's last status says is missing from the bag: its error, and
     each indexed topic's late start, gaps and reversals (``recorder_node``)."""
     problems = [str(recorder['error'])] if 'error' in recorder else []
@@ -155,14 +204,14 @@ def bag_problems(recorder: dict) -> list[str]:
     return problems
 
 
-def _number(values: dict, key: str) -> float:
+def _number(values: Mapping[str, str], key: str) -> float:
     try:
         return float(values.get(key, 'nan'))
     except ValueError:
         return math.nan
 
 
-def loop_health_lines(simulator: dict) -> list[str]:
+def loop_health_lines(simulator: Mapping[str, str]) -> list[str]:
     """The summary's loop-health lines from the simulator's last diagnostics."""
     wall_s = _number(simulator, 'wall_time_s')
     sim_s = _number(simulator, 'time_s')

@@ -19,6 +19,7 @@ from typing import Any
 from slung_sim.monitor.divergence import STATE_GROWING
 from slung_sim.run_id import RUN_ID_KEY
 from slung_sim.tools.closed_loop_summary import (
+    DivergenceMessage,
     RunReport,
     alert_estimates,
     stamp_seconds,
@@ -71,10 +72,11 @@ def wait_for_live_copies(graph: Any, live_view: Any, report: RunReport,
                          timeout_s, f'{node} to be matched with the live view on {copy}')
 
 
-def take_pitch_verdict(report: RunReport, message: Any, say: Callable[[str], None]) -> None:
+def take_pitch_verdict(report: RunReport, message: DivergenceMessage,
+                       say: Callable[[str], None]) -> None:
     """A pitch monitor's DivergenceStatus: kept, and an alert said at each change into
     GROWING or DIVERGED."""
-    previous: Any = report.pitch_last_status
+    previous = report.pitch_last_status
     report.pitch_last_status = message
     if message.state >= STATE_GROWING and (previous is None
                                            or previous.state != message.state):
@@ -84,7 +86,8 @@ def take_pitch_verdict(report: RunReport, message: Any, say: Callable[[str], Non
             f'{math.degrees(message.mean_angle_rad):.2f} deg: ' + alert_estimates(message))
 
 
-def take_conical_verdict(report: RunReport, previous: Any, message: Any,
+def take_conical_verdict(report: RunReport, previous: DivergenceMessage | None,
+                         message: DivergenceMessage,
                          say: Callable[[str], None]) -> None:
     """The swing monitor's conical verdict (``conical_state``): an alert at its change
     into GROWING or DIVERGED (``previous`` is the verdict before, or None)."""

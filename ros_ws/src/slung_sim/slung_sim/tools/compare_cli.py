@@ -33,6 +33,7 @@ import csv
 import json
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -186,12 +187,12 @@ def load_trace(path: str, topic: str, field: str, time_field: str,
     return trace_from_bag(path, topic, field, time_field)
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Console script; returns the exit code (0 done, 2 error, one ``error:`` line)."""
     return run_cli(_main, argv)
 
 
-def _main(argv: list[str] | None) -> int:
+def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineParser(
         prog='slung-compare',
         description='Align two recorded traces by cross-correlation and compare them.')

@@ -58,10 +58,11 @@ def _body(argv: Sequence[str] | None) -> int:
     plot = plot_margin(args.out / "margin.png", points, steps, channels, static_channel,
                        f"margin trend from {len(runs)} recorded runs")
     final = steps[-1].predicted
-    data = {"runs": [{"source": r.source, "speed_m_s": r.speed_m_s,
-                      "channels": sorted(r.channels)} for r in runs],
-            "speeds": results_json(points, steps, channels),
-            "prediction": trend_json(final), "plot": str(plot)}
+    data: dict[str, object] = {
+        "runs": [{"source": r.source, "speed_m_s": r.speed_m_s,
+                  "channels": sorted(r.channels)} for r in runs],
+        "speeds": results_json(points, steps, channels),
+        "prediction": trend_json(final), "plot": str(plot)}
     write_results(args.out / "margin.json", data, args.json,
                   f"slung-margin: {len(runs)} runs, channels {', '.join(channels)}",
                   points, steps, channels)

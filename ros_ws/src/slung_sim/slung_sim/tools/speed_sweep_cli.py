@@ -210,13 +210,14 @@ def _body(argv: Sequence[str] | None) -> int:
     plot = plot_margin(args.out / "speed_sweep.png", points, steps, CHANNELS, YAW,
                        f"{args.preset}, {walls}: margin trend", truth)
     final = steps[-1].predicted
-    data = {"preset": str(args.preset), "walls": walls, "ending": ending,
-            "speeds": results_json(points, steps, CHANNELS),
-            "prediction": trend_json(final),
-            "linear_truth": {"onset_speed_m_s": truth.onset_speed_m_s
-                             if math.isfinite(truth.onset_speed_m_s) else None,
-                             "onset": truth.onset_label or None},
-            "plot": str(plot)}
+    data: dict[str, object] = {
+        "preset": str(args.preset), "walls": walls, "ending": ending,
+        "speeds": results_json(points, steps, CHANNELS),
+        "prediction": trend_json(final),
+        "linear_truth": {"onset_speed_m_s": truth.onset_speed_m_s
+                         if math.isfinite(truth.onset_speed_m_s) else None,
+                         "onset": truth.onset_label or None},
+        "plot": str(plot)}
     write_results(args.out / "speed_sweep.json", data, args.json,
                   f"slung-speed-sweep: {args.preset}, {walls}; {len(points)} speeds; {ending}",
                   points, steps, CHANNELS)
