@@ -29,7 +29,7 @@ from pathlib import Path
 
 
 def _sweep(out: Path, speeds: str, duration: float, extra: list[str]) -> tuple[float, dict]:
-    command = [sys.executable, "-c", "from slung_sim.tools.speed_sweep_cli import main; "
+    command = [sys.executable, "-c", "from slung_sim.tools.speed_sweep.cli import main; "
                "import sys; sys.exit(main())", "--four-leg", "0.02,0.05,0.25", "--speeds",
                speeds, "--duration", repr(duration), "--second-amplitude", "0",
                "--no-progress", "--json", "--out", str(out), *extra]

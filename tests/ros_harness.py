@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from slung_sim.ros_common.executor_choice import EXECUTOR_ENVIRONMENT_VARIABLE
-from slung_sim.ros_common.processes import find_executable, stop_process
+from slung_sim.ros_common.processes import die_with_parent, find_executable, stop_process
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -66,7 +66,9 @@ class RosProcess:
         self._log = open(log_path, 'wb')  # noqa: SIM115 (open for the process's life)
         self.popen = subprocess.Popen(
             argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL, start_new_session=True)
+            stdin=subprocess.DEVNULL, start_new_session=True,
+            # A killed pytest (a CI timeout, a Ctrl-C twice) takes its processes along.
+            preexec_fn=die_with_parent())
         STARTED_PIDS.append(self.popen.pid)
 
     @property

@@ -21,7 +21,7 @@ import pytest
 from ros_harness import process_alive as alive
 
 from slung_sim.ros_common.processes import die_with_parent
-from slung_sim.tools.closed_loop_summary import RunReport, bag_problems, print_summary
+from slung_sim.tools.closed_loop.summary import RunReport, bag_problems, print_summary
 
 
 @pytest.mark.parametrize('flags, message', [
@@ -32,7 +32,7 @@ from slung_sim.tools.closed_loop_summary import RunReport, bag_problems, print_s
 def test_a_rejected_flag_leaves_no_run_folder(tmp_path, flags, message):
     pytest.importorskip('rclpy')
     out = tmp_path / 'out'
-    done = subprocess.run([sys.executable, '-m', 'slung_sim.tools.closed_loop', *flags,
+    done = subprocess.run([sys.executable, '-m', 'slung_sim.tools.closed_loop.run', *flags,
                            '--out-dir', str(out)], capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 2, done.stdout + done.stderr

@@ -8,7 +8,8 @@ import pytest
 from slung_sim.bag.typestore import project_typestore
 from slung_sim.bag.writer import BagWriter
 from slung_sim.physics.yaw.airload_map import format_airload_map
-from slung_sim.tools import margin_cli, speed_sweep_cli
+from slung_sim.tools import margin_cli
+from slung_sim.tools.speed_sweep import cli as speed_sweep_cli
 
 FOUR_LEG = "0.02,0.05,0.25"
 LOAD_STATE = "slung_interfaces/msg/LoadState"

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from slung_sim.tools import speed_sweep_cli
+from slung_sim.tools.speed_sweep import cli as speed_sweep_cli
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -117,7 +117,7 @@ def test_stepped_run_predicts_live_what_the_tracker_and_the_model_give(
     (["--speed-schedule", "1.5:3:4", "--dwell-s", "0"], "--dwell-s 0.0 must be > 0 s"),
     (["--dwell-s", "5"], "--dwell-s needs --speed-schedule")])
 def test_a_bad_schedule_is_one_error_line_and_status_2(flags, reason, tmp_path, capsys):
-    from slung_sim.tools import closed_loop
+    from slung_sim.tools.closed_loop import run as closed_loop
     assert closed_loop.main([*flags, "--out-dir", str(tmp_path)]) == 2
     captured = capsys.readouterr()
     errors = [line for line in captured.err.splitlines() if line.startswith("error:")]

@@ -210,8 +210,8 @@ def test_realtime_priority_puts_every_thread_of_the_loop_on_sched_fifo(ros_graph
 ])
 def test_the_main_job_says_when_its_results_cannot_be_trusted(mode, health, allow, unclean,
                                                               expected) -> None:
-    from slung_sim.tools.closed_loop import trust_problems
-    from slung_sim.tools.closed_loop_summary import RunReport
+    from slung_sim.tools.closed_loop.run import trust_problems
+    from slung_sim.tools.closed_loop.summary import RunReport
     report = RunReport(simulator={'mode': mode, 'loop_health': health},
                        unclean_exits=unclean)
     assert trust_problems(report, allow) == expected

@@ -6,14 +6,14 @@ import pytest
 
 from slung_sim.physics.pendulum.integrate import StepStatus
 from slung_sim.physics.spatial.simulate import SpatialTrajectory
-from slung_sim.tools.pitch_survey import (
+from slung_sim.tools.pitch_survey.cli import main
+from slung_sim.tools.pitch_survey.survey import (
     GROWTH_THRESHOLD_PER_S,
     SurveyRow,
     YawRegime,
     conical_onset_m_s,
     summarise,
 )
-from slung_sim.tools.pitch_survey_cli import main
 
 OMEGA = 4.0     # swing frequency [rad/s]
 DT = 0.001

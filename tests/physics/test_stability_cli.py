@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from slung_sim.physics.yaw.airload_map import format_airload_map
-from slung_sim.tools import stability_cli
+from slung_sim.tools.stability import cli as stability_cli
 
 
 def test_table_and_plots_for_both_presets(tmp_path, capsys):
@@ -66,7 +66,7 @@ def test_yaw_modules_do_not_import_rclpy_or_dask():
             "slung_sim.physics.yaw.dynamics, "
             "slung_sim.physics.yaw.airload_map, slung_sim.physics.stability.modes, "
             "slung_sim.physics.stability.check, slung_sim.physics.stability.sweeps, "
-            "slung_sim.tools.stability_cli, slung_sim.tools.yaw_sweep_cli; "
+            "slung_sim.tools.stability.cli, slung_sim.tools.yaw_sweep_cli; "
             "sys.exit(int('rclpy' in sys.modules) + 2 * int('distributed' in sys.modules))")
     result = subprocess.run([sys.executable, "-c", code], check=False,
                             env={"PYTHONPATH": str(source)}, capture_output=True, text=True)

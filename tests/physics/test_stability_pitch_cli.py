@@ -12,7 +12,7 @@ from slung_sim.physics.spatial.dynamics import SpatialModel
 from slung_sim.physics.spatial.equilibrium import trailing_pitch_rad
 from slung_sim.physics.spatial.parameters import PitchConfig, PitchMode
 from slung_sim.physics.yaw.dynamics import YawConfig
-from slung_sim.tools import stability_cli
+from slung_sim.tools.stability import cli as stability_cli
 
 
 def _json(capsys, args):

@@ -31,7 +31,7 @@ from slung_sim.physics.stability.sweeps import (
 )
 from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.ros_common.cli import OneLineParser, run_cli
-from slung_sim.tools.stability_cli import DEFAULT_SPEEDS, parse_speeds
+from slung_sim.tools.stability.cli import DEFAULT_SPEEDS, parse_speeds
 
 
 def write_rows(path: Path, rows: Sequence[StabilityPoint] | Sequence[TimeDomainPoint]) -> None:

@@ -10,7 +10,7 @@ root locus and growth rate against speed into ``--out``. Physics: docs/physics.m
 
 ``--pitch free`` adds the sling's second angle (pitch, trailing downstream, driven by
 drag with ``--drag-coefficient``): the onsets then come from the 6-state roll-pitch-yaw
-modes (:mod:`slung_sim.tools.stability_pitch`), the table gains the trailing angle and
+modes (:mod:`slung_sim.tools.stability.pitch`), the table gains the trailing angle and
 the pitch mode at each speed, the plots the pitch branch, and ``--wall-model closed``
 (side walls, floor and ceiling) is offered. ``--pitch locked`` (the default) is the
 roll-yaw analysis above, unchanged.
@@ -332,7 +332,7 @@ _WALLS_TEXT = {"images": "exact image series",
 def _pitch_free(args: Any, config: ExperimentConfig, yaw: YawConfig, speeds: np.ndarray,
                 stem: str, tunnel: ExperimentConfig, free: ExperimentConfig) -> int:
     """``--pitch free``: the 6-state modes, their table, JSON and plots."""
-    from slung_sim.tools import stability_pitch as sp
+    from slung_sim.tools.stability import pitch as sp
     drag = DEFAULT_DRAG_COEFFICIENT if args.drag_coefficient is None else args.drag_coefficient
     pitch = PitchConfig(mode=PitchMode.FREE, drag_coefficient=drag)
     size = (f"{config.tunnel_width_m:g} m" if args.wall_model != "closed"

@@ -1,5 +1,5 @@
 """``slung-stability --pitch free``: the 6-state roll-pitch-yaw modes, their onsets, table,
-JSON and plots (the CLI is :mod:`slung_sim.tools.stability_cli`).
+JSON and plots (the CLI is :mod:`slung_sim.tools.stability.cli`).
 
 At each speed the trailing equilibrium (phi, theta, psi; rates 0) of each branch
 (``narrow`` psi = 0, followed up in speed; ``broadside`` psi = 90 deg, followed down

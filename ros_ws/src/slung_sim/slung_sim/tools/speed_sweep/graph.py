@@ -34,7 +34,7 @@ def _graph_run(task: SweepTask, disturbance: Disturbance, directory: Path, mode:
     preset = directory / "preset.yaml"
     preset.write_text(presets.format_parameter_file(
         config.to_parameters(), header=f"slung-speed-sweep --graph at {task.speed_m_s!r} m/s"))
-    command = [sys.executable, "-m", "slung_sim.tools.closed_loop",
+    command = [sys.executable, "-m", "slung_sim.tools.closed_loop.run",
                "--case", "1" if free_air else "2", "--preset", str(preset), "--mode", mode,
                "--yaw", "free", "--initial-yaw-deg", repr(math.degrees(disturbance.yaw_rad)),
                "--out-dir", str(directory), "--no-plot", *yaw_flags]

@@ -18,7 +18,7 @@ from typing import Any
 
 from slung_sim.monitor.divergence import STATE_GROWING
 from slung_sim.run_id import RUN_ID_KEY
-from slung_sim.tools.closed_loop_summary import (
+from slung_sim.tools.closed_loop.summary import (
     DivergenceMessage,
     RunReport,
     alert_estimates,

@@ -20,7 +20,7 @@ from typing import Any
 
 from slung_sim.errors import SlungSimError
 from slung_sim.modal.live import SpeedSchedule
-from slung_sim.tools.closed_loop_summary import DivergenceMessage, RunReport
+from slung_sim.tools.closed_loop.summary import DivergenceMessage, RunReport
 
 #: The followers' flag, given on the command line of the simulator and wall_aero.
 FOLLOW_ARGUMENTS: tuple[str, ...] = ('-p', 'follow_tunnel_speed:=true')

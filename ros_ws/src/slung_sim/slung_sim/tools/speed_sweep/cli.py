@@ -45,7 +45,7 @@ from slung_sim.physics.yaw.airload_map import load_airload_map
 from slung_sim.physics.yaw.dynamics import YawConfig
 from slung_sim.plots.margin_plot import LinearCurve, plot_margin
 from slung_sim.ros_common.cli import OneLineParser, run_cli
-from slung_sim.tools.stability_cli import parse_four_leg, parse_speeds
+from slung_sim.tools.stability.cli import parse_four_leg, parse_speeds
 
 CHANNELS: tuple[str, ...] = (SWING, YAW)
 #: Linear-model mode names -> the sweep's channels.
@@ -190,7 +190,7 @@ def _body(argv: Sequence[str] | None) -> int:
         if args.dask or args.scheduler or args.stop_margin is not None:
             raise SlungSimError("--graph runs the speeds one by one through the graph: no "
                                 "--dask, --scheduler or --stop-margin with it")
-        from slung_sim.tools.speed_sweep_graph import graph_points
+        from slung_sim.tools.speed_sweep.graph import graph_points
         points = graph_points(tasks, args.out, args.graph, _graph_yaw_flags(args),
                               args.free_air, not args.json)
         ending = f"all speeds run through the graph ({args.graph})"

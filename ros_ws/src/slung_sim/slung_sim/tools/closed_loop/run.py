@@ -51,7 +51,7 @@ tool's own observer node spins the same kind.
 With a bag, ``<run>/run.png`` shows the swing angle with the monitor's envelope, the
 wall force and the verdict over time, each alert marked (``--no-plot``: none).
 
-``--speed-schedule`` steps the tunnel speed on graph time (``closed_loop_speed``).
+``--speed-schedule`` steps the tunnel speed on graph time (``closed_loop.speed``).
 
 ROS_DOMAIN_ID: the user's if set; otherwise a free one from 101-231, held with a lock
 file (the same lock directory as the test harness', so they never share a domain).
@@ -63,32 +63,21 @@ import math
 import os
 import re
 import signal
-import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.cli import OneLineParser, run_cli
 from slung_sim.ros_common.domains import DomainLease
 from slung_sim.ros_common.executor_choice import (
     EXECUTOR_ENVIRONMENT_VARIABLE,
-    ExecutorKind,
     environment_executor_kind,
 )
-from slung_sim.ros_common.processes import (
-    ExecutableNotFound,
-    die_with_parent,
-    find_executable,
-    stop_process,
-)
 from slung_sim.run_id import RUN_ID_VARIABLE, new_run_id
-from slung_sim.tools import closed_loop_speed as speed
-from slung_sim.tools.closed_loop_case import (
+from slung_sim.tools.closed_loop import speed
+from slung_sim.tools.closed_loop.case import (
     add_degree_of_freedom_arguments,
     case_parameter_file,
     check_degree_of_freedom_arguments,
@@ -96,7 +85,13 @@ from slung_sim.tools.closed_loop_case import (
     executor_kind,
     priority,
 )
-from slung_sim.tools.closed_loop_summary import (
+from slung_sim.tools.closed_loop.graph import (
+    TERMINATION,
+    ClosedLoopError,
+    Graph,
+    recorder_available,
+)
+from slung_sim.tools.closed_loop.summary import (
     DivergenceMessage,
     RunReport,
     alert_estimates,
@@ -105,7 +100,7 @@ from slung_sim.tools.closed_loop_summary import (
     stamp_seconds,
     state_name,
 )
-from slung_sim.tools.closed_loop_watch import (
+from slung_sim.tools.closed_loop.watch import (
     take_conical_verdict,
     take_pitch_verdict,
     take_status,
@@ -113,15 +108,9 @@ from slung_sim.tools.closed_loop_watch import (
 )
 
 if TYPE_CHECKING:
-    from rclpy.context import Context
-    from rclpy.executors import Executor
-    from rclpy.node import Node
 
     from slung_sim.physics.spatial.parameters import PitchConfig
 
-PACKAGE = 'slung_sim'
-#: Set by Ctrl-C or SIGTERM: every wait of the graph ends with KeyboardInterrupt.
-TERMINATION = threading.Event()
 _SIMULATOR_STOP_STATES = ('finished', 'wall_contact', 'blew_up', 'overrun')
 #: The simulator's and wall_aero's SCHED_FIFO priority in real time (slung_sim.loop.
 #: scheduling): above ordinary work, far below the kernel's own threads.
@@ -129,149 +118,6 @@ DEFAULT_REALTIME_PRIORITY: int = 20
 #: Exit status of a run whose results cannot be trusted (an overrun, held steps, a node
 #: that did not exit cleanly).
 EXIT_UNTRUSTED: int = 3
-
-
-class ClosedLoopError(SlungSimError):
-    """The graph could not be brought up or did not finish (reported by ``run_cli``
-    as one ``error:`` line, exit status 2); ``details`` (a node's log tail) is printed
-    before it."""
-
-    def __init__(self, message: str, details: str = '') -> None:
-        super().__init__(message)
-        self.details = details
-
-
-def executable_path(package: str, executable: str) -> Path:
-    """``<prefix>/lib/<package>/<executable>``, as ``ros2 run`` resolves it.
-
-    Raises
-    ------
-    ClosedLoopError
-        If the package is not in the ament index or has no such executable.
-    """
-    try:
-        return find_executable(package, executable)
-    except ExecutableNotFound as exc:
-        raise ClosedLoopError(str(exc)) from None
-
-
-@dataclass
-class NodeProcess:
-    """One started node: its process and its log file."""
-
-    name: str
-    popen: subprocess.Popen[bytes]
-    log_path: Path
-
-    def running(self) -> bool:
-        return self.popen.poll() is None
-
-    def tail(self, lines: int = 20) -> str:
-        text = self.log_path.read_text(errors='replace') if self.log_path.exists() else ''
-        return '\n'.join(text.splitlines()[-lines:])
-
-    def stop(self, timeout_s: float = 10.0) -> int | None:
-        """SIGINT, wait, then SIGKILL the process group; the exit code (None if killed)."""
-        return stop_process(self.popen, signal.SIGINT, timeout_s)
-
-
-class Graph:
-    """The started processes and the tool's own rclpy node, torn down together."""
-
-    def __init__(self, run_dir: Path, env: dict[str, str], executor_kind: ExecutorKind,
-                 ) -> None:
-        self.run_dir = run_dir
-        self.env = env
-        self.executor_kind = executor_kind
-        #: The exit codes of the processes, once closed.
-        self.exit_codes: dict[str, int | None] = {}
-        self.processes: list[NodeProcess] = []
-        #: Names of processes whose exit does not end a wait (a recorder that reported
-        #: why it stopped: the run goes on, and the summary says the bag is incomplete).
-        self.may_exit: set[str] = set()
-        self.on_start: Callable[[NodeProcess], None] | None = None
-        self.context: Context | None = None
-        self.node: Node | None = None
-        self.executor: Executor | None = None
-
-    def start(self, executable: str, ros_args: list[str], name: str = '') -> NodeProcess:
-        """Start ``executable`` with ``ros_args``; ``name`` (default: the executable)
-        names its log and its lines."""
-        path = executable_path(PACKAGE, executable)
-        name = name or executable
-        log_path = self.run_dir / 'logs' / f'{name}.log'
-        log_path.parent.mkdir(parents=True, exist_ok=True)
-        argv = [str(path), '--ros-args', *ros_args]
-        with open(log_path, 'wb') as log:
-            # The node dies with the main job, SIGKILL included (no orphan joins the next
-            # run on the domain).
-            popen = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
-                                     preexec_fn=die_with_parent())
-        process = NodeProcess(name, popen, log_path)
-        self.processes.append(process)
-        if self.on_start is not None:
-            self.on_start(process)
-        return process
-
-    def open_node(self, domain_id: int) -> Node:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.node import Node
-        from rclpy.signals import SignalHandlerOptions
-
-        from slung_sim.ros_common.executors import make_executor
-        self.context = Context()
-        # Python's own SIGINT (KeyboardInterrupt) tears the graph down.
-        rclpy.init(context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node('closed_loop', context=self.context)
-        self.executor = make_executor(self.executor_kind, self.context)
-        self.executor.add_node(self.node)
-        return self.node
-
-    def spin_until(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not condition():
-            for process in self.processes:
-                if not process.running() and process.name not in self.may_exit:
-                    raise ClosedLoopError(
-                        f'{process.name} exited with {process.popen.returncode} while '
-                        f'waiting for {what} (its log: {process.log_path})',
-                        details=f'the end of the log of {process.name}:\n{process.tail()}')
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                raise ClosedLoopError(f'timed out after {timeout_s} s waiting for {what}')
-            assert self.executor is not None, 'open_node() comes first'
-            self.executor.spin_once(timeout_sec=min(0.05, remaining))
-            # A Ctrl-C or SIGTERM whose KeyboardInterrupt was raised (and lost) inside
-            # rclpy's executor still ends the wait here (once seen under load in CI).
-            if TERMINATION.is_set():
-                raise KeyboardInterrupt
-
-    def close(self) -> dict[str, int | None]:
-        codes = {}
-        # The recorder last, so that it sees the end of the run.
-        for process in sorted(self.processes, key=lambda p: p.name == 'recorder'):
-            codes[process.name] = process.stop()
-        self.exit_codes = codes
-        if self.node is not None:
-            from rclpy.utilities import try_shutdown
-            if self.executor is not None:   # None: make_executor failed after the node
-                self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-            try_shutdown(context=self.context)
-        return codes
-
-
-def recorder_available() -> bool:
-    """Whether the bag engineer's ``recorder`` executable is installed."""
-    try:
-        executable_path(PACKAGE, 'recorder')
-    except ClosedLoopError:
-        return False
-    import importlib.util
-    return importlib.util.find_spec('slung_sim.nodes.recorder_node') is not None
 
 
 def run(args: argparse.Namespace, say: Callable[[str], None]) -> RunReport:

@@ -6,7 +6,7 @@ walls, floor and ceiling), each started at the trailing angle with a small swing
 yaw. It prints a table (trailing angle, swing and pitch amplitudes, the conical
 amplitude at the start and the end and its growth rate, the yaw's regime, wall contact),
 the lowest speed whose orbit opens and grows, and writes ``pitch_survey.json`` and
-``pitch_survey.png`` into ``--out``. The summaries: :mod:`slung_sim.tools.pitch_survey`.
+``pitch_survey.png`` into ``--out``. The summaries: :mod:`slung_sim.tools.pitch_survey.survey`.
 """
 from __future__ import annotations
 
@@ -26,13 +26,13 @@ from slung_sim.errors import SlungSimError
 from slung_sim.physics.presets import MPH_M_S, load_preset
 from slung_sim.physics.spatial.parameters import DEFAULT_DRAG_COEFFICIENT
 from slung_sim.ros_common.cli import OneLineParser, run_cli
-from slung_sim.tools.pitch_survey import (
+from slung_sim.tools.pitch_survey.survey import (
     SurveyRow,
     SurveySetup,
     conical_onset_m_s,
     survey_speed,
 )
-from slung_sim.tools.stability_cli import parse_four_leg, parse_speeds
+from slung_sim.tools.stability.cli import parse_four_leg, parse_speeds
 
 
 def _row_json(row: SurveyRow) -> dict[str, object]:

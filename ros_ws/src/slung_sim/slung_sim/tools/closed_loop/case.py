@@ -71,7 +71,7 @@ def case_parameter_file(args: argparse.Namespace,
     from slung_sim.physics.cases import CASE_TITLES, case_config
     from slung_sim.physics.yaw.dynamics import YawConfig
     from slung_sim.physics.yaw.parameters import yaw_config_from_parameters, yaw_parameters
-    from slung_sim.tools.stability_cli import four_leg_parameters
+    from slung_sim.tools.stability.cli import four_leg_parameters
     base = presets.load_preset(args.preset)
     schedule = getattr(args, 'schedule', None)
     if schedule is not None:   # the nodes start at the first speed, for the schedule's time
