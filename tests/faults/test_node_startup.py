@@ -142,3 +142,49 @@ def test_the_vision_node_stopped_mid_video_does_not_call_it_truncated(ros_graph,
     assert vision.wait_for_exit(60) == 0, vision.output()
     output = vision.output()
     assert 'stopped: ' in output and 'truncated' not in output, output
+
+
+DROPPED_INTERRUPT = '''
+import os, signal, sys, weakref
+sys.path.insert(0, sys.argv[1])
+from slung_sim.ros_common.launch import STOP, handle_stop_signals
+handle_stop_signals()
+
+class Held:
+    pass
+
+def callback(reference):
+    # The signal arrives inside a weakref callback, as inside importlib's module lock:
+    # its KeyboardInterrupt is raised here, and Python drops it.
+    os.kill(os.getpid(), signal.SIGTERM)
+    for _ in range(1000):
+        pass
+
+held = Held()
+reference = weakref.ref(held, callback)
+del held
+print('went on; stop flag', STOP.is_set(), flush=True)
+from rclpy.node import Node
+from slung_sim.ros_common.runner import run_node
+
+def build():
+    print('built the node', flush=True)
+    return Node('never_built')
+
+sys.exit(run_node(build, [sys.argv[0]]))
+'''
+
+
+def test_a_signal_whose_interrupt_python_drops_still_stops_the_node(tmp_path):
+    """In CI a SIGTERM during a recorder's start-up raised its KeyboardInterrupt inside
+    importlib's module-lock weakref callback; Python dropped it ("Exception ignored"),
+    the import went on, and the recorder ran on for 60 s. Now the signal also sets the
+    stop flag: the node is never built, the exit is 0, and nothing is printed of it."""
+    sim_path = str(HERE.parents[1] / 'ros_ws' / 'src' / 'slung_sim')
+    done = subprocess.run([sys.executable, '-c', DROPPED_INTERRUPT, sim_path],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert 'went on; stop flag True' in done.stdout, done.stdout
+    assert 'built the node' not in done.stdout, done.stdout
+    assert 'Traceback' not in done.stderr and 'Exception ignored' not in done.stderr, \
+        done.stderr

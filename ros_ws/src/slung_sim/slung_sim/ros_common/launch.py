@@ -8,24 +8,52 @@ with no word. So the console scripts point here instead (``setup.py``): this mod
 imports nothing heavy, installs SIGINT and SIGTERM handlers first, then imports the
 node's module and runs its ``main``. A signal before the node exists ends the process
 with status 0 and no traceback, as a signal later does (``runner``). No rclpy here.
+
+A signal is a stop even where its KeyboardInterrupt cannot be raised: Python drops an
+exception raised in a weakref callback (one of importlib's module locks, seen in CI) and
+prints it as "Exception ignored", and the import then went on, and the node ran on
+with its signal gone. So the handler first sets :data:`STOP` (``runner`` spins only
+while it is clear), and such a dropped KeyboardInterrupt is not printed.
 """
 from __future__ import annotations
 
 import importlib
 import signal
 import sys
+import threading
 from collections.abc import Callable
+from typing import Any
+
+#: Set by the process's first SIGINT or SIGTERM, from its first instant to its exit: the
+#: one stop flag of the process (``runner.stop_requested`` reads it).
+STOP = threading.Event()
 
 
 def _interrupt(signum: int, frame: object) -> None:
+    STOP.set()
     raise KeyboardInterrupt
+
+
+def _quiet_dropped_interrupt(unraisable: Any) -> None:
+    """``sys.unraisablehook``: a stop's KeyboardInterrupt that Python had to drop is not
+    printed (``STOP`` carries the stop on); anything else is, as by default."""
+    if STOP.is_set() and isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+def handle_stop_signals() -> None:
+    """SIGINT and SIGTERM set ``STOP`` and unwind as KeyboardInterrupt; a KeyboardInterrupt
+    dropped where it cannot be raised is not printed."""
+    sys.unraisablehook = _quiet_dropped_interrupt
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
 
 
 def run_module_main(module: str, attribute: str = 'main') -> None:
     """Import ``module`` and call its ``attribute()`` with SIGINT and SIGTERM already
     handled: a signal during the import or before the node exists exits with status 0."""
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    handle_stop_signals()
     try:
         main: Callable[[], object] = getattr(importlib.import_module(module), attribute)
         main()

@@ -33,10 +33,13 @@ lives then (a teardown or an exit that hung in DDS or in C++), it writes every
 thread's stack to stderr, the node's log, and exits with status 1. A node whose main
 job was killed gets one SIGTERM (``PR_SET_PDEATHSIG``), and nothing sends another:
 without the watchdog a hang there left the node running, on its domain, into the
-next run (seen once in CI). A callback that runs long (the player's
-playback) checks :func:`stop_requested` itself. Before the node exists (imports,
-construction) SIGTERM and SIGINT unwind as KeyboardInterrupt, which the same
-``except`` catches.
+next run (seen once in CI).
+
+A callback that runs long (the player's playback) checks :func:`stop_requested`
+itself. Before the node exists (imports, construction) SIGTERM and SIGINT set the stop
+flag and unwind as KeyboardInterrupt, which the same ``except`` catches; a
+KeyboardInterrupt that Python had to drop (``launch``) leaves the flag set, and the
+node is then not built, or does not spin.
 
 A node that cannot start (a missing parameter file, a rejected or unknown parameter:
 ``parameters.refuse_undeclared`` runs once the constructor has declared everything, or
@@ -69,6 +72,7 @@ from rclpy.utilities import try_shutdown
 from slung_sim.errors import SlungSimError
 from slung_sim.ros_common.executor_choice import take_executor_option
 from slung_sim.ros_common.executors import Spinner
+from slung_sim.ros_common.launch import STOP, handle_stop_signals
 from slung_sim.ros_common.parameters import refuse_undeclared, use_command_line
 from slung_sim.ros_common.ros_arguments import check_params_files
 
@@ -87,7 +91,9 @@ ACK_WAIT_S: float = 5.0
 #: exit, each normally well under a second, with room for a loaded machine.
 STOP_DEADLINE_S: float = 30.0
 
-_stop = threading.Event()
+#: The process's stop flag, shared with the console-script launcher (set by a signal
+#: from the first instant, or by :func:`request_stop`).
+_stop = STOP
 _deadline_lock = threading.Lock()
 _deadline_armed = False
 
@@ -115,9 +121,6 @@ def request_stop() -> None:
     _arm_stop_deadline()
 
 
-def _terminate_as_interrupt(signum: int, frame: object) -> None:
-    """A signal before the node exists: unwind like Ctrl-C."""
-    raise KeyboardInterrupt
 
 
 def _request_stop(signum: int, frame: object) -> None:
@@ -263,8 +266,10 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         0 after SIGINT/SIGTERM or a node that asked to stop, 2 on a rejected
         configuration.
     """
-    signal.signal(signal.SIGINT, _terminate_as_interrupt)
-    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    # Until the node spins, a signal unwinds as KeyboardInterrupt; one that Python had to
+    # drop (launch's docstring) is still a stop: _stop is checked before the node is
+    # built and before the spin.
+    handle_stop_signals()
     status = 0
     node: Node | None = None
     spinner: Spinner | None = None
@@ -277,6 +282,8 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         check_params_files(argv)
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         use_command_line(argv)
+        if _stop.is_set():
+            raise KeyboardInterrupt
         node = node_factory()
         refuse_undeclared(node)
         spinner = Spinner(kind)
