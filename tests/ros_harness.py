@@ -32,7 +32,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from slung_sim.ros_common.executor_choice import EXECUTOR_ENVIRONMENT_VARIABLE
-from slung_sim.ros_common.processes import die_with_parent, find_executable, stop_process
+from slung_sim.ros_common.processes import (
+    die_with_parent,
+    find_executable,
+    process_alive,
+    stop_process,
+)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -358,15 +363,6 @@ def _yaml_scalar(value: Any) -> str:
     if isinstance(value, str):
         return value
     return repr(value)
-
-
-def process_alive(pid: int) -> bool:
-    """Whether process ``pid`` exists and is not a zombie."""
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0]
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-    return state != 'Z'
 
 
 def leftover_processes() -> list[int]:

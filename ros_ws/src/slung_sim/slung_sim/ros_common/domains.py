@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import IO
 
 from slung_sim.errors import SlungSimError
+from slung_sim.ros_common.processes import process_alive
 
 #: Domain ids used when the user has not set ROS_DOMAIN_ID (the test harness' range).
 PRIVATE_DOMAIN_IDS = range(101, 232)
@@ -45,10 +46,9 @@ def processes_with_environment(variable: str, value: str) -> list[int]:
             continue
         try:
             environment = Path('/proc', entry, 'environ').read_bytes()
-            state = Path('/proc', entry, 'stat').read_text().rsplit(')', 1)[-1].split()[0]
         except OSError:
             continue
-        if state != 'Z' and wanted in environment.split(b'\0'):
+        if wanted in environment.split(b'\0') and process_alive(int(entry)):
             found.append(int(entry))
     return found
 

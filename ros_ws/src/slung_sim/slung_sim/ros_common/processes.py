@@ -65,6 +65,15 @@ def find_executable(package: str, executable: str) -> Path:
     return Path(get_package_prefix(package)) / 'lib' / package / executable
 
 
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[-1].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'
+
+
 #: prctl(2) option: the signal a process gets when its parent dies.
 PR_SET_PDEATHSIG: int = 1
 

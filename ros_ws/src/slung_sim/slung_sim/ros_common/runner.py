@@ -91,9 +91,6 @@ ACK_WAIT_S: float = 5.0
 #: exit, each normally well under a second, with room for a loaded machine.
 STOP_DEADLINE_S: float = 30.0
 
-#: The process's stop flag, shared with the console-script launcher (set by a signal
-#: from the first instant, or by :func:`request_stop`).
-_stop = STOP
 _deadline_lock = threading.Lock()
 _deadline_armed = False
 
@@ -111,13 +108,13 @@ def _arm_stop_deadline(restart: bool = False) -> None:
 
 def stop_requested() -> bool:
     """True once SIGINT or SIGTERM (or :func:`request_stop`) has asked this process to stop."""
-    return _stop.is_set()
+    return STOP.is_set()
 
 
 def request_stop() -> None:
     """Called by a node that is done: the spin ends after the current callback, and the
     stop goes on as after a signal (drain, acknowledgements, exit status 0)."""
-    _stop.set()
+    STOP.set()
     _arm_stop_deadline()
 
 
@@ -125,7 +122,7 @@ def request_stop() -> None:
 
 def _request_stop(signum: int, frame: object) -> None:
     """A signal while spinning: ask the spin loop to stop between callbacks."""
-    _stop.set()
+    STOP.set()
 
 
 class _SignalWatcher:
@@ -155,7 +152,7 @@ class _SignalWatcher:
             with self._lock:
                 if self._closed:
                     return
-                _stop.set()
+                STOP.set()
                 _arm_stop_deadline()
                 self._spinner.wake()
 
@@ -267,7 +264,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         configuration.
     """
     # Until the node spins, a signal unwinds as KeyboardInterrupt; one that Python had to
-    # drop (launch's docstring) is still a stop: _stop is checked before the node is
+    # drop (launch's docstring) is still a stop: STOP is checked before the node is
     # built and before the spin.
     handle_stop_signals()
     status = 0
@@ -282,7 +279,7 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         check_params_files(argv)
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         use_command_line(argv)
-        if _stop.is_set():
+        if STOP.is_set():
             raise KeyboardInterrupt
         node = node_factory()
         refuse_undeclared(node)
@@ -291,13 +288,13 @@ def run_node(node_factory: Callable[[], Node], args: Sequence[str] | None = None
         # its threads (executors.CrossThreadCall).
         node.executor = spinner.executor
         watcher = _SignalWatcher(spinner)
-        while not _stop.is_set() and node.context.ok():
+        while not STOP.is_set() and node.context.ok():
             spinner.spin_once()
-        _arm_stop_deadline()
         drain = getattr(node, 'drain', None)
         if drain is not None and node.context.ok():
             # The recorder's drain bounds itself, and takes what was published before
-            # the stop for as long as it keeps coming: no watchdog cuts a bag short.
+            # the stop for as long as it keeps coming: no watchdog (a signal's, armed
+            # already) cuts a bag short; the stop's deadline starts again after it.
             faulthandler.cancel_dump_traceback_later()
             drain()
             _arm_stop_deadline(restart=True)
